@@ -1,0 +1,397 @@
+//! Losses and the full-batch trainer: one *iteration* is one optimiser step
+//! on the whole training set.
+
+use faer::Mat;
+use serde::{Deserialize, Serialize};
+
+use crate::dataset::RankingDataset;
+use crate::error::{ModelError, Result};
+use crate::model::{Batch, PreferenceModel};
+use crate::network::Workspace;
+use crate::optim::{Optimizer, OptimizerState};
+
+/// The training loss.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[non_exhaustive]
+pub enum Loss {
+    /// The paper's: squared error of each output against the true rank,
+    /// `L = 1/n sum_tau 1/2 sum_k (y_k - r_k)^2`.
+    #[default]
+    SquaredError,
+    /// Listwise Plackett-Luce negative log-likelihood of the true order with
+    /// scores `s_k = -y_k` (a lower output is more preferred, as with the
+    /// squared error): `L = 1/n sum_tau sum_p [log sum_{q >= p} exp(s_{pi_q})
+    /// - s_{pi_p}]`, `pi` the true order.
+    PlackettLuce,
+}
+
+impl Loss {
+    /// Mean loss over the batch and `dL/dY` into `g` (`n x K`).
+    pub(crate) fn value_and_grad(self, y: &Mat<f64>, batch: &Batch, g: &mut Mat<f64>) -> f64 {
+        match self {
+            Loss::SquaredError => squared_error(y, batch, g),
+            Loss::PlackettLuce => plackett_luce(y, batch, g),
+        }
+    }
+
+    /// Mean loss over the batch (no gradient).
+    pub(crate) fn value(self, y: &Mat<f64>, batch: &Batch) -> f64 {
+        let mut g = Mat::<f64>::zeros(batch.n, batch.k);
+        self.value_and_grad(y, batch, &mut g)
+    }
+}
+
+fn squared_error(y: &Mat<f64>, batch: &Batch, g: &mut Mat<f64>) -> f64 {
+    let inv_n = 1.0 / batch.n as f64;
+    let mut loss = 0.0;
+    for j in 0..batch.k {
+        let yc = y.col_as_slice(j);
+        let tc = batch.targets.col_as_slice(j);
+        let gc = g.col_as_slice_mut(j);
+        for ((gv, &yv), &tv) in gc.iter_mut().zip(yc).zip(tc) {
+            let e = yv - tv;
+            loss += 0.5 * e * e;
+            *gv = e * inv_n;
+        }
+    }
+    loss * inv_n
+}
+
+fn plackett_luce(y: &Mat<f64>, batch: &Batch, g: &mut Mat<f64>) -> f64 {
+    let (n, k) = (batch.n, batch.k);
+    let inv_n = 1.0 / n as f64;
+    let mut s = vec![0.0; k];
+    let mut lse = vec![0.0; k];
+    let mut loss = 0.0;
+    for i in 0..n {
+        let order = &batch.order[i * k..(i + 1) * k];
+        for (p, &strategy) in order.iter().enumerate() {
+            s[p] = -y[(i, strategy)];
+        }
+        // lse[p] = log sum_{q >= p} exp(s[q]), stably from the back
+        let mut m = f64::NEG_INFINITY;
+        let mut acc = 0.0;
+        for p in (0..k).rev() {
+            if s[p] > m {
+                acc = acc * (m - s[p]).exp() + 1.0;
+                m = s[p];
+            } else {
+                acc += (s[p] - m).exp();
+            }
+            lse[p] = m + acc.ln();
+        }
+        for p in 0..k {
+            loss += lse[p] - s[p];
+        }
+        // dL/ds[q] = sum_{p <= q} exp(s[q] - lse[p]) - 1; dL/dy = -dL/ds
+        for q in 0..k {
+            let mut d = -1.0;
+            for &l in &lse[..=q] {
+                d += (s[q] - l).exp();
+            }
+            g[(i, order[q])] = -d * inv_n;
+        }
+    }
+    loss * inv_n
+}
+
+/// Settings of the optimisation itself.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TrainConfig {
+    /// The loss.
+    pub loss: Loss,
+    /// The optimiser.
+    pub optimizer: Optimizer,
+}
+
+impl TrainConfig {
+    /// Sets the loss.
+    pub fn loss(mut self, loss: Loss) -> Self {
+        self.loss = loss;
+        self
+    }
+
+    /// Sets the optimiser.
+    pub fn optimizer(mut self, optimizer: Optimizer) -> Self {
+        self.optimizer = optimizer;
+        self
+    }
+
+    /// Checks the settings.
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidConfig`] naming the field.
+    pub fn validate(&self) -> Result<()> {
+        self.optimizer.validate()
+    }
+}
+
+/// A model being trained full-batch on a fixed training set, with
+/// preallocated buffers; [`Trainer::step`] is one iteration.
+#[derive(Clone, Debug)]
+pub struct Trainer {
+    model: PreferenceModel,
+    config: TrainConfig,
+    state: OptimizerState,
+    batch: Batch,
+    ws: Workspace,
+    grad: Vec<f64>,
+    iterations: usize,
+}
+
+impl Trainer {
+    /// A trainer of `model` on all of `data`.
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidConfig`], [`ModelError::ShapeMismatch`] if `data`
+    /// does not fit the model, [`ModelError::EmptySet`] if it is empty.
+    pub fn new(model: PreferenceModel, data: &RankingDataset, config: TrainConfig) -> Result<Self> {
+        Self::with_indices(model, data, None, config)
+    }
+
+    /// A trainer of `model` on the examples `indices` of `data`.
+    ///
+    /// # Errors
+    /// As [`Trainer::new`], and [`ModelError::IndexOutOfRange`].
+    pub fn on_subset(
+        model: PreferenceModel,
+        data: &RankingDataset,
+        indices: &[usize],
+        config: TrainConfig,
+    ) -> Result<Self> {
+        Self::with_indices(model, data, Some(indices), config)
+    }
+
+    fn with_indices(
+        model: PreferenceModel,
+        data: &RankingDataset,
+        indices: Option<&[usize]>,
+        config: TrainConfig,
+    ) -> Result<Self> {
+        config.validate()?;
+        model.check_data(data)?;
+        let batch = make_batch(&model, data, indices, "training")?;
+        let ws = Workspace::new(model.network().architecture(), batch.n);
+        let len = model.network().parameters().len();
+        Ok(Self {
+            model,
+            config,
+            state: OptimizerState::new(len),
+            batch,
+            ws,
+            grad: vec![0.0; len],
+            iterations: 0,
+        })
+    }
+
+    /// One iteration: forward, loss, backpropagation, one optimiser step.
+    /// Returns the loss at the parameters before the step.
+    ///
+    /// # Errors
+    /// [`ModelError::Diverged`] if the loss is not finite (the parameters are
+    /// then left as they were).
+    pub fn step(&mut self) -> Result<f64> {
+        self.iterations += 1;
+        let net = self.model.network();
+        net.forward(self.batch.x.as_ref(), &mut self.ws);
+        let (y, g) = self.ws.output_and_delta();
+        let loss = self.config.loss.value_and_grad(y, &self.batch, g);
+        if !loss.is_finite() {
+            return Err(ModelError::Diverged {
+                iteration: self.iterations,
+                loss,
+            });
+        }
+        net.backward(self.batch.x.as_ref(), &mut self.ws, &mut self.grad);
+        let params = self.model.network_mut().parameters_mut();
+        self.state.step(&self.config.optimizer, params, &self.grad);
+        Ok(loss)
+    }
+
+    /// Runs `iterations` steps; returns the last loss (or the current loss if
+    /// `iterations == 0`).
+    ///
+    /// # Errors
+    /// As [`Trainer::step`].
+    pub fn run(&mut self, iterations: usize) -> Result<f64> {
+        let mut loss = self.loss();
+        for _ in 0..iterations {
+            loss = self.step()?;
+        }
+        Ok(loss)
+    }
+
+    /// The loss at the current parameters.
+    pub fn loss(&mut self) -> f64 {
+        self.model.network().forward(self.batch.x.as_ref(), &mut self.ws);
+        self.config.loss.value(self.ws.output(), &self.batch)
+    }
+
+    /// Gradient of the loss at the current parameters (flat, same layout as
+    /// the parameters) and the loss.
+    pub fn gradient(&mut self) -> (f64, Vec<f64>) {
+        let net = self.model.network();
+        net.forward(self.batch.x.as_ref(), &mut self.ws);
+        let (y, g) = self.ws.output_and_delta();
+        let loss = self.config.loss.value_and_grad(y, &self.batch, g);
+        net.backward(self.batch.x.as_ref(), &mut self.ws, &mut self.grad);
+        (loss, self.grad.clone())
+    }
+
+    /// Number of iterations run so far.
+    pub fn iterations(&self) -> usize {
+        self.iterations
+    }
+
+    /// The model as trained so far.
+    pub fn model(&self) -> &PreferenceModel {
+        &self.model
+    }
+
+    /// The trained model.
+    pub fn into_model(self) -> PreferenceModel {
+        self.model
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &TrainConfig {
+        &self.config
+    }
+
+    /// Number of training examples.
+    pub fn examples(&self) -> usize {
+        self.batch.n
+    }
+
+    /// Replaces the parameters (e.g. to restart from a snapshot).
+    ///
+    /// # Errors
+    /// [`ModelError::ShapeMismatch`] / [`ModelError::InvalidConfig`] as
+    /// [`crate::Network::set_parameters`].
+    pub fn set_parameters(&mut self, params: &[f64]) -> Result<()> {
+        self.model.network_mut().set_parameters(params)
+    }
+
+    /// Clears the optimiser's moment buffers and step count.
+    pub fn reset_optimizer(&mut self) {
+        self.state.reset();
+    }
+
+    /// Trains on other examples from now on, keeping the parameters and the
+    /// optimiser state (the baseline's fresh split each epoch).
+    ///
+    /// # Errors
+    /// As [`Trainer::on_subset`].
+    pub fn set_training_set(&mut self, data: &RankingDataset, indices: &[usize]) -> Result<()> {
+        self.model.check_data(data)?;
+        self.batch = make_batch(&self.model, data, Some(indices), "training")?;
+        if self.ws.n != self.batch.n {
+            self.ws = Workspace::new(self.model.network().architecture(), self.batch.n);
+        }
+        Ok(())
+    }
+}
+
+pub(crate) fn make_batch(
+    model: &PreferenceModel,
+    data: &RankingDataset,
+    indices: Option<&[usize]>,
+    part: &'static str,
+) -> Result<Batch> {
+    if let Some(idx) = indices {
+        if let Some(&index) = idx.iter().find(|&&i| i >= data.len()) {
+            return Err(ModelError::IndexOutOfRange {
+                index,
+                len: data.len(),
+            });
+        }
+    }
+    let n = indices.map_or(data.len(), |i| i.len());
+    if n == 0 {
+        return Err(ModelError::EmptySet { part });
+    }
+    Ok(Batch::new(data, indices, model.normaliser()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dataset::GroupKey;
+    use crate::normaliser::Normaliser;
+
+    fn data() -> RankingDataset {
+        let mut d = RankingDataset::new(3, 2).unwrap();
+        let ranks = [[1, 2, 3], [3, 1, 2], [2, 3, 1], [1, 3, 2], [2, 1, 3]];
+        for (i, r) in ranks.iter().enumerate() {
+            let f: Vec<f64> = (0..6).map(|j| ((i * 7 + j * 3) % 11) as f64 / 5.0 - 1.0).collect();
+            d.push(&f, r, GroupKey::default()).unwrap();
+        }
+        d
+    }
+
+    /// Central finite differences against backpropagation, every parameter of
+    /// every layer (two sigmoid hidden layers and the linear output), both
+    /// losses.
+    #[test]
+    fn gradients_match_finite_differences() {
+        for loss in [Loss::SquaredError, Loss::PlackettLuce] {
+            for hidden in [vec![], vec![4], vec![4, 3]] {
+                let model = PreferenceModel::new(3, 2, &hidden, 11)
+                    .unwrap()
+                    .with_normaliser(Some(Normaliser::new(vec![0.1, -0.2], vec![0.8, 1.3]).unwrap()))
+                    .unwrap();
+                let mut t = Trainer::new(model, &data(), TrainConfig::default().loss(loss)).unwrap();
+                // move away from the symmetric start
+                t.run(5).unwrap();
+                let (_, grad) = t.gradient();
+                let p0 = t.model().network().parameters().to_vec();
+                let h = 1e-6;
+                for i in 0..p0.len() {
+                    let mut p = p0.clone();
+                    p[i] = p0[i] + h;
+                    t.set_parameters(&p).unwrap();
+                    let lp = t.loss();
+                    p[i] = p0[i] - h;
+                    t.set_parameters(&p).unwrap();
+                    let lm = t.loss();
+                    let fd = (lp - lm) / (2.0 * h);
+                    assert!(
+                        (fd - grad[i]).abs() < 1e-6 + 1e-5 * fd.abs(),
+                        "{loss:?} {hidden:?} parameter {i}: fd {fd} vs analytic {}",
+                        grad[i]
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn plackett_luce_loss_of_a_known_case() {
+        // K = 2, one example, true order (strategy 1, strategy 0), outputs y = (0, 0):
+        // L = log(e^0 + e^0) - 0 = ln 2.
+        let mut d = RankingDataset::new(2, 1).unwrap();
+        d.push(&[0.0, 0.0], &[2, 1], GroupKey::default()).unwrap();
+        let mut m = PreferenceModel::new(2, 1, &[], 0).unwrap();
+        m.network_mut().parameters_mut().fill(0.0);
+        let mut t = Trainer::new(m, &d, TrainConfig::default().loss(Loss::PlackettLuce)).unwrap();
+        approx::assert_abs_diff_eq!(t.loss(), std::f64::consts::LN_2, epsilon = 1e-12);
+        let mut t = Trainer::new(t.into_model(), &d, TrainConfig::default()).unwrap();
+        // squared error: 1/2 ((0 - 2)^2 + (0 - 1)^2) = 2.5
+        approx::assert_abs_diff_eq!(t.loss(), 2.5, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn training_reduces_the_loss_with_both_optimisers() {
+        for opt in [Optimizer::adam(0.02), Optimizer::sgd(0.05, 0.9)] {
+            let m = PreferenceModel::new(3, 2, &[6], 1).unwrap();
+            let mut t = Trainer::new(m, &data(), TrainConfig::default().optimizer(opt)).unwrap();
+            let l0 = t.loss();
+            let l1 = t.run(300).unwrap();
+            assert!(l1 < 0.5 * l0, "{opt:?}: {l0} -> {l1}");
+            assert_eq!(t.iterations(), 300);
+        }
+        let m = PreferenceModel::new(3, 2, &[6], 1).unwrap();
+        assert!(Trainer::on_subset(m.clone(), &data(), &[], TrainConfig::default()).is_err());
+        assert!(Trainer::on_subset(m, &data(), &[9], TrainConfig::default()).is_err());
+    }
+}
