@@ -4,6 +4,7 @@ pub mod attributes;
 pub mod builtin;
 pub mod description;
 pub mod error;
+pub mod geometry;
 pub mod hand;
 pub mod mapping;
 pub mod model;
