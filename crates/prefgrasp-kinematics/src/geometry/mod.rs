@@ -1,2 +1,89 @@
 //! Object geometry, hand collision shapes, contact queries and depth
-//! rendering (parry3d, f64). *Being written (issue 3).*
+//! rendering (parry3d, f64).
+//!
+//! The object of the paper's tasks is a cup standing at the origin of the
+//! object frame, z up, its handle pointing along `handle_azimuth` (0 = +x).
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// The parameters of a cup in its own (object) frame: a cylindrical body
+/// standing on the xy plane, open on top, with a handle on its side.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Cup {
+    /// Outer radius of the body (m).
+    pub radius: f64,
+    /// Height of the body (m); the opening is at `z = height`.
+    pub height: f64,
+    /// Wall thickness (m); the inner radius is `radius - wall`.
+    pub wall: f64,
+    /// Direction of the handle in the xy plane, radians from +x.
+    pub handle_azimuth: f64,
+    /// Height of the handle's centre above the base (m).
+    pub handle_height: f64,
+    /// How far the handle sticks out from the body's surface (m).
+    pub handle_reach: f64,
+    /// Vertical extent of the handle (m).
+    pub handle_span: f64,
+    /// Radius of the handle's bar (m).
+    pub handle_thickness: f64,
+}
+
+impl Default for Cup {
+    /// A mug: 8 cm wide, 10 cm tall, handle on +x.
+    fn default() -> Self {
+        Self {
+            radius: 0.04,
+            height: 0.10,
+            wall: 0.004,
+            handle_azimuth: 0.0,
+            handle_height: 0.055,
+            handle_reach: 0.03,
+            handle_span: 0.06,
+            handle_thickness: 0.006,
+        }
+    }
+}
+
+impl Cup {
+    /// Checks that every parameter is finite and the shape is not degenerate.
+    ///
+    /// # Errors
+    /// [`Error::InvalidBounds`] naming the parameter: non-positive sizes, a
+    /// wall as thick as the radius, a handle outside the body's height.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |field: &str, reason: String| Error::InvalidBounds {
+            field: format!("cup.{field}"),
+            reason,
+        };
+        for (name, v) in [
+            ("radius", self.radius),
+            ("height", self.height),
+            ("wall", self.wall),
+            ("handle_reach", self.handle_reach),
+            ("handle_span", self.handle_span),
+            ("handle_thickness", self.handle_thickness),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(bad(name, format!("{v} must be finite and positive")));
+            }
+        }
+        if !self.handle_azimuth.is_finite() {
+            return Err(bad("handle_azimuth", "not finite".into()));
+        }
+        if self.wall >= self.radius {
+            return Err(bad("wall", format!("{} must be below the radius {}", self.wall, self.radius)));
+        }
+        let half = 0.5 * self.handle_span;
+        if !(self.handle_height - half >= 0.0 && self.handle_height + half <= self.height) {
+            return Err(bad("handle_height", "the handle must lie within the body's height".into()));
+        }
+        Ok(())
+    }
+
+    /// The unit direction of the handle in the object frame (horizontal).
+    pub fn handle_direction(&self) -> crate::Vector {
+        crate::Vector::new(self.handle_azimuth.cos(), self.handle_azimuth.sin(), 0.0)
+    }
+}
