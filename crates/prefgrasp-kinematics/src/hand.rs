@@ -125,7 +125,7 @@ fn vec3(field: impl Fn() -> String, v: [f64; 3]) -> Result<Vector> {
 pub fn frame_from_normal_forward(normal: Vector, forward: Vector) -> Option<Rotation> {
     let z = normal.try_normalize()?;
     let proj = forward - z * forward.dot(z);
-    if !(proj.length() > 1e-9 * forward.length()) {
+    if !proj.is_finite() || proj.length() <= 1e-9 * forward.length() {
         return None;
     }
     let x = proj.normalize();

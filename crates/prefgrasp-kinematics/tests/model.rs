@@ -52,7 +52,7 @@ fn chain() -> HandModel {
 }
 
 fn pos(model: &HandModel, poses: &[Pose], link: &str) -> Vector {
-    poses[model.link_index(link).unwrap()].translation
+    poses[model.link_index(link).expect("link")].translation
 }
 
 #[test]
