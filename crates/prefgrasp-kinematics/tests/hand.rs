@@ -283,7 +283,7 @@ fn role_fingertips_average_fingers_serving_a_role() {
 }
 
 fn bad_description(edit: impl FnOnce(&mut HandDescription)) -> Error {
-    let three = builtin::three_finger().unwrap();
+    let three = builtin::three_finger().expect("built-in hand");
     let mut d = three.description.clone();
     edit(&mut d);
     Hand::new(three.model.clone(), d).expect_err("description should be rejected")
