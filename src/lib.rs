@@ -19,12 +19,20 @@
 //! | [`study`] | `prefgrasp-study` | simulated study, experiments, reports |
 //!
 //! ```
-//! use prefgrasp::kinematics::{builtin, GraspAttributes};
+//! use prefgrasp::prelude::*;
+//! use prefgrasp::kinematics::{builtin, Pose};
 //!
-//! let hand = builtin::three_finger()?;
-//! let q = hand.model.mid_configuration();
-//! let attrs = hand.attributes(&q)?;
-//! assert!((attrs.palm_direction().length() - 1.0).abs() < 1e-12);
+//! // The operator's hand, half closed, wrist at the object-frame origin.
+//! let human = builtin::human()?;
+//! let command = HandConfiguration { base: Pose::IDENTITY, joints: human.joints_from_closures([0.5; 3]) };
+//! let h = human.attributes(&command)?;
+//! assert!((h.palm_direction().length() - 1.0).abs() < 1e-12);
+//!
+//! // The same attributes realised by the 2-finger robot hand.
+//! let robot = builtin::two_finger()?;
+//! let forward = human.palm_forward(&command)?;
+//! let r = robot.configuration_from_attributes(&h, forward, LimitMode::Strict)?;
+//! assert!((robot.attributes(&r)?.palm_centre() - h.palm_centre()).length() < 1e-9);
 //! # Ok::<(), prefgrasp::kinematics::Error>(())
 //! ```
 
