@@ -173,12 +173,7 @@ impl HandDescription {
     /// # Errors
     /// [`Error::Io`] and the errors of [`HandDescription::from_toml_str`].
     pub fn from_toml_file(path: impl AsRef<std::path::Path>) -> Result<Self> {
-        let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
-            path: path.display().to_string(),
-            message: e.to_string(),
-        })?;
-        Self::from_toml_str(&text)
+        Self::from_toml_str(&crate::error::read_text(path.as_ref())?)
     }
 
     /// The description as TOML text.

@@ -307,12 +307,7 @@ impl HandModel {
     /// [`Error::Io`] if the file cannot be read, and every error of
     /// [`HandModel::from_urdf_str`].
     pub fn from_urdf_file(path: impl AsRef<Path>) -> Result<Self> {
-        let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
-            path: path.display().to_string(),
-            message: e.to_string(),
-        })?;
-        Self::from_urdf_str(&text)
+        Self::from_urdf_str(&crate::error::read_text(path.as_ref())?)
     }
 
     /// Parses and validates URDF text.
