@@ -147,11 +147,7 @@ pub struct Network {
     layout: Vec<LayerLayout>,
 }
 
-/// The logistic sigmoid.
-#[inline]
-pub(crate) fn sigmoid(z: f64) -> f64 {
-    1.0 / (1.0 + (-z).exp())
-}
+use crate::fastmath::sigmoid;
 
 impl Network {
     /// A network with seeded Glorot-uniform weights
@@ -328,6 +324,7 @@ impl Network {
             let z = &mut rest[0];
             let a_prev = if l == 0 { x } else { prev[l - 1].as_ref() };
             matmul(z.as_mut(), Accum::Replace, a_prev, w.transpose(), 1.0, Par::Seq);
+            clear_upper_simd_state();
             for (j, &b) in bias.iter().enumerate() {
                 let col = z.col_as_slice_mut(j);
                 if l < last {
@@ -372,7 +369,27 @@ impl Network {
                 }
             }
         }
+        clear_upper_simd_state();
     }
+}
+
+/// Works around a performance trap: faer's x86 matrix-multiply kernels
+/// (hand-written assembly in `private-gemm-x86`) return with the upper
+/// halves of the vector registers dirty and no `vzeroupper`. Until
+/// something clears that state, every libm call (`exp`, `ln`) runs ~40x
+/// slower (measured on this machine: `exp` on 7560 values 29 us -> 1.1 ms),
+/// which made the sigmoid, not the matmul, the cost of training. A faer
+/// reduction runs through a `#[target_feature]` SIMD function, whose
+/// compiled epilogue contains `vzeroupper`; summing a tiny matrix therefore
+/// clears the state safely, for about 10 ns.
+#[inline]
+pub(crate) fn clear_upper_simd_state() {
+    thread_local! {
+        static TINY: Mat<f64> = Mat::zeros(4, 1);
+    }
+    TINY.with(|m| {
+        std::hint::black_box(m.sum());
+    });
 }
 
 fn check_params(arch: &Architecture, params: &[f64]) -> Result<()> {

@@ -5,9 +5,11 @@ use faer::Mat;
 use serde::{Deserialize, Serialize};
 
 use crate::dataset::RankingDataset;
+use crate::fastmath;
 use crate::error::{ModelError, Result};
 use crate::model::{Batch, PreferenceModel};
-use crate::network::Workspace;
+use crate::metrics::Metrics;
+use crate::network::{Network, Workspace};
 use crate::optim::{Optimizer, OptimizerState};
 
 /// The training loss.
@@ -34,11 +36,6 @@ impl Loss {
         }
     }
 
-    /// Mean loss over the batch (no gradient).
-    pub(crate) fn value(self, y: &Mat<f64>, batch: &Batch) -> f64 {
-        let mut g = Mat::<f64>::zeros(batch.n, batch.k);
-        self.value_and_grad(y, batch, &mut g)
-    }
 }
 
 fn squared_error(y: &Mat<f64>, batch: &Batch, g: &mut Mat<f64>) -> f64 {
@@ -61,35 +58,32 @@ fn plackett_luce(y: &Mat<f64>, batch: &Batch, g: &mut Mat<f64>) -> f64 {
     let (n, k) = (batch.n, batch.k);
     let inv_n = 1.0 / n as f64;
     let mut s = vec![0.0; k];
-    let mut lse = vec![0.0; k];
+    let mut e = vec![0.0; k];
     let mut loss = 0.0;
     for i in 0..n {
         let order = &batch.order[i * k..(i + 1) * k];
+        let mut m = f64::NEG_INFINITY;
         for (p, &strategy) in order.iter().enumerate() {
             s[p] = -y[(i, strategy)];
+            m = m.max(s[p]);
         }
-        // lse[p] = log sum_{q >= p} exp(s[q]), stably from the back
-        let mut m = f64::NEG_INFINITY;
-        let mut acc = 0.0;
+        // e_p = exp(s_p - m) in (0, 1] (fastmath::exp never underflows to 0)
+        for (ep, &sp) in e.iter_mut().zip(&s) {
+            *ep = fastmath::exp(sp - m);
+        }
+        // suffix sums S_p = sum_{q >= p} e_q; lse_p = m + ln S_p
+        // dL/ds_q = e_q * sum_{p <= q} 1 / S_p - 1, and dL/dy = -dL/ds
+        let mut suffix = 0.0;
         for p in (0..k).rev() {
-            if s[p] > m {
-                acc = acc * (m - s[p]).exp() + 1.0;
-                m = s[p];
-            } else {
-                acc += (s[p] - m).exp();
-            }
-            lse[p] = m + acc.ln();
+            suffix += e[p];
+            loss += m + fastmath::ln(suffix) - s[p];
+            // stash S_p in s[p] (s[p] is no longer needed)
+            s[p] = suffix;
         }
-        for p in 0..k {
-            loss += lse[p] - s[p];
-        }
-        // dL/ds[q] = sum_{p <= q} exp(s[q] - lse[p]) - 1; dL/dy = -dL/ds
+        let mut c = 0.0;
         for q in 0..k {
-            let mut d = -1.0;
-            for &l in &lse[..=q] {
-                d += (s[q] - l).exp();
-            }
-            g[(i, order[q])] = -d * inv_n;
+            c += 1.0 / s[q];
+            g[(i, order[q])] = -(e[q] * c - 1.0) * inv_n;
         }
     }
     loss * inv_n
@@ -223,8 +217,19 @@ impl Trainer {
 
     /// The loss at the current parameters.
     pub fn loss(&mut self) -> f64 {
-        self.model.network().forward(self.batch.x.as_ref(), &mut self.ws);
-        self.config.loss.value(self.ws.output(), &self.batch)
+        let net = self.model.network();
+        net.forward(self.batch.x.as_ref(), &mut self.ws);
+        let (y, g) = self.ws.output_and_delta();
+        self.config.loss.value_and_grad(y, &self.batch, g)
+    }
+
+    /// Loss and metrics of another network of the same shape on this
+    /// trainer's training set (reuses the buffers).
+    pub(crate) fn evaluate_network(&mut self, net: &Network) -> (f64, Metrics) {
+        net.forward(self.batch.x.as_ref(), &mut self.ws);
+        let (y, g) = self.ws.output_and_delta();
+        let loss = self.config.loss.value_and_grad(y, &self.batch, g);
+        (loss, self.batch.metrics_of(self.ws.output()))
     }
 
     /// Gradient of the loss at the current parameters (flat, same layout as
@@ -311,6 +316,29 @@ pub(crate) fn make_batch(
         return Err(ModelError::EmptySet { part });
     }
     Ok(Batch::new(data, indices, model.normaliser()))
+}
+
+/// A prepared evaluation set with its buffers.
+#[derive(Clone, Debug)]
+pub(crate) struct EvalSet {
+    batch: Batch,
+    ws: Workspace,
+}
+
+impl EvalSet {
+    /// `None` for an empty index list.
+    pub(crate) fn new(model: &PreferenceModel, data: &RankingDataset, indices: &[usize]) -> Result<Option<Self>> {
+        if indices.is_empty() {
+            return Ok(None);
+        }
+        let batch = make_batch(model, data, Some(indices), "evaluation")?;
+        let ws = Workspace::new(model.network().architecture(), batch.n);
+        Ok(Some(Self { batch, ws }))
+    }
+
+    pub(crate) fn evaluate(&mut self, net: &Network) -> Metrics {
+        self.batch.evaluate(net, &mut self.ws)
+    }
 }
 
 #[cfg(test)]
