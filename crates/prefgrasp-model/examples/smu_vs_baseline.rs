@@ -34,6 +34,12 @@ fn main() -> Result<(), ModelError> {
                 "{:<9} {:>5} {:>9.3} {:>9.3} {:>9.5} {:>9.3} {:>6} {:>7.0}ms",
                 h.method.name(), seed, acc.last().unwrap_or(&0.0), best, s.variance, s.degradation, h.rollbacks(), el.as_secs_f64() * 1e3
             );
+            if std::env::var("CURVE").is_ok() {
+                let tr = h.accuracy(Curve::Train).unwrap_or_default();
+                let va = h.accuracy(Curve::Validation).unwrap_or_default();
+                let f = |v: &[f64]| v.iter().map(|a| format!("{a:.2}")).collect::<Vec<_>>().join(" ");
+                println!("   train {}\n   val   {}\n   test  {}", f(&tr), f(&va), f(&acc));
+            }
             if std::env::var("KL").is_ok() {
                 for e in &h.epochs {
                     if let Some(u) = &e.update {

@@ -119,6 +119,13 @@ pub struct SmuConfig {
     /// Whether the validation step (keep `M_c` if the candidate's validation
     /// accuracy is lower) applies. `None` = the paper: SMUWT only.
     pub validation_step: Option<bool>,
+    /// Whether each stage starts the optimiser afresh (zero Adam / momentum
+    /// buffers). Default false: the buffers carry over from the previous
+    /// stage, only the parameters restart from `M_c`. A fresh Adam start
+    /// moves every parameter by about the learning rate in its first steps,
+    /// a shock that undid each stage's start on generated data; and with
+    /// fresh buffers a rejected stage would repeat bit for bit.
+    pub reset_optimizer: bool,
     /// Loss and optimiser.
     pub train: TrainConfig,
     /// Seed of the ε draws.
@@ -138,6 +145,7 @@ impl Default for SmuConfig {
             kl_reference: KlReference::default(),
             kl_in_first_stage: false,
             validation_step: None,
+            reset_optimizer: false,
             train: TrainConfig::default(),
             seed: 0,
         }
@@ -193,6 +201,11 @@ impl SmuConfig {
     /// Sets [`SmuConfig::validation_step`].
     pub fn validation_step(mut self, on: Option<bool>) -> Self {
         self.validation_step = on;
+        self
+    }
+    /// Sets [`SmuConfig::reset_optimizer`].
+    pub fn reset_optimizer(mut self, on: bool) -> Self {
+        self.reset_optimizer = on;
         self
     }
     /// Sets [`SmuConfig::train`].
@@ -305,7 +318,9 @@ impl SmuConfig {
 
         for stage in 1..=self.stages {
             trainer.set_parameters(current.parameters())?;
-            trainer.reset_optimizer();
+            if self.reset_optimizer || stage == 1 {
+                trainer.reset_optimizer();
+            }
             pool_params.clear();
             let mut pool = Vec::with_capacity(per_stage);
             let mut kl_breach = None;
