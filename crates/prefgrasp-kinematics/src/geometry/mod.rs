@@ -3,6 +3,61 @@
 //!
 //! The object of the paper's tasks is a cup standing at the origin of the
 //! object frame, z up, its handle pointing along `handle_azimuth` (0 = +x).
+//!
+//! * [`Cup`] holds the parameters, [`CupGeometry`] the validated solid
+//!   (exact analytic point and ray queries, see [`cup`]) and its convex
+//!   decomposition for parry3d.
+//! * [`HandShapes`] are a hand's collision primitives (URDF boxes,
+//!   cylinders, capsules, spheres; capsules for mesh-only links, see
+//!   [`shapes`]); [`PosedHand`] places them in the object frame.
+//! * [`queries`]: fingertip distances, contacts and penetration depth,
+//!   whether the hand covers the opening, where the handle points
+//!   relative to the hand; [`analyse_grasp`] runs them all.
+//! * [`render`]: depth and silhouette images by ray casting (feature O5).
+//!
+//! ```
+//! use prefgrasp_kinematics::builtin;
+//! use prefgrasp_kinematics::geometry::*;
+//! use prefgrasp_kinematics::{HandConfiguration, LimitMode, Pose, Vector};
+//!
+//! let cup = CupGeometry::new(&Cup::default())?;
+//! let hand = builtin::three_finger()?;
+//! let shapes = HandShapes::new(&hand, &ShapeSettings::default())?;
+//! // the palm 5 cm above the rim, facing down onto the opening
+//! let base = Pose::from_parts(
+//!     Vector::new(0.0, 0.0, 0.10 + 0.05 + 0.03),
+//!     prefgrasp_kinematics::Rotation::from_rotation_x(std::f64::consts::PI),
+//! );
+//! let config = HandConfiguration { base, joints: hand.rest_configuration() };
+//! let posed = PosedHand::from_configuration(&hand, &shapes, &config, LimitMode::Strict)?;
+//! let g = analyse_grasp(&cup, &posed, &QuerySettings::default())?;
+//! assert!(g.opening.covered);
+//!
+//! let mut scene = Scene::new();
+//! scene.add_hand(&posed)?.add_cup(&cup);
+//! let camera = Camera::look_at(Vector::new(0.4, 0.0, 0.1), Vector::new(0.0, 0.0, 0.08), Vector::Z)?;
+//! let image = Renderer::new(RenderSettings::with_fov(32, 32, 0.8)?)?.render(&scene, &camera)?;
+//! assert!(image.hit_count() > 0);
+//! # Ok::<(), prefgrasp_kinematics::Error>(())
+//! ```
+
+pub mod cup;
+pub mod primitive;
+pub mod queries;
+pub mod render;
+pub mod shapes;
+
+pub use cup::{CupGeometry, CupPart, CupSolid, SurfacePoint};
+pub use primitive::Primitive;
+pub use queries::{
+    ContactReport, FingertipDistance, GraspGeometry, HandCupContact, HandleRelation,
+    OpeningCoverage, OpeningSettings, QuerySettings, analyse_grasp, fingertip_distances,
+    hand_cup_contacts, handle_relation, opening_coverage,
+};
+pub use render::{
+    Camera, DepthImage, Intrinsics, PixelLabel, RenderSettings, Renderer, Scene, render_image,
+};
+pub use shapes::{HandShapes, LinkShape, PlacedShape, PosedHand, ShapeSettings};
 
 use serde::{Deserialize, Serialize};
 
@@ -51,7 +106,9 @@ impl Cup {
     ///
     /// # Errors
     /// [`Error::InvalidBounds`] naming the parameter: non-positive sizes, a
-    /// wall as thick as the radius, a handle outside the body's height.
+    /// wall as thick as the radius or the height, a handle outside the
+    /// body's height, a handle bar thicker than half the handle's span or
+    /// than its reach (the handle's shape would be degenerate).
     pub fn validate(&self) -> Result<()> {
         let bad = |field: &str, reason: String| Error::InvalidBounds {
             field: format!("cup.{field}"),
@@ -73,11 +130,41 @@ impl Cup {
             return Err(bad("handle_azimuth", "not finite".into()));
         }
         if self.wall >= self.radius {
-            return Err(bad("wall", format!("{} must be below the radius {}", self.wall, self.radius)));
+            return Err(bad(
+                "wall",
+                format!("{} must be below the radius {}", self.wall, self.radius),
+            ));
+        }
+        if self.wall >= self.height {
+            return Err(bad(
+                "wall",
+                format!("{} must be below the height {}", self.wall, self.height),
+            ));
+        }
+        if 2.0 * self.handle_thickness >= self.handle_span {
+            return Err(bad(
+                "handle_thickness",
+                format!(
+                    "twice {} must be below the handle span {}",
+                    self.handle_thickness, self.handle_span
+                ),
+            ));
+        }
+        if self.handle_thickness >= self.handle_reach {
+            return Err(bad(
+                "handle_thickness",
+                format!(
+                    "{} must be below the handle reach {}",
+                    self.handle_thickness, self.handle_reach
+                ),
+            ));
         }
         let half = 0.5 * self.handle_span;
         if !(self.handle_height - half >= 0.0 && self.handle_height + half <= self.height) {
-            return Err(bad("handle_height", "the handle must lie within the body's height".into()));
+            return Err(bad(
+                "handle_height",
+                "the handle must lie within the body's height".into(),
+            ));
         }
         Ok(())
     }

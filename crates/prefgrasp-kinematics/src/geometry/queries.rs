@@ -1,0 +1,447 @@
+//! Hand-cup queries: fingertip distances, contacts and penetration, whether
+//! the hand covers the opening, and where the handle points relative to the
+//! hand.
+
+use parry3d_f64::math::{Pose, Vector};
+use parry3d_f64::query;
+
+use super::cup::{CupGeometry, CupPart, CupPiece, SurfacePoint};
+use super::primitive::ParryPrimitive;
+use super::shapes::{PlacedShape, PosedHand};
+use crate::error::{Error, Result};
+
+/// The distance of one fingertip to the cup.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FingertipDistance {
+    /// Index of the finger (see [`crate::Hand::fingers`]).
+    pub finger: usize,
+    /// The fingertip (object frame).
+    pub point: Vector,
+    /// The closest cup surface point and the signed distance to it.
+    pub surface: SurfacePoint,
+}
+
+/// The exact signed distance of every fingertip to the cup's surface
+/// (negative inside the material), in finger order.
+pub fn fingertip_distances(cup: &CupGeometry, hand: &PosedHand) -> Vec<FingertipDistance> {
+    hand.fingertips
+        .iter()
+        .enumerate()
+        .map(|(finger, &p)| FingertipDistance {
+            finger,
+            point: p,
+            surface: cup.solid.surface_point(p),
+        })
+        .collect()
+}
+
+/// A contact (or near contact) between one hand primitive and the cup.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HandCupContact {
+    /// Index into [`PosedHand::shapes`].
+    pub shape: usize,
+    /// The hand link of that shape.
+    pub link: Option<usize>,
+    /// The cup part touched (classified from `cup_point`).
+    pub part: CupPart,
+    /// Signed distance (m): positive gap, negative penetration depth.
+    pub distance: f64,
+    /// The contact point on the hand shape (object frame).
+    pub hand_point: Vector,
+    /// The contact point on the cup (object frame).
+    pub cup_point: Vector,
+    /// Unit normal, out of the cup toward the hand.
+    pub normal: Vector,
+}
+
+/// Every contact between a posed hand and the cup, and summaries.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContactReport {
+    /// For each hand shape within the margin of the body or of the handle,
+    /// the deepest (or closest) contact with that part group: at most two
+    /// per hand shape.
+    pub contacts: Vec<HandCupContact>,
+    /// The smallest signed distance between the hand and the cup: the gap
+    /// when apart, minus the largest penetration depth when they overlap.
+    pub min_distance: f64,
+    /// The largest penetration depth (0 when nothing penetrates).
+    pub max_penetration: f64,
+}
+
+impl ContactReport {
+    /// Whether any hand shape penetrates the cup.
+    pub fn penetrates(&self) -> bool {
+        self.max_penetration > 0.0
+    }
+}
+
+fn parry_of(s: &PlacedShape) -> (ParryPrimitive, Pose) {
+    let (p, corr) = s.primitive.to_parry();
+    (p, corr.map_or(s.pose, |c| s.pose * c))
+}
+
+fn gap(a_centre: Vector, a_radius: f64, b: &CupPiece) -> f64 {
+    (a_centre - b.centre).length() - a_radius - b.radius
+}
+
+fn unsupported(e: query::Unsupported) -> Error {
+    Error::UnsupportedQuery {
+        what: format!("parry3d shape pair: {e:?}"),
+    }
+}
+
+fn check_margin(field: &'static str, v: f64) -> Result<()> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(Error::InvalidSetting {
+            field,
+            reason: format!("{v} must be finite and non-negative"),
+        })
+    }
+}
+
+/// Contacts between a posed hand and the cup: every hand primitive against
+/// every convex piece of the cup (bounding spheres cull far pairs), with
+/// parry3d's `contact` (penetration depth by EPA when overlapping). Pairs
+/// farther apart than `margin` are not reported, but still count for
+/// [`ContactReport::min_distance`].
+///
+/// Precision: exact for the handle and the bottom; for the wall, see the
+/// prism decomposition of [`CupGeometry`] (exact at prism middles, at most
+/// `radius * (1 / cos(pi / segments) - 1)` off at prism edges).
+///
+/// # Errors
+/// [`Error::InvalidSetting`] for a negative or non-finite margin;
+/// [`Error::UnsupportedQuery`] if parry3d cannot handle a shape pair (not
+/// expected for these primitives).
+pub fn hand_cup_contacts(
+    cup: &CupGeometry,
+    hand: &PosedHand,
+    margin: f64,
+) -> Result<ContactReport> {
+    check_margin("contact_margin", margin)?;
+    let mut contacts = Vec::new();
+    let mut min_distance = f64::INFINITY;
+    let mut near = vec![false; hand.shapes.len()];
+    for (si, s) in hand.shapes.iter().enumerate() {
+        let (hp, hpose) = parry_of(s);
+        // best per group: 0 = body, 1 = handle
+        let mut best: [Option<HandCupContact>; 2] = [None, None];
+        for piece in &cup.pieces {
+            if gap(s.centre, s.radius, piece) > margin {
+                continue;
+            }
+            let c = query::contact(&piece.pose, &*piece.shape, &hpose, hp.as_shape(), margin)
+                .map_err(unsupported)?;
+            let Some(c) = c else { continue };
+            let g = usize::from(piece.is_handle);
+            if best[g].is_some_and(|b| b.distance <= c.dist) {
+                continue;
+            }
+            let part = if piece.is_handle {
+                CupPart::Handle
+            } else {
+                cup.solid.body_surface_point(c.point1).part
+            };
+            best[g] = Some(HandCupContact {
+                shape: si,
+                link: s.link,
+                part,
+                distance: c.dist,
+                hand_point: c.point2,
+                cup_point: c.point1,
+                normal: c.normal1,
+            });
+        }
+        for b in best.into_iter().flatten() {
+            near[si] = true;
+            min_distance = min_distance.min(b.distance);
+            contacts.push(b);
+        }
+    }
+    // clearance of the shapes not within the margin
+    for (si, s) in hand.shapes.iter().enumerate() {
+        if near[si] {
+            continue;
+        }
+        let (hp, hpose) = parry_of(s);
+        for piece in &cup.pieces {
+            if gap(s.centre, s.radius, piece) >= min_distance {
+                continue;
+            }
+            let d = query::distance(&piece.pose, &*piece.shape, &hpose, hp.as_shape())
+                .map_err(unsupported)?;
+            min_distance = min_distance.min(d.distance);
+        }
+    }
+    let max_penetration = contacts.iter().map(|c| -c.distance).fold(0.0_f64, f64::max);
+    Ok(ContactReport {
+        contacts,
+        min_distance,
+        max_penetration,
+    })
+}
+
+/// Settings of [`opening_coverage`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OpeningSettings {
+    /// Samples per axis of the square grid laid over the opening (only the
+    /// cells whose centres lie on the opening's disc are used).
+    pub grid: usize,
+    /// How far above the rim a hand still covers the opening (m).
+    pub max_height: f64,
+    /// The covered fraction from which the opening counts as covered.
+    pub covered_fraction: f64,
+}
+
+impl Default for OpeningSettings {
+    /// A 9 x 9 grid (69 samples on the disc), 15 cm above the rim, covered
+    /// from a quarter.
+    fn default() -> Self {
+        Self {
+            grid: 9,
+            max_height: 0.15,
+            covered_fraction: 0.25,
+        }
+    }
+}
+
+impl OpeningSettings {
+    /// Checks the settings.
+    ///
+    /// # Errors
+    /// [`Error::InvalidSetting`] naming the field.
+    pub fn validate(&self) -> Result<()> {
+        if !(1..=1000).contains(&self.grid) {
+            return Err(Error::InvalidSetting {
+                field: "opening.grid",
+                reason: format!("{} must be in 1..=1000", self.grid),
+            });
+        }
+        if !(self.max_height.is_finite() && self.max_height > 0.0) {
+            return Err(Error::InvalidSetting {
+                field: "opening.max_height",
+                reason: format!("{} must be finite and positive", self.max_height),
+            });
+        }
+        if !(0.0..=1.0).contains(&self.covered_fraction) {
+            return Err(Error::InvalidSetting {
+                field: "opening.covered_fraction",
+                reason: format!("{} must be in [0, 1]", self.covered_fraction),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// How much of the cup's opening a hand covers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OpeningCoverage {
+    /// The share of the opening's samples whose vertical line, from the
+    /// cavity's floor up to `max_height` above the rim, meets the hand.
+    pub fraction: f64,
+    /// The number of samples.
+    pub samples: usize,
+    /// `fraction >= covered_fraction`.
+    pub covered: bool,
+    /// The lowest hand point found over the opening, as height above the
+    /// rim (negative inside the cavity); infinite when nothing covers it.
+    pub lowest: f64,
+}
+
+/// Whether the hand covers the cup's opening: vertical rays from the
+/// cavity's floor through a grid of points on the opening's disc, up to
+/// `max_height` above the rim, cast against the hand's primitives (exact).
+///
+/// # Errors
+/// As [`OpeningSettings::validate`].
+pub fn opening_coverage(
+    cup: &CupGeometry,
+    hand: &PosedHand,
+    settings: &OpeningSettings,
+) -> Result<OpeningCoverage> {
+    settings.validate()?;
+    let s = &cup.solid;
+    let ri = s.inner_radius;
+    let top = s.height + settings.max_height;
+    let n = settings.grid;
+    let cell = 2.0 * ri / n as f64;
+    // shapes that can reach the column above the opening
+    let column: Vec<&PlacedShape> = hand
+        .shapes
+        .iter()
+        .filter(|sh| {
+            sh.centre.x.hypot(sh.centre.y) - sh.radius <= ri
+                && sh.centre.z + sh.radius >= s.floor
+                && sh.centre.z - sh.radius <= top
+        })
+        .collect();
+    let (mut samples, mut hits) = (0usize, 0usize);
+    let mut lowest = f64::INFINITY;
+    for i in 0..n {
+        for j in 0..n {
+            let x = -ri + (i as f64 + 0.5) * cell;
+            let y = -ri + (j as f64 + 0.5) * cell;
+            if x * x + y * y > ri * ri {
+                continue;
+            }
+            samples += 1;
+            let o = Vector::new(x, y, s.floor);
+            let first = column
+                .iter()
+                .filter_map(|sh| sh.cast(o, Vector::Z))
+                .fold(f64::INFINITY, f64::min);
+            if first <= top - s.floor {
+                hits += 1;
+                lowest = lowest.min(s.floor + first - s.height);
+            }
+        }
+    }
+    // a grid too coarse to put a centre on the disc still samples its centre
+    if samples == 0 {
+        samples = 1;
+        let o = Vector::new(0.0, 0.0, s.floor);
+        let first = column
+            .iter()
+            .filter_map(|sh| sh.cast(o, Vector::Z))
+            .fold(f64::INFINITY, f64::min);
+        if first <= top - s.floor {
+            hits = 1;
+            lowest = s.floor + first - s.height;
+        }
+    }
+    let fraction = hits as f64 / samples as f64;
+    Ok(OpeningCoverage {
+        fraction,
+        samples,
+        covered: fraction >= settings.covered_fraction,
+        lowest,
+    })
+}
+
+/// Where the handle points relative to the hand.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HandleRelation {
+    /// The handle direction expressed in the palm frame (unit; x forward,
+    /// z = palm direction).
+    pub direction_in_palm: Vector,
+    /// The angle between the palm direction and the handle direction, in
+    /// `[0, pi]`: 0 when the palm faces the way the handle points (the hand
+    /// holds the body on the side opposite the handle), pi when the palm
+    /// faces the handle.
+    pub palm_angle: f64,
+    /// The horizontal angle, about the cup's axis, between the direction
+    /// from the axis to the palm centre and the handle direction, in
+    /// `[0, pi]`: pi when the handle points away from the hand. `None` when
+    /// the palm centre is on the axis (within 1 µm).
+    pub away_angle: Option<f64>,
+    /// The signed distance between the hand and the handle (m; negative
+    /// when a hand shape penetrates it).
+    pub clearance: f64,
+    /// `clearance > free_clearance`: no hand shape is on or near the handle.
+    pub free: bool,
+}
+
+/// Where the handle points relative to the hand, and whether it is free.
+/// `free_clearance` is the distance from the handle a hand must keep for
+/// the handle to count as free.
+///
+/// # Errors
+/// [`Error::InvalidSetting`] for a negative or non-finite `free_clearance`;
+/// [`Error::UnsupportedQuery`] as in [`hand_cup_contacts`].
+pub fn handle_relation(
+    cup: &CupGeometry,
+    hand: &PosedHand,
+    free_clearance: f64,
+) -> Result<HandleRelation> {
+    check_margin("handle_free_clearance", free_clearance)?;
+    let h = cup.solid.handle_direction;
+    let palm_dir = hand.palm_direction();
+    let direction_in_palm = hand.palm.rotation.inverse() * h;
+    let palm_angle = palm_dir.dot(h).clamp(-1.0, 1.0).acos();
+    let c = hand.palm.translation;
+    let horiz = Vector::new(c.x, c.y, 0.0);
+    let away_angle =
+        (horiz.length() > 1e-6).then(|| (horiz.normalize().dot(h)).clamp(-1.0, 1.0).acos());
+    let mut clearance = f64::INFINITY;
+    for s in &hand.shapes {
+        let (hp, hpose) = parry_of(s);
+        for piece in cup.pieces.iter().filter(|p| p.is_handle) {
+            if gap(s.centre, s.radius, piece) >= clearance {
+                continue;
+            }
+            let d = match query::contact(&piece.pose, &*piece.shape, &hpose, hp.as_shape(), 0.0)
+                .map_err(unsupported)?
+            {
+                Some(c) => c.dist.min(0.0),
+                None => {
+                    query::distance(&piece.pose, &*piece.shape, &hpose, hp.as_shape())
+                        .map_err(unsupported)?
+                        .distance
+                }
+            };
+            clearance = clearance.min(d);
+        }
+    }
+    Ok(HandleRelation {
+        direction_in_palm,
+        palm_angle,
+        away_angle,
+        clearance,
+        free: clearance > free_clearance,
+    })
+}
+
+/// Settings of [`analyse_grasp`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QuerySettings {
+    /// Contacts are reported up to this gap (m).
+    pub contact_margin: f64,
+    /// The opening test.
+    pub opening: OpeningSettings,
+    /// The clearance from the handle for it to count as free (m).
+    pub handle_free_clearance: f64,
+}
+
+impl Default for QuerySettings {
+    /// 5 mm contact margin, 1 cm handle clearance, default opening test.
+    fn default() -> Self {
+        Self {
+            contact_margin: 0.005,
+            opening: OpeningSettings::default(),
+            handle_free_clearance: 0.01,
+        }
+    }
+}
+
+/// Everything the geometry module says about one grasp of the cup.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GraspGeometry {
+    /// Fingertip distances, in finger order.
+    pub fingertips: Vec<FingertipDistance>,
+    /// Contacts and penetration.
+    pub contacts: ContactReport,
+    /// Opening coverage.
+    pub opening: OpeningCoverage,
+    /// The handle relative to the hand.
+    pub handle: HandleRelation,
+}
+
+/// All queries of this module for one posed hand.
+///
+/// # Errors
+/// The errors of [`hand_cup_contacts`], [`opening_coverage`] and
+/// [`handle_relation`].
+pub fn analyse_grasp(
+    cup: &CupGeometry,
+    hand: &PosedHand,
+    settings: &QuerySettings,
+) -> Result<GraspGeometry> {
+    Ok(GraspGeometry {
+        fingertips: fingertip_distances(cup, hand),
+        contacts: hand_cup_contacts(cup, hand, settings.contact_margin)?,
+        opening: opening_coverage(cup, hand, &settings.opening)?,
+        handle: handle_relation(cup, hand, settings.handle_free_clearance)?,
+    })
+}

@@ -1,0 +1,500 @@
+//! Depth and silhouette images of a posed hand (optionally with the cup)
+//! by ray casting: what the vision-based feature (O5) compares.
+//!
+//! # Camera
+//!
+//! A pinhole camera in the computer-vision convention: the camera frame
+//! has z along the optical axis (forward), x to the right of the image and
+//! y down. Pixel `(u, v)` (column, row; centres at integer coordinates)
+//! looks along `((u - cx) / fx, (v - cy) / fy, 1)` in the camera frame.
+//! The depth of a pixel is the z coordinate, in the camera frame, of the
+//! first surface its ray meets (not the distance along the ray).
+//!
+//! Every primitive is intersected analytically (exact up to rounding);
+//! shapes are moved into the camera frame once per image and rays that miss
+//! a shape's bounding sphere skip it.
+
+use parry3d_f64::math::{Mat3, Pose, Vector};
+
+use super::cup::{CupGeometry, CupSolid};
+use super::primitive::Primitive;
+use super::shapes::{PlacedShape, PosedHand};
+use crate::error::{Error, Result};
+use crate::model::check_pose;
+
+/// Pinhole intrinsics in pixels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Intrinsics {
+    /// Focal length along the image x axis (pixels).
+    pub fx: f64,
+    /// Focal length along the image y axis (pixels).
+    pub fy: f64,
+    /// Principal point, column.
+    pub cx: f64,
+    /// Principal point, row.
+    pub cy: f64,
+}
+
+impl Intrinsics {
+    /// Square pixels with a vertical field of view `fov_y` (radians) and the
+    /// principal point at the image centre `((width - 1) / 2, (height - 1) / 2)`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidSetting`] for a zero size or a field of view outside
+    /// `(0, pi)`.
+    pub fn from_fov(width: usize, height: usize, fov_y: f64) -> Result<Self> {
+        check_size(width, height)?;
+        if !(fov_y.is_finite() && fov_y > 0.0 && fov_y < std::f64::consts::PI) {
+            return Err(Error::InvalidSetting {
+                field: "render.fov_y",
+                reason: format!("{fov_y} must be in (0, pi)"),
+            });
+        }
+        let f = 0.5 * height as f64 / (0.5 * fov_y).tan();
+        Ok(Self {
+            fx: f,
+            fy: f,
+            cx: 0.5 * (width as f64 - 1.0),
+            cy: 0.5 * (height as f64 - 1.0),
+        })
+    }
+
+    /// Checks that focal lengths are finite and positive and the principal
+    /// point finite.
+    ///
+    /// # Errors
+    /// [`Error::InvalidSetting`] naming the field.
+    pub fn validate(&self) -> Result<()> {
+        for (field, v) in [("render.fx", self.fx), ("render.fy", self.fy)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::InvalidSetting {
+                    field,
+                    reason: format!("{v} must be finite and positive"),
+                });
+            }
+        }
+        for (field, v) in [("render.cx", self.cx), ("render.cy", self.cy)] {
+            if !v.is_finite() {
+                return Err(Error::InvalidSetting {
+                    field,
+                    reason: format!("{v} is not finite"),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The largest image side the renderer accepts.
+pub const MAX_IMAGE_SIDE: usize = 8192;
+
+fn check_size(width: usize, height: usize) -> Result<()> {
+    for (field, v) in [("render.width", width), ("render.height", height)] {
+        if v == 0 || v > MAX_IMAGE_SIDE {
+            return Err(Error::InvalidSetting {
+                field,
+                reason: format!("{v} must be in 1..={MAX_IMAGE_SIDE}"),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Image size and intrinsics.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RenderSettings {
+    /// Image width (columns).
+    pub width: usize,
+    /// Image height (rows).
+    pub height: usize,
+    /// Pinhole intrinsics.
+    pub intrinsics: Intrinsics,
+}
+
+impl RenderSettings {
+    /// A `width` x `height` image with a vertical field of view `fov_y`
+    /// (see [`Intrinsics::from_fov`]).
+    ///
+    /// # Errors
+    /// As [`Intrinsics::from_fov`].
+    pub fn with_fov(width: usize, height: usize, fov_y: f64) -> Result<Self> {
+        Ok(Self {
+            width,
+            height,
+            intrinsics: Intrinsics::from_fov(width, height, fov_y)?,
+        })
+    }
+
+    /// Checks the size and the intrinsics.
+    ///
+    /// # Errors
+    /// [`Error::InvalidSetting`] naming the field.
+    pub fn validate(&self) -> Result<()> {
+        check_size(self.width, self.height)?;
+        self.intrinsics.validate()
+    }
+}
+
+impl Default for RenderSettings {
+    /// 64 x 64 pixels, 60° vertical field of view.
+    fn default() -> Self {
+        let f = 32.0 / (std::f64::consts::PI / 6.0).tan();
+        Self {
+            width: 64,
+            height: 64,
+            intrinsics: Intrinsics {
+                fx: f,
+                fy: f,
+                cx: 31.5,
+                cy: 31.5,
+            },
+        }
+    }
+}
+
+/// A camera placed in the object frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Camera {
+    /// Object-from-camera pose (camera frame: z forward, x right, y down).
+    pub pose: Pose,
+}
+
+impl Camera {
+    /// A camera at `eye` looking at `target`, with `up` (object frame)
+    /// pointing up in the image.
+    ///
+    /// # Errors
+    /// [`Error::InvalidPose`] for non-finite input, `eye == target`, or
+    /// `up` parallel to the viewing direction.
+    pub fn look_at(eye: Vector, target: Vector, up: Vector) -> Result<Self> {
+        let bad = |reason| Error::InvalidPose {
+            what: "camera",
+            reason,
+        };
+        if !(eye.is_finite() && target.is_finite() && up.is_finite()) {
+            return Err(bad("non-finite entries"));
+        }
+        let z = (target - eye)
+            .try_normalize()
+            .ok_or_else(|| bad("eye and target coincide"))?;
+        let x = z
+            .cross(up)
+            .try_normalize()
+            .ok_or_else(|| bad("up is parallel to the viewing direction"))?;
+        let y = z.cross(x);
+        let rot = parry3d_f64::math::Rotation::from_mat3(&Mat3::from_cols(x, y, z)).normalize();
+        Ok(Self {
+            pose: Pose::from_parts(eye, rot),
+        })
+    }
+}
+
+/// What a pixel sees.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[repr(u8)]
+pub enum PixelLabel {
+    /// Nothing (no hit).
+    #[default]
+    Background = 0,
+    /// A hand shape.
+    Hand = 1,
+    /// The cup.
+    Cup = 2,
+    /// Another shape added to the scene.
+    Other = 3,
+}
+
+/// A depth image with a label per pixel, row-major.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DepthImage {
+    /// Columns.
+    pub width: usize,
+    /// Rows.
+    pub height: usize,
+    /// Depth of each pixel (m, camera-frame z); `f64::INFINITY` for no hit.
+    pub depth: Vec<f64>,
+    /// What each pixel sees.
+    pub labels: Vec<PixelLabel>,
+}
+
+impl DepthImage {
+    /// The depth at column `u`, row `v`; `None` for no hit or outside the image.
+    pub fn depth_at(&self, u: usize, v: usize) -> Option<f64> {
+        if u >= self.width || v >= self.height {
+            return None;
+        }
+        let d = self.depth[v * self.width + u];
+        d.is_finite().then_some(d)
+    }
+
+    /// The label at column `u`, row `v` (background outside the image).
+    pub fn label_at(&self, u: usize, v: usize) -> PixelLabel {
+        if u >= self.width || v >= self.height {
+            return PixelLabel::Background;
+        }
+        self.labels[v * self.width + u]
+    }
+
+    /// The silhouette: `true` where anything is hit.
+    pub fn silhouette(&self) -> Vec<bool> {
+        self.labels
+            .iter()
+            .map(|l| *l != PixelLabel::Background)
+            .collect()
+    }
+
+    /// The silhouette of one label only (e.g. the hand without the cup).
+    pub fn mask(&self, label: PixelLabel) -> Vec<bool> {
+        self.labels.iter().map(|l| *l == label).collect()
+    }
+
+    /// The number of pixels that hit something.
+    pub fn hit_count(&self) -> usize {
+        self.labels
+            .iter()
+            .filter(|l| **l != PixelLabel::Background)
+            .count()
+    }
+}
+
+// A scene holds one cup and a dozen primitives: boxing the cup would cost an
+// indirection per ray for no memory worth saving.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Solid {
+    Primitive(Primitive),
+    Cup(CupSolid),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct SceneItem {
+    solid: Solid,
+    /// Object-from-solid pose (identity for the cup).
+    pose: Pose,
+    label: PixelLabel,
+    centre: Vector,
+    radius: f64,
+    name: &'static str,
+}
+
+/// The solids to render, in the object frame.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Scene {
+    items: Vec<SceneItem>,
+}
+
+impl Scene {
+    /// An empty scene.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds the primitives of a posed hand.
+    ///
+    /// # Errors
+    /// [`Error::InvalidPose`] for a non-finite shape pose,
+    /// [`Error::InvalidShape`] for an invalid primitive.
+    pub fn add_hand(&mut self, hand: &PosedHand) -> Result<&mut Self> {
+        for s in &hand.shapes {
+            self.push(s, PixelLabel::Hand, "hand shape")?;
+        }
+        Ok(self)
+    }
+
+    /// Adds the cup (at the object-frame origin).
+    pub fn add_cup(&mut self, cup: &CupGeometry) -> &mut Self {
+        let s = cup.solid;
+        self.items.push(SceneItem {
+            solid: Solid::Cup(s),
+            pose: Pose::IDENTITY,
+            label: PixelLabel::Cup,
+            centre: s.bounding_centre,
+            radius: s.bounding_radius,
+            name: "cup",
+        });
+        self
+    }
+
+    /// Adds a primitive at `pose` (object-from-primitive), labelled
+    /// [`PixelLabel::Other`].
+    ///
+    /// # Errors
+    /// [`Error::InvalidPose`], [`Error::InvalidShape`].
+    pub fn add_primitive(&mut self, pose: Pose, primitive: Primitive) -> Result<&mut Self> {
+        self.push(
+            &PlacedShape::new(pose, primitive, None),
+            PixelLabel::Other,
+            "shape",
+        )?;
+        Ok(self)
+    }
+
+    fn push(&mut self, s: &PlacedShape, label: PixelLabel, name: &'static str) -> Result<()> {
+        check_pose(name, &s.pose)?;
+        s.primitive.validate(name)?;
+        self.items.push(SceneItem {
+            solid: Solid::Primitive(s.primitive),
+            pose: s.pose,
+            label,
+            centre: s.pose.translation,
+            radius: s.primitive.bounding_radius(),
+            name,
+        });
+        Ok(())
+    }
+
+    /// The number of solids.
+    pub fn len(&self) -> usize {
+        self.items.len()
+    }
+
+    /// Whether the scene has no solid.
+    pub fn is_empty(&self) -> bool {
+        self.items.is_empty()
+    }
+}
+
+/// One solid moved into the camera frame for an image.
+struct Prepared {
+    solid: Solid,
+    /// Solid-from-camera rotation and the camera origin in the solid frame.
+    rot: Mat3,
+    origin: Vector,
+    /// Bounding sphere in the camera frame.
+    centre: Vector,
+    radius: f64,
+    label: PixelLabel,
+}
+
+/// A ray caster with fixed settings; the per-pixel ray directions are
+/// computed once.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Renderer {
+    settings: RenderSettings,
+    dirs: Vec<Vector>,
+}
+
+impl Renderer {
+    /// A renderer for the given settings.
+    ///
+    /// # Errors
+    /// As [`RenderSettings::validate`].
+    pub fn new(settings: RenderSettings) -> Result<Self> {
+        settings.validate()?;
+        let k = settings.intrinsics;
+        let mut dirs = Vec::with_capacity(settings.width * settings.height);
+        for v in 0..settings.height {
+            for u in 0..settings.width {
+                dirs.push(Vector::new(
+                    (u as f64 - k.cx) / k.fx,
+                    (v as f64 - k.cy) / k.fy,
+                    1.0,
+                ));
+            }
+        }
+        Ok(Self { settings, dirs })
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &RenderSettings {
+        &self.settings
+    }
+
+    /// Renders `scene` seen from `camera`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidPose`] for a bad camera pose;
+    /// [`Error::CameraInsideObject`] when the camera is inside (or on) a
+    /// solid of the scene.
+    pub fn render(&self, scene: &Scene, camera: &Camera) -> Result<DepthImage> {
+        check_pose("camera", &camera.pose)?;
+        let eye = camera.pose.translation;
+        let cam_inv = camera.pose.inverse();
+        let mut prepared = Vec::with_capacity(scene.items.len());
+        for it in &scene.items {
+            let inside = match it.solid {
+                Solid::Primitive(p) => {
+                    let d = p.signed_distance_local(it.pose.inverse_transform_point(eye));
+                    (d <= 0.0).then_some(d)
+                }
+                Solid::Cup(c) => {
+                    let sp = c.surface_point(eye);
+                    (sp.distance <= 0.0).then_some(sp.distance)
+                }
+            };
+            if let Some(distance) = inside {
+                return Err(Error::CameraInsideObject {
+                    object: it.name.to_owned(),
+                    position: eye.to_array(),
+                    distance,
+                });
+            }
+            // solid-from-camera
+            let sc = it.pose.inverse() * camera.pose;
+            prepared.push(Prepared {
+                solid: it.solid,
+                rot: Mat3::from_quat(sc.rotation),
+                origin: sc.translation,
+                centre: cam_inv.transform_point(it.centre),
+                radius: it.radius,
+                label: it.label,
+            });
+        }
+        // near solids first, so the depth bound culls more
+        prepared.sort_by(|a, b| {
+            (a.centre.length() - a.radius).total_cmp(&(b.centre.length() - b.radius))
+        });
+        let n = self.dirs.len();
+        let mut depth = vec![f64::INFINITY; n];
+        let mut labels = vec![PixelLabel::Background; n];
+        for (i, d) in self.dirs.iter().enumerate() {
+            let d2 = d.length_squared();
+            let (mut best, mut label) = (f64::INFINITY, PixelLabel::Background);
+            for p in &prepared {
+                let cd = p.centre.dot(*d);
+                // perpendicular distance of the centre from the ray's line
+                let perp2 = p.centre.length_squared() - cd * cd / d2;
+                let r2 = p.radius * p.radius;
+                if perp2 > r2 || (cd < 0.0 && p.centre.length_squared() > r2) {
+                    continue;
+                }
+                // the nearest possible depth of the sphere along this ray
+                let near = (cd - (r2 - perp2).max(0.0).sqrt() * d2.sqrt()) / d2;
+                if near >= best {
+                    continue;
+                }
+                let dl = p.rot * *d;
+                let t = match p.solid {
+                    Solid::Primitive(s) => s.cast_local(p.origin, dl),
+                    Solid::Cup(c) => c.cast(p.origin, dl),
+                };
+                if let Some(t) = t
+                    && t < best
+                {
+                    best = t;
+                    label = p.label;
+                }
+            }
+            depth[i] = best;
+            labels[i] = label;
+        }
+        Ok(DepthImage {
+            width: self.settings.width,
+            height: self.settings.height,
+            depth,
+            labels,
+        })
+    }
+}
+
+/// Renders `scene` from `camera` with `settings` (builds a [`Renderer`]).
+///
+/// # Errors
+/// As [`Renderer::new`] and [`Renderer::render`].
+pub fn render_image(
+    settings: &RenderSettings,
+    scene: &Scene,
+    camera: &Camera,
+) -> Result<DepthImage> {
+    Renderer::new(*settings)?.render(scene, camera)
+}
