@@ -19,7 +19,9 @@ use crate::error::{ModelError, Result, invalid};
 /// Plain ids; the study crate maps its subjects, commands and tasks onto them.
 /// A command id is only meaningful within its task, so grouping by command
 /// groups by the pair `(task, command)`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize,
+)]
 pub struct GroupKey {
     /// The evaluator (human subject) who gave the rank.
     pub subject: u32,
@@ -486,7 +488,9 @@ mod tests {
     #[test]
     fn constructors_name_the_example_and_reason() {
         let mut d = data(4);
-        let err = d.push(&[0.0; 5], &[1, 2, 3], GroupKey::default()).unwrap_err();
+        let err = d
+            .push(&[0.0; 5], &[1, 2, 3], GroupKey::default())
+            .unwrap_err();
         assert!(matches!(
             err,
             ModelError::FeatureCount {
@@ -496,7 +500,11 @@ mod tests {
             }
         ));
         let err = d
-            .push(&[0.0, 1.0, f64::NAN, 0.0, 0.0, 0.0], &[1, 2, 3], GroupKey::default())
+            .push(
+                &[0.0, 1.0, f64::NAN, 0.0, 0.0, 0.0],
+                &[1, 2, 3],
+                GroupKey::default(),
+            )
             .unwrap_err();
         assert!(matches!(
             err,
@@ -506,10 +514,17 @@ mod tests {
                 ..
             }
         ));
-        let err = d.push(&[0.0; 6], &[1, 1, 3], GroupKey::default()).unwrap_err();
-        assert!(matches!(err, ModelError::NotAPermutation { example: 4, .. }));
+        let err = d
+            .push(&[0.0; 6], &[1, 1, 3], GroupKey::default())
+            .unwrap_err();
+        assert!(matches!(
+            err,
+            ModelError::NotAPermutation { example: 4, .. }
+        ));
         assert!(err.to_string().contains("example 4"));
-        let err = d.push(&[0.0; 6], &[0, 1, 2], GroupKey::default()).unwrap_err();
+        let err = d
+            .push(&[0.0; 6], &[0, 1, 2], GroupKey::default())
+            .unwrap_err();
         assert!(matches!(err, ModelError::NotAPermutation { .. }));
         let err = d.push(&[0.0; 6], &[1, 2], GroupKey::default()).unwrap_err();
         assert!(matches!(
@@ -555,13 +570,22 @@ mod tests {
             (s.train.len(), s.validation.len(), s.test.len()),
             (529, 113, 114)
         );
-        let mut all: Vec<usize> = s.train.iter().chain(&s.validation).chain(&s.test).copied().collect();
+        let mut all: Vec<usize> = s
+            .train
+            .iter()
+            .chain(&s.validation)
+            .chain(&s.test)
+            .copied()
+            .collect();
         all.sort_unstable();
         assert_eq!(all, (0..756).collect::<Vec<_>>());
         assert_eq!(s, d.split(SplitFractions::default(), 7), "seeded");
         assert_ne!(s, d.split(SplitFractions::default(), 8));
         let s = d.split(SplitFractions::new(0.5, 0.5, 0.0).unwrap(), 1);
-        assert_eq!((s.train.len(), s.validation.len(), s.test.len()), (378, 378, 0));
+        assert_eq!(
+            (s.train.len(), s.validation.len(), s.test.len()),
+            (378, 378, 0)
+        );
         let s = data(10).split(SplitFractions::default(), 3);
         assert_eq!((s.train.len(), s.validation.len(), s.test.len()), (7, 2, 1));
         assert!(SplitFractions::new(0.7, 0.2, 0.2).is_err());
@@ -580,12 +604,19 @@ mod tests {
                     idx.iter().map(|&i| by.group_of(&d.groups()[i])).collect()
                 };
                 let (a, b, c) = (side(&s.train), side(&s.validation), side(&s.test));
-                assert!(a.is_disjoint(&b) && a.is_disjoint(&c) && b.is_disjoint(&c), "{by:?}");
+                assert!(
+                    a.is_disjoint(&b) && a.is_disjoint(&c) && b.is_disjoint(&c),
+                    "{by:?}"
+                );
                 assert!(!s.train.is_empty());
                 if by == GroupBy::Subject {
                     // 20 subjects of 37-38 examples: training takes whole
                     // subjects until it holds >= round(0.7 * 756) = 529.
-                    assert!((529..529 + 38).contains(&s.train.len()), "{}", s.train.len());
+                    assert!(
+                        (529..529 + 38).contains(&s.train.len()),
+                        "{}",
+                        s.train.len()
+                    );
                     assert!((113..113 + 38).contains(&s.validation.len()));
                     assert_eq!(a.len() + b.len() + c.len(), 20);
                 }

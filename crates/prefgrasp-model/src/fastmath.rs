@@ -8,8 +8,10 @@
 //! on every platform (no libm differences, so training is reproducible
 //! across machines), and are accurate to a few ulp.
 
-const LN2_HI: f64 = 6.931_471_803_691_238_164_9e-1;
-const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+/// High part of ln 2 (fdlibm's split: the low 32 mantissa bits are zero).
+const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+/// ln 2 - LN2_HI.
+const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
 const LOG2E: f64 = std::f64::consts::LOG2_E;
 /// 1.5 * 2^52: adding it rounds to an integer held in the low mantissa bits.
 const ROUND: f64 = 6_755_399_441_055_744.0;
@@ -55,7 +57,7 @@ pub(crate) fn sigmoid(z: f64) -> f64 {
 /// inputs (zero, subnormal, negative, infinite, NaN) go to `f64::ln`.
 #[inline]
 pub(crate) fn ln(x: f64) -> f64 {
-    if !(x >= f64::MIN_POSITIVE && x < f64::INFINITY) {
+    if !(f64::MIN_POSITIVE..f64::INFINITY).contains(&x) {
         return x.ln();
     }
     let bits = x.to_bits();
@@ -118,7 +120,10 @@ mod tests {
         }
         for x in [0.5, 0.999_999, 1.0, 1.000_001, 2.0, 3.0, 1e-3] {
             let (a, b) = (ln(x), f64::ln(x));
-            assert!((a - b).abs() <= 4.0 * f64::EPSILON * b.abs().max(1e-300) + 1e-300, "{x}");
+            assert!(
+                (a - b).abs() <= 4.0 * f64::EPSILON * b.abs().max(1e-300) + 1e-300,
+                "{x}"
+            );
         }
         assert!(worst < 1e-15, "worst relative error {worst}");
         assert_eq!(ln(1.0), 0.0);

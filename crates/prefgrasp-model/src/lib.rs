@@ -32,8 +32,8 @@ pub use train::{Loss, TrainConfig, Trainer};
 /// The most used items, for `use prefgrasp_model::prelude::*;`.
 pub mod prelude {
     pub use crate::{
-        BaselineConfig, Curve, GroupBy, GroupKey, History, Loss, Metrics, ModelError,
-        Normaliser, Optimizer, PreferenceModel, RankingDataset, Ranking, SmuConfig, SmuMetric,
-        Split, SplitFractions, Stability, TrainConfig, TrainingOutcome,
+        BaselineConfig, Curve, GroupBy, GroupKey, History, Loss, Metrics, ModelError, Normaliser,
+        Optimizer, PreferenceModel, Ranking, RankingDataset, SmuConfig, SmuMetric, Split,
+        SplitFractions, Stability, TrainConfig, TrainingOutcome,
     };
 }

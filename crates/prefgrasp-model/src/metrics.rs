@@ -35,8 +35,7 @@ pub fn rerank_into(outputs: &[f64], ranks: &mut [u32]) {
 
 /// `C` of eq. 1: whether the reranked outputs equal the true rank.
 pub fn exact_order_match(outputs: &[f64], rank: &[u32]) -> bool {
-    outputs.len() == rank.len()
-        && (0..rank.len()).all(|k| predicted_rank_of(outputs, k) == rank[k])
+    outputs.len() == rank.len() && (0..rank.len()).all(|k| predicted_rank_of(outputs, k) == rank[k])
 }
 
 fn predicted_rank_of(outputs: &[f64], k: usize) -> u32 {
@@ -128,7 +127,7 @@ impl Metrics {
     /// the same `n`; [`ModelError::EmptySet`] if `n == 0`;
     /// [`ModelError::NotAPermutation`] for a rank that is not a permutation.
     pub fn from_outputs(outputs: &[f64], ranks: &[u32], strategies: usize) -> Result<Self> {
-        if strategies < 2 || ranks.len() % strategies != 0 {
+        if strategies < 2 || !ranks.len().is_multiple_of(strategies) {
             return Err(ModelError::ShapeMismatch {
                 what: "rank values (a multiple of K >= 2)",
                 expected: strategies.max(2),
@@ -264,7 +263,11 @@ mod tests {
         assert_abs_diff_eq!(m.accuracy, 0.25, epsilon = 1e-15);
         assert_abs_diff_eq!(m.least_preferred_accuracy, 0.5, epsilon = 1e-15);
         assert_abs_diff_eq!(m.top1_accuracy, 0.5, epsilon = 1e-15);
-        assert_abs_diff_eq!(m.kendall_tau, (1.0 + 1.0 / 3.0 - 1.0 + 1.0 / 3.0) / 4.0, epsilon = 1e-15);
+        assert_abs_diff_eq!(
+            m.kendall_tau,
+            (1.0 + 1.0 / 3.0 - 1.0 + 1.0 / 3.0) / 4.0,
+            epsilon = 1e-15
+        );
         // eq. 2 per example: sqrt(.01+.04+.01), sqrt(1+1+0), sqrt(4+0+4), sqrt(0+1+1)
         let e = ((0.06f64).sqrt() + 2f64.sqrt() + 8f64.sqrt() + 2f64.sqrt()) / 4.0;
         assert_abs_diff_eq!(m.rms_rank_error, e, epsilon = 1e-12);
@@ -295,7 +298,11 @@ mod tests {
     fn stability_figures() {
         let s = Stability::of(&[0.5, 0.6, 0.55, 0.7, 0.65]);
         // tail 0.6, 0.55, 0.7, 0.65: mean 0.625, deviations .025^2*2 + .075^2*2
-        assert_abs_diff_eq!(s.variance, (2.0 * 0.025f64.powi(2) + 2.0 * 0.075f64.powi(2)) / 4.0, epsilon = 1e-15);
+        assert_abs_diff_eq!(
+            s.variance,
+            (2.0 * 0.025f64.powi(2) + 2.0 * 0.075f64.powi(2)) / 4.0,
+            epsilon = 1e-15
+        );
         assert_abs_diff_eq!(s.degradation, 0.05 + 0.05, epsilon = 1e-12);
         let s = Stability::of(&[0.1, 0.2, 0.3]);
         assert_eq!(s.degradation, 0.0);

@@ -120,14 +120,14 @@ impl PreferenceModel {
     /// [`ModelError::ShapeMismatch`] if it has neither `M` nor `K * M`
     /// parameters.
     pub fn with_normaliser(mut self, normaliser: Option<Normaliser>) -> Result<Self> {
-        if let Some(n) = &normaliser {
-            if !n.fits(self.strategies, self.features) {
-                return Err(ModelError::ShapeMismatch {
-                    what: "normaliser parameters (M or K x M)",
-                    expected: self.features,
-                    found: n.len(),
-                });
-            }
+        if let Some(n) = &normaliser
+            && !n.fits(self.strategies, self.features)
+        {
+            return Err(ModelError::ShapeMismatch {
+                what: "normaliser parameters (M or K x M)",
+                expected: self.features,
+                found: n.len(),
+            });
         }
         self.normaliser = normaliser;
         Ok(self)
@@ -314,7 +314,12 @@ impl PreferenceModel {
     }
 
     fn to_file(&self) -> Result<ModelFile> {
-        if let Some(i) = self.network.parameters().iter().position(|p| !p.is_finite()) {
+        if let Some(i) = self
+            .network
+            .parameters()
+            .iter()
+            .position(|p| !p.is_finite())
+        {
             return Err(ModelError::CorruptModel {
                 reason: format!("parameter {i} is not finite; a diverged model cannot be saved"),
             });
@@ -323,7 +328,11 @@ impl PreferenceModel {
             .filter_map(|l| self.network.layer(l))
             .map(|layer| LayerFile {
                 weights: (0..layer.weights.nrows())
-                    .map(|o| (0..layer.weights.ncols()).map(|i| layer.weights[(o, i)]).collect())
+                    .map(|o| {
+                        (0..layer.weights.ncols())
+                            .map(|i| layer.weights[(o, i)])
+                            .collect()
+                    })
                     .collect(),
                 bias: layer.bias.to_vec(),
             })
@@ -450,7 +459,11 @@ pub(crate) struct Batch {
 }
 
 impl Batch {
-    pub(crate) fn new(data: &RankingDataset, indices: Option<&[usize]>, normaliser: Option<&Normaliser>) -> Self {
+    pub(crate) fn new(
+        data: &RankingDataset,
+        indices: Option<&[usize]>,
+        normaliser: Option<&Normaliser>,
+    ) -> Self {
         let k = data.strategies();
         let n = indices.map_or(data.len(), |i| i.len());
         let src = |r: usize| indices.map_or(r, |i| i[r]);
@@ -503,7 +516,9 @@ mod tests {
     fn model() -> PreferenceModel {
         PreferenceModel::new(3, 2, &[4, 3], 5)
             .unwrap()
-            .with_normaliser(Some(Normaliser::new(vec![0.5, -1.0], vec![2.0, 0.25]).unwrap()))
+            .with_normaliser(Some(
+                Normaliser::new(vec![0.5, -1.0], vec![2.0, 0.25]).unwrap(),
+            ))
             .unwrap()
     }
 
@@ -518,7 +533,13 @@ mod tests {
         let text = m.to_json().unwrap();
         let back = PreferenceModel::from_json(&text).unwrap();
         assert_eq!(back, m);
-        let bits = |m: &PreferenceModel| m.network().parameters().iter().map(|p| p.to_bits()).collect::<Vec<_>>();
+        let bits = |m: &PreferenceModel| {
+            m.network()
+                .parameters()
+                .iter()
+                .map(|p| p.to_bits())
+                .collect::<Vec<_>>()
+        };
         assert_eq!(bits(&back), bits(&m));
         let dir = std::env::temp_dir().join(format!("prefgrasp-model-test-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
@@ -527,7 +548,10 @@ mod tests {
         assert_eq!(PreferenceModel::load(&path).unwrap(), m);
         std::fs::remove_dir_all(&dir).unwrap();
         let plain = PreferenceModel::new(2, 1, &[], 1).unwrap();
-        assert_eq!(PreferenceModel::from_json(&plain.to_json().unwrap()).unwrap(), plain);
+        assert_eq!(
+            PreferenceModel::from_json(&plain.to_json().unwrap()).unwrap(),
+            plain
+        );
     }
 
     #[test]
@@ -535,12 +559,18 @@ mod tests {
         let text = model().to_json().unwrap();
         // every truncation is an error, never a panic
         for cut in (0..text.len()).step_by(7) {
-            assert!(PreferenceModel::from_json(&text[..cut]).is_err(), "cut at {cut}");
+            assert!(
+                PreferenceModel::from_json(&text[..cut]).is_err(),
+                "cut at {cut}"
+            );
         }
         let other = text.replace("\"version\": 1", "\"version\": 2");
         assert!(matches!(
             PreferenceModel::from_json(&other),
-            Err(ModelError::UnsupportedVersion { found: 2, supported: 1 })
+            Err(ModelError::UnsupportedVersion {
+                found: 2,
+                supported: 1
+            })
         ));
         let v: serde_json::Value = serde_json::from_str(&text).unwrap();
         let edit = |f: &dyn Fn(&mut serde_json::Value)| {
@@ -548,8 +578,14 @@ mod tests {
             f(&mut v);
             PreferenceModel::from_json(&v.to_string())
         };
-        assert!(matches!(edit(&|v| v["format"] = "other".into()), Err(ModelError::CorruptModel { .. })));
-        assert!(matches!(edit(&|v| v["strategies"] = 4.into()), Err(ModelError::CorruptModel { .. })));
+        assert!(matches!(
+            edit(&|v| v["format"] = "other".into()),
+            Err(ModelError::CorruptModel { .. })
+        ));
+        assert!(matches!(
+            edit(&|v| v["strategies"] = 4.into()),
+            Err(ModelError::CorruptModel { .. })
+        ));
         assert!(matches!(
             edit(&|v| v["layers"][0]["bias"] = serde_json::json!([1.0])),
             Err(ModelError::CorruptModel { .. })
@@ -566,7 +602,10 @@ mod tests {
         assert!(edit(&|v| v["architecture"]["hidden"] = serde_json::json!([4, 0])).is_err());
         assert!(PreferenceModel::from_json("[]").is_err());
         assert!(PreferenceModel::from_json("").is_err());
-        assert!(matches!(PreferenceModel::load("/nonexistent/dir/m.json"), Err(ModelError::Io { .. })));
+        assert!(matches!(
+            PreferenceModel::load("/nonexistent/dir/m.json"),
+            Err(ModelError::Io { .. })
+        ));
         let mut bad = model();
         bad.network_mut().parameters_mut()[0] = f64::NAN;
         assert!(bad.to_json().is_err());
@@ -594,6 +633,11 @@ mod tests {
         assert!(m.outputs(&[f64::NAN; 6]).is_err());
         assert!(m.evaluate(&RankingDataset::new(3, 2).unwrap()).is_err());
         assert!(m.evaluate(&RankingDataset::new(3, 3).unwrap()).is_err());
-        assert!(PreferenceModel::new(3, 2, &[4], 0).unwrap().with_normaliser(Some(Normaliser::identity(4).unwrap())).is_err());
+        assert!(
+            PreferenceModel::new(3, 2, &[4], 0)
+                .unwrap()
+                .with_normaliser(Some(Normaliser::identity(4).unwrap()))
+                .is_err()
+        );
     }
 }

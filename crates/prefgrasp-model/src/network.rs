@@ -55,7 +55,10 @@ impl Architecture {
             return Err(invalid("architecture.outputs", "must be positive"));
         }
         if let Some(i) = self.hidden.iter().position(|&h| h == 0) {
-            return Err(invalid("architecture.hidden", format!("layer {i} has width 0")));
+            return Err(invalid(
+                "architecture.hidden",
+                format!("layer {i} has width 0"),
+            ));
         }
         Ok(())
     }
@@ -71,7 +74,11 @@ impl Architecture {
         if l > n {
             return None;
         }
-        let inp = if l == 0 { self.inputs } else { self.hidden[l - 1] };
+        let inp = if l == 0 {
+            self.inputs
+        } else {
+            self.hidden[l - 1]
+        };
         let out = if l == n { self.outputs } else { self.hidden[l] };
         Some((out, inp))
     }
@@ -237,7 +244,8 @@ impl Network {
     /// Layer `l`, mutable.
     pub fn layer_mut(&mut self, l: usize) -> Option<LayerMut<'_>> {
         let ly = *self.layout.get(l)?;
-        let (w, b) = self.params[ly.weights..ly.bias + ly.outputs].split_at_mut(ly.bias - ly.weights);
+        let (w, b) =
+            self.params[ly.weights..ly.bias + ly.outputs].split_at_mut(ly.bias - ly.weights);
         Some(LayerMut {
             weights: MatMut::from_column_major_slice_mut(w, ly.outputs, ly.inputs),
             bias: b,
@@ -318,12 +326,23 @@ impl Network {
     pub(crate) fn forward(&self, x: MatRef<'_, f64>, ws: &mut Workspace) {
         let last = self.layout.len() - 1;
         for (l, ly) in self.layout.iter().enumerate() {
-            let w = MatRef::from_column_major_slice(&self.params[ly.weights..ly.bias], ly.outputs, ly.inputs);
+            let w = MatRef::from_column_major_slice(
+                &self.params[ly.weights..ly.bias],
+                ly.outputs,
+                ly.inputs,
+            );
             let bias = &self.params[ly.bias..ly.bias + ly.outputs];
             let (prev, rest) = ws.acts.split_at_mut(l);
             let z = &mut rest[0];
             let a_prev = if l == 0 { x } else { prev[l - 1].as_ref() };
-            matmul(z.as_mut(), Accum::Replace, a_prev, w.transpose(), 1.0, Par::Seq);
+            matmul(
+                z.as_mut(),
+                Accum::Replace,
+                a_prev,
+                w.transpose(),
+                1.0,
+                Par::Seq,
+            );
             clear_upper_simd_state();
             for (j, &b) in bias.iter().enumerate() {
                 let col = z.col_as_slice_mut(j);
@@ -350,14 +369,19 @@ impl Network {
             let (dprev, drest) = ws.deltas.split_at_mut(l);
             let g = &drest[0];
             let a_prev = if l == 0 { x } else { ws.acts[l - 1].as_ref() };
-            let (gw, gb) = grad[ly.weights..ly.bias + ly.outputs].split_at_mut(ly.bias - ly.weights);
+            let (gw, gb) =
+                grad[ly.weights..ly.bias + ly.outputs].split_at_mut(ly.bias - ly.weights);
             let gw = MatMut::from_column_major_slice_mut(gw, ly.outputs, ly.inputs);
             matmul(gw, Accum::Replace, g.transpose(), a_prev, 1.0, Par::Seq);
             for (j, b) in gb.iter_mut().enumerate() {
                 *b = g.col_as_slice(j).iter().sum();
             }
             if l > 0 {
-                let w = MatRef::from_column_major_slice(&self.params[ly.weights..ly.bias], ly.outputs, ly.inputs);
+                let w = MatRef::from_column_major_slice(
+                    &self.params[ly.weights..ly.bias],
+                    ly.outputs,
+                    ly.inputs,
+                );
                 let d = &mut dprev[l - 1];
                 matmul(d.as_mut(), Accum::Replace, g.as_ref(), w, 1.0, Par::Seq);
                 let a = &ws.acts[l - 1];
@@ -401,7 +425,10 @@ fn check_params(arch: &Architecture, params: &[f64]) -> Result<()> {
         });
     }
     if let Some(i) = params.iter().position(|p| !p.is_finite()) {
-        return Err(invalid("parameters", format!("parameter {i} is {}", params[i])));
+        return Err(invalid(
+            "parameters",
+            format!("parameter {i} is {}", params[i]),
+        ));
     }
     Ok(())
 }

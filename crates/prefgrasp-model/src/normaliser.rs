@@ -62,7 +62,10 @@ impl Normaliser {
             return bad(format!("mean[{i}] = {} is not finite", mean[i]));
         }
         if let Some(i) = scale.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
-            return bad(format!("scale[{i}] = {} is not a positive number", scale[i]));
+            return bad(format!(
+                "scale[{i}] = {} is not a positive number",
+                scale[i]
+            ));
         }
         Ok(Self { mean, scale })
     }
@@ -151,8 +154,10 @@ mod tests {
     #[test]
     fn fit_and_apply() {
         let mut d = RankingDataset::new(2, 2).unwrap();
-        d.push(&[1.0, 10.0, 3.0, 10.0], &[1, 2], GroupKey::default()).unwrap();
-        d.push(&[1.0, 10.0, 3.0, 10.0], &[2, 1], GroupKey::default()).unwrap();
+        d.push(&[1.0, 10.0, 3.0, 10.0], &[1, 2], GroupKey::default())
+            .unwrap();
+        d.push(&[1.0, 10.0, 3.0, 10.0], &[2, 1], GroupKey::default())
+            .unwrap();
         let n = Normaliser::fit(&d).unwrap();
         assert_abs_diff_eq!(n.mean()[0], 2.0);
         assert_abs_diff_eq!(n.scale()[0], 1.0);

@@ -135,7 +135,12 @@ impl OptimizerState {
                 let c2 = 1.0 - beta2.powi(self.t);
                 let step = learning_rate * c2.sqrt() / c1;
                 let eps = epsilon * c2.sqrt();
-                for (((p, &g), m), v) in params.iter_mut().zip(grad).zip(&mut self.m).zip(&mut self.v) {
+                for (((p, &g), m), v) in params
+                    .iter_mut()
+                    .zip(grad)
+                    .zip(&mut self.m)
+                    .zip(&mut self.v)
+                {
                     *m = beta1 * *m + (1.0 - beta1) * g;
                     *v = beta2 * *v + (1.0 - beta2) * g * g;
                     *p -= step * *m / (v.sqrt() + eps);

@@ -250,13 +250,22 @@ impl SmuConfig {
             ));
         }
         if !(self.epsilon.is_finite() && (0.0..=1.0).contains(&self.epsilon)) {
-            return Err(invalid("epsilon", format!("{} is not in [0, 1]", self.epsilon)));
+            return Err(invalid(
+                "epsilon",
+                format!("{} is not in [0, 1]", self.epsilon),
+            ));
         }
         if !(self.kl_threshold.is_finite() && self.kl_threshold > 0.0) {
-            return Err(invalid("kl_threshold", format!("{} is not positive", self.kl_threshold)));
+            return Err(invalid(
+                "kl_threshold",
+                format!("{} is not positive", self.kl_threshold),
+            ));
         }
         if !(self.kl_floor.is_finite() && self.kl_floor > 0.0 && self.kl_floor < 1.0) {
-            return Err(invalid("kl_floor", format!("{} is not in (0, 1)", self.kl_floor)));
+            return Err(invalid(
+                "kl_floor",
+                format!("{} is not in (0, 1)", self.kl_floor),
+            ));
         }
         self.train.validate()
     }
@@ -324,8 +333,8 @@ impl SmuConfig {
             pool_params.clear();
             let mut pool = Vec::with_capacity(per_stage);
             let mut kl_breach = None;
-            let check_kl = self.metric == SmuMetric::WeightTendency
-                && (stage > 1 || self.kl_in_first_stage);
+            let check_kl =
+                self.metric == SmuMetric::WeightTendency && (stage > 1 || self.kl_in_first_stage);
             previous.set_parameters(current.parameters())?;
             let mut ran = 0;
             for it in 1..=self.iterations_per_stage {
@@ -454,7 +463,13 @@ pub fn weight_distribution(net: &Network, floor: f64) -> Vec<Vec<f64>> {
             let n = mass.len() as f64;
             let mut p: Vec<f64> = mass
                 .iter()
-                .map(|m| if total > 0.0 { (m / total).max(floor) } else { 1.0 / n })
+                .map(|m| {
+                    if total > 0.0 {
+                        (m / total).max(floor)
+                    } else {
+                        1.0 / n
+                    }
+                })
                 .collect();
             let s: f64 = p.iter().sum();
             p.iter_mut().for_each(|v| *v /= s);
@@ -479,8 +494,7 @@ pub fn weight_kl(reference: &Network, current: &Network, floor: f64) -> Result<f
     }
     let p = weight_distribution(reference, floor);
     let q = weight_distribution(current, floor);
-    Ok(p
-        .iter()
+    Ok(p.iter()
         .zip(&q)
         .map(|(pl, ql)| {
             pl.iter()
@@ -529,8 +543,14 @@ mod tests {
             (SmuConfig::default().epsilon(1.5), "epsilon"),
             (SmuConfig::default().kl_threshold(0.0), "kl_threshold"),
             (SmuConfig::default().kl_floor(1.0), "kl_floor"),
-            (SmuConfig::default().iterations_per_stage(5), "iterations_per_stage"),
-            (SmuConfig::default().optimizer(Optimizer::sgd(0.1, 2.0)), "optimizer.momentum"),
+            (
+                SmuConfig::default().iterations_per_stage(5),
+                "iterations_per_stage",
+            ),
+            (
+                SmuConfig::default().optimizer(Optimizer::sgd(0.1, 2.0)),
+                "optimizer.momentum",
+            ),
         ] {
             let e = c.validate().unwrap_err();
             assert!(e.to_string().contains(field), "{e}");

@@ -2,8 +2,8 @@
 //! benchmarks and examples (the paper's human data is not public).
 
 use rand::rngs::StdRng;
-use rand::{RngExt, SeedableRng};
 use rand::seq::SliceRandom;
+use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Gumbel, StandardNormal};
 use serde::{Deserialize, Serialize};
 
@@ -109,7 +109,10 @@ impl LinearUtilityProblem {
             return Err(invalid("random_rank", "must be in [0, 1]"));
         }
         if self.subjects == 0 || self.commands == 0 {
-            return Err(invalid("subjects", "subjects and commands must be positive"));
+            return Err(invalid(
+                "subjects",
+                "subjects and commands must be positive",
+            ));
         }
         if self.weights.iter().any(|w| !w.is_finite()) {
             return Err(invalid("weights", "must be finite"));

@@ -5,10 +5,10 @@ use faer::Mat;
 use serde::{Deserialize, Serialize};
 
 use crate::dataset::RankingDataset;
-use crate::fastmath;
 use crate::error::{ModelError, Result};
-use crate::model::{Batch, PreferenceModel};
+use crate::fastmath;
 use crate::metrics::Metrics;
+use crate::model::{Batch, PreferenceModel};
 use crate::network::{Network, Workspace};
 use crate::optim::{Optimizer, OptimizerState};
 
@@ -35,7 +35,6 @@ impl Loss {
             Loss::PlackettLuce => plackett_luce(y, batch, g),
         }
     }
-
 }
 
 fn squared_error(y: &Mat<f64>, batch: &Batch, g: &mut Mat<f64>) -> f64 {
@@ -303,13 +302,11 @@ pub(crate) fn make_batch(
     indices: Option<&[usize]>,
     part: &'static str,
 ) -> Result<Batch> {
-    if let Some(idx) = indices {
-        if let Some(&index) = idx.iter().find(|&&i| i >= data.len()) {
-            return Err(ModelError::IndexOutOfRange {
-                index,
-                len: data.len(),
-            });
-        }
+    if let Some(&index) = indices.into_iter().flatten().find(|&&i| i >= data.len()) {
+        return Err(ModelError::IndexOutOfRange {
+            index,
+            len: data.len(),
+        });
     }
     let n = indices.map_or(data.len(), |i| i.len());
     if n == 0 {
@@ -327,7 +324,11 @@ pub(crate) struct EvalSet {
 
 impl EvalSet {
     /// `None` for an empty index list.
-    pub(crate) fn new(model: &PreferenceModel, data: &RankingDataset, indices: &[usize]) -> Result<Option<Self>> {
+    pub(crate) fn new(
+        model: &PreferenceModel,
+        data: &RankingDataset,
+        indices: &[usize],
+    ) -> Result<Option<Self>> {
         if indices.is_empty() {
             return Ok(None);
         }
@@ -351,7 +352,9 @@ mod tests {
         let mut d = RankingDataset::new(3, 2).unwrap();
         let ranks = [[1, 2, 3], [3, 1, 2], [2, 3, 1], [1, 3, 2], [2, 1, 3]];
         for (i, r) in ranks.iter().enumerate() {
-            let f: Vec<f64> = (0..6).map(|j| ((i * 7 + j * 3) % 11) as f64 / 5.0 - 1.0).collect();
+            let f: Vec<f64> = (0..6)
+                .map(|j| ((i * 7 + j * 3) % 11) as f64 / 5.0 - 1.0)
+                .collect();
             d.push(&f, r, GroupKey::default()).unwrap();
         }
         d
@@ -366,9 +369,12 @@ mod tests {
             for hidden in [vec![], vec![4], vec![4, 3]] {
                 let model = PreferenceModel::new(3, 2, &hidden, 11)
                     .unwrap()
-                    .with_normaliser(Some(Normaliser::new(vec![0.1, -0.2], vec![0.8, 1.3]).unwrap()))
+                    .with_normaliser(Some(
+                        Normaliser::new(vec![0.1, -0.2], vec![0.8, 1.3]).unwrap(),
+                    ))
                     .unwrap();
-                let mut t = Trainer::new(model, &data(), TrainConfig::default().loss(loss)).unwrap();
+                let mut t =
+                    Trainer::new(model, &data(), TrainConfig::default().loss(loss)).unwrap();
                 // move away from the symmetric start
                 t.run(5).unwrap();
                 let (_, grad) = t.gradient();

@@ -10,17 +10,25 @@ use prefgrasp_model::{Choice, Rollback, Trainer};
 /// Plackett-Luce loss.
 #[test]
 fn linear_utility_is_learned_to_95_percent() {
-    let data = LinearUtilityProblem::default().examples(1500).generate(42).unwrap();
+    let data = LinearUtilityProblem::default()
+        .examples(1500)
+        .generate(42)
+        .unwrap();
     let split = data.split(SplitFractions::new(0.8, 0.0, 0.2).unwrap(), 42);
     let test = data.subset(&split.test).unwrap();
     for (loss, iterations) in [(Loss::SquaredError, 3000), (Loss::PlackettLuce, 1500)] {
         let model = PreferenceModel::new(3, 5, &[10], 1).unwrap();
-        let cfg = TrainConfig::default().loss(loss).optimizer(Optimizer::adam(0.02));
+        let cfg = TrainConfig::default()
+            .loss(loss)
+            .optimizer(Optimizer::adam(0.02));
         let mut t = Trainer::on_subset(model, &data, &split.train, cfg).unwrap();
         let before = t.model().evaluate(&test).unwrap().accuracy;
         t.run(iterations).unwrap();
         let m = t.model().evaluate(&test).unwrap();
-        println!("{loss:?}: held-out exact-order accuracy {before:.3} -> {:.3} (least-preferred {:.3}, tau {:.3})", m.accuracy, m.least_preferred_accuracy, m.kendall_tau);
+        println!(
+            "{loss:?}: held-out exact-order accuracy {before:.3} -> {:.3} (least-preferred {:.3}, tau {:.3})",
+            m.accuracy, m.least_preferred_accuracy, m.kendall_tau
+        );
         assert!(m.accuracy >= 0.95, "{loss:?}: {}", m.accuracy);
         assert!(before < 0.5);
     }
@@ -32,7 +40,7 @@ fn noisy(seed: u64) -> RankingDataset {
         .noise(0.3)
         .random_rank(0.15)
         .generate(seed)
-        .unwrap()
+        .expect("a valid generated problem")
 }
 
 /// A shortened protocol (20 stages of 100 iterations) keeps the test quick.
@@ -44,7 +52,9 @@ fn smu(metric: SmuMetric, seed: u64) -> SmuConfig {
 }
 
 fn baseline(seed: u64) -> BaselineConfig {
-    BaselineConfig::default().iterations_per_epoch(100).seed(seed)
+    BaselineConfig::default()
+        .iterations_per_epoch(100)
+        .seed(seed)
 }
 
 /// Fig. 4 on label-noise data: over 10 seeds, SMUWT's cumulative
@@ -57,7 +67,9 @@ fn smuwt_degrades_no_more_than_the_baseline_under_label_noise() {
         let data = noisy(seed);
         let split = data.split(SplitFractions::default(), seed);
         let initial = PreferenceModel::new(3, 5, &[10], seed).unwrap();
-        let s = smu(SmuMetric::WeightTendency, seed).fit(&initial, &data, &split).unwrap();
+        let s = smu(SmuMetric::WeightTendency, seed)
+            .fit(&initial, &data, &split)
+            .unwrap();
         let b = baseline(seed).fit(&initial, &data).unwrap();
         let ss = s.history.stability(Curve::Test).unwrap();
         let bs = b.history.stability(Curve::Test).unwrap();
@@ -94,7 +106,9 @@ fn smuwt_validation_accuracy_never_drops() {
     let data = noisy(3);
     let split = data.split(SplitFractions::default(), 3);
     let initial = PreferenceModel::new(3, 5, &[10], 3).unwrap();
-    let out = smu(SmuMetric::WeightTendency, 3).fit(&initial, &data, &split).unwrap();
+    let out = smu(SmuMetric::WeightTendency, 3)
+        .fit(&initial, &data, &split)
+        .unwrap();
     let val = out.history.accuracy(Curve::Validation).unwrap();
     let mut prev = out.history.initial_validation.unwrap().accuracy;
     for (e, &a) in out.history.epochs.iter().zip(&val) {
@@ -112,7 +126,10 @@ fn smuwt_validation_accuracy_never_drops() {
     }
     // a threshold so small that no snapshot is safe: M_c never changes
     // after the first stage (where the test does not run)
-    let strict = smu(SmuMetric::WeightTendency, 3).kl_threshold(1e-12).fit(&initial, &data, &split).unwrap();
+    let strict = smu(SmuMetric::WeightTendency, 3)
+        .kl_threshold(1e-12)
+        .fit(&initial, &data, &split)
+        .unwrap();
     let first = strict.history.epochs[0].clone();
     for e in &strict.history.epochs[1..] {
         let u = e.update.as_ref().unwrap();
@@ -138,7 +155,11 @@ fn pool_selection_follows_the_metric_and_epsilon() {
     let split = data.split(SplitFractions::default(), 5);
     let initial = PreferenceModel::new(3, 5, &[6], 5).unwrap();
     for metric in [SmuMetric::Accuracy, SmuMetric::RankError] {
-        let out = smu(metric, 5).stages(5).epsilon(0.0).fit(&initial, &data, &split).unwrap();
+        let out = smu(metric, 5)
+            .stages(5)
+            .epsilon(0.0)
+            .fit(&initial, &data, &split)
+            .unwrap();
         for e in &out.history.epochs {
             let u = e.update.as_ref().unwrap();
             assert_eq!(u.choice, Choice::Best);
@@ -154,8 +175,17 @@ fn pool_selection_follows_the_metric_and_epsilon() {
             // the record's validation metrics are those of the chosen snapshot
             approx::assert_abs_diff_eq!(e.validation.unwrap().accuracy, c.validation_accuracy);
         }
-        let out = smu(metric, 5).stages(4).epsilon(1.0).fit(&initial, &data, &split).unwrap();
-        assert!(out.history.epochs.iter().all(|e| e.update.as_ref().unwrap().choice == Choice::Explore));
+        let out = smu(metric, 5)
+            .stages(4)
+            .epsilon(1.0)
+            .fit(&initial, &data, &split)
+            .unwrap();
+        assert!(
+            out.history
+                .epochs
+                .iter()
+                .all(|e| e.update.as_ref().unwrap().choice == Choice::Explore)
+        );
     }
 }
 
@@ -170,11 +200,19 @@ fn training_is_deterministic_and_reports_progress() {
         let cfg = smu(metric, 11).stages(4).epsilon(0.5);
         let mut seen = Vec::new();
         let a = cfg
-            .fit_with_progress(&initial, &data, &split, |p| seen.push((p.epoch, p.epochs, p.record.epoch)))
+            .fit_with_progress(&initial, &data, &split, |p| {
+                seen.push((p.epoch, p.epochs, p.record.epoch))
+            })
             .unwrap();
         let b = cfg.fit(&initial, &data, &split).unwrap();
         assert_eq!(seen, vec![(1, 4, 1), (2, 4, 2), (3, 4, 3), (4, 4, 4)]);
-        let bits = |m: &PreferenceModel| m.network().parameters().iter().map(|p| p.to_bits()).collect::<Vec<_>>();
+        let bits = |m: &PreferenceModel| {
+            m.network()
+                .parameters()
+                .iter()
+                .map(|p| p.to_bits())
+                .collect::<Vec<_>>()
+        };
         assert_eq!(bits(&a.model), bits(&b.model));
         assert_eq!(a.history, b.history);
         assert_eq!(a.history.method.name(), metric.name());
@@ -186,7 +224,10 @@ fn training_is_deterministic_and_reports_progress() {
     assert_eq!(a.history, b.history);
     assert_ne!(a.model, c.model);
     let mut n = 0;
-    baseline(1).epochs(3).fit_with_progress(&initial, &data, |_| n += 1).unwrap();
+    baseline(1)
+        .epochs(3)
+        .fit_with_progress(&initial, &data, |_| n += 1)
+        .unwrap();
     assert_eq!(n, 3);
 }
 
@@ -197,7 +238,10 @@ fn settings_and_errors() {
     let data = noisy(9);
     let split = data.split(SplitFractions::default(), 9);
     let initial = PreferenceModel::new(3, 5, &[6], 9).unwrap();
-    for reference in [prefgrasp_model::KlReference::CurrentModel, prefgrasp_model::KlReference::PreviousSnapshot] {
+    for reference in [
+        prefgrasp_model::KlReference::CurrentModel,
+        prefgrasp_model::KlReference::PreviousSnapshot,
+    ] {
         for reset in [false, true] {
             let out = smu(SmuMetric::WeightTendency, 9)
                 .stages(3)
@@ -205,18 +249,47 @@ fn settings_and_errors() {
                 .reset_optimizer(reset)
                 .fit(&initial, &data, &split)
                 .unwrap();
-            assert_eq!(out.model.network().architecture(), initial.network().architecture());
+            assert_eq!(
+                out.model.network().architecture(),
+                initial.network().architecture()
+            );
             assert_eq!(out.history.epochs.len(), 3);
         }
     }
-    let sgd = smu(SmuMetric::Accuracy, 9).stages(2).optimizer(Optimizer::sgd(0.05, 0.9)).loss(Loss::PlackettLuce);
+    let sgd = smu(SmuMetric::Accuracy, 9)
+        .stages(2)
+        .optimizer(Optimizer::sgd(0.05, 0.9))
+        .loss(Loss::PlackettLuce);
     assert!(sgd.fit(&initial, &data, &split).is_ok());
-    let no_val = Split { validation: vec![], ..split.clone() };
-    assert!(matches!(smu(SmuMetric::Accuracy, 0).fit(&initial, &data, &no_val), Err(ModelError::EmptySet { .. })));
+    let no_val = Split {
+        validation: vec![],
+        ..split.clone()
+    };
+    assert!(matches!(
+        smu(SmuMetric::Accuracy, 0).fit(&initial, &data, &no_val),
+        Err(ModelError::EmptySet { .. })
+    ));
     let wrong = PreferenceModel::new(3, 4, &[6], 9).unwrap();
-    assert!(matches!(smu(SmuMetric::Accuracy, 0).fit(&wrong, &data, &split), Err(ModelError::ShapeMismatch { .. })));
-    assert!(matches!(SmuConfig::default().epsilon(-0.1).fit(&initial, &data, &split), Err(ModelError::InvalidConfig { field: "epsilon", .. })));
+    assert!(matches!(
+        smu(SmuMetric::Accuracy, 0).fit(&wrong, &data, &split),
+        Err(ModelError::ShapeMismatch { .. })
+    ));
+    assert!(matches!(
+        SmuConfig::default()
+            .epsilon(-0.1)
+            .fit(&initial, &data, &split),
+        Err(ModelError::InvalidConfig {
+            field: "epsilon",
+            ..
+        })
+    ));
     assert!(baseline(0).epochs(0).fit(&initial, &data).is_err());
-    let bad = Split { train: vec![10_000], ..split };
-    assert!(matches!(smu(SmuMetric::Accuracy, 0).fit(&initial, &data, &bad), Err(ModelError::IndexOutOfRange { .. })));
+    let bad = Split {
+        train: vec![10_000],
+        ..split
+    };
+    assert!(matches!(
+        smu(SmuMetric::Accuracy, 0).fit(&initial, &data, &bad),
+        Err(ModelError::IndexOutOfRange { .. })
+    ));
 }
