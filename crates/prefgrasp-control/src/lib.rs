@@ -1,8 +1,36 @@
 #![doc = include_str!("../README.md")]
+// Small fixed-size numerical kernels read best with explicit indices.
+#![allow(clippy::needless_range_loop)]
 
+pub mod cup;
 pub mod error;
+pub mod feasible;
 pub mod gaussian;
+pub mod intent;
 pub mod kl;
+pub mod solver;
+pub mod strategy;
 pub mod task;
 
 pub use error::{ControlError, Result};
+pub use prefgrasp_kinematics;
+pub use rand;
+
+/// The most used items, for `use prefgrasp_control::prelude::*;`.
+pub mod prelude {
+    pub use crate::cup::{
+        CupModels, CupTaskData, HAND_OVER_TASK, HumanCommand, MOVE_TASK, USE_TASK,
+    };
+    pub use crate::error::{ControlError, Result};
+    pub use crate::gaussian::{
+        CovarianceKind, GaussianParams, GaussianTaskModel, Priors, TaskSamples,
+    };
+    pub use crate::intent::{FixedIntent, IntentModel};
+    pub use crate::kl::{MimicWeightParams, MimicWeights, kl_multivariate, kl_univariate};
+    pub use crate::solver::{QpBackend, SolveReport, SolveStatus, SqpSettings};
+    pub use crate::strategy::{
+        HybridStrategy, IntentStrategy, MimicStrategy, Proposal, Strategy, StrategyInput,
+    };
+    pub use crate::task::{HAND_OVER, MOVE, TaskDistribution, TaskSet, USE};
+    pub use rand::SeedableRng;
+}

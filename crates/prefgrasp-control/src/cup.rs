@@ -1,0 +1,512 @@
+//! Built-in task data for the cup: seeded, reproducible distributions of
+//! good robot grasps and of operator (human) grasps per task.
+//!
+//! The paper's data is not public; these distributions stand in for it and
+//! also drive the simulated study. All positions are in the object frame
+//! (cup at the origin, z up, handle along [`Cup::handle_azimuth`]); the palm
+//! direction points out of the palm toward the object. Angles are radians,
+//! lengths metres; `N(m, s)` is a normal draw, closures are clamped to
+//! `[0, 1]`. `h` is the cup height, `ψ` the handle azimuth.
+//!
+//! **Robot grasps** (what the robot knows to be good; the standoff is the
+//! palm centre's distance outside the body surface, 2.5 cm):
+//!
+//! | task | grasp |
+//! |---|---|
+//! | Use | side grasp of the body 90° from the handle (azimuth `N(ψ - π/2, 0.3)`), low on the body (`z ~ N(0.4h, 0.08h)`) so the rim stays free for drinking and the handle stays free; palm horizontal (`tilt ~ N(0, 0.1)`); closures `N(0.75, 0.05)` (wrapped) |
+//! | Move | any stable grasp: 70 % top grasp (palm down over the opening, centre `N(0, 0.008)` in x, y, 3 cm above the rim), 30 % side grasp at any azimuth at mid height; closures `N(0.6, 0.06)` / `N(0.7, 0.06)` |
+//! | HandOver | side grasp opposite the handle (azimuth `N(ψ + π, 0.25)`), so the handle is free and points away from the robot toward the receiver; high on the body (`z ~ N(0.7h, 0.08h)`), palm tilted down (`N(0.3, 0.1)`); light closures `N(0.55, 0.05)` |
+//!
+//! **Human grasps** (operator habits, standoff 2 cm):
+//!
+//! | task | habit (share) | grasp |
+//! |---|---|---|
+//! | Use | `handle` (0.6) | through the handle (azimuth `N(ψ, 0.1)`, at the handle's height and reach); thumb 0.5, index and middle 0.85 |
+//! | Use | `body` (0.4) | side grasp of the body, azimuth `N(ψ - π/2, 0.4)`, mid height; closures 0.7 |
+//! | Move | `top` (0.5) | top grasp over the opening; closures 0.6 |
+//! | Move | `side` (0.5) | side grasp at any azimuth, mid height; closures 0.7 |
+//! | HandOver | `rim` (0.6) | pinch of the rim from above on the side opposite the handle, palm tilted toward the cup; thumb 0.45, index 0.5, middle 0.35 |
+//! | HandOver | `body` (0.4) | side grasp opposite the handle, high; closures 0.6 |
+//!
+//! Every closure gets `N(0, 0.05)` noise, every position `N(0, 0.005)`.
+
+use std::f64::consts::PI;
+
+use prefgrasp_kinematics::geometry::Cup;
+use prefgrasp_kinematics::{GraspAttributes, Hand, HandConfiguration, LimitMode, Vector};
+use rand::rngs::StdRng;
+use rand::{Rng, RngExt, SeedableRng};
+use rand_distr::{Distribution, Normal};
+
+use crate::error::{ControlError, Result};
+use crate::gaussian::{GaussianParams, GaussianTaskModel, TaskSamples};
+use crate::kl::{MimicWeightParams, MimicWeights};
+use crate::strategy::{HybridStrategy, IntentStrategy, MimicStrategy, Strategy};
+use crate::task::TaskSet;
+
+/// Index of Use in [`TaskSet::cup`].
+pub const USE_TASK: usize = 0;
+/// Index of Move in [`TaskSet::cup`].
+pub const MOVE_TASK: usize = 1;
+/// Index of HandOver in [`TaskSet::cup`].
+pub const HAND_OVER_TASK: usize = 2;
+
+fn normal<R: Rng + ?Sized>(rng: &mut R, mean: f64, std: f64) -> f64 {
+    // std > 0 always here; fall back to the mean otherwise.
+    Normal::new(mean, std).map_or(mean, |n| n.sample(rng))
+}
+
+/// The task data of one cup.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CupTaskData {
+    /// The cup.
+    pub cup: Cup,
+    /// Robot palm standoff outside the body surface (m).
+    pub robot_standoff: f64,
+    /// Human palm standoff outside the body surface (m).
+    pub human_standoff: f64,
+}
+
+impl Default for CupTaskData {
+    fn default() -> Self {
+        Self {
+            cup: Cup::default(),
+            robot_standoff: 0.025,
+            human_standoff: 0.02,
+        }
+    }
+}
+
+/// A sampled grasp before it is turned into attributes.
+struct Draft {
+    dir: Vector,
+    centre: Vector,
+    closures: [f64; 3],
+    forward: Vector,
+}
+
+impl Draft {
+    fn attributes(&self) -> Result<GraspAttributes> {
+        let c = self.closures.map(|v| v.clamp(0.0, 1.0));
+        Ok(GraspAttributes::new(self.dir.normalize(), self.centre, c)?)
+    }
+}
+
+/// An operator command sampled from the human task distributions.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HumanCommand {
+    /// The task the operator means (index into [`TaskSet::cup`]).
+    pub task: usize,
+    /// The habit mode it came from (`handle`, `body`, `top`, ...).
+    pub habit: &'static str,
+    /// The operator's grasp attributes `H` (of `configuration`).
+    pub attributes: GraspAttributes,
+    /// The operator's palm forward direction (the forward hint to pass on).
+    pub forward: Vector,
+    /// A configuration of the human hand realising the grasp.
+    pub configuration: HandConfiguration,
+}
+
+impl CupTaskData {
+    /// The tasks: Use, Move, HandOver.
+    pub fn tasks(&self) -> TaskSet {
+        TaskSet::cup()
+    }
+
+    /// The habit modes of the human grasps of `task`, with their shares.
+    pub fn habits(task: usize) -> &'static [(&'static str, f64)] {
+        match task {
+            USE_TASK => &[("handle", 0.6), ("body", 0.4)],
+            MOVE_TASK => &[("top", 0.5), ("side", 0.5)],
+            HAND_OVER_TASK => &[("rim", 0.6), ("body", 0.4)],
+            _ => &[],
+        }
+    }
+
+    fn check_task(task: usize) -> Result<()> {
+        if task > HAND_OVER_TASK {
+            return Err(ControlError::UnknownTask {
+                task: format!("#{task}"),
+            });
+        }
+        Ok(())
+    }
+
+    /// A side grasp at azimuth `phi`, height `z`, radial distance `r`, palm
+    /// tilted down by `tilt`.
+    fn side<R: Rng + ?Sized>(&self, phi: f64, z: f64, r: f64, tilt: f64, rng: &mut R) -> Draft {
+        let (s, c) = phi.sin_cos();
+        let centre = Vector::new(
+            r * c + normal(rng, 0.0, 0.005),
+            r * s + normal(rng, 0.0, 0.005),
+            z + normal(rng, 0.0, 0.005),
+        );
+        let dir = Vector::new(-c * tilt.cos(), -s * tilt.cos(), -tilt.sin());
+        Draft {
+            dir,
+            centre,
+            closures: [0.0; 3],
+            forward: Vector::new(-s, c, 0.0),
+        }
+    }
+
+    fn top<R: Rng + ?Sized>(&self, rng: &mut R, standoff: f64) -> Draft {
+        let centre = Vector::new(
+            normal(rng, 0.0, 0.008),
+            normal(rng, 0.0, 0.008),
+            self.cup.height + standoff + normal(rng, 0.0, 0.004),
+        );
+        let dir = Vector::new(normal(rng, 0.0, 0.1), normal(rng, 0.0, 0.1), -1.0);
+        let yaw = rng.random_range(-PI..PI);
+        Draft {
+            dir,
+            centre,
+            closures: [0.0; 3],
+            forward: Vector::new(yaw.cos(), yaw.sin(), 0.0),
+        }
+    }
+
+    fn closures<R: Rng + ?Sized>(rng: &mut R, m: [f64; 3], s: f64) -> [f64; 3] {
+        m.map(|v| normal(rng, v, s))
+    }
+
+    /// One good robot grasp for `task`.
+    ///
+    /// # Errors
+    /// [`ControlError::UnknownTask`].
+    pub fn sample_robot<R: Rng + ?Sized>(
+        &self,
+        task: usize,
+        rng: &mut R,
+    ) -> Result<GraspAttributes> {
+        Self::check_task(task)?;
+        let cup = &self.cup;
+        let (h, psi) = (cup.height, cup.handle_azimuth);
+        let r = cup.radius + self.robot_standoff;
+        let mut d = match task {
+            USE_TASK => {
+                let phi = normal(rng, psi - PI / 2.0, 0.3);
+                let z = normal(rng, 0.4 * h, 0.08 * h);
+                let tilt = normal(rng, 0.0, 0.1);
+                let mut d = self.side(phi, z, normal(rng, r, 0.004), tilt, rng);
+                d.closures = Self::closures(rng, [0.75; 3], 0.05);
+                d
+            }
+            MOVE_TASK => {
+                if rng.random::<f64>() < 0.7 {
+                    let mut d = self.top(rng, 0.03);
+                    d.closures = Self::closures(rng, [0.6; 3], 0.06);
+                    d
+                } else {
+                    let phi = rng.random_range(-PI..PI);
+                    let z = normal(rng, 0.5 * h, 0.1 * h);
+                    let mut d =
+                        self.side(phi, z, normal(rng, r, 0.004), normal(rng, 0.0, 0.1), rng);
+                    d.closures = Self::closures(rng, [0.7; 3], 0.06);
+                    d
+                }
+            }
+            _ => {
+                let phi = normal(rng, psi + PI, 0.25);
+                let z = normal(rng, 0.7 * h, 0.08 * h);
+                let tilt = normal(rng, 0.3, 0.1);
+                let mut d = self.side(phi, z, normal(rng, r, 0.004), tilt, rng);
+                d.closures = Self::closures(rng, [0.55; 3], 0.05);
+                d
+            }
+        };
+        d.dir = d.dir.normalize();
+        d.attributes()
+    }
+
+    fn draft_human<R: Rng + ?Sized>(
+        &self,
+        task: usize,
+        rng: &mut R,
+    ) -> Result<(Draft, &'static str)> {
+        Self::check_task(task)?;
+        let cup = &self.cup;
+        let (h, psi) = (cup.height, cup.handle_azimuth);
+        let r = cup.radius + self.human_standoff;
+        let habits = Self::habits(task);
+        let first = rng.random::<f64>() < habits[0].1;
+        let habit = if first { habits[0].0 } else { habits[1].0 };
+        let d = match (task, first) {
+            (USE_TASK, true) => {
+                let phi = normal(rng, psi, 0.1);
+                let mut d = self.side(
+                    phi,
+                    cup.handle_height,
+                    r + cup.handle_reach,
+                    normal(rng, 0.0, 0.1),
+                    rng,
+                );
+                d.closures = Self::closures(rng, [0.5, 0.85, 0.85], 0.05);
+                d
+            }
+            (USE_TASK, false) => {
+                let phi = normal(rng, psi - PI / 2.0, 0.4);
+                let mut d = self.side(
+                    phi,
+                    normal(rng, 0.5 * h, 0.1 * h),
+                    r,
+                    normal(rng, 0.0, 0.1),
+                    rng,
+                );
+                d.closures = Self::closures(rng, [0.7; 3], 0.05);
+                d
+            }
+            (MOVE_TASK, true) => {
+                let mut d = self.top(rng, 0.025);
+                d.closures = Self::closures(rng, [0.6; 3], 0.05);
+                d
+            }
+            (MOVE_TASK, false) => {
+                let phi = rng.random_range(-PI..PI);
+                let mut d = self.side(
+                    phi,
+                    normal(rng, 0.5 * h, 0.1 * h),
+                    r,
+                    normal(rng, 0.0, 0.1),
+                    rng,
+                );
+                d.closures = Self::closures(rng, [0.7; 3], 0.05);
+                d
+            }
+            (_, true) => {
+                let phi = normal(rng, psi + PI, 0.2);
+                let (s, c) = phi.sin_cos();
+                let rr = 0.5 * cup.radius;
+                let centre = Vector::new(
+                    rr * c + normal(rng, 0.0, 0.005),
+                    rr * s + normal(rng, 0.0, 0.005),
+                    h + 0.04 + normal(rng, 0.0, 0.005),
+                );
+                let dir = Vector::new(-0.4 * c, -0.4 * s, -1.0).normalize();
+                Draft {
+                    dir,
+                    centre,
+                    closures: Self::closures(rng, [0.45, 0.5, 0.35], 0.05),
+                    forward: Vector::new(-s, c, 0.0),
+                }
+            }
+            (_, false) => {
+                let phi = normal(rng, psi + PI, 0.3);
+                let mut d = self.side(
+                    phi,
+                    normal(rng, 0.65 * h, 0.08 * h),
+                    r,
+                    normal(rng, 0.2, 0.1),
+                    rng,
+                );
+                d.closures = Self::closures(rng, [0.6; 3], 0.05);
+                d
+            }
+        };
+        Ok((d, habit))
+    }
+
+    /// One operator grasp for `task` and its habit mode (attributes only).
+    ///
+    /// # Errors
+    /// [`ControlError::UnknownTask`].
+    pub fn sample_human<R: Rng + ?Sized>(
+        &self,
+        task: usize,
+        rng: &mut R,
+    ) -> Result<(GraspAttributes, &'static str)> {
+        let (d, habit) = self.draft_human(task, rng)?;
+        Ok((d.attributes()?, habit))
+    }
+
+    /// An operator command for `task` realised on the human hand `hand`
+    /// (the built-in human hand, or another hand of the operator): the
+    /// sampled attributes are turned into a configuration with
+    /// [`Hand::configuration_from_attributes`] (closures clamped to the
+    /// finger limits) and the command's attributes are read back from it.
+    ///
+    /// # Errors
+    /// [`ControlError::UnknownTask`], kinematics errors.
+    pub fn sample_command<R: Rng + ?Sized>(
+        &self,
+        hand: &Hand,
+        task: usize,
+        rng: &mut R,
+    ) -> Result<HumanCommand> {
+        let (d, habit) = self.draft_human(task, rng)?;
+        let attrs = d.attributes()?;
+        let configuration =
+            hand.configuration_from_attributes(&attrs, d.forward, LimitMode::Clamp)?;
+        let attributes = hand.attributes_with(&configuration, LimitMode::Clamp)?;
+        let forward = hand.palm_forward(&configuration)?;
+        Ok(HumanCommand {
+            task,
+            habit,
+            attributes,
+            forward,
+            configuration,
+        })
+    }
+
+    /// `per_task` commands of each task from a seed, in task order.
+    ///
+    /// # Errors
+    /// As [`CupTaskData::sample_command`].
+    pub fn commands(&self, hand: &Hand, per_task: usize, seed: u64) -> Result<Vec<HumanCommand>> {
+        let mut rng = StdRng::seed_from_u64(seed);
+        let mut out = Vec::with_capacity(3 * per_task);
+        for task in [USE_TASK, MOVE_TASK, HAND_OVER_TASK] {
+            for _ in 0..per_task {
+                out.push(self.sample_command(hand, task, &mut rng)?);
+            }
+        }
+        Ok(out)
+    }
+
+    /// `per_task` robot grasps of each task from a seed.
+    ///
+    /// # Errors
+    /// None in practice (the `Result` is the attributes' constructor's).
+    pub fn robot_samples(&self, per_task: usize, seed: u64) -> Result<TaskSamples> {
+        let mut rng = StdRng::seed_from_u64(seed);
+        let mut s = TaskSamples::new(self.tasks());
+        for task in [USE_TASK, MOVE_TASK, HAND_OVER_TASK] {
+            for _ in 0..per_task {
+                s.push_attributes(task, &self.sample_robot(task, &mut rng)?)?;
+            }
+        }
+        Ok(s)
+    }
+
+    /// `per_task` operator grasps of each task from a seed (attributes
+    /// only; no hand needed).
+    ///
+    /// # Errors
+    /// None in practice.
+    pub fn human_samples(&self, per_task: usize, seed: u64) -> Result<TaskSamples> {
+        let mut rng = StdRng::seed_from_u64(seed);
+        let mut s = TaskSamples::new(self.tasks());
+        for task in [USE_TASK, MOVE_TASK, HAND_OVER_TASK] {
+            for _ in 0..per_task {
+                s.push_attributes(task, &self.sample_human(task, &mut rng)?.0)?;
+            }
+        }
+        Ok(s)
+    }
+}
+
+/// The fitted models of the cup tasks: the robot task model `M_r`, the
+/// intent model `M`, and the hybrid's weights `λ_a`, `γ`.
+#[derive(Debug, Clone)]
+pub struct CupModels {
+    /// `M_r` (eq. 6-8), over robot grasps.
+    pub robot: GaussianTaskModel,
+    /// `M` (eq. 5), over operator grasps.
+    pub intent: GaussianTaskModel,
+    /// `λ_a` (eq. 12), `γ` (eq. 13).
+    pub weights: MimicWeights,
+}
+
+impl CupModels {
+    /// The default seed of [`CupModels::builtin`].
+    pub const SEED: u64 = 2024;
+    /// Samples per task of [`CupModels::builtin`].
+    pub const SAMPLES_PER_TASK: usize = 200;
+
+    /// Fits the models on `per_task` robot and human samples per task drawn
+    /// from `seed` (robot from `seed`, human from `seed + 1`).
+    ///
+    /// # Errors
+    /// Fitting errors (e.g. `per_task < 2`).
+    pub fn fit(
+        data: &CupTaskData,
+        per_task: usize,
+        seed: u64,
+        params: &GaussianParams,
+    ) -> Result<Self> {
+        let robot_s = data.robot_samples(per_task, seed)?;
+        let human_s = data.human_samples(per_task, seed.wrapping_add(1))?;
+        Ok(Self {
+            robot: params.fit(&robot_s)?,
+            intent: params.fit(&human_s)?,
+            weights: MimicWeights::from_samples(&robot_s, &human_s, MimicWeightParams::default())?,
+        })
+    }
+
+    /// The models of the default cup, 200 samples per task, seed 2024,
+    /// default Gaussian settings.
+    ///
+    /// # Errors
+    /// None in practice.
+    pub fn builtin() -> Result<Self> {
+        Self::fit(
+            &CupTaskData::default(),
+            Self::SAMPLES_PER_TASK,
+            Self::SEED,
+            &GaussianParams::default(),
+        )
+    }
+
+    /// The paper's three strategies, in order C1 (intent), C2 (mimic), C3
+    /// (hybrid), with default settings.
+    pub fn strategies(&self) -> Vec<Box<dyn Strategy + Send + Sync>> {
+        vec![
+            Box::new(IntentStrategy::new(self.robot.clone())),
+            Box::new(MimicStrategy::new()),
+            Box::new(HybridStrategy::new(self.robot.clone(), self.weights)),
+        ]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use prefgrasp_kinematics::builtin;
+
+    #[test]
+    fn data_is_seeded_and_tasks_are_separable() {
+        let d = CupTaskData::default();
+        assert_eq!(
+            d.robot_samples(5, 7).unwrap(),
+            d.robot_samples(5, 7).unwrap()
+        );
+        assert_ne!(
+            d.robot_samples(5, 7).unwrap(),
+            d.robot_samples(5, 8).unwrap()
+        );
+        let m = CupModels::builtin().unwrap();
+        // Held-out samples are mostly classified as their own task.
+        let test_r = d.robot_samples(50, 99).unwrap();
+        let test_h = d.human_samples(50, 98).unwrap();
+        for (model, test) in [(&m.robot, &test_r), (&m.intent, &test_h)] {
+            let mut right = 0;
+            for (b, x) in test.iter() {
+                let p = model.posterior(x).unwrap();
+                let best = (0..3).max_by(|&i, &j| p[i].total_cmp(&p[j])).unwrap();
+                right += usize::from(best == b);
+            }
+            assert!(right >= 135, "{right}/150");
+        }
+        assert!(m.weights.gamma > 0.0 && m.weights.lambda.iter().all(|l| *l > 0.0));
+    }
+
+    #[test]
+    fn commands_realise_their_attributes_on_the_human_hand() {
+        let d = CupTaskData::default();
+        let hand = builtin::human().unwrap();
+        let cmds = d.commands(&hand, 6, 3).unwrap();
+        assert_eq!(cmds.len(), 18);
+        for c in &cmds {
+            let a = hand
+                .attributes_with(&c.configuration, LimitMode::Clamp)
+                .unwrap();
+            assert_eq!(a, c.attributes);
+            assert!(
+                CupTaskData::habits(c.task)
+                    .iter()
+                    .any(|(h, _)| *h == c.habit)
+            );
+        }
+        assert!(d.sample_robot(3, &mut StdRng::seed_from_u64(0)).is_err());
+    }
+}

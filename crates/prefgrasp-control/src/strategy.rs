@@ -1,0 +1,360 @@
+//! The [`Strategy`] trait and the paper's three strategies: intent (C1,
+//! eq. 9), mimic (C2, eq. 11) and intent-mimic hybrid (C3, eq. 14).
+
+use std::time::Instant;
+
+use prefgrasp_kinematics::{
+    AttributeBounds, GraspAttributes, Hand, HandConfiguration, LimitMode, Vector,
+};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{ControlError, Result};
+use crate::feasible::{project, validate_bounds, violation};
+use crate::gaussian::{Attr, DIM, GaussianTaskModel};
+use crate::kl::MimicWeights;
+use crate::solver::{Objective, SolveReport, SolveStatus, SqpSettings, minimise};
+use crate::task::TaskDistribution;
+
+/// What a strategy is given: the operator's grasp `H`, the intent `T`, the
+/// robot hand and its bounds `L_a, U_a`.
+#[derive(Debug, Clone, Copy)]
+pub struct StrategyInput<'a> {
+    /// The operator's grasp attributes `H`.
+    pub human: &'a GraspAttributes,
+    /// The task intent `T` (eq. 5).
+    pub intent: &'a TaskDistribution,
+    /// The robot hand.
+    pub hand: &'a Hand,
+    /// The bounds `L_a`, `U_a` (e.g. [`Hand::attribute_bounds`]).
+    pub bounds: &'a AttributeBounds,
+    /// The roll about the palm normal of the robot configuration, which the
+    /// attributes leave free (object frame; e.g. the operator's palm
+    /// forward direction). `None`: the object's z axis.
+    pub forward_hint: Option<Vector>,
+    /// A start for the solver, typically the previous control cycle's
+    /// grasp in streaming use.
+    pub warm_start: Option<&'a GraspAttributes>,
+}
+
+impl<'a> StrategyInput<'a> {
+    /// An input without forward hint or warm start.
+    pub fn new(
+        human: &'a GraspAttributes,
+        intent: &'a TaskDistribution,
+        hand: &'a Hand,
+        bounds: &'a AttributeBounds,
+    ) -> Self {
+        Self {
+            human,
+            intent,
+            hand,
+            bounds,
+            forward_hint: None,
+            warm_start: None,
+        }
+    }
+
+    /// Sets the forward hint.
+    pub fn forward_hint(mut self, hint: Vector) -> Self {
+        self.forward_hint = Some(hint);
+        self
+    }
+
+    /// Sets the warm start.
+    pub fn warm_start(mut self, start: &'a GraspAttributes) -> Self {
+        self.warm_start = Some(start);
+        self
+    }
+}
+
+/// A strategy's proposal: a robot grasp and how it was found.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Proposal {
+    /// The strategy's name.
+    pub strategy: String,
+    /// The robot grasp attributes `R` (inside the bounds, unit palm
+    /// direction).
+    pub attributes: GraspAttributes,
+    /// A configuration of the robot hand realising them.
+    pub configuration: HandConfiguration,
+    /// The solve report.
+    pub report: SolveReport,
+}
+
+/// An assistance strategy: proposes a robot grasp for an operator command.
+///
+/// Implement it to add a strategy; the shipped ones are [`IntentStrategy`],
+/// [`MimicStrategy`] and [`HybridStrategy`].
+pub trait Strategy {
+    /// A short name (`intent`, `mimic`, `hybrid`).
+    fn name(&self) -> &str;
+
+    /// Proposes a robot grasp.
+    ///
+    /// # Errors
+    /// Invalid inputs (bounds, an intent over the wrong number of tasks),
+    /// and solver set-up failures.
+    fn propose(&self, input: &StrategyInput<'_>) -> Result<Proposal>;
+}
+
+/// Builds the proposal from a feasible attribute vector.
+fn finish(
+    name: &str,
+    x: Attr,
+    input: &StrategyInput<'_>,
+    mut report: SolveReport,
+    t0: Instant,
+) -> Result<Proposal> {
+    let attributes = GraspAttributes::from_array(x)?;
+    let hint = input.forward_hint.unwrap_or(Vector::Z);
+    let configuration =
+        input
+            .hand
+            .configuration_from_attributes(&attributes, hint, LimitMode::Clamp)?;
+    report.elapsed = t0.elapsed();
+    Ok(Proposal {
+        strategy: name.to_owned(),
+        attributes,
+        configuration,
+        report,
+    })
+}
+
+fn check_input(input: &StrategyInput<'_>, model: Option<&GaussianTaskModel>) -> Result<()> {
+    validate_bounds(input.bounds)?;
+    if let Some(m) = model
+        && m.task_count() != input.intent.len()
+    {
+        return Err(ControlError::InvalidDistribution {
+            reason: format!(
+                "the intent has {} probabilities, the task model {} tasks",
+                input.intent.len(),
+                m.task_count()
+            ),
+        });
+    }
+    if let Some(h) = input.forward_hint
+        && !h.is_finite()
+    {
+        return Err(ControlError::NonFinite {
+            what: "forward_hint",
+            index: 0,
+            value: f64::NAN,
+        });
+    }
+    Ok(())
+}
+
+/// The starts: warm start, `H`, then the task means by decreasing `T_b`.
+fn starts(input: &StrategyInput<'_>, model: &GaussianTaskModel) -> Vec<Attr> {
+    let mut s = Vec::with_capacity(model.task_count() + 2);
+    if let Some(w) = input.warm_start {
+        s.push(*w.as_array());
+    }
+    s.push(*input.human.as_array());
+    let t = input.intent.probabilities();
+    let mut order: Vec<usize> = (0..model.task_count()).collect();
+    order.sort_by(|&a, &b| t[b].total_cmp(&t[a]));
+    for b in order {
+        s.push(model.means()[b]);
+    }
+    s
+}
+
+/// Intent-based strategy C1 (eq. 9): the robot grasp whose task posterior
+/// under the robot task model `M_r` matches the intent,
+/// `min ½ Σ_b (P_b(R) - T_b)²` s.t. `L <= R <= U`, `|R_dir| = 1`.
+#[derive(Debug, Clone)]
+pub struct IntentStrategy {
+    /// The robot task model `M_r`.
+    pub model: GaussianTaskModel,
+    /// Solver settings.
+    pub settings: SqpSettings,
+}
+
+impl IntentStrategy {
+    /// C1 over the robot task model `model`, default solver settings.
+    pub fn new(model: GaussianTaskModel) -> Self {
+        Self {
+            model,
+            settings: SqpSettings::default(),
+        }
+    }
+
+    /// Sets the solver settings.
+    pub fn settings(mut self, settings: SqpSettings) -> Self {
+        self.settings = settings;
+        self
+    }
+}
+
+impl Strategy for IntentStrategy {
+    fn name(&self) -> &str {
+        "intent"
+    }
+
+    fn propose(&self, input: &StrategyInput<'_>) -> Result<Proposal> {
+        let t0 = Instant::now();
+        self.settings.validate()?;
+        check_input(input, Some(&self.model))?;
+        let obj = Objective {
+            model: &self.model,
+            target: input.intent.probabilities(),
+            mimic: None,
+        };
+        let (x, report) = minimise(
+            &obj,
+            input.bounds,
+            &starts(input, &self.model),
+            &self.settings,
+        )?;
+        finish(self.name(), x, input, report, t0)
+    }
+}
+
+/// Mimic-based strategy C2 (eq. 11). The constraint `R_a = H_a` (eq. 10)
+/// together with the bounds has no solution when the command leaves the
+/// robot's range; we read eq. 11 as the nearest feasible point to `H`
+/// (DESIGN.md decision 4): every attribute clamped into its bounds, the
+/// palm direction projected onto the unit sphere inside its box — the
+/// robot follows the operator up to its physical limits. Closed form; the
+/// reported objective is `½ Σ_a (R_a - H_a)²`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct MimicStrategy;
+
+impl MimicStrategy {
+    /// C2.
+    pub fn new() -> Self {
+        Self
+    }
+}
+
+impl Strategy for MimicStrategy {
+    fn name(&self) -> &str {
+        "mimic"
+    }
+
+    fn propose(&self, input: &StrategyInput<'_>) -> Result<Proposal> {
+        let t0 = Instant::now();
+        check_input(input, None)?;
+        let h = input.human.as_array();
+        let x = project(h, input.bounds);
+        let objective = 0.5 * (0..DIM).map(|a| (x[a] - h[a]).powi(2)).sum::<f64>();
+        let report = SolveReport {
+            status: SolveStatus::ClosedForm,
+            iterations: 0,
+            qp_solves: 0,
+            starts: 1,
+            starts_optimised: 0,
+            objective,
+            kkt_residual: 0.0,
+            max_violation: violation(&x, input.bounds),
+            elapsed: t0.elapsed(),
+        };
+        finish(self.name(), x, input, report, t0)
+    }
+}
+
+/// Intent-mimic hybrid strategy C3 (eq. 14): the intent objective plus the
+/// elastic mimic term `(κ/γ) Σ_a (1/λ_a) (R_a - H_a)²`, with `λ_a`
+/// (eq. 12) and `γ` (eq. 13) from the robot and human populations and
+/// `κ` = [`HybridStrategy::mimic_weight`] (1 in the paper; κ → ∞ gives C2,
+/// κ = 0 gives C1).
+#[derive(Debug, Clone)]
+pub struct HybridStrategy {
+    /// The robot task model `M_r`.
+    pub model: GaussianTaskModel,
+    /// `λ_a` and `γ`.
+    pub weights: MimicWeights,
+    /// The multiplier `κ >= 0` of the mimic term.
+    pub mimic_weight: f64,
+    /// Solver settings.
+    pub settings: SqpSettings,
+}
+
+impl HybridStrategy {
+    /// C3 with `κ = 1`, default solver settings.
+    pub fn new(model: GaussianTaskModel, weights: MimicWeights) -> Self {
+        Self {
+            model,
+            weights,
+            mimic_weight: 1.0,
+            settings: SqpSettings::default(),
+        }
+    }
+
+    /// Sets `κ`.
+    pub fn mimic_weight(mut self, kappa: f64) -> Self {
+        self.mimic_weight = kappa;
+        self
+    }
+
+    /// Sets the solver settings.
+    pub fn settings(mut self, settings: SqpSettings) -> Self {
+        self.settings = settings;
+        self
+    }
+
+    /// The coefficients `w_a = κ / (γ λ_a)` of `(R_a - H_a)²`.
+    pub fn coefficients(&self) -> Attr {
+        self.weights.coefficients().map(|c| c * self.mimic_weight)
+    }
+}
+
+impl Strategy for HybridStrategy {
+    fn name(&self) -> &str {
+        "hybrid"
+    }
+
+    fn propose(&self, input: &StrategyInput<'_>) -> Result<Proposal> {
+        let t0 = Instant::now();
+        self.settings.validate()?;
+        if !(self.mimic_weight.is_finite() && self.mimic_weight >= 0.0) {
+            return Err(ControlError::InvalidSetting {
+                field: "mimic_weight",
+                reason: format!("{} must be finite and >= 0", self.mimic_weight),
+            });
+        }
+        check_input(input, Some(&self.model))?;
+        let obj = Objective {
+            model: &self.model,
+            target: input.intent.probabilities(),
+            mimic: Some((self.coefficients(), *input.human.as_array())),
+        };
+        let (x, report) = minimise(
+            &obj,
+            input.bounds,
+            &starts(input, &self.model),
+            &self.settings,
+        )?;
+        finish(self.name(), x, input, report, t0)
+    }
+}
+
+/// The objective of C1 (eq. 9, `mimic = None`) or C3 (eq. 14, `mimic =
+/// Some((w, H))`) at `x`, and the scaled KKT residual there, as the solver
+/// measures them (for tests and diagnostics). `x` must be feasible.
+///
+/// # Errors
+/// [`ControlError::WrongLength`] / [`ControlError::NonFinite`] for `x`, an
+/// intent of the wrong length.
+pub fn objective_and_kkt(
+    model: &GaussianTaskModel,
+    intent: &TaskDistribution,
+    mimic: Option<(Attr, Attr)>,
+    bounds: &AttributeBounds,
+    x: &[f64],
+) -> Result<(f64, f64)> {
+    let x = crate::gaussian::check_attr("attributes", x)?;
+    if intent.len() != model.task_count() {
+        return Err(ControlError::InvalidDistribution {
+            reason: "intent and model differ in their number of tasks".into(),
+        });
+    }
+    let obj = Objective {
+        model,
+        target: intent.probabilities(),
+        mimic,
+    };
+    Ok(crate::solver::objective_and_kkt(&obj, bounds, &x))
+}

@@ -1,0 +1,364 @@
+//! Acceptance tests of the strategies (issue 4): C2 is the projection of
+//! `H`, C1 and C3 are never worse than their starts and stop at a KKT
+//! point, C3 moves between C1 and C2 with the mimic weight, every strategy
+//! returns a feasible grasp for any command.
+
+#![allow(clippy::unwrap_used, clippy::needless_range_loop)]
+
+use std::sync::OnceLock;
+
+use prefgrasp_control::ControlError;
+use prefgrasp_control::cup::{CupModels, CupTaskData, HumanCommand};
+use prefgrasp_control::feasible::project;
+use prefgrasp_control::intent::IntentModel;
+use prefgrasp_control::solver::{QpBackend, SolveStatus, SqpSettings};
+use prefgrasp_control::strategy::{
+    HybridStrategy, IntentStrategy, MimicStrategy, Strategy as AssistStrategy, StrategyInput,
+    objective_and_kkt,
+};
+use prefgrasp_control::task::TaskDistribution;
+use prefgrasp_kinematics::{AttributeBounds, GraspAttributes, Hand, Vector, WorkspaceBox, builtin};
+use proptest::prelude::*;
+
+/// The KKT tolerance the solver is run with and tested against.
+const KKT_TOL: f64 = 1e-6;
+
+struct Fixture {
+    models: CupModels,
+    hands: Vec<Hand>,
+    commands: Vec<HumanCommand>,
+}
+
+fn fixture() -> &'static Fixture {
+    static F: OnceLock<Fixture> = OnceLock::new();
+    F.get_or_init(|| {
+        let human = builtin::human().unwrap();
+        Fixture {
+            models: CupModels::builtin().unwrap(),
+            hands: vec![
+                builtin::three_finger().unwrap(),
+                builtin::two_finger().unwrap(),
+            ],
+            commands: CupTaskData::default().commands(&human, 4, 17).unwrap(),
+        }
+    })
+}
+
+fn bounds(hand: &Hand) -> AttributeBounds {
+    hand.attribute_bounds(&WorkspaceBox::default()).unwrap()
+}
+
+fn feasible(a: &GraspAttributes, b: &AttributeBounds) {
+    assert!(b.contains(a, 1e-12), "{a:?} outside {b:?}");
+    assert!((a.palm_direction().length() - 1.0).abs() <= 1e-9);
+}
+
+#[test]
+fn mimic_is_the_projection_of_h() {
+    let f = fixture();
+    let hand = &f.hands[0];
+    let t = TaskDistribution::uniform(3).unwrap();
+    let mut b = bounds(hand);
+    // Inside the bounds: R = H exactly.
+    let h = GraspAttributes::new(
+        Vector::new(0.0, -1.0, 0.0),
+        Vector::new(0.01, 0.06, 0.05),
+        [0.3, 0.5, 0.7],
+    )
+    .unwrap();
+    let p = MimicStrategy::new()
+        .propose(&StrategyInput::new(&h, &t, hand, &b))
+        .unwrap();
+    assert_eq!(p.attributes, h);
+    assert_eq!(p.report.status, SolveStatus::ClosedForm);
+    // Out of reach: palm centre and closures clamp, direction onto the
+    // part of the sphere the box allows.
+    b.upper[3] = 0.0; // x <= 0
+    b.upper[7] = 0.4; // index closure <= 0.4
+    b.lower[2] = 0.0; // palm direction z >= 0
+    let h = GraspAttributes::new(
+        Vector::new(0.6, 0.0, -0.8),
+        Vector::new(0.1, 0.3, 0.05),
+        [0.3, 0.5, 0.7],
+    )
+    .unwrap();
+    let p = MimicStrategy::new()
+        .propose(&StrategyInput::new(&h, &t, hand, &b))
+        .unwrap();
+    let r = p.attributes.as_array();
+    let expect = [1.0, 0.0, 0.0, 0.0, 0.25, 0.05, 0.3, 0.4, 0.7];
+    for i in 0..9 {
+        assert!(
+            (r[i] - expect[i]).abs() < 1e-12,
+            "{i}: {} vs {}",
+            r[i],
+            expect[i]
+        );
+    }
+    assert!(
+        (p.report.objective
+            - 0.5 * (0.4f64.powi(2) + 0.8f64.powi(2) + 0.01 + 0.05f64.powi(2) + 0.01))
+            .abs()
+            < 1e-12
+    );
+    // The configuration realises the attributes.
+    let back = hand.attributes(&p.configuration).unwrap();
+    for i in 0..9 {
+        assert!((back.as_array()[i] - r[i]).abs() < 1e-9);
+    }
+}
+
+fn settings(backend: QpBackend) -> SqpSettings {
+    SqpSettings::default()
+        .backend(backend)
+        .kkt_tolerance(KKT_TOL)
+}
+
+#[test]
+fn intent_and_hybrid_beat_every_start_and_stop_at_kkt_points() {
+    let f = fixture();
+    let m = &f.models;
+    for backend in [QpBackend::Clarabel, QpBackend::ActiveSet] {
+        let c1 = IntentStrategy::new(m.robot.clone()).settings(settings(backend));
+        let c3 = HybridStrategy::new(m.robot.clone(), m.weights).settings(settings(backend));
+        let mut converged = 0;
+        let mut total = 0;
+        for hand in &f.hands {
+            let b = bounds(hand);
+            for cmd in &f.commands {
+                let t = m.intent.infer(&cmd.attributes).unwrap();
+                let input =
+                    StrategyInput::new(&cmd.attributes, &t, hand, &b).forward_hint(cmd.forward);
+                let mut starts = vec![*cmd.attributes.as_array()];
+                starts.extend(m.robot.means().iter().copied());
+                for (mimic, p) in [
+                    (None, c1.propose(&input).unwrap()),
+                    (
+                        Some((c3.coefficients(), *cmd.attributes.as_array())),
+                        c3.propose(&input).unwrap(),
+                    ),
+                ] {
+                    feasible(&p.attributes, &b);
+                    let (obj, kkt) =
+                        objective_and_kkt(&m.robot, &t, mimic, &b, p.attributes.as_slice())
+                            .unwrap();
+                    assert!((obj - p.report.objective).abs() <= 1e-12 * (1.0 + obj));
+                    for s in &starts {
+                        let x = project(s, &b);
+                        let (fs, _) = objective_and_kkt(&m.robot, &t, mimic, &b, &x).unwrap();
+                        assert!(obj <= fs + 1e-12, "{}: {obj} above start {fs}", p.strategy);
+                    }
+                    total += 1;
+                    if p.report.status == SolveStatus::Converged {
+                        converged += 1;
+                        assert!(kkt <= KKT_TOL, "{kkt}");
+                        assert!(p.report.kkt_residual <= KKT_TOL);
+                    }
+                }
+            }
+        }
+        // Almost every run reaches the KKT test within the iteration limit.
+        assert!(
+            converged * 10 >= total * 9,
+            "{backend:?}: {converged}/{total} converged"
+        );
+    }
+}
+
+#[test]
+fn backends_agree() {
+    let f = fixture();
+    let m = &f.models;
+    let hand = &f.hands[0];
+    let b = bounds(hand);
+    for cmd in f.commands.iter().take(6) {
+        let t = m.intent.infer(&cmd.attributes).unwrap();
+        let input = StrategyInput::new(&cmd.attributes, &t, hand, &b);
+        let a = IntentStrategy::new(m.robot.clone())
+            .settings(settings(QpBackend::Clarabel))
+            .propose(&input)
+            .unwrap();
+        let c = IntentStrategy::new(m.robot.clone())
+            .settings(settings(QpBackend::ActiveSet))
+            .propose(&input)
+            .unwrap();
+        assert!(
+            (a.report.objective - c.report.objective).abs() < 1e-6,
+            "{} vs {}",
+            a.report.objective,
+            c.report.objective
+        );
+    }
+}
+
+#[test]
+fn hybrid_moves_from_intent_to_mimic_with_the_mimic_weight() {
+    let f = fixture();
+    let m = &f.models;
+    let hand = &f.hands[0];
+    let b = bounds(hand);
+    let kappas = [0.0, 0.01, 0.1, 1.0, 10.0, 1e3, 1e6];
+    let s = settings(QpBackend::ActiveSet).max_iterations(100);
+    let c1 = IntentStrategy::new(m.robot.clone()).settings(s);
+    let mut sums = vec![0.0; kappas.len()];
+    for cmd in &f.commands {
+        let t = m.intent.infer(&cmd.attributes).unwrap();
+        let input = StrategyInput::new(&cmd.attributes, &t, hand, &b);
+        let r1 = c1.propose(&input).unwrap();
+        let r2 = MimicStrategy::new().propose(&input).unwrap();
+        let w = m.weights.coefficients();
+        let dist = |a: &GraspAttributes| -> f64 {
+            (0..9)
+                .map(|i| w[i] * (a.as_array()[i] - r2.attributes.as_array()[i]).powi(2))
+                .sum::<f64>()
+        };
+        let mut prev_intent = -1.0;
+        for (k, &kappa) in kappas.iter().enumerate() {
+            let c3 = HybridStrategy::new(m.robot.clone(), m.weights)
+                .mimic_weight(kappa)
+                .settings(s);
+            let r3 = c3.propose(&input).unwrap();
+            if kappa == 0.0 {
+                // No mimic term: C3 is C1.
+                assert_eq!(r3.attributes, r1.attributes);
+            }
+            let (intent_obj, _) =
+                objective_and_kkt(&m.robot, &t, None, &b, r3.attributes.as_slice()).unwrap();
+            // The intent part can only get worse as the mimic weight grows.
+            assert!(
+                intent_obj >= prev_intent - 1e-6,
+                "κ {kappa}: {intent_obj} < {prev_intent}"
+            );
+            prev_intent = intent_obj;
+            sums[k] += dist(&r3.attributes);
+        }
+        // Very large weight: C3 is C2.
+        let c3 = HybridStrategy::new(m.robot.clone(), m.weights)
+            .mimic_weight(1e6)
+            .settings(s);
+        assert!(dist(&c3.propose(&input).unwrap().attributes) < 1e-6);
+    }
+    for k in 1..kappas.len() {
+        assert!(sums[k] <= sums[k - 1] + 1e-9, "{sums:?}");
+    }
+    assert!(sums[0] > 10.0 * sums[kappas.len() - 1] + 1e-3, "{sums:?}");
+}
+
+#[test]
+fn warm_start_reuses_the_previous_cycle() {
+    let f = fixture();
+    let m = &f.models;
+    let hand = &f.hands[1];
+    let b = bounds(hand);
+    let cmd = &f.commands[0];
+    let t = m.intent.infer(&cmd.attributes).unwrap();
+    let c3 = HybridStrategy::new(m.robot.clone(), m.weights);
+    let first = c3
+        .propose(&StrategyInput::new(&cmd.attributes, &t, hand, &b))
+        .unwrap();
+    let second = c3
+        .propose(&StrategyInput::new(&cmd.attributes, &t, hand, &b).warm_start(&first.attributes))
+        .unwrap();
+    assert!(second.report.objective <= first.report.objective + 1e-15);
+    assert!(second.report.iterations <= first.report.iterations);
+}
+
+#[test]
+fn invalid_inputs_are_errors() {
+    let f = fixture();
+    let m = &f.models;
+    let hand = &f.hands[0];
+    let cmd = &f.commands[0];
+    let t = m.intent.infer(&cmd.attributes).unwrap();
+    let c1 = IntentStrategy::new(m.robot.clone());
+    let mut b = bounds(hand);
+    b.lower[4] = 1.0;
+    let err = c1
+        .propose(&StrategyInput::new(&cmd.attributes, &t, hand, &b))
+        .unwrap_err();
+    assert!(
+        matches!(
+            err,
+            ControlError::InvertedBounds {
+                attribute: "palm_centre_y",
+                ..
+            }
+        ),
+        "{err}"
+    );
+    let mut b = bounds(hand);
+    b.upper[6] = f64::NAN;
+    assert!(matches!(
+        MimicStrategy::new().propose(&StrategyInput::new(&cmd.attributes, &t, hand, &b)),
+        Err(ControlError::NonFinite { .. })
+    ));
+    let b = bounds(hand);
+    let t2 = TaskDistribution::uniform(2).unwrap();
+    assert!(matches!(
+        c1.propose(&StrategyInput::new(&cmd.attributes, &t2, hand, &b)),
+        Err(ControlError::InvalidDistribution { .. })
+    ));
+    let bad = IntentStrategy::new(m.robot.clone()).settings(SqpSettings::default().max_starts(0));
+    assert!(
+        bad.propose(&StrategyInput::new(&cmd.attributes, &t, hand, &b))
+            .is_err()
+    );
+    let bad = HybridStrategy::new(m.robot.clone(), m.weights).mimic_weight(-1.0);
+    assert!(
+        bad.propose(&StrategyInput::new(&cmd.attributes, &t, hand, &b))
+            .is_err()
+    );
+    assert!(matches!(
+        m.robot.posterior(&[0.0; 8]),
+        Err(ControlError::WrongLength { got: 8, .. })
+    ));
+}
+
+fn arb_command() -> impl Strategy<Value = (GraspAttributes, Vec<f64>)> {
+    (
+        prop::array::uniform3(-1.0f64..1.0),
+        prop::array::uniform3(-0.4f64..0.4),
+        prop::array::uniform3(-0.2f64..1.2),
+        prop::array::uniform3(0.0f64..1.0),
+    )
+        .prop_filter_map("zero direction", |(d, c, k, t)| {
+            let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            if n < 1e-3 {
+                return None;
+            }
+            let a = GraspAttributes::from_array_normalised([
+                d[0], d[1], d[2], c[0], c[1], c[2], k[0], k[1], k[2],
+            ])
+            .ok()?;
+            let s: f64 = t.iter().sum::<f64>() + 1e-3;
+            let t = t.iter().map(|v| (v + 1e-3 / 3.0) / s).collect();
+            Some((a, t))
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    #[test]
+    fn every_strategy_returns_a_feasible_grasp((h, t) in arb_command(), which in 0usize..2, backend in 0usize..2) {
+        let f = fixture();
+        let m = &f.models;
+        let hand = &f.hands[which];
+        let b = bounds(hand);
+        let t = TaskDistribution::new(t).unwrap();
+        let s = settings(if backend == 0 { QpBackend::Clarabel } else { QpBackend::ActiveSet });
+        let strategies: Vec<Box<dyn AssistStrategy>> = vec![
+            Box::new(IntentStrategy::new(m.robot.clone()).settings(s)),
+            Box::new(MimicStrategy::new()),
+            Box::new(HybridStrategy::new(m.robot.clone(), m.weights).settings(s)),
+        ];
+        for st in &strategies {
+            let p = st.propose(&StrategyInput::new(&h, &t, hand, &b)).unwrap();
+            prop_assert!(b.contains(&p.attributes, 1e-12));
+            prop_assert!((p.attributes.palm_direction().length() - 1.0).abs() <= 1e-9);
+            prop_assert!(p.report.max_violation <= 1e-12);
+            prop_assert!(p.report.objective.is_finite());
+            prop_assert_eq!(p.configuration.joints.len(), hand.model.dof());
+        }
+    }
+}
