@@ -29,10 +29,10 @@ impl LayerSelection {
     }
 
     fn check(&self, layers: usize) -> Result<()> {
-        if let LayerSelection::Only(v) = self {
-            if let Some(&layer) = v.iter().find(|&&l| l >= layers) {
-                return Err(TransferError::LayerOutOfRange { layer, layers });
-            }
+        if let LayerSelection::Only(v) = self
+            && let Some(&layer) = v.iter().find(|&&l| l >= layers)
+        {
+            return Err(TransferError::LayerOutOfRange { layer, layers });
         }
         Ok(())
     }

@@ -214,7 +214,7 @@ pub fn refine(
         .history
         .epochs
         .iter()
-        .filter_map(|e| e.test.clone())
+        .filter_map(|e| e.test)
         .collect();
     Ok(RefineReport {
         method: "refined".into(),

@@ -242,9 +242,7 @@ fn refining_a_transferred_model_matches_scratch_with_half_the_data_in_fewer_epoc
             .seed(seed)
             .iterations_per_stage(25)
             .snapshot_every(5);
-        let cfg = RefineConfig::default()
-            .seed(seed)
-            .smu(smu.clone().stages(10));
+        let cfg = RefineConfig::default().seed(seed).smu(smu.stages(10));
         let split = cfg.target_split(target_data.len()).expect("split");
 
         // source model: the paper's protocol on the source hand
@@ -266,7 +264,6 @@ fn refining_a_transferred_model_matches_scratch_with_half_the_data_in_fewer_epoc
 
         // from scratch on all of the target's (non-test) data
         let scratch = smu
-            .clone()
             .stages(20)
             .fit(
                 &PreferenceModel::new(3, 5, &[10], 50 + seed).expect("model"),
