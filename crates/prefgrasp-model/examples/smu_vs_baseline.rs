@@ -1,5 +1,7 @@
-//! Trains SMUPA, SMUPE, SMUWT and the baseline on a generated noisy ranking
-//! problem and prints the Fig. 4 stability figures of each.
+//! Trains SMUPA, SMUPE, SMUWT and the baseline on a generated noisy ranking problem and prints the Fig. 4 stability figures of each.
+//!
+//! `cargo run --release -p prefgrasp-model --example smu_vs_baseline -- [seeds] [gumbel noise] [random-rank share]`;
+//! set `CURVE=1` to print the per-stage curves, `KL=1` for SMUWT's KL values.
 
 use std::time::Instant;
 
