@@ -1,1 +1,26 @@
 #![doc = include_str!("../README.md")]
+
+pub mod error;
+pub mod features;
+pub mod input;
+pub mod layer;
+pub mod normaliser;
+
+pub use error::{FeatureError, Result};
+pub use features::{
+    Feature, FingertipDistance, IntentError, JointDistance, KinematicDistance, TipFrame,
+    VisionDistance, VisionSettings,
+};
+pub use input::{Environment, FeatureInput, Operator, PreparedHand, ProposedGrasp};
+pub use layer::{FeatureMatrix, InterpretationLayer, standard_features};
+pub use normaliser::FeatureNormaliser;
+
+/// The most used items of this crate.
+pub mod prelude {
+    pub use crate::features::{
+        Feature, FingertipDistance, IntentError, JointDistance, KinematicDistance, VisionDistance,
+    };
+    pub use crate::input::{Environment, Operator, PreparedHand, ProposedGrasp};
+    pub use crate::layer::{FeatureMatrix, InterpretationLayer};
+    pub use crate::normaliser::FeatureNormaliser;
+}
