@@ -40,11 +40,15 @@ pub struct Ranking {
 }
 
 impl Ranking {
-    /// Strategy indices from most to least preferred.
+    /// Strategy indices from most to least preferred (`ranks` is a
+    /// permutation when it comes from the model; entries out of `1..=K` are
+    /// ignored).
     pub fn order(&self) -> Vec<usize> {
         let mut order = vec![0; self.ranks.len()];
         for (k, &r) in self.ranks.iter().enumerate() {
-            order[r as usize - 1] = k;
+            if let Some(slot) = (r as usize).checked_sub(1).and_then(|i| order.get_mut(i)) {
+                *slot = k;
+            }
         }
         order
     }
