@@ -321,6 +321,37 @@ pub struct CupPiece {
     pub radius: f64,
     /// The handle (true) or the body (false).
     pub is_handle: bool,
+    /// For a wall prism: its middle azimuth and half angular width (rad).
+    pub wedge: Option<(f64, f64)>,
+    /// Lower corner of an axis-aligned box containing the piece.
+    pub aabb_min: Vector,
+    /// Upper corner of that box.
+    pub aabb_max: Vector,
+}
+
+impl CupPiece {
+    /// A lower bound on the distance from the piece to any point within
+    /// `radius` of `centre` (object frame): bounding spheres, and for wall
+    /// prisms the angular sector they occupy about the cup's axis.
+    /// `f64::INFINITY` when the sector test rules the piece out.
+    pub fn lower_bound(&self, centre: Vector, radius: f64) -> f64 {
+        let sphere = (centre - self.centre).length() - radius - self.radius;
+        let outside = (self.aabb_min - centre)
+            .max(centre - self.aabb_max)
+            .max(Vector::ZERO);
+        let boxed = outside.length() - radius;
+        if let Some((mid, half)) = self.wedge {
+            let rho = centre.x.hypot(centre.y);
+            if rho > radius {
+                let az = centre.y.atan2(centre.x);
+                let diff = (az - mid + PI).rem_euclid(2.0 * PI) - PI;
+                if diff.abs() > half + (radius / rho).asin() {
+                    return f64::INFINITY;
+                }
+            }
+        }
+        sphere.max(boxed)
+    }
 }
 
 /// A validated cup with its exact solid and its convex decomposition; build
@@ -334,6 +365,9 @@ pub struct CupGeometry {
     /// The convex pieces for shape-to-shape queries: the bottom, the wall
     /// prisms, then the three handle bars.
     pub pieces: Vec<CupPiece>,
+    /// How far the wall prisms stick out of the true wall at most (m):
+    /// `radius * (1 / cos(pi / segments) - 1)`.
+    pub wall_error: f64,
 }
 
 impl CupGeometry {
@@ -372,6 +406,9 @@ impl CupGeometry {
             centre: Vector::new(0.0, 0.0, half_floor),
             radius: solid.radius.hypot(half_floor),
             is_handle: false,
+            wedge: None,
+            aabb_min: Vector::new(-solid.radius, -solid.radius, 0.0),
+            aabb_max: Vector::new(solid.radius, solid.radius, solid.floor),
         });
         let alpha = PI / segments as f64;
         let (ro, ri) = (solid.radius / alpha.cos(), solid.inner_radius / alpha.cos());
@@ -405,6 +442,9 @@ impl CupGeometry {
                 centre,
                 radius,
                 is_handle: false,
+                wedge: Some((mid, alpha)),
+                aabb_min: pts.iter().copied().fold(Vector::INFINITY, Vector::min),
+                aabb_max: pts.iter().copied().fold(Vector::NEG_INFINITY, Vector::max),
             });
         }
         for (a, b) in solid.handle {
@@ -415,12 +455,16 @@ impl CupGeometry {
                 centre,
                 radius: 0.5 * (b - a).length() + solid.handle_radius,
                 is_handle: true,
+                wedge: None,
+                aabb_min: a.min(b) - Vector::splat(solid.handle_radius),
+                aabb_max: a.max(b) + Vector::splat(solid.handle_radius),
             });
         }
         Ok(Self {
             cup: *cup,
             solid,
             pieces,
+            wall_error: solid.radius * (1.0 / alpha.cos() - 1.0),
         })
     }
 

@@ -80,8 +80,9 @@ fn parry_of(s: &PlacedShape) -> (ParryPrimitive, Pose) {
     (p, corr.map_or(s.pose, |c| s.pose * c))
 }
 
-fn gap(a_centre: Vector, a_radius: f64, b: &CupPiece) -> f64 {
-    (a_centre - b.centre).length() - a_radius - b.radius
+/// Whether `piece` may come within `within` of shape `s` (cheap culling).
+fn may_reach(piece: &CupPiece, s: &PlacedShape, within: f64) -> bool {
+    piece.lower_bound(s.centre, s.radius + within) <= 0.0
 }
 
 fn unsupported(e: query::Unsupported) -> Error {
@@ -121,21 +122,43 @@ pub fn hand_cup_contacts(
     margin: f64,
 ) -> Result<ContactReport> {
     check_margin("contact_margin", margin)?;
+    // a lower bound on each shape's distance to the decomposed cup: the
+    // exact distance of its centre, less its radius and the prisms' excess
+    let slack = cup.wall_error + 1e-12;
+    let bounds: Vec<f64> = hand
+        .shapes
+        .iter()
+        .map(|s| cup.solid.surface_point(s.centre).distance - s.radius - slack)
+        .collect();
     let mut contacts = Vec::new();
     let mut min_distance = f64::INFINITY;
-    let mut near = vec![false; hand.shapes.len()];
+    let mut candidates: Vec<(f64, usize)> = Vec::with_capacity(cup.pieces.len());
     for (si, s) in hand.shapes.iter().enumerate() {
+        if bounds[si] > margin {
+            continue;
+        }
         let (hp, hpose) = parry_of(s);
+        // candidate pieces, nearest first
+        candidates.clear();
+        candidates.extend(
+            cup.pieces
+                .iter()
+                .enumerate()
+                .filter(|(_, p)| may_reach(p, s, margin))
+                .map(|(k, p)| (p.lower_bound(s.centre, s.radius), k)),
+        );
+        candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
         // best per group: 0 = body, 1 = handle
         let mut best: [Option<HandCupContact>; 2] = [None, None];
-        for piece in &cup.pieces {
-            if gap(s.centre, s.radius, piece) > margin {
+        for &(lb, k) in &candidates {
+            let piece = &cup.pieces[k];
+            let g = usize::from(piece.is_handle);
+            if best[g].is_some_and(|b| lb >= b.distance) {
                 continue;
             }
             let c = query::contact(&piece.pose, &*piece.shape, &hpose, hp.as_shape(), margin)
                 .map_err(unsupported)?;
             let Some(c) = c else { continue };
-            let g = usize::from(piece.is_handle);
             if best[g].is_some_and(|b| b.distance <= c.dist) {
                 continue;
             }
@@ -155,24 +178,39 @@ pub fn hand_cup_contacts(
             });
         }
         for b in best.into_iter().flatten() {
-            near[si] = true;
             min_distance = min_distance.min(b.distance);
             contacts.push(b);
         }
     }
-    // clearance of the shapes not within the margin
-    for (si, s) in hand.shapes.iter().enumerate() {
-        if near[si] {
-            continue;
-        }
-        let (hp, hpose) = parry_of(s);
-        for piece in &cup.pieces {
-            if gap(s.centre, s.radius, piece) >= min_distance {
-                continue;
+    // clearance of the shapes not within the margin, nearest first, each
+    // against its nearest pieces first, stopping at the first piece whose
+    // lower bound is above the best distance found
+    if contacts.is_empty() {
+        let mut order: Vec<usize> = (0..hand.shapes.len()).collect();
+        order.sort_by(|&a, &b| bounds[a].total_cmp(&bounds[b]));
+        for si in order {
+            if bounds[si] >= min_distance {
+                break;
             }
-            let d = query::distance(&piece.pose, &*piece.shape, &hpose, hp.as_shape())
-                .map_err(unsupported)?;
-            min_distance = min_distance.min(d.distance);
+            let s = &hand.shapes[si];
+            let (hp, hpose) = parry_of(s);
+            candidates.clear();
+            candidates.extend(
+                cup.pieces
+                    .iter()
+                    .enumerate()
+                    .map(|(k, p)| (p.lower_bound(s.centre, s.radius), k)),
+            );
+            candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
+            for &(lb, k) in &candidates {
+                if lb >= min_distance {
+                    break;
+                }
+                let piece = &cup.pieces[k];
+                let d = query::distance(&piece.pose, &*piece.shape, &hpose, hp.as_shape())
+                    .map_err(unsupported)?;
+                min_distance = min_distance.min(d.distance);
+            }
         }
     }
     let max_penetration = contacts.iter().map(|c| -c.distance).fold(0.0_f64, f64::max);
@@ -364,11 +402,18 @@ pub fn handle_relation(
     let horiz = Vector::new(c.x, c.y, 0.0);
     let away_angle =
         (horiz.length() > 1e-6).then(|| (horiz.normalize().dot(h)).clamp(-1.0, 1.0).acos());
-    let mut clearance = f64::INFINITY;
+    // the exact distance from a shape's centre to the handle bounds the
+    // clearance from above
+    let mut clearance = hand
+        .shapes
+        .iter()
+        .map(|s| cup.solid.handle_surface_point(s.centre).distance)
+        .fold(f64::INFINITY, f64::min)
+        .max(0.0);
     for s in &hand.shapes {
         let (hp, hpose) = parry_of(s);
         for piece in cup.pieces.iter().filter(|p| p.is_handle) {
-            if gap(s.centre, s.radius, piece) >= clearance {
+            if !may_reach(piece, s, clearance) {
                 continue;
             }
             let d = match query::contact(&piece.pose, &*piece.shape, &hpose, hp.as_shape(), 0.0)
