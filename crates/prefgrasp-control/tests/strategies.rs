@@ -362,3 +362,153 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn converged_points_are_first_order_stationary() {
+    // Independent of the solver's own KKT measure: no small feasible move
+    // from a converged point decreases the objective by more than the
+    // second-order amount.
+    let f = fixture();
+    let m = &f.models;
+    let hand = &f.hands[0];
+    let b = bounds(hand);
+    let scale = *m.robot.attribute_scale();
+    let c1 = IntentStrategy::new(m.robot.clone());
+    let c3 = HybridStrategy::new(m.robot.clone(), m.weights);
+    let mut seed = 1u64;
+    let mut rnd = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    };
+    let mut checked = 0;
+    for cmd in f.commands.iter().step_by(2) {
+        let t = m.intent.infer(&cmd.attributes).unwrap();
+        let input = StrategyInput::new(&cmd.attributes, &t, hand, &b);
+        for (mimic, p) in [
+            (None, c1.propose(&input).unwrap()),
+            (
+                Some((c3.coefficients(), *cmd.attributes.as_array())),
+                c3.propose(&input).unwrap(),
+            ),
+        ] {
+            if p.report.status != SolveStatus::Converged {
+                continue;
+            }
+            checked += 1;
+            let x = *p.attributes.as_array();
+            let (f0, _) = objective_and_kkt(&m.robot, &t, mimic, &b, &x).unwrap();
+            for _ in 0..100 {
+                let eps = 1e-4;
+                let mut y = x;
+                for i in 0..9 {
+                    y[i] += eps * scale[i].max(1e-6) * rnd();
+                }
+                let y = project(&y, &b);
+                let (fy, _) = objective_and_kkt(&m.robot, &t, mimic, &b, &y).unwrap();
+                assert!(fy >= f0 - 1e-6, "{}: {fy} < {f0}", p.strategy);
+            }
+        }
+    }
+    assert!(checked >= 10, "{checked}");
+}
+
+#[test]
+fn non_convergence_is_reported_with_a_feasible_best_point() {
+    let f = fixture();
+    let m = &f.models;
+    let hand = &f.hands[1];
+    let b = bounds(hand);
+    let s = SqpSettings::default()
+        .max_iterations(1)
+        .kkt_tolerance(1e-14);
+    let c3 = HybridStrategy::new(m.robot.clone(), m.weights).settings(s);
+    let mut reported = 0;
+    for cmd in &f.commands {
+        let t = m.intent.infer(&cmd.attributes).unwrap();
+        let p = c3
+            .propose(&StrategyInput::new(&cmd.attributes, &t, hand, &b))
+            .unwrap();
+        feasible(&p.attributes, &b);
+        let (fh, _) = objective_and_kkt(
+            &m.robot,
+            &t,
+            Some((c3.coefficients(), *cmd.attributes.as_array())),
+            &b,
+            &project(cmd.attributes.as_array(), &b),
+        )
+        .unwrap();
+        assert!(p.report.objective <= fh + 1e-12);
+        if matches!(
+            p.report.status,
+            SolveStatus::MaxIterations | SolveStatus::Stalled
+        ) {
+            assert!(!p.report.status.is_optimal());
+            assert!(p.report.kkt_residual > 1e-14);
+            reported += 1;
+        }
+    }
+    assert!(reported > 0);
+}
+
+#[test]
+fn diagonal_models_and_given_intents_work_too() {
+    use prefgrasp_control::gaussian::{CovarianceKind, GaussianParams};
+    use prefgrasp_control::intent::FixedIntent;
+    use prefgrasp_control::task::{HAND_OVER, TaskSet};
+    let f = fixture();
+    let data = CupTaskData::default();
+    let naive = GaussianParams::default()
+        .covariance(CovarianceKind::Diagonal)
+        .fit(&data.robot_samples(100, 5).unwrap())
+        .unwrap();
+    let given = FixedIntent::task(TaskSet::cup(), HAND_OVER).unwrap();
+    let hand = &f.hands[0];
+    let b = bounds(hand);
+    let c1 = IntentStrategy::new(naive.clone());
+    for cmd in f.commands.iter().take(6) {
+        let t = given.infer(&cmd.attributes).unwrap();
+        assert_eq!(t.probabilities(), [0.0, 0.0, 1.0]);
+        let p = c1
+            .propose(&StrategyInput::new(&cmd.attributes, &t, hand, &b))
+            .unwrap();
+        feasible(&p.attributes, &b);
+        assert!(naive.posterior(p.attributes.as_slice()).unwrap()[2] > 0.99);
+    }
+}
+
+#[test]
+fn robot_model_jacobian_matches_finite_differences() {
+    let f = fixture();
+    let m = &f.models.robot;
+    let mut largest = 0.0_f64;
+    for cmd in f.commands.iter().step_by(3) {
+        // Between the task means, where the posterior is not saturated.
+        let mut x = *cmd.attributes.as_array();
+        for i in 0..9 {
+            x[i] = 0.5 * x[i] + 0.25 * (m.means()[0][i] + m.means()[2][i]);
+        }
+        let (p, j) = m.posterior_jacobian(&x).unwrap();
+        let scale = m.attribute_scale();
+        for (a, s) in scale.iter().enumerate() {
+            largest = largest.max(j.iter().map(|r| (r[a] * s).abs()).fold(0.0, f64::max));
+        }
+        for a in 0..9 {
+            let h = 1e-5 * scale[a];
+            let (mut xp, mut xm) = (x, x);
+            xp[a] += h;
+            xm[a] -= h;
+            let (pp, pm) = (m.posterior(&xp).unwrap(), m.posterior(&xm).unwrap());
+            for bb in 0..p.len() {
+                let fd = (pp[bb] - pm[bb]) / (2.0 * h);
+                let tol = 1e-6 * (1.0 + j[bb][a].abs()) / scale[a].min(1.0);
+                assert!(
+                    (fd - j[bb][a]).abs() <= tol,
+                    "task {bb} attr {a}: {fd} vs {}",
+                    j[bb][a]
+                );
+            }
+        }
+    }
+}
