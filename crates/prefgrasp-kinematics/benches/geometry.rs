@@ -34,7 +34,7 @@ fn queries(c: &mut Criterion) {
             b.iter(|| black_box(analyse_grasp(&cup, black_box(&posed), &settings).expect("q")))
         });
         g.bench_function(BenchmarkId::new("fingertips", which.id()), |b| {
-            b.iter(|| black_box(fingertip_distances(&cup, black_box(&posed))))
+            b.iter(|| black_box(fingertip_distances(&cup, black_box(&posed)).expect("f")))
         });
         g.bench_function(BenchmarkId::new("contacts", which.id()), |b| {
             b.iter(|| black_box(hand_cup_contacts(&cup, black_box(&posed), 0.005).expect("c")))

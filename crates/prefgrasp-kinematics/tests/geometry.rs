@@ -147,7 +147,7 @@ fn fingertip_distances_of_a_placed_hand_are_exact() {
     // thumb tip 7 mm outside the body opposite the handle
     let cfg = hand_at_tip(&hand, 0, Vector::new(-0.047, 0.0, 0.05));
     let posed = PosedHand::from_configuration(&hand, &shapes, &cfg, LimitMode::Strict).unwrap();
-    let d = fingertip_distances(&g, &posed);
+    let d = fingertip_distances(&g, &posed).unwrap();
     assert_eq!(d.len(), 3);
     assert_eq!(d[0].finger, 0);
     assert_abs_diff_eq!(d[0].surface.distance, 0.007, epsilon = TOL);
@@ -155,13 +155,13 @@ fn fingertip_distances_of_a_placed_hand_are_exact() {
     // index tip 3 mm above the rim
     let cfg = hand_at_tip(&hand, 1, Vector::new(0.0, 0.038, 0.103));
     let posed = PosedHand::from_configuration(&hand, &shapes, &cfg, LimitMode::Strict).unwrap();
-    let d = fingertip_distances(&g, &posed);
+    let d = fingertip_distances(&g, &posed).unwrap();
     assert_abs_diff_eq!(d[1].surface.distance, 0.003, epsilon = TOL);
     assert_eq!(d[1].surface.part, CupPart::Rim);
     // middle tip 2 mm from the handle's outer bar
     let cfg = hand_at_tip(&hand, 2, Vector::new(0.072, 0.0, 0.05));
     let posed = PosedHand::from_configuration(&hand, &shapes, &cfg, LimitMode::Strict).unwrap();
-    let d = fingertip_distances(&g, &posed);
+    let d = fingertip_distances(&g, &posed).unwrap();
     assert_abs_diff_eq!(d[2].surface.distance, 0.002, epsilon = TOL);
     assert_eq!(d[2].surface.part, CupPart::Handle);
 }
@@ -991,5 +991,40 @@ proptest! {
         prop_assert!(t.is_some(), "a ray through a point inside {prim:?} missed");
         let t = t.unwrap();
         prop_assert!(s.signed_distance(o + d * t).abs() < 1e-9);
+    }
+
+    /// The culled contact and clearance search finds what checking every
+    /// hand shape against every cup piece finds.
+    #[test]
+    fn culled_contacts_match_brute_force(
+        kind in 0usize..4, x in -0.12f64..0.12, y in -0.12f64..0.12, z in -0.03f64..0.14,
+        rx in -3.0f64..3.0, ry in -3.0f64..3.0, margin in 0.0f64..0.01,
+    ) {
+        use prefgrasp_kinematics::parry3d_f64::query;
+        let g = geometry();
+        let prim = match kind {
+            0 => Primitive::Box { half_extents: Vector::new(0.01, 0.015, 0.02) },
+            1 => Primitive::Cylinder { radius: 0.009, half_length: 0.02 },
+            2 => Primitive::Capsule { radius: 0.008, half_length: 0.015 },
+            _ => Primitive::Sphere { radius: 0.012 },
+        };
+        let rot = Rotation::from_rotation_x(rx) * Rotation::from_rotation_y(ry);
+        let s = PlacedShape::new(Pose::from_parts(Vector::new(x, y, z), rot), prim, None);
+        let (hp, corr) = prim.to_parry();
+        let hpose = corr.map_or(s.pose, |c| s.pose * c);
+        let mut brute = f64::INFINITY;
+        for p in &g.pieces {
+            // the same parry queries the implementation makes
+            let d = match query::contact(&p.pose, &*p.shape, &hpose, hp.as_shape(), margin).unwrap() {
+                Some(c) => c.dist,
+                None => query::distance(&p.pose, &*p.shape, &hpose, hp.as_shape()).unwrap().distance,
+            };
+            brute = brute.min(d);
+        }
+        let r = hand_cup_contacts(&g, &shapes_hand(vec![s]), margin).unwrap();
+        // pieces sharing a nearest edge differ by GJK round-off only
+        prop_assert!((r.min_distance - brute).abs() < 1e-9,
+            "culled {} vs brute force {}", r.min_distance, brute);
+        prop_assert_eq!(r.contacts.is_empty(), brute > margin);
     }
 }

@@ -23,8 +23,13 @@ pub struct FingertipDistance {
 
 /// The exact signed distance of every fingertip to the cup's surface
 /// (negative inside the material), in finger order.
-pub fn fingertip_distances(cup: &CupGeometry, hand: &PosedHand) -> Vec<FingertipDistance> {
-    hand.fingertips
+///
+/// # Errors
+/// As [`PosedHand::validate`].
+pub fn fingertip_distances(cup: &CupGeometry, hand: &PosedHand) -> Result<Vec<FingertipDistance>> {
+    hand.validate()?;
+    Ok(hand
+        .fingertips
         .iter()
         .enumerate()
         .map(|(finger, &p)| FingertipDistance {
@@ -32,7 +37,7 @@ pub fn fingertip_distances(cup: &CupGeometry, hand: &PosedHand) -> Vec<Fingertip
             point: p,
             surface: cup.solid.surface_point(p),
         })
-        .collect()
+        .collect())
 }
 
 /// A contact (or near contact) between one hand primitive and the cup.
@@ -114,6 +119,7 @@ fn check_margin(field: &'static str, v: f64) -> Result<()> {
 ///
 /// # Errors
 /// [`Error::InvalidSetting`] for a negative or non-finite margin;
+/// the errors of [`PosedHand::validate`];
 /// [`Error::UnsupportedQuery`] if parry3d cannot handle a shape pair (not
 /// expected for these primitives).
 pub fn hand_cup_contacts(
@@ -122,6 +128,7 @@ pub fn hand_cup_contacts(
     margin: f64,
 ) -> Result<ContactReport> {
     check_margin("contact_margin", margin)?;
+    hand.validate()?;
     // a lower bound on each shape's distance to the decomposed cup: the
     // exact distance of its centre, less its radius and the prisms' excess
     let slack = cup.wall_error + 1e-12;
@@ -293,13 +300,14 @@ pub struct OpeningCoverage {
 /// `max_height` above the rim, cast against the hand's primitives (exact).
 ///
 /// # Errors
-/// As [`OpeningSettings::validate`].
+/// As [`OpeningSettings::validate`] and [`PosedHand::validate`].
 pub fn opening_coverage(
     cup: &CupGeometry,
     hand: &PosedHand,
     settings: &OpeningSettings,
 ) -> Result<OpeningCoverage> {
     settings.validate()?;
+    hand.validate()?;
     let s = &cup.solid;
     let ri = s.inner_radius;
     let top = s.height + settings.max_height;
@@ -387,6 +395,7 @@ pub struct HandleRelation {
 ///
 /// # Errors
 /// [`Error::InvalidSetting`] for a negative or non-finite `free_clearance`;
+/// the errors of [`PosedHand::validate`];
 /// [`Error::UnsupportedQuery`] as in [`hand_cup_contacts`].
 pub fn handle_relation(
     cup: &CupGeometry,
@@ -394,6 +403,7 @@ pub fn handle_relation(
     free_clearance: f64,
 ) -> Result<HandleRelation> {
     check_margin("handle_free_clearance", free_clearance)?;
+    hand.validate()?;
     let h = cup.solid.handle_direction;
     let palm_dir = hand.palm_direction();
     let direction_in_palm = hand.palm.rotation.inverse() * h;
@@ -484,7 +494,7 @@ pub fn analyse_grasp(
     settings: &QuerySettings,
 ) -> Result<GraspGeometry> {
     Ok(GraspGeometry {
-        fingertips: fingertip_distances(cup, hand),
+        fingertips: fingertip_distances(cup, hand)?,
         contacts: hand_cup_contacts(cup, hand, settings.contact_margin)?,
         opening: opening_coverage(cup, hand, &settings.opening)?,
         handle: handle_relation(cup, hand, settings.handle_free_clearance)?,

@@ -263,4 +263,28 @@ impl PosedHand {
     pub fn palm_direction(&self) -> Vector {
         self.palm.rotation * Vector::Z
     }
+
+    /// Checks what a caller may have filled in by hand: finite poses with
+    /// unit rotations, valid primitives, finite fingertips. The
+    /// constructors produce valid hands; the queries call this.
+    ///
+    /// # Errors
+    /// [`Error::InvalidPose`], [`Error::InvalidShape`],
+    /// [`Error::NonFinitePoint`].
+    pub fn validate(&self) -> Result<()> {
+        check_pose("palm", &self.palm)?;
+        for s in &self.shapes {
+            check_pose("hand shape", &s.pose)?;
+            s.primitive.validate("hand shape")?;
+            if !(s.centre.is_finite() && s.radius.is_finite()) {
+                return Err(Error::NonFinitePoint {
+                    what: "hand shape bounding sphere",
+                });
+            }
+        }
+        if self.fingertips.iter().any(|t| !t.is_finite()) {
+            return Err(Error::NonFinitePoint { what: "fingertip" });
+        }
+        Ok(())
+    }
 }
