@@ -400,6 +400,32 @@ impl Renderer {
         &self.settings
     }
 
+    /// The pixel columns `u0..u1` and rows `v0..v1` whose rays may meet
+    /// the sphere (camera frame): the projection of a box around it when it
+    /// lies in front of the camera, the whole image otherwise.
+    fn pixel_window(&self, c: Vector, r: f64) -> (usize, usize, usize, usize) {
+        let (w, h) = (self.settings.width, self.settings.height);
+        let full = (0, w, 0, h);
+        let (zn, zf) = (c.z - r, c.z + r);
+        if zn <= 1e-9 * r.max(1e-300) || !zn.is_finite() {
+            return full;
+        }
+        let k = self.settings.intrinsics;
+        let ratio = |a: f64| [a / zn, a / zf];
+        let range = |lo: f64, hi: f64, f: f64, cc: f64, n: usize| {
+            let (a, b) = (ratio(lo), ratio(hi));
+            let min = a[0].min(a[1]).min(b[0]).min(b[1]);
+            let max = a[0].max(a[1]).max(b[0]).max(b[1]);
+            let p0 = (f * min + cc).floor() - 1.0;
+            let p1 = (f * max + cc).ceil() + 2.0;
+            let clamp = |x: f64| x.clamp(0.0, n as f64) as usize;
+            (clamp(p0), clamp(p1))
+        };
+        let (u0, u1) = range(c.x - r, c.x + r, k.fx, k.cx, w);
+        let (v0, v1) = range(c.y - r, c.y + r, k.fy, k.cy, h);
+        (u0, u1, v0, v1)
+    }
+
     /// Renders `scene` seen from `camera`.
     ///
     /// # Errors
@@ -440,43 +466,46 @@ impl Renderer {
                 label: it.label,
             });
         }
-        // near solids first, so the depth bound culls more
+        // near solids first, so the depth test skips more casts
         prepared.sort_by(|a, b| {
             (a.centre.length() - a.radius).total_cmp(&(b.centre.length() - b.radius))
         });
         let n = self.dirs.len();
         let mut depth = vec![f64::INFINITY; n];
         let mut labels = vec![PixelLabel::Background; n];
-        for (i, d) in self.dirs.iter().enumerate() {
-            let d2 = d.length_squared();
-            let (mut best, mut label) = (f64::INFINITY, PixelLabel::Background);
-            for p in &prepared {
-                let cd = p.centre.dot(*d);
-                // perpendicular distance of the centre from the ray's line
-                let perp2 = p.centre.length_squared() - cd * cd / d2;
-                let r2 = p.radius * p.radius;
-                if perp2 > r2 || (cd < 0.0 && p.centre.length_squared() > r2) {
-                    continue;
-                }
-                // the nearest possible depth of the sphere along this ray
-                let near = (cd - (r2 - perp2).max(0.0).sqrt() * d2.sqrt()) / d2;
-                if near >= best {
-                    continue;
-                }
-                let dl = p.rot * *d;
-                let t = match p.solid {
-                    Solid::Primitive(s) => s.cast_local(p.origin, dl),
-                    Solid::Cup(c) => c.cast(p.origin, dl),
-                };
-                if let Some(t) = t
-                    && t < best
-                {
-                    best = t;
-                    label = p.label;
+        for p in &prepared {
+            let (u0, u1, v0, v1) = self.pixel_window(p.centre, p.radius);
+            let r2 = p.radius * p.radius;
+            let c2 = p.centre.length_squared();
+            for v in v0..v1 {
+                for u in u0..u1 {
+                    let i = v * self.settings.width + u;
+                    let d = self.dirs[i];
+                    let d2 = d.length_squared();
+                    let cd = p.centre.dot(d);
+                    // perpendicular distance of the centre from the ray's line
+                    let perp2 = c2 - cd * cd / d2;
+                    if perp2 > r2 || (cd < 0.0 && c2 > r2) {
+                        continue;
+                    }
+                    // the nearest possible depth of the sphere along this ray
+                    let near = (cd - (r2 - perp2).max(0.0).sqrt() * d2.sqrt()) / d2;
+                    if near >= depth[i] {
+                        continue;
+                    }
+                    let dl = p.rot * d;
+                    let t = match p.solid {
+                        Solid::Primitive(s) => s.cast_local(p.origin, dl),
+                        Solid::Cup(c) => c.cast(p.origin, dl),
+                    };
+                    if let Some(t) = t
+                        && t < depth[i]
+                    {
+                        depth[i] = t;
+                        labels[i] = p.label;
+                    }
                 }
             }
-            depth[i] = best;
-            labels[i] = label;
         }
         Ok(DepthImage {
             width: self.settings.width,
