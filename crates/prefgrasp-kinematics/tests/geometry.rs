@@ -618,6 +618,41 @@ fn image_size_and_intrinsics_are_settings() {
 }
 
 #[test]
+fn orbit_cameras_look_at_their_target_and_images_normalise() {
+    let target = Vector::new(0.0, 0.0, 0.05);
+    let cam = Camera::orbit(target, 0.5, FRAC_PI_2, 0.3).unwrap();
+    assert_vec(
+        cam.pose.translation,
+        target + Vector::new(0.0, 0.3f64.cos(), 0.3f64.sin()) * 0.5,
+        1e-15,
+    );
+    // the optical axis (camera z) points at the target, image y down
+    let z = cam.pose.rotation * Vector::Z;
+    assert_vec(z, (target - cam.pose.translation).normalize(), 1e-12);
+    assert!((cam.pose.rotation * Vector::Y).z < 0.0);
+    assert!(Camera::orbit(target, 0.0, 0.0, 0.0).is_err());
+    assert!(Camera::orbit(target, 0.5, 0.0, FRAC_PI_2).is_err());
+    assert!(Camera::orbit(target, 0.5, f64::NAN, 0.0).is_err());
+
+    // the cup seen along the orbit's axis: the centre pixel hits the outer
+    // wall at distance 0.5 - 0.04 (elevation 0, handle behind the cup)
+    let cam = Camera::orbit(target, 0.5, PI, 0.0).unwrap();
+    let mut scene = Scene::new();
+    scene.add_cup(&geometry());
+    let img = Renderer::new(RenderSettings::with_fov(31, 31, 0.5).unwrap())
+        .unwrap()
+        .render(&scene, &cam)
+        .unwrap();
+    assert_abs_diff_eq!(img.depth_at(15, 15).unwrap(), 0.46, epsilon = TOL);
+    let n = img.normalised(0.4, 0.6).unwrap();
+    assert_abs_diff_eq!(n[15 * 31 + 15], 0.7, epsilon = 1e-9);
+    assert_eq!(n[0], 0.0); // background
+    assert!(n.iter().all(|x| (0.0..=1.0).contains(x)));
+    assert!(img.normalised(0.6, 0.4).is_err());
+    assert!(img.normalised(-1.0, 0.4).is_err());
+}
+
+#[test]
 fn bad_render_input_is_rejected() {
     let scene = Scene::new();
     let cam = straight_camera();
@@ -1026,5 +1061,55 @@ proptest! {
         prop_assert!((r.min_distance - brute).abs() < 1e-9,
             "culled {} vs brute force {}", r.min_distance, brute);
         prop_assert_eq!(r.contacts.is_empty(), brute > margin);
+    }
+
+    /// Every pixel of a rendered image equals the nearest hit of its own
+    /// ray over all solids, cast one by one (the pixel windows and depth
+    /// tests drop nothing), including solids beside and behind the camera.
+    #[test]
+    fn renders_match_per_pixel_brute_force(
+        ex in -0.4f64..0.4, ey in -0.4f64..0.4, ez in -0.2f64..0.5,
+        tx in -0.05f64..0.05, ty in -0.05f64..0.05, tz in 0.0f64..0.1,
+        px in -0.1f64..0.1, py in -0.1f64..0.1, pz in -0.1f64..0.2, rx in -3.0f64..3.0,
+    ) {
+        let g = geometry();
+        let eye = Vector::new(ex, ey, ez);
+        prop_assume!(g.solid.surface_point(eye).distance > 1e-3);
+        let cam = Camera::look_at(eye, Vector::new(tx, ty, tz), Vector::new(0.3, 0.1, 1.0));
+        prop_assume!(cam.is_ok());
+        let cam = cam.unwrap();
+        let shapes = [
+            PlacedShape::new(Pose::from_parts(Vector::new(px, py, pz), Rotation::from_rotation_x(rx)),
+                Primitive::Box { half_extents: Vector::new(0.03, 0.01, 0.02) }, None),
+            PlacedShape::new(Pose::from_parts(Vector::new(py, pz, px), Rotation::from_rotation_y(rx)),
+                Primitive::Cylinder { radius: 0.02, half_length: 0.04 }, None),
+            PlacedShape::new(Pose::from_translation(Vector::new(pz, px, py)),
+                Primitive::Capsule { radius: 0.015, half_length: 0.03 }, None),
+            // a sphere enclosing the eye's side: partly behind the camera
+            PlacedShape::new(Pose::from_translation(eye + Vector::new(0.0, 0.0, 0.05)),
+                Primitive::Sphere { radius: 0.045 }, None),
+        ];
+        prop_assume!(shapes.iter().all(|s| s.signed_distance(eye) > 1e-6));
+        let mut scene = Scene::new();
+        scene.add_cup(&g);
+        for s in &shapes {
+            scene.add_primitive(s.pose, s.primitive).unwrap();
+        }
+        let settings = RenderSettings::with_fov(24, 20, 1.2).unwrap();
+        let img = Renderer::new(settings).unwrap().render(&scene, &cam).unwrap();
+        for v in 0..20 {
+            for u in 0..24 {
+                let dw = cam.pose.rotation * pixel_dir(&settings.intrinsics, u, v);
+                let mut best = g.solid.cast(eye, dw).unwrap_or(f64::INFINITY);
+                for s in &shapes {
+                    if let Some(t) = s.cast(eye, dw) {
+                        best = best.min(t);
+                    }
+                }
+                let got = img.depth[v * 24 + u];
+                prop_assert!(got == best || (got - best).abs() < 1e-12,
+                    "pixel {u},{v}: rendered {got}, brute force {best}");
+            }
+        }
     }
 }

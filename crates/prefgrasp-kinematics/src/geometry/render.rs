@@ -189,6 +189,36 @@ impl Camera {
     }
 }
 
+impl Camera {
+    /// A camera on a sphere of radius `distance` around `target`, at
+    /// `azimuth` (radians from +x about +z) and `elevation` (radians above
+    /// the xy plane), looking at `target` with +z up in the image.
+    ///
+    /// # Errors
+    /// [`Error::InvalidPose`] for non-finite input, a non-positive distance
+    /// or an elevation of ±pi/2 or beyond (the up direction is undefined).
+    pub fn orbit(target: Vector, distance: f64, azimuth: f64, elevation: f64) -> Result<Self> {
+        if !(distance.is_finite() && distance > 0.0) {
+            return Err(Error::InvalidPose {
+                what: "camera",
+                reason: "orbit distance must be finite and positive",
+            });
+        }
+        if elevation.is_nan() || elevation.abs() >= 0.5 * std::f64::consts::PI - 1e-9 {
+            return Err(Error::InvalidPose {
+                what: "camera",
+                reason: "orbit elevation must be strictly between -pi/2 and pi/2",
+            });
+        }
+        let dir = Vector::new(
+            elevation.cos() * azimuth.cos(),
+            elevation.cos() * azimuth.sin(),
+            elevation.sin(),
+        );
+        Self::look_at(target + dir * distance, target, Vector::Z)
+    }
+}
+
 /// What a pixel sees.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 #[repr(u8)]
@@ -246,6 +276,33 @@ impl DepthImage {
     /// The silhouette of one label only (e.g. the hand without the cup).
     pub fn mask(&self, label: PixelLabel) -> Vec<bool> {
         self.labels.iter().map(|l| *l == label).collect()
+    }
+
+    /// The depth mapped to `[0, 1]` for image comparison (feature O5):
+    /// 1 at `near` or closer, 0 at `far` or beyond and for background
+    /// pixels, linear in between.
+    ///
+    /// # Errors
+    /// [`Error::InvalidSetting`] unless `0 <= near < far` are finite.
+    pub fn normalised(&self, near: f64, far: f64) -> Result<Vec<f64>> {
+        if !(near.is_finite() && far.is_finite() && near >= 0.0 && near < far) {
+            return Err(Error::InvalidSetting {
+                field: "image.near/far",
+                reason: format!("need 0 <= near < far, finite; got {near}, {far}"),
+            });
+        }
+        let span = far - near;
+        Ok(self
+            .depth
+            .iter()
+            .map(|&d| {
+                if d.is_finite() {
+                    ((far - d) / span).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                }
+            })
+            .collect())
     }
 
     /// The number of pixels that hit something.
