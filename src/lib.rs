@@ -36,6 +36,12 @@
 //! # Ok::<(), prefgrasp::kinematics::Error>(())
 //! ```
 
+pub mod assistant;
+
+pub use assistant::{
+    AssistError, Assistance, Assistant, AssistantBuilder, AssistantModel, AvoidLeastPreferred,
+    Calibration, Command, MostPreferred, Policy, PolicyInput, RankedStrategy,
+};
 pub use prefgrasp_control as control;
 pub use prefgrasp_features as features;
 pub use prefgrasp_kinematics as kinematics;
@@ -45,5 +51,19 @@ pub use prefgrasp_transfer as transfer;
 
 /// The most used items of every crate, in one import.
 pub mod prelude {
+    pub use crate::assistant::{
+        Assistance, Assistant, AssistantModel, AvoidLeastPreferred, Command, MostPreferred, Policy,
+    };
+    // The control and study preludes export names that clash with std or
+    // with each other (`Result`, `Proposal`): their items are listed here.
+    pub use prefgrasp_control::prelude::{
+        CupModels, CupTaskData, FixedIntent, GaussianTaskModel, HybridStrategy, IntentModel,
+        IntentStrategy, MimicStrategy, MimicWeights, Proposal, SolveReport, SolveStatus, Strategy,
+        StrategyInput, TaskDistribution, TaskSet,
+    };
+    pub use prefgrasp_features::prelude::*;
     pub use prefgrasp_kinematics::prelude::*;
+    pub use prefgrasp_model::prelude::*;
+    pub use prefgrasp_study::prelude::{SourceKind, TrialRecord, TrialSet, TrialSource};
+    pub use prefgrasp_transfer::prelude::*;
 }

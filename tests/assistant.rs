@@ -1,0 +1,258 @@
+//! The Assistant through the facade only, as a user's crate would use it.
+
+use prefgrasp::assistant::{ASSISTANT_MODEL_VERSION, Calibration, PolicyInput, score_margin};
+use prefgrasp::control::prelude::SeedableRng;
+use prefgrasp::control::rand::rngs::StdRng;
+use prefgrasp::kinematics::builtin::BuiltinHand;
+use prefgrasp::prelude::*;
+use prefgrasp::{AssistError, AssistantModel, RankedStrategy};
+
+/// An untrained model with the names the default assistant uses.
+fn untrained(hand: &str, strategies: &[&str], seed: u64) -> AssistantModel {
+    let features = [
+        "o1_intent_error",
+        "o2_kinematic_distance",
+        "o3_joint_distance",
+        "o4_fingertip_distance",
+        "o5_vision_distance",
+    ];
+    AssistantModel {
+        format_version: ASSISTANT_MODEL_VERSION,
+        hand: hand.into(),
+        strategies: strategies.iter().map(|s| s.to_string()).collect(),
+        features: features.iter().map(|s| s.to_string()).collect(),
+        model: PreferenceModel::new(strategies.len(), features.len(), &[10], seed).expect("model"),
+        calibration: Calibration::default(),
+        provenance: "untrained, for tests".into(),
+    }
+}
+
+fn commands(n: usize, seed: u64) -> Vec<Command> {
+    let human = prefgrasp::kinematics::builtin::human().expect("human");
+    let data = CupTaskData::default();
+    let mut rng = StdRng::seed_from_u64(seed);
+    (0..n)
+        .map(|i| {
+            Command::new(
+                data.sample_command(&human, i % 3, &mut rng)
+                    .expect("command")
+                    .configuration,
+            )
+        })
+        .collect()
+}
+
+fn assistant(which: BuiltinHand) -> Assistant {
+    let hand = which.load().expect("hand");
+    let name = hand.name().to_owned();
+    Assistant::builder(hand)
+        .model(untrained(&name, &["intent", "mimic", "hybrid"], 3))
+        .build()
+        .expect("assistant")
+}
+
+#[test]
+fn assist_on_every_built_in_robot_hand() {
+    for which in BuiltinHand::ROBOTS {
+        let mut a = assistant(which);
+        for c in commands(6, 11) {
+            let out = a.assist(&c).expect("assist");
+            assert_eq!(out.ranking.len(), 3);
+            let mut ranks: Vec<u32> = out.ranking.iter().map(|r| r.rank).collect();
+            ranks.sort_unstable();
+            assert_eq!(ranks, vec![1, 2, 3], "the ranking is a permutation");
+            assert_eq!(out.ranking[out.chosen].rank, 1, "most preferred by default");
+            assert!(out.confidence > 0.0 && out.confidence < 1.0);
+            assert_eq!(out.reports.len(), 3);
+            assert_eq!(out.grasp.strategy, out.ranking[out.chosen].strategy);
+            // the chosen grasp is feasible for the robot
+            let bounds = a
+                .robot()
+                .attribute_bounds(&WorkspaceBox::default())
+                .expect("bounds");
+            assert!(bounds.contains(&out.grasp.attributes, 1e-9));
+            assert!((out.grasp.attributes.palm_direction().length() - 1.0).abs() < 1e-9);
+            assert_eq!(out.features.proposals, 3);
+        }
+    }
+}
+
+#[test]
+fn bad_commands_are_errors_and_the_assistant_stays_usable() {
+    let mut a = assistant(BuiltinHand::ThreeFinger);
+    let good = commands(1, 5).remove(0);
+    let first = a.assist(&good).expect("assist");
+    let mut nan = good.clone();
+    nan.configuration.joints[2] = f64::NAN;
+    assert!(a.assist(&nan).is_err());
+    let mut short = good.clone();
+    short.configuration.joints.pop();
+    assert!(a.assist(&short).is_err());
+    let mut bad_base = good.clone();
+    bad_base.configuration.base.translation.x = f64::INFINITY;
+    assert!(a.assist(&bad_base).is_err());
+    // still usable, and deterministic given the same warm starts
+    let again = a.assist(&good).expect("assist after errors");
+    assert_eq!(again.chosen, first.chosen);
+    assert_eq!(
+        again.ranking.iter().map(|r| r.rank).collect::<Vec<_>>(),
+        first.ranking.iter().map(|r| r.rank).collect::<Vec<_>>()
+    );
+}
+
+#[test]
+fn a_given_intent_overrides_the_intent_model() {
+    let mut a = assistant(BuiltinHand::TwoFinger);
+    let mut c = commands(1, 8).remove(0);
+    c.intent = Some(TaskDistribution::one_hot(3, 2).expect("T"));
+    let out = a.assist(&c).expect("assist");
+    assert_eq!(out.intent.probabilities(), &[0.0, 0.0, 1.0]);
+}
+
+/// A user policy: always the strategy named "mimic".
+#[derive(Debug)]
+struct AlwaysMimic;
+impl Policy for AlwaysMimic {
+    fn name(&self) -> &str {
+        "always_mimic"
+    }
+    fn choose(&self, input: &PolicyInput<'_>) -> usize {
+        input
+            .ranking
+            .iter()
+            .position(|r| r.strategy == "mimic")
+            .unwrap_or(0)
+    }
+}
+
+#[test]
+fn custom_and_built_in_policies() {
+    let hand = BuiltinHand::ThreeFinger.load().expect("hand");
+    let name = hand.name().to_owned();
+    let mut a = Assistant::builder(hand)
+        .model(untrained(&name, &["intent", "mimic", "hybrid"], 3))
+        .policy(Box::new(AlwaysMimic))
+        .build()
+        .expect("assistant");
+    for c in commands(3, 2) {
+        let out = a.assist(&c).expect("assist");
+        assert_eq!(out.grasp.strategy, "mimic");
+    }
+    // AvoidLeastPreferred: never the worst-ranked, the best task success among the rest
+    let ranking = vec![
+        RankedStrategy {
+            strategy: "a".into(),
+            score: 1.0,
+            rank: 1,
+            task_success: 0.2,
+        },
+        RankedStrategy {
+            strategy: "b".into(),
+            score: 2.0,
+            rank: 2,
+            task_success: 0.9,
+        },
+        RankedStrategy {
+            strategy: "c".into(),
+            score: 3.0,
+            rank: 3,
+            task_success: 1.0,
+        },
+    ];
+    let intent = TaskDistribution::uniform(3).expect("T");
+    let input = PolicyInput {
+        ranking: &ranking,
+        proposals: &[],
+        intent: &intent,
+    };
+    assert_eq!(AvoidLeastPreferred.choose(&input), 1);
+    assert_eq!(MostPreferred.choose(&input), 0);
+}
+
+/// A fourth strategy: the mimic strategy under another name.
+#[derive(Debug)]
+struct Echo(MimicStrategy);
+impl Strategy for Echo {
+    fn name(&self) -> &str {
+        "echo"
+    }
+    fn propose(&self, input: &StrategyInput<'_>) -> prefgrasp::control::Result<Proposal> {
+        let mut p = self.0.propose(input)?;
+        p.strategy = "echo".into();
+        Ok(p)
+    }
+}
+
+#[test]
+fn a_user_strategy_joins_the_ranking() {
+    let hand = BuiltinHand::TwoFinger.load().expect("hand");
+    let name = hand.name().to_owned();
+    // the model must rank four strategies
+    let err = Assistant::builder(hand.clone())
+        .model(untrained(&name, &["intent", "mimic", "hybrid"], 3))
+        .add_strategy(Box::new(Echo(MimicStrategy::new())))
+        .build()
+        .unwrap_err();
+    assert!(matches!(err, AssistError::Setup { .. }), "{err}");
+    let mut a = Assistant::builder(hand)
+        .model(untrained(&name, &["intent", "mimic", "hybrid", "echo"], 3))
+        .add_strategy(Box::new(Echo(MimicStrategy::new())))
+        .build()
+        .expect("assistant");
+    let out = a.assist(&commands(1, 4)[0]).expect("assist");
+    assert_eq!(out.ranking.len(), 4);
+    assert_eq!(out.ranking[3].strategy, "echo");
+    assert_eq!(
+        a.strategy_names(),
+        vec!["intent", "mimic", "hybrid", "echo"]
+    );
+}
+
+#[test]
+fn model_files_round_trip_and_bad_ones_fail() {
+    let m = untrained("prefgrasp 3-finger hand", &["intent", "mimic", "hybrid"], 9);
+    let json = m.to_json().expect("json");
+    assert_eq!(AssistantModel::from_json(&json).expect("parse"), m);
+    assert!(AssistantModel::from_json(&json[..json.len() / 2]).is_err());
+    assert!(
+        AssistantModel::from_json(&json.replacen(
+            "\"format_version\": 1",
+            "\"format_version\": 7",
+            1
+        ))
+        .is_err()
+    );
+    let mut wrong = m.clone();
+    wrong.features.pop();
+    assert!(AssistantModel::from_json(&wrong.to_json().expect("json")).is_err());
+}
+
+#[test]
+fn calibration_is_fitted_and_monotone() {
+    assert_eq!(score_margin(&[2.0, 1.0, 3.0]), 1.0);
+    assert_eq!(score_margin(&[1.0]), 0.0);
+    let c = Calibration { a: 3.0, b: -1.0 };
+    assert!(c.confidence(0.1) < c.confidence(1.0));
+    // A model trained on a clean linear problem is confident where it is right.
+    let data = prefgrasp::model::synthetic::LinearUtilityProblem::default()
+        .examples(400)
+        .noise(0.5)
+        .generate(3)
+        .expect("data");
+    let split = data.split(SplitFractions::new(0.7, 0.15, 0.15).expect("fractions"), 1);
+    let model = SmuConfig::default()
+        .stages(5)
+        .fit(
+            &PreferenceModel::new(3, 5, &[10], 1).expect("model"),
+            &data,
+            &split,
+        )
+        .expect("fit")
+        .model;
+    let fitted = Calibration::fit(&model, &data.subset(&split.validation).expect("subset"))
+        .expect("calibrate");
+    assert!(
+        fitted.a > 0.0,
+        "larger margins are more often right: {fitted:?}"
+    );
+}
