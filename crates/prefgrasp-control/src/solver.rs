@@ -14,18 +14,25 @@
 //! ```
 //!
 //! (the unit-norm constraint linearised) is solved in coordinates scaled by
-//! the task model's per-attribute spread, the step is taken with an Armijo
+//! the task model's per-attribute spread `s`, with a trust region
+//! `|d_a| <= Δ s_a` added to the box, the step is taken with an Armijo
 //! backtracking line search on `f`, and the palm direction is re-projected
-//! onto the unit sphere inside its box after each step. The damping grows
-//! when a step fails and shrinks after full steps. A run stops when the
+//! onto the unit sphere inside its box after each step. The damping and the
+//! trust radius adapt: a failed step raises `μ` and shrinks `Δ`, full
+//! steps lower `μ` and, at the trust boundary, widen `Δ`. The trust region
+//! matters because the task posterior is flat far from the decision
+//! boundaries: without it a Gauss-Newton step driven by the mimic term
+//! alone jumps across the region where the intent is satisfied. A run stops when the
 //! KKT residual — the scaled projected-gradient step
 //! `max_a |x_a - Π(x - s² ⊙ g)_a| / s_a`, `Π` the projection onto the
 //! linearised feasible set — falls below [`SqpSettings::kkt_tolerance`].
 //!
-//! Several starts are evaluated (a warm start, the operator's grasp `H`
-//! projected onto the feasible set, and each task mean); the SQP runs from
-//! the [`SqpSettings::max_starts`] best of them and the best point found is
-//! returned, so the result is never worse than any start.
+//! Several starts are evaluated, in priority order: a warm start, the
+//! operator's grasp `H` projected onto the feasible set, the mean of the
+//! most likely task, the other task means. The SQP runs from the first
+//! [`SqpSettings::max_starts`] of them and from any later one that begins
+//! below the best result so far; the best point found is returned, so the
+//! result is never worse than any start.
 
 use std::time::{Duration, Instant};
 
@@ -46,15 +53,17 @@ use crate::gaussian::{Attr, DIM, GaussianTaskModel};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[non_exhaustive]
 pub enum QpBackend {
-    /// clarabel's interior-point solver, set up once per solve and updated
-    /// in place (`update_P`, `update_q`, `update_A`, `update_b`; presolve
-    /// off) for every further subproblem.
-    #[default]
+    /// clarabel's interior-point solver for every subproblem, set up once
+    /// per solve and updated in place (`update_P`, `update_q`, `update_A`,
+    /// `update_b`; presolve off) for every further subproblem.
     Clarabel,
     /// A dense primal active-set method for this QP's structure (box plus
-    /// one equality, 9 variables), falling back to clarabel if it fails.
-    /// Same solutions, a small fraction of the time (see
-    /// `docs/benchmarks.md`).
+    /// one equality, 9 variables), with clarabel as the fallback whenever
+    /// it does not finish. The same solutions as [`QpBackend::Clarabel`]
+    /// (tested on random QPs and on whole solves) in about a tenth of the
+    /// time: the default, because clarabel alone misses the 1 ms budget
+    /// for the three strategies (see `docs/benchmarks.md`).
+    #[default]
     ActiveSet,
 }
 
@@ -65,10 +74,18 @@ pub struct SqpSettings {
     pub max_iterations: usize,
     /// Stop when the scaled KKT residual is at most this.
     pub kkt_tolerance: f64,
-    /// Number of starts (best initial objective first) the SQP runs from.
+    /// Number of starts the SQP runs from, in priority order (warm start,
+    /// `H`, the mean of the most likely task, the other means); a later
+    /// start is also run when it begins below the best result so far.
     pub max_starts: usize,
     /// Initial Levenberg damping `μ` (relative to the scaled metric).
     pub initial_damping: f64,
+    /// Initial trust radius: the largest change of one attribute in one
+    /// step, in units of its spread (the task model's pooled standard
+    /// deviation).
+    pub initial_trust_radius: f64,
+    /// Largest trust radius.
+    pub max_trust_radius: f64,
     /// Armijo sufficient-decrease constant.
     pub armijo: f64,
     /// Halvings of the step before the damping is raised instead.
@@ -82,11 +99,13 @@ impl Default for SqpSettings {
         Self {
             max_iterations: 30,
             kkt_tolerance: 1e-6,
-            max_starts: 2,
+            max_starts: 3,
             initial_damping: 1e-3,
+            initial_trust_radius: 1.0,
+            max_trust_radius: 2.0,
             armijo: 1e-4,
             max_backtracks: 8,
-            backend: QpBackend::Clarabel,
+            backend: QpBackend::ActiveSet,
         }
     }
 }
@@ -132,6 +151,19 @@ impl SqpSettings {
             return bad(
                 "initial_damping",
                 format!("{} must be positive", self.initial_damping),
+            );
+        }
+        if !(self.initial_trust_radius.is_finite()
+            && self.initial_trust_radius > 0.0
+            && self.max_trust_radius >= self.initial_trust_radius
+            && self.max_trust_radius.is_finite())
+        {
+            return bad(
+                "initial_trust_radius",
+                format!(
+                    "{} and max_trust_radius {} must be positive and ordered",
+                    self.initial_trust_radius, self.max_trust_radius
+                ),
             );
         }
         if !(self.armijo > 0.0 && self.armijo < 0.5) {
@@ -570,6 +602,7 @@ fn sqp_from(
     let mut x = x0;
     let mut e = obj.eval(&x);
     let mut mu = settings.initial_damping;
+    let mut radius = settings.initial_trust_radius;
     let mut kkt = kkt_residual(&x, &e.g, scale, bounds);
     let mut status = SolveStatus::MaxIterations;
     let mut iterations = 0;
@@ -601,12 +634,16 @@ fn sqp_from(
             qp.h[a][a] += sphere * scale[a] * scale[a];
         }
         let mut accepted = false;
-        while !accepted && mu < 1e10 {
+        while !accepted && mu < 1e10 && radius > 1e-10 {
             let mut h = qp.h;
             for (a, row) in h.iter_mut().enumerate() {
                 row[a] += mu;
             }
-            let trial = Qp { h, ..qp };
+            let mut trial = Qp { h, ..qp };
+            for a in 0..DIM {
+                trial.lo[a] = trial.lo[a].max(-radius);
+                trial.hi[a] = trial.hi[a].min(radius);
+            }
             let Some(delta) = qp_solver.solve(&trial)? else {
                 mu *= 10.0;
                 continue;
@@ -620,8 +657,13 @@ fn sqp_from(
             if slope >= 0.0 {
                 // A KKT point of the QP at d = 0 (up to the QP's accuracy).
                 mu *= 10.0;
+                radius *= 0.5;
                 continue;
             }
+            let reach = delta.iter().map(|v| v.abs()).fold(0.0, f64::max);
+            // Round-off allowance: near a minimiser the predicted decrease is
+            // at the level of f's rounding error.
+            let slack = 4.0 * f64::EPSILON * e.f.abs();
             let mut alpha = 1.0;
             for _ in 0..=settings.max_backtracks {
                 let mut xt = [0.0; DIM];
@@ -630,7 +672,7 @@ fn sqp_from(
                 }
                 let xt = project(&xt, bounds);
                 let ft = obj.value(&xt);
-                if ft <= e.f + settings.armijo * alpha * slope {
+                if ft <= e.f + settings.armijo * alpha * slope + slack {
                     x = xt;
                     accepted = true;
                     break;
@@ -638,13 +680,18 @@ fn sqp_from(
                 alpha *= 0.5;
             }
             if accepted {
-                mu = if alpha == 1.0 {
-                    (mu / 3.0).max(1e-12)
+                if alpha == 1.0 {
+                    mu = (mu / 3.0).max(1e-12);
+                    if reach >= 0.99 * radius {
+                        radius = (2.0 * radius).min(settings.max_trust_radius);
+                    }
                 } else {
-                    mu * 2.0
-                };
+                    mu *= 2.0;
+                    radius = (0.5 * radius).max(alpha * reach).max(1e-6);
+                }
             } else {
                 mu *= 10.0;
+                radius *= 0.25;
             }
         }
         if !accepted {
@@ -679,14 +726,17 @@ pub(crate) fn minimise(
     for s in &mut scale {
         *s = s.max(1e-6);
     }
-    let mut cand: Vec<(f64, Attr)> = starts
+    // Starts in priority order (the caller's order); the first
+    // `max_starts` are optimised, and so is any later start that begins
+    // below the best result so far, so the result is never worse than any
+    // start.
+    let cand: Vec<(f64, Attr)> = starts
         .iter()
         .map(|s| {
             let x = project(s, bounds);
             (obj.value(&x), x)
         })
         .collect();
-    cand.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut qp_solver = QpSolver {
         backend: settings.backend,
         clarabel: None,
@@ -694,8 +744,13 @@ pub(crate) fn minimise(
     };
     let mut best: Option<Run> = None;
     let mut iterations = 0;
-    let n_opt = settings.max_starts.min(cand.len());
-    for (_, x0) in cand.iter().take(n_opt) {
+    let mut n_opt = 0;
+    for (k, (f0, x0)) in cand.iter().enumerate() {
+        let wanted = k < settings.max_starts || best.as_ref().is_some_and(|b| *f0 < b.f);
+        if !wanted {
+            continue;
+        }
+        n_opt += 1;
         let run = sqp_from(obj, bounds, &scale, *x0, settings, &mut qp_solver)?;
         iterations += run.iterations;
         if best.as_ref().is_none_or(|b| run.f < b.f) {

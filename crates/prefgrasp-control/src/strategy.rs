@@ -268,6 +268,11 @@ pub struct HybridStrategy {
     pub weights: MimicWeights,
     /// The multiplier `κ >= 0` of the mimic term.
     pub mimic_weight: f64,
+    /// Continuation factors (each in `(0, 1)`, increasing): before the
+    /// final solve, the program is solved with `κ·f` for each `f`, from the
+    /// most likely task's mean, and the answer joins the starts. Default
+    /// `[0.01, 0.1]`; empty to switch it off.
+    pub continuation: Vec<f64>,
     /// Solver settings.
     pub settings: SqpSettings,
 }
@@ -279,8 +284,15 @@ impl HybridStrategy {
             model,
             weights,
             mimic_weight: 1.0,
+            continuation: vec![0.01, 0.1],
             settings: SqpSettings::default(),
         }
+    }
+
+    /// Sets the continuation factors.
+    pub fn continuation(mut self, factors: Vec<f64>) -> Self {
+        self.continuation = factors;
+        self
     }
 
     /// Sets `κ`.
@@ -315,18 +327,59 @@ impl Strategy for HybridStrategy {
                 reason: format!("{} must be finite and >= 0", self.mimic_weight),
             });
         }
+        if self
+            .continuation
+            .iter()
+            .any(|f| !(f.is_finite() && *f > 0.0 && *f < 1.0))
+        {
+            return Err(ControlError::InvalidSetting {
+                field: "continuation",
+                reason: format!("{:?}: factors must lie in (0, 1)", self.continuation),
+            });
+        }
         check_input(input, Some(&self.model))?;
+        let coefficients = self.coefficients();
+        let h = *input.human.as_array();
         let obj = Objective {
             model: &self.model,
             target: input.intent.probabilities(),
-            mimic: Some((self.coefficients(), *input.human.as_array())),
+            mimic: Some((coefficients, h)),
         };
-        let (x, report) = minimise(
-            &obj,
-            input.bounds,
-            &starts(input, &self.model),
-            &self.settings,
-        )?;
+        let mut s = starts(input, &self.model);
+        // Continuation in κ: the posterior is flat away from the decision
+        // boundaries, so the hybrid's local minimum next to the most likely
+        // task's region is hard to reach from `H` or from the task mean
+        // directly. Solve with κ·f for each factor f of `continuation`, each
+        // stage from the previous one's answer and the first from the most
+        // likely task's mean, and add the last answer as a start.
+        let (mut iterations, mut qp_solves) = (0, 0);
+        // In streaming use the previous cycle's answer already sits in the
+        // right basin: no continuation then.
+        if !self.continuation.is_empty() && input.warm_start.is_none() {
+            let mut x_stage = s[s.len() - self.model.task_count()];
+            // The stages only need to land in the right basin.
+            let one = SqpSettings {
+                max_starts: 1,
+                max_iterations: self.settings.max_iterations.min(8),
+                kkt_tolerance: self.settings.kkt_tolerance.max(1e-3),
+                ..self.settings
+            };
+            for &factor in &self.continuation {
+                let staged = Objective {
+                    model: &self.model,
+                    target: input.intent.probabilities(),
+                    mimic: Some((coefficients.map(|c| c * factor), h)),
+                };
+                let (x, r) = minimise(&staged, input.bounds, &[x_stage], &one)?;
+                x_stage = x;
+                iterations += r.iterations;
+                qp_solves += r.qp_solves;
+            }
+            s.insert(usize::from(input.warm_start.is_some()) + 1, x_stage);
+        }
+        let (x, mut report) = minimise(&obj, input.bounds, &s, &self.settings)?;
+        report.iterations += iterations;
+        report.qp_solves += qp_solves;
         finish(self.name(), x, input, report, t0)
     }
 }

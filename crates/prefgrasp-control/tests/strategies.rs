@@ -219,8 +219,13 @@ fn hybrid_moves_from_intent_to_mimic_with_the_mimic_weight() {
                 .settings(s);
             let r3 = c3.propose(&input).unwrap();
             if kappa == 0.0 {
-                // No mimic term: C3 is C1.
-                assert_eq!(r3.attributes, r1.attributes);
+                // No mimic term: C3 is C1 (up to round-off: C3 has one
+                // more start, the end of its continuation).
+                assert!(r3.report.objective <= r1.report.objective + 1e-12);
+                let gap = (0..9)
+                    .map(|i| (r3.attributes.as_array()[i] - r1.attributes.as_array()[i]).abs())
+                    .fold(0.0, f64::max);
+                assert!(gap < 1e-6 || r3.report.objective < r1.report.objective - 1e-12);
             }
             let (intent_obj, _) =
                 objective_and_kkt(&m.robot, &t, None, &b, r3.attributes.as_slice()).unwrap();
@@ -511,4 +516,41 @@ fn robot_model_jacobian_matches_finite_differences() {
             }
         }
     }
+}
+
+#[test]
+fn hybrid_finds_compromises_the_starts_miss() {
+    // Operator grasps the robot model puts in the wrong task (a handle
+    // grasp for Use, a rim pinch for HandOver): `H` scores about 1, the task
+    // mean pays the whole mimic term; the continuation finds the grasp in
+    // between.
+    let f = fixture();
+    let m = &f.models;
+    let hand = &f.hands[0];
+    let b = bounds(hand);
+    let with = HybridStrategy::new(m.robot.clone(), m.weights);
+    let without = HybridStrategy::new(m.robot.clone(), m.weights).continuation(vec![]);
+    let mut better = 0;
+    for cmd in &f.commands {
+        let t = m.intent.infer(&cmd.attributes).unwrap();
+        let input = StrategyInput::new(&cmd.attributes, &t, hand, &b);
+        let a = with.propose(&input).unwrap();
+        let c = without.propose(&input).unwrap();
+        assert!(a.report.objective <= c.report.objective + 1e-9);
+        if a.report.objective < c.report.objective - 0.1 {
+            better += 1;
+        }
+    }
+    assert!(better >= 2, "{better}");
+    assert!(
+        HybridStrategy::new(m.robot.clone(), m.weights)
+            .continuation(vec![1.5])
+            .propose(&StrategyInput::new(
+                &f.commands[0].attributes,
+                &TaskDistribution::uniform(3).unwrap(),
+                hand,
+                &b
+            ))
+            .is_err()
+    );
 }
