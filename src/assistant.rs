@@ -332,9 +332,9 @@ impl Policy for AvoidLeastPreferred {
 pub struct Assistance {
     /// Index of the chosen strategy.
     pub chosen: usize,
-    /// The chosen strategy's proposal: the grasp to execute (attributes and
-    /// joint configuration).
-    pub grasp: Proposal,
+    /// Every strategy's proposal (attributes, joint configuration, solve
+    /// report), in strategy order.
+    pub proposals: Vec<Proposal>,
     /// Every strategy's place in the predicted ranking, in strategy order.
     pub ranking: Vec<RankedStrategy>,
     /// The confidence that the most preferred strategy is the operator's
@@ -342,10 +342,20 @@ pub struct Assistance {
     pub confidence: f64,
     /// The inferred intent `T`.
     pub intent: TaskDistribution,
-    /// Every strategy's solve report, in strategy order.
-    pub reports: Vec<SolveReport>,
     /// The feature matrix the model saw (raw, before normalisation).
     pub features: FeatureMatrix,
+}
+
+impl Assistance {
+    /// The grasp to execute: the chosen strategy's proposal.
+    pub fn grasp(&self) -> &Proposal {
+        &self.proposals[self.chosen]
+    }
+
+    /// Every strategy's solve report, in strategy order.
+    pub fn reports(&self) -> impl Iterator<Item = &SolveReport> {
+        self.proposals.iter().map(|p| &p.report)
+    }
 }
 
 /// The operator's command: a configuration of the human hand in the object
@@ -698,14 +708,12 @@ impl Assistant {
         for (w, p) in self.warm.iter_mut().zip(&proposals) {
             *w = Some(p.attributes);
         }
-        let reports = proposals.iter().map(|p| p.report.clone()).collect();
         Ok(Assistance {
             chosen,
-            grasp: proposals[chosen].clone(),
+            proposals,
             ranking: ranked,
             confidence,
             intent,
-            reports,
             features,
         })
     }

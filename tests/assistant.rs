@@ -63,15 +63,15 @@ fn assist_on_every_built_in_robot_hand() {
             assert_eq!(ranks, vec![1, 2, 3], "the ranking is a permutation");
             assert_eq!(out.ranking[out.chosen].rank, 1, "most preferred by default");
             assert!(out.confidence > 0.0 && out.confidence < 1.0);
-            assert_eq!(out.reports.len(), 3);
-            assert_eq!(out.grasp.strategy, out.ranking[out.chosen].strategy);
+            assert_eq!(out.reports().count(), 3);
+            assert_eq!(out.grasp().strategy, out.ranking[out.chosen].strategy);
             // the chosen grasp is feasible for the robot
             let bounds = a
                 .robot()
                 .attribute_bounds(&WorkspaceBox::default())
                 .expect("bounds");
-            assert!(bounds.contains(&out.grasp.attributes, 1e-9));
-            assert!((out.grasp.attributes.palm_direction().length() - 1.0).abs() < 1e-9);
+            assert!(bounds.contains(&out.grasp().attributes, 1e-9));
+            assert!((out.grasp().attributes.palm_direction().length() - 1.0).abs() < 1e-9);
             assert_eq!(out.features.proposals, 3);
         }
     }
@@ -136,7 +136,7 @@ fn custom_and_built_in_policies() {
         .expect("assistant");
     for c in commands(3, 2) {
         let out = a.assist(&c).expect("assist");
-        assert_eq!(out.grasp.strategy, "mimic");
+        assert_eq!(out.grasp().strategy, "mimic");
     }
     // AvoidLeastPreferred: never the worst-ranked, the best task success among the rest
     let ranking = vec![
