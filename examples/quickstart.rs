@@ -138,7 +138,7 @@ fn main() -> Result<(), Box<dyn Error>> {
                 let colour = match img.labels[k] {
                     PixelLabel::Hand => RGBColor(shade(img.depth[k]), shade(img.depth[k]) / 2, 40),
                     PixelLabel::Cup => RGBColor(40, 90, shade(img.depth[k])),
-                    _ => RGBColor(250, 250, 250),
+                    _ => continue, // background: the white fill
                 };
                 let (x, y) = (
                     x0 + (u as i32) * scale as i32,
