@@ -12,10 +12,15 @@ use prefgrasp_kinematics::geometry::{
 };
 use prefgrasp_kinematics::{GraspAttributes, Hand, LimitMode, Vector};
 
-/// A side grasp of the body opposite the handle, fingers half closed.
+/// A side grasp of the body opposite the handle, fingers half closed (the
+/// robot hands' distal links press 9 mm into the wall).
 fn side_grasp(hand: &Hand, shapes: &HandShapes) -> PosedHand {
-    let a = GraspAttributes::new(Vector::X, Vector::new(-0.13, 0.0, 0.05), [0.4; 3])
-        .expect("attributes");
+    grasp_at(hand, shapes, -0.13, 0.4)
+}
+
+/// The palm facing the body from `x` (opposite the handle), closures `c`.
+fn grasp_at(hand: &Hand, shapes: &HandShapes, x: f64, c: f64) -> PosedHand {
+    let a = GraspAttributes::new(Vector::X, Vector::new(x, 0.0, 0.05), [c; 3]).expect("attributes");
     let cfg = hand
         .configuration_from_attributes(&a, Vector::Z, LimitMode::Clamp)
         .expect("configuration");
@@ -38,6 +43,14 @@ fn queries(c: &mut Criterion) {
         });
         g.bench_function(BenchmarkId::new("contacts", which.id()), |b| {
             b.iter(|| black_box(hand_cup_contacts(&cup, black_box(&posed), 0.005).expect("c")))
+        });
+        // the open hand 5-50 mm from the body: no penetration, clearance search
+        let apart = grasp_at(&hand, &shapes, -0.18, 0.0);
+        g.bench_function(BenchmarkId::new("contacts_apart", which.id()), |b| {
+            b.iter(|| black_box(hand_cup_contacts(&cup, black_box(&apart), 0.005).expect("c")))
+        });
+        g.bench_function(BenchmarkId::new("all_apart", which.id()), |b| {
+            b.iter(|| black_box(analyse_grasp(&cup, black_box(&apart), &settings).expect("q")))
         });
         g.bench_function(BenchmarkId::new("opening", which.id()), |b| {
             b.iter(|| {
