@@ -653,6 +653,25 @@ fn orbit_cameras_look_at_their_target_and_images_normalise() {
 }
 
 #[test]
+fn settings_round_trip_through_serde() {
+    let r = RenderSettings::with_fov(32, 24, 0.7).unwrap();
+    let back: RenderSettings = serde_json::from_str(&serde_json::to_string(&r).unwrap()).unwrap();
+    assert_eq!(back, r);
+    let q = QuerySettings {
+        contact_margin: 0.002,
+        ..QuerySettings::default()
+    };
+    let back: QuerySettings = serde_json::from_str(&serde_json::to_string(&q).unwrap()).unwrap();
+    assert_eq!(back, q);
+    let s = ShapeSettings::default();
+    let back: ShapeSettings = serde_json::from_str(&serde_json::to_string(&s).unwrap()).unwrap();
+    assert_eq!(back, s);
+    assert!(
+        serde_json::from_str::<ShapeSettings>(r#"{"mesh_capsule_radius": 0.01, "x": 1}"#).is_err()
+    );
+}
+
+#[test]
 fn bad_render_input_is_rejected() {
     let scene = Scene::new();
     let cam = straight_camera();

@@ -64,7 +64,9 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 
 /// The parameters of a cup in its own (object) frame: a cylindrical body
-/// standing on the xy plane, open on top, with a handle on its side.
+/// standing on the xy plane, open on top, with a handle on its side. See
+/// [`cup`] for the exact shape these parameters describe, and
+/// [`CupGeometry::new`] to build it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Cup {
     /// Outer radius of the body (m).

@@ -4,6 +4,7 @@
 
 use parry3d_f64::math::{Pose, Vector};
 use parry3d_f64::query;
+use serde::{Deserialize, Serialize};
 
 use super::cup::{CupGeometry, CupPart, CupPiece, SurfacePoint};
 use super::primitive::ParryPrimitive;
@@ -229,7 +230,8 @@ pub fn hand_cup_contacts(
 }
 
 /// Settings of [`opening_coverage`].
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct OpeningSettings {
     /// Samples per axis of the square grid laid over the opening (only the
     /// cells whose centres lie on the opening's disc are used).
@@ -449,7 +451,8 @@ pub fn handle_relation(
 }
 
 /// Settings of [`analyse_grasp`].
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct QuerySettings {
     /// Contacts are reported up to this gap (m).
     pub contact_margin: f64,

@@ -15,6 +15,7 @@
 //! a shape's bounding sphere skip it.
 
 use parry3d_f64::math::{Mat3, Pose, Vector};
+use serde::{Deserialize, Serialize};
 
 use super::cup::{CupGeometry, CupSolid};
 use super::primitive::Primitive;
@@ -23,7 +24,8 @@ use crate::error::{Error, Result};
 use crate::model::check_pose;
 
 /// Pinhole intrinsics in pixels.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Intrinsics {
     /// Focal length along the image x axis (pixels).
     pub fx: f64,
@@ -101,7 +103,8 @@ fn check_size(width: usize, height: usize) -> Result<()> {
 }
 
 /// Image size and intrinsics.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RenderSettings {
     /// Image width (columns).
     pub width: usize,

@@ -12,6 +12,7 @@
 //! (knuckle frames) get no shape.
 
 use parry3d_f64::math::{Pose, Rotation, Vector};
+use serde::{Deserialize, Serialize};
 
 use super::primitive::Primitive;
 use crate::error::{Error, Result};
@@ -19,7 +20,8 @@ use crate::hand::{Hand, HandConfiguration};
 use crate::model::{Geometry, HandModel, LimitMode, LinkPoses, check_pose};
 
 /// Settings of the hand's collision shapes.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ShapeSettings {
     /// Radius of the capsules that stand in for mesh-only links (m).
     pub mesh_capsule_radius: f64,
