@@ -66,6 +66,10 @@ fn norm3(v: [f64; 3]) -> f64 {
 /// unit point of the box on the segment to its farthest corner.
 /// The box must meet the unit sphere ([`validate_bounds`]).
 pub(crate) fn project_direction(v: [f64; 3], lo: &[f64], hi: &[f64]) -> [f64; 3] {
+    // Only the direction of v matters: rescale so tiny vectors do not
+    // underflow.
+    let big = v.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+    let v = if big > 0.0 { v.map(|x| x / big) } else { v };
     let n = norm3(v);
     if n > 0.0 {
         let u = [v[0] / n, v[1] / n, v[2] / n];
@@ -73,18 +77,26 @@ pub(crate) fn project_direction(v: [f64; 3], lo: &[f64], hi: &[f64]) -> [f64; 3]
             return u;
         }
     }
-    let far = if n > 0.0 {
-        clamp3(v, 1e300 / n.max(1e-300), lo, hi)
-    } else {
-        clamp3(v, 0.0, lo, hi)
-    };
+    // The limit of clamp(s v) as s grows: the box face v points to.
+    let far: [f64; 3] = [0, 1, 2].map(|i| {
+        if v[i] > 0.0 {
+            hi[i]
+        } else if v[i] < 0.0 {
+            lo[i]
+        } else {
+            0.0_f64.clamp(lo[i], hi[i])
+        }
+    });
     let (mut a, mut b);
     let point: Box<dyn Fn(f64) -> [f64; 3] + '_>;
-    if norm3(far) >= 1.0 {
+    if n > 0.0 && norm3(far) >= 1.0 {
         // Bisection on s: |clamp(s v)| is non-decreasing in s >= 0.
         a = 0.0;
-        b = 1.0 / n.max(1e-300);
-        while norm3(clamp3(v, b, lo, hi)) < 1.0 {
+        b = 1.0 / n;
+        for _ in 0..2100 {
+            if norm3(clamp3(v, b, lo, hi)) >= 1.0 {
+                break;
+            }
             b *= 2.0;
         }
         point = Box::new(move |s| clamp3(v, s, lo, hi));
@@ -214,6 +226,37 @@ mod tests {
         // Against the box: v = (0, 0, -1), z in [0.5, 1].
         let p = project(&[0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], &b2);
         assert!(violation(&p, &b2) < 1e-12, "{p:?}");
+    }
+
+    #[test]
+    fn tiny_and_axis_directions_project_without_nan() {
+        let mut b = unit_box();
+        b.lower[2] = 0.5;
+        for v in [[1e-200, 0.0, 0.0], [0.0, 0.0, -1e-12], [0.0, 1e-320, 0.0]] {
+            let p = project(&[v[0], v[1], v[2], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], &b);
+            assert!(violation(&p, &b) < 1e-12, "{v:?} -> {p:?}");
+        }
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn projection_is_always_feasible(
+            v in proptest::array::uniform3(-2.0f64..2.0),
+            lo in proptest::array::uniform3(-1.0f64..0.9),
+            w in proptest::array::uniform3(0.05f64..2.0),
+            scale in -300i32..3,
+        ) {
+            let mut b = unit_box();
+            for i in 0..3 {
+                b.lower[i] = lo[i];
+                b.upper[i] = (lo[i] + w[i]).min(1.0);
+            }
+            proptest::prop_assume!(validate_bounds(&b).is_ok());
+            let s = 10f64.powi(scale);
+            let x = [v[0] * s, v[1] * s, v[2] * s, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+            let p = project(&x, &b);
+            proptest::prop_assert!(violation(&p, &b) < 1e-12, "{:?} -> {:?}", x, p);
+        }
     }
 
     #[test]

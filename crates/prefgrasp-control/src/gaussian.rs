@@ -260,9 +260,44 @@ impl GaussianParams {
     }
 }
 
+/// The stored form of a [`GaussianTaskModel`]: its parameters only; the
+/// derived quantities are recomputed (and the parameters checked) on load.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GaussianModelParts {
+    /// The tasks.
+    pub tasks: TaskSet,
+    /// The means.
+    pub means: Vec<Attr>,
+    /// The covariances (ridge included).
+    pub covariances: Vec<Matrix>,
+    /// The priors.
+    pub priors: Vec<f64>,
+}
+
+impl TryFrom<GaussianModelParts> for GaussianTaskModel {
+    type Error = ControlError;
+    fn try_from(p: GaussianModelParts) -> Result<Self> {
+        Self::from_parts(p.tasks, p.means, p.covariances, p.priors)
+    }
+}
+
+impl From<GaussianTaskModel> for GaussianModelParts {
+    fn from(m: GaussianTaskModel) -> Self {
+        Self {
+            tasks: m.tasks,
+            means: m.means,
+            covariances: m.covariances,
+            priors: m.priors,
+        }
+    }
+}
+
 /// A fitted Gaussian class model: one mean and covariance per task, and
 /// priors. Serves as `M_r` (eq. 6-8) and as `M` (eq. 5).
+///
+/// Serialised as its [`GaussianModelParts`]; loading checks them.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "GaussianModelParts", into = "GaussianModelParts")]
 pub struct GaussianTaskModel {
     tasks: TaskSet,
     kind: CovarianceKind,
@@ -717,6 +752,20 @@ mod tests {
             matches!(err, ControlError::SingularCovariance { .. }),
             "{err}"
         );
+    }
+
+    #[test]
+    fn stored_parts_round_trip_and_are_checked() {
+        let m = two_task_model();
+        let parts = GaussianModelParts::from(m.clone());
+        let back = GaussianTaskModel::try_from(parts.clone()).unwrap();
+        assert_eq!(back, m);
+        let mut bad = parts;
+        bad.priors.pop();
+        assert!(matches!(
+            GaussianTaskModel::try_from(bad),
+            Err(ControlError::WrongLength { what: "priors", .. })
+        ));
     }
 
     #[test]

@@ -169,11 +169,34 @@ impl MimicWeightParams {
 /// The weights of the hybrid strategy's mimic term (eq. 14): `λ_a` per
 /// attribute (eq. 12) and `γ` (eq. 13).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "MimicWeightsRaw", into = "MimicWeightsRaw")]
 pub struct MimicWeights {
     /// `λ_a = KL(R_a || H_a)`, floored.
     pub lambda: Attr,
     /// `γ = KL(R || H)`, floored.
     pub gamma: f64,
+}
+
+#[derive(Serialize, Deserialize)]
+struct MimicWeightsRaw {
+    lambda: Attr,
+    gamma: f64,
+}
+
+impl TryFrom<MimicWeightsRaw> for MimicWeights {
+    type Error = ControlError;
+    fn try_from(r: MimicWeightsRaw) -> Result<Self> {
+        Self::new(r.lambda, r.gamma)
+    }
+}
+
+impl From<MimicWeights> for MimicWeightsRaw {
+    fn from(w: MimicWeights) -> Self {
+        Self {
+            lambda: w.lambda,
+            gamma: w.gamma,
+        }
+    }
 }
 
 impl MimicWeights {
@@ -364,5 +387,13 @@ mod tests {
         assert!(w.gamma > 0.1);
         let c = w.coefficients();
         assert!(c[0] > c[6]);
+        assert!(
+            MimicWeights::try_from(MimicWeightsRaw {
+                lambda: [1.0; DIM],
+                gamma: 0.0
+            })
+            .is_err()
+        );
+        assert!(MimicWeights::new([1.0; DIM], 2.0).is_ok());
     }
 }

@@ -111,6 +111,7 @@ pub const DISTRIBUTION_TOLERANCE: f64 = 1e-6;
 /// A task distribution `T_b` (eq. 5): one probability per task of a
 /// [`TaskSet`], in its order.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "Vec<f64>", into = "Vec<f64>")]
 pub struct TaskDistribution {
     probabilities: Vec<f64>,
 }
@@ -209,6 +210,19 @@ impl TaskDistribution {
     }
 }
 
+impl TryFrom<Vec<f64>> for TaskDistribution {
+    type Error = ControlError;
+    fn try_from(v: Vec<f64>) -> Result<Self> {
+        Self::new(v)
+    }
+}
+
+impl From<TaskDistribution> for Vec<f64> {
+    fn from(t: TaskDistribution) -> Self {
+        t.probabilities
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -236,5 +250,7 @@ mod tests {
             [0.0, 0.0, 1.0]
         );
         assert!(TaskDistribution::one_hot(3, 3).is_err());
+        assert!(TaskDistribution::try_from(vec![0.7, 0.7]).is_err());
+        assert_eq!(Vec::from(t), vec![0.2, 0.8]);
     }
 }
