@@ -35,6 +35,26 @@
 //! assert!((robot.attributes(&r)?.palm_centre() - h.palm_centre()).length() < 1e-9);
 //! # Ok::<(), prefgrasp::kinematics::Error>(())
 //! ```
+//!
+//! The whole method in one call, once per control cycle:
+//!
+//! ```
+//! use prefgrasp::prelude::*;
+//! use prefgrasp::kinematics::{builtin, Pose};
+//!
+//! // The built-in 3-finger hand with every default: the three strategies,
+//! // the five features, the shipped model (trained on the SIMULATED study)
+//! // and the "most preferred" policy.
+//! let mut assistant = Assistant::builder(builtin::three_finger()?).build()?;
+//! let human = builtin::human()?;
+//! let command = HandConfiguration { base: Pose::IDENTITY, joints: human.joints_from_closures([0.4; 3]) };
+//! let out = assistant.assist(&Command::new(command))?;
+//! assert_eq!(out.ranking.len(), 3);
+//! assert!(out.confidence > 0.0 && out.confidence < 1.0);
+//! let grasp = out.grasp(); // attributes, joint configuration, solve report
+//! assert_eq!(grasp.configuration.joints.len(), assistant.robot().model.dof());
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 pub mod assistant;
 
