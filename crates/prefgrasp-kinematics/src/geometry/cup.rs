@@ -21,9 +21,11 @@
 //! cylinder, the handle as exact capsules, and the wall as `segments`
 //! convex prisms whose inner and outer faces are tangent to the true
 //! cylinders at each prism's middle azimuth (one prism is centred on the
-//! handle azimuth). The wall is thus at most `radius * (1 / cos(pi /
-//! segments) - 1)` too large at the prism edges (48 µm for the default cup
-//! and 64 prisms) and exact at the prism middles.
+//! handle azimuth). At the prism edges the outer face thus stands out of the
+//! true wall by at most `radius * (1 / cos(pi / segments) - 1)` (48 µm for
+//! the default cup and 64 prisms) and the inner face recedes into it by at
+//! most `inner_radius * (1 / cos(pi / segments) - 1)`; both are exact at
+//! the prism middles.
 
 use std::f64::consts::PI;
 
@@ -366,7 +368,8 @@ pub struct CupGeometry {
     /// prisms, then the three handle bars.
     pub pieces: Vec<CupPiece>,
     /// How far the wall prisms stick out of the true wall at most (m):
-    /// `radius * (1 / cos(pi / segments) - 1)`.
+    /// `radius * (1 / cos(pi / segments) - 1)`. Every point of the pieces
+    /// is within this distance of the exact solid.
     pub wall_error: f64,
 }
 

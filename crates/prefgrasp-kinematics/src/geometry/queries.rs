@@ -109,14 +109,17 @@ fn check_margin(field: &'static str, v: f64) -> Result<()> {
 }
 
 /// Contacts between a posed hand and the cup: every hand primitive against
-/// every convex piece of the cup (bounding spheres cull far pairs), with
-/// parry3d's `contact` (penetration depth by EPA when overlapping). Pairs
+/// every convex piece of the cup with parry3d's `contact` (penetration
+/// depth by EPA when overlapping). Pairs that cannot be within `margin`
+/// are culled first (the exact distance of the shape's centre to the cup,
+/// bounding spheres and boxes, the wall prisms' angular sectors); pairs
 /// farther apart than `margin` are not reported, but still count for
 /// [`ContactReport::min_distance`].
 ///
-/// Precision: exact for the handle and the bottom; for the wall, see the
+/// Precision: the handle and the bottom are exact shapes, the wall is the
 /// prism decomposition of [`CupGeometry`] (exact at prism middles, at most
-/// `radius * (1 / cos(pi / segments) - 1)` off at prism edges).
+/// [`CupGeometry::wall_error`] off at prism edges); parry3d's GJK / EPA
+/// add round-off of order 1e-9 m or less for curved shapes.
 ///
 /// # Errors
 /// [`Error::InvalidSetting`] for a negative or non-finite margin;
