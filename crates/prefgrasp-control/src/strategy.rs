@@ -134,12 +134,16 @@ fn check_input(input: &StrategyInput<'_>, model: Option<&GaussianTaskModel>) -> 
         });
     }
     if let Some(h) = input.forward_hint
-        && !h.is_finite()
+        && let Some((index, &value)) = h
+            .to_array()
+            .iter()
+            .enumerate()
+            .find(|(_, v)| !v.is_finite())
     {
         return Err(ControlError::NonFinite {
             what: "forward_hint",
-            index: 0,
-            value: f64::NAN,
+            index,
+            value,
         });
     }
     Ok(())

@@ -303,6 +303,19 @@ fn invalid_inputs_are_errors() {
         c1.propose(&StrategyInput::new(&cmd.attributes, &t2, hand, &b)),
         Err(ControlError::InvalidDistribution { .. })
     ));
+    let nan_hint = StrategyInput::new(&cmd.attributes, &t, hand, &b).forward_hint(Vector::new(
+        0.0,
+        f64::NAN,
+        1.0,
+    ));
+    assert!(matches!(
+        MimicStrategy::new().propose(&nan_hint),
+        Err(ControlError::NonFinite {
+            what: "forward_hint",
+            index: 1,
+            ..
+        })
+    ));
     let bad = IntentStrategy::new(m.robot.clone()).settings(SqpSettings::default().max_starts(0));
     assert!(
         bad.propose(&StrategyInput::new(&cmd.attributes, &t, hand, &b))
