@@ -661,8 +661,9 @@ fn sqp_from(
                 continue;
             }
             let reach = delta.iter().map(|v| v.abs()).fold(0.0, f64::max);
-            // Round-off allowance: near a minimiser the predicted decrease is
-            // at the level of f's rounding error.
+            // Near a minimiser the predicted decrease falls to the level of
+            // f's rounding error: then any step that does not increase f is
+            // taken.
             let slack = 4.0 * f64::EPSILON * e.f.abs();
             let mut alpha = 1.0;
             for _ in 0..=settings.max_backtracks {
@@ -672,7 +673,9 @@ fn sqp_from(
                 }
                 let xt = project(&xt, bounds);
                 let ft = obj.value(&xt);
-                if ft <= e.f + settings.armijo * alpha * slope + slack {
+                let sufficient = ft <= e.f + settings.armijo * alpha * slope;
+                let round_off = ft <= e.f && -alpha * slope <= slack;
+                if sufficient || round_off {
                     x = xt;
                     accepted = true;
                     break;
