@@ -35,10 +35,52 @@ pub enum StudyError {
     /// An error of the model crate.
     #[error(transparent)]
     Model(#[from] prefgrasp_model::ModelError),
+    /// An error of the kinematics crate (hand models).
+    #[error(transparent)]
+    Kinematics(#[from] prefgrasp_kinematics::Error),
+    /// An error of the control crate (task models, strategies).
+    #[error(transparent)]
+    Control(#[from] prefgrasp_control::ControlError),
+    /// An error of the features crate (the interpretation layer).
+    #[error(transparent)]
+    Features(#[from] prefgrasp_features::FeatureError),
+    /// An error of the transfer crate.
+    #[error(transparent)]
+    Transfer(#[from] prefgrasp_transfer::TransferError),
+    /// A study or experiment setting is invalid.
+    #[error("invalid setting `{field}`: {reason}")]
+    InvalidConfig {
+        /// The setting (a dotted path into the config).
+        field: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The trials do not support an experiment (a missing hand or task,
+    /// too few trials).
+    #[error("the trials cannot be used: {reason}")]
+    Unusable {
+        /// Why.
+        reason: String,
+    },
+    /// A plot could not be drawn.
+    #[error("plot {name}: {message}")]
+    Plot {
+        /// The plot's file name.
+        name: String,
+        /// The drawing backend's message.
+        message: String,
+    },
 }
 
 /// The result type of the study crate.
 pub type Result<T> = std::result::Result<T, StudyError>;
+
+pub(crate) fn invalid(field: impl Into<String>, reason: impl Into<String>) -> StudyError {
+    StudyError::InvalidConfig {
+        field: field.into(),
+        reason: reason.into(),
+    }
+}
 
 pub(crate) fn bad(
     location: impl Into<String>,

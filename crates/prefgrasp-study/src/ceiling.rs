@@ -1,0 +1,177 @@
+//! The ceiling: the accuracy of the best possible predictor, and how much
+//! the evaluators disagree.
+//!
+//! A preference model sees only the features of a command's proposals, so
+//! it must give every evaluator of a command the same order. On any set of
+//! trials, the best it can do is to predict, for every distinct feature
+//! input, the order most of those trials have — the *majority order*. Its
+//! exact-order accuracy is the ceiling: no model can score above it on the
+//! same trials, and `1 - ceiling` is the share of trials that disagree with
+//! their command's majority.
+
+use std::collections::BTreeMap;
+
+use prefgrasp_model::RankingDataset;
+use serde::{Deserialize, Serialize};
+
+use crate::trial::{TrialRecord, TrialSet};
+
+/// The majority order of one group of trials.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Majority {
+    /// The most frequent rank (ties: the lexicographically smallest).
+    pub rank: Vec<u32>,
+    /// How many trials have it.
+    pub count: usize,
+    /// How many trials the group has.
+    pub total: usize,
+}
+
+fn majority_of<'a>(ranks: impl IntoIterator<Item = &'a [u32]>) -> Majority {
+    let mut counts: BTreeMap<&[u32], usize> = BTreeMap::new();
+    let mut total = 0;
+    for r in ranks {
+        *counts.entry(r).or_default() += 1;
+        total += 1;
+    }
+    // BTreeMap iterates in lexicographic order; keep the first maximum.
+    let mut best: Option<(&[u32], usize)> = None;
+    for (r, c) in counts {
+        if best.is_none_or(|b| c > b.1) {
+            best = Some((r, c));
+        }
+    }
+    let (rank, count) = best.map_or((Vec::new(), 0), |(r, c)| (r.to_vec(), c));
+    Majority { rank, count, total }
+}
+
+/// The group of a trial: (hand, task, command).
+pub type CommandKey = (String, String, u32);
+
+/// Agreement figures of a set of trials.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Agreement {
+    /// Trials.
+    pub trials: usize,
+    /// Commands (distinct hand, task, command).
+    pub commands: usize,
+    /// The ceiling: share of trials with their command's majority order.
+    pub ceiling: f64,
+    /// `1 - ceiling`: share of trials that disagree with their command's
+    /// majority order.
+    pub disagreement: f64,
+    /// Share of pairs of evaluators ranking the same command differently.
+    pub pairwise_disagreement: f64,
+}
+
+impl TrialSet {
+    /// The majority order of every command (hand, task, command) among the
+    /// trials `keep` accepts.
+    pub fn majority_orders(
+        &self,
+        mut keep: impl FnMut(&TrialRecord) -> bool,
+    ) -> BTreeMap<CommandKey, Majority> {
+        let mut groups: BTreeMap<CommandKey, Vec<&[u32]>> = BTreeMap::new();
+        for t in self.trials.iter().filter(|t| keep(t)) {
+            groups
+                .entry((t.hand.clone(), t.task.clone(), t.command))
+                .or_default()
+                .push(&t.rank);
+        }
+        groups
+            .into_iter()
+            .map(|(k, v)| (k, majority_of(v)))
+            .collect()
+    }
+
+    /// The ceiling and disagreement of the trials `keep` accepts, grouped
+    /// by command (the paper's "majority order per command").
+    pub fn agreement(&self, keep: impl FnMut(&TrialRecord) -> bool) -> Agreement {
+        let orders = self.majority_orders(keep);
+        let trials: usize = orders.values().map(|m| m.total).sum();
+        let agree: usize = orders.values().map(|m| m.count).sum();
+        // Pairs: for each command, pairs of trials with different ranks.
+        let mut pairs = 0usize;
+        let mut differing = 0usize;
+        let mut by_command: BTreeMap<CommandKey, Vec<&[u32]>> = BTreeMap::new();
+        for t in &self.trials {
+            let key = (t.hand.clone(), t.task.clone(), t.command);
+            if orders.contains_key(&key) {
+                by_command.entry(key).or_default().push(&t.rank);
+            }
+        }
+        for ranks in by_command.values() {
+            for i in 0..ranks.len() {
+                for j in i + 1..ranks.len() {
+                    pairs += 1;
+                    differing += usize::from(ranks[i] != ranks[j]);
+                }
+            }
+        }
+        let ceiling = if trials == 0 {
+            0.0
+        } else {
+            agree as f64 / trials as f64
+        };
+        Agreement {
+            trials,
+            commands: orders.len(),
+            ceiling,
+            disagreement: if trials == 0 { 0.0 } else { 1.0 - ceiling },
+            pairwise_disagreement: if pairs == 0 {
+                0.0
+            } else {
+                differing as f64 / pairs as f64
+            },
+        }
+    }
+}
+
+/// The ceiling on the examples `indices` of `data`: the exact-order
+/// accuracy of predicting, for every distinct feature input among them,
+/// its majority rank. Because a model's prediction depends on the features
+/// only, **no model scores above this on the same examples**, which makes
+/// it a sound bound for a held-out test set (unlike a ceiling computed on
+/// other trials). 0 for no examples.
+pub fn ceiling_on(data: &RankingDataset, indices: &[usize]) -> f64 {
+    let mut groups: BTreeMap<Vec<u64>, Vec<&[u32]>> = BTreeMap::new();
+    for &i in indices {
+        if let (Some(f), Some(r)) = (data.example_features(i), data.rank(i)) {
+            groups
+                .entry(f.iter().map(|v| v.to_bits()).collect())
+                .or_default()
+                .push(r);
+        }
+    }
+    let n: usize = groups.values().map(Vec::len).sum();
+    if n == 0 {
+        return 0.0;
+    }
+    let agree: usize = groups.into_values().map(|v| majority_of(v).count).sum();
+    agree as f64 / n as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use prefgrasp_model::GroupKey;
+
+    #[test]
+    fn majority_and_ceiling_on_a_small_set() {
+        let mut d = RankingDataset::new(3, 1).expect("dataset");
+        let a = [0.0, 1.0, 2.0];
+        let b = [5.0, 1.0, 2.0];
+        for r in [[1, 2, 3], [1, 2, 3], [2, 1, 3]] {
+            d.push(&a, &r, GroupKey::new(0, 0, 0)).expect("push");
+        }
+        d.push(&b, &[3, 2, 1], GroupKey::new(0, 1, 0))
+            .expect("push");
+        let all: Vec<usize> = (0..4).collect();
+        assert!((ceiling_on(&d, &all) - 0.75).abs() < 1e-12);
+        assert!((ceiling_on(&d, &[2, 3]) - 1.0).abs() < 1e-12);
+        assert_eq!(ceiling_on(&d, &[]), 0.0);
+        let m = majority_of([&[2u32, 1, 3][..], &[1, 2, 3][..]]);
+        assert_eq!(m.rank, vec![1, 2, 3]);
+        assert_eq!((m.count, m.total), (1, 2));
+    }
+}

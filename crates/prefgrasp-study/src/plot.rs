@@ -1,0 +1,299 @@
+//! SVG plots of a study's results (plotters' SVG backend; no font files:
+//! text is written as SVG `<text>`).
+//!
+//! - `fig4_training.svg`: test accuracy per epoch on the source hand,
+//!   baseline and the three SMU metrics, one panel per task (Fig. 4).
+//! - `fig5_refining_<task>.svg`: refining on the target hand after each
+//!   transfer method for one task (Fig. 5), with the from-scratch control.
+//! - `fig6_refining_<method>.svg`: refining after one method across the
+//!   tasks (Fig. 6).
+//! - `fig7_flow.svg`: one command's ranking from the learned model through
+//!   transfer and refining (Fig. 7).
+//!
+//! Curves are means over the seeds; the grey line is the mean ceiling of
+//! the test trials.
+
+use std::path::{Path, PathBuf};
+
+use plotters::prelude::*;
+
+use crate::error::{Result, StudyError};
+use crate::report::{MeanCurve, StudyResults, hand_title, task_title};
+
+const PALETTE: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+];
+
+fn perr(name: &str, e: impl std::fmt::Display) -> StudyError {
+    StudyError::Plot {
+        name: name.to_owned(),
+        message: e.to_string(),
+    }
+}
+
+/// Draws one panel of curves. `x0` is the x value of each curve's first
+/// point (1 for training epochs, 0 for "right after transfer").
+fn panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    name: &str,
+    title: &str,
+    x_label: &str,
+    curves: &[(&str, &[f64])],
+    ceiling: Option<f64>,
+    x0: usize,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let len = curves.iter().map(|c| c.1.len()).max().unwrap_or(1).max(2);
+    let lo = curves
+        .iter()
+        .flat_map(|c| c.1.iter().copied())
+        .fold(1.0f64, f64::min);
+    let y0 = ((lo - 0.05) * 10.0).floor() / 10.0;
+    let y0 = y0.clamp(0.0, 0.9);
+    let x_end = (x0 + len - 1) as f64;
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", 18))
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(45)
+        .build_cartesian_2d(x0 as f64..x_end, y0..1.0)
+        .map_err(|e| perr(name, e))?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc("test accuracy")
+        .x_labels(len.min(12))
+        .draw()
+        .map_err(|e| perr(name, e))?;
+    if let Some(c) = ceiling {
+        chart
+            .draw_series(LineSeries::new(
+                [(x0 as f64, c), (x_end, c)],
+                ShapeStyle::from(&RGBColor(150, 150, 150)).stroke_width(2),
+            ))
+            .map_err(|e| perr(name, e))?
+            .label("ceiling")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RGBColor(150, 150, 150)));
+    }
+    for (i, (label, ys)) in curves.iter().enumerate() {
+        let color = PALETTE[i % PALETTE.len()];
+        let pts: Vec<(f64, f64)> = ys
+            .iter()
+            .enumerate()
+            .map(|(j, &y)| ((x0 + j) as f64, y))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(
+                pts,
+                ShapeStyle::from(&color).stroke_width(2),
+            ))
+            .map_err(|e| perr(name, e))?
+            .label(*label)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| perr(name, e))?;
+    Ok(())
+}
+
+fn curves_of<'a>(all: &'a [MeanCurve], task: &str) -> Vec<(&'a str, &'a [f64])> {
+    all.iter()
+        .filter(|c| c.task == task)
+        .map(|c| (c.method.as_str(), c.mean.as_slice()))
+        .collect()
+}
+
+fn mean_ceiling(r: &StudyResults, task: &str, source: bool) -> Option<f64> {
+    let v: Vec<f64> = r
+        .runs
+        .iter()
+        .filter(|x| x.task == task)
+        .map(|x| {
+            if source {
+                x.source_ceiling
+            } else {
+                x.target_ceiling
+            }
+        })
+        .collect();
+    (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+}
+
+/// Writes the plots into `dir` and returns their paths.
+///
+/// # Errors
+/// [`StudyError::Plot`] naming the file.
+pub fn write_plots(r: &StudyResults, dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    let n = r.tasks.len().max(1);
+    let (src, tgt) = (hand_title(&r.hands.0), hand_title(&r.hands.1));
+
+    // Fig. 4.
+    let name = "fig4_training.svg";
+    let path = dir.join(name);
+    {
+        let root = SVGBackend::new(&path, (420 * n as u32, 380)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| perr(name, e))?;
+        for (area, task) in root.split_evenly((1, n)).iter().zip(&r.tasks) {
+            panel(
+                area,
+                name,
+                &format!("{src}, {}", task_title(task)),
+                "epoch",
+                &curves_of(&r.training_curves, task),
+                mean_ceiling(r, task, true),
+                1,
+            )?;
+        }
+        root.present().map_err(|e| perr(name, e))?;
+    }
+    out.push(path);
+
+    // Fig. 5: every transfer method on the flow task.
+    let task5 = if r.tasks.contains(&r.experiment.flow_task) {
+        r.experiment.flow_task.clone()
+    } else {
+        r.tasks.first().cloned().unwrap_or_default()
+    };
+    let name5 = format!("fig5_refining_{task5}.svg");
+    let path = dir.join(&name5);
+    {
+        let root = SVGBackend::new(&path, (640, 420)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| perr(&name5, e))?;
+        panel(
+            &root,
+            &name5,
+            &format!(
+                "{tgt}, {}: refining (SMUWT) after each transfer",
+                task_title(&task5)
+            ),
+            "refining epoch (0 = right after transfer)",
+            &curves_of(&r.refining_curves, &task5),
+            mean_ceiling(r, &task5, false),
+            0,
+        )?;
+        root.present().map_err(|e| perr(&name5, e))?;
+    }
+    out.push(path);
+
+    // Fig. 6: the last transfer method (TrEW in the paper's list) per task.
+    if let Some(method) = r
+        .runs
+        .first()
+        .and_then(|x| x.transfer.last())
+        .map(|t| t.method.clone())
+    {
+        let name6 = format!("fig6_refining_{}.svg", method.to_lowercase());
+        let path = dir.join(&name6);
+        {
+            let root = SVGBackend::new(&path, (640, 420)).into_drawing_area();
+            root.fill(&WHITE).map_err(|e| perr(&name6, e))?;
+            let curves: Vec<(String, &[f64])> = r
+                .refining_curves
+                .iter()
+                .filter(|c| c.method == method)
+                .map(|c| (task_title(&c.task), c.mean.as_slice()))
+                .collect();
+            let refs: Vec<(&str, &[f64])> = curves.iter().map(|(a, b)| (a.as_str(), *b)).collect();
+            panel(
+                &root,
+                &name6,
+                &format!("{tgt}: refining (SMUWT) after {method}, per task"),
+                "refining epoch (0 = right after transfer)",
+                &refs,
+                None,
+                0,
+            )?;
+            root.present().map_err(|e| perr(&name6, e))?;
+        }
+        out.push(path);
+    }
+
+    // Fig. 7.
+    if let Some(flow) = &r.flow {
+        let name = "fig7_flow.svg";
+        let path = dir.join(name);
+        let steps = flow.steps.len().max(1) as i32;
+        let (w, h) = (260 * steps + 40, 260);
+        {
+            let root = SVGBackend::new(&path, (w as u32, h as u32)).into_drawing_area();
+            root.fill(&WHITE).map_err(|e| perr(name, e))?;
+            let order = |rank: &[u32]| -> String {
+                let mut idx: Vec<usize> = (0..rank.len()).collect();
+                idx.sort_by_key(|&k| rank[k]);
+                idx.iter()
+                    .map(|&k| flow.strategies.get(k).cloned().unwrap_or_default())
+                    .collect::<Vec<_>>()
+                    .join(" > ")
+            };
+            root.draw(&Text::new(
+                format!(
+                    "{} command {}: predicted order at each step (seed {})",
+                    task_title(&flow.task),
+                    flow.command,
+                    flow.seed
+                ),
+                (20, 15),
+                ("sans-serif", 18),
+            ))
+            .map_err(|e| perr(name, e))?;
+            for (i, st) in flow.steps.iter().enumerate() {
+                let x = 20 + 260 * i as i32;
+                let ok = st.predicted == st.majority;
+                let color = if ok {
+                    RGBColor(44, 160, 44)
+                } else {
+                    RGBColor(214, 39, 40)
+                };
+                root.draw(&Rectangle::new(
+                    [(x, 50), (x + 230, 230)],
+                    ShapeStyle::from(&color).stroke_width(2),
+                ))
+                .map_err(|e| perr(name, e))?;
+                let lines = [
+                    st.label.clone(),
+                    format!("on the {}", hand_title(&st.hand)),
+                    "predicted:".to_owned(),
+                    order(&st.predicted),
+                    "majority of evaluators:".to_owned(),
+                    order(&st.majority),
+                    if ok {
+                        "exact order: right".into()
+                    } else {
+                        "exact order: wrong".into()
+                    },
+                ];
+                for (j, l) in lines.iter().enumerate() {
+                    root.draw(&Text::new(
+                        l.clone(),
+                        (x + 8, 62 + 23 * j as i32),
+                        ("sans-serif", 13),
+                    ))
+                    .map_err(|e| perr(name, e))?;
+                }
+                if i + 1 < flow.steps.len() {
+                    root.draw(&PathElement::new(
+                        vec![(x + 232, 140), (x + 258, 140)],
+                        ShapeStyle::from(&BLACK).stroke_width(2),
+                    ))
+                    .map_err(|e| perr(name, e))?;
+                }
+            }
+            root.present().map_err(|e| perr(name, e))?;
+        }
+        out.push(path);
+    }
+    Ok(out)
+}

@@ -1,0 +1,188 @@
+//! The operator commands of the simulated study and what the strategies
+//! propose for them on each robot hand, with the preference features.
+//!
+//! This part is deterministic physics and optimisation, no evaluator is
+//! involved: `per_task` commands per task are drawn from the control crate's
+//! human grasp distributions (with their habit modes, e.g. handle vs. body
+//! for Use), the intent is inferred (eq. 5), the three strategies (C1, C2,
+//! C3) propose a grasp for every robot hand, and the interpretation layer
+//! computes O1-O5 for each proposal.
+
+use prefgrasp_control::cup::{CupModels, CupTaskData, HAND_OVER_TASK, MOVE_TASK, USE_TASK};
+use prefgrasp_control::intent::IntentModel;
+use prefgrasp_control::strategy::StrategyInput;
+use prefgrasp_features::{Environment, InterpretationLayer, Operator, PreparedHand, ProposedGrasp};
+use prefgrasp_kinematics::{Hand, WorkspaceBox, builtin};
+use serde::{Deserialize, Serialize};
+
+use crate::error::Result;
+use crate::trial::{ATTRIBUTES, Proposal};
+
+/// The task names of the study's trial files, by control-crate task index
+/// (`USE_TASK`, `MOVE_TASK`, `HAND_OVER_TASK`).
+pub const TASK_NAMES: [&str; 3] = ["use", "move", "hand_over"];
+
+/// The paper's display names of the tasks, by control-crate task index.
+pub const TASK_TITLES: [&str; 3] = ["Use", "Move", "Hand Over"];
+
+/// The hand name of the built-in 3-finger robot hand in trial files.
+pub const THREE_FINGER: &str = "three_finger";
+/// The hand name of the built-in 2-finger robot hand in trial files.
+pub const TWO_FINGER: &str = "two_finger";
+
+/// The control-crate index of a study task name (`"use"` -> `USE_TASK`).
+pub fn task_index(name: &str) -> Option<usize> {
+    match name {
+        "use" => Some(USE_TASK),
+        "move" => Some(MOVE_TASK),
+        "hand_over" => Some(HAND_OVER_TASK),
+        _ => None,
+    }
+}
+
+/// One operator command of the study.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CommandInfo {
+    /// Control-crate task index.
+    pub task: usize,
+    /// Index of the command within its task (the trial's `command`).
+    pub index: u32,
+    /// The habit mode the operator's grasp came from.
+    pub habit: String,
+    /// The operator's grasp attributes `H`.
+    pub attributes: [f64; ATTRIBUTES],
+    /// The inferred intent `T` (eq. 5).
+    pub intent: Vec<f64>,
+}
+
+/// What the strategies proposed for one command on one hand.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HandProposals {
+    /// The hand's name (`"three_finger"`, `"two_finger"`).
+    pub hand: String,
+    /// Index into [`Scenario::commands`].
+    pub command: usize,
+    /// One proposal per strategy, in [`Scenario::strategies`] order, with
+    /// its raw (unnormalised) features.
+    pub proposals: Vec<Proposal>,
+}
+
+/// Commands, proposals and features of the study, before any evaluator.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Scenario {
+    /// Strategy names (C1, C2, C3: `intent`, `mimic`, `hybrid`).
+    pub strategies: Vec<String>,
+    /// Feature names (O1-O5).
+    pub features: Vec<String>,
+    /// The commands, task by task (Use, Move, HandOver).
+    pub commands: Vec<CommandInfo>,
+    /// For each hand in turn, every command's proposals.
+    pub proposals: Vec<HandProposals>,
+}
+
+/// The built-in robot hands of the study, 3-finger first.
+///
+/// # Errors
+/// Kinematics errors loading the built-in models (none in practice).
+pub fn builtin_robot_hands() -> Result<Vec<(String, Hand)>> {
+    Ok(vec![
+        (THREE_FINGER.to_owned(), builtin::three_finger()?),
+        (TWO_FINGER.to_owned(), builtin::two_finger()?),
+    ])
+}
+
+impl Scenario {
+    /// Draws `per_task` commands per task from `seed`, runs the three
+    /// built-in strategies on each hand of `hands` and computes O1-O5 (O5
+    /// at `image_side` x `image_side` pixels). `on_command` is called after
+    /// each (hand, command) with the number done and the total.
+    ///
+    /// # Errors
+    /// Control, features and kinematics errors (none in practice for the
+    /// built-in models).
+    pub fn generate(
+        per_task: usize,
+        seed: u64,
+        image_side: usize,
+        hands: Vec<(String, Hand)>,
+        mut on_command: impl FnMut(usize, usize),
+    ) -> Result<Self> {
+        let models = CupModels::builtin()?;
+        let strategies = models.strategies();
+        let layer = InterpretationLayer::standard(Environment::builtin()?, image_side)?;
+        let human = PreparedHand::new(builtin::human()?)?;
+        let raw = CupTaskData::default().commands(&human.hand, per_task, seed)?;
+        let mut commands = Vec::with_capacity(raw.len());
+        let mut intents = Vec::with_capacity(raw.len());
+        let mut counters = [0u32; 3];
+        for c in &raw {
+            let intent = models.intent.infer(&c.attributes)?;
+            let index = counters[c.task];
+            counters[c.task] += 1;
+            commands.push(CommandInfo {
+                task: c.task,
+                index,
+                habit: c.habit.to_owned(),
+                attributes: *c.attributes.as_array(),
+                intent: intent.probabilities().to_vec(),
+            });
+            intents.push(intent);
+        }
+        let total = hands.len() * raw.len();
+        let mut done = 0;
+        let mut proposals = Vec::with_capacity(total);
+        let mut strategy_names = Vec::new();
+        for (name, hand) in hands {
+            let robot = PreparedHand::new(hand)?;
+            let bounds = robot.hand.attribute_bounds(&WorkspaceBox::default())?;
+            for (ci, (c, intent)) in raw.iter().zip(&intents).enumerate() {
+                let operator = Operator::new(&human, &c.configuration, intent)?;
+                let input = StrategyInput::new(&operator.attributes, intent, &robot.hand, &bounds)
+                    .forward_hint(c.forward);
+                let props = strategies
+                    .iter()
+                    .map(|s| s.propose(&input))
+                    .collect::<std::result::Result<Vec<_>, _>>()?;
+                if strategy_names.is_empty() {
+                    strategy_names = props.iter().map(|p| p.strategy.clone()).collect();
+                }
+                let grasps: Vec<ProposedGrasp<'_>> =
+                    props.iter().map(ProposedGrasp::from).collect();
+                let matrix = layer.compute(&operator, &robot, &grasps)?;
+                let proposals_k = props
+                    .iter()
+                    .enumerate()
+                    .map(|(k, p)| Proposal {
+                        attributes: *p.attributes.as_array(),
+                        joints: p.configuration.joints.clone(),
+                        features: matrix.row(k).map(<[f64]>::to_vec).unwrap_or_default(),
+                    })
+                    .collect();
+                proposals.push(HandProposals {
+                    hand: name.clone(),
+                    command: ci,
+                    proposals: proposals_k,
+                });
+                done += 1;
+                on_command(done, total);
+            }
+        }
+        Ok(Self {
+            strategies: strategy_names,
+            features: layer.names(),
+            commands,
+            proposals,
+        })
+    }
+
+    /// The hand names, in the order they were generated.
+    pub fn hands(&self) -> Vec<String> {
+        let mut out: Vec<String> = Vec::new();
+        for p in &self.proposals {
+            if !out.contains(&p.hand) {
+                out.push(p.hand.clone());
+            }
+        }
+        out
+    }
+}

@@ -1,0 +1,562 @@
+//! The **simulated** evaluators that stand in for the paper's human
+//! subjects (DESIGN.md, "The simulated study").
+//!
+//! The paper's 20 subjects ranked the three strategies' grasps for 54
+//! operator commands on each hand; their data is not public. Here every
+//! evaluator `e` ranks the `K = 3` proposals of a command by a noisy
+//! utility of the same features the model sees:
+//!
+//! ```text
+//! u_k = b_k - sum_m w_m z_km + noise_k
+//! w   = mu_task + shift_hand + eps_e + habit term      (eps_e ~ N(0, spread^2), fixed per evaluator)
+//! b   = bias_task + bias_shift_hand + beta_e           (beta_e ~ N(0, bias_spread^2))
+//! ```
+//!
+//! - `z_km` is feature `m` of proposal `k`, standardised per task over the
+//!   proposals of *both* hands (so a difference between the hands survives
+//!   the normalisation). All features are costs (errors, distances):
+//!   a positive weight means "less is better".
+//! - `b_k` is the evaluator's attitude to strategy `k` beyond the final
+//!   grasp (how autonomous its motion looks; it is what decides between
+//!   proposals whose final grasps coincide, which happens often when the
+//!   operator's grasp is already a good robot grasp).
+//! - Habit: each evaluator has a habit per task (e.g. for Use, handle or
+//!   body), drawn from the task's habit shares. When the operator's command
+//!   comes from the evaluator's own habit, the evaluator weights following
+//!   the operator (O2, O4) more by `habit_gain`; when it comes from another
+//!   habit, less by the same amount.
+//! - The 2-finger hand shifts the population (`two_finger_shift`): people
+//!   judge a hand that cannot mimic a 3-finger grasp differently, so a model
+//!   learned on the 3-finger hand is not enough on its own.
+//! - Noise: Thurstone (Gaussian, standard deviation `noise`) or
+//!   Plackett-Luce (Gumbel, scale `noise`); a new draw per trial.
+//!
+//! Everything is in one serialisable [`SimulationConfig`]; a seed fixes
+//! the commands, the evaluators and the noise, so a run is reproducible bit
+//! for bit.
+
+use std::collections::BTreeMap;
+
+use rand::rngs::StdRng;
+use rand::{RngExt, SeedableRng};
+use rand_distr::{Distribution, Gumbel, Normal};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Result, invalid};
+use crate::scenario::{Scenario, TASK_NAMES, TWO_FINGER, builtin_robot_hands};
+use crate::trial::{SourceKind, TrialRecord, TrialSet, TrialSource};
+
+/// Number of features the simulated utility weighs (O1-O5).
+pub const FEATURES: usize = 5;
+/// Number of strategies (C1, C2, C3).
+pub const STRATEGIES: usize = 3;
+/// Index of O2 (kinematic distance to the operator's grasp).
+const O2: usize = 1;
+/// Index of O4 (fingertip distance to the operator's fingertips).
+const O4: usize = 3;
+
+/// The noise on an evaluator's utilities.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NoiseModel {
+    /// Thurstone: Gaussian noise of standard deviation `noise`.
+    Thurstone,
+    /// Plackett-Luce: Gumbel noise of scale `noise` (the ranking is then a
+    /// Plackett-Luce draw with weights `exp(u / noise)`).
+    PlackettLuce,
+}
+
+/// The evaluator population of one task.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TaskPopulation {
+    /// The task (`"use"`, `"move"`, `"hand_over"`).
+    pub task: String,
+    /// Mean feature weights `mu_task`, O1-O5 (positive: less is better).
+    pub weights: [f64; FEATURES],
+    /// Mean strategy attitudes `bias_task`, C1-C3 (intent, mimic, hybrid).
+    pub strategy_bias: [f64; STRATEGIES],
+    /// Standard deviation of an evaluator's personal weight offsets.
+    pub spread: f64,
+    /// Standard deviation of an evaluator's personal strategy attitudes.
+    pub bias_spread: f64,
+    /// Scale of the per-trial utility noise.
+    pub noise: f64,
+    /// Added to (own habit) or taken from (another habit) the weights of
+    /// O2 and O4.
+    pub habit_gain: f64,
+    /// The evaluators' habits and their shares (summing to 1; empty for no
+    /// habit effect). Names are the control crate's habit modes.
+    pub habits: Vec<(String, f64)>,
+    /// How the 2-finger hand shifts this task's population.
+    pub two_finger_shift: HandShift,
+}
+
+/// How the 2-finger hand shifts a task's population.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HandShift {
+    /// Added to the feature weights.
+    pub weights: [f64; FEATURES],
+    /// Added to the strategy attitudes.
+    pub strategy_bias: [f64; STRATEGIES],
+}
+
+/// Every setting of the simulated study. `Default` is the paper-like
+/// setting used by `reproduce_paper` and `docs/results.md`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationConfig {
+    /// Seed of the evaluators and the noise.
+    pub seed: u64,
+    /// Seed of the operator commands.
+    pub command_seed: u64,
+    /// Operator commands per task (the paper: 18).
+    pub commands_per_task: usize,
+    /// Evaluators (the paper: 20).
+    pub evaluators: usize,
+    /// Side of O5's depth images in pixels.
+    pub image_side: usize,
+    /// Thurstone or Plackett-Luce noise.
+    pub noise_model: NoiseModel,
+    /// The populations of Use, Move and HandOver, in that order.
+    pub tasks: Vec<TaskPopulation>,
+}
+
+impl Default for SimulationConfig {
+    /// The paper-like setting (see `docs/results.md`): Use is the hardest
+    /// task (habits split the evaluators, majority agreement about 0.78),
+    /// Move and Hand Over about 0.93 and 0.91; on the 2-finger hand, task
+    /// success (O1) matters more for Use and Move, and for Hand Over the
+    /// attitudes to the intent and mimic strategies swap, so a 3-finger
+    /// model transferred as it is gets many commands wrong.
+    fn default() -> Self {
+        let habits = |a: &str, pa: f64, b: &str| vec![(a.to_owned(), pa), (b.to_owned(), 1.0 - pa)];
+        // (task, O1 weight, O2 = O4 weight, attitudes, spread, attitude spread, noise)
+        let pop = |task: &str,
+                   (w1, w24): (f64, f64),
+                   bias: [f64; 3],
+                   (spread, bias_spread, noise): (f64, f64, f64),
+                   habits,
+                   two_finger_shift| TaskPopulation {
+            task: task.to_owned(),
+            weights: [w1, w24, 0.2, w24, 0.2],
+            strategy_bias: bias,
+            spread,
+            bias_spread,
+            noise,
+            habit_gain: 0.2,
+            habits,
+            two_finger_shift,
+        };
+        Self {
+            seed: 8,
+            command_seed: 1,
+            commands_per_task: 18,
+            evaluators: 20,
+            image_side: 32,
+            noise_model: NoiseModel::Thurstone,
+            tasks: vec![
+                pop(
+                    "use",
+                    (1.2, 0.6),
+                    [-1.2, 0.8, 0.4],
+                    (0.1, 0.08, 0.1),
+                    habits("handle", 0.7, "body"),
+                    HandShift {
+                        weights: [0.5, 0.0, 0.0, 0.0, 0.0],
+                        strategy_bias: [0.0, 0.0, 0.0],
+                    },
+                ),
+                pop(
+                    "move",
+                    (1.2, 0.5),
+                    [0.8, -0.8, 0.0],
+                    (0.12, 0.1, 0.18),
+                    habits("top", 0.5, "side"),
+                    HandShift {
+                        weights: [0.4, -0.3, 0.0, -0.3, 0.0],
+                        strategy_bias: [0.0, 0.0, 0.0],
+                    },
+                ),
+                pop(
+                    "hand_over",
+                    (1.8, 0.4),
+                    [-0.6, 0.6, 0.0],
+                    (0.15, 0.12, 0.2),
+                    habits("rim", 0.6, "body"),
+                    HandShift {
+                        weights: [0.0, 0.5, 0.0, 0.0, 0.0],
+                        strategy_bias: [1.2, -1.2, 0.0],
+                    },
+                ),
+            ],
+        }
+    }
+}
+
+fn finite(field: &str, v: f64) -> Result<()> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(invalid(field, format!("{v} is not finite")))
+    }
+}
+
+impl SimulationConfig {
+    /// A small study for smoke tests and CI: 6 commands per task, 8
+    /// evaluators, 16 x 16 images; the populations are the default ones.
+    pub fn quick() -> Self {
+        Self {
+            commands_per_task: 6,
+            evaluators: 8,
+            image_side: 16,
+            ..Self::default()
+        }
+    }
+
+    /// Checks every setting.
+    ///
+    /// # Errors
+    /// [`crate::StudyError::InvalidConfig`] naming the field.
+    pub fn validate(&self) -> Result<()> {
+        if self.commands_per_task == 0 {
+            return Err(invalid("commands_per_task", "must be at least 1"));
+        }
+        if self.evaluators == 0 {
+            return Err(invalid("evaluators", "must be at least 1"));
+        }
+        if self.image_side < 2 {
+            return Err(invalid("image_side", "must be at least 2"));
+        }
+        if self.tasks.len() != TASK_NAMES.len() {
+            return Err(invalid(
+                "tasks",
+                format!(
+                    "{} populations, need one per task {TASK_NAMES:?}",
+                    self.tasks.len()
+                ),
+            ));
+        }
+        for (i, (p, want)) in self.tasks.iter().zip(TASK_NAMES).enumerate() {
+            let f = |name: &str| format!("tasks[{i}].{name}");
+            if p.task != want {
+                return Err(invalid(
+                    f("task"),
+                    format!("`{}` where `{want}` belongs", p.task),
+                ));
+            }
+            for (m, w) in p.weights.iter().enumerate() {
+                finite(&f(&format!("weights[{m}]")), *w)?;
+            }
+            for (k, b) in p.strategy_bias.iter().enumerate() {
+                finite(&f(&format!("strategy_bias[{k}]")), *b)?;
+            }
+            for (m, w) in p.two_finger_shift.weights.iter().enumerate() {
+                finite(&f(&format!("two_finger_shift.weights[{m}]")), *w)?;
+            }
+            for (k, b) in p.two_finger_shift.strategy_bias.iter().enumerate() {
+                finite(&f(&format!("two_finger_shift.strategy_bias[{k}]")), *b)?;
+            }
+            for (name, v) in [
+                ("spread", p.spread),
+                ("bias_spread", p.bias_spread),
+                ("noise", p.noise),
+                ("habit_gain", p.habit_gain),
+            ] {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(invalid(f(name), format!("{v} must be finite and >= 0")));
+                }
+            }
+            if !p.habits.is_empty() {
+                let total: f64 = p.habits.iter().map(|h| h.1).sum();
+                if p.habits.iter().any(|h| !(h.1.is_finite() && h.1 >= 0.0))
+                    || (total - 1.0).abs() > 1e-9
+                {
+                    return Err(invalid(f("habits"), "shares must be >= 0 and sum to 1"));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// A one-line description for reports and trial files.
+    pub fn describe(&self) -> String {
+        format!(
+            "SIMULATED evaluators (prefgrasp-study SimulationConfig): seed {}, command seed {}, \
+             {} commands per task, {} evaluators, {:?} noise, O5 at {}x{}",
+            self.seed,
+            self.command_seed,
+            self.commands_per_task,
+            self.evaluators,
+            self.noise_model,
+            self.image_side,
+            self.image_side
+        )
+    }
+
+    /// Runs the whole simulation: commands, proposals and features on both
+    /// built-in robot hands, then every evaluator's ranking of every
+    /// command on every hand. `on_progress(done, total)` follows the
+    /// proposals.
+    ///
+    /// # Errors
+    /// [`crate::StudyError::InvalidConfig`], and the lower crates' errors
+    /// (none in practice for the built-in models).
+    pub fn simulate_with_progress(
+        &self,
+        on_progress: impl FnMut(usize, usize),
+    ) -> Result<Simulation> {
+        self.validate()?;
+        let scenario = Scenario::generate(
+            self.commands_per_task,
+            self.command_seed,
+            self.image_side,
+            builtin_robot_hands()?,
+            on_progress,
+        )?;
+        self.rank(scenario)
+    }
+
+    /// [`SimulationConfig::simulate_with_progress`] without progress.
+    ///
+    /// # Errors
+    /// As [`SimulationConfig::simulate_with_progress`].
+    pub fn simulate(&self) -> Result<Simulation> {
+        self.simulate_with_progress(|_, _| {})
+    }
+
+    /// The evaluators' rankings of an already generated scenario.
+    ///
+    /// # Errors
+    /// [`crate::StudyError::InvalidConfig`] if the scenario's features or
+    /// strategies do not match the utility's `FEATURES` and `STRATEGIES`.
+    pub fn rank(&self, scenario: Scenario) -> Result<Simulation> {
+        self.validate()?;
+        if scenario.features.len() != FEATURES || scenario.strategies.len() != STRATEGIES {
+            return Err(invalid(
+                "scenario",
+                format!(
+                    "the utility weighs {FEATURES} features of {STRATEGIES} strategies, the scenario has {} and {}",
+                    scenario.features.len(),
+                    scenario.strategies.len()
+                ),
+            ));
+        }
+        let mut rng = StdRng::seed_from_u64(self.seed);
+        let evaluators = self.draw_evaluators(&mut rng)?;
+        let z = standardise(&scenario);
+        let source = TrialSource {
+            kind: SourceKind::Simulated,
+            description: self.describe(),
+        };
+        let mut trials = TrialSet::new(
+            source,
+            scenario.strategies.clone(),
+            scenario.features.clone(),
+        )?;
+        let normal = Normal::new(0.0, 1.0).map_err(|e| invalid("noise", e.to_string()))?;
+        let gumbel = Gumbel::new(0.0, 1.0).map_err(|e| invalid("noise", e.to_string()))?;
+        for (hp, zk) in scenario.proposals.iter().zip(&z) {
+            let c = &scenario.commands[hp.command];
+            let pop = &self.tasks[c.task];
+            let two = hp.hand == TWO_FINGER;
+            for (e, ev) in evaluators.iter().enumerate() {
+                let mut w = ev.weights[c.task];
+                let mut b = ev.strategy_bias[c.task];
+                if two {
+                    for (wm, s) in w.iter_mut().zip(pop.two_finger_shift.weights) {
+                        *wm += s;
+                    }
+                    for (bk, s) in b.iter_mut().zip(pop.two_finger_shift.strategy_bias) {
+                        *bk += s;
+                    }
+                }
+                if let Some(habit) = &ev.habits[c.task]
+                    && pop.habits.iter().any(|h| h.0 == c.habit)
+                {
+                    let g = if *habit == c.habit {
+                        pop.habit_gain
+                    } else {
+                        -pop.habit_gain
+                    };
+                    w[O2] += g;
+                    w[O4] += g;
+                }
+                let mut u = [0.0; STRATEGIES];
+                for (k, uk) in u.iter_mut().enumerate() {
+                    let cost: f64 = (0..FEATURES).map(|m| w[m] * zk[k][m]).sum();
+                    let eps: f64 = match self.noise_model {
+                        NoiseModel::Thurstone => normal.sample(&mut rng),
+                        NoiseModel::PlackettLuce => gumbel.sample(&mut rng),
+                    };
+                    *uk = b[k] - cost + pop.noise * eps;
+                }
+                trials.push(TrialRecord {
+                    subject: e as u32,
+                    task: TASK_NAMES[c.task].to_owned(),
+                    command: c.index,
+                    hand: hp.hand.clone(),
+                    proposals: hp.proposals.clone(),
+                    rank: ranks_of(&u),
+                })?;
+            }
+        }
+        Ok(Simulation {
+            config: self.clone(),
+            scenario,
+            evaluators,
+            trials,
+        })
+    }
+
+    fn draw_evaluators(&self, rng: &mut StdRng) -> Result<Vec<Evaluator>> {
+        let mut out = Vec::with_capacity(self.evaluators);
+        for _ in 0..self.evaluators {
+            let mut ev = Evaluator {
+                weights: Vec::new(),
+                strategy_bias: Vec::new(),
+                habits: Vec::new(),
+            };
+            for p in &self.tasks {
+                let wn =
+                    Normal::new(0.0, p.spread).map_err(|e| invalid("spread", e.to_string()))?;
+                let bn = Normal::new(0.0, p.bias_spread)
+                    .map_err(|e| invalid("bias_spread", e.to_string()))?;
+                let mut w = p.weights;
+                for v in &mut w {
+                    *v += wn.sample(rng);
+                }
+                let mut b = p.strategy_bias;
+                for v in &mut b {
+                    *v += bn.sample(rng);
+                }
+                let habit = if p.habits.is_empty() {
+                    None
+                } else {
+                    let r: f64 = rng.random();
+                    let mut acc = 0.0;
+                    let mut pick = p.habits.last().map(|h| h.0.clone());
+                    for (name, share) in &p.habits {
+                        acc += share;
+                        if r < acc {
+                            pick = Some(name.clone());
+                            break;
+                        }
+                    }
+                    pick
+                };
+                ev.weights.push(w);
+                ev.strategy_bias.push(b);
+                ev.habits.push(habit);
+            }
+            out.push(ev);
+        }
+        Ok(out)
+    }
+}
+
+/// Ranks (1 = highest utility) of utilities; ties go to the lower index.
+fn ranks_of(u: &[f64]) -> Vec<u32> {
+    let mut order: Vec<usize> = (0..u.len()).collect();
+    order.sort_by(|&a, &b| u[b].total_cmp(&u[a]).then(a.cmp(&b)));
+    let mut rank = vec![0; u.len()];
+    for (pos, &k) in order.iter().enumerate() {
+        rank[k] = pos as u32 + 1;
+    }
+    rank
+}
+
+/// Per (hand, command) the `K x M` features standardised per task over
+/// the proposals of every hand (a zero spread leaves the feature at 0).
+fn standardise(s: &Scenario) -> Vec<Vec<[f64; FEATURES]>> {
+    let mut stats: BTreeMap<usize, [(f64, f64, f64); FEATURES]> = BTreeMap::new();
+    for hp in &s.proposals {
+        let task = s.commands[hp.command].task;
+        let e = stats.entry(task).or_insert([(0.0, 0.0, 0.0); FEATURES]);
+        for p in &hp.proposals {
+            for (m, v) in p.features.iter().enumerate().take(FEATURES) {
+                e[m].0 += 1.0;
+                e[m].1 += v;
+                e[m].2 += v * v;
+            }
+        }
+    }
+    s.proposals
+        .iter()
+        .map(|hp| {
+            let st = &stats[&s.commands[hp.command].task];
+            hp.proposals
+                .iter()
+                .map(|p| {
+                    let mut z = [0.0; FEATURES];
+                    for (m, zm) in z.iter_mut().enumerate() {
+                        let (n, sum, sq) = st[m];
+                        let mean = sum / n;
+                        let sd = (sq / n - mean * mean).max(0.0).sqrt();
+                        *zm = if sd > 1e-12 {
+                            (p.features[m] - mean) / sd
+                        } else {
+                            0.0
+                        };
+                    }
+                    z
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// One simulated evaluator: personal weights, attitudes and habits per
+/// task (in [`SimulationConfig::tasks`] order), before the hand shift and
+/// the habit term.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Evaluator {
+    /// Feature weights per task.
+    pub weights: Vec<[f64; FEATURES]>,
+    /// Strategy attitudes per task.
+    pub strategy_bias: Vec<[f64; STRATEGIES]>,
+    /// The habit per task (`None` for a task without habits).
+    pub habits: Vec<Option<String>>,
+}
+
+/// The outcome of a simulation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Simulation {
+    /// The config that made it.
+    pub config: SimulationConfig,
+    /// Commands, proposals and raw features.
+    pub scenario: Scenario,
+    /// The evaluators.
+    pub evaluators: Vec<Evaluator>,
+    /// The trials (`commands x evaluators` per hand), source `Simulated`.
+    pub trials: TrialSet,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ranks_sort_by_utility() {
+        assert_eq!(ranks_of(&[0.1, 0.5, -1.0]), vec![2, 1, 3]);
+        assert_eq!(ranks_of(&[0.0, 0.0, 0.0]), vec![1, 2, 3]);
+    }
+
+    #[test]
+    fn default_config_is_valid_and_bad_values_are_named() {
+        SimulationConfig::default().validate().expect("default");
+        let mut c = SimulationConfig::default();
+        c.tasks[1].noise = -1.0;
+        let e = c.validate().expect_err("negative noise").to_string();
+        assert!(e.contains("tasks[1].noise"), "{e}");
+        let mut c = SimulationConfig::default();
+        c.tasks[0].habits[0].1 = 0.9;
+        assert!(
+            c.validate()
+                .expect_err("shares")
+                .to_string()
+                .contains("habits")
+        );
+    }
+}
