@@ -82,10 +82,10 @@ fn main() -> Result<(), Box<dyn Error>> {
     let prepared_human = PreparedHand::new(human)?;
     let cup = CupGeometry::new(&Cup::default())?;
     let side = 96;
-    let renderer = Renderer::new(RenderSettings::with_fov(side, side, 0.9)?)?;
+    let renderer = Renderer::new(RenderSettings::with_fov(side, side, 0.75)?)?;
     let camera = Camera::look_at(
-        Vector::new(0.42, -0.42, 0.30),
-        Vector::new(0.0, 0.0, 0.06),
+        Vector::new(0.26, -0.26, 0.2),
+        Vector::new(0.0, 0.0, 0.04),
         Vector::Z,
     )?;
     let mut panels = Vec::new();
@@ -134,7 +134,8 @@ fn main() -> Result<(), Box<dyn Error>> {
         for v in 0..side {
             for u in 0..side {
                 let k = v * side + u;
-                let shade = |d: f64| (255.0 * (1.0 - ((d - 0.4) / 0.5).clamp(0.0, 1.0))) as u8;
+                let shade =
+                    |d: f64| (90.0 + 165.0 * (1.0 - ((d - 0.25) / 0.2).clamp(0.0, 1.0))) as u8;
                 let colour = match img.labels[k] {
                     PixelLabel::Hand => RGBColor(shade(img.depth[k]), shade(img.depth[k]) / 2, 40),
                     PixelLabel::Cup => RGBColor(40, 90, shade(img.depth[k])),
