@@ -1,21 +1,170 @@
-//! Reproduce the paper's experiments on the built-in **simulated** study (placeholder until issue 8).
+//! Reproduce the paper's experiments (Table II, Fig. 4-7) end to end on the built-in SIMULATED study, or on a lab's trial file.
+//!
+//! ```text
+//! cargo run --release --example reproduce_paper -- [--quick] [--seeds N] [--out DIR]
+//!                                                  [--trials FILE] [--config FILE]
+//! ```
+//!
+//! - `--quick`: a small run for CI and smoke tests (a smaller simulated
+//!   study, one seed, short training).
+//! - `--seeds N`: run the protocol over seeds `0..N` (default 5).
+//! - `--out DIR`: where the report, JSON and SVGs go (default
+//!   `target/reproduce_paper`).
+//! - `--trials FILE`: a lab's trials (JSON or CSV, `docs/data-format.md`)
+//!   instead of the simulator.
+//! - `--config FILE`: a JSON `StudyConfig` (`{"simulation": {...},
+//!   "experiment": {...}}`, either part optional).
 
 use std::error::Error;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use indicatif::{ProgressBar, ProgressStyle};
+use prefgrasp::study::{ExperimentConfig, SimulationConfig, StudyConfig, TrialSet, run_study};
+
+struct Args {
+    quick: bool,
+    seeds: Option<u64>,
+    out: PathBuf,
+    trials: Option<PathBuf>,
+    config: Option<PathBuf>,
+}
+
+const USAGE: &str =
+    "usage: reproduce_paper [--quick] [--seeds N] [--out DIR] [--trials FILE] [--config FILE]";
+
+fn parse_args() -> Result<Args, String> {
+    let mut args = Args {
+        quick: false,
+        seeds: None,
+        out: PathBuf::from("target/reproduce_paper"),
+        trials: None,
+        config: None,
+    };
+    let mut it = std::env::args().skip(1);
+    while let Some(a) = it.next() {
+        let mut value = |name: &str| {
+            it.next()
+                .ok_or_else(|| format!("{name} needs a value\n{USAGE}"))
+        };
+        match a.as_str() {
+            "--quick" => args.quick = true,
+            "--seeds" => {
+                let v = value("--seeds")?;
+                let n: u64 = v
+                    .parse()
+                    .map_err(|_| format!("--seeds: `{v}` is not a whole number\n{USAGE}"))?;
+                if n == 0 {
+                    return Err(format!("--seeds: at least 1 seed is needed\n{USAGE}"));
+                }
+                args.seeds = Some(n);
+            }
+            "--out" => args.out = PathBuf::from(value("--out")?),
+            "--trials" => args.trials = Some(PathBuf::from(value("--trials")?)),
+            "--config" => args.config = Some(PathBuf::from(value("--config")?)),
+            "-h" | "--help" => return Err(USAGE.to_owned()),
+            other => return Err(format!("unknown option `{other}`\n{USAGE}")),
+        }
+    }
+    Ok(args)
+}
+
+fn bar(len: u64, what: &str) -> ProgressBar {
+    let pb = ProgressBar::new(len);
+    if let Ok(style) = ProgressStyle::with_template("{msg:<28} [{bar:40}] {pos}/{len} {elapsed}") {
+        pb.set_style(style.progress_chars("=> "));
+    }
+    pb.set_message(what.to_owned());
+    pb.enable_steady_tick(Duration::from_millis(200));
+    pb
+}
 
 fn main() -> Result<(), Box<dyn Error>> {
-    let hand = prefgrasp::kinematics::builtin::three_finger()?;
-    println!("prefgrasp reproduce_paper — placeholder");
+    let args = match parse_args() {
+        Ok(a) => a,
+        Err(msg) => {
+            eprintln!("{msg}");
+            std::process::exit(2);
+        }
+    };
+    let start = Instant::now();
+    let mut cfg = match &args.config {
+        Some(p) => StudyConfig::load(p)?,
+        None if args.quick => StudyConfig {
+            simulation: SimulationConfig::quick(),
+            experiment: ExperimentConfig::quick(),
+        },
+        None => StudyConfig::default(),
+    };
+    if let Some(n) = args.seeds {
+        cfg.experiment.seeds = (0..n).collect();
+    }
+
+    let (trials, simulation) = match &args.trials {
+        Some(path) => {
+            let t = TrialSet::load(path)?;
+            println!(
+                "Read {} trials from {} ({:?}: {}).",
+                t.trials.len(),
+                path.display(),
+                t.source.kind,
+                t.source.description
+            );
+            (t, None)
+        }
+        None => {
+            println!("Simulating the study: {}", cfg.simulation.describe());
+            let pb = bar(0, "commands x hands");
+            let sim = cfg.simulation.simulate_with_progress(|done, total| {
+                pb.set_length(total as u64);
+                pb.set_position(done as u64);
+            })?;
+            pb.finish();
+            println!(
+                "{} SIMULATED trials ({} per hand).",
+                sim.trials.trials.len(),
+                sim.trials.trials.len() / sim.trials.hands().len().max(1)
+            );
+            (sim.trials, Some(cfg.simulation.clone()))
+        }
+    };
+
+    let pb = bar(0, "task x seed protocols");
+    let results = run_study(&trials, simulation, &cfg.experiment, &|p| {
+        pb.set_length(p.total as u64);
+        pb.set_position(p.done as u64);
+    })?;
+    pb.finish();
+
+    println!();
+    println!("{}", results.provenance());
     println!(
-        "Loaded the built-in {}-finger robot hand ({} joints).",
-        hand.fingers.len(),
-        hand.model.joints().len()
+        "Table II: exact-order test accuracy (mean ± std over {} seeds)",
+        cfg.experiment.seeds.len()
     );
+    println!("{}", results.table_text());
     println!(
-        "When the study crate lands (issue 8), this example will run the whole method on the\n\
-         built-in SIMULATED study: operator commands, the three strategies on the 3-finger and\n\
-         2-finger hands, features, ranking data, training with the baseline and SMUPA/SMUPE/SMUWT,\n\
-         transfer by direct/TrPW/TrNW/TrEW, refining, and a Table II / Fig. 4-7 style report.\n\
-         The evaluators are simulated, not the paper's human subjects."
+        "Fig. 4 stability (mean over seeds): variance from epoch 2 / cumulative degradation D"
+    );
+    for r in &results.stability {
+        println!(
+            "  {:<10} {:<9} var {:.5}  D {:.3}  final {:.3}",
+            prefgrasp::study::report::task_title(&r.task),
+            r.method,
+            r.variance.mean,
+            r.degradation.mean,
+            r.accuracy.mean
+        );
+    }
+    let written = results.write_all(&args.out)?;
+    println!();
+    for p in &written {
+        println!("  wrote {}", p.display());
+    }
+    println!(
+        "Results in {} (report.md, results.json, SVG plots); total {:.1} s.",
+        args.out.display(),
+        start.elapsed().as_secs_f64()
     );
     Ok(())
 }
