@@ -5,8 +5,8 @@
 //!                                                  [--trials FILE] [--config FILE]
 //! ```
 //!
-//! - `--quick`: a small run for CI and smoke tests (a smaller simulated
-//!   study, one seed, short training).
+//! - `--quick`: a small run for CI and smoke tests (the full simulated
+//!   study, but one seed and short training).
 //! - `--seeds N`: run the protocol over seeds `0..N` (default 5).
 //! - `--out DIR`: where the report, JSON and SVGs go (default
 //!   `target/reproduce_paper`).
@@ -91,7 +91,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     let mut cfg = match &args.config {
         Some(p) => StudyConfig::load(p)?,
         None if args.quick => StudyConfig {
-            simulation: SimulationConfig::quick(),
+            simulation: SimulationConfig::default(),
             experiment: ExperimentConfig::quick(),
         },
         None => StudyConfig::default(),

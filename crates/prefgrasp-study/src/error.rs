@@ -32,6 +32,18 @@ pub enum StudyError {
         /// The parser's message.
         message: String,
     },
+    /// A JSON config file does not parse.
+    #[error("config file {path}, line {line}, column {column}: {message}")]
+    ConfigFile {
+        /// The path.
+        path: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// The parser's message.
+        message: String,
+    },
     /// An error of the model crate.
     #[error(transparent)]
     Model(#[from] prefgrasp_model::ModelError),

@@ -41,7 +41,7 @@ use crate::trial::TrialSet;
 /// Settings of the experiments. `Default` is the paper's protocol over 5
 /// seeds; [`ExperimentConfig::quick`] a small run for CI.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct ExperimentConfig {
     /// The seeds (one full protocol per task and seed).
     pub seeds: Vec<u64>,

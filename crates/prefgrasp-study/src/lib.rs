@@ -51,7 +51,7 @@ pub fn run_study(
 }
 
 /// A study config file: the simulation and the experiments, each optional
-/// (missing parts take their defaults).
+/// (missing parts and fields take their defaults).
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StudyConfig {
@@ -67,7 +67,7 @@ impl StudyConfig {
     /// Reads and validates a JSON config file.
     ///
     /// # Errors
-    /// [`StudyError::Io`], [`StudyError::Json`] with line and column,
+    /// [`StudyError::Io`], [`StudyError::ConfigFile`] with line and column,
     /// [`StudyError::InvalidConfig`] naming the field.
     pub fn load(path: impl AsRef<std::path::Path>) -> Result<Self> {
         let path = path.as_ref();
@@ -75,7 +75,8 @@ impl StudyConfig {
             path: path.display().to_string(),
             message: e.to_string(),
         })?;
-        let cfg: Self = serde_json::from_str(&text).map_err(|e| StudyError::Json {
+        let cfg: Self = serde_json::from_str(&text).map_err(|e| StudyError::ConfigFile {
+            path: path.display().to_string(),
             line: e.line(),
             column: e.column(),
             message: e.to_string(),

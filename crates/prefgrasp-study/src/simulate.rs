@@ -25,9 +25,11 @@
 //!   comes from the evaluator's own habit, the evaluator weights following
 //!   the operator (O2, O4) more by `habit_gain`; when it comes from another
 //!   habit, less by the same amount.
-//! - The 2-finger hand shifts the population (`two_finger_shift`): people
-//!   judge a hand that cannot mimic a 3-finger grasp differently, so a model
-//!   learned on the 3-finger hand is not enough on its own.
+//! - The 2-finger hand shifts each task's population
+//!   ([`TaskPopulation::two_finger_shift`]: weights, attitudes and extra
+//!   noise): people judge a hand that cannot mimic a 3-finger grasp
+//!   differently, so a model learned on the 3-finger hand is not enough on
+//!   its own.
 //! - Noise: Thurstone (Gaussian, standard deviation `noise`) or
 //!   Plackett-Luce (Gumbel, scale `noise`); a new draw per trial.
 //!
@@ -100,12 +102,16 @@ pub struct HandShift {
     pub weights: [f64; FEATURES],
     /// Added to the strategy attitudes.
     pub strategy_bias: [f64; STRATEGIES],
+    /// Added to the utility noise scale (people are less sure about an
+    /// unfamiliar hand).
+    #[serde(default)]
+    pub extra_noise: f64,
 }
 
 /// Every setting of the simulated study. `Default` is the paper-like
 /// setting used by `reproduce_paper` and `docs/results.md`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct SimulationConfig {
     /// Seed of the evaluators and the noise.
     pub seed: u64,
@@ -166,6 +172,7 @@ impl Default for SimulationConfig {
                     HandShift {
                         weights: [0.5, 0.0, 0.0, 0.0, 0.0],
                         strategy_bias: [0.0, 0.0, 0.0],
+                        extra_noise: 0.15,
                     },
                 ),
                 pop(
@@ -177,6 +184,7 @@ impl Default for SimulationConfig {
                     HandShift {
                         weights: [0.4, -0.3, 0.0, -0.3, 0.0],
                         strategy_bias: [0.0, 0.0, 0.0],
+                        extra_noise: 0.15,
                     },
                 ),
                 pop(
@@ -188,6 +196,7 @@ impl Default for SimulationConfig {
                     HandShift {
                         weights: [0.0, 0.5, 0.0, 0.0, 0.0],
                         strategy_bias: [1.2, -1.2, 0.0],
+                        extra_noise: 0.15,
                     },
                 ),
             ],
@@ -267,6 +276,13 @@ impl SimulationConfig {
                 if !(v.is_finite() && v >= 0.0) {
                     return Err(invalid(f(name), format!("{v} must be finite and >= 0")));
                 }
+            }
+            let extra = p.two_finger_shift.extra_noise;
+            if !(extra.is_finite() && p.noise + extra >= 0.0) {
+                return Err(invalid(
+                    f("two_finger_shift.extra_noise"),
+                    format!("{extra} must be finite and leave the noise >= 0"),
+                ));
             }
             if !p.habits.is_empty() {
                 let total: f64 = p.habits.iter().map(|h| h.1).sum();
@@ -364,7 +380,9 @@ impl SimulationConfig {
             for (e, ev) in evaluators.iter().enumerate() {
                 let mut w = ev.weights[c.task];
                 let mut b = ev.strategy_bias[c.task];
+                let mut noise = pop.noise;
                 if two {
+                    noise += pop.two_finger_shift.extra_noise;
                     for (wm, s) in w.iter_mut().zip(pop.two_finger_shift.weights) {
                         *wm += s;
                     }
@@ -390,7 +408,7 @@ impl SimulationConfig {
                         NoiseModel::Thurstone => normal.sample(&mut rng),
                         NoiseModel::PlackettLuce => gumbel.sample(&mut rng),
                     };
-                    *uk = b[k] - cost + pop.noise * eps;
+                    *uk = b[k] - cost + noise * eps;
                 }
                 trials.push(TrialRecord {
                     subject: e as u32,
