@@ -35,6 +35,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::ceiling::ceiling_on;
 use crate::error::{Result, StudyError, invalid};
+use crate::report::hand_title;
 use crate::scenario::{THREE_FINGER, TWO_FINGER};
 use crate::trial::TrialSet;
 
@@ -194,7 +195,8 @@ pub struct TaskRun {
     pub transfer: Vec<TransferResult>,
     /// SMUWT from scratch on all non-test target trials.
     pub scratch: RunResult,
-    /// SMUWT from scratch on the refining half only (control).
+    /// SMUWT from scratch on the refining half only (control; its curve
+    /// starts with the untrained model, like the refining curves).
     pub scratch_half: RunResult,
     /// The ceiling on the target test trials (common to every target row).
     pub target_ceiling: f64,
@@ -403,14 +405,17 @@ fn run_task(
         &target_test,
         full.history.accuracy(Curve::Test).unwrap_or_default(),
     )?;
-    let half = rc
-        .smu
-        .fit(&scratch_init(&ts.refine.train)?, &data.target, &ts.refine)?;
+    let half_init = scratch_init(&ts.refine.train)?;
+    let half = rc.smu.fit(&half_init, &data.target, &ts.refine)?;
+    // Like the refining curves: the untrained model first, then each stage.
+    let half_curve = std::iter::once(half_init.evaluate(&target_test)?.accuracy)
+        .chain(half.history.accuracy(Curve::Test).unwrap_or_default())
+        .collect();
     let scratch_half = run_result(
         "SMUWT from scratch, half the data",
         &half.model,
         &target_test,
-        half.history.accuracy(Curve::Test).unwrap_or_default(),
+        half_curve,
     )?;
     let target_ceiling = ceiling_on(&data.target, &ts.full.test);
     let flow = if keep_models {
@@ -583,7 +588,7 @@ fn ranking_flow(
             continue;
         };
         let mut steps = vec![FlowStep {
-            label: format!("{} learned model (SMUWT)", cfg.source_hand),
+            label: format!("{} learned model (SMUWT)", hand_title(&cfg.source_hand)),
             hand: cfg.source_hand.clone(),
             predicted: fm.source.rank(&src_f)?.ranks,
             majority: majority(&cfg.source_hand, c),

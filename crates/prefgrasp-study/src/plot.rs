@@ -70,6 +70,8 @@ where
         .x_desc(x_label)
         .y_desc("test accuracy")
         .x_labels(len.min(12))
+        .x_label_formatter(&|x| format!("{x:.0}"))
+        .y_label_formatter(&|y| format!("{y:.2}"))
         .draw()
         .map_err(|e| perr(name, e))?;
     if let Some(c) = ceiling {

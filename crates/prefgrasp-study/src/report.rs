@@ -320,7 +320,7 @@ impl StudyResults {
             let curves: Vec<&[f64]> = rs.iter().map(|r| r.scratch_half.curve.as_slice()).collect();
             refining_curves.push(MeanCurve {
                 task: task.clone(),
-                method: "from scratch (half)".into(),
+                method: "from scratch (same data)".into(),
                 mean: mean_curve(&curves),
             });
         }
