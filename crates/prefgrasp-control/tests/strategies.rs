@@ -554,7 +554,9 @@ fn hybrid_finds_compromises_the_starts_miss() {
             better += 1;
         }
     }
-    assert!(better >= 2, "{better}");
+    // With the default workspace (palm centre at least 2 cm above the table)
+    // one of the fixture's commands has such a compromise.
+    assert!(better >= 1, "{better}");
     assert!(
         HybridStrategy::new(m.robot.clone(), m.weights)
             .continuation(vec![1.5])

@@ -190,11 +190,12 @@ pub struct WorkspaceBox {
 }
 
 impl Default for WorkspaceBox {
-    /// A box around a cup standing at the object-frame origin: 0.25 m to
-    /// each side, from 5 cm below its base to 0.35 m above.
+    /// A box around a cup standing on a table at the object-frame origin:
+    /// 0.25 m to each side, from 2 cm above the table (a palm centre lower
+    /// than that would put the hand through the table) to 0.35 m above it.
     fn default() -> Self {
         Self {
-            min: [-0.25, -0.25, -0.05],
+            min: [-0.25, -0.25, 0.02],
             max: [0.25, 0.25, 0.35],
         }
     }
