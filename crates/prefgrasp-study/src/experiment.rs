@@ -412,7 +412,7 @@ fn run_task(
         .chain(half.history.accuracy(Curve::Test).unwrap_or_default())
         .collect();
     let scratch_half = run_result(
-        "SMUWT from scratch, half the data",
+        "SMUWT from scratch, refining data",
         &half.model,
         &target_test,
         half_curve,

@@ -268,7 +268,10 @@ impl StudyResults {
             },
         ));
         table.push(row(
-            format!("{ht} from scratch, half the data"),
+            format!(
+                "{ht} from scratch, refining data ({:.0} %)",
+                experiment.refine.fraction * 100.0
+            ),
             &tgt,
             &|r: &TaskRun| {
                 Some((

@@ -130,12 +130,14 @@ pub struct SimulationConfig {
 }
 
 impl Default for SimulationConfig {
-    /// The paper-like setting (see `docs/results.md`): Use is the hardest
-    /// task (habits split the evaluators, majority agreement about 0.78),
-    /// Move and Hand Over about 0.93 and 0.91; on the 2-finger hand, task
-    /// success (O1) matters more for Use and Move, and for Hand Over the
-    /// attitudes to the intent and mimic strategies swap, so a 3-finger
-    /// model transferred as it is gets many commands wrong.
+    /// The paper-like setting (see `docs/results.md` for its measured
+    /// agreement): Use is the hardest task (noisier, and the evaluators'
+    /// handle/body habits weigh following the operator differently); on
+    /// the 2-finger hand task success (O1) matters more for Use and Move,
+    /// following the operator's palm (O2) more for Hand Over, where the
+    /// attitudes to the intent and mimic strategies also swap, and everyone
+    /// is less sure (more noise) — so a 3-finger model transferred as it is
+    /// gets many commands wrong.
     fn default() -> Self {
         let habits = |a: &str, pa: f64, b: &str| vec![(a.to_owned(), pa), (b.to_owned(), 1.0 - pa)];
         // (task, O1 weight, O2 = O4 weight, attitudes, spread, attitude spread, noise)
@@ -151,7 +153,7 @@ impl Default for SimulationConfig {
             spread,
             bias_spread,
             noise,
-            habit_gain: 0.2,
+            habit_gain: if task == "use" { 0.3 } else { 0.2 },
             habits,
             two_finger_shift,
         };
@@ -167,12 +169,12 @@ impl Default for SimulationConfig {
                     "use",
                     (1.2, 0.6),
                     [-1.2, 0.8, 0.4],
-                    (0.1, 0.08, 0.1),
+                    (0.1, 0.15, 0.25),
                     habits("handle", 0.7, "body"),
                     HandShift {
                         weights: [0.5, 0.0, 0.0, 0.0, 0.0],
                         strategy_bias: [0.0, 0.0, 0.0],
-                        extra_noise: 0.15,
+                        extra_noise: 0.1,
                     },
                 ),
                 pop(
