@@ -14,11 +14,19 @@ fn assist(c: &mut Criterion) {
     let data = CupTaskData::default();
     let mut rng = StdRng::seed_from_u64(21);
     let commands: Vec<Command> = (0..12)
-        .map(|i| Command::new(data.sample_command(&human, i % 3, &mut rng).expect("command").configuration))
+        .map(|i| {
+            Command::new(
+                data.sample_command(&human, i % 3, &mut rng)
+                    .expect("command")
+                    .configuration,
+            )
+        })
         .collect();
     let mut g = c.benchmark_group("assist");
     for which in BuiltinHand::ROBOTS {
-        let mut a = Assistant::builder(which.load().expect("hand")).build().expect("assistant");
+        let mut a = Assistant::builder(which.load().expect("hand"))
+            .build()
+            .expect("assistant");
         // A new command each call (the solvers warm-start from the previous cycle).
         let mut i = 0;
         g.bench_function(BenchmarkId::new("varying_commands", which.id()), |b| {

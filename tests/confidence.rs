@@ -10,7 +10,9 @@ use prefgrasp::study::simulate::SimulationConfig;
 
 #[test]
 fn confidence_is_higher_where_simulated_evaluators_agree() {
-    let sim = SimulationConfig::default().simulate().expect("simulated study");
+    let sim = SimulationConfig::default()
+        .simulate()
+        .expect("simulated study");
     for which in BuiltinHand::ROBOTS {
         let hand = which.load().expect("hand");
         let model = shipped_model(hand.name()).expect("shipped model");
@@ -18,11 +20,20 @@ fn confidence_is_higher_where_simulated_evaluators_agree() {
         // first choice, and the model's confidence for that command
         let mut by_command: BTreeMap<(String, u32), (Vec<u32>, f64)> = BTreeMap::new();
         for t in sim.trials.trials.iter().filter(|t| t.hand == which.id()) {
-            let entry = by_command.entry((t.task.clone(), t.command)).or_insert_with(|| {
-                let x: Vec<f64> = t.proposals.iter().flat_map(|p| p.features.iter().copied()).collect();
-                let outputs = model.model.outputs(&x).expect("outputs");
-                (Vec::new(), model.calibration.confidence(score_margin(&outputs)))
-            });
+            let entry = by_command
+                .entry((t.task.clone(), t.command))
+                .or_insert_with(|| {
+                    let x: Vec<f64> = t
+                        .proposals
+                        .iter()
+                        .flat_map(|p| p.features.iter().copied())
+                        .collect();
+                    let outputs = model.model.outputs(&x).expect("outputs");
+                    (
+                        Vec::new(),
+                        model.calibration.confidence(score_margin(&outputs)),
+                    )
+                });
             let first = t.rank.iter().position(|&r| r == 1).expect("a first choice") as u32;
             entry.0.push(first);
         }
@@ -50,6 +61,10 @@ fn confidence_is_higher_where_simulated_evaluators_agree() {
             rows[half].0,
             rows[rows.len() - 1].0
         );
-        assert!(agree > split, "{}: confidence {agree} (agreeing commands) <= {split} (split commands)", which.id());
+        assert!(
+            agree > split,
+            "{}: confidence {agree} (agreeing commands) <= {split} (split commands)",
+            which.id()
+        );
     }
 }
