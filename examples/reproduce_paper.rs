@@ -79,7 +79,22 @@ fn bar(len: u64, what: &str) -> ProgressBar {
     pb
 }
 
-fn main() -> Result<(), Box<dyn Error>> {
+/// An error printed as its message (not `Debug`) when `main` returns it.
+struct Failure(Box<dyn Error>);
+
+impl std::fmt::Debug for Failure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.0)
+    }
+}
+
+impl<E: Into<Box<dyn Error>>> From<E> for Failure {
+    fn from(e: E) -> Self {
+        Self(e.into())
+    }
+}
+
+fn main() -> Result<(), Failure> {
     let args = match parse_args() {
         Ok(a) => a,
         Err(msg) => {
