@@ -30,7 +30,9 @@ use prefgrasp_model::{
     BaselineConfig, Curve, Metrics, Normaliser, PreferenceModel, RankingDataset, SmuConfig,
     SmuMetric, SplitFractions, Stability,
 };
-use prefgrasp_transfer::{RefineConfig, Transfer, TransferMethod, transfer_and_refine};
+use prefgrasp_transfer::{
+    EnhanceVariant, RefineConfig, Transfer, TransferMethod, transfer_and_refine,
+};
 use serde::{Deserialize, Serialize};
 
 use crate::ceiling::ceiling_on;
@@ -60,7 +62,8 @@ pub struct ExperimentConfig {
     /// Refining on the target hand (half the data, SMUWT, 5 stages); its
     /// seeds are replaced by each run's seed.
     pub refine: RefineConfig,
-    /// The transfer methods (the paper's four).
+    /// The transfer methods: the paper's four (TrEW as printed) and TrEW as
+    /// the text describes it (`TrEW-distance`).
     pub transfer: Vec<TransferMethod>,
     /// The hand the model is learned on.
     pub source_hand: String,
@@ -82,7 +85,16 @@ impl Default for ExperimentConfig {
             snapshot_every: 10,
             fractions: SplitFractions::default(),
             refine: RefineConfig::default(),
-            transfer: TransferMethod::paper().to_vec(),
+            transfer: {
+                // The paper's four, and TrEW as the text describes it
+                // (DESIGN.md decision 7: report both readings).
+                let mut m = TransferMethod::paper().to_vec();
+                m.push(TransferMethod::EnhancedWeights {
+                    alpha: 0.1,
+                    variant: EnhanceVariant::DistanceToMean,
+                });
+                m
+            },
             source_hand: THREE_FINGER.into(),
             target_hand: TWO_FINGER.into(),
             flow_task: "move".into(),
@@ -367,7 +379,10 @@ fn run_task(
             .outcome
             .model
             .evaluate(&data.target.subset(&report.split.refine.test)?)?;
-        if keep_models && matches!(method, TransferMethod::EnhancedWeights { .. }) {
+        if keep_models
+            && flow_trew.is_none()
+            && matches!(method, TransferMethod::EnhancedWeights { .. })
+        {
             flow_trew = Some((method.name(), method.transfer(&learned)?));
             flow_refined = Some((method.name(), report.outcome.model.clone()));
         }

@@ -5,8 +5,8 @@
 //!   baseline and the three SMU metrics, one panel per task (Fig. 4).
 //! - `fig5_refining_<task>.svg`: refining on the target hand after each
 //!   transfer method for one task (Fig. 5), with the from-scratch control.
-//! - `fig6_refining_<method>.svg`: refining after one method across the
-//!   tasks (Fig. 6).
+//! - `fig6_refining_<method>.svg`: refining after TrEW (or the last
+//!   method) across the tasks (Fig. 6).
 //! - `fig7_flow.svg`: one command's ranking from the learned model through
 //!   transfer and refining (Fig. 7).
 //!
@@ -190,13 +190,18 @@ pub fn write_plots(r: &StudyResults, dir: &Path) -> Result<Vec<PathBuf>> {
     }
     out.push(path);
 
-    // Fig. 6: the last transfer method (TrEW in the paper's list) per task.
-    if let Some(method) = r
+    // Fig. 6: TrEW (or the last transfer method) per task.
+    let methods: Vec<String> = r
         .runs
         .first()
-        .and_then(|x| x.transfer.last())
-        .map(|t| t.method.clone())
-    {
+        .map(|x| x.transfer.iter().map(|t| t.method.clone()).collect())
+        .unwrap_or_default();
+    let fig6 = methods
+        .iter()
+        .find(|m| *m == "TrEW")
+        .or_else(|| methods.last())
+        .cloned();
+    if let Some(method) = fig6 {
         let name6 = format!("fig6_refining_{}.svg", method.to_lowercase());
         let path = dir.join(&name6);
         {
