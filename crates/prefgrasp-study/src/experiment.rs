@@ -695,3 +695,38 @@ pub(crate) fn by_task<'a>(
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stat_and_columns() {
+        let s = Stat::of(vec![1.0, 2.0, 3.0]);
+        assert!((s.mean - 2.0).abs() < 1e-12 && (s.std - 1.0).abs() < 1e-12);
+        assert_eq!(Stat::of(vec![0.5]).std, 0.0);
+        assert_eq!(Stat::of(Vec::new()).mean, 0.0);
+        let cols = task_columns(&["use".into(), "pour".into(), "hand_over".into()]);
+        assert_eq!(cols, vec!["hand_over", "use", "pour"]);
+    }
+
+    #[test]
+    fn configs_are_checked_and_round_trip() {
+        ExperimentConfig::default().validate().expect("default");
+        ExperimentConfig::quick().validate().expect("quick");
+        let mut c = ExperimentConfig::default();
+        c.target_hand = c.source_hand.clone();
+        assert!(
+            c.validate()
+                .expect_err("same hands")
+                .to_string()
+                .contains("target_hand")
+        );
+        let text = serde_json::to_string(&ExperimentConfig::default()).expect("json");
+        let back: ExperimentConfig = serde_json::from_str(&text).expect("parse");
+        assert_eq!(back, ExperimentConfig::default());
+        let partial: ExperimentConfig = serde_json::from_str(r#"{"seeds": [3]}"#).expect("partial");
+        assert_eq!(partial.seeds, vec![3]);
+        assert_eq!(partial.stages, 20);
+    }
+}
