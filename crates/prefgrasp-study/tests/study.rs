@@ -195,3 +195,40 @@ fn lab_trials_need_both_hands() {
         .expect_err("no target hand");
     assert!(e.to_string().contains("two_finger"), "{e}");
 }
+
+#[test]
+fn habits_change_how_much_evaluators_want_to_be_followed() {
+    // Use (task 0): on handle commands, evaluators whose habit is the
+    // handle rank the mimic strategy (index 1) better on average than
+    // evaluators whose habit is the body.
+    let sim = SimulationConfig::default().simulate().expect("simulate");
+    let habit_of = |subject: u32| sim.evaluators[subject as usize].habits[0].clone();
+    let handle_commands: Vec<u32> = sim
+        .scenario
+        .commands
+        .iter()
+        .filter(|c| c.task == 0 && c.habit == "handle")
+        .map(|c| c.index)
+        .collect();
+    let mean_mimic_rank = |habit: &str| {
+        let ranks: Vec<f64> = sim
+            .trials
+            .trials
+            .iter()
+            .filter(|t| {
+                t.task == "use"
+                    && t.hand == "three_finger"
+                    && handle_commands.contains(&t.command)
+                    && habit_of(t.subject).as_deref() == Some(habit)
+            })
+            .map(|t| f64::from(t.rank[1]))
+            .collect();
+        assert!(!ranks.is_empty(), "no {habit} evaluators");
+        ranks.iter().sum::<f64>() / ranks.len() as f64
+    };
+    let (own, other) = (mean_mimic_rank("handle"), mean_mimic_rank("body"));
+    assert!(
+        own < other,
+        "mimic rank {own} (handle habit) vs {other} (body habit)"
+    );
+}
