@@ -246,6 +246,93 @@ impl AssistantModel {
     }
 }
 
+/// How [`AssistantModel::train`] trains.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrainSettings {
+    /// Hidden layer widths (default one layer of 10).
+    pub hidden: &'static [usize],
+    /// The trainer (default SMUWT, the paper's 20 stages x 200 iterations).
+    pub smu: crate::model::SmuConfig,
+    /// Train / validation / test fractions (default 70 / 15 / 15).
+    pub fractions: crate::model::SplitFractions,
+    /// Seed of the split and of the initial weights.
+    pub seed: u64,
+}
+
+impl Default for TrainSettings {
+    fn default() -> Self {
+        Self {
+            hidden: crate::model::DEFAULT_HIDDEN,
+            smu: crate::model::SmuConfig::default().metric(crate::model::SmuMetric::WeightTendency),
+            fractions: crate::model::SplitFractions {
+                train: 0.7,
+                validation: 0.15,
+                test: 0.15,
+            },
+            seed: 1,
+        }
+    }
+}
+
+impl AssistantModel {
+    /// Trains an assistant model on the trials of one hand: a preference
+    /// network with a feature normaliser fitted on the training split, SMU
+    /// training, and the confidence calibrated on the validation split.
+    /// Returns the model and its metrics on the held-out test split.
+    ///
+    /// `hand_name` is the [`Hand::name`] the model is for; `keep` selects the
+    /// trials (e.g. `|t| t.hand == "three_finger"`). Works on simulated and
+    /// on a lab's trials alike; `provenance` says which.
+    ///
+    /// # Errors
+    /// The model crate's errors (too few trials, shapes) and
+    /// [`AssistError::Setup`] when no trial is selected.
+    pub fn train(
+        trials: &crate::study::TrialSet,
+        hand_name: &str,
+        keep: impl FnMut(&crate::study::TrialRecord) -> bool,
+        settings: &TrainSettings,
+        provenance: impl Into<String>,
+    ) -> Result<(Self, crate::model::Metrics)> {
+        use crate::model::{Normaliser, PreferenceModel};
+        let data = trials.to_dataset(keep).map_err(|e| AssistError::Setup {
+            reason: e.to_string(),
+        })?;
+        if data.is_empty() {
+            return Err(AssistError::Setup {
+                reason: "no trials selected to train on".into(),
+            });
+        }
+        let split = data.split(settings.fractions, settings.seed);
+        let normaliser = Normaliser::fit(&data.subset(&split.train)?)?;
+        let initial = PreferenceModel::new(
+            data.strategies(),
+            data.features(),
+            settings.hidden,
+            settings.seed,
+        )?
+        .with_normaliser(Some(normaliser))?;
+        let outcome = settings
+            .smu
+            .seed(settings.seed)
+            .fit(&initial, &data, &split)?;
+        let calibration = Calibration::fit(&outcome.model, &data.subset(&split.validation)?)?;
+        let test = outcome.model.evaluate(&data.subset(&split.test)?)?;
+        Ok((
+            Self {
+                format_version: ASSISTANT_MODEL_VERSION,
+                hand: hand_name.to_owned(),
+                strategies: trials.strategies.clone(),
+                features: trials.features.clone(),
+                model: outcome.model,
+                calibration,
+                provenance: provenance.into(),
+            },
+            test,
+        ))
+    }
+}
+
 /// One strategy's place in the predicted ranking.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RankedStrategy {

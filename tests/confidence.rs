@@ -4,7 +4,8 @@
 
 use std::collections::BTreeMap;
 
-use prefgrasp::assistant::{score_margin, shipped_model};
+use prefgrasp::AssistantModel;
+use prefgrasp::assistant::{TrainSettings, score_margin, shipped_model};
 use prefgrasp::kinematics::builtin::BuiltinHand;
 use prefgrasp::study::simulate::SimulationConfig;
 
@@ -15,7 +16,25 @@ fn confidence_is_higher_where_simulated_evaluators_agree() {
         .expect("simulated study");
     for which in BuiltinHand::ROBOTS {
         let hand = which.load().expect("hand");
-        let model = shipped_model(hand.name()).expect("shipped model");
+        // A model trained on this very simulation (as the shipped ones are)...
+        let (model, test) = AssistantModel::train(
+            &sim.trials,
+            hand.name(),
+            |t| t.hand == which.id(),
+            &TrainSettings::default(),
+            "test",
+        )
+        .expect("training");
+        assert!(
+            test.accuracy > 0.5,
+            "{}: held-out accuracy {}",
+            which.id(),
+            test.accuracy
+        );
+        // ...and the shipped model, which must still fit the simulator's features.
+        let shipped = shipped_model(hand.name()).expect("shipped model");
+        assert_eq!(shipped.features, sim.trials.features);
+        assert_eq!(shipped.strategies, sim.trials.strategies);
         // per command: the share of evaluators who agree with the most common
         // first choice, and the model's confidence for that command
         let mut by_command: BTreeMap<(String, u32), (Vec<u32>, f64)> = BTreeMap::new();
