@@ -105,10 +105,26 @@ impl Scenario {
         seed: u64,
         image_side: usize,
         hands: Vec<(String, Hand)>,
+        on_command: impl FnMut(usize, usize),
+    ) -> Result<Self> {
+        let strategies = CupModels::builtin()?.strategies();
+        Self::generate_with(&strategies, per_task, seed, image_side, hands, on_command)
+    }
+
+    /// [`Scenario::generate`] with the given strategies (e.g. the built-in
+    /// three and a user strategy after them).
+    ///
+    /// # Errors
+    /// As [`Scenario::generate`].
+    pub fn generate_with(
+        strategies: &[Box<dyn prefgrasp_control::prelude::Strategy + Send + Sync>],
+        per_task: usize,
+        seed: u64,
+        image_side: usize,
+        hands: Vec<(String, Hand)>,
         mut on_command: impl FnMut(usize, usize),
     ) -> Result<Self> {
         let models = CupModels::builtin()?;
-        let strategies = models.strategies();
         let layer = InterpretationLayer::standard(Environment::builtin()?, image_side)?;
         let human = PreparedHand::new(builtin::human()?)?;
         let raw = CupTaskData::default().commands(&human.hand, per_task, seed)?;

@@ -346,16 +346,22 @@ impl SimulationConfig {
 
     /// The evaluators' rankings of an already generated scenario.
     ///
+    /// The scenario may have more strategies than the three built-in ones
+    /// (a user strategy added with [`Scenario::generate_with`]): the
+    /// evaluators have no attitude toward those (strategy bias 0) and judge
+    /// them by their features alone.
+    ///
     /// # Errors
-    /// [`crate::StudyError::InvalidConfig`] if the scenario's features or
-    /// strategies do not match the utility's `FEATURES` and `STRATEGIES`.
+    /// [`crate::StudyError::InvalidConfig`] if the scenario's features do not
+    /// match the utility's `FEATURES`, or it has fewer than `STRATEGIES`
+    /// strategies.
     pub fn rank(&self, scenario: Scenario) -> Result<Simulation> {
         self.validate()?;
-        if scenario.features.len() != FEATURES || scenario.strategies.len() != STRATEGIES {
+        if scenario.features.len() != FEATURES || scenario.strategies.len() < STRATEGIES {
             return Err(invalid(
                 "scenario",
                 format!(
-                    "the utility weighs {FEATURES} features of {STRATEGIES} strategies, the scenario has {} and {}",
+                    "the utility weighs {FEATURES} features of at least {STRATEGIES} strategies, the scenario has {} and {}",
                     scenario.features.len(),
                     scenario.strategies.len()
                 ),
@@ -403,14 +409,14 @@ impl SimulationConfig {
                     w[O2] += g;
                     w[O4] += g;
                 }
-                let mut u = [0.0; STRATEGIES];
+                let mut u = vec![0.0; zk.len()];
                 for (k, uk) in u.iter_mut().enumerate() {
                     let cost: f64 = (0..FEATURES).map(|m| w[m] * zk[k][m]).sum();
                     let eps: f64 = match self.noise_model {
                         NoiseModel::Thurstone => normal.sample(&mut rng),
                         NoiseModel::PlackettLuce => gumbel.sample(&mut rng),
                     };
-                    *uk = b[k] - cost + noise * eps;
+                    *uk = b.get(k).copied().unwrap_or(0.0) - cost + noise * eps;
                 }
                 trials.push(TrialRecord {
                     subject: e as u32,
