@@ -20,20 +20,11 @@ pub const TRIAL_FORMAT_VERSION: u32 = 1;
 
 /// Number of grasp attributes per proposal (palm direction, palm centre,
 /// three closures; see `prefgrasp_kinematics::attributes`).
-pub const ATTRIBUTES: usize = 9;
+pub const ATTRIBUTES: usize = prefgrasp_kinematics::ATTRIBUTE_COUNT;
 
-/// The attribute column names of the CSV format.
-pub const ATTRIBUTE_COLUMNS: [&str; ATTRIBUTES] = [
-    "palm_direction_x",
-    "palm_direction_y",
-    "palm_direction_z",
-    "palm_centre_x",
-    "palm_centre_y",
-    "palm_centre_z",
-    "closure_thumb",
-    "closure_index",
-    "closure_middle",
-];
+/// The attribute column names of the CSV format (the kinematics crate's
+/// attribute names).
+pub const ATTRIBUTE_COLUMNS: [&str; ATTRIBUTES] = prefgrasp_kinematics::ATTRIBUTE_NAMES;
 
 /// Where trials come from.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
