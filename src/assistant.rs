@@ -483,7 +483,6 @@ pub struct Assistant {
     model: AssistantModel,
     policy: Box<dyn Policy>,
     warm: Vec<Option<GraspAttributes>>,
-    features: Vec<f64>,
 }
 
 /// [`IntentModel`] with `Debug`, for storage in the assistant.
@@ -627,7 +626,6 @@ impl AssistantBuilder {
             model,
             policy: self.policy,
             warm,
-            features: Vec::new(),
         })
     }
 }
@@ -743,7 +741,9 @@ impl Assistant {
             None => self.intent_model.infer(&human_attrs)?,
         };
         let operator = Operator::new(&self.human, &command.configuration, &intent)?;
-        let forward: Vector = self.human.hand.palm_forward(&operator.configuration)?;
+        // The operator's palm forward axis, from the link poses the operator
+        // already holds (no second FK).
+        let forward: Vector = self.human.hand.palm_pose(&operator.poses).rotation * Vector::X;
         let mut proposals = Vec::with_capacity(self.strategies.len());
         for (s, warm) in self.strategies.iter().zip(&self.warm) {
             let mut input = StrategyInput::new(
@@ -760,9 +760,7 @@ impl Assistant {
         }
         let grasps: Vec<ProposedGrasp<'_>> = proposals.iter().map(ProposedGrasp::from).collect();
         let features = self.layer.compute(&operator, &self.robot, &grasps)?;
-        self.features.clear();
-        self.features.extend_from_slice(features.as_slice());
-        let ranking = self.model.model.rank(&self.features)?;
+        let ranking = self.model.model.rank(features.as_slice())?;
         let task = intent.most_likely();
         let task_model = &self.layer.environment().task_model;
         let mut ranked = Vec::with_capacity(proposals.len());

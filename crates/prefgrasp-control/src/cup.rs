@@ -368,14 +368,7 @@ impl CupTaskData {
     /// # Errors
     /// None in practice (the `Result` is the attributes' constructor's).
     pub fn robot_samples(&self, per_task: usize, seed: u64) -> Result<TaskSamples> {
-        let mut rng = StdRng::seed_from_u64(seed);
-        let mut s = TaskSamples::new(self.tasks());
-        for task in [USE_TASK, MOVE_TASK, HAND_OVER_TASK] {
-            for _ in 0..per_task {
-                s.push_attributes(task, &self.sample_robot(task, &mut rng)?)?;
-            }
-        }
-        Ok(s)
+        self.samples(per_task, seed, |task, rng| self.sample_robot(task, rng))
     }
 
     /// `per_task` operator grasps of each task from a seed (attributes
@@ -384,11 +377,23 @@ impl CupTaskData {
     /// # Errors
     /// None in practice.
     pub fn human_samples(&self, per_task: usize, seed: u64) -> Result<TaskSamples> {
+        self.samples(per_task, seed, |task, rng| {
+            Ok(self.sample_human(task, rng)?.0)
+        })
+    }
+
+    /// `per_task` grasps of each task, in task order, from one seeded stream.
+    fn samples(
+        &self,
+        per_task: usize,
+        seed: u64,
+        mut draw: impl FnMut(usize, &mut StdRng) -> Result<GraspAttributes>,
+    ) -> Result<TaskSamples> {
         let mut rng = StdRng::seed_from_u64(seed);
         let mut s = TaskSamples::new(self.tasks());
         for task in [USE_TASK, MOVE_TASK, HAND_OVER_TASK] {
             for _ in 0..per_task {
-                s.push_attributes(task, &self.sample_human(task, &mut rng)?.0)?;
+                s.push_attributes(task, &draw(task, &mut rng)?)?;
             }
         }
         Ok(s)

@@ -22,6 +22,7 @@ use prefgrasp_kinematics::attributes::{ATTRIBUTE_COUNT, PALM_DIRECTION};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{ControlError, Result};
+use crate::kl::Population;
 use crate::task::{TaskDistribution, TaskSet};
 
 /// Dimension of the attribute space (`d` of eq. 7).
@@ -208,28 +209,22 @@ impl GaussianParams {
         let mut covs = Vec::with_capacity(nb);
         for b in 0..nb {
             let s = data.samples(b);
-            if s.len() < 2 {
-                return Err(ControlError::TooFewSamples {
+            // The unbiased sample mean and covariance (the same estimate as
+            // the KL populations); the ridge is added after masking.
+            let pop = Population::from_samples(s, 0.0).map_err(|e| match e {
+                ControlError::TooFewSamples {
+                    count, required, ..
+                } => ControlError::TooFewSamples {
                     task: tasks.names()[b].clone(),
-                    count: s.len(),
-                    required: 2,
-                });
-            }
-            let n = s.len() as f64;
-            let mut mean = [0.0; DIM];
-            for x in s {
-                for i in 0..DIM {
-                    mean[i] += x[i] / n;
-                }
-            }
+                    count,
+                    required,
+                },
+                other => other,
+            })?;
+            let mean = pop.mean;
             let mut cov = [[0.0; DIM]; DIM];
-            for x in s {
-                for i in 0..DIM {
-                    let di = x[i] - mean[i];
-                    for j in 0..DIM {
-                        cov[i][j] += di * (x[j] - mean[j]) / (n - 1.0);
-                    }
-                }
+            for (i, row) in cov.iter_mut().enumerate() {
+                row.copy_from_slice(&pop.covariance[i * DIM..(i + 1) * DIM]);
             }
             for (i, row) in cov.iter_mut().enumerate() {
                 if self.covariance == CovarianceKind::Diagonal {
