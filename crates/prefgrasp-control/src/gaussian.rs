@@ -569,9 +569,26 @@ impl GaussianTaskModel {
         TaskDistribution::new(self.posterior(x)?)
     }
 
+    /// The squared Mahalanobis distance `(R - μ_b)ᵀ Σ_b⁻¹ (R - μ_b)` of
+    /// `x` to every task's mean (the support region's test, issue 12).
+    ///
+    /// # Errors
+    /// As [`GaussianTaskModel::log_likelihoods`].
+    pub fn mahalanobis_squared(&self, x: &[f64]) -> Result<Vec<f64>> {
+        let x = check_attr("attributes", x)?;
+        Ok((0..self.task_count())
+            .map(|b| self.mahalanobis(b, &x).0)
+            .collect())
+    }
+
+    /// The precisions `Σ_b⁻¹`.
+    pub(crate) fn precisions(&self) -> &[Matrix] {
+        &self.precisions
+    }
+
     /// `(R - μ_b)ᵀ Σ_b⁻¹ (R - μ_b)` and `Σ_b⁻¹ (R - μ_b)`.
     #[inline]
-    fn mahalanobis(&self, b: usize, x: &Attr) -> (f64, Attr) {
+    pub(crate) fn mahalanobis(&self, b: usize, x: &Attr) -> (f64, Attr) {
         let mut d = [0.0; DIM];
         for i in 0..DIM {
             d[i] = x[i] - self.means[b][i];

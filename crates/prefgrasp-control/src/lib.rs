@@ -8,8 +8,10 @@ pub mod feasible;
 pub mod gaussian;
 pub mod intent;
 pub mod kl;
+pub mod search;
 pub mod solver;
 pub mod strategy;
+pub mod support;
 pub mod task;
 
 pub use error::{ControlError, Result};
@@ -31,6 +33,7 @@ pub mod prelude {
     pub use crate::strategy::{
         HybridStrategy, IntentStrategy, MimicStrategy, Proposal, Strategy, StrategyInput,
     };
+    pub use crate::support::{DEFAULT_SUPPORT_QUANTILE, chi_squared_quantile, support_distance};
     pub use crate::task::{HAND_OVER, MOVE, TaskDistribution, TaskSet, USE};
     pub use rand::SeedableRng;
 }

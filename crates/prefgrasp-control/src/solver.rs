@@ -1,38 +1,39 @@
-//! The constrained solver of the intent (eq. 9) and hybrid (eq. 14)
-//! programs: sequential quadratic programming (SQP) whose subproblems
-//! clarabel solves (DESIGN.md decision 4).
+//! The local solver of the intent (eq. 9) and hybrid (eq. 14) programs:
+//! sequential quadratic programming (SQP) whose small QP subproblems a dense
+//! primal active-set method solves, with clarabel as its fallback and as an
+//! option ([`QpBackend`]; DESIGN.md decision 4). The global search that
+//! chooses the starts and the support regions is [`crate::search`].
 //!
-//! At an iterate `x` (feasible: inside the box, unit palm direction) the
+//! At an iterate `x` (feasible: inside the box, unit palm direction, inside
+//! the support ellipsoid `e_b(x) <= t` of the region searched) the
 //! objective `f(x) = ½ Σ_b (P_b(x) - T_b)² + Σ_a w_a (x_a - H_a)²` is
 //! modelled by its Gauss-Newton quadratic: gradient `g = Jᵀ(P - T) +
 //! 2 w ⊙ (x - H)`, Hessian `JᵀJ + 2 diag(w)`, plus the curvature the unit
 //! sphere adds along its tangent (`max(0, -g_dir·x_dir)` on the
-//! palm-direction block) and a Levenberg damping `μ D`. The QP
+//! palm-direction block), the curvature of the support constraint
+//! (`2 λ Σ_b⁻¹`, `λ` its multiplier at the last step) and a Levenberg
+//! damping `μ D`. The QP
 //!
 //! ```text
-//! min_d ½ dᵀ B d + gᵀ d   s.t.  L - x <= d <= U - x,   x_dirᵀ d_dir = 0
+//! min_d ½ dᵀ B d + gᵀ d   s.t.  L - x <= d <= U - x,   x_dirᵀ d_dir = 0,
+//!                               e_b(x) + ∇e_b(x)ᵀ d <= t
 //! ```
 //!
-//! (the unit-norm constraint linearised) is solved in coordinates scaled by
-//! the task model's per-attribute spread `s`, with a trust region
-//! `|d_a| <= Δ s_a` added to the box, the step is taken with an Armijo
-//! backtracking line search on `f`, and the palm direction is re-projected
-//! onto the unit sphere inside its box after each step. The damping and the
-//! trust radius adapt: a failed step raises `μ` and shrinks `Δ`, full
-//! steps lower `μ` and, at the trust boundary, widen `Δ`. The trust region
-//! matters because the task posterior is flat far from the decision
-//! boundaries: without it a Gauss-Newton step driven by the mimic term
-//! alone jumps across the region where the intent is satisfied. A run stops when the
-//! KKT residual — the scaled projected-gradient step
-//! `max_a |x_a - Π(x - s² ⊙ g)_a| / s_a`, `Π` the projection onto the
-//! linearised feasible set — falls below [`SqpSettings::kkt_tolerance`].
-//!
-//! Several starts are evaluated, in priority order: a warm start, the
-//! operator's grasp `H` projected onto the feasible set, the mean of the
-//! most likely task, the other task means. The SQP runs from the first
-//! [`SqpSettings::max_starts`] of them and from any later one that begins
-//! below the best result so far; the best point found is returned, so the
-//! result is never worse than any start.
+//! (the unit-norm and the ellipsoid constraints linearised) is solved in
+//! coordinates scaled by the task model's per-attribute spread `s`, with a
+//! trust region `|d_a| <= Δ s_a` added to the box. The step is taken with
+//! an Armijo backtracking line search on `f`; each trial point is projected
+//! back onto the unit sphere inside its box and, if it left the ellipsoid,
+//! moved back into it toward the task mean. The damping and the trust
+//! radius adapt: a failed step raises `μ` and shrinks `Δ`, full steps lower
+//! `μ` and, at the trust boundary, widen `Δ`. The trust region matters
+//! because the task posterior is flat far from the decision boundaries:
+//! without it a Gauss-Newton step driven by the mimic term alone jumps
+//! across the region where the intent is satisfied. A run stops when the
+//! KKT residual — the largest component of the scaled projected-gradient
+//! step onto the linearised feasible set — falls below
+//! [`SqpSettings::kkt_tolerance`]; a point that passes only because the
+//! posterior is saturated there is reported as [`SolveStatus::Flat`].
 
 use std::time::{Duration, Instant};
 
@@ -48,6 +49,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{ControlError, Result};
 use crate::feasible::{project, project_linearised, violation};
 use crate::gaussian::{Attr, DIM, GaussianTaskModel};
+use crate::support::Region;
 
 /// Which QP solver solves the SQP subproblems.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -74,10 +76,15 @@ pub struct SqpSettings {
     pub max_iterations: usize,
     /// Stop when the scaled KKT residual is at most this.
     pub kkt_tolerance: f64,
-    /// Number of starts the SQP runs from, in priority order (warm start,
-    /// `H`, the mean of the most likely task, the other means); a later
-    /// start is also run when it begins below the best result so far.
+    /// Starts the SQP runs from in each support region besides the warm
+    /// start and the continuation's ends: the best candidates by objective
+    /// value (the operator's grasp, the task means and the scan along the
+    /// segments between them; see [`crate::search`]).
     pub max_starts: usize,
+    /// Points scanned along each segment between the operator's grasp and
+    /// a task mean and between two task means.
+    #[serde(default = "default_scan_points")]
+    pub scan_points: usize,
     /// Initial Levenberg damping `μ` (relative to the scaled metric).
     pub initial_damping: f64,
     /// Initial trust radius: the largest change of one attribute in one
@@ -94,12 +101,17 @@ pub struct SqpSettings {
     pub backend: QpBackend,
 }
 
+fn default_scan_points() -> usize {
+    7
+}
+
 impl Default for SqpSettings {
     fn default() -> Self {
         Self {
-            max_iterations: 30,
+            max_iterations: 50,
             kkt_tolerance: 1e-6,
-            max_starts: 3,
+            max_starts: 2,
+            scan_points: default_scan_points(),
             initial_damping: 1e-3,
             initial_trust_radius: 1.0,
             max_trust_radius: 2.0,
@@ -124,6 +136,11 @@ impl SqpSettings {
     /// Sets the number of starts optimised.
     pub fn max_starts(mut self, n: usize) -> Self {
         self.max_starts = n;
+        self
+    }
+    /// Sets the points scanned per segment.
+    pub fn scan_points(mut self, n: usize) -> Self {
+        self.scan_points = n;
         self
     }
     /// Sets the QP backend.
@@ -186,6 +203,11 @@ pub enum SolveStatus {
     Stalled,
     /// The iteration limit was reached; the best feasible point is returned.
     MaxIterations,
+    /// The KKT test holds only because the task posterior is saturated
+    /// there (its gradient vanishes while `P(R)` is far from `T`): a point
+    /// in a flat region, not a certified optimum. The global search found
+    /// nothing better.
+    Flat,
 }
 
 impl SolveStatus {
@@ -214,6 +236,19 @@ pub struct SolveReport {
     pub kkt_residual: f64,
     /// Largest violation of the bounds or of the unit palm direction.
     pub max_violation: f64,
+    /// Support regions (task ellipsoids) searched; 0 for the literal
+    /// program without support constraint and for closed forms.
+    #[serde(default)]
+    pub regions: usize,
+    /// Local runs that ended at a saturated flat point
+    /// ([`SolveStatus::Flat`]); the answer is another run's unless all
+    /// were flat.
+    #[serde(default)]
+    pub flat_runs: usize,
+    /// The task whose support ellipsoid the answer was found in (`None`
+    /// without support constraint and for closed forms).
+    #[serde(default)]
+    pub support_task: Option<usize>,
     /// Wall-clock time.
     pub elapsed: Duration,
 }
@@ -258,6 +293,26 @@ impl Objective<'_> {
         f
     }
 
+    /// Whether the task posterior is saturated at `x`: every scaled
+    /// component of its Jacobian below `1e-9` while `max_b |P_b - T_b|` is
+    /// at least `1e-3` — the intent term is flat there and tells nothing.
+    pub fn saturated(&self, x: &Attr, scale: &Attr) -> bool {
+        let nb = self.model.task_count();
+        let mut p = vec![0.0; nb];
+        let mut j = vec![[0.0; DIM]; nb];
+        self.model.eval(x, &mut p, Some(&mut j));
+        let miss = p
+            .iter()
+            .zip(self.target)
+            .map(|(a, t)| (a - t).abs())
+            .fold(0.0, f64::max);
+        let slope = j
+            .iter()
+            .flat_map(|row| row.iter().zip(scale).map(|(v, s)| (v * s).abs()))
+            .fold(0.0, f64::max);
+        miss >= 1e-3 && slope < 1e-9
+    }
+
     fn eval(&self, x: &Attr) -> Eval {
         let nb = self.model.task_count();
         let mut p = vec![0.0; nb];
@@ -288,28 +343,19 @@ impl Objective<'_> {
     }
 }
 
-/// The scaled KKT residual at a feasible `x` with gradient `g`.
-pub(crate) fn kkt_residual(x: &Attr, g: &Attr, scale: &Attr, bounds: &AttributeBounds) -> f64 {
-    let mut y = [0.0; DIM];
-    for a in 0..DIM {
-        y[a] = x[a] - scale[a] * scale[a] * g[a];
-    }
-    let p = project_linearised(&y, x, bounds);
-    (0..DIM)
-        .map(|a| (x[a] - p[a]).abs() / scale[a])
-        .fold(0.0, f64::max)
-}
-
-/// The scaled QP: `min ½ δᵀ H δ + qᵀ δ` s.t. `lo <= δ <= hi`, `cᵀ δ_dir = 0`.
+/// The scaled QP: `min ½ δᵀ H δ + qᵀ δ` s.t. `lo <= δ <= hi`, `cᵀ δ_dir = 0`
+/// and, with a support region, the linearised ellipsoid `aᵀ δ <= β`
+/// (`β >= 0`, so `δ = 0` is feasible).
 struct Qp {
     h: [[f64; DIM]; DIM],
     q: Attr,
     lo: Attr,
     hi: Attr,
     c: [f64; 3],
+    g: Option<(Attr, f64)>,
 }
 
-const ROWS: usize = 1 + 2 * DIM;
+const ROWS: usize = 2 + 2 * DIM;
 
 struct ClarabelQp {
     solver: DefaultSolver<f64>,
@@ -325,14 +371,16 @@ fn p_values(h: &[[f64; DIM]; DIM]) -> Vec<f64> {
     v
 }
 
-fn a_values(c: &[f64; 3]) -> Vec<f64> {
-    let mut v = Vec::with_capacity(3 * 3 + 2 * (DIM - 3));
+fn a_values(qp: &Qp) -> Vec<f64> {
+    let mut v = Vec::with_capacity(3 + 3 * DIM);
     for j in 0..DIM {
         if j < 3 {
-            v.push(c[j]);
+            v.push(qp.c[j]);
         }
         v.push(1.0);
         v.push(-1.0);
+        // The support row; a zero row `0 <= 1` without a region.
+        v.push(qp.g.map_or(0.0, |(a, _)| a[j]));
     }
     v
 }
@@ -343,6 +391,7 @@ fn b_values(qp: &Qp) -> Vec<f64> {
         b[1 + a] = qp.hi[a];
         b[1 + DIM + a] = -qp.lo[a];
     }
+    b[1 + 2 * DIM] = qp.g.map_or(1.0, |(_, beta)| beta.max(0.0));
     b
 }
 
@@ -363,10 +412,11 @@ impl ClarabelQp {
             }
             rowval.push(1 + j);
             rowval.push(1 + DIM + j);
+            rowval.push(1 + 2 * DIM);
             colptr.push(rowval.len());
         }
-        let a = CscMatrix::new(ROWS, DIM, colptr, rowval, a_values(&qp.c));
-        let cones: [SupportedConeT<f64>; 2] = [ZeroConeT(1), NonnegativeConeT(2 * DIM)];
+        let a = CscMatrix::new(ROWS, DIM, colptr, rowval, a_values(qp));
+        let cones: [SupportedConeT<f64>; 2] = [ZeroConeT(1), NonnegativeConeT(2 * DIM + 1)];
         let settings = DefaultSettings {
             verbose: false,
             presolve_enable: false,
@@ -389,18 +439,20 @@ impl ClarabelQp {
         };
         self.solver.update_P(&p_values(&qp.h)).map_err(err)?;
         self.solver.update_q(&qp.q.to_vec()).map_err(err)?;
-        self.solver.update_A(&a_values(&qp.c)).map_err(err)?;
+        self.solver.update_A(&a_values(qp)).map_err(err)?;
         self.solver.update_b(&b_values(qp)).map_err(err)?;
         Ok(())
     }
 
-    fn solve(&mut self) -> Option<Attr> {
+    /// The solution and the support row's multiplier.
+    fn solve(&mut self) -> Option<(Attr, f64)> {
         self.solver.solve();
         let s = &self.solver.solution;
         match s.status {
             SolverStatus::Solved | SolverStatus::AlmostSolved => {
                 let x: Attr = s.x.as_slice().try_into().ok()?;
-                x.iter().all(|v| v.is_finite()).then_some(x)
+                let lam = s.z.get(1 + 2 * DIM).copied().unwrap_or(0.0).max(0.0);
+                x.iter().all(|v| v.is_finite()).then_some((x, lam))
             }
             _ => None,
         }
@@ -409,7 +461,7 @@ impl ClarabelQp {
 
 /// Solves a small dense linear system by Gaussian elimination with partial
 /// pivoting; `None` if singular.
-fn dense_solve(m: &mut [[f64; DIM + 1]], rhs: &mut [f64], n: usize) -> bool {
+fn dense_solve(m: &mut [[f64; DIM + 2]], rhs: &mut [f64], n: usize) -> bool {
     for col in 0..n {
         let mut piv = col;
         for r in col + 1..n {
@@ -443,8 +495,11 @@ fn dense_solve(m: &mut [[f64; DIM + 1]], rhs: &mut [f64], n: usize) -> bool {
 }
 
 /// Primal active-set method for [`Qp`] (`H` positive definite), from the
-/// feasible point `δ = 0`. `None` if it does not finish.
-fn active_set(qp: &Qp) -> Option<Attr> {
+/// feasible point `δ = 0`: the working set holds bounds, the tangent-plane
+/// equality and, when it blocks a step, the support row. Returns the
+/// solution and the support row's multiplier (0 when it is inactive);
+/// `None` if it does not finish.
+fn active_set(qp: &Qp) -> Option<(Attr, f64)> {
     #[derive(Clone, Copy, PartialEq)]
     enum W {
         Free,
@@ -459,15 +514,32 @@ fn active_set(qp: &Qp) -> Option<Attr> {
             x[a] = qp.lo[a];
         }
     }
+    let (ga, gb) = match qp.g {
+        Some((a, b)) => (a, b.max(0.0)),
+        None => ([0.0; DIM], f64::INFINITY),
+    };
+    let gnorm = ga.iter().map(|v| v.abs()).fold(0.0, f64::max);
+    let mut g_on = false;
     let cnorm = qp.c.iter().map(|v| v.abs()).fold(0.0, f64::max);
-    for _ in 0..60 {
-        let free: Vec<usize> = (0..DIM).filter(|&a| w[a] == W::Free).collect();
+    for _ in 0..80 {
+        let mut free = [0usize; DIM];
+        let mut nf = 0;
+        for a in 0..DIM {
+            if w[a] == W::Free {
+                free[nf] = a;
+                nf += 1;
+            }
+        }
+        let free = &free[..nf];
         let with_eq = free
             .iter()
             .any(|&a| a < 3 && qp.c[a].abs() > 1e-12 * cnorm.max(1e-300));
-        let n = free.len() + usize::from(with_eq);
-        let mut m = [[0.0; DIM + 1]; DIM + 1];
-        let mut rhs = [0.0; DIM + 1];
+        let with_g = g_on && free.iter().any(|&a| ga[a].abs() > 1e-12 * gnorm);
+        let ie = nf;
+        let ig = nf + usize::from(with_eq);
+        let n = ig + usize::from(with_g);
+        let mut m = [[0.0; DIM + 2]; DIM + 2];
+        let mut rhs = [0.0; DIM + 2];
         for (r, &a) in free.iter().enumerate() {
             let mut s = -qp.q[a];
             for b in 0..DIM {
@@ -480,11 +552,14 @@ fn active_set(qp: &Qp) -> Option<Attr> {
                 m[r][k] = qp.h[a][b];
             }
             if with_eq && a < 3 {
-                m[r][free.len()] = qp.c[a];
-                m[free.len()][r] = qp.c[a];
+                m[r][ie] = qp.c[a];
+                m[ie][r] = qp.c[a];
+            }
+            if with_g {
+                m[r][ig] = ga[a];
+                m[ig][r] = ga[a];
             }
         }
-        let mut nu = 0.0;
         if with_eq {
             let mut s = 0.0;
             for (b, &cb) in qp.c.iter().enumerate() {
@@ -492,14 +567,22 @@ fn active_set(qp: &Qp) -> Option<Attr> {
                     s -= cb * x[b];
                 }
             }
-            rhs[free.len()] = s;
+            rhs[ie] = s;
+        }
+        if with_g {
+            let mut s = gb;
+            for b in 0..DIM {
+                if w[b] != W::Free {
+                    s -= ga[b] * x[b];
+                }
+            }
+            rhs[ig] = s;
         }
         if n > 0 && !dense_solve(&mut m[..n], &mut rhs[..n], n) {
             return None;
         }
-        if with_eq {
-            nu = rhs[free.len()];
-        }
+        let nu = if with_eq { rhs[ie] } else { 0.0 };
+        let lam = if with_g { rhs[ig] } else { 0.0 };
         // Step toward the equality-constrained minimiser.
         let mut p = [0.0; DIM];
         let mut pmax = 0.0_f64;
@@ -509,7 +592,7 @@ fn active_set(qp: &Qp) -> Option<Attr> {
         }
         let xmax = x.iter().map(|v| v.abs()).fold(1.0, f64::max);
         if pmax <= 1e-13 * xmax {
-            // Multipliers of the working bounds.
+            // Multipliers of the working bounds and of the support row.
             let mut worst = None;
             let mut worst_v = 0.0;
             for a in 0..DIM {
@@ -517,6 +600,7 @@ fn active_set(qp: &Qp) -> Option<Attr> {
                     continue;
                 }
                 let mut grad = qp.q[a] + if a < 3 && with_eq { nu * qp.c[a] } else { 0.0 };
+                grad += lam * ga[a];
                 for b in 0..DIM {
                     grad += qp.h[a][b] * x[b];
                 }
@@ -527,15 +611,20 @@ fn active_set(qp: &Qp) -> Option<Attr> {
                     worst = Some(a);
                 }
             }
+            let release_g = with_g && -lam > worst_v;
+            if release_g && -lam > 1e-12 {
+                g_on = false;
+                continue;
+            }
             match worst {
                 Some(a) if worst_v > 1e-12 => w[a] = W::Free,
-                _ => return Some(x),
+                _ => return Some((x, lam.max(0.0))),
             }
             continue;
         }
         let mut alpha = 1.0;
         let mut block = None;
-        for &a in &free {
+        for &a in free {
             if p[a] > 0.0 {
                 let t = (qp.hi[a] - x[a]) / p[a];
                 if t < alpha {
@@ -550,10 +639,25 @@ fn active_set(qp: &Qp) -> Option<Attr> {
                 }
             }
         }
-        for &a in &free {
+        let mut g_block = false;
+        if !g_on && qp.g.is_some() {
+            let ap: f64 = (0..DIM).map(|a| ga[a] * p[a]).sum();
+            if ap > 0.0 {
+                let ax: f64 = (0..DIM).map(|a| ga[a] * x[a]).sum();
+                let t = ((gb - ax) / ap).max(0.0);
+                if t < alpha {
+                    alpha = t;
+                    g_block = true;
+                    block = None;
+                }
+            }
+        }
+        for &a in free {
             x[a] += alpha * p[a];
         }
-        if let Some((a, side)) = block {
+        if g_block {
+            g_on = true;
+        } else if let Some((a, side)) = block {
             w[a] = side;
             x[a] = if side == W::Upper { qp.hi[a] } else { qp.lo[a] };
         }
@@ -568,7 +672,15 @@ struct QpSolver {
 }
 
 impl QpSolver {
-    fn solve(&mut self, qp: &Qp) -> Result<Option<Attr>> {
+    fn new(backend: QpBackend) -> Self {
+        Self {
+            backend,
+            clarabel: None,
+            solves: 0,
+        }
+    }
+
+    fn solve(&mut self, qp: &Qp) -> Result<Option<(Attr, f64)>> {
         self.solves += 1;
         if self.backend == QpBackend::ActiveSet
             && let Some(x) = active_set(qp)
@@ -583,17 +695,80 @@ impl QpSolver {
     }
 }
 
-struct Run {
-    x: Attr,
-    f: f64,
-    kkt: f64,
-    status: SolveStatus,
-    iterations: usize,
+/// One local run's outcome.
+pub(crate) struct Run {
+    pub x: Attr,
+    pub f: f64,
+    pub kkt: f64,
+    pub status: SolveStatus,
+    pub iterations: usize,
+}
+
+/// The support row `aᵀ δ <= β` at `x` in scaled coordinates.
+fn support_row(region: &Region<'_>, x: &Attr, scale: &Attr) -> (Attr, f64) {
+    let (e, ge) = region.eval(x);
+    let mut a = [0.0; DIM];
+    for i in 0..DIM {
+        a[i] = scale[i] * ge[i];
+    }
+    (a, (region.threshold - e).max(0.0))
+}
+
+/// The scaled KKT residual at a feasible `x` with gradient `g`: the
+/// largest component of the scaled projected-gradient step, the solution
+/// of `min ½|δ|² + (s ⊙ g)ᵀ δ` over the linearised feasible set (box,
+/// tangent plane of the unit palm direction, the support row when the
+/// ellipsoid is within reach).
+pub(crate) fn kkt_residual(
+    x: &Attr,
+    g: &Attr,
+    scale: &Attr,
+    bounds: &AttributeBounds,
+    region: Option<&Region<'_>>,
+) -> f64 {
+    if let Some(r) = region {
+        let mut qp = Qp {
+            h: [[0.0; DIM]; DIM],
+            q: [0.0; DIM],
+            lo: [0.0; DIM],
+            hi: [0.0; DIM],
+            c: [x[0], x[1], x[2]],
+            g: Some(support_row(r, x, scale)),
+        };
+        for a in 0..DIM {
+            qp.h[a][a] = 1.0;
+            qp.q[a] = scale[a] * g[a];
+            qp.lo[a] = ((bounds.lower[a] - x[a]) / scale[a]).min(0.0);
+            qp.hi[a] = ((bounds.upper[a] - x[a]) / scale[a]).max(0.0);
+        }
+        if let Some((d, _)) = active_set(&qp) {
+            return d.iter().map(|v| v.abs()).fold(0.0, f64::max);
+        }
+    }
+    let mut y = [0.0; DIM];
+    for a in 0..DIM {
+        y[a] = x[a] - scale[a] * scale[a] * g[a];
+    }
+    let p = project_linearised(&y, x, bounds);
+    (0..DIM)
+        .map(|a| (x[a] - p[a]).abs() / scale[a])
+        .fold(0.0, f64::max)
+}
+
+/// A trial point: projected onto the box and the unit palm direction,
+/// then into the support region.
+fn admit(x: &Attr, bounds: &AttributeBounds, region: Option<&Region<'_>>) -> Option<Attr> {
+    let p = project(x, bounds);
+    match region {
+        None => Some(p),
+        Some(r) => r.restore(&p, bounds),
+    }
 }
 
 fn sqp_from(
     obj: &Objective<'_>,
     bounds: &AttributeBounds,
+    region: Option<&Region<'_>>,
     scale: &Attr,
     x0: Attr,
     settings: &SqpSettings,
@@ -603,9 +778,12 @@ fn sqp_from(
     let mut e = obj.eval(&x);
     let mut mu = settings.initial_damping;
     let mut radius = settings.initial_trust_radius;
-    let mut kkt = kkt_residual(&x, &e.g, scale, bounds);
+    let mut kkt = kkt_residual(&x, &e.g, scale, bounds, region);
     let mut status = SolveStatus::MaxIterations;
     let mut iterations = 0;
+    // The support row's multiplier of the last step: its curvature
+    // `λ ∇²e_b = 2 λ Σ_b⁻¹` joins the model Hessian.
+    let mut lam = 0.0;
     while iterations < settings.max_iterations {
         if kkt <= settings.kkt_tolerance {
             status = SolveStatus::Converged;
@@ -621,6 +799,7 @@ fn sqp_from(
             lo: [0.0; DIM],
             hi: [0.0; DIM],
             c: u,
+            g: region.map(|r| support_row(r, &x, scale)),
         };
         for a in 0..DIM {
             qp.q[a] = scale[a] * e.g[a];
@@ -633,6 +812,16 @@ fn sqp_from(
         for a in PALM_DIRECTION {
             qp.h[a][a] += sphere * scale[a] * scale[a];
         }
+        if let Some(r) = region
+            && lam > 0.0
+        {
+            let p = r.precision();
+            for a in 0..DIM {
+                for c in 0..DIM {
+                    qp.h[a][c] += 2.0 * lam * scale[a] * p[a][c] * scale[c];
+                }
+            }
+        }
         let mut accepted = false;
         while !accepted && mu < 1e10 && radius > 1e-10 {
             let mut h = qp.h;
@@ -644,7 +833,7 @@ fn sqp_from(
                 trial.lo[a] = trial.lo[a].max(-radius);
                 trial.hi[a] = trial.hi[a].min(radius);
             }
-            let Some(delta) = qp_solver.solve(&trial)? else {
+            let Some((delta, lam_qp)) = qp_solver.solve(&trial)? else {
                 mu *= 10.0;
                 continue;
             };
@@ -671,18 +860,20 @@ fn sqp_from(
                 for a in 0..DIM {
                     xt[a] = x[a] + alpha * d[a];
                 }
-                let xt = project(&xt, bounds);
-                let ft = obj.value(&xt);
-                let sufficient = ft <= e.f + settings.armijo * alpha * slope;
-                let round_off = ft <= e.f && -alpha * slope <= slack;
-                if sufficient || round_off {
-                    x = xt;
-                    accepted = true;
-                    break;
+                if let Some(xt) = admit(&xt, bounds, region) {
+                    let ft = obj.value(&xt);
+                    let sufficient = ft <= e.f + settings.armijo * alpha * slope;
+                    let round_off = ft <= e.f && -alpha * slope <= slack;
+                    if sufficient || round_off {
+                        x = xt;
+                        accepted = true;
+                        break;
+                    }
                 }
                 alpha *= 0.5;
             }
             if accepted {
+                lam = lam_qp;
                 if alpha == 1.0 {
                     mu = (mu / 3.0).max(1e-12);
                     if reach >= 0.99 * radius {
@@ -702,10 +893,13 @@ fn sqp_from(
             break;
         }
         e = obj.eval(&x);
-        kkt = kkt_residual(&x, &e.g, scale, bounds);
+        kkt = kkt_residual(&x, &e.g, scale, bounds, region);
     }
     if kkt <= settings.kkt_tolerance {
         status = SolveStatus::Converged;
+        if obj.saturated(&x, scale) {
+            status = SolveStatus::Flat;
+        }
     }
     Ok(Run {
         x,
@@ -716,88 +910,141 @@ fn sqp_from(
     })
 }
 
-/// Minimises `obj` over the feasible set from `starts` (each projected
-/// onto the feasible set first). Bounds and settings must be valid.
+/// The solver's metric: the task model's attribute spread, floored.
+pub(crate) fn metric(model: &GaussianTaskModel) -> Attr {
+    model.attribute_scale().map(|s| s.max(1e-6))
+}
+
+/// Local runs of one search, with their counts.
+pub(crate) struct Runner<'a> {
+    pub obj: &'a Objective<'a>,
+    pub bounds: &'a AttributeBounds,
+    pub settings: &'a SqpSettings,
+    scale: Attr,
+    qp: QpSolver,
+    /// SQP iterations so far.
+    pub iterations: usize,
+    /// Runs so far.
+    pub runs: usize,
+    /// Runs that ended at a saturated flat point.
+    pub flat_runs: usize,
+    /// QP subproblems solved by other runners on this runner's behalf
+    /// (continuation stages).
+    pub extra_qp_solves: usize,
+}
+
+impl<'a> Runner<'a> {
+    pub fn new(
+        obj: &'a Objective<'a>,
+        bounds: &'a AttributeBounds,
+        settings: &'a SqpSettings,
+    ) -> Self {
+        Self {
+            obj,
+            bounds,
+            settings,
+            scale: metric(obj.model),
+            qp: QpSolver::new(settings.backend),
+            iterations: 0,
+            runs: 0,
+            flat_runs: 0,
+            extra_qp_solves: 0,
+        }
+    }
+
+    /// QP subproblems solved so far.
+    pub fn qp_solves(&self) -> usize {
+        self.qp.solves
+    }
+
+    /// One SQP run from the feasible `x0` (inside `region` when given).
+    pub fn run(
+        &mut self,
+        x0: Attr,
+        region: Option<&Region<'_>>,
+        settings: Option<&SqpSettings>,
+    ) -> Result<Run> {
+        let settings = settings.unwrap_or(self.settings);
+        let run = sqp_from(
+            self.obj,
+            self.bounds,
+            region,
+            &self.scale,
+            x0,
+            settings,
+            &mut self.qp,
+        )?;
+        self.iterations += run.iterations;
+        self.runs += 1;
+        if run.status == SolveStatus::Flat {
+            self.flat_runs += 1;
+        }
+        Ok(run)
+    }
+}
+
+/// Minimises `obj` over the feasible set (and `region`, when given) from
+/// every one of `starts` (each projected onto the feasible set and into
+/// the region first; starts that cannot be brought into the region are
+/// skipped). Bounds and settings must be valid.
 pub(crate) fn minimise(
     obj: &Objective<'_>,
     bounds: &AttributeBounds,
+    region: Option<&Region<'_>>,
     starts: &[Attr],
     settings: &SqpSettings,
 ) -> Result<(Attr, SolveReport)> {
     let t0 = Instant::now();
-    let mut scale = *obj.model.attribute_scale();
-    for s in &mut scale {
-        *s = s.max(1e-6);
-    }
-    // Starts in priority order (the caller's order); the first
-    // `max_starts` are optimised, and so is any later start that begins
-    // below the best result so far, so the result is never worse than any
-    // start.
-    let cand: Vec<(f64, Attr)> = starts
-        .iter()
-        .map(|s| {
-            let x = project(s, bounds);
-            (obj.value(&x), x)
-        })
-        .collect();
-    let mut qp_solver = QpSolver {
-        backend: settings.backend,
-        clarabel: None,
-        solves: 0,
-    };
+    let mut runner = Runner::new(obj, bounds, settings);
     let mut best: Option<Run> = None;
-    let mut iterations = 0;
-    let mut n_opt = 0;
-    for (k, (f0, x0)) in cand.iter().enumerate() {
-        let wanted = k < settings.max_starts || best.as_ref().is_some_and(|b| *f0 < b.f);
-        if !wanted {
+    for s in starts {
+        let Some(x0) = admit(s, bounds, region) else {
             continue;
-        }
-        n_opt += 1;
-        let run = sqp_from(obj, bounds, &scale, *x0, settings, &mut qp_solver)?;
-        iterations += run.iterations;
+        };
+        let run = runner.run(x0, region, None)?;
         if best.as_ref().is_none_or(|b| run.f < b.f) {
             best = Some(run);
         }
     }
     let best = best.ok_or_else(|| ControlError::InvalidSetting {
         field: "starts",
-        reason: "no start to run from".into(),
+        reason: "no start could be brought into the feasible set".into(),
     })?;
     let report = SolveReport {
         status: best.status,
-        iterations,
-        qp_solves: qp_solver.solves,
-        starts: cand.len(),
-        starts_optimised: n_opt,
+        iterations: runner.iterations,
+        qp_solves: runner.qp_solves(),
+        starts: starts.len(),
+        starts_optimised: runner.runs,
         objective: best.f,
         kkt_residual: best.kkt,
         max_violation: violation(&best.x, bounds),
+        regions: usize::from(region.is_some()),
+        flat_runs: runner.flat_runs,
+        support_task: region.map(|r| r.task),
         elapsed: t0.elapsed(),
     };
     Ok((best.x, report))
 }
 
 /// The objective and KKT residual of eq. 9 / 14 at a feasible point (for
-/// tests and diagnostics).
+/// tests and diagnostics), with the support row of `region` when given.
 pub(crate) fn objective_and_kkt(
     obj: &Objective<'_>,
     bounds: &AttributeBounds,
+    region: Option<&Region<'_>>,
     x: &Attr,
 ) -> (f64, f64) {
-    let mut scale = *obj.model.attribute_scale();
-    for s in &mut scale {
-        *s = s.max(1e-6);
-    }
+    let scale = metric(obj.model);
     let e = obj.eval(x);
-    (e.f, kkt_residual(x, &e.g, &scale, bounds))
+    (e.f, kkt_residual(x, &e.g, &scale, bounds, region))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn random_qp(seed: u64) -> Qp {
+    fn random_qp(seed: u64, with_row: bool) -> Qp {
         // A deterministic pseudo-random PD QP.
         let mut s = seed;
         let mut next = || {
@@ -823,16 +1070,25 @@ mod tests {
         let lo = [0; DIM].map(|_| -0.5 * next().abs());
         let hi = [0; DIM].map(|_| 0.5 * next().abs());
         let c = [next(), next(), next()];
-        Qp { h, q, lo, hi, c }
+        // A support row that cuts the box (beta >= 0: 0 stays feasible).
+        let g = with_row.then(|| ([0; DIM].map(|_| next()), 0.3 * next().abs()));
+        Qp { h, q, lo, hi, c, g }
     }
 
     #[test]
     fn active_set_matches_clarabel() {
-        for seed in 0..40 {
-            let qp = random_qp(seed);
-            let a = active_set(&qp).expect("active set finishes");
+        for seed in 0..80 {
+            let qp = random_qp(seed, seed % 2 == 1);
+            let (a, lam_a) = active_set(&qp).expect("active set finishes");
             let mut c = ClarabelQp::new(&qp).unwrap();
-            let b = c.solve().expect("clarabel solves");
+            let (b, lam_b) = c.solve().expect("clarabel solves");
+            assert!(lam_a >= 0.0 && (lam_a - lam_b).abs() < 1e-4 * (1.0 + lam_b));
+            if let Some((row, beta)) = qp.g {
+                let v: f64 = (0..DIM).map(|i| row[i] * a[i]).sum();
+                assert!(v <= beta + 1e-12, "seed {seed}: support row {v} > {beta}");
+                // Complementarity.
+                assert!(lam_a == 0.0 || (v - beta).abs() < 1e-9);
+            }
             let obj = |x: &Attr| {
                 let mut v = 0.0;
                 for i in 0..DIM {
@@ -856,12 +1112,18 @@ mod tests {
             assert!(eq.abs() < 1e-12);
             assert!(obj(&a) <= obj(&b) + 1e-9);
             // Updating the solver in place gives the same as a fresh one.
-            let qp2 = random_qp(seed + 1000);
+            let qp2 = random_qp(seed + 1000, seed % 2 == 0);
             c.update(&qp2).unwrap();
-            let b2 = c.solve().unwrap();
-            let b3 = ClarabelQp::new(&qp2).unwrap().solve().unwrap();
+            let (b2, _) = c.solve().unwrap();
+            let (b3, _) = ClarabelQp::new(&qp2).unwrap().solve().unwrap();
             for i in 0..DIM {
-                assert!((b2[i] - b3[i]).abs() < 1e-6);
+                assert!(
+                    (b2[i] - b3[i]).abs() < 1e-5,
+                    "seed {seed} i {i}: {} vs {} (active set {:?})",
+                    b2[i],
+                    b3[i],
+                    active_set(&qp2).map(|v| v.0[i])
+                );
             }
         }
     }

@@ -12,7 +12,9 @@ use crate::error::{ControlError, Result};
 use crate::feasible::{project, validate_bounds, violation};
 use crate::gaussian::{Attr, DIM, GaussianTaskModel};
 use crate::kl::MimicWeights;
-use crate::solver::{Objective, SolveReport, SolveStatus, SqpSettings, minimise};
+use crate::search::{Chain, Search};
+use crate::solver::{Objective, SolveReport, SolveStatus, SqpSettings};
+use crate::support::{DEFAULT_SUPPORT_QUANTILE, support_threshold};
 use crate::task::TaskDistribution;
 
 /// What a strategy is given: the operator's grasp `H`, the intent `T`, the
@@ -149,40 +151,43 @@ fn check_input(input: &StrategyInput<'_>, model: Option<&GaussianTaskModel>) -> 
     Ok(())
 }
 
-/// The starts: warm start, `H`, then the task means by decreasing `T_b`.
-fn starts(input: &StrategyInput<'_>, model: &GaussianTaskModel) -> Vec<Attr> {
-    let mut s = Vec::with_capacity(model.task_count() + 2);
-    if let Some(w) = input.warm_start {
-        s.push(*w.as_array());
-    }
-    s.push(*input.human.as_array());
-    let t = input.intent.probabilities();
-    let mut order: Vec<usize> = (0..model.task_count()).collect();
-    order.sort_by(|&a, &b| t[b].total_cmp(&t[a]));
-    for b in order {
-        s.push(model.means()[b]);
-    }
-    s
+/// The support setting's check and threshold.
+fn threshold(quantile: Option<f64>) -> Result<Option<f64>> {
+    support_threshold(quantile)
 }
 
 /// Intent-based strategy C1 (eq. 9): the robot grasp whose task posterior
 /// under the robot task model `M_r` matches the intent,
-/// `min ½ Σ_b (P_b(R) - T_b)²` s.t. `L <= R <= U`, `|R_dir| = 1`.
+/// `min ½ Σ_b (P_b(R) - T_b)²` s.t. `L <= R <= U`, `|R_dir| = 1`, and —
+/// our reading, DESIGN.md decision 4 — `R` in the support of `M_r`
+/// ([`crate::support`]), solved by the global search of [`crate::search`].
 #[derive(Debug, Clone)]
 pub struct IntentStrategy {
     /// The robot task model `M_r`.
     pub model: GaussianTaskModel,
+    /// The support quantile `q`: the grasp stays inside the union of the
+    /// tasks' `χ²_9(q)` Mahalanobis ellipsoids. Default `Some(0.99)`;
+    /// `None` solves the literal program of eq. 9.
+    pub support_quantile: Option<f64>,
     /// Solver settings.
     pub settings: SqpSettings,
 }
 
 impl IntentStrategy {
-    /// C1 over the robot task model `model`, default solver settings.
+    /// C1 over the robot task model `model`, default solver settings and
+    /// the 99 % support region.
     pub fn new(model: GaussianTaskModel) -> Self {
         Self {
             model,
+            support_quantile: Some(DEFAULT_SUPPORT_QUANTILE),
             settings: SqpSettings::default(),
         }
+    }
+
+    /// Sets the support quantile (`None`: the literal program).
+    pub fn support(mut self, quantile: Option<f64>) -> Self {
+        self.support_quantile = quantile;
+        self
     }
 
     /// Sets the solver settings.
@@ -201,17 +206,22 @@ impl Strategy for IntentStrategy {
         let t0 = Instant::now();
         self.settings.validate()?;
         check_input(input, Some(&self.model))?;
+        let threshold = threshold(self.support_quantile)?;
         let obj = Objective {
             model: &self.model,
             target: input.intent.probabilities(),
             mimic: None,
         };
-        let (x, report) = minimise(
-            &obj,
-            input.bounds,
-            &starts(input, &self.model),
-            &self.settings,
-        )?;
+        let (x, report) = Search {
+            obj: &obj,
+            bounds: input.bounds,
+            threshold,
+            human: *input.human.as_array(),
+            warm: input.warm_start.map(|w| *w.as_array()),
+            chains: Vec::new(),
+            settings: &self.settings,
+        }
+        .run()?;
         finish(self.name(), x, input, report, t0)
     }
 }
@@ -253,6 +263,9 @@ impl Strategy for MimicStrategy {
             objective,
             kkt_residual: 0.0,
             max_violation: violation(&x, input.bounds),
+            regions: 0,
+            flat_runs: 0,
+            support_task: None,
             elapsed: t0.elapsed(),
         };
         finish(self.name(), x, input, report, t0)
@@ -263,7 +276,9 @@ impl Strategy for MimicStrategy {
 /// elastic mimic term `(κ/γ) Σ_a (1/λ_a) (R_a - H_a)²`, with `λ_a`
 /// (eq. 12) and `γ` (eq. 13) from the robot and human populations and
 /// `κ` = [`HybridStrategy::mimic_weight`] (1 in the paper; κ → ∞ gives C2,
-/// κ = 0 gives C1).
+/// κ = 0 gives C1). Like C1 it is solved on the support of `M_r`
+/// ([`HybridStrategy::support_quantile`]) by the global search of
+/// [`crate::search`], with a continuation in `κ` from both ends.
 #[derive(Debug, Clone)]
 pub struct HybridStrategy {
     /// The robot task model `M_r`.
@@ -272,30 +287,51 @@ pub struct HybridStrategy {
     pub weights: MimicWeights,
     /// The multiplier `κ >= 0` of the mimic term.
     pub mimic_weight: f64,
-    /// Continuation factors (each in `(0, 1)`, increasing): before the
-    /// final solve, the program is solved with `κ·f` for each `f`, from the
-    /// most likely task's mean, and the answer joins the starts. Default
-    /// `[0.01, 0.1]`; empty to switch it off.
+    /// The support quantile `q` (as [`IntentStrategy::support_quantile`]);
+    /// default `Some(0.99)`, `None` for the literal program of eq. 14.
+    pub support_quantile: Option<f64>,
+    /// Continuation from the intent end (factors in `(0, 1)`, increasing):
+    /// the program is solved with `κ·f` for each `f` in turn, from the
+    /// candidate best for the first stage, and the answer joins the starts.
+    /// Default `[0.01, 0.1]`; empty to switch it off.
     pub continuation: Vec<f64>,
+    /// Continuation from the mimic end (factors above 1, decreasing), the
+    /// same way. Default `[100, 10]`; empty to switch it off.
+    pub continuation_from_mimic: Vec<f64>,
     /// Solver settings.
     pub settings: SqpSettings,
 }
 
 impl HybridStrategy {
-    /// C3 with `κ = 1`, default solver settings.
+    /// C3 with `κ = 1`, default solver settings and the 99 % support
+    /// region.
     pub fn new(model: GaussianTaskModel, weights: MimicWeights) -> Self {
         Self {
             model,
             weights,
             mimic_weight: 1.0,
+            support_quantile: Some(DEFAULT_SUPPORT_QUANTILE),
             continuation: vec![0.01, 0.1],
+            continuation_from_mimic: vec![100.0, 10.0],
             settings: SqpSettings::default(),
         }
     }
 
-    /// Sets the continuation factors.
+    /// Sets the support quantile (`None`: the literal program).
+    pub fn support(mut self, quantile: Option<f64>) -> Self {
+        self.support_quantile = quantile;
+        self
+    }
+
+    /// Sets the continuation factors from the intent end.
     pub fn continuation(mut self, factors: Vec<f64>) -> Self {
         self.continuation = factors;
+        self
+    }
+
+    /// Sets the continuation factors from the mimic end.
+    pub fn continuation_from_mimic(mut self, factors: Vec<f64>) -> Self {
+        self.continuation_from_mimic = factors;
         self
     }
 
@@ -341,49 +377,59 @@ impl Strategy for HybridStrategy {
                 reason: format!("{:?}: factors must lie in (0, 1)", self.continuation),
             });
         }
+        if self
+            .continuation_from_mimic
+            .iter()
+            .any(|f| !(f.is_finite() && *f > 1.0))
+        {
+            return Err(ControlError::InvalidSetting {
+                field: "continuation_from_mimic",
+                reason: format!(
+                    "{:?}: factors must be finite and above 1",
+                    self.continuation_from_mimic
+                ),
+            });
+        }
         check_input(input, Some(&self.model))?;
+        let threshold = threshold(self.support_quantile)?;
         let coefficients = self.coefficients();
         let h = *input.human.as_array();
+        let target = input.intent.probabilities();
         let obj = Objective {
             model: &self.model,
-            target: input.intent.probabilities(),
+            target,
             mimic: Some((coefficients, h)),
         };
-        let mut s = starts(input, &self.model);
-        // Continuation in κ: the posterior is flat away from the decision
-        // boundaries, so the hybrid's local minimum next to the most likely
-        // task's region is hard to reach from `H` or from the task mean
-        // directly. Solve with κ·f for each factor f of `continuation`, each
-        // stage from the previous one's answer and the first from the most
-        // likely task's mean, and add the last answer as a start.
-        let (mut iterations, mut qp_solves) = (0, 0);
         // In streaming use the previous cycle's answer already sits in the
         // right basin: no continuation then.
-        if !self.continuation.is_empty() && input.warm_start.is_none() {
-            let mut x_stage = s[s.len() - self.model.task_count()];
-            // The stages only need to land in the right basin.
-            let one = SqpSettings {
-                max_starts: 1,
-                max_iterations: self.settings.max_iterations.min(8),
-                kkt_tolerance: self.settings.kkt_tolerance.max(1e-3),
-                ..self.settings
-            };
-            for &factor in &self.continuation {
-                let staged = Objective {
+        let chain = |factors: &[f64]| Chain {
+            stages: factors
+                .iter()
+                .map(|f| Objective {
                     model: &self.model,
-                    target: input.intent.probabilities(),
-                    mimic: Some((coefficients.map(|c| c * factor), h)),
-                };
-                let (x, r) = minimise(&staged, input.bounds, &[x_stage], &one)?;
-                x_stage = x;
-                iterations += r.iterations;
-                qp_solves += r.qp_solves;
-            }
-            s.insert(usize::from(input.warm_start.is_some()) + 1, x_stage);
+                    target,
+                    mimic: Some((coefficients.map(|c| c * f), h)),
+                })
+                .collect(),
+        };
+        let chains = if input.warm_start.is_none() && self.mimic_weight > 0.0 {
+            vec![
+                chain(&self.continuation),
+                chain(&self.continuation_from_mimic),
+            ]
+        } else {
+            Vec::new()
+        };
+        let (x, report) = Search {
+            obj: &obj,
+            bounds: input.bounds,
+            threshold,
+            human: h,
+            warm: input.warm_start.map(|w| *w.as_array()),
+            chains,
+            settings: &self.settings,
         }
-        let (x, mut report) = minimise(&obj, input.bounds, &s, &self.settings)?;
-        report.iterations += iterations;
-        report.qp_solves += qp_solves;
+        .run()?;
         finish(self.name(), x, input, report, t0)
     }
 }
@@ -402,6 +448,32 @@ pub fn objective_and_kkt(
     bounds: &AttributeBounds,
     x: &[f64],
 ) -> Result<(f64, f64)> {
+    objective_and_kkt_in(model, intent, mimic, bounds, None, x)
+}
+
+/// As [`objective_and_kkt`], with the support constraint of task `task`'s
+/// ellipsoid `e_b(x) <= threshold` in the linearised feasible set when
+/// `region = Some((task, threshold))` (the KKT test of a point the search
+/// returned from that region).
+///
+/// # Errors
+/// As [`objective_and_kkt`]; [`ControlError::UnknownTask`] for a task
+/// index the model does not have.
+pub fn objective_and_kkt_in(
+    model: &GaussianTaskModel,
+    intent: &TaskDistribution,
+    mimic: Option<(Attr, Attr)>,
+    bounds: &AttributeBounds,
+    region: Option<(usize, f64)>,
+    x: &[f64],
+) -> Result<(f64, f64)> {
+    if let Some((task, _)) = region
+        && task >= model.task_count()
+    {
+        return Err(ControlError::UnknownTask {
+            task: format!("#{task}"),
+        });
+    }
     let x = crate::gaussian::check_attr("attributes", x)?;
     if intent.len() != model.task_count() {
         return Err(ControlError::InvalidDistribution {
@@ -413,5 +485,63 @@ pub fn objective_and_kkt(
         target: intent.probabilities(),
         mimic,
     };
-    Ok(crate::solver::objective_and_kkt(&obj, bounds, &x))
+    let region = region.map(|(task, threshold)| crate::support::Region {
+        model,
+        task,
+        threshold,
+    });
+    Ok(crate::solver::objective_and_kkt(
+        &obj,
+        bounds,
+        region.as_ref(),
+        &x,
+    ))
+}
+
+/// One local SQP run of C1 (`mimic = None`) or C3 (`mimic = Some((w, H))`)
+/// from `start` — projected onto the feasible set and, with `region =
+/// Some((task, threshold))`, into that task's support ellipsoid first —
+/// without the global search: for references (an exhaustive multistart in
+/// the tests) and diagnostics. Returns the point and its report.
+///
+/// # Errors
+/// As [`objective_and_kkt_in`]; invalid settings or bounds;
+/// [`ControlError::InvalidSetting`] (`starts`) when the start cannot be
+/// brought into the region.
+pub fn local_solve(
+    model: &GaussianTaskModel,
+    intent: &TaskDistribution,
+    mimic: Option<(Attr, Attr)>,
+    bounds: &AttributeBounds,
+    region: Option<(usize, f64)>,
+    start: &[f64],
+    settings: &SqpSettings,
+) -> Result<(Attr, SolveReport)> {
+    settings.validate()?;
+    validate_bounds(bounds)?;
+    let start = crate::gaussian::check_attr("start", start)?;
+    if intent.len() != model.task_count() {
+        return Err(ControlError::InvalidDistribution {
+            reason: "intent and model differ in their number of tasks".into(),
+        });
+    }
+    if let Some((task, threshold)) = region
+        && (task >= model.task_count() || !(threshold.is_finite() && threshold > 0.0))
+    {
+        return Err(ControlError::InvalidSetting {
+            field: "region",
+            reason: format!("task #{task} with threshold {threshold}"),
+        });
+    }
+    let obj = Objective {
+        model,
+        target: intent.probabilities(),
+        mimic,
+    };
+    let region = region.map(|(task, threshold)| crate::support::Region {
+        model,
+        task,
+        threshold,
+    });
+    crate::solver::minimise(&obj, bounds, region.as_ref(), &[start], settings)
 }

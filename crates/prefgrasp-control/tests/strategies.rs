@@ -14,8 +14,9 @@ use prefgrasp_control::intent::IntentModel;
 use prefgrasp_control::solver::{QpBackend, SolveStatus, SqpSettings};
 use prefgrasp_control::strategy::{
     HybridStrategy, IntentStrategy, MimicStrategy, Strategy as AssistStrategy, StrategyInput,
-    objective_and_kkt,
+    objective_and_kkt, objective_and_kkt_in,
 };
+use prefgrasp_control::support::chi_squared_quantile;
 use prefgrasp_control::task::TaskDistribution;
 use prefgrasp_kinematics::{AttributeBounds, GraspAttributes, Hand, Vector, WorkspaceBox, builtin};
 use proptest::prelude::*;
@@ -42,6 +43,21 @@ fn fixture() -> &'static Fixture {
             commands: CupTaskData::default().commands(&human, 4, 17).unwrap(),
         }
     })
+}
+
+/// The support threshold `χ²_9(0.99)`.
+fn threshold() -> f64 {
+    chi_squared_quantile(0.99, 9).unwrap()
+}
+
+/// Whether `x` is in the default support region of the robot model.
+fn in_support(m: &CupModels, x: &[f64]) -> bool {
+    m.robot
+        .mahalanobis_squared(x)
+        .unwrap()
+        .into_iter()
+        .fold(f64::INFINITY, f64::min)
+        <= threshold()
 }
 
 fn bounds(hand: &Hand) -> AttributeBounds {
@@ -139,12 +155,25 @@ fn intent_and_hybrid_beat_every_start_and_stop_at_kkt_points() {
                     ),
                 ] {
                     feasible(&p.attributes, &b);
-                    let (obj, kkt) =
-                        objective_and_kkt(&m.robot, &t, mimic, &b, p.attributes.as_slice())
-                            .unwrap();
+                    assert!(in_support(m, p.attributes.as_slice()));
+                    let region = p.report.support_task.map(|k| (k, threshold()));
+                    assert!(region.is_some());
+                    let (obj, kkt) = objective_and_kkt_in(
+                        &m.robot,
+                        &t,
+                        mimic,
+                        &b,
+                        region,
+                        p.attributes.as_slice(),
+                    )
+                    .unwrap();
                     assert!((obj - p.report.objective).abs() <= 1e-12 * (1.0 + obj));
+                    // Never worse than any start that lies in the support.
                     for s in &starts {
                         let x = project(s, &b);
+                        if !in_support(m, &x) {
+                            continue;
+                        }
                         let (fs, _) = objective_and_kkt(&m.robot, &t, mimic, &b, &x).unwrap();
                         assert!(obj <= fs + 1e-12, "{}: {obj} above start {fs}", p.strategy);
                     }
@@ -198,8 +227,11 @@ fn hybrid_moves_from_intent_to_mimic_with_the_mimic_weight() {
     let hand = &f.hands[0];
     let b = bounds(hand);
     let kappas = [0.0, 0.01, 0.1, 1.0, 10.0, 1e3, 1e6];
+    // The literal programs (no support constraint): κ → ∞ is C2 there.
     let s = settings(QpBackend::ActiveSet).max_iterations(100);
-    let c1 = IntentStrategy::new(m.robot.clone()).settings(s);
+    let c1 = IntentStrategy::new(m.robot.clone())
+        .settings(s)
+        .support(None);
     let mut sums = vec![0.0; kappas.len()];
     for cmd in &f.commands {
         let t = m.intent.infer(&cmd.attributes).unwrap();
@@ -216,7 +248,8 @@ fn hybrid_moves_from_intent_to_mimic_with_the_mimic_weight() {
         for (k, &kappa) in kappas.iter().enumerate() {
             let c3 = HybridStrategy::new(m.robot.clone(), m.weights)
                 .mimic_weight(kappa)
-                .settings(s);
+                .settings(s)
+                .support(None);
             let r3 = c3.propose(&input).unwrap();
             if kappa == 0.0 {
                 // No mimic term: C3 is C1 (up to round-off: C3 has one
@@ -240,7 +273,8 @@ fn hybrid_moves_from_intent_to_mimic_with_the_mimic_weight() {
         // Very large weight: C3 is C2.
         let c3 = HybridStrategy::new(m.robot.clone(), m.weights)
             .mimic_weight(1e6)
-            .settings(s);
+            .settings(s)
+            .support(None);
         assert!(dist(&c3.propose(&input).unwrap().attributes) < 1e-6);
     }
     for k in 1..kappas.len() {
@@ -424,6 +458,9 @@ fn converged_points_are_first_order_stationary() {
                     y[i] += eps * scale[i].max(1e-6) * rnd();
                 }
                 let y = project(&y, &b);
+                if !in_support(m, &y) {
+                    continue;
+                }
                 let (fy, _) = objective_and_kkt(&m.robot, &t, mimic, &b, &y).unwrap();
                 assert!(fy >= f0 - 1e-6, "{}: {fy} < {f0}", p.strategy);
             }
@@ -457,7 +494,9 @@ fn non_convergence_is_reported_with_a_feasible_best_point() {
             &project(cmd.attributes.as_array(), &b),
         )
         .unwrap();
-        assert!(p.report.objective <= fh + 1e-12);
+        if in_support(m, &project(cmd.attributes.as_array(), &b)) {
+            assert!(p.report.objective <= fh + 1e-12);
+        }
         if matches!(
             p.report.status,
             SolveStatus::MaxIterations | SolveStatus::Stalled
@@ -532,40 +571,100 @@ fn robot_model_jacobian_matches_finite_differences() {
 }
 
 #[test]
-fn hybrid_finds_compromises_the_starts_miss() {
-    // Operator grasps the robot model puts in the wrong task (a handle
-    // grasp for Use, a rim pinch for HandOver): `H` scores about 1, the task
-    // mean pays the whole mimic term; the continuation finds the grasp in
-    // between.
+fn continuation_never_makes_the_hybrid_worse_and_is_checked() {
+    // The continuation's ends join the starts of their regions, so the
+    // hybrid with them is never worse than without (the global search is
+    // otherwise the same); how much they matter is measured against the
+    // exhaustive reference (tests/support_reference.rs, docs/benchmarks.md).
     let f = fixture();
     let m = &f.models;
     let hand = &f.hands[0];
     let b = bounds(hand);
     let with = HybridStrategy::new(m.robot.clone(), m.weights);
-    let without = HybridStrategy::new(m.robot.clone(), m.weights).continuation(vec![]);
-    let mut better = 0;
+    let without = HybridStrategy::new(m.robot.clone(), m.weights)
+        .continuation(vec![])
+        .continuation_from_mimic(vec![]);
     for cmd in &f.commands {
         let t = m.intent.infer(&cmd.attributes).unwrap();
         let input = StrategyInput::new(&cmd.attributes, &t, hand, &b);
         let a = with.propose(&input).unwrap();
         let c = without.propose(&input).unwrap();
         assert!(a.report.objective <= c.report.objective + 1e-9);
-        if a.report.objective < c.report.objective - 0.1 {
-            better += 1;
+    }
+    let uniform = TaskDistribution::uniform(3).unwrap();
+    let input = StrategyInput::new(&f.commands[0].attributes, &uniform, hand, &b);
+    for bad in [
+        HybridStrategy::new(m.robot.clone(), m.weights).continuation(vec![1.5]),
+        HybridStrategy::new(m.robot.clone(), m.weights).continuation_from_mimic(vec![0.5]),
+        HybridStrategy::new(m.robot.clone(), m.weights).continuation_from_mimic(vec![f64::NAN]),
+    ] {
+        assert!(matches!(
+            bad.propose(&input),
+            Err(ControlError::InvalidSetting { .. })
+        ));
+    }
+    for q in [0.0, 1.0, -0.5, f64::NAN] {
+        for r in [
+            IntentStrategy::new(m.robot.clone())
+                .support(Some(q))
+                .propose(&input),
+            HybridStrategy::new(m.robot.clone(), m.weights)
+                .support(Some(q))
+                .propose(&input),
+        ] {
+            assert!(matches!(
+                r,
+                Err(ControlError::InvalidSetting {
+                    field: "support_quantile",
+                    ..
+                })
+            ));
         }
     }
-    // With the default workspace (palm centre at least 2 cm above the table)
-    // one of the fixture's commands has such a compromise.
-    assert!(better >= 1, "{better}");
+}
+
+#[test]
+fn saturated_flat_points_are_not_reported_as_converged() {
+    // A local run of C1 from the mean of Move for an ambiguous intent: the
+    // posterior there is saturated ([0, 1, 0] to round-off), its gradient
+    // vanishes and the KKT test passes in a flat region. The run says so
+    // (`Flat`); the global search finds a point with P(R) = T instead.
+    use prefgrasp_control::strategy::local_solve;
+    let f = fixture();
+    let m = &f.models;
+    let hand = &f.hands[0];
+    let b = bounds(hand);
+    let t = TaskDistribution::new(vec![0.435, 0.565, 0.0]).unwrap();
+    let mv = m.robot.means()[1];
+    let p = m.robot.posterior(&project(&mv, &b)).unwrap();
+    assert!(p[1] > 1.0 - 1e-9, "{p:?}");
+    let (_, local) = local_solve(
+        &m.robot,
+        &t,
+        None,
+        &b,
+        Some((1, threshold())),
+        &mv,
+        &SqpSettings::default(),
+    )
+    .unwrap();
+    assert_eq!(local.status, SolveStatus::Flat);
+    assert!(!local.status.is_optimal());
+    assert!(local.objective > 0.1);
+    assert_eq!(local.flat_runs, 1);
+    let cmd = f.commands.iter().find(|c| c.task == 1).unwrap();
+    let global = IntentStrategy::new(m.robot.clone())
+        .propose(&StrategyInput::new(&cmd.attributes, &t, hand, &b))
+        .unwrap();
+    assert_eq!(global.report.status, SolveStatus::Converged);
     assert!(
-        HybridStrategy::new(m.robot.clone(), m.weights)
-            .continuation(vec![1.5])
-            .propose(&StrategyInput::new(
-                &f.commands[0].attributes,
-                &TaskDistribution::uniform(3).unwrap(),
-                hand,
-                &b
-            ))
-            .is_err()
+        global.report.objective < 1e-9,
+        "{}",
+        global.report.objective
     );
+    let pr = m.robot.posterior(global.attributes.as_slice()).unwrap();
+    for k in 0..3 {
+        assert!((pr[k] - t.probabilities()[k]).abs() < 1e-4, "{pr:?}");
+    }
+    assert!(in_support(m, global.attributes.as_slice()));
 }

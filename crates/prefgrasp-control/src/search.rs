@@ -1,0 +1,276 @@
+//! The global search of the intent (C1, eq. 9) and hybrid (C3, eq. 14)
+//! programs over the support region of the robot task model (issue 12;
+//! `docs/paper-map.md`, "support region").
+//!
+//! The programs are nonconvex: the posterior `P(R)` is flat (saturated)
+//! deep inside each task's region and far from all of them, and moves only
+//! near the decision boundaries, where `P(R) = T` can hold for an
+//! ambiguous intent. A local SQP run started in a flat place stops there
+//! (its gradient vanishes). The search therefore
+//!
+//! 1. builds cheap candidates: the warm start, the operator's grasp `H`
+//!    and every task mean, and a scan of points along the segments between
+//!    `H` and each mean and between every two means — the segments cross
+//!    the decision boundaries;
+//! 2. brings each candidate onto the feasible set (box, unit palm
+//!    direction) and into the support ellipsoid of its nearest task (the
+//!    warm start and `H` into every task's), and evaluates the objective;
+//! 3. for C3, runs the continuation in the mimic weight `κ` from both
+//!    ends: from small `κ` (starting at the candidate best for the intent
+//!    term) and from large `κ` (starting at the candidate best for the
+//!    mimic term), each chain's end joining the candidates;
+//! 4. in each task's ellipsoid, runs the SQP from the chains' ends, the
+//!    warm start, and the [`SqpSettings::max_starts`] best other
+//!    candidates, regions in order of their best candidate, and returns the
+//!    best point over all regions. The objective is non-negative, so a
+//!    point with objective below `1e-15` ends the search.
+//!
+//! Without a support constraint (`support_quantile = None`) the same
+//! search runs on the literal program, all candidates in one region.
+
+use std::time::Instant;
+
+use prefgrasp_kinematics::AttributeBounds;
+
+use crate::error::{ControlError, Result};
+use crate::feasible::{project, violation};
+use crate::gaussian::{Attr, DIM};
+use crate::solver::{Objective, Run, Runner, SolveReport, SqpSettings};
+use crate::support::Region;
+
+/// An objective below this ends the search (the objectives are sums of
+/// squares).
+const ZERO: f64 = 1e-15;
+
+/// Two candidates closer than this (max-norm) count as one.
+const SAME: f64 = 1e-12;
+
+/// A continuation chain: the stage objectives, solved in turn.
+pub(crate) struct Chain<'a> {
+    pub stages: Vec<Objective<'a>>,
+}
+
+/// What the search is given.
+pub(crate) struct Search<'a> {
+    pub obj: &'a Objective<'a>,
+    pub bounds: &'a AttributeBounds,
+    /// `χ²_d(q)`, or `None` for the literal program.
+    pub threshold: Option<f64>,
+    /// The operator's grasp `H`.
+    pub human: Attr,
+    /// The previous cycle's answer.
+    pub warm: Option<Attr>,
+    pub chains: Vec<Chain<'a>>,
+    pub settings: &'a SqpSettings,
+}
+
+struct Candidate {
+    region: usize,
+    f: f64,
+    x: Attr,
+    priority: bool,
+}
+
+fn close(a: &Attr, b: &Attr) -> bool {
+    (0..DIM).all(|i| (a[i] - b[i]).abs() <= SAME)
+}
+
+impl Search<'_> {
+    fn region(&self, b: usize) -> Option<Region<'_>> {
+        self.threshold.map(|threshold| Region {
+            model: self.obj.model,
+            task: b,
+            threshold,
+        })
+    }
+
+    /// The task whose ellipsoid is nearest (squared Mahalanobis).
+    fn nearest(&self, x: &Attr) -> usize {
+        let model = self.obj.model;
+        let mut best = (0, f64::INFINITY);
+        for b in 0..model.task_count() {
+            let (q, _) = model.mahalanobis(b, x);
+            if q < best.1 {
+                best = (b, q);
+            }
+        }
+        best.0
+    }
+
+    /// `x` projected onto the feasible set and into region `b`.
+    fn admit(&self, x: &Attr, b: usize) -> Option<Attr> {
+        let p = project(x, self.bounds);
+        match self.region(b) {
+            None => Some(p),
+            Some(r) => r.restore(&p, self.bounds),
+        }
+    }
+
+    fn push(&self, out: &mut Vec<Candidate>, x: &Attr, b: usize, priority: bool) {
+        if let Some(y) = self.admit(x, b) {
+            out.push(Candidate {
+                region: b,
+                f: self.obj.value(&y),
+                x: y,
+                priority,
+            });
+        }
+    }
+
+    fn candidates(&self) -> Vec<Candidate> {
+        let model = self.obj.model;
+        let nb = model.task_count();
+        // Without a support constraint every candidate is in one region.
+        let regions = if self.threshold.is_some() { nb } else { 1 };
+        let to = |x: &Attr| if regions == 1 { 0 } else { self.nearest(x) };
+        let mut out = Vec::with_capacity(8 * nb * nb + 4 * nb);
+        for b in 0..regions {
+            if let Some(w) = &self.warm {
+                self.push(&mut out, w, b, true);
+            }
+            self.push(&mut out, &self.human, b, false);
+        }
+        let means = model.means();
+        for (b, m) in means.iter().enumerate() {
+            self.push(&mut out, m, if regions == 1 { 0 } else { b }, false);
+        }
+        let n = self.settings.scan_points;
+        let mut segment = |a: &Attr, c: &Attr| {
+            for k in 1..=n {
+                let t = k as f64 / (n + 1) as f64;
+                let mut x = [0.0; DIM];
+                for i in 0..DIM {
+                    x[i] = a[i] + t * (c[i] - a[i]);
+                }
+                let x = project(&x, self.bounds);
+                self.push(&mut out, &x, to(&x), false);
+            }
+        };
+        for m in means {
+            segment(&self.human, m);
+        }
+        for b in 0..nb {
+            for c in b + 1..nb {
+                segment(&means[b], &means[c]);
+            }
+        }
+        out
+    }
+
+    /// Runs the search.
+    pub fn run(self) -> Result<(Attr, SolveReport)> {
+        let t0 = Instant::now();
+        let mut cands = self.candidates();
+        if cands.is_empty() {
+            return Err(ControlError::InvalidSetting {
+                field: "support_quantile",
+                reason: "no start could be brought into the support region: the \
+                         task ellipsoids do not meet the bounds"
+                    .into(),
+            });
+        }
+        let mut runner = Runner::new(self.obj, self.bounds, self.settings);
+        // Continuation chains: each from the candidate best for its first
+        // stage, in that candidate's region.
+        let stage_settings = SqpSettings {
+            max_iterations: self.settings.max_iterations.min(8),
+            kkt_tolerance: self.settings.kkt_tolerance.max(1e-3),
+            ..*self.settings
+        };
+        for chain in &self.chains {
+            let Some(first) = chain.stages.first() else {
+                continue;
+            };
+            let Some(start) = cands
+                .iter()
+                .map(|c| (first.value(&c.x), c))
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+                .map(|(_, c)| (c.region, c.x))
+            else {
+                continue;
+            };
+            let (b, mut x) = start;
+            let region = self.region(b);
+            for stage in &chain.stages {
+                let mut staged = Runner::new(stage, self.bounds, &stage_settings);
+                x = staged.run(x, region.as_ref(), None)?.x;
+                runner.iterations += staged.iterations;
+                runner.extra_qp_solves += staged.qp_solves();
+            }
+            cands.push(Candidate {
+                region: b,
+                f: self.obj.value(&x),
+                x,
+                priority: true,
+            });
+        }
+        let regions = cands.iter().map(|c| c.region).max().map_or(0, |m| m + 1);
+        // Per region: its best candidate's value, for the order of search.
+        let mut order: Vec<(usize, f64)> = (0..regions)
+            .filter_map(|b| {
+                cands
+                    .iter()
+                    .filter(|c| c.region == b)
+                    .map(|c| c.f)
+                    .min_by(f64::total_cmp)
+                    .map(|f| (b, f))
+            })
+            .collect();
+        order.sort_by(|a, b| a.1.total_cmp(&b.1));
+        let mut best: Option<(usize, Run)> = None;
+        let mut searched = 0;
+        for &(b, _) in &order {
+            if best.as_ref().is_some_and(|r| r.1.f <= ZERO) {
+                break;
+            }
+            searched += 1;
+            let region = self.region(b);
+            let mut mine: Vec<&Candidate> = cands.iter().filter(|c| c.region == b).collect();
+            mine.sort_by(|a, c| c.priority.cmp(&a.priority).then(a.f.total_cmp(&c.f)));
+            let mut started: Vec<Attr> = Vec::new();
+            let mut others = 0;
+            for c in mine {
+                if !c.priority && others >= self.settings.max_starts {
+                    break;
+                }
+                if started.iter().any(|s| close(s, &c.x)) {
+                    continue;
+                }
+                if !c.priority {
+                    others += 1;
+                }
+                started.push(c.x);
+                let run = runner.run(c.x, region.as_ref(), None)?;
+                if best.as_ref().is_none_or(|r| run.f < r.1.f) {
+                    best = Some((b, run));
+                }
+                if best.as_ref().is_some_and(|r| r.1.f <= ZERO) {
+                    break;
+                }
+            }
+        }
+        let (task, best) = best.ok_or_else(|| ControlError::InvalidSetting {
+            field: "max_starts",
+            reason: "no start was run".into(),
+        })?;
+        let report = SolveReport {
+            status: best.status,
+            iterations: runner.iterations,
+            qp_solves: runner.qp_solves() + runner.extra_qp_solves,
+            starts: cands.len(),
+            starts_optimised: runner.runs,
+            objective: best.f,
+            kkt_residual: best.kkt,
+            max_violation: violation(&best.x, self.bounds),
+            regions: if self.threshold.is_some() {
+                searched
+            } else {
+                0
+            },
+            flat_runs: runner.flat_runs,
+            support_task: self.threshold.map(|_| task),
+            elapsed: t0.elapsed(),
+        };
+        Ok((best.x, report))
+    }
+}
