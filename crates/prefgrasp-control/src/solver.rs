@@ -114,7 +114,7 @@ impl Default for SqpSettings {
             scan_points: default_scan_points(),
             initial_damping: 1e-3,
             initial_trust_radius: 1.0,
-            max_trust_radius: 2.0,
+            max_trust_radius: 10.0,
             armijo: 1e-4,
             max_backtracks: 8,
             backend: QpBackend::ActiveSet,
@@ -756,12 +756,19 @@ pub(crate) fn kkt_residual(
 }
 
 /// A trial point: projected onto the box and the unit palm direction,
-/// then into the support region.
-fn admit(x: &Attr, bounds: &AttributeBounds, region: Option<&Region<'_>>) -> Option<Attr> {
+/// then into the support region (along `metric ⊙ ∇e_b`, default the
+/// solver's `s²`).
+fn admit(
+    x: &Attr,
+    bounds: &AttributeBounds,
+    region: Option<&Region<'_>>,
+    metric: Option<&Attr>,
+) -> Option<Attr> {
     let p = project(x, bounds);
-    match region {
-        None => Some(p),
-        Some(r) => r.restore(&p, bounds),
+    match (region, metric) {
+        (None, _) => Some(p),
+        (Some(r), Some(m)) => r.restore_in(&p, bounds, m),
+        (Some(r), None) => r.restore(&p, bounds),
     }
 }
 
@@ -822,6 +829,21 @@ fn sqp_from(
                 }
             }
         }
+        // The inverse diagonal of the model Hessian (unscaled, with the
+        // support curvature): the metric in which a trial point that left
+        // the ellipsoid is moved back, so the correction costs f little.
+        let mut inv_diag = [0.0; DIM];
+        for a in 0..DIM {
+            let mut d = e.b[a][a] + mu / (scale[a] * scale[a]);
+            if let Some(r) = region {
+                d += 2.0 * lam * r.precision()[a][a];
+            }
+            inv_diag[a] = if d > 0.0 {
+                1.0 / d
+            } else {
+                scale[a] * scale[a]
+            };
+        }
         let mut accepted = false;
         while !accepted && mu < 1e10 && radius > 1e-10 {
             let mut h = qp.h;
@@ -860,7 +882,7 @@ fn sqp_from(
                 for a in 0..DIM {
                     xt[a] = x[a] + alpha * d[a];
                 }
-                if let Some(xt) = admit(&xt, bounds, region) {
+                if let Some(xt) = admit(&xt, bounds, region, Some(&inv_diag)) {
                     let ft = obj.value(&xt);
                     let sufficient = ft <= e.f + settings.armijo * alpha * slope;
                     let round_off = ft <= e.f && -alpha * slope <= slack;
@@ -998,7 +1020,7 @@ pub(crate) fn minimise(
     let mut runner = Runner::new(obj, bounds, settings);
     let mut best: Option<Run> = None;
     for s in starts {
-        let Some(x0) = admit(s, bounds, region) else {
+        let Some(x0) = admit(s, bounds, region, None) else {
             continue;
         };
         let run = runner.run(x0, region, None)?;

@@ -123,11 +123,19 @@ impl Region<'_> {
     /// the palm direction alone is too far, the whole point is moved toward
     /// the mean and re-projected. `None` when no such point is found.
     pub fn restore(&self, x: &Attr, bounds: &AttributeBounds) -> Option<Attr> {
+        let s2 = self.model.attribute_scale().map(|s| s.max(1e-6).powi(2));
+        self.restore_in(x, bounds, &s2)
+    }
+
+    /// [`Region::restore`] with the Newton steps taken along
+    /// `metric ⊙ ∇e_b` (an inverse diagonal metric: the solver passes the
+    /// inverse diagonal of its model Hessian, so the correction costs the
+    /// objective as little as possible).
+    pub fn restore_in(&self, x: &Attr, bounds: &AttributeBounds, metric: &Attr) -> Option<Attr> {
         if self.contains(x) {
             return Some(*x);
         }
         let t = self.threshold * INSIDE;
-        let scale = self.model.attribute_scale();
         let mut y = *x;
         for _ in 0..6 {
             let (e, g) = self.eval(&y);
@@ -137,8 +145,7 @@ impl Region<'_> {
             let mut sg = [0.0; DIM];
             let mut gsg = 0.0;
             for a in 0..DIM {
-                let s2 = scale[a].max(1e-6).powi(2);
-                sg[a] = s2 * g[a];
+                sg[a] = metric[a] * g[a];
                 gsg += g[a] * sg[a];
             }
             if !(gsg > 0.0) {

@@ -302,7 +302,9 @@ fn assert_close(results: &[(String, Gaps)]) {
 
 #[test]
 fn strategies_reach_the_reference_small() {
-    assert_close(&run(4, 0x0c0ffee, 32));
+    let per_task = std::env::var("REF_PER_TASK").map_or(4, |v| v.parse().unwrap());
+    let starts = std::env::var("REF_STARTS").map_or(32, |v| v.parse().unwrap());
+    assert_close(&run(per_task, 0x0c0ffee, starts));
 }
 
 #[test]
