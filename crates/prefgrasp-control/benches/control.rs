@@ -2,8 +2,8 @@
 //! mimic, C3 hybrid) on the 3-finger and 2-finger hands, with each QP
 //! backend, cycling over 18 simulated operator commands (6 per task); and
 //! all three strategies for one command, cold and warm-started. Before the
-//! criterion runs, the per-command distribution (p50, p90, max) of "all
-//! three strategies for one command" is printed.
+//! criterion runs, the per-command distribution (p50, p99, max over 60
+//! commands) of "all three strategies for one command" is printed.
 
 #![allow(clippy::unwrap_used)]
 
@@ -81,17 +81,26 @@ fn all_three(strategies: &[Box<dyn Strategy>], input: &StrategyInput<'_>) -> Vec
 }
 
 /// Per-command time of all three strategies (median of 25 repeats each),
-/// then p50 / p90 / max over the commands.
+/// then p50 / p99 / max over 60 commands (20 per task, another seed).
 fn percentiles(s: &Setup) {
+    let human = builtin::human().unwrap();
+    let commands: Vec<(HumanCommand, TaskDistribution)> = CupTaskData::default()
+        .commands(&human, 20, 4242)
+        .unwrap()
+        .into_iter()
+        .map(|c| {
+            let t = s.models.intent.infer(&c.attributes).unwrap();
+            (c, t)
+        })
+        .collect();
     println!(
-        "all three strategies for one command, over {} commands:",
-        s.commands.len()
+        "all three strategies for one command (cold), over {} commands:",
+        commands.len()
     );
     for (hand_name, hand, bounds) in &s.hands {
         for backend in BACKENDS {
             let st = strategies(&s.models, backend);
-            let mut per: Vec<Duration> = s
-                .commands
+            let mut per: Vec<Duration> = commands
                 .iter()
                 .map(|(c, t)| {
                     let input =
@@ -110,10 +119,10 @@ fn percentiles(s: &Setup) {
             per.sort();
             let q = |p: f64| per[((per.len() - 1) as f64 * p).round() as usize];
             println!(
-                "  {hand_name} {:10}: p50 {:?}  p90 {:?}  max {:?}",
+                "  {hand_name} {:10}: p50 {:?}  p99 {:?}  max {:?}",
                 backend_name(backend),
                 q(0.5),
-                q(0.9),
+                q(0.99),
                 q(1.0)
             );
         }

@@ -48,6 +48,12 @@ const SAME: f64 = 1e-12;
 /// A continuation chain: the stage objectives, solved in turn.
 pub(crate) struct Chain<'a> {
     pub stages: Vec<Objective<'a>>,
+    /// `None`: one chain, from the candidate best for the first stage.
+    /// `Some(m)`: one chain in every region, from the operator's grasp
+    /// brought into the region along `m ⊙ ∇e_b` (the mimic end: `m` the
+    /// inverse mimic coefficients, so the start is near the region's point
+    /// closest to `H` in the mimic term's metric).
+    pub from_human: Option<Attr>,
 }
 
 /// What the search is given.
@@ -177,34 +183,52 @@ impl Search<'_> {
             kkt_tolerance: self.settings.kkt_tolerance.max(1e-3),
             ..*self.settings
         };
+        let regions = cands.iter().map(|c| c.region).max().map_or(0, |m| m + 1);
         for chain in &self.chains {
             let Some(first) = chain.stages.first() else {
                 continue;
             };
-            let Some(start) = cands
-                .iter()
-                .map(|c| (first.value(&c.x), c))
-                .min_by(|a, b| a.0.total_cmp(&b.0))
-                .map(|(_, c)| (c.region, c.x))
-            else {
-                continue;
-            };
-            let (b, mut x) = start;
-            let region = self.region(b);
-            for stage in &chain.stages {
-                let mut staged = Runner::new(stage, self.bounds, &stage_settings);
-                x = staged.run(x, region.as_ref(), None)?.x;
-                runner.iterations += staged.iterations;
-                runner.extra_qp_solves += staged.qp_solves();
+            let mut starts: Vec<(usize, Attr)> = Vec::new();
+            match &chain.from_human {
+                None => {
+                    if let Some(c) = cands
+                        .iter()
+                        .map(|c| (first.value(&c.x), c))
+                        .min_by(|a, b| a.0.total_cmp(&b.0))
+                        .map(|(_, c)| c)
+                    {
+                        starts.push((c.region, c.x));
+                    }
+                }
+                Some(metric) => {
+                    let h = project(&self.human, self.bounds);
+                    for b in 0..regions {
+                        let x = match self.region(b) {
+                            None => Some(h),
+                            Some(r) => r.restore_in(&h, self.bounds, metric),
+                        };
+                        if let Some(x) = x {
+                            starts.push((b, x));
+                        }
+                    }
+                }
             }
-            cands.push(Candidate {
-                region: b,
-                f: self.obj.value(&x),
-                x,
-                priority: true,
-            });
+            for (b, mut x) in starts {
+                let region = self.region(b);
+                for stage in &chain.stages {
+                    let mut staged = Runner::new(stage, self.bounds, &stage_settings);
+                    x = staged.run(x, region.as_ref(), None)?.x;
+                    runner.iterations += staged.iterations;
+                    runner.extra_qp_solves += staged.qp_solves();
+                }
+                cands.push(Candidate {
+                    region: b,
+                    f: self.obj.value(&x),
+                    x,
+                    priority: true,
+                });
+            }
         }
-        let regions = cands.iter().map(|c| c.region).max().map_or(0, |m| m + 1);
         // Per region: its best candidate's value, for the order of search.
         let mut order: Vec<(usize, f64)> = (0..regions)
             .filter_map(|b| {

@@ -295,8 +295,9 @@ pub struct HybridStrategy {
     /// candidate best for the first stage, and the answer joins the starts.
     /// Default `[0.01, 0.1]`; empty to switch it off.
     pub continuation: Vec<f64>,
-    /// Continuation from the mimic end (factors above 1, decreasing), the
-    /// same way. Default `[100, 10]`; empty to switch it off.
+    /// Continuation from the mimic end (factors above 1, decreasing), in
+    /// every task's region, from the operator's grasp brought into the
+    /// region. Default `[100, 10]`; empty to switch it off.
     pub continuation_from_mimic: Vec<f64>,
     /// Solver settings.
     pub settings: SqpSettings,
@@ -402,7 +403,8 @@ impl Strategy for HybridStrategy {
         };
         // In streaming use the previous cycle's answer already sits in the
         // right basin: no continuation then.
-        let chain = |factors: &[f64]| Chain {
+        let chain = |factors: &[f64], from_human: Option<Attr>| Chain {
+            from_human,
             stages: factors
                 .iter()
                 .map(|f| Objective {
@@ -413,9 +415,10 @@ impl Strategy for HybridStrategy {
                 .collect(),
         };
         let chains = if input.warm_start.is_none() && self.mimic_weight > 0.0 {
+            let inverse = coefficients.map(|c| if c > 0.0 { 1.0 / c } else { 1.0 });
             vec![
-                chain(&self.continuation),
-                chain(&self.continuation_from_mimic),
+                chain(&self.continuation, None),
+                chain(&self.continuation_from_mimic, Some(inverse)),
             ]
         } else {
             Vec::new()

@@ -22,7 +22,7 @@ use prefgrasp_control::gaussian::{Attr, GaussianTaskModel};
 use prefgrasp_control::intent::IntentModel;
 use prefgrasp_control::solver::{QpBackend, SqpSettings};
 use prefgrasp_control::strategy::{
-    HybridStrategy, IntentStrategy, Proposal, Strategy, StrategyInput, local_solve,
+    HybridStrategy, IntentStrategy, MimicStrategy, Proposal, Strategy, StrategyInput, local_solve,
 };
 use prefgrasp_control::support::chi_squared_quantile;
 use prefgrasp_control::task::TaskDistribution;
@@ -204,6 +204,15 @@ struct Gaps {
     gaps: Vec<f64>,
 }
 
+/// Per (task, habit): commands, C3 = C2, C3 = C1 (within 1e-3 in every
+/// attribute).
+type Coincidence = std::collections::BTreeMap<(usize, String), [usize; 3]>;
+
+fn same(a: &Proposal, b: &Proposal) -> bool {
+    let (x, y) = (a.attributes.as_array(), b.attributes.as_array());
+    (0..DIM).all(|i| (x[i] - y[i]).abs() <= 1e-3)
+}
+
 fn run(per_task: usize, seed: u64, starts_per_region: usize) -> Vec<(String, Gaps)> {
     let models = CupModels::builtin().unwrap();
     let human = builtin::human().unwrap();
@@ -224,11 +233,23 @@ fn run(per_task: usize, seed: u64, starts_per_region: usize) -> Vec<(String, Gap
         let bounds = hand.attribute_bounds(&WorkspaceBox::default()).unwrap();
         let mut g1 = Vec::new();
         let mut g3 = Vec::new();
+        let mut coincide = Coincidence::new();
         for cmd in &commands {
             let t = models.intent.infer(&cmd.attributes).unwrap();
             let input =
                 StrategyInput::new(&cmd.attributes, &t, hand, &bounds).forward_hint(cmd.forward);
             let h = *cmd.attributes.as_array();
+            let (p1, p2, p3) = (
+                c1.propose(&input).unwrap(),
+                MimicStrategy::new().propose(&input).unwrap(),
+                c3.propose(&input).unwrap(),
+            );
+            let row = coincide
+                .entry((cmd.task, cmd.habit.to_string()))
+                .or_insert([0; 3]);
+            row[0] += 1;
+            row[1] += usize::from(same(&p3, &p2));
+            row[2] += usize::from(same(&p3, &p1));
             for (strategy, mimic, gaps) in [
                 (&c1 as &dyn Strategy, None, &mut g1),
                 (&c3 as &dyn Strategy, Some((w, h)), &mut g3),
@@ -272,6 +293,11 @@ fn run(per_task: usize, seed: u64, starts_per_region: usize) -> Vec<(String, Gap
                 }
                 gaps.push(ours - r.value);
             }
+        }
+        for ((task, habit), [n, c2, c1]) in &coincide {
+            println!(
+                "{name} task {task} habit {habit}: {n} commands, C3 = C2 on {c2}, C3 = C1 on {c1}"
+            );
         }
         out.push((format!("{name} intent"), Gaps { gaps: g1 }));
         out.push((format!("{name} hybrid"), Gaps { gaps: g3 }));
