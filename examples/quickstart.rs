@@ -7,7 +7,7 @@ use plotters::prelude::*;
 use prefgrasp::control::prelude::{CupTaskData, SeedableRng, USE_TASK};
 use prefgrasp::control::rand::rngs::StdRng;
 use prefgrasp::features::PreparedHand;
-use prefgrasp::kinematics::geometry::{
+use prefgrasp::geometry::{
     Camera, Cup, CupGeometry, PixelLabel, PosedHand, RenderSettings, Renderer, Scene,
 };
 use prefgrasp::kinematics::{LimitMode, Vector, builtin};

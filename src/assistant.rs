@@ -20,6 +20,9 @@ pub enum AssistError {
     /// A kinematics error (the command, the hands).
     #[error(transparent)]
     Kinematics(#[from] crate::kinematics::Error),
+    /// A geometry error (shapes, contacts, settling, quality).
+    #[error(transparent)]
+    Geometry(#[from] crate::geometry::GeometryError),
     /// A control error (intent, strategies).
     #[error(transparent)]
     Control(#[from] crate::control::ControlError),
@@ -579,7 +582,7 @@ impl AssistantBuilder {
         let layer = match (self.layer, &cup_models) {
             (Some(l), _) => l,
             (None, Some(m)) => InterpretationLayer::standard(
-                Environment::from_models(m, &crate::kinematics::geometry::Cup::default())?,
+                Environment::from_models(m, &crate::geometry::Cup::default())?,
                 self.image_side,
             )?,
             (None, None) => {

@@ -12,6 +12,7 @@
 //! | module | crate | owns |
 //! |---|---|---|
 //! | [`kinematics`] | `prefgrasp-kinematics` | URDF hands, forward kinematics, grasp attributes, mappings |
+//! | [`geometry`] | `prefgrasp-geometry` | the cup, hand shapes, contacts, rendering |
 //! | [`control`] | `prefgrasp-control` | task models, KL divergences, strategies, solver |
 //! | [`features`] | `prefgrasp-features` | the preference features O1-O5 |
 //! | [`model`] | `prefgrasp-model` | preference network, SMU training, metrics |
@@ -64,6 +65,7 @@ pub use assistant::{
 };
 pub use prefgrasp_control as control;
 pub use prefgrasp_features as features;
+pub use prefgrasp_geometry as geometry;
 pub use prefgrasp_kinematics as kinematics;
 pub use prefgrasp_model as model;
 pub use prefgrasp_study as study;
@@ -82,6 +84,7 @@ pub mod prelude {
         StrategyInput, TaskDistribution, TaskSet,
     };
     pub use prefgrasp_features::prelude::*;
+    pub use prefgrasp_geometry::prelude::*;
     pub use prefgrasp_kinematics::prelude::*;
     pub use prefgrasp_model::prelude::*;
     pub use prefgrasp_study::prelude::{SourceKind, TrialRecord, TrialSet, TrialSource};

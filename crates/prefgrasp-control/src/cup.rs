@@ -32,7 +32,7 @@
 
 use std::f64::consts::PI;
 
-use prefgrasp_kinematics::geometry::Cup;
+use prefgrasp_geometry::Cup;
 use prefgrasp_kinematics::{GraspAttributes, Hand, HandConfiguration, LimitMode, Vector};
 use rand::rngs::StdRng;
 use rand::{Rng, RngExt, SeedableRng};

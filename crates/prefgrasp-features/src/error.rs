@@ -1,15 +1,19 @@
 //! The error type of the features crate.
 
 use prefgrasp_control::ControlError;
+use prefgrasp_geometry::GeometryError;
 use prefgrasp_kinematics::Error as KinematicsError;
 
 /// Everything that can go wrong computing features.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum FeatureError {
-    /// A kinematics or geometry error (configuration, rendering).
+    /// A kinematics error (configuration, forward kinematics).
     #[error(transparent)]
     Kinematics(#[from] KinematicsError),
+    /// A geometry error (shapes, contacts, rendering).
+    #[error(transparent)]
+    Geometry(#[from] GeometryError),
     /// A control error (task model, intent).
     #[error(transparent)]
     Control(#[from] ControlError),

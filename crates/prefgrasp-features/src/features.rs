@@ -1,8 +1,6 @@
 //! The `Feature` trait and the five features of Table I.
 
-use prefgrasp_kinematics::geometry::{
-    Camera, PixelLabel, PosedHand, RenderSettings, Renderer, Scene,
-};
+use prefgrasp_geometry::{Camera, PixelLabel, PosedHand, RenderSettings, Renderer, Scene};
 use prefgrasp_kinematics::{ATTRIBUTE_COUNT, FingerRole, Hand, LinkPoses, Vector};
 use serde::{Deserialize, Serialize};
 

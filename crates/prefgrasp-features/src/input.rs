@@ -6,7 +6,7 @@ use std::cell::OnceCell;
 use prefgrasp_control::prelude::{
     CupModels, GaussianTaskModel, MimicWeights, Proposal, TaskDistribution,
 };
-use prefgrasp_kinematics::geometry::{Cup, CupGeometry, HandShapes, ShapeSettings};
+use prefgrasp_geometry::{Cup, CupGeometry, HandShapes, ShapeSettings};
 use prefgrasp_kinematics::{
     GraspAttributes, Hand, HandConfiguration, HandMapping, LimitMode, LinkPoses,
 };

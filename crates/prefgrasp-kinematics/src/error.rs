@@ -232,47 +232,6 @@ pub enum Error {
         /// What is wrong.
         reason: String,
     },
-    /// A setting of the geometry module (renderer, queries) is invalid.
-    #[error("setting `{field}`: {reason}")]
-    InvalidSetting {
-        /// The field (`render.width`, `opening.grid`, ...).
-        field: &'static str,
-        /// What is wrong.
-        reason: String,
-    },
-    /// A geometric primitive given by the caller has an invalid size.
-    #[error("{what}: {field} is invalid ({value}); sizes must be finite and positive")]
-    InvalidShape {
-        /// Which shape.
-        what: String,
-        /// Which field.
-        field: &'static str,
-        /// The offending value.
-        value: f64,
-    },
-    /// A query point given by the caller has a NaN or infinite coordinate.
-    #[error("{what} is not finite")]
-    NonFinitePoint {
-        /// Which point.
-        what: &'static str,
-    },
-    /// The camera is inside (or on the surface of) a solid of the scene.
-    #[error("the camera at {position:?} is inside the {object} (signed distance {distance})")]
-    CameraInsideObject {
-        /// Which solid (`cup`, `hand shape`, `shape`).
-        object: String,
-        /// The camera position (object frame).
-        position: [f64; 3],
-        /// The camera's signed distance to that solid's surface.
-        distance: f64,
-    },
-    /// parry3d does not support a shape-pair query (not expected for the
-    /// primitives of this crate).
-    #[error("unsupported geometric query: {what}")]
-    UnsupportedQuery {
-        /// The shapes involved.
-        what: String,
-    },
 }
 
 /// The result type of the kinematics crate.

@@ -4,7 +4,6 @@ pub mod attributes;
 pub mod builtin;
 pub mod description;
 pub mod error;
-pub mod geometry;
 pub mod hand;
 pub mod mapping;
 pub mod model;
@@ -26,10 +25,6 @@ pub mod prelude {
     pub use crate::attributes::{AttributeBounds, GraspAttributes, WorkspaceBox};
     pub use crate::builtin::BuiltinHand;
     pub use crate::description::{FingerRole, HandDescription};
-    pub use crate::geometry::{
-        Camera, Cup, CupGeometry, HandShapes, PosedHand, QuerySettings, RenderSettings, Renderer,
-        Scene, ShapeSettings, analyse_grasp,
-    };
     pub use crate::hand::{Hand, HandConfiguration};
     pub use crate::mapping::HandMapping;
     pub use crate::model::{HandModel, LimitMode};

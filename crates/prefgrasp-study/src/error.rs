@@ -50,6 +50,9 @@ pub enum StudyError {
     /// An error of the kinematics crate (hand models).
     #[error(transparent)]
     Kinematics(#[from] prefgrasp_kinematics::Error),
+    /// An error of the geometry crate (shapes, contacts, settling).
+    #[error(transparent)]
+    Geometry(#[from] prefgrasp_geometry::GeometryError),
     /// An error of the control crate (task models, strategies).
     #[error(transparent)]
     Control(#[from] prefgrasp_control::ControlError),

@@ -4,12 +4,12 @@
 use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use prefgrasp_kinematics::builtin::BuiltinHand;
-use prefgrasp_kinematics::geometry::{
+use prefgrasp_geometry::{
     Camera, Cup, CupGeometry, HandShapes, PosedHand, QuerySettings, RenderSettings, Renderer,
     Scene, ShapeSettings, analyse_grasp, fingertip_distances, hand_cup_contacts, handle_relation,
     opening_coverage,
 };
+use prefgrasp_kinematics::builtin::BuiltinHand;
 use prefgrasp_kinematics::{GraspAttributes, Hand, LimitMode, Vector};
 
 /// A side grasp of the body opposite the handle, fingers half closed (the

@@ -1,51 +1,13 @@
-//! Object geometry, hand collision shapes, contact queries and depth
-//! rendering (parry3d, f64).
-//!
-//! The object of the paper's tasks is a cup standing at the origin of the
-//! object frame, z up, its handle pointing along `handle_azimuth` (0 = +x).
-//!
-//! * [`Cup`] holds the parameters, [`CupGeometry`] the validated solid
-//!   (exact analytic point and ray queries, see [`cup`]) and its convex
-//!   decomposition for parry3d.
-//! * [`HandShapes`] are a hand's collision primitives (URDF boxes,
-//!   cylinders, capsules, spheres; capsules for mesh-only links, see
-//!   [`shapes`]); [`PosedHand`] places them in the object frame.
-//! * [`queries`]: fingertip distances, contacts and penetration depth,
-//!   whether the hand covers the opening, where the handle points
-//!   relative to the hand; [`analyse_grasp`] runs them all.
-//! * [`render`]: depth and silhouette images by ray casting (feature O5).
-//!
-//! ```
-//! use prefgrasp_kinematics::builtin;
-//! use prefgrasp_kinematics::geometry::*;
-//! use prefgrasp_kinematics::{HandConfiguration, LimitMode, Pose, Vector};
-//!
-//! let cup = CupGeometry::new(&Cup::default())?;
-//! let hand = builtin::three_finger()?;
-//! let shapes = HandShapes::new(&hand, &ShapeSettings::default())?;
-//! // the palm 5 cm above the rim, facing down onto the opening
-//! let base = Pose::from_parts(
-//!     Vector::new(0.0, 0.0, 0.10 + 0.05 + 0.03),
-//!     prefgrasp_kinematics::Rotation::from_rotation_x(std::f64::consts::PI),
-//! );
-//! let config = HandConfiguration { base, joints: hand.rest_configuration() };
-//! let posed = PosedHand::from_configuration(&hand, &shapes, &config, LimitMode::Strict)?;
-//! let g = analyse_grasp(&cup, &posed, &QuerySettings::default())?;
-//! assert!(g.opening.covered);
-//!
-//! let mut scene = Scene::new();
-//! scene.add_hand(&posed)?.add_cup(&cup);
-//! let camera = Camera::look_at(Vector::new(0.4, 0.0, 0.1), Vector::new(0.0, 0.0, 0.08), Vector::Z)?;
-//! let image = Renderer::new(RenderSettings::with_fov(32, 32, 0.8)?)?.render(&scene, &camera)?;
-//! assert!(image.hit_count() > 0);
-//! # Ok::<(), prefgrasp_kinematics::Error>(())
-//! ```
+#![doc = include_str!("../README.md")]
 
 pub mod cup;
+pub mod error;
 pub mod primitive;
 pub mod queries;
 pub mod render;
 pub mod shapes;
+
+pub use error::{GeometryError, Result};
 
 pub use cup::{CupGeometry, CupPart, CupSolid, SurfacePoint};
 pub use primitive::Primitive;
@@ -59,9 +21,8 @@ pub use render::{
 };
 pub use shapes::{HandShapes, LinkShape, PlacedShape, PosedHand, ShapeSettings};
 
+use prefgrasp_kinematics::{Pose, Vector};
 use serde::{Deserialize, Serialize};
-
-use crate::error::{Error, Result};
 
 /// The parameters of a cup in its own (object) frame: a cylindrical body
 /// standing on the xy plane, open on top, with a handle on its side. See
@@ -107,12 +68,12 @@ impl Cup {
     /// Checks that every parameter is finite and the shape is not degenerate.
     ///
     /// # Errors
-    /// [`Error::InvalidBounds`] naming the parameter: non-positive sizes, a
+    /// [`GeometryError::InvalidCup`] naming the parameter: non-positive sizes, a
     /// wall as thick as the radius or the height, a handle outside the
     /// body's height, a handle bar thicker than half the handle's span or
     /// than its reach (the handle's shape would be degenerate).
     pub fn validate(&self) -> Result<()> {
-        let bad = |field: &str, reason: String| Error::InvalidBounds {
+        let bad = |field: &str, reason: String| GeometryError::InvalidCup {
             field: format!("cup.{field}"),
             reason,
         };
@@ -172,7 +133,35 @@ impl Cup {
     }
 
     /// The unit direction of the handle in the object frame (horizontal).
-    pub fn handle_direction(&self) -> crate::Vector {
-        crate::Vector::new(self.handle_azimuth.cos(), self.handle_azimuth.sin(), 0.0)
+    pub fn handle_direction(&self) -> Vector {
+        Vector::new(self.handle_azimuth.cos(), self.handle_azimuth.sin(), 0.0)
     }
+}
+
+/// Checks that a pose is finite and its rotation a unit quaternion.
+///
+/// # Errors
+/// [`GeometryError::InvalidPose`] naming `what`.
+pub fn check_pose(what: &'static str, p: &Pose) -> Result<()> {
+    if !p.is_finite() {
+        return Err(GeometryError::InvalidPose {
+            what,
+            reason: "non-finite entries",
+        });
+    }
+    if (p.rotation.length() - 1.0).abs() > 1e-6 {
+        return Err(GeometryError::InvalidPose {
+            what,
+            reason: "rotation is not a unit quaternion",
+        });
+    }
+    Ok(())
+}
+
+/// The most used items of this crate.
+pub mod prelude {
+    pub use crate::{
+        Camera, Cup, CupGeometry, HandShapes, PosedHand, QuerySettings, RenderSettings, Renderer,
+        Scene, ShapeSettings, analyse_grasp,
+    };
 }

@@ -34,7 +34,7 @@ use parry3d_f64::shape::{Capsule, ConvexPolyhedron, Cylinder, SharedShape};
 
 use super::Cup;
 use super::primitive::{closest_on_segment, ray_capsule};
-use crate::error::{Error, Result};
+use crate::error::{GeometryError, Result};
 
 /// The part of the cup a surface point lies on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -388,12 +388,12 @@ impl CupGeometry {
     /// Builds the geometry with `segments` wall prisms (at least 8).
     ///
     /// # Errors
-    /// As [`Cup::validate`]; [`Error::InvalidSetting`] for fewer than 8
+    /// As [`Cup::validate`]; [`GeometryError::InvalidSetting`] for fewer than 8
     /// segments.
     pub fn with_segments(cup: &Cup, segments: usize) -> Result<Self> {
         let solid = CupSolid::new(cup)?;
         if segments < 8 {
-            return Err(Error::InvalidSetting {
+            return Err(GeometryError::InvalidSetting {
                 field: "cup.segments",
                 reason: format!("{segments} wall prisms; at least 8 are needed"),
             });
@@ -434,7 +434,7 @@ impl CupGeometry {
             // local coordinates about the centre keep the hull well conditioned
             let local: Vec<Vector> = pts.iter().map(|p| *p - centre).collect();
             let hull = ConvexPolyhedron::from_convex_hull(&local).ok_or_else(|| {
-                Error::InvalidSetting {
+                GeometryError::InvalidSetting {
                     field: "cup.segments",
                     reason: format!("wall prism {k} has no convex hull"),
                 }
@@ -475,10 +475,10 @@ impl CupGeometry {
     /// and its signed distance (negative inside the material).
     ///
     /// # Errors
-    /// [`Error::NonFinitePoint`] when `p` has a NaN or infinite coordinate.
+    /// [`GeometryError::NonFinitePoint`] when `p` has a NaN or infinite coordinate.
     pub fn signed_distance(&self, p: Vector) -> Result<SurfacePoint> {
         if !p.is_finite() {
-            return Err(Error::NonFinitePoint {
+            return Err(GeometryError::NonFinitePoint {
                 what: "cup query point",
             });
         }

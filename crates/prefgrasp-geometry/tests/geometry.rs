@@ -3,11 +3,11 @@
 use std::f64::consts::{FRAC_PI_2, PI};
 
 use approx::assert_abs_diff_eq;
+use prefgrasp_geometry::*;
 use prefgrasp_kinematics::builtin;
-use prefgrasp_kinematics::geometry::*;
 use prefgrasp_kinematics::model::LinkPoses;
 use prefgrasp_kinematics::{
-    Error, GraspAttributes, Hand, HandConfiguration, LimitMode, Pose, Rotation, Vector,
+    GraspAttributes, Hand, HandConfiguration, LimitMode, Pose, Rotation, Vector,
 };
 use proptest::prelude::*;
 
@@ -681,7 +681,7 @@ fn bad_render_input_is_rejected() {
     };
     assert!(matches!(
         Renderer::new(s),
-        Err(Error::InvalidSetting {
+        Err(GeometryError::InvalidSetting {
             field: "render.width",
             ..
         })
@@ -692,7 +692,7 @@ fn bad_render_input_is_rejected() {
     };
     assert!(matches!(
         render_image(&s, &scene, &cam),
-        Err(Error::InvalidSetting {
+        Err(GeometryError::InvalidSetting {
             field: "render.height",
             ..
         })
@@ -701,7 +701,7 @@ fn bad_render_input_is_rejected() {
     s.intrinsics.fx = 0.0;
     assert!(matches!(
         Renderer::new(s),
-        Err(Error::InvalidSetting {
+        Err(GeometryError::InvalidSetting {
             field: "render.fx",
             ..
         })
@@ -720,7 +720,7 @@ fn bad_render_input_is_rejected() {
     };
     assert!(matches!(
         r.render(&scene, &bad),
-        Err(Error::InvalidPose { what: "camera", .. })
+        Err(GeometryError::InvalidPose { what: "camera", .. })
     ));
     let not_unit = Camera {
         pose: Pose::from_parts(Vector::ZERO, Rotation::from_xyzw(0.0, 0.0, 0.0, 2.0)),
@@ -744,7 +744,7 @@ fn bad_render_input_is_rejected() {
         assert!(
             matches!(
                 r.render(&with_cup, &cam),
-                Err(Error::CameraInsideObject { .. })
+                Err(GeometryError::CameraInsideObject { .. })
             ),
             "{eye:?}"
         );
@@ -759,13 +759,13 @@ fn bad_render_input_is_rejected() {
         .unwrap();
     assert!(matches!(
         r.render(&ball, &straight_camera()),
-        Err(Error::CameraInsideObject { .. })
+        Err(GeometryError::CameraInsideObject { .. })
     ));
     // invalid primitives and poses in a scene
     let mut sc = Scene::new();
     assert!(matches!(
         sc.add_primitive(Pose::IDENTITY, Primitive::Sphere { radius: -1.0 }),
-        Err(Error::InvalidShape {
+        Err(GeometryError::InvalidShape {
             field: "radius",
             ..
         })
@@ -817,7 +817,7 @@ fn degenerate_cups_are_rejected() {
         let mut c = cup();
         change(&mut c);
         match CupGeometry::new(&c) {
-            Err(Error::InvalidBounds { field: f, .. }) => assert_eq!(f, field),
+            Err(GeometryError::InvalidCup { field: f, .. }) => assert_eq!(f, field),
             other => panic!("{field}: expected an error, got {other:?}"),
         }
     }
@@ -830,7 +830,7 @@ fn bad_query_input_is_rejected() {
     let g = geometry();
     assert!(matches!(
         g.signed_distance(Vector::new(f64::NAN, 0.0, 0.0)),
-        Err(Error::NonFinitePoint { .. })
+        Err(GeometryError::NonFinitePoint { .. })
     ));
     let hand = builtin::three_finger().unwrap();
     let shapes = HandShapes::new(&hand, &ShapeSettings::default()).unwrap();
@@ -843,7 +843,7 @@ fn bad_query_input_is_rejected() {
     poses.poses[2].translation.y = f64::NAN;
     assert!(matches!(
         PosedHand::new(&hand, &shapes, &poses),
-        Err(Error::InvalidPose { .. })
+        Err(GeometryError::InvalidPose { .. })
     ));
     poses.poses.pop();
     assert!(PosedHand::new(&hand, &shapes, &poses).is_err());
@@ -873,7 +873,7 @@ fn bad_query_input_is_rejected() {
     ] {
         assert!(matches!(
             opening_coverage(&g, &posed, &s),
-            Err(Error::InvalidSetting { .. })
+            Err(GeometryError::InvalidSetting { .. })
         ));
     }
     assert!(

@@ -9,7 +9,7 @@
 use parry3d_f64::math::{Pose, Rotation, Vector};
 use parry3d_f64::shape::{Ball, Capsule, Cuboid, Cylinder, Shape};
 
-use crate::error::{Error, Result};
+use crate::error::{GeometryError, Result};
 
 /// A convex solid in its own frame, centred on the origin.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -71,7 +71,7 @@ fn positive(what: &str, field: &'static str, v: f64) -> Result<()> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(Error::InvalidShape {
+        Err(GeometryError::InvalidShape {
             what: what.to_owned(),
             field,
             value: v,
@@ -189,7 +189,7 @@ impl Primitive {
     /// shape in the error.
     ///
     /// # Errors
-    /// [`Error::InvalidShape`].
+    /// [`GeometryError::InvalidShape`].
     pub fn validate(&self, what: &str) -> Result<()> {
         match *self {
             Primitive::Box { half_extents: h } => {
@@ -212,7 +212,7 @@ impl Primitive {
                 if half_length.is_finite() && half_length >= 0.0 {
                     Ok(())
                 } else {
-                    Err(Error::InvalidShape {
+                    Err(GeometryError::InvalidShape {
                         what: what.to_owned(),
                         field: "half_length",
                         value: half_length,

@@ -20,8 +20,8 @@ use serde::{Deserialize, Serialize};
 use super::cup::{CupGeometry, CupSolid};
 use super::primitive::Primitive;
 use super::shapes::{PlacedShape, PosedHand};
-use crate::error::{Error, Result};
-use crate::model::check_pose;
+use crate::check_pose;
+use crate::error::{GeometryError, Result};
 
 /// Pinhole intrinsics in pixels.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -42,12 +42,12 @@ impl Intrinsics {
     /// principal point at the image centre `((width - 1) / 2, (height - 1) / 2)`.
     ///
     /// # Errors
-    /// [`Error::InvalidSetting`] for a zero size or a field of view outside
+    /// [`GeometryError::InvalidSetting`] for a zero size or a field of view outside
     /// `(0, pi)`.
     pub fn from_fov(width: usize, height: usize, fov_y: f64) -> Result<Self> {
         check_size(width, height)?;
         if !(fov_y.is_finite() && fov_y > 0.0 && fov_y < std::f64::consts::PI) {
-            return Err(Error::InvalidSetting {
+            return Err(GeometryError::InvalidSetting {
                 field: "render.fov_y",
                 reason: format!("{fov_y} must be in (0, pi)"),
             });
@@ -65,11 +65,11 @@ impl Intrinsics {
     /// point finite.
     ///
     /// # Errors
-    /// [`Error::InvalidSetting`] naming the field.
+    /// [`GeometryError::InvalidSetting`] naming the field.
     pub fn validate(&self) -> Result<()> {
         for (field, v) in [("render.fx", self.fx), ("render.fy", self.fy)] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(Error::InvalidSetting {
+                return Err(GeometryError::InvalidSetting {
                     field,
                     reason: format!("{v} must be finite and positive"),
                 });
@@ -77,7 +77,7 @@ impl Intrinsics {
         }
         for (field, v) in [("render.cx", self.cx), ("render.cy", self.cy)] {
             if !v.is_finite() {
-                return Err(Error::InvalidSetting {
+                return Err(GeometryError::InvalidSetting {
                     field,
                     reason: format!("{v} is not finite"),
                 });
@@ -93,7 +93,7 @@ pub const MAX_IMAGE_SIDE: usize = 8192;
 fn check_size(width: usize, height: usize) -> Result<()> {
     for (field, v) in [("render.width", width), ("render.height", height)] {
         if v == 0 || v > MAX_IMAGE_SIDE {
-            return Err(Error::InvalidSetting {
+            return Err(GeometryError::InvalidSetting {
                 field,
                 reason: format!("{v} must be in 1..={MAX_IMAGE_SIDE}"),
             });
@@ -131,7 +131,7 @@ impl RenderSettings {
     /// Checks the size and the intrinsics.
     ///
     /// # Errors
-    /// [`Error::InvalidSetting`] naming the field.
+    /// [`GeometryError::InvalidSetting`] naming the field.
     pub fn validate(&self) -> Result<()> {
         check_size(self.width, self.height)?;
         self.intrinsics.validate()
@@ -167,10 +167,10 @@ impl Camera {
     /// pointing up in the image.
     ///
     /// # Errors
-    /// [`Error::InvalidPose`] for non-finite input, `eye == target`, or
+    /// [`GeometryError::InvalidPose`] for non-finite input, `eye == target`, or
     /// `up` parallel to the viewing direction.
     pub fn look_at(eye: Vector, target: Vector, up: Vector) -> Result<Self> {
-        let bad = |reason| Error::InvalidPose {
+        let bad = |reason| GeometryError::InvalidPose {
             what: "camera",
             reason,
         };
@@ -198,17 +198,17 @@ impl Camera {
     /// the xy plane), looking at `target` with +z up in the image.
     ///
     /// # Errors
-    /// [`Error::InvalidPose`] for non-finite input, a non-positive distance
+    /// [`GeometryError::InvalidPose`] for non-finite input, a non-positive distance
     /// or an elevation of ±pi/2 or beyond (the up direction is undefined).
     pub fn orbit(target: Vector, distance: f64, azimuth: f64, elevation: f64) -> Result<Self> {
         if !(distance.is_finite() && distance > 0.0) {
-            return Err(Error::InvalidPose {
+            return Err(GeometryError::InvalidPose {
                 what: "camera",
                 reason: "orbit distance must be finite and positive",
             });
         }
         if elevation.is_nan() || elevation.abs() >= 0.5 * std::f64::consts::PI - 1e-9 {
-            return Err(Error::InvalidPose {
+            return Err(GeometryError::InvalidPose {
                 what: "camera",
                 reason: "orbit elevation must be strictly between -pi/2 and pi/2",
             });
@@ -286,10 +286,10 @@ impl DepthImage {
     /// pixels, linear in between.
     ///
     /// # Errors
-    /// [`Error::InvalidSetting`] unless `0 <= near < far` are finite.
+    /// [`GeometryError::InvalidSetting`] unless `0 <= near < far` are finite.
     pub fn normalised(&self, near: f64, far: f64) -> Result<Vec<f64>> {
         if !(near.is_finite() && far.is_finite() && near >= 0.0 && near < far) {
-            return Err(Error::InvalidSetting {
+            return Err(GeometryError::InvalidSetting {
                 field: "image.near/far",
                 reason: format!("need 0 <= near < far, finite; got {near}, {far}"),
             });
@@ -352,8 +352,8 @@ impl Scene {
     /// Adds the primitives of a posed hand.
     ///
     /// # Errors
-    /// [`Error::InvalidPose`] for a non-finite shape pose,
-    /// [`Error::InvalidShape`] for an invalid primitive.
+    /// [`GeometryError::InvalidPose`] for a non-finite shape pose,
+    /// [`GeometryError::InvalidShape`] for an invalid primitive.
     pub fn add_hand(&mut self, hand: &PosedHand) -> Result<&mut Self> {
         for s in &hand.shapes {
             self.push(s, PixelLabel::Hand, "hand shape")?;
@@ -379,7 +379,7 @@ impl Scene {
     /// [`PixelLabel::Other`].
     ///
     /// # Errors
-    /// [`Error::InvalidPose`], [`Error::InvalidShape`].
+    /// [`GeometryError::InvalidPose`], [`GeometryError::InvalidShape`].
     pub fn add_primitive(&mut self, pose: Pose, primitive: Primitive) -> Result<&mut Self> {
         self.push(
             &PlacedShape::new(pose, primitive, None),
@@ -489,8 +489,8 @@ impl Renderer {
     /// Renders `scene` seen from `camera`.
     ///
     /// # Errors
-    /// [`Error::InvalidPose`] for a bad camera pose;
-    /// [`Error::CameraInsideObject`] when the camera is inside (or on) a
+    /// [`GeometryError::InvalidPose`] for a bad camera pose;
+    /// [`GeometryError::CameraInsideObject`] when the camera is inside (or on) a
     /// solid of the scene.
     pub fn render(&self, scene: &Scene, camera: &Camera) -> Result<DepthImage> {
         check_pose("camera", &camera.pose)?;
@@ -509,7 +509,7 @@ impl Renderer {
                 }
             };
             if let Some(distance) = inside {
-                return Err(Error::CameraInsideObject {
+                return Err(GeometryError::CameraInsideObject {
                     object: it.name.to_owned(),
                     position: eye.to_array(),
                     distance,

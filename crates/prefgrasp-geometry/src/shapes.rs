@@ -15,9 +15,10 @@ use parry3d_f64::math::{Pose, Rotation, Vector};
 use serde::{Deserialize, Serialize};
 
 use super::primitive::Primitive;
-use crate::error::{Error, Result};
-use crate::hand::{Hand, HandConfiguration};
-use crate::model::{Geometry, HandModel, LimitMode, LinkPoses, check_pose};
+use crate::check_pose;
+use crate::error::{GeometryError, Result};
+use prefgrasp_kinematics::model::{Geometry, HandModel, LimitMode, LinkPoses};
+use prefgrasp_kinematics::{Hand, HandConfiguration};
 
 /// Settings of the hand's collision shapes.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -78,7 +79,7 @@ impl HandShapes {
     /// come from the hand's fingers).
     ///
     /// # Errors
-    /// [`Error::InvalidShape`] for a non-positive or non-finite capsule radius.
+    /// [`GeometryError::InvalidShape`] for a non-positive or non-finite capsule radius.
     pub fn new(hand: &Hand, settings: &ShapeSettings) -> Result<Self> {
         let tips: Vec<(usize, Vector)> = hand
             .fingers
@@ -92,7 +93,7 @@ impl HandShapes {
     /// frame)` fingertip targets for mesh-only links.
     ///
     /// # Errors
-    /// [`Error::InvalidShape`] for a non-positive or non-finite capsule radius.
+    /// [`GeometryError::InvalidShape`] for a non-positive or non-finite capsule radius.
     pub fn from_model(
         model: &HandModel,
         tips: &[(usize, Vector)],
@@ -118,7 +119,9 @@ impl HandShapes {
                         half_length: 0.5 * length,
                     },
                     Geometry::Sphere { radius } => Primitive::Sphere { radius },
-                    Geometry::Mesh { .. } => {
+                    // Meshes (and any geometry kind added to the
+                    // kinematics crate later) are approximated below.
+                    _ => {
                         meshes += 1;
                         continue;
                     }
@@ -159,11 +162,11 @@ impl HandShapes {
     /// The primitives placed by link poses (object frame).
     ///
     /// # Errors
-    /// [`Error::ConfigurationLength`] when `poses` has not one pose per
-    /// link; [`Error::InvalidPose`] for a non-finite pose.
+    /// [`GeometryError::LinkPoseCount`] when `poses` has not one pose per
+    /// link; [`GeometryError::InvalidPose`] for a non-finite pose.
     pub fn place(&self, poses: &LinkPoses) -> Result<Vec<PlacedShape>> {
         if poses.poses.len() != self.links {
-            return Err(Error::ConfigurationLength {
+            return Err(GeometryError::LinkPoseCount {
                 expected: self.links,
                 got: poses.poses.len(),
             });
@@ -271,21 +274,21 @@ impl PosedHand {
     /// constructors produce valid hands; the queries call this.
     ///
     /// # Errors
-    /// [`Error::InvalidPose`], [`Error::InvalidShape`],
-    /// [`Error::NonFinitePoint`].
+    /// [`GeometryError::InvalidPose`], [`GeometryError::InvalidShape`],
+    /// [`GeometryError::NonFinitePoint`].
     pub fn validate(&self) -> Result<()> {
         check_pose("palm", &self.palm)?;
         for s in &self.shapes {
             check_pose("hand shape", &s.pose)?;
             s.primitive.validate("hand shape")?;
             if !(s.centre.is_finite() && s.radius.is_finite()) {
-                return Err(Error::NonFinitePoint {
+                return Err(GeometryError::NonFinitePoint {
                     what: "hand shape bounding sphere",
                 });
             }
         }
         if self.fingertips.iter().any(|t| !t.is_finite()) {
-            return Err(Error::NonFinitePoint { what: "fingertip" });
+            return Err(GeometryError::NonFinitePoint { what: "fingertip" });
         }
         Ok(())
     }

@@ -9,12 +9,12 @@ use serde::{Deserialize, Serialize};
 use super::cup::{CupGeometry, CupPart, CupPiece, SurfacePoint};
 use super::primitive::ParryPrimitive;
 use super::shapes::{PlacedShape, PosedHand};
-use crate::error::{Error, Result};
+use crate::error::{GeometryError, Result};
 
 /// The distance of one fingertip to the cup.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FingertipDistance {
-    /// Index of the finger (see [`crate::Hand::fingers`]).
+    /// Index of the finger (see [`prefgrasp_kinematics::Hand::fingers`]).
     pub finger: usize,
     /// The fingertip (object frame).
     pub point: Vector,
@@ -91,8 +91,8 @@ fn may_reach(piece: &CupPiece, s: &PlacedShape, within: f64) -> bool {
     piece.lower_bound(s.centre, s.radius + within) <= 0.0
 }
 
-fn unsupported(e: query::Unsupported) -> Error {
-    Error::UnsupportedQuery {
+fn unsupported(e: query::Unsupported) -> GeometryError {
+    GeometryError::UnsupportedQuery {
         what: format!("parry3d shape pair: {e:?}"),
     }
 }
@@ -101,7 +101,7 @@ fn check_margin(field: &'static str, v: f64) -> Result<()> {
     if v.is_finite() && v >= 0.0 {
         Ok(())
     } else {
-        Err(Error::InvalidSetting {
+        Err(GeometryError::InvalidSetting {
             field,
             reason: format!("{v} must be finite and non-negative"),
         })
@@ -122,9 +122,9 @@ fn check_margin(field: &'static str, v: f64) -> Result<()> {
 /// add round-off of order 1e-9 m or less for curved shapes.
 ///
 /// # Errors
-/// [`Error::InvalidSetting`] for a negative or non-finite margin;
+/// [`GeometryError::InvalidSetting`] for a negative or non-finite margin;
 /// the errors of [`PosedHand::validate`];
-/// [`Error::UnsupportedQuery`] if parry3d cannot handle a shape pair (not
+/// [`GeometryError::UnsupportedQuery`] if parry3d cannot handle a shape pair (not
 /// expected for these primitives).
 pub fn hand_cup_contacts(
     cup: &CupGeometry,
@@ -261,22 +261,22 @@ impl OpeningSettings {
     /// Checks the settings.
     ///
     /// # Errors
-    /// [`Error::InvalidSetting`] naming the field.
+    /// [`GeometryError::InvalidSetting`] naming the field.
     pub fn validate(&self) -> Result<()> {
         if !(1..=1000).contains(&self.grid) {
-            return Err(Error::InvalidSetting {
+            return Err(GeometryError::InvalidSetting {
                 field: "opening.grid",
                 reason: format!("{} must be in 1..=1000", self.grid),
             });
         }
         if !(self.max_height.is_finite() && self.max_height > 0.0) {
-            return Err(Error::InvalidSetting {
+            return Err(GeometryError::InvalidSetting {
                 field: "opening.max_height",
                 reason: format!("{} must be finite and positive", self.max_height),
             });
         }
         if !(0.0..=1.0).contains(&self.covered_fraction) {
-            return Err(Error::InvalidSetting {
+            return Err(GeometryError::InvalidSetting {
                 field: "opening.covered_fraction",
                 reason: format!("{} must be in [0, 1]", self.covered_fraction),
             });
@@ -399,9 +399,9 @@ pub struct HandleRelation {
 /// the handle to count as free.
 ///
 /// # Errors
-/// [`Error::InvalidSetting`] for a negative or non-finite `free_clearance`;
+/// [`GeometryError::InvalidSetting`] for a negative or non-finite `free_clearance`;
 /// the errors of [`PosedHand::validate`];
-/// [`Error::UnsupportedQuery`] as in [`hand_cup_contacts`].
+/// [`GeometryError::UnsupportedQuery`] as in [`hand_cup_contacts`].
 pub fn handle_relation(
     cup: &CupGeometry,
     hand: &PosedHand,

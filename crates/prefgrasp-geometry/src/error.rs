@@ -1,0 +1,85 @@
+//! The error type of the geometry crate.
+
+/// Everything that can go wrong building the object, placing a hand's
+/// shapes, querying contacts, settling a grasp, measuring its quality or
+/// rendering.
+///
+/// Variants name what was wrong and where (the field, the shape, the
+/// finger), so a caller can fix the call without a debugger.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum GeometryError {
+    /// An error of the kinematics crate (forward kinematics, joint values,
+    /// limits).
+    #[error(transparent)]
+    Kinematics(#[from] prefgrasp_kinematics::Error),
+    /// A cup parameter is invalid.
+    #[error("cup parameter `{field}`: {reason}")]
+    InvalidCup {
+        /// The field (`cup.radius`, `cup.wall`, ...).
+        field: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A setting (renderer, queries, settling, quality) is invalid.
+    #[error("setting `{field}`: {reason}")]
+    InvalidSetting {
+        /// The field (`render.width`, `opening.grid`, `settle.tolerance`, ...).
+        field: &'static str,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A pose (link, palm, camera, shape) given by the caller has non-finite
+    /// entries or a rotation that is not a unit quaternion.
+    #[error("{what} pose is invalid: {reason}")]
+    InvalidPose {
+        /// Which pose.
+        what: &'static str,
+        /// What is wrong.
+        reason: &'static str,
+    },
+    /// Link poses given by the caller are not one per link of the hand.
+    #[error("{got} link poses given, the hand has {expected} links")]
+    LinkPoseCount {
+        /// The hand's number of links.
+        expected: usize,
+        /// The number given.
+        got: usize,
+    },
+    /// A geometric primitive given by the caller has an invalid size.
+    #[error("{what}: {field} is invalid ({value}); sizes must be finite and positive")]
+    InvalidShape {
+        /// Which shape.
+        what: String,
+        /// Which field.
+        field: &'static str,
+        /// The offending value.
+        value: f64,
+    },
+    /// A query point given by the caller has a NaN or infinite coordinate.
+    #[error("{what} is not finite")]
+    NonFinitePoint {
+        /// Which point.
+        what: &'static str,
+    },
+    /// The camera is inside (or on the surface of) a solid of the scene.
+    #[error("the camera at {position:?} is inside the {object} (signed distance {distance})")]
+    CameraInsideObject {
+        /// Which solid (`cup`, `hand shape`, `shape`).
+        object: String,
+        /// The camera position (object frame).
+        position: [f64; 3],
+        /// The camera's signed distance to that solid's surface.
+        distance: f64,
+    },
+    /// parry3d does not support a shape-pair query (not expected for the
+    /// primitives of this crate).
+    #[error("unsupported geometric query: {what}")]
+    UnsupportedQuery {
+        /// The shapes involved.
+        what: String,
+    },
+}
+
+/// The result type of the geometry crate.
+pub type Result<T> = std::result::Result<T, GeometryError>;
