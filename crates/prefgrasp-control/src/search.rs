@@ -21,8 +21,10 @@
 //!    mimic term), each chain's end joining the candidates;
 //! 4. in each task's ellipsoid, runs the SQP from the chains' ends, the
 //!    warm start, and the [`SqpSettings::max_starts`] best other
-//!    candidates, regions in order of their best candidate, and returns the
-//!    best point over all regions. The objective is non-negative, so a
+//!    candidates, regions in order of their best candidate; a run that
+//!    stops on its ellipsoid's boundary inside another task's ellipsoid
+//!    (not a boundary of the union) goes on in that one; the best point
+//!    over all regions is returned. The objective is non-negative, so a
 //!    point with objective below `1e-15` ends the search.
 //!
 //! Without a support constraint (`support_quantile = None`) the same
@@ -101,6 +103,23 @@ impl Search<'_> {
             }
         }
         best.0
+    }
+
+    /// The region a run that ended at `x` in region `b` goes on in: when `x`
+    /// is on `b`'s boundary (within 1e-9 relative) and strictly inside
+    /// another task's ellipsoid, the one it is deepest in.
+    fn handoff(&self, b: usize, x: &Attr) -> Option<usize> {
+        let t = self.threshold?;
+        let model = self.obj.model;
+        if model.mahalanobis(b, x).0 < t * (1.0 - 1e-9) {
+            return None;
+        }
+        (0..model.task_count())
+            .filter(|&c| c != b)
+            .map(|c| (c, model.mahalanobis(c, x).0))
+            .filter(|&(_, q)| q < t * (1.0 - 1e-6))
+            .min_by(|a, c| a.1.total_cmp(&c.1))
+            .map(|(c, _)| c)
     }
 
     /// `x` projected onto the feasible set and into region `b`.
@@ -264,9 +283,25 @@ impl Search<'_> {
                     others += 1;
                 }
                 started.push(c.x);
-                let run = runner.run(c.x, region.as_ref(), None)?;
+                let mut run = runner.run(c.x, region.as_ref(), None)?;
+                let mut at = b;
+                // The constraint is the union of the ellipsoids: a run that
+                // stops on its own ellipsoid's boundary inside another one
+                // is not at the union's boundary; it goes on in that one.
+                for _ in 0..2 {
+                    let Some(next) = self.handoff(at, &run.x) else {
+                        break;
+                    };
+                    let r = self.region(next);
+                    let more = runner.run(run.x, r.as_ref(), None)?;
+                    if more.f >= run.f {
+                        break;
+                    }
+                    run = more;
+                    at = next;
+                }
                 if best.as_ref().is_none_or(|r| run.f < r.1.f) {
-                    best = Some((b, run));
+                    best = Some((at, run));
                 }
                 if best.as_ref().is_some_and(|r| r.1.f <= ZERO) {
                     break;

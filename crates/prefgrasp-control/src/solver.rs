@@ -298,9 +298,16 @@ impl Objective<'_> {
     /// at least `1e-3` — the intent term is flat there and tells nothing.
     pub fn saturated(&self, x: &Attr, scale: &Attr) -> bool {
         let nb = self.model.task_count();
-        let mut p = vec![0.0; nb];
-        let mut j = vec![[0.0; DIM]; nb];
-        self.model.eval(x, &mut p, Some(&mut j));
+        let (mut ps, mut js) = ([0.0; 8], [[0.0; DIM]; 8]);
+        let (mut ph, mut jh);
+        let (p, j): (&mut [f64], &mut [Attr]) = if nb <= 8 {
+            (&mut ps[..nb], &mut js[..nb])
+        } else {
+            ph = vec![0.0; nb];
+            jh = vec![[0.0; DIM]; nb];
+            (&mut ph, &mut jh)
+        };
+        self.model.eval(x, p, Some(j));
         let miss = p
             .iter()
             .zip(self.target)
@@ -315,9 +322,17 @@ impl Objective<'_> {
 
     fn eval(&self, x: &Attr) -> Eval {
         let nb = self.model.task_count();
-        let mut p = vec![0.0; nb];
-        let mut j = vec![[0.0; DIM]; nb];
-        self.model.eval(x, &mut p, Some(&mut j));
+        // Stack buffers for the usual few tasks.
+        let (mut ps, mut js) = ([0.0; 8], [[0.0; DIM]; 8]);
+        let (mut ph, mut jh);
+        let (p, j): (&mut [f64], &mut [Attr]) = if nb <= 8 {
+            (&mut ps[..nb], &mut js[..nb])
+        } else {
+            ph = vec![0.0; nb];
+            jh = vec![[0.0; DIM]; nb];
+            (&mut ph, &mut jh)
+        };
+        self.model.eval(x, p, Some(j));
         let mut f = 0.0;
         let mut g = [0.0; DIM];
         let mut b = [[0.0; DIM]; DIM];
