@@ -104,6 +104,9 @@ impl Strategy for FingertipStrategy {
                 objective: best,
                 kkt_residual: 0.0,
                 max_violation: input.bounds.violation(attributes.as_slice()),
+                regions: 0,
+                flat_runs: 0,
+                support_task: None,
                 elapsed: start.elapsed(),
             },
         })

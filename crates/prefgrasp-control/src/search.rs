@@ -106,18 +106,18 @@ impl Search<'_> {
     }
 
     /// The region a run that ended at `x` in region `b` goes on in: when `x`
-    /// is on `b`'s boundary (within 1e-9 relative) and strictly inside
+    /// is on `b`'s boundary (within 1e-6 relative) and strictly inside
     /// another task's ellipsoid, the one it is deepest in.
     fn handoff(&self, b: usize, x: &Attr) -> Option<usize> {
         let t = self.threshold?;
         let model = self.obj.model;
-        if model.mahalanobis(b, x).0 < t * (1.0 - 1e-9) {
+        if model.mahalanobis(b, x).0 < t * (1.0 - 1e-6) {
             return None;
         }
         (0..model.task_count())
             .filter(|&c| c != b)
             .map(|c| (c, model.mahalanobis(c, x).0))
-            .filter(|&(_, q)| q < t * (1.0 - 1e-6))
+            .filter(|&(_, q)| q < t * (1.0 - 1e-3))
             .min_by(|a, c| a.1.total_cmp(&c.1))
             .map(|(c, _)| c)
     }

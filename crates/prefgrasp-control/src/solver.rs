@@ -110,7 +110,7 @@ impl Default for SqpSettings {
         Self {
             max_iterations: 50,
             kkt_tolerance: 1e-6,
-            max_starts: 2,
+            max_starts: 1,
             scan_points: default_scan_points(),
             initial_damping: 1e-3,
             initial_trust_radius: 1.0,
