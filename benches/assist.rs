@@ -2,6 +2,7 @@
 //! (three strategies, five features with O5 at 32 x 32, inference).
 
 use std::hint::black_box;
+use std::time::{Duration, Instant};
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use prefgrasp::control::prelude::{CupTaskData, SeedableRng};
@@ -22,6 +23,7 @@ fn assist(c: &mut Criterion) {
             )
         })
         .collect();
+    percentiles(&commands);
     let mut g = c.benchmark_group("assist");
     for which in BuiltinHand::ROBOTS {
         let mut a = Assistant::builder(which.load().expect("hand"))
@@ -42,6 +44,35 @@ fn assist(c: &mut Criterion) {
         });
     }
     g.finish();
+}
+
+/// Streaming p50 / p99 / max of one `assist` call: 20 passes over the
+/// commands, each call warm-started from the previous cycle, every call
+/// timed (wall clock; run on a quiet machine).
+fn percentiles(commands: &[Command]) {
+    for which in BuiltinHand::ROBOTS {
+        let mut a = Assistant::builder(which.load().expect("hand"))
+            .build()
+            .expect("assistant");
+        let mut t: Vec<Duration> = Vec::with_capacity(20 * commands.len());
+        for _ in 0..20 {
+            for cmd in commands {
+                let t0 = Instant::now();
+                black_box(a.assist(black_box(cmd)).expect("assist"));
+                t.push(t0.elapsed());
+            }
+        }
+        t.sort();
+        let q = |p: f64| t[((t.len() - 1) as f64 * p).round() as usize];
+        println!(
+            "assist streaming {} ({} calls): p50 {:?}  p99 {:?}  max {:?}",
+            which.id(),
+            t.len(),
+            q(0.5),
+            q(0.99),
+            q(1.0)
+        );
+    }
 }
 
 criterion_group!(benches, assist);

@@ -80,8 +80,19 @@ fn all_three(strategies: &[Box<dyn Strategy>], input: &StrategyInput<'_>) -> Vec
         .collect()
 }
 
-/// Per-command time of all three strategies (median of 25 repeats each),
-/// then p50 / p99 / max over 60 commands (20 per task, another seed).
+/// The calling thread's CPU time in ns (`/proc/thread-self/schedstat`),
+/// where Linux reports it: on a shared machine wall time measures the
+/// scheduler too.
+fn thread_cpu_ns() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    s.split_whitespace().next()?.parse().ok()
+}
+
+/// Per-command time of all three strategies — the median wall time of 25
+/// repeats, and the thread CPU time of 200 repeats divided by 200 (the
+/// CPU clock advances in scheduler ticks, so it is only read over many
+/// calls) — then p50 / p99 / max over 60 commands (20 per task, another
+/// seed).
 fn percentiles(s: &Setup) {
     let human = builtin::human().unwrap();
     let commands: Vec<(HumanCommand, TaskDistribution)> = CupTaskData::default()
@@ -100,30 +111,47 @@ fn percentiles(s: &Setup) {
     for (hand_name, hand, bounds) in &s.hands {
         for backend in BACKENDS {
             let st = strategies(&s.models, backend);
-            let mut per: Vec<Duration> = commands
+            let reps = if backend == QpBackend::ActiveSet {
+                200
+            } else {
+                10
+            };
+            let (mut per, mut cpu): (Vec<Duration>, Vec<Duration>) = commands
                 .iter()
                 .map(|(c, t)| {
                     let input =
                         StrategyInput::new(&c.attributes, t, hand, bounds).forward_hint(c.forward);
-                    let mut reps: Vec<Duration> = (0..25)
+                    let mut wall: Vec<Duration> = (0..25)
                         .map(|_| {
                             let t0 = Instant::now();
                             black_box(all_three(&st, &input));
                             t0.elapsed()
                         })
                         .collect();
-                    reps.sort();
-                    reps[reps.len() / 2]
+                    wall.sort();
+                    let c0 = thread_cpu_ns().unwrap_or(0);
+                    for _ in 0..reps {
+                        black_box(all_three(&st, &input));
+                    }
+                    let c1 = thread_cpu_ns().unwrap_or(0);
+                    (
+                        wall[wall.len() / 2],
+                        Duration::from_nanos(c1.saturating_sub(c0) / reps),
+                    )
                 })
-                .collect();
+                .unzip();
             per.sort();
-            let q = |p: f64| per[((per.len() - 1) as f64 * p).round() as usize];
+            cpu.sort();
+            let q = |v: &[Duration], p: f64| v[((v.len() - 1) as f64 * p).round() as usize];
             println!(
-                "  {hand_name} {:10}: p50 {:?}  p99 {:?}  max {:?}",
+                "  {hand_name} {:10}: wall p50 {:?}  p99 {:?}  max {:?} | thread CPU p50 {:?}  p99 {:?}  max {:?}",
                 backend_name(backend),
-                q(0.5),
-                q(0.99),
-                q(1.0)
+                q(&per, 0.5),
+                q(&per, 0.99),
+                q(&per, 1.0),
+                q(&cpu, 0.5),
+                q(&cpu, 0.99),
+                q(&cpu, 1.0)
             );
         }
     }

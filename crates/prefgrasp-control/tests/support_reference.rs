@@ -338,28 +338,3 @@ fn strategies_reach_the_reference_small() {
 fn strategies_reach_the_reference_full() {
     assert_close(&run(67, 0x1d1e_5eed, 256));
 }
-
-#[test]
-#[ignore]
-fn debug_one() {
-    let models = CupModels::builtin().unwrap();
-    let human = builtin::human().unwrap();
-    let hand = builtin::three_finger().unwrap();
-    let commands = CupTaskData::default().commands(&human, 67, 0x1d1e_5eed).unwrap();
-    let bounds = hand.attribute_bounds(&WorkspaceBox::default()).unwrap();
-    let c3 = HybridStrategy::new(models.robot.clone(), models.weights);
-    let w = c3.coefficients();
-    let threshold = chi_squared_quantile(0.99, DIM).unwrap();
-    for cmd in &commands {
-        let t = models.intent.infer(&cmd.attributes).unwrap();
-        if (t.probabilities()[0] - 0.834).abs() > 1e-3 { continue; }
-        let input = StrategyInput::new(&cmd.attributes, &t, &hand, &bounds).forward_hint(cmd.forward);
-        let p = c3.propose(&input).unwrap();
-        eprintln!("ours {:?}", p.report);
-        let h = *cmd.attributes.as_array();
-        for b in 0..3 {
-            let r = local_solve(&models.robot, &t, Some((w, h)), &bounds, Some((b, threshold)), p.attributes.as_array(), &SqpSettings::default());
-            eprintln!("from ours in region {b}: {:?}", r.map(|(x, r)| (r.objective, r.status, models.robot.mahalanobis_squared(&x).unwrap())));
-        }
-    }
-}
