@@ -42,7 +42,7 @@ use crate::support::Region;
 
 /// An objective below this ends the search (the objectives are sums of
 /// squares).
-const ZERO: f64 = 1e-15;
+const ZERO: f64 = 1e-12;
 
 /// Two candidates closer than this (max-norm) count as one.
 const SAME: f64 = 1e-12;
@@ -182,6 +182,76 @@ impl Search<'_> {
         out
     }
 
+    /// A lower bound of the objective over region `b` (`0` without a
+    /// mimic term or support): the mimic term's Lagrangian dual bound over
+    /// the ellipsoid alone (box and unit sphere relaxed, the intent term
+    /// bounded below by 0). `g(λ) = min_x Σ_a w_a (x_a - h_a)² + λ (e_b(x)
+    /// - t)` for the `λ` a bisection finds; `g(λ) <= ` the true minimum for
+    /// every `λ >= 0` (weak duality), so a region whose bound is above the
+    /// best objective found cannot hold a better point.
+    fn lower_bound(&self, b: usize) -> f64 {
+        let (Some(t), Some((w, h))) = (self.threshold, self.obj.mimic.as_ref()) else {
+            return 0.0;
+        };
+        let model = self.obj.model;
+        if model.mahalanobis(b, h).0 <= t {
+            return 0.0;
+        }
+        let mu = &model.means()[b];
+        let p = &model.precisions()[b];
+        // x(λ) = (W + λ P)⁻¹ (W h + λ P μ).
+        let solve = |lam: f64| -> Option<Attr> {
+            let mut m = [[0.0; DIM]; DIM];
+            let mut r = [0.0; DIM];
+            for i in 0..DIM {
+                let mut pm = 0.0;
+                for j in 0..DIM {
+                    m[i][j] = lam * p[i][j];
+                    pm += p[i][j] * mu[j];
+                }
+                m[i][i] += w[i];
+                r[i] = w[i] * h[i] + lam * pm;
+            }
+            cholesky_solve(&mut m, &mut r).then_some(r)
+        };
+        let dual = |lam: f64| -> Option<(f64, f64)> {
+            let x = solve(lam)?;
+            let e = model.mahalanobis(b, &x).0;
+            let f: f64 = (0..DIM).map(|i| w[i] * (x[i] - h[i]).powi(2)).sum();
+            Some((f + lam * (e - t), e))
+        };
+        let (mut lo, mut hi) = (0.0, 1.0);
+        let mut best = 0.0_f64;
+        for _ in 0..60 {
+            match dual(hi) {
+                Some((g, e)) => {
+                    best = best.max(g);
+                    if e <= t {
+                        break;
+                    }
+                    lo = hi;
+                    hi *= 4.0;
+                }
+                None => return best,
+            }
+        }
+        for _ in 0..40 {
+            let mid = 0.5 * (lo + hi);
+            match dual(mid) {
+                Some((g, e)) => {
+                    best = best.max(g);
+                    if e > t {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                None => break,
+            }
+        }
+        best
+    }
+
     /// Runs the search.
     pub fn run(self) -> Result<(Attr, SolveReport)> {
         let t0 = Instant::now();
@@ -195,60 +265,46 @@ impl Search<'_> {
             });
         }
         let mut runner = Runner::new(self.obj, self.bounds, self.settings);
-        // Continuation chains: each from the candidate best for its first
-        // stage, in that candidate's region.
         let stage_settings = SqpSettings {
             max_iterations: self.settings.max_iterations.min(8),
             kkt_tolerance: self.settings.kkt_tolerance.max(1e-3),
             ..*self.settings
         };
         let regions = cands.iter().map(|c| c.region).max().map_or(0, |m| m + 1);
-        for chain in &self.chains {
+        // Runs the stages of a chain from `x` in region `b`.
+        let chain_from = |runner: &mut Runner<'_>, chain: &Chain<'_>, b: usize, mut x: Attr| {
+            let region = self.region(b);
+            for stage in &chain.stages {
+                let mut staged = Runner::new(stage, self.bounds, &stage_settings);
+                x = staged.run(x, region.as_ref(), None)?.x;
+                runner.iterations += staged.iterations;
+                runner.extra_qp_solves += staged.qp_solves();
+            }
+            Ok::<Attr, ControlError>(x)
+        };
+        // Chains from the intent end: from the candidate best for their
+        // first stage, in that candidate's region.
+        for chain in self.chains.iter().filter(|c| c.from_human.is_none()) {
             let Some(first) = chain.stages.first() else {
                 continue;
             };
-            let mut starts: Vec<(usize, Attr)> = Vec::new();
-            match &chain.from_human {
-                None => {
-                    if let Some(c) = cands
-                        .iter()
-                        .map(|c| (first.value(&c.x), c))
-                        .min_by(|a, b| a.0.total_cmp(&b.0))
-                        .map(|(_, c)| c)
-                    {
-                        starts.push((c.region, c.x));
-                    }
-                }
-                Some(metric) => {
-                    let h = project(&self.human, self.bounds);
-                    for b in 0..regions {
-                        let x = match self.region(b) {
-                            None => Some(h),
-                            Some(r) => r.restore_in(&h, self.bounds, metric),
-                        };
-                        if let Some(x) = x {
-                            starts.push((b, x));
-                        }
-                    }
-                }
-            }
-            for (b, mut x) in starts {
-                let region = self.region(b);
-                for stage in &chain.stages {
-                    let mut staged = Runner::new(stage, self.bounds, &stage_settings);
-                    x = staged.run(x, region.as_ref(), None)?.x;
-                    runner.iterations += staged.iterations;
-                    runner.extra_qp_solves += staged.qp_solves();
-                }
-                cands.push(Candidate {
-                    region: b,
-                    f: self.obj.value(&x),
-                    x,
-                    priority: true,
-                });
-            }
+            let Some((b, x0)) = cands
+                .iter()
+                .map(|c| (first.value(&c.x), c))
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+                .map(|(_, c)| (c.region, c.x))
+            else {
+                continue;
+            };
+            let x = chain_from(&mut runner, chain, b, x0)?;
+            cands.push(Candidate {
+                region: b,
+                f: self.obj.value(&x),
+                x,
+                priority: true,
+            });
         }
-        // Per region: its best candidate's value, for the order of search.
+        // Regions in order of their best candidate.
         let mut order: Vec<(usize, f64)> = (0..regions)
             .filter_map(|b| {
                 cands
@@ -263,11 +319,33 @@ impl Search<'_> {
         let mut best: Option<(usize, Run)> = None;
         let mut searched = 0;
         for &(b, _) in &order {
-            if best.as_ref().is_some_and(|r| r.1.f <= ZERO) {
-                break;
+            let best_f = best.as_ref().map_or(f64::INFINITY, |r| r.1.f);
+            if best_f <= ZERO || self.lower_bound(b) >= best_f {
+                continue;
             }
             searched += 1;
             let region = self.region(b);
+            // Chains from the mimic end, in this region, from `H` brought in
+            // along the mimic metric.
+            for chain in &self.chains {
+                let Some(metric) = &chain.from_human else {
+                    continue;
+                };
+                let h = project(&self.human, self.bounds);
+                let x0 = match &region {
+                    None => Some(h),
+                    Some(r) => r.restore_in(&h, self.bounds, metric),
+                };
+                if let Some(x0) = x0 {
+                    let x = chain_from(&mut runner, chain, b, x0)?;
+                    cands.push(Candidate {
+                        region: b,
+                        f: self.obj.value(&x),
+                        x,
+                        priority: true,
+                    });
+                }
+            }
             let mut mine: Vec<&Candidate> = cands.iter().filter(|c| c.region == b).collect();
             mine.sort_by(|a, c| c.priority.cmp(&a.priority).then(a.f.total_cmp(&c.f)));
             let mut started: Vec<Attr> = Vec::new();
@@ -321,15 +399,49 @@ impl Search<'_> {
             objective: best.f,
             kkt_residual: best.kkt,
             max_violation: violation(&best.x, self.bounds),
-            regions: if self.threshold.is_some() {
-                searched
-            } else {
-                0
-            },
+            regions: if self.threshold.is_some() { searched } else { 0 },
             flat_runs: runner.flat_runs,
             support_task: self.threshold.map(|_| task),
             elapsed: t0.elapsed(),
         };
         Ok((best.x, report))
     }
+}
+
+/// Solves `m x = r` for a symmetric positive definite `m` in place
+/// (Cholesky); `false` if it is not positive definite.
+fn cholesky_solve(m: &mut [[f64; DIM]; DIM], r: &mut Attr) -> bool {
+    for j in 0..DIM {
+        let mut d = m[j][j];
+        for k in 0..j {
+            d -= m[j][k] * m[j][k];
+        }
+        if !(d > 0.0) {
+            return false;
+        }
+        let d = d.sqrt();
+        m[j][j] = d;
+        for i in j + 1..DIM {
+            let mut v = m[i][j];
+            for k in 0..j {
+                v -= m[i][k] * m[j][k];
+            }
+            m[i][j] = v / d;
+        }
+    }
+    for i in 0..DIM {
+        let mut v = r[i];
+        for k in 0..i {
+            v -= m[i][k] * r[k];
+        }
+        r[i] = v / m[i][i];
+    }
+    for i in (0..DIM).rev() {
+        let mut v = r[i];
+        for k in i + 1..DIM {
+            v -= m[k][i] * r[k];
+        }
+        r[i] = v / m[i][i];
+    }
+    true
 }

@@ -108,7 +108,7 @@ fn default_scan_points() -> usize {
 impl Default for SqpSettings {
     fn default() -> Self {
         Self {
-            max_iterations: 50,
+            max_iterations: 30,
             kkt_tolerance: 1e-6,
             max_starts: 1,
             scan_points: default_scan_points(),
@@ -198,8 +198,10 @@ pub enum SolveStatus {
     Converged,
     /// A closed-form answer (the mimic strategy's projection).
     ClosedForm,
-    /// No step decreased the objective although the KKT residual is above
-    /// the tolerance; the best feasible point is returned.
+    /// No step decreased the objective, or the objective moved by less than
+    /// `1e-8` (relative to `1 + |f|`) over five iterations, although the
+    /// KKT residual is above the tolerance; the best feasible point is
+    /// returned.
     Stalled,
     /// The iteration limit was reached; the best feasible point is returned.
     MaxIterations,
@@ -293,10 +295,21 @@ impl Objective<'_> {
         f
     }
 
-    /// Whether the task posterior is saturated at `x`: every scaled
-    /// component of its Jacobian below `1e-9` while `max_b |P_b - T_b|` is
-    /// at least `1e-3` — the intent term is flat there and tells nothing.
+    /// Whether the task posterior is saturated at `x` and nothing else
+    /// shapes the objective there: no mimic term, every scaled component
+    /// of the posterior's Jacobian below `1e-9` while `max_b |P_b - T_b|`
+    /// is at least `1e-3` — the intent term is flat and tells nothing.
     pub fn saturated(&self, x: &Attr, scale: &Attr) -> bool {
+        // With a mimic term the point is a strict local minimum of the
+        // program whatever the posterior does (the mimic term's curvature
+        // and, on the support's boundary, its multiplier certify it).
+        if self
+            .mimic
+            .as_ref()
+            .is_some_and(|(w, _)| w.iter().any(|&c| c > 0.0))
+        {
+            return false;
+        }
         let nb = self.model.task_count();
         let (mut ps, mut js) = ([0.0; 8], [[0.0; DIM]; 8]);
         let (mut ph, mut jh);
@@ -806,6 +819,13 @@ fn sqp_from(
     // The support row's multiplier of the last step: its curvature
     // `λ ∇²e_b = 2 λ Σ_b⁻¹` joins the model Hessian.
     let mut lam = 0.0;
+    // The objective a few iterations back: a run whose objective no longer
+    // moves (less than `PROGRESS` over `WINDOW` iterations) while its KKT
+    // residual stays above the tolerance is crawling along a curved
+    // boundary with a tiny trust region; it stops as `Stalled`.
+    const WINDOW: usize = 5;
+    const PROGRESS: f64 = 1e-8;
+    let mut history = [f64::INFINITY; WINDOW];
     while iterations < settings.max_iterations {
         if kkt <= settings.kkt_tolerance {
             status = SolveStatus::Converged;
@@ -813,7 +833,18 @@ fn sqp_from(
         }
         iterations += 1;
         let u = [x[0], x[1], x[2]];
-        let normal = e.g[0] * u[0] + e.g[1] * u[1] + e.g[2] * u[2];
+        // The unit sphere's multiplier from the Lagrangian's gradient (the
+        // support row's included): its curvature joins the direction block.
+        let mut lg = [e.g[0], e.g[1], e.g[2]];
+        if let Some(r) = region
+            && lam > 0.0
+        {
+            let (_, ge) = r.eval(&x);
+            for i in 0..3 {
+                lg[i] += lam * ge[i];
+            }
+        }
+        let normal = lg[0] * u[0] + lg[1] * u[1] + lg[2] * u[2];
         let sphere = (-normal).max(0.0);
         let mut qp = Qp {
             h: [[0.0; DIM]; DIM],
@@ -931,6 +962,12 @@ fn sqp_from(
         }
         e = obj.eval(&x);
         kkt = kkt_residual(&x, &e.g, scale, bounds, region);
+        let back = history[iterations % WINDOW];
+        history[iterations % WINDOW] = e.f;
+        if kkt > settings.kkt_tolerance && back - e.f < PROGRESS * (1.0 + e.f.abs()) {
+            status = SolveStatus::Stalled;
+            break;
+        }
     }
     if kkt <= settings.kkt_tolerance {
         status = SolveStatus::Converged;
