@@ -5,6 +5,7 @@ pub mod dataset;
 pub mod error;
 mod fastmath;
 pub mod history;
+mod kernel;
 pub mod metrics;
 pub mod model;
 pub mod network;
@@ -27,7 +28,7 @@ pub use network::{Architecture, Layer, LayerMut, Network};
 pub use normaliser::Normaliser;
 pub use optim::Optimizer;
 pub use smu::{KlReference, SmuConfig, SmuMetric, weight_distribution, weight_kl};
-pub use train::{Loss, TrainConfig, Trainer};
+pub use train::{IterationKernel, Loss, TrainConfig, Trainer};
 
 /// The most used items, for `use prefgrasp_model::prelude::*;`.
 pub mod prelude {

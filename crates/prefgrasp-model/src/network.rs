@@ -252,6 +252,20 @@ impl Network {
         })
     }
 
+    /// Shapes and parameter offsets of the weight layers, for the blocked
+    /// kernels.
+    pub(crate) fn layer_shapes(&self) -> Vec<crate::kernel::LayerShape> {
+        self.layout
+            .iter()
+            .map(|l| crate::kernel::LayerShape {
+                inputs: l.inputs,
+                outputs: l.outputs,
+                weights: l.weights,
+                bias: l.bias,
+            })
+            .collect()
+    }
+
     /// Whether every parameter is finite.
     pub fn is_finite(&self) -> bool {
         self.params.iter().all(|p| p.is_finite())
