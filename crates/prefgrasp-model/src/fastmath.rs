@@ -47,6 +47,46 @@ pub(crate) fn exp(x: f64) -> f64 {
     p * scale
 }
 
+/// [`exp`] with its polynomial evaluated by fused multiply-adds when `F`
+/// (one rounding per step instead of two: as accurate, half the
+/// instructions). `exp_fused::<false>` is [`exp`] bit for bit. Only call
+/// with `F = true` where the CPU has an FMA instruction (the kernels'
+/// dispatch), or `mul_add` falls back to a slow software routine.
+#[inline(always)]
+pub(crate) fn exp_fused<const F: bool>(x: f64) -> f64 {
+    #[inline(always)]
+    fn step<const F: bool>(p: f64, r: f64, c: f64) -> f64 {
+        if F { p.mul_add(r, c) } else { p * r + c }
+    }
+    let x = x.clamp(-708.0, 708.0);
+    let t = x * LOG2E + ROUND;
+    let k = t - ROUND;
+    let r = (x - k * LN2_HI) - k * LN2_LO;
+    let mut p = 1.0 / 6_227_020_800.0;
+    p = step::<F>(p, r, 1.0 / 479_001_600.0);
+    p = step::<F>(p, r, 1.0 / 39_916_800.0);
+    p = step::<F>(p, r, 1.0 / 3_628_800.0);
+    p = step::<F>(p, r, 1.0 / 362_880.0);
+    p = step::<F>(p, r, 1.0 / 40_320.0);
+    p = step::<F>(p, r, 1.0 / 5_040.0);
+    p = step::<F>(p, r, 1.0 / 720.0);
+    p = step::<F>(p, r, 1.0 / 120.0);
+    p = step::<F>(p, r, 1.0 / 24.0);
+    p = step::<F>(p, r, 1.0 / 6.0);
+    p = step::<F>(p, r, 0.5);
+    p = step::<F>(p, r, 1.0);
+    p = step::<F>(p, r, 1.0);
+    let ki = t.to_bits().wrapping_sub(ROUND.to_bits());
+    let scale = f64::from_bits(ki.wrapping_add(1023) << 52);
+    p * scale
+}
+
+/// [`sigmoid`] on [`exp_fused`].
+#[inline(always)]
+pub(crate) fn sigmoid_fused<const F: bool>(z: f64) -> f64 {
+    1.0 / (1.0 + exp_fused::<F>(-z))
+}
+
 /// The logistic sigmoid `1 / (1 + e^-z)`.
 #[inline]
 pub(crate) fn sigmoid(z: f64) -> f64 {
@@ -105,6 +145,20 @@ mod tests {
         assert!(exp(f64::NAN).is_nan());
         assert!((sigmoid(0.0) - 0.5).abs() < 1e-16);
         assert!(sigmoid(-1e9) >= 0.0 && sigmoid(1e9) <= 1.0);
+    }
+
+    #[test]
+    fn fused_exp_matches_std() {
+        let mut worst: f64 = 0.0;
+        let mut x = -708.0;
+        while x <= 708.0 {
+            assert_eq!(exp_fused::<false>(x).to_bits(), exp(x).to_bits());
+            let (a, b) = (exp_fused::<true>(x), x.exp());
+            worst = worst.max(((a - b) / b).abs());
+            x += 0.0137;
+        }
+        assert!(worst < 1e-15, "worst relative error {worst}");
+        assert!((sigmoid_fused::<true>(0.0) - 0.5).abs() < 1e-16);
     }
 
     #[test]

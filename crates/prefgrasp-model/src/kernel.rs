@@ -32,7 +32,7 @@
 //! is deterministic for a seed; two machines with different instruction
 //! sets may differ in the last bits (as faer's own kernels do).
 
-use crate::fastmath::sigmoid;
+use crate::fastmath::sigmoid_fused;
 use crate::model::Batch;
 use crate::train::Loss;
 
@@ -96,6 +96,13 @@ fn fma<const F: bool>(a: f64, b: f64, c: f64) -> f64 {
 /// `init[t] + sum_i w[i][t] * x[i]` for `T` neurons of one block.
 #[inline(always)]
 fn tile<const F: bool, const T: usize>(w: &[[f64; T]], init: &[f64; T], x: &[Row]) -> [Row; T] {
+    #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+    if F {
+        // Only reached inside `dispatch`'s AVX2 + FMA context.
+        if let Some(simd) = pulp::x86::V3::try_new() {
+            return tile_v3::<T>(simd, w, init, x);
+        }
+    }
     let mut acc = [[0.0; LANES]; T];
     for (a, &b) in acc.iter_mut().zip(init) {
         *a = [b; LANES];
@@ -108,6 +115,35 @@ fn tile<const F: bool, const T: usize>(w: &[[f64; T]], init: &[f64; T], x: &[Row
         }
     }
     acc
+}
+
+/// [`tile`] in explicit AVX2 vectors (a row is two `f64x4`): the compiler's
+/// own vectorisation of the generic loop left some of the `4 x 8`
+/// accumulators scalar and spilled them.
+#[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+#[inline(always)]
+fn tile_v3<const T: usize>(
+    simd: pulp::x86::V3,
+    w: &[[f64; T]],
+    init: &[f64; T],
+    x: &[Row],
+) -> [Row; T] {
+    use pulp::Simd;
+    use pulp::f64x4;
+    let zero = simd.splat_f64s(0.0);
+    let mut acc: [[f64x4; 2]; T] = [[zero; 2]; T];
+    for (a, &b) in acc.iter_mut().zip(init) {
+        *a = [simd.splat_f64s(b); 2];
+    }
+    for (wi, xi) in w.iter().zip(x) {
+        let xv: [f64x4; 2] = pulp::cast(*xi);
+        for (a, &wt) in acc.iter_mut().zip(wi) {
+            let wv = simd.splat_f64s(wt);
+            a[0] = simd.mul_add_f64s(wv, xv[0], a[0]);
+            a[1] = simd.mul_add_f64s(wv, xv[1], a[1]);
+        }
+    }
+    acc.map(pulp::cast)
 }
 
 /// What a tile does to its sums before storing them.
@@ -145,56 +181,41 @@ fn product<const F: bool>(
             let t = (outputs - j).min(TILE);
             let w = &packed[j * inputs..(j + t) * inputs];
             let dst = &mut ob[j..j + t];
-            let ep = match epilogue {
-                Epilogue::SigmoidDerivative(a) => {
-                    Epilogue::SigmoidDerivative(&a[blk * outputs + j..blk * outputs + j + t])
-                }
-                e => e,
-            };
             match t {
-                4 => store::<F, 4>(w, &init[j..j + 4], xb, dst, ep),
-                3 => store::<F, 3>(w, &init[j..j + 3], xb, dst, ep),
-                2 => store::<F, 2>(w, &init[j..j + 2], xb, dst, ep),
-                _ => store::<F, 1>(w, &init[j..j + 1], xb, dst, ep),
+                4 => store::<F, 4>(w, &init[j..j + 4], xb, dst),
+                3 => store::<F, 3>(w, &init[j..j + 3], xb, dst),
+                2 => store::<F, 2>(w, &init[j..j + 2], xb, dst),
+                _ => store::<F, 1>(w, &init[j..j + 1], xb, dst),
             }
             j += t;
+        }
+        // The epilogue as a flat loop over the block (which the compiler
+        // vectorises; per tile, the sigmoid's bit operations stay scalar).
+        let flat = ob.as_flattened_mut();
+        match epilogue {
+            Epilogue::Identity => {}
+            Epilogue::Sigmoid => {
+                for v in flat.iter_mut() {
+                    *v = sigmoid_fused::<F>(*v);
+                }
+            }
+            Epilogue::SigmoidDerivative(a) => {
+                let a = a[blk * outputs..(blk + 1) * outputs].as_flattened();
+                for (v, &s) in flat.iter_mut().zip(a) {
+                    *v *= s * (1.0 - s);
+                }
+            }
         }
     }
 }
 
 #[inline(always)]
-fn store<const F: bool, const T: usize>(
-    w: &[f64],
-    init: &[f64],
-    x: &[Row],
-    dst: &mut [Row],
-    epilogue: Epilogue<'_>,
-) {
+fn store<const F: bool, const T: usize>(w: &[f64], init: &[f64], x: &[Row], dst: &mut [Row]) {
     let (w, _) = w.as_chunks::<T>();
     let mut b = [0.0; T];
     b.copy_from_slice(init);
     let acc = tile::<F, T>(w, &b, x);
-    match epilogue {
-        Epilogue::Identity => {
-            for (d, a) in dst.iter_mut().zip(acc) {
-                *d = a;
-            }
-        }
-        Epilogue::Sigmoid => {
-            for (d, a) in dst.iter_mut().zip(acc) {
-                for (dl, al) in d.iter_mut().zip(a) {
-                    *dl = sigmoid(al);
-                }
-            }
-        }
-        Epilogue::SigmoidDerivative(act) => {
-            for ((d, a), s) in dst.iter_mut().zip(acc).zip(act) {
-                for ((dl, al), &sl) in d.iter_mut().zip(a).zip(s) {
-                    *dl = al * (sl * (1.0 - sl));
-                }
-            }
-        }
-    }
+    dst.copy_from_slice(&acc);
 }
 
 /// Packs the column-major `outputs x inputs` matrix `w` for [`product`]:
@@ -253,11 +274,10 @@ fn accumulate<const F: bool>(
         }
         i += ti;
     }
+    let bias = bias.as_flattened_mut();
     for db in delta.chunks_exact(outputs) {
-        for (b, d) in bias.iter_mut().zip(db) {
-            for (bl, &dl) in b.iter_mut().zip(d) {
-                *bl += dl;
-            }
+        for (b, &d) in bias.iter_mut().zip(db.as_flattened()) {
+            *b += d;
         }
     }
 }
