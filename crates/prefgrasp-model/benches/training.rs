@@ -145,7 +145,7 @@ fn iteration(c: &mut Criterion<CpuTime>) {
             g.bench_function(BenchmarkId::new(format!("{kernel:?}/{name}"), n), |b| {
                 b.iter(|| {
                     count += 1;
-                    if count % RESTART == 0 {
+                    if count.is_multiple_of(RESTART) {
                         t.set_parameters(&p0).expect("parameters");
                         t.reset_optimizer();
                     }
