@@ -12,8 +12,10 @@ Run (from the workspace root):
     python3 benches/peers/peer_bench.py [--iterations 4000] [--hidden 10 20]
 
 All three run single-threaded (BLAS/OpenMP threads set to 1 before numpy and
-torch are imported). Times are wall-clock over the whole budget divided by
-the number of iterations; run on a quiet machine, or several times.
+torch are imported). Each time is over the whole budget divided by the number
+of iterations, as the CPU time of the training thread (ours from
+/proc/thread-self/schedstat, theirs from time.thread_time()) and as wall
+time; CPU time is what to compare on a shared machine.
 """
 
 import argparse
@@ -52,11 +54,11 @@ def sklearn_time(x, y, hidden, iterations):
     )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.thread_time()
         net.fit(x, y)
-        elapsed = time.perf_counter() - start
+        elapsed, cpu = time.perf_counter() - start, time.thread_time() - cpu
     assert net.n_iter_ == iterations, net.n_iter_
-    return elapsed / iterations * 1e6, net.loss_
+    return cpu / iterations * 1e6, elapsed / iterations * 1e6
 
 
 def torch_time(x, y, hidden, iterations):
@@ -82,11 +84,11 @@ def torch_time(x, y, hidden, iterations):
 
     for _ in range(20):  # warm up
         step()
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.thread_time()
     for _ in range(iterations):
-        loss = step()
-    elapsed = time.perf_counter() - start
-    return elapsed / iterations * 1e6, float(loss)
+        step()
+    elapsed, cpu = time.perf_counter() - start, time.thread_time() - cpu
+    return cpu / iterations * 1e6, elapsed / iterations * 1e6
 
 
 def main():
@@ -112,18 +114,23 @@ def main():
           f"{args.iterations} full-batch Adam iterations (lr 0.01), float64, one thread")
     print(f"python {sys.version.split()[0]}, numpy {np.__version__}, "
           f"scikit-learn {sklearn.__version__}, torch {torch_version or 'not installed'}")
-    print(f"{'network':<12} {'ours us/it':>11} {'sklearn us/it':>14} {'torch us/it':>12} "
+    print("microseconds per iteration, CPU time (wall time in brackets)")
+    print(f"{'network':<10} {'ours':>15} {'scikit-learn':>17} {'torch':>17} "
           f"{'sklearn/ours':>13} {'torch/ours':>11}")
     for h in args.hidden:
-        us = mine[h]["us_per_iteration"]
-        sk, _ = sklearn_time(x, y, h, args.iterations)
+        cpu = mine[h]["cpu_us_per_iteration"]
+        wall = mine[h]["us_per_iteration"]
+        ours_cpu = cpu if cpu is not None else wall
+        sk_cpu, sk_wall = sklearn_time(x, y, h, args.iterations)
         if torch_version:
-            th, _ = torch_time(x, y, h, args.iterations)
-            th_s, ratio = f"{th:12.1f}", f"{th / us:10.1f}x"
+            th_cpu, th_wall = torch_time(x, y, h, args.iterations)
+            th_s = f"{th_cpu:7.1f} ({th_wall:7.1f})"
+            ratio = f"{th_cpu / ours_cpu:10.1f}x"
         else:
-            th_s, ratio = f"{'-':>12}", f"{'-':>11}"
+            th_s, ratio = f"{'-':>17}", f"{'-':>11}"
         name = f"{x.shape[1]}-{h}-{y.shape[1]}"
-        print(f"{name:<12} {us:11.1f} {sk:14.1f} {th_s} {sk / us:12.1f}x {ratio}")
+        print(f"{name:<10} {ours_cpu:6.1f} ({wall:6.1f}) {sk_cpu:7.1f} ({sk_wall:7.1f}) "
+              f"{th_s} {sk_cpu / ours_cpu:12.1f}x {ratio}")
 
 
 if __name__ == "__main__":
