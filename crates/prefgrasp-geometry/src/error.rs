@@ -72,6 +72,31 @@ pub enum GeometryError {
         /// The camera's signed distance to that solid's surface.
         distance: f64,
     },
+    /// The hand has no collision shapes (or shapes of another hand), so it
+    /// cannot be settled on the object.
+    #[error("hand `{hand}` has no collision shapes to settle")]
+    NoShapes {
+        /// The hand's name.
+        hand: String,
+    },
+    /// The palm cannot retreat out of the object within the allowed
+    /// distance.
+    #[error("the palm is still {depth} m inside the object after retreating {retreat} m")]
+    PalmCannotClear {
+        /// The retreat tried (m).
+        retreat: f64,
+        /// The penetration left (m).
+        depth: f64,
+    },
+    /// A finger is inside the object already when open, so it cannot open
+    /// out of it.
+    #[error("finger `{finger}` is {depth} m inside the object when open")]
+    FingerStartsInside {
+        /// The finger's name.
+        finger: String,
+        /// Its penetration depth when open (m).
+        depth: f64,
+    },
     /// parry3d does not support a shape-pair query (not expected for the
     /// primitives of this crate).
     #[error("unsupported geometric query: {what}")]

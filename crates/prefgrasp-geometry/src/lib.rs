@@ -2,15 +2,21 @@
 
 pub mod cup;
 pub mod error;
+mod hull;
 pub mod primitive;
+pub mod quality;
 pub mod queries;
 pub mod render;
+pub mod settle;
 pub mod shapes;
 
 pub use error::{GeometryError, Result};
 
 pub use cup::{CupGeometry, CupPart, CupSolid, SurfacePoint};
 pub use primitive::Primitive;
+pub use quality::{
+    ContactPoint, GraspQuality, QualitySettings, contact_wrenches, cup_grasp_quality, grasp_quality,
+};
 pub use queries::{
     ContactReport, FingertipDistance, GraspGeometry, HandCupContact, HandleRelation,
     OpeningCoverage, OpeningSettings, QuerySettings, analyse_grasp, fingertip_distances,
@@ -18,6 +24,9 @@ pub use queries::{
 };
 pub use render::{
     Camera, DepthImage, Intrinsics, PixelLabel, RenderSettings, Renderer, Scene, render_image,
+};
+pub use settle::{
+    Approach, FingerContact, FingerSettle, SettleReport, SettleSettings, SettledGrasp, settle,
 };
 pub use shapes::{HandShapes, LinkShape, PlacedShape, PosedHand, ShapeSettings};
 
@@ -161,7 +170,8 @@ pub fn check_pose(what: &'static str, p: &Pose) -> Result<()> {
 /// The most used items of this crate.
 pub mod prelude {
     pub use crate::{
-        Camera, Cup, CupGeometry, HandShapes, PosedHand, QuerySettings, RenderSettings, Renderer,
-        Scene, ShapeSettings, analyse_grasp,
+        Camera, Cup, CupGeometry, GraspQuality, HandShapes, PosedHand, QualitySettings,
+        QuerySettings, RenderSettings, Renderer, Scene, SettleReport, SettleSettings,
+        ShapeSettings, analyse_grasp, cup_grasp_quality, settle,
     };
 }

@@ -1,0 +1,365 @@
+//! A convex hull in 6-D wrench space (quickhull), only as much of it as
+//! grasp quality needs: the facets' hyperplanes.
+//!
+//! The point sets are small (8 friction-pyramid edges per contact, a few
+//! contacts), so the hull keeps a flat list of simplicial facets and finds
+//! the horizon by counting ridges: a ridge of a visible facet that no other
+//! visible facet shares lies on the horizon. Points within `eps` of a
+//! facet's plane count as on it (not outside), which keeps coplanar sets
+//! (common for symmetric contacts) from creating slivers.
+
+/// The dimension of wrench space.
+pub(crate) const D: usize = 6;
+
+/// A facet: its vertices (indices into the points) and its hyperplane
+/// `normal · x = offset`, `normal` unit and pointing out of the hull.
+#[derive(Debug, Clone)]
+pub(crate) struct Facet {
+    pub vertices: [usize; D],
+    pub normal: [f64; D],
+    pub offset: f64,
+    outside: Vec<usize>,
+}
+
+fn dot(a: &[f64; D], b: &[f64; D]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+fn sub(a: &[f64; D], b: &[f64; D]) -> [f64; D] {
+    let mut out = [0.0; D];
+    for k in 0..D {
+        out[k] = a[k] - b[k];
+    }
+    out
+}
+
+/// Row-reduces `rows` (each of length D) in place with partial pivoting and
+/// returns the rank found above `tol` (relative to the largest entry).
+fn rank(rows: &mut [[f64; D]], tol: f64) -> usize {
+    let scale = rows
+        .iter()
+        .flat_map(|r| r.iter())
+        .fold(0.0_f64, |m, v| m.max(v.abs()));
+    if scale == 0.0 {
+        return 0;
+    }
+    let mut r = 0;
+    for c in 0..D {
+        if r == rows.len() {
+            break;
+        }
+        let Some(p) =
+            (r..rows.len()).max_by(|&a, &b| rows[a][c].abs().total_cmp(&rows[b][c].abs()))
+        else {
+            break;
+        };
+        if rows[p][c].abs() <= tol * scale {
+            continue;
+        }
+        rows.swap(r, p);
+        let pivot = rows[r];
+        for row in rows.iter_mut().skip(r + 1) {
+            let f = row[c] / pivot[c];
+            for (x, p) in row.iter_mut().zip(&pivot).skip(c) {
+                *x -= f * p;
+            }
+        }
+        r += 1;
+    }
+    r
+}
+
+/// The affine rank of a point set (the dimension of its affine hull).
+pub(crate) fn affine_rank(points: &[[f64; D]], tol: f64) -> usize {
+    let Some(first) = points.first() else {
+        return 0;
+    };
+    let mut rows: Vec<[f64; D]> = points[1..].iter().map(|p| sub(p, first)).collect();
+    rank(&mut rows, tol)
+}
+
+/// The unit normal of the hyperplane through `D` points (a vector orthogonal
+/// to the `D - 1` differences), by Gram-Schmidt on the differences and then
+/// on the unit vectors. `None` if the points are affinely dependent.
+fn plane_normal(points: &[[f64; D]], vertices: &[usize; D]) -> Option<[f64; D]> {
+    let o = &points[vertices[0]];
+    let mut basis: Vec<[f64; D]> = Vec::with_capacity(D - 1);
+    let mut scale = 0.0_f64;
+    for &v in &vertices[1..] {
+        let mut d = sub(&points[v], o);
+        let len0 = dot(&d, &d).sqrt();
+        scale = scale.max(len0);
+        for _ in 0..2 {
+            for b in &basis {
+                let f = dot(&d, b);
+                for k in 0..D {
+                    d[k] -= f * b[k];
+                }
+            }
+        }
+        let len = dot(&d, &d).sqrt();
+        if len.is_nan() || len <= 1e-12 * scale.max(1e-300) {
+            return None;
+        }
+        for x in &mut d {
+            *x /= len;
+        }
+        basis.push(d);
+    }
+    // the unit vector with the largest residual gives the normal
+    let mut best: Option<([f64; D], f64)> = None;
+    for axis in 0..D {
+        let mut e = [0.0; D];
+        e[axis] = 1.0;
+        for _ in 0..2 {
+            for b in &basis {
+                let f = dot(&e, b);
+                for k in 0..D {
+                    e[k] -= f * b[k];
+                }
+            }
+        }
+        let len = dot(&e, &e).sqrt();
+        if best.as_ref().is_none_or(|(_, l)| len > *l) {
+            best = Some((e, len));
+        }
+    }
+    let (mut n, len) = best?;
+    if len.is_nan() || len <= 1e-9 {
+        return None;
+    }
+    for x in &mut n {
+        *x /= len;
+    }
+    Some(n)
+}
+
+/// A facet through `vertices`, oriented away from `interior`.
+fn make_facet(points: &[[f64; D]], vertices: [usize; D], interior: &[f64; D]) -> Option<Facet> {
+    let mut normal = plane_normal(points, &vertices)?;
+    let mut offset = dot(&normal, &points[vertices[0]]);
+    if dot(&normal, interior) > offset {
+        for x in &mut normal {
+            *x = -*x;
+        }
+        offset = -offset;
+    }
+    Some(Facet {
+        vertices,
+        normal,
+        offset,
+        outside: Vec::new(),
+    })
+}
+
+/// The facets of the convex hull of `points`, or `None` when the points do
+/// not span 6-D (their hull has no interior) or the construction meets a
+/// numerically degenerate step.
+///
+/// `eps` is the distance within which a point counts as on a facet's plane.
+pub(crate) fn hull_facets(points: &[[f64; D]], eps: f64) -> Option<Vec<Facet>> {
+    if points.len() < D + 1 {
+        return None;
+    }
+    // initial simplex: greedily the points farthest from the span so far
+    let mut simplex: Vec<usize> = Vec::with_capacity(D + 1);
+    let first = (0..points.len()).max_by(|&a, &b| points[a][0].total_cmp(&points[b][0]))?;
+    simplex.push(first);
+    let mut basis: Vec<[f64; D]> = Vec::new();
+    for _ in 0..D {
+        let o = &points[simplex[0]];
+        let mut best: Option<(usize, f64, [f64; D])> = None;
+        for (i, p) in points.iter().enumerate() {
+            if simplex.contains(&i) {
+                continue;
+            }
+            let mut d = sub(p, o);
+            for _ in 0..2 {
+                for b in &basis {
+                    let f = dot(&d, b);
+                    for k in 0..D {
+                        d[k] -= f * b[k];
+                    }
+                }
+            }
+            let len = dot(&d, &d).sqrt();
+            if best.as_ref().is_none_or(|(_, l, _)| len > *l) {
+                best = Some((i, len, d));
+            }
+        }
+        let (i, len, mut d) = best?;
+        if len.is_nan() || len <= eps {
+            return None;
+        }
+        for x in &mut d {
+            *x /= len;
+        }
+        basis.push(d);
+        simplex.push(i);
+    }
+    let mut interior = [0.0; D];
+    for &i in &simplex {
+        for k in 0..D {
+            interior[k] += points[i][k] / (D + 1) as f64;
+        }
+    }
+    let mut facets: Vec<Facet> = Vec::new();
+    for skip in 0..=D {
+        let mut v = [0usize; D];
+        let mut n = 0;
+        for (j, &s) in simplex.iter().enumerate() {
+            if j != skip {
+                v[n] = s;
+                n += 1;
+            }
+        }
+        v.sort_unstable();
+        facets.push(make_facet(points, v, &interior)?);
+    }
+    // outside sets
+    for (i, p) in points.iter().enumerate() {
+        if simplex.contains(&i) {
+            continue;
+        }
+        assign(&mut facets, i, p, eps);
+    }
+    // expand
+    let mut guard = 0usize;
+    while let Some(fi) = facets.iter().position(|f| !f.outside.is_empty()) {
+        guard += 1;
+        if guard > 100_000 {
+            return None;
+        }
+        let apex = *facets[fi].outside.iter().max_by(|&&a, &&b| {
+            let da = dot(&facets[fi].normal, &points[a]) - facets[fi].offset;
+            let db = dot(&facets[fi].normal, &points[b]) - facets[fi].offset;
+            da.total_cmp(&db)
+        })?;
+        let p = &points[apex];
+        let visible: Vec<usize> = (0..facets.len())
+            .filter(|&k| dot(&facets[k].normal, p) - facets[k].offset > eps)
+            .collect();
+        // horizon ridges: those of visible facets that only one of them has
+        let mut ridges: Vec<[usize; D - 1]> = Vec::new();
+        for &k in &visible {
+            let v = facets[k].vertices;
+            for skip in 0..D {
+                let mut r = [0usize; D - 1];
+                let mut n = 0;
+                for (j, &x) in v.iter().enumerate() {
+                    if j != skip {
+                        r[n] = x;
+                        n += 1;
+                    }
+                }
+                ridges.push(r);
+            }
+        }
+        ridges.sort_unstable();
+        let mut horizon: Vec<[usize; D - 1]> = Vec::new();
+        let mut i = 0;
+        while i < ridges.len() {
+            let mut j = i + 1;
+            while j < ridges.len() && ridges[j] == ridges[i] {
+                j += 1;
+            }
+            if j - i == 1 {
+                horizon.push(ridges[i]);
+            }
+            i = j;
+        }
+        let mut orphans: Vec<usize> = Vec::new();
+        for &k in visible.iter().rev() {
+            let f = facets.swap_remove(k);
+            orphans.extend(f.outside.into_iter().filter(|&o| o != apex));
+        }
+        let start = facets.len();
+        for r in horizon {
+            let mut v = [0usize; D];
+            v[..D - 1].copy_from_slice(&r);
+            v[D - 1] = apex;
+            v.sort_unstable();
+            // a sliver (apex on the ridge's span) is dropped: its
+            // neighbours cover it within eps
+            if let Some(f) = make_facet(points, v, &interior) {
+                facets.push(f);
+            }
+        }
+        if facets.len() == start {
+            return None;
+        }
+        for o in orphans {
+            let q = &points[o];
+            let mut best: Option<(usize, f64)> = None;
+            for (k, f) in facets.iter().enumerate().skip(start) {
+                let d = dot(&f.normal, q) - f.offset;
+                if d > eps && best.is_none_or(|(_, b)| d > b) {
+                    best = Some((k, d));
+                }
+            }
+            if let Some((k, _)) = best {
+                facets[k].outside.push(o);
+            }
+        }
+    }
+    Some(facets)
+}
+
+fn assign(facets: &mut [Facet], i: usize, p: &[f64; D], eps: f64) {
+    let mut best: Option<(usize, f64)> = None;
+    for (k, f) in facets.iter().enumerate() {
+        let d = dot(&f.normal, p) - f.offset;
+        if d > eps && best.is_none_or(|(_, b)| d > b) {
+            best = Some((k, d));
+        }
+    }
+    if let Some((k, _)) = best {
+        facets[k].outside.push(i);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cross_polytope() -> Vec<[f64; D]> {
+        let mut pts = Vec::new();
+        for k in 0..D {
+            for s in [-1.0, 1.0] {
+                let mut p = [0.0; D];
+                p[k] = s;
+                pts.push(p);
+            }
+        }
+        pts
+    }
+
+    #[test]
+    fn cross_polytope_has_64_facets_at_distance_one_over_sqrt6() {
+        let pts = cross_polytope();
+        let facets = hull_facets(&pts, 1e-12).expect("full-dimensional");
+        assert_eq!(facets.len(), 64);
+        for f in &facets {
+            assert!((f.offset - 1.0 / 6f64.sqrt()).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn interior_points_do_not_change_the_hull() {
+        let mut pts = cross_polytope();
+        pts.push([0.1, -0.1, 0.05, 0.0, 0.02, 0.0]);
+        pts.push([0.0; D]);
+        let facets = hull_facets(&pts, 1e-12).expect("full-dimensional");
+        assert_eq!(facets.len(), 64);
+    }
+
+    #[test]
+    fn flat_sets_have_no_hull() {
+        let mut pts = cross_polytope();
+        for p in &mut pts {
+            p[5] = 0.0;
+        }
+        assert_eq!(affine_rank(&pts, 1e-12), 5);
+        assert!(hull_facets(&pts, 1e-12).is_none());
+    }
+}

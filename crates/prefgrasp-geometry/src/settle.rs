@@ -1,0 +1,520 @@
+//! Settling a planned grasp on the object: the configuration a
+//! position-controlled hand reaches when it executes the plan.
+//!
+//! # The execution model
+//!
+//! 1. **Approach.** The hand comes in along its palm direction with its
+//!    fingers open (each finger at the open end of its closure range, the
+//!    other joints as planned) and stops at the planned pose, or earlier,
+//!    where it first touches the object: if the open hand at the planned
+//!    pose intersects the object, the palm retreats along its normal until
+//!    it is clear (within [`SettleSettings::tolerance`]). With
+//!    [`Approach::Palm`] only the palm's own shapes (those no finger moves)
+//!    are kept clear, and a finger that is inside the object already when
+//!    open is an error ([`GeometryError::FingerStartsInside`]).
+//! 2. **Closing.** Each finger then closes from open toward its planned
+//!    joint values along the straight line in joint space between them
+//!    (for a plan made from closures, exactly the hand description's
+//!    coupling: every closure-driven joint moves in proportion, and joints
+//!    that follow others through `<mimic>` follow them through forward
+//!    kinematics) and stops at its first contact with the object. The
+//!    sweep is conservative advancement: from a clearance `d`, the finger
+//!    advances by `d / L`, where `L` bounds the speed of every point of the
+//!    finger's shapes along the path (a triangle-inequality bound over the
+//!    chain, exact for rigid links), so no contact is skipped; it stops
+//!    when the clearance is below the tolerance. Fingers do not collide
+//!    with each other (not modelled).
+//!
+//! The result keeps every finger's contact (link, point, normal), the
+//! closure reached and planned, the palm's retreat, and the executed
+//! hand's largest penetration (0 up to round-off).
+
+use prefgrasp_kinematics::model::JointKind;
+use prefgrasp_kinematics::{Hand, HandConfiguration, LimitMode, Vector};
+use serde::{Deserialize, Serialize};
+
+use crate::cup::CupGeometry;
+use crate::error::{GeometryError, Result};
+use crate::quality::ContactPoint;
+use crate::queries::hand_cup_contacts;
+use crate::shapes::{HandShapes, PosedHand};
+
+/// What the approach keeps clear of the object.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Approach {
+    /// The palm and the open fingers (the hand as it approaches).
+    #[default]
+    OpenHand,
+    /// Only the palm's shapes; a finger inside the object when open is an
+    /// error.
+    Palm,
+}
+
+/// Settings of [`settle`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SettleSettings {
+    /// Contact tolerance (m): a finger stops when its clearance is below
+    /// it, and the palm retreats until its clearance is within it.
+    pub tolerance: f64,
+    /// The largest palm retreat tried (m).
+    pub max_retreat: f64,
+    /// The most advancement steps per finger (the sweep stops there and
+    /// reports the clearance reached).
+    pub max_steps: usize,
+    /// What the approach keeps clear.
+    pub approach: Approach,
+}
+
+impl Default for SettleSettings {
+    /// 0.1 mm tolerance, at most 0.3 m of retreat, 200 steps, the open hand
+    /// kept clear.
+    fn default() -> Self {
+        Self {
+            tolerance: 1e-4,
+            max_retreat: 0.3,
+            max_steps: 200,
+            approach: Approach::OpenHand,
+        }
+    }
+}
+
+impl SettleSettings {
+    /// Checks the settings.
+    ///
+    /// # Errors
+    /// [`GeometryError::InvalidSetting`] naming the field.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
+            return Err(GeometryError::InvalidSetting {
+                field: "settle.tolerance",
+                reason: format!("{} must be finite and positive", self.tolerance),
+            });
+        }
+        if !(self.max_retreat.is_finite() && self.max_retreat >= 0.0) {
+            return Err(GeometryError::InvalidSetting {
+                field: "settle.max_retreat",
+                reason: format!("{} must be finite and non-negative", self.max_retreat),
+            });
+        }
+        if self.max_steps == 0 {
+            return Err(GeometryError::InvalidSetting {
+                field: "settle.max_steps",
+                reason: "must be at least 1".into(),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Where a finger touches the object.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FingerContact {
+    /// The hand link touching (index into the model's links).
+    pub link: usize,
+    /// The contact point on the object (object frame).
+    pub point: Vector,
+    /// The object's unit surface normal there, out of the object.
+    pub normal: Vector,
+    /// The signed distance between finger and object (m; within the
+    /// tolerance of 0).
+    pub distance: f64,
+}
+
+/// How one finger settled.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FingerSettle {
+    /// The finger's contact, `None` if it reached its planned closure
+    /// without touching.
+    pub contact: Option<FingerContact>,
+    /// The finger's closure in the plan ([`prefgrasp_kinematics::Finger::closure`]).
+    pub planned_closure: f64,
+    /// The closure it reached.
+    pub closure: f64,
+    /// The share of the way from open to the plan that it closed, in `[0, 1]`.
+    pub progress: f64,
+    /// Advancement steps taken.
+    pub steps: usize,
+}
+
+/// What settling did.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SettleReport {
+    /// One entry per finger, in finger order.
+    pub fingers: Vec<FingerSettle>,
+    /// How far the palm retreated along its normal (m, `>= 0`).
+    pub palm_retreat: f64,
+    /// The largest penetration of the executed hand into the object (m).
+    pub max_penetration: f64,
+    /// The largest penetration of the planned hand (m), for comparison.
+    pub planned_penetration: f64,
+    /// Every contact of the executed hand (fingers and palm) within the
+    /// tolerance: what the grasp quality is computed from.
+    pub contacts: Vec<ContactPoint>,
+}
+
+impl SettleReport {
+    /// The number of fingers in contact.
+    pub fn fingers_in_contact(&self) -> usize {
+        self.fingers.iter().filter(|f| f.contact.is_some()).count()
+    }
+
+    /// The mean closure given up to contact (planned minus reached).
+    pub fn mean_closure_given_up(&self) -> f64 {
+        if self.fingers.is_empty() {
+            return 0.0;
+        }
+        self.fingers
+            .iter()
+            .map(|f| f.planned_closure - f.closure)
+            .sum::<f64>()
+            / self.fingers.len() as f64
+    }
+}
+
+/// The executed configuration and what settling did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SettledGrasp {
+    /// The configuration the hand reaches.
+    pub configuration: HandConfiguration,
+    /// The report.
+    pub report: SettleReport,
+}
+
+/// Which shapes each finger moves, and which belong to the palm.
+struct Parts {
+    /// `finger_shapes[f]`: indices into the hand's shapes.
+    finger_shapes: Vec<Vec<usize>>,
+    palm_shapes: Vec<usize>,
+}
+
+/// For each joint, the finger whose closure moves it (directly or through
+/// `<mimic>`).
+fn joint_owners(hand: &Hand) -> Vec<Option<usize>> {
+    let joints = hand.model.joints();
+    let mut owner = vec![None; joints.len()];
+    for (fi, f) in hand.fingers.iter().enumerate() {
+        for j in &f.joints {
+            owner[j.joint] = Some(fi);
+        }
+    }
+    // mimic chains (followers of followers): a few passes suffice
+    for _ in 0..joints.len() {
+        let mut changed = false;
+        for (k, j) in joints.iter().enumerate() {
+            if owner[k].is_none()
+                && let Some(m) = j.mimic
+                && let Some(o) = owner[m.leader]
+            {
+                owner[k] = Some(o);
+                changed = true;
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    owner
+}
+
+fn parts(hand: &Hand, shapes: &HandShapes, owner: &[Option<usize>]) -> Parts {
+    let mut finger_shapes = vec![Vec::new(); hand.fingers.len()];
+    let mut palm_shapes = Vec::new();
+    for (si, s) in shapes.shapes.iter().enumerate() {
+        let chain = hand.model.chain_to(s.link);
+        match chain.iter().rev().find_map(|&j| owner[j]) {
+            Some(f) => finger_shapes[f].push(si),
+            None => palm_shapes.push(si),
+        }
+    }
+    Parts {
+        finger_shapes,
+        palm_shapes,
+    }
+}
+
+fn subset(hand: &PosedHand, idx: &[usize]) -> PosedHand {
+    PosedHand {
+        shapes: idx.iter().map(|&i| hand.shapes[i]).collect(),
+        palm: hand.palm,
+        fingertips: Vec::new(),
+    }
+}
+
+/// The value of every joint (mimic ones included) for configuration `q`.
+fn joint_values(hand: &Hand, q: &[f64]) -> Vec<f64> {
+    let joints = hand.model.joints();
+    let mut v = vec![0.0; joints.len()];
+    let mut done = vec![false; joints.len()];
+    for k in 0..joints.len() {
+        if let Some(d) = hand.model.dof_of_joint(k) {
+            v[k] = q[d];
+            done[k] = true;
+        } else if joints[k].mimic.is_none() {
+            done[k] = true;
+        }
+    }
+    for _ in 0..joints.len() {
+        let mut changed = false;
+        for (k, j) in joints.iter().enumerate() {
+            if !done[k]
+                && let Some(m) = j.mimic
+                && done[m.leader]
+            {
+                v[k] = m.multiplier * v[m.leader] + m.offset;
+                done[k] = true;
+                changed = true;
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    v
+}
+
+/// The minimal signed distance of some shapes of a posed hand to the cup.
+fn clearance(cup: &CupGeometry, posed: &PosedHand, idx: &[usize]) -> Result<f64> {
+    if idx.is_empty() {
+        return Ok(f64::INFINITY);
+    }
+    Ok(hand_cup_contacts(cup, &subset(posed, idx), 0.0)?.min_distance)
+}
+
+fn pose_hand(
+    hand: &Hand,
+    shapes: &HandShapes,
+    config: &HandConfiguration,
+) -> Result<(PosedHand, prefgrasp_kinematics::LinkPoses)> {
+    let poses = hand.link_poses(config, LimitMode::Clamp)?;
+    Ok((PosedHand::new(hand, shapes, &poses)?, poses))
+}
+
+/// Settles a planned configuration of `hand` on the cup (see the module
+/// docs for the execution model).
+///
+/// # Errors
+/// [`GeometryError::InvalidSetting`] for invalid settings;
+/// [`GeometryError::InvalidPose`] for a non-finite or non-unit base pose;
+/// the kinematics errors of a configuration of the wrong length or with
+/// non-finite joints; [`GeometryError::NoShapes`] for a hand without
+/// collision shapes or shapes of another hand;
+/// [`GeometryError::PalmCannotClear`] when the retreat needed exceeds
+/// [`SettleSettings::max_retreat`]; [`GeometryError::FingerStartsInside`]
+/// (with [`Approach::Palm`]) for a finger inside the object when open.
+pub fn settle(
+    hand: &Hand,
+    shapes: &HandShapes,
+    cup: &CupGeometry,
+    planned: &HandConfiguration,
+    settings: &SettleSettings,
+) -> Result<SettledGrasp> {
+    settings.validate()?;
+    crate::check_pose("planned base", &planned.base)?;
+    hand.check_configuration(planned)?;
+    if shapes.shapes.is_empty() {
+        return Err(GeometryError::NoShapes {
+            hand: hand.name().to_owned(),
+        });
+    }
+    if shapes
+        .shapes
+        .iter()
+        .any(|s| s.link >= hand.model.links().len())
+    {
+        return Err(GeometryError::NoShapes {
+            hand: format!("{} (the shapes belong to another hand)", hand.name()),
+        });
+    }
+    let tol = settings.tolerance;
+    let owner = joint_owners(hand);
+    let parts = parts(hand, shapes, &owner);
+
+    // the plan, and the open hand at the planned pose
+    let (planned_posed, _) = pose_hand(hand, shapes, planned)?;
+    let planned_penetration = hand_cup_contacts(cup, &planned_posed, 0.0)?.max_penetration;
+    let mut open = planned.clone();
+    let mut planned_closures = Vec::with_capacity(hand.fingers.len());
+    for f in &hand.fingers {
+        planned_closures.push(f.closure(&planned.joints));
+        let c0 = f.closure_limits.0.max(0.0);
+        for j in &f.joints {
+            open.joints[j.dof] = j.value(c0);
+        }
+    }
+
+    // 1. approach: retreat along the palm normal until clear
+    let approach_idx: Vec<usize> = match settings.approach {
+        Approach::OpenHand => (0..shapes.shapes.len()).collect(),
+        Approach::Palm => parts.palm_shapes.clone(),
+    };
+    let normal = planned_posed.palm_direction();
+    let at = |r: f64| {
+        let mut c = open.clone();
+        c.base.translation -= normal * r;
+        c
+    };
+    let clear_at = |r: f64| -> Result<f64> {
+        let (posed, _) = pose_hand(hand, shapes, &at(r))?;
+        clearance(cup, &posed, &approach_idx)
+    };
+    let mut retreat = 0.0;
+    let d0 = clear_at(0.0)?;
+    if d0 < 0.0 {
+        // bracket: retreat by the depth (at least tol), doubling
+        let mut hi = (-d0).max(tol);
+        let mut d_hi = clear_at(hi)?;
+        while d_hi < 0.0 {
+            if hi >= settings.max_retreat {
+                return Err(GeometryError::PalmCannotClear {
+                    retreat: hi,
+                    depth: -d_hi,
+                });
+            }
+            hi = (2.0 * hi).min(settings.max_retreat);
+            d_hi = clear_at(hi)?;
+        }
+        let mut lo = 0.0;
+        // bisection to a clearance within [0, tol] (or a bracket below tol)
+        while d_hi > tol && hi - lo > 0.25 * tol {
+            let mid = 0.5 * (lo + hi);
+            let d = clear_at(mid)?;
+            if d < 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+                d_hi = d;
+            }
+        }
+        retreat = hi;
+    }
+    let start = at(retreat);
+    let (start_posed, start_poses) = pose_hand(hand, shapes, &start)?;
+    // a finger inside the object when open (only possible with Approach::Palm)
+    for (fi, idx) in parts.finger_shapes.iter().enumerate() {
+        let d = clearance(cup, &start_posed, idx)?;
+        if d < -tol {
+            return Err(GeometryError::FingerStartsInside {
+                finger: hand.fingers[fi].name.clone(),
+                depth: -d,
+            });
+        }
+    }
+
+    // 2. closing: conservative advancement of each finger
+    let joints = hand.model.joints();
+    let v_open = joint_values(hand, &start.joints);
+    let mut target = start.clone();
+    for f in &hand.fingers {
+        for j in &f.joints {
+            target.joints[j.dof] = planned.joints[j.dof];
+        }
+    }
+    let v_target = joint_values(hand, &target.joints);
+    let mut executed = start.clone();
+    let mut reports = Vec::with_capacity(hand.fingers.len());
+    for (fi, f) in hand.fingers.iter().enumerate() {
+        let idx = &parts.finger_shapes[fi];
+        // speed bound L: for each moving joint, |Δq| times the reach of the
+        // finger's shapes from it (triangle inequality along the chain)
+        let mut speed = 0.0_f64;
+        for &si in idx {
+            let s = &start_posed.shapes[si];
+            let chain = hand.model.chain_to(shapes.shapes[si].link);
+            let origins: Vec<Vector> = chain
+                .iter()
+                .map(|&k| (start_poses.poses[joints[k].parent] * joints[k].origin).translation)
+                .collect();
+            let mut reach =
+                (s.centre - origins.last().copied().unwrap_or(s.centre)).length() + s.radius;
+            let mut bound = 0.0;
+            for (pos, &k) in chain.iter().enumerate().rev() {
+                if pos + 1 < origins.len() {
+                    reach += (origins[pos + 1] - origins[pos]).length();
+                }
+                let dq = (v_target[k] - v_open[k]).abs();
+                if owner[k] == Some(fi) && dq > 0.0 {
+                    bound += match joints[k].kind {
+                        JointKind::Prismatic => dq,
+                        _ => dq * reach,
+                    };
+                }
+            }
+            speed = speed.max(bound);
+        }
+        let config_at = |s: f64| {
+            let mut c = executed.clone();
+            for j in &f.joints {
+                let a = start.joints[j.dof];
+                c.joints[j.dof] = a + s * (planned.joints[j.dof] - a);
+            }
+            c
+        };
+        let mut s = 0.0_f64;
+        let mut steps = 0usize;
+        let mut touching = false;
+        if speed > 0.0 && !idx.is_empty() {
+            loop {
+                let (posed, _) = pose_hand(hand, shapes, &config_at(s))?;
+                let d = clearance(cup, &posed, idx)?;
+                if d <= tol {
+                    touching = true;
+                    break;
+                }
+                if s >= 1.0 || steps >= settings.max_steps {
+                    break;
+                }
+                steps += 1;
+                s = (s + d / speed).min(1.0);
+            }
+        } else {
+            s = 1.0;
+        }
+        executed = config_at(s);
+        let contact = if touching {
+            let (posed, _) = pose_hand(hand, shapes, &executed)?;
+            hand_cup_contacts(cup, &subset(&posed, idx), tol)?
+                .contacts
+                .iter()
+                .min_by(|a, b| a.distance.total_cmp(&b.distance))
+                .map(|c| FingerContact {
+                    link: c.link.unwrap_or(f.tip_link),
+                    point: c.cup_point,
+                    normal: c.normal,
+                    distance: c.distance,
+                })
+        } else {
+            None
+        };
+        reports.push(FingerSettle {
+            contact,
+            planned_closure: planned_closures[fi],
+            closure: f.closure(&executed.joints),
+            progress: s,
+            steps,
+        });
+    }
+
+    let (final_posed, _) = pose_hand(hand, shapes, &executed)?;
+    let final_contacts = hand_cup_contacts(cup, &final_posed, tol)?;
+    let contacts = final_contacts
+        .contacts
+        .iter()
+        .filter(|c| c.distance <= tol)
+        .map(|c| ContactPoint {
+            point: c.cup_point,
+            normal: c.normal,
+        })
+        .collect();
+    Ok(SettledGrasp {
+        configuration: executed,
+        report: SettleReport {
+            fingers: reports,
+            palm_retreat: retreat,
+            max_penetration: final_contacts.max_penetration,
+            planned_penetration,
+            contacts,
+        },
+    })
+}
