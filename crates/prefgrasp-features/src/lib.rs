@@ -1,12 +1,14 @@
 #![doc = include_str!("../README.md")]
 
 pub mod error;
+pub mod execution;
 pub mod features;
 pub mod input;
 pub mod layer;
 pub mod normaliser;
 
 pub use error::{FeatureError, Result};
+pub use execution::{ExecutedProposal, ExecutionSettings, FeatureGrasp};
 pub use features::{
     Feature, FingertipDistance, IntentError, JointDistance, KinematicDistance, TipFrame,
     VisionDistance, VisionSettings,
@@ -17,6 +19,7 @@ pub use normaliser::FeatureNormaliser;
 
 /// The most used items of this crate.
 pub mod prelude {
+    pub use crate::execution::{ExecutedProposal, ExecutionSettings, FeatureGrasp};
     pub use crate::features::{
         Feature, FingertipDistance, IntentError, JointDistance, KinematicDistance, VisionDistance,
     };

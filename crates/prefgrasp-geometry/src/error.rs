@@ -88,9 +88,9 @@ pub enum GeometryError {
         /// The penetration left (m).
         depth: f64,
     },
-    /// A finger is inside the object already when open, so it cannot open
-    /// out of it.
-    #[error("finger `{finger}` is {depth} m inside the object when open")]
+    /// A finger is inside the object when open and at every pose between
+    /// open and its plan: it cannot open out of it.
+    #[error("finger `{finger}` is {depth} m inside the object when open and cannot open out of it")]
     FingerStartsInside {
         /// The finger's name.
         finger: String,

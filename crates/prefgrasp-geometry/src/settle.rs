@@ -3,15 +3,15 @@
 //!
 //! # The execution model
 //!
-//! 1. **Approach.** The hand comes in along its palm direction with its
-//!    fingers open (each finger at the open end of its closure range, the
-//!    other joints as planned) and stops at the planned pose, or earlier,
-//!    where it first touches the object: if the open hand at the planned
-//!    pose intersects the object, the palm retreats along its normal until
-//!    it is clear (within [`SettleSettings::tolerance`]). With
-//!    [`Approach::Palm`] only the palm's own shapes (those no finger moves)
-//!    are kept clear, and a finger that is inside the object already when
-//!    open is an error ([`GeometryError::FingerStartsInside`]).
+//! 1. **Approach.** The palm comes in along its normal and stops at the
+//!    planned pose, or where it first touches the object: if the planned
+//!    palm (the shapes no finger moves) intersects the object, it retreats
+//!    along its normal until it is clear (within
+//!    [`SettleSettings::tolerance`]). With [`Approach::OpenHand`] the whole
+//!    open hand (fingers at the open end of their closure ranges) is kept
+//!    clear instead: the literal approach of a hand whose open fingers point
+//!    at the object, which for the built-in hands (straight 13.5 cm
+//!    fingers) stops the palm about 10 cm short of side grasps.
 //! 2. **Closing.** Each finger then closes from open toward its planned
 //!    joint values along the straight line in joint space between them
 //!    (for a plan made from closures, exactly the hand description's
@@ -22,8 +22,16 @@
 //!    advances by `d / L`, where `L` bounds the speed of every point of the
 //!    finger's shapes along the path (a triangle-inequality bound over the
 //!    chain, exact for rigid links), so no contact is skipped; it stops
-//!    when the clearance is below the tolerance. Fingers do not collide
-//!    with each other (not modelled).
+//!    when the clearance is below the tolerance. A finger that is inside
+//!    the object already when open (its open pose points into the object)
+//!    instead opens out of it from the plan: the most closed pose on the
+//!    path, scanning from the plan toward open in
+//!    [`SettleSettings::open_samples`] steps, that is clear, from which it
+//!    closes to first contact as above. If no pose on its path is clear, the
+//!    palm retreats further along its normal (to 0.5 mm) until every finger
+//!    has one; [`GeometryError::FingerStartsInside`] if none has within
+//!    [`SettleSettings::max_retreat`]. Fingers do not collide with each
+//!    other (not modelled).
 //!
 //! The result keeps every finger's contact (link, point, normal), the
 //! closure reached and planned, the palm's retreat, and the executed
@@ -43,12 +51,13 @@ use crate::shapes::{HandShapes, PosedHand};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Approach {
-    /// The palm and the open fingers (the hand as it approaches).
+    /// The palm's shapes (those no finger moves); fingers inside the object
+    /// when open open out of it from the plan.
     #[default]
-    OpenHand,
-    /// Only the palm's shapes; a finger inside the object when open is an
-    /// error.
     Palm,
+    /// The palm and the open fingers (the hand as it approaches with
+    /// straight fingers).
+    OpenHand,
 }
 
 /// Settings of [`settle`].
@@ -65,17 +74,21 @@ pub struct SettleSettings {
     pub max_steps: usize,
     /// What the approach keeps clear.
     pub approach: Approach,
+    /// Poses tried, from the plan toward open, for a finger that is inside
+    /// the object when open (at least 1).
+    pub open_samples: usize,
 }
 
 impl Default for SettleSettings {
-    /// 0.1 mm tolerance, at most 0.3 m of retreat, 200 steps, the open hand
-    /// kept clear.
+    /// 0.1 mm tolerance, at most 0.3 m of retreat, 200 steps, the palm
+    /// kept clear, 16 poses to open out of the object.
     fn default() -> Self {
         Self {
             tolerance: 1e-4,
             max_retreat: 0.3,
             max_steps: 200,
-            approach: Approach::OpenHand,
+            approach: Approach::Palm,
+            open_samples: 16,
         }
     }
 }
@@ -101,6 +114,12 @@ impl SettleSettings {
         if self.max_steps == 0 {
             return Err(GeometryError::InvalidSetting {
                 field: "settle.max_steps",
+                reason: "must be at least 1".into(),
+            });
+        }
+        if self.open_samples == 0 {
+            return Err(GeometryError::InvalidSetting {
+                field: "settle.open_samples",
                 reason: "must be at least 1".into(),
             });
         }
@@ -302,7 +321,8 @@ fn pose_hand(
 /// collision shapes or shapes of another hand;
 /// [`GeometryError::PalmCannotClear`] when the retreat needed exceeds
 /// [`SettleSettings::max_retreat`]; [`GeometryError::FingerStartsInside`]
-/// (with [`Approach::Palm`]) for a finger inside the object when open.
+/// for a finger inside the object when open that cannot open out of it
+/// (inside at every pose tried between open and the plan).
 pub fn settle(
     hand: &Hand,
     shapes: &HandShapes,
@@ -363,7 +383,7 @@ pub fn settle(
     let d0 = clear_at(0.0)?;
     if d0 < 0.0 {
         // bracket: retreat by the depth (at least tol), doubling
-        let mut hi = (-d0).max(tol);
+        let mut hi = (-d0).max(tol).min(settings.max_retreat);
         let mut d_hi = clear_at(hi)?;
         while d_hi < 0.0 {
             if hi >= settings.max_retreat {
@@ -389,18 +409,82 @@ pub fn settle(
         }
         retreat = hi;
     }
+    // where each finger starts closing: open, or (inside when open) the
+    // most closed clear pose between the plan and open; a finger with
+    // none pushes the palm further back
+    let finger_at = |base: &HandConfiguration, fi: usize, t: f64| {
+        let mut c = base.clone();
+        for j in &hand.fingers[fi].joints {
+            let a = base.joints[j.dof];
+            c.joints[j.dof] = a + t * (planned.joints[j.dof] - a);
+        }
+        c
+    };
+    let starts_at = |r: f64| -> Result<std::result::Result<Vec<f64>, (usize, f64)>> {
+        let base = at(r);
+        let (posed, _) = pose_hand(hand, shapes, &base)?;
+        let mut out = Vec::with_capacity(hand.fingers.len());
+        for (fi, idx) in parts.finger_shapes.iter().enumerate() {
+            let d = clearance(cup, &posed, idx)?;
+            if d >= 0.0 {
+                out.push(0.0);
+                continue;
+            }
+            let n = settings.open_samples;
+            let mut found = None;
+            for i in (0..n).rev() {
+                let t = (i + 1) as f64 / n as f64;
+                let (p, _) = pose_hand(hand, shapes, &finger_at(&base, fi, t))?;
+                if clearance(cup, &p, idx)? > 0.0 {
+                    found = Some(t);
+                    break;
+                }
+            }
+            match found {
+                Some(t) => out.push(t),
+                None => return Ok(Err((fi, -d))),
+            }
+        }
+        Ok(Ok(out))
+    };
+    let starts = match starts_at(retreat)? {
+        Ok(v) => v,
+        Err(_) => {
+            let mut lo = retreat;
+            let mut step = 0.005;
+            let found = loop {
+                let hi = (lo + step).min(settings.max_retreat.max(retreat));
+                match starts_at(hi)? {
+                    Ok(v) => break (hi, v),
+                    Err((fi, depth)) => {
+                        if hi >= settings.max_retreat {
+                            return Err(GeometryError::FingerStartsInside {
+                                finger: hand.fingers[fi].name.clone(),
+                                depth,
+                            });
+                        }
+                        lo = hi;
+                        step *= 2.0;
+                    }
+                }
+            };
+            let (mut hi, mut v) = found;
+            while hi - lo > 5e-4 {
+                let mid = 0.5 * (lo + hi);
+                match starts_at(mid)? {
+                    Ok(w) => {
+                        hi = mid;
+                        v = w;
+                    }
+                    Err(_) => lo = mid,
+                }
+            }
+            retreat = hi;
+            v
+        }
+    };
     let start = at(retreat);
     let (start_posed, start_poses) = pose_hand(hand, shapes, &start)?;
-    // a finger inside the object when open (only possible with Approach::Palm)
-    for (fi, idx) in parts.finger_shapes.iter().enumerate() {
-        let d = clearance(cup, &start_posed, idx)?;
-        if d < -tol {
-            return Err(GeometryError::FingerStartsInside {
-                finger: hand.fingers[fi].name.clone(),
-                depth: -d,
-            });
-        }
-    }
 
     // 2. closing: conservative advancement of each finger
     let joints = hand.model.joints();
@@ -451,7 +535,7 @@ pub fn settle(
             }
             c
         };
-        let mut s = 0.0_f64;
+        let mut s = starts[fi];
         let mut steps = 0usize;
         let mut touching = false;
         if speed > 0.0 && !idx.is_empty() {

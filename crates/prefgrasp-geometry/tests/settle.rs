@@ -201,22 +201,57 @@ fn open_fingers_that_straddle_the_wall_lift_the_hand() {
         [0.5; 3],
         Vector::X,
     );
-    let s = settle(&hand, &sh, &cup, &planned, &SettleSettings::default()).unwrap();
+    let open_hand = SettleSettings {
+        approach: Approach::OpenHand,
+        ..SettleSettings::default()
+    };
+    let s = settle(&hand, &sh, &cup, &planned, &open_hand).unwrap();
     let expected = 0.135 - 0.02;
     assert!(
         (s.report.palm_retreat - expected).abs() <= TOL,
         "retreat {}",
         s.report.palm_retreat
     );
-    // with only the palm kept clear, those fingers start inside the wall
-    let palm_only = SettleSettings {
-        approach: Approach::Palm,
+    // with only the palm kept clear (the default), fingers open out of the
+    // wall where they can; the palm backs off less than the open hand's
+    let s = settle(&hand, &sh, &cup, &planned, &SettleSettings::default()).unwrap();
+    assert!(s.report.palm_retreat < expected);
+    assert!(s.report.max_penetration <= 2.0 * TOL);
+}
+
+#[test]
+fn a_finger_inside_at_every_closure_cannot_open_out() {
+    // a wide, tall body (30 cm radius): the palm 1 cm off its side, the
+    // 5.5 cm proximal links point into it at every closure (at most 63°
+    // off the palm normal: their ends stay 1.5 cm deep)
+    let c = Cup {
+        radius: 0.3,
+        height: 0.3,
+        ..Cup::default()
+    };
+    let cup = CupGeometry::new(&c).unwrap();
+    let hand = builtin::three_finger().unwrap();
+    let sh = shapes(&hand);
+    let planned = plan(
+        &hand,
+        Vector::X,
+        Vector::new(-0.31, 0.0, 0.15),
+        [0.5; 3],
+        Vector::Z,
+    );
+    // by default the palm backs off until the thumb finds a clear pose
+    let s = settle(&hand, &sh, &cup, &planned, &SettleSettings::default()).unwrap();
+    assert!(s.report.palm_retreat > 0.01, "{}", s.report.palm_retreat);
+    assert!(s.report.max_penetration <= 2.0 * TOL);
+    // allowed only 3 cm of retreat, it cannot open out
+    let short = SettleSettings {
+        max_retreat: 0.03,
         ..SettleSettings::default()
     };
-    match settle(&hand, &sh, &cup, &planned, &palm_only) {
+    match settle(&hand, &sh, &cup, &planned, &short) {
         Err(GeometryError::FingerStartsInside { finger, depth }) => {
             assert!(!finger.is_empty());
-            assert!(depth > TOL);
+            assert!(depth > 0.01, "{depth}");
         }
         other => panic!("expected FingerStartsInside, got {other:?}"),
     }
@@ -294,6 +329,13 @@ fn bad_input_is_rejected() {
             },
         ),
         ("settle.max_steps", SettleSettings { max_steps: 0, ..s }),
+        (
+            "settle.open_samples",
+            SettleSettings {
+                open_samples: 0,
+                ..s
+            },
+        ),
     ] {
         match settle(&hand, &sh, &cup, &good, &bad) {
             Err(GeometryError::InvalidSetting { field: f, .. }) => assert_eq!(f, field),
@@ -310,7 +352,7 @@ fn bad_input_is_rejected() {
         Vector::X,
     );
     let short_retreat = SettleSettings {
-        max_retreat: 0.02,
+        max_retreat: 0.005,
         ..s
     };
     assert!(matches!(

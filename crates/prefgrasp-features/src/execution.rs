@@ -1,0 +1,124 @@
+//! The stage between the strategies and the features: every proposal is
+//! settled on the object (the grasp the robot actually reaches) and its
+//! quality measured (DESIGN decision 9).
+//!
+//! A strategy plans a grasp in attribute space; nothing in the programs of
+//! eq. 9, 11 and 14 keeps the hand out of the cup. [`ExecutedProposal`]
+//! keeps the plan, the executed configuration and attributes, the settle
+//! report and the grasp quality; the features are computed on the executed
+//! grasp unless [`FeatureGrasp::Planned`] asks for the paper's literal
+//! planned-grasp features.
+
+use prefgrasp_control::prelude::Proposal;
+use prefgrasp_geometry::{
+    GraspQuality, QualitySettings, SettleReport, SettleSettings, cup_grasp_quality, settle,
+};
+use prefgrasp_kinematics::{GraspAttributes, HandConfiguration, LimitMode};
+use serde::{Deserialize, Serialize};
+
+use crate::error::Result;
+use crate::input::{Environment, PreparedHand, ProposedGrasp};
+
+/// Which grasp the features are computed on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FeatureGrasp {
+    /// The executed grasp: the plan settled on the object.
+    #[default]
+    Executed,
+    /// The planned grasp, as the paper computes features (the hand may pass
+    /// through the object).
+    Planned,
+}
+
+/// How proposals are executed and which grasp features see.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExecutionSettings {
+    /// Settling.
+    pub settle: SettleSettings,
+    /// Grasp quality.
+    pub quality: QualitySettings,
+    /// Which grasp the features are computed on.
+    pub features_on: FeatureGrasp,
+}
+
+impl ExecutionSettings {
+    /// Checks the settings.
+    ///
+    /// # Errors
+    /// The geometry crate's [`prefgrasp_geometry::GeometryError::InvalidSetting`].
+    pub fn validate(&self) -> Result<()> {
+        self.settle.validate()?;
+        self.quality.validate()?;
+        Ok(())
+    }
+}
+
+/// A proposal and its execution: planned and executed grasp, how settling
+/// went, and the executed grasp's quality.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ExecutedProposal {
+    /// The strategy's proposal (planned attributes and configuration, solve
+    /// report).
+    pub planned: Proposal,
+    /// The attributes of the executed grasp (palm moved by the retreat,
+    /// closures reduced to contact).
+    pub attributes: GraspAttributes,
+    /// The configuration the hand reaches.
+    pub configuration: HandConfiguration,
+    /// What settling did.
+    pub settle: SettleReport,
+    /// Force closure and ε of the executed contacts.
+    pub quality: GraspQuality,
+}
+
+impl ExecutedProposal {
+    /// Settles a proposal of `robot` on the environment's cup and measures
+    /// the executed grasp's quality.
+    ///
+    /// # Errors
+    /// The geometry errors of [`settle`] and [`cup_grasp_quality`], and the
+    /// kinematics errors of the executed attributes.
+    pub fn execute(
+        planned: Proposal,
+        robot: &PreparedHand,
+        environment: &Environment,
+        settings: &ExecutionSettings,
+    ) -> Result<Self> {
+        let s = settle(
+            &robot.hand,
+            &robot.shapes,
+            &environment.cup,
+            &planned.configuration,
+            &settings.settle,
+        )?;
+        let quality = cup_grasp_quality(&environment.cup, &s.report.contacts, &settings.quality)?;
+        let attributes = robot
+            .hand
+            .attributes_with(&s.configuration, LimitMode::Clamp)?;
+        Ok(Self {
+            planned,
+            attributes,
+            configuration: s.configuration,
+            settle: s.report,
+            quality,
+        })
+    }
+
+    /// The strategy's name.
+    pub fn strategy(&self) -> &str {
+        &self.planned.strategy
+    }
+
+    /// The grasp features are computed on.
+    pub fn feature_grasp(&self, on: FeatureGrasp) -> ProposedGrasp<'_> {
+        match on {
+            FeatureGrasp::Executed => ProposedGrasp {
+                attributes: &self.attributes,
+                configuration: &self.configuration,
+            },
+            FeatureGrasp::Planned => ProposedGrasp::from(&self.planned),
+        }
+    }
+}

@@ -1,0 +1,64 @@
+//! Settling one planned grasp on the cup and measuring its quality (the
+//! per-proposal cost of the execution stage, issue 13).
+
+use std::hint::black_box;
+
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use prefgrasp_geometry::{
+    Cup, CupGeometry, HandShapes, QualitySettings, SettleSettings, ShapeSettings,
+    cup_grasp_quality, settle,
+};
+use prefgrasp_kinematics::builtin::BuiltinHand;
+use prefgrasp_kinematics::{GraspAttributes, Hand, HandConfiguration, LimitMode, Vector};
+
+/// A side grasp of the body at azimuth `az`, palm `standoff` off the
+/// surface, fingers planned at `closure` (wrapped into the wall).
+fn side(hand: &Hand, az: f64, standoff: f64, closure: f64) -> HandConfiguration {
+    let out = Vector::new(az.cos(), az.sin(), 0.0);
+    let a = GraspAttributes::new(
+        -out,
+        out * (0.04 + standoff) + Vector::new(0.0, 0.0, 0.05),
+        [closure; 3],
+    )
+    .expect("valid attributes");
+    hand.configuration_from_attributes(&a, Vector::Z, LimitMode::Strict)
+        .expect("reachable")
+}
+
+fn bench(c: &mut Criterion) {
+    let cup = CupGeometry::new(&Cup::default()).expect("default cup");
+    let settings = SettleSettings::default();
+    let quality = QualitySettings::default();
+    let mut group = c.benchmark_group("settle");
+    for which in [BuiltinHand::ThreeFinger, BuiltinHand::TwoFinger] {
+        let hand = which.load().expect("built-in hand");
+        let shapes = HandShapes::new(&hand, &ShapeSettings::default()).expect("shapes");
+        let cases = [
+            ("side_wrapped", side(&hand, -1.6, 0.01, 0.75)),
+            ("side_apart", side(&hand, 2.0, 0.06, 0.3)),
+        ];
+        for (name, planned) in &cases {
+            group.bench_with_input(
+                BenchmarkId::new(format!("{name}_settle_and_quality"), hand.name()),
+                planned,
+                |b, planned| {
+                    b.iter(|| {
+                        let s = settle(&hand, &shapes, &cup, black_box(planned), &settings)
+                            .expect("settles");
+                        cup_grasp_quality(&cup, &s.report.contacts, &quality).expect("quality")
+                    })
+                },
+            );
+        }
+        let s = settle(&hand, &shapes, &cup, &cases[0].1, &settings).expect("settles");
+        group.bench_with_input(
+            BenchmarkId::new("quality_only", hand.name()),
+            &s.report.contacts,
+            |b, contacts| b.iter(|| cup_grasp_quality(&cup, black_box(contacts), &quality)),
+        );
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,247 @@
+//! Audit of the grasps the strategies plan and the robot executes: penetration, force closure, ε, per hand and strategy.
+//!
+//! ```text
+//! cargo run --release --example grasp_audit -- [--commands N] [--seed S] [--json FILE]
+//! ```
+//!
+//! For `N` simulated operator commands per task (default 20, seed `S`,
+//! default 1) on both robot hands, every strategy's proposal is settled on
+//! the cup; the table shows, for the executed grasps and beside them for the
+//! planned ones: the share penetrating the cup by more than 0.5 mm, the
+//! median and largest depth, the share in force closure, the median ε, the
+//! mean closure given up to contact and the mean palm retreat. `--json`
+//! writes one object per hand and strategy.
+
+use std::error::Error;
+use std::path::PathBuf;
+
+use prefgrasp::control::prelude::{CupModels, CupTaskData, IntentModel, StrategyInput};
+use prefgrasp::features::{Environment, ExecutedProposal, ExecutionSettings, PreparedHand};
+use prefgrasp::geometry::{PosedHand, cup_grasp_quality, hand_cup_contacts};
+use prefgrasp::kinematics::{LimitMode, WorkspaceBox, builtin};
+use serde::Serialize;
+
+const USAGE: &str = "usage: grasp_audit [--commands N] [--seed S] [--json FILE]";
+
+struct Args {
+    commands: usize,
+    seed: u64,
+    json: Option<PathBuf>,
+}
+
+fn parse_args() -> Result<Args, String> {
+    let mut args = Args {
+        commands: 20,
+        seed: 1,
+        json: None,
+    };
+    let mut it = std::env::args().skip(1);
+    while let Some(a) = it.next() {
+        let mut value = |name: &str| {
+            it.next()
+                .ok_or_else(|| format!("{name} needs a value\n{USAGE}"))
+        };
+        match a.as_str() {
+            "--commands" => {
+                let v = value("--commands")?;
+                args.commands = v.parse().ok().filter(|&n| n > 0).ok_or_else(|| {
+                    format!("--commands: `{v}` is not a positive number\n{USAGE}")
+                })?;
+            }
+            "--seed" => {
+                let v = value("--seed")?;
+                args.seed = v
+                    .parse()
+                    .map_err(|_| format!("--seed: `{v}` is not a whole number\n{USAGE}"))?;
+            }
+            "--json" => args.json = Some(PathBuf::from(value("--json")?)),
+            "-h" | "--help" => return Err(USAGE.to_owned()),
+            other => return Err(format!("unknown argument `{other}`\n{USAGE}")),
+        }
+    }
+    Ok(args)
+}
+
+/// One grasp's numbers.
+#[derive(Debug, Clone, Copy)]
+struct Sample {
+    depth: f64,
+    closure: bool,
+    epsilon: f64,
+}
+
+/// The summary of one set of grasps.
+#[derive(Debug, Clone, Serialize)]
+struct Summary {
+    grasps: usize,
+    penetrating_share: f64,
+    median_depth_mm: f64,
+    max_depth_mm: f64,
+    force_closure_share: f64,
+    median_epsilon: f64,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+fn summarise(s: &[Sample]) -> Summary {
+    let n = s.len().max(1) as f64;
+    Summary {
+        grasps: s.len(),
+        penetrating_share: s.iter().filter(|x| x.depth > 5e-4).count() as f64 / n,
+        median_depth_mm: 1e3 * median(s.iter().map(|x| x.depth).collect()),
+        max_depth_mm: 1e3 * s.iter().map(|x| x.depth).fold(0.0, f64::max),
+        force_closure_share: s.iter().filter(|x| x.closure).count() as f64 / n,
+        median_epsilon: median(s.iter().map(|x| x.epsilon).collect()),
+    }
+}
+
+/// One object of the JSON: a hand and a strategy; the executed grasps'
+/// figures at the top level, the planned grasps' under `planned`.
+#[derive(Debug, Clone, Serialize)]
+struct Row {
+    hand: String,
+    strategy: String,
+    #[serde(flatten)]
+    executed: Summary,
+    mean_closure_given_up: f64,
+    mean_palm_retreat_mm: f64,
+    fingers_in_contact_mean: f64,
+    planned: Summary,
+}
+
+fn main() -> Result<(), Box<dyn Error>> {
+    let args = match parse_args() {
+        Ok(a) => a,
+        Err(msg) => {
+            eprintln!("{msg}");
+            std::process::exit(2);
+        }
+    };
+    let models = CupModels::builtin()?;
+    let environment = Environment::builtin()?;
+    let settings = ExecutionSettings::default();
+    let human = builtin::human()?;
+    let commands = CupTaskData::default().commands(&human, args.commands, args.seed)?;
+    let mut rows = Vec::new();
+    for hand in [builtin::three_finger()?, builtin::two_finger()?] {
+        let robot = PreparedHand::new(hand)?;
+        let bounds = robot.hand.attribute_bounds(&WorkspaceBox::default())?;
+        let strategies = models.strategies();
+        let mut executed: Vec<Vec<Sample>> = vec![Vec::new(); strategies.len()];
+        let mut planned: Vec<Vec<Sample>> = vec![Vec::new(); strategies.len()];
+        let mut given_up = vec![0.0; strategies.len()];
+        let mut retreat = vec![0.0; strategies.len()];
+        let mut in_contact = vec![0.0; strategies.len()];
+        for c in &commands {
+            let intent = models.intent.infer(&c.attributes)?;
+            let input = StrategyInput::new(&c.attributes, &intent, &robot.hand, &bounds)
+                .forward_hint(c.forward);
+            for (k, s) in strategies.iter().enumerate() {
+                let p = s.propose(&input)?;
+                // the planned grasp, measured as it is
+                let posed = PosedHand::from_configuration(
+                    &robot.hand,
+                    &robot.shapes,
+                    &p.configuration,
+                    LimitMode::Clamp,
+                )?;
+                let report = hand_cup_contacts(&environment.cup, &posed, 1e-4)?;
+                let contacts: Vec<_> = report
+                    .contacts
+                    .iter()
+                    .map(|c| prefgrasp::geometry::ContactPoint {
+                        point: c.cup_point,
+                        normal: c.normal,
+                    })
+                    .collect();
+                let q = cup_grasp_quality(&environment.cup, &contacts, &settings.quality)?;
+                planned[k].push(Sample {
+                    depth: report.max_penetration,
+                    closure: q.force_closure,
+                    epsilon: q.epsilon,
+                });
+                // the executed grasp
+                let e = ExecutedProposal::execute(p, &robot, &environment, &settings)?;
+                executed[k].push(Sample {
+                    depth: e.settle.max_penetration,
+                    closure: e.quality.force_closure,
+                    epsilon: e.quality.epsilon,
+                });
+                given_up[k] += e.settle.mean_closure_given_up();
+                retreat[k] += e.settle.palm_retreat;
+                in_contact[k] += e.settle.fingers_in_contact() as f64;
+            }
+        }
+        let n = commands.len() as f64;
+        for (k, s) in strategies.iter().enumerate() {
+            rows.push(Row {
+                hand: robot.hand.name().to_owned(),
+                strategy: s.name().to_owned(),
+                executed: summarise(&executed[k]),
+                mean_closure_given_up: given_up[k] / n,
+                mean_palm_retreat_mm: 1e3 * retreat[k] / n,
+                fingers_in_contact_mean: in_contact[k] / n,
+                planned: summarise(&planned[k]),
+            });
+        }
+    }
+
+    println!(
+        "{} simulated commands ({} per task, seed {}) per hand; executed grasps, planned in brackets",
+        commands.len(),
+        args.commands,
+        args.seed
+    );
+    println!(
+        "{:<24} {:<7} {:>15} {:>17} {:>17} {:>15} {:>17} {:>9} {:>9} {:>7}",
+        "hand",
+        "strategy",
+        "pen>0.5mm",
+        "median depth mm",
+        "max depth mm",
+        "force closure",
+        "median eps",
+        "given up",
+        "retreat",
+        "touch"
+    );
+    for r in &rows {
+        println!(
+            "{:<24} {:<7} {:>6.2} ({:>5.2}) {:>8.2} ({:>5.1}) {:>8.2} ({:>5.1}) {:>6.2} ({:>5.2}) {:>7.4} ({:>6.4}) {:>9.3} {:>6.1}mm {:>7.2}",
+            r.hand,
+            r.strategy,
+            r.executed.penetrating_share,
+            r.planned.penetrating_share,
+            r.executed.median_depth_mm,
+            r.planned.median_depth_mm,
+            r.executed.max_depth_mm,
+            r.planned.max_depth_mm,
+            r.executed.force_closure_share,
+            r.planned.force_closure_share,
+            r.executed.median_epsilon,
+            r.planned.median_epsilon,
+            r.mean_closure_given_up,
+            r.mean_palm_retreat_mm,
+            r.fingers_in_contact_mean,
+        );
+    }
+    if let Some(path) = &args.json {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir)?;
+        }
+        std::fs::write(path, serde_json::to_string_pretty(&rows)?)?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
