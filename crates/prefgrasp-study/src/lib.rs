@@ -75,8 +75,22 @@ impl StudyConfig {
             path: path.display().to_string(),
             message: e.to_string(),
         })?;
-        let cfg: Self = serde_json::from_str(&text).map_err(|e| StudyError::ConfigFile {
-            path: path.display().to_string(),
+        Self::from_json_named(&text, &path.display().to_string())
+    }
+
+    /// Parses and validates a JSON config from a string (as
+    /// [`StudyConfig::load`], with the path of its errors `<string>`).
+    ///
+    /// # Errors
+    /// [`StudyError::ConfigFile`] with line and column,
+    /// [`StudyError::InvalidConfig`] naming the field.
+    pub fn from_json(text: &str) -> Result<Self> {
+        Self::from_json_named(text, "<string>")
+    }
+
+    fn from_json_named(text: &str, path: &str) -> Result<Self> {
+        let cfg: Self = serde_json::from_str(text).map_err(|e| StudyError::ConfigFile {
+            path: path.to_owned(),
             line: e.line(),
             column: e.column(),
             message: e.to_string(),
