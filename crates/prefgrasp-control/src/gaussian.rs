@@ -396,7 +396,18 @@ impl GaussianTaskModel {
             });
         }
         let psum: f64 = priors.iter().sum();
-        let priors: Vec<f64> = priors.iter().map(|p| p / psum).collect();
+        let normalised: Vec<f64> = priors.iter().map(|p| p / psum).collect();
+        // Priors whose sum overflows, or whose normalised form underflows to
+        // 0 (a log prior of -inf), cannot be stored or read back.
+        if !psum.is_finite() || normalised.iter().any(|&p| p <= 0.0) {
+            return Err(ControlError::InvalidSetting {
+                field: "priors",
+                reason: format!(
+                    "{priors:?} sum to {psum} and normalise to {normalised:?}: the sum must be finite and each share positive"
+                ),
+            });
+        }
+        let priors = normalised;
         let mut precisions = Vec::with_capacity(nb);
         let mut log_dets = Vec::with_capacity(nb);
         let mut log_weights = Vec::with_capacity(nb);

@@ -363,7 +363,8 @@ impl PreferenceModel {
                 arch.layer_count()
             )));
         }
-        let mut params = Vec::with_capacity(arch.parameter_count());
+        // Grown as the layers check out: the declared sizes may be huge.
+        let mut params = Vec::new();
         for (l, layer) in file.layers.iter().enumerate() {
             let (out, inp) = arch
                 .layer_shape(l)
@@ -393,6 +394,12 @@ fn check_shape(strategies: usize, features: usize) -> Result<()> {
         return Err(ModelError::BadShape {
             strategies,
             features,
+        });
+    }
+    if strategies.checked_mul(features).is_none() {
+        return Err(ModelError::InvalidConfig {
+            field: "strategies x features",
+            reason: format!("{strategies} x {features} overflows"),
         });
     }
     Ok(())

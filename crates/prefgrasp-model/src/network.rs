@@ -60,7 +60,31 @@ impl Architecture {
                 format!("layer {i} has width 0"),
             ));
         }
+        // The parameters must be countable and fit in memory at all (a
+        // model file can declare any sizes).
+        let fits = self
+            .checked_parameter_count()
+            .and_then(|n| n.checked_mul(std::mem::size_of::<f64>()))
+            .is_some_and(|bytes| bytes <= isize::MAX as usize);
+        if !fits {
+            return Err(invalid(
+                "architecture",
+                format!(
+                    "{} inputs, hidden {:?}, {} outputs: too many parameters",
+                    self.inputs, self.hidden, self.outputs
+                ),
+            ));
+        }
         Ok(())
+    }
+
+    /// The number of parameters, `None` if it overflows `usize`.
+    fn checked_parameter_count(&self) -> Option<usize> {
+        (0..self.layer_count())
+            .filter_map(|l| self.layer_shape(l))
+            .try_fold(0usize, |sum, (o, i)| {
+                o.checked_mul(i)?.checked_add(o)?.checked_add(sum)
+            })
     }
 
     /// Number of weight layers (hidden layers + the output layer).
@@ -83,12 +107,11 @@ impl Architecture {
         Some((out, inp))
     }
 
-    /// Total number of parameters (weights and biases).
+    /// Total number of parameters (weights and biases); `usize::MAX` for an
+    /// architecture too large to count (which [`Architecture::validate`]
+    /// rejects).
     pub fn parameter_count(&self) -> usize {
-        (0..self.layer_count())
-            .filter_map(|l| self.layer_shape(l))
-            .map(|(o, i)| o * i + o)
-            .sum()
+        self.checked_parameter_count().unwrap_or(usize::MAX)
     }
 
     fn layout(&self) -> Vec<LayerLayout> {

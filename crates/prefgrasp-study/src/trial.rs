@@ -349,8 +349,18 @@ impl TrialSet {
         header.extend(ATTRIBUTE_COLUMNS.iter().map(|s| s.to_string()));
         header.push("joints".into());
         header.extend(self.features.iter().map(|f| format!("f:{f}")));
-        out.push_str(&header.join(","));
-        out.push('\n');
+        // Cells are quoted where CSV needs it (a task or hand with a quote or
+        // a line break), as the reader expects; plain cells are written as
+        // they are.
+        let mut w = csv::WriterBuilder::new()
+            .quote_style(csv::QuoteStyle::Necessary)
+            .terminator(csv::Terminator::Any(b'\n'))
+            .from_writer(Vec::new());
+        let mut row = |cells: &[String]| {
+            // Writing to a Vec<u8> cannot fail.
+            let _ = w.write_record(cells);
+        };
+        row(&header);
         for t in &self.trials {
             for (s, p) in t.proposals.iter().enumerate() {
                 let mut cells = vec![
@@ -370,10 +380,11 @@ impl TrialSet {
                         .join(" "),
                 );
                 cells.extend(p.features.iter().map(|v| format!("{v:?}")));
-                out.push_str(&cells.join(","));
-                out.push('\n');
+                row(&cells);
             }
         }
+        let body = w.into_inner().unwrap_or_default();
+        out.push_str(&String::from_utf8_lossy(&body));
         out
     }
 
