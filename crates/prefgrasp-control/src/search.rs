@@ -399,7 +399,11 @@ impl Search<'_> {
             objective: best.f,
             kkt_residual: best.kkt,
             max_violation: violation(&best.x, self.bounds),
-            regions: if self.threshold.is_some() { searched } else { 0 },
+            regions: if self.threshold.is_some() {
+                searched
+            } else {
+                0
+            },
             flat_runs: runner.flat_runs,
             support_task: self.threshold.map(|_| task),
             elapsed: t0.elapsed(),

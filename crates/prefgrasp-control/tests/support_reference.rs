@@ -338,30 +338,3 @@ fn strategies_reach_the_reference_small() {
 fn strategies_reach_the_reference_full() {
     assert_close(&run(67, 0x1d1e_5eed, 256));
 }
-
-#[test]
-#[ignore]
-fn cost_profile() {
-    let models = CupModels::builtin().unwrap();
-    let human = builtin::human().unwrap();
-    let hand = builtin::three_finger().unwrap();
-    let commands = CupTaskData::default().commands(&human, 20, 4242).unwrap();
-    let bounds = hand.attribute_bounds(&WorkspaceBox::default()).unwrap();
-    let c1 = IntentStrategy::new(models.robot.clone());
-    let c3 = HybridStrategy::new(models.robot.clone(), models.weights);
-    let mut rows = Vec::new();
-    for cmd in &commands {
-        let t = models.intent.infer(&cmd.attributes).unwrap();
-        let input = StrategyInput::new(&cmd.attributes, &t, &hand, &bounds).forward_hint(cmd.forward);
-        let p1 = c1.propose(&input).unwrap();
-        if std::env::var("ONE").is_ok() && !(cmd.task == 2 && cmd.habit == "body") { continue; }
-        eprintln!("=== C3");
-        let p3 = c3.propose(&input).unwrap();
-        if std::env::var("ONE").is_ok() && p3.report.iterations > 250 { break; }
-        rows.push((p1.report.iterations + p3.report.iterations, cmd.task, cmd.habit, p1.report.iterations, p1.report.starts_optimised, p1.report.regions, p3.report.iterations, p3.report.starts_optimised, p3.report.regions, p3.report.status, p3.report.objective));
-    }
-    rows.sort_by_key(|r| std::cmp::Reverse(r.0));
-    for r in rows.iter().take(12) { eprintln!("{r:?}"); }
-    let tot: usize = rows.iter().map(|r| r.0).sum();
-    eprintln!("mean iterations {}", tot as f64 / rows.len() as f64);
-}
