@@ -78,7 +78,7 @@ impl ExecutedProposal {
     /// the executed grasp's quality.
     ///
     /// # Errors
-    /// The geometry errors of [`settle`] and [`cup_grasp_quality`], and the
+    /// The geometry errors of [`settle()`] and [`cup_grasp_quality`], and the
     /// kinematics errors of the executed attributes.
     pub fn execute(
         planned: Proposal,
