@@ -1,4 +1,4 @@
-//! One operator command: the three proposals as executed on the cup, their predicted ranking, the chosen grasp, and a picture of them.
+//! One operator command: the three proposals, their predicted ranking, the chosen grasp, and a picture of them.
 
 use std::error::Error;
 use std::path::PathBuf;
@@ -34,52 +34,32 @@ fn main() -> Result<(), Box<dyn Error>> {
         t[0], t[1], t[2]
     );
     println!();
-    // Every proposal is settled on the cup: the palm stops clear of it, each
-    // finger closes until it touches. Depths are the planned hand's
-    // penetration and the executed hand's.
     println!(
-        "{:<8} {:>5} {:>8} {:>13} {:>10} {:>9} {:>15} {:>8} {:>8} {:>7} {:>7}",
-        "strategy",
-        "rank",
-        "score",
-        "task success",
-        "solve",
-        "time",
-        "depth mm p->e",
-        "retreat",
-        "touching",
-        "closure",
-        "eps"
+        "{:<8} {:>5} {:>8} {:>13} {:>10} {:>9}",
+        "strategy", "rank", "score", "task success", "solve", "time"
     );
-    for ((r, report), e) in out.ranking.iter().zip(out.reports()).zip(&out.executed) {
+    for (r, report) in out.ranking.iter().zip(out.reports()) {
         println!(
-            "{:<8} {:>5} {:>8.3} {:>13.3} {:>10} {:>7.0}us {:>6.1} -> {:>5.2} {:>6.1}mm {:>6}/{} {:>7} {:>7.4}",
+            "{:<8} {:>5} {:>8.3} {:>13.3} {:>10} {:>7.0}us",
             r.strategy,
             r.rank,
             r.score,
             r.task_success,
             format!("{:?}", report.status),
-            report.elapsed.as_secs_f64() * 1e6,
-            e.settle.planned_penetration * 1e3,
-            e.settle.max_penetration * 1e3,
-            e.settle.palm_retreat * 1e3,
-            e.settle.fingers_in_contact(),
-            e.settle.fingers.len(),
-            if e.quality.force_closure { "yes" } else { "no" },
-            e.quality.epsilon
+            report.elapsed.as_secs_f64() * 1e6
         );
     }
-    let g = out.executed_grasp();
+    let g = out.grasp();
     println!();
     println!(
         "chosen: {} (confidence {:.2}) for the {} task",
-        g.strategy(),
+        g.strategy,
         out.confidence,
         tasks[out.intent.most_likely()]
     );
     let a = g.attributes;
     println!(
-        "  executed (settled on the cup):\n  palm direction {:?}\n  palm centre    {:?} m\n  closures       {:?}\n  joints         {:?}",
+        "  palm direction {:?}\n  palm centre    {:?} m\n  closures       {:?}\n  joints         {:?}",
         a.palm_direction()
             .to_array()
             .map(|v| (v * 1000.0).round() / 1000.0),
@@ -94,8 +74,7 @@ fn main() -> Result<(), Box<dyn Error>> {
             .collect::<Vec<_>>()
     );
 
-    // A picture: the operator's hand and the three proposals as executed on
-    // the cup (fingers on its surface, not through it).
+    // A picture: the operator's hand and the three proposals on the cup.
     let out_dir = PathBuf::from("target/quickstart");
     std::fs::create_dir_all(&out_dir)?;
     let path = out_dir.join("grasps.svg");
@@ -117,7 +96,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         LimitMode::Clamp,
     )?;
     panels.push(("operator".to_string(), human_posed));
-    for p in &out.executed {
+    for p in &out.proposals {
         let posed = PosedHand::from_configuration(
             &prepared_robot.hand,
             &prepared_robot.shapes,
@@ -127,10 +106,10 @@ fn main() -> Result<(), Box<dyn Error>> {
         panels.push((
             format!(
                 "{} (rank {})",
-                p.strategy(),
+                p.strategy,
                 out.ranking
                     .iter()
-                    .find(|r| r.strategy == p.strategy())
+                    .find(|r| r.strategy == p.strategy)
                     .map_or(0, |r| r.rank)
             ),
             posed,

@@ -6,8 +6,7 @@ use crate::control::prelude::{
     CupModels, IntentModel, Proposal, SolveReport, Strategy, StrategyInput, TaskDistribution,
 };
 use crate::features::{
-    Environment, ExecutedProposal, ExecutionSettings, FeatureMatrix, InterpretationLayer, Operator,
-    PreparedHand, ProposedGrasp,
+    Environment, FeatureMatrix, InterpretationLayer, Operator, PreparedHand, ProposedGrasp,
 };
 use crate::kinematics::{
     AttributeBounds, GraspAttributes, Hand, HandConfiguration, Vector, WorkspaceBox, builtin,
@@ -423,13 +422,9 @@ impl Policy for AvoidLeastPreferred {
 pub struct Assistance {
     /// Index of the chosen strategy.
     pub chosen: usize,
-    /// Every strategy's proposal as planned (attributes, joint
-    /// configuration, solve report), in strategy order.
+    /// Every strategy's proposal (attributes, joint configuration, solve
+    /// report), in strategy order.
     pub proposals: Vec<Proposal>,
-    /// Every proposal as the robot executes it (settled on the object:
-    /// executed configuration, settle report, grasp quality), in strategy
-    /// order.
-    pub executed: Vec<ExecutedProposal>,
     /// Every strategy's place in the predicted ranking, in strategy order.
     pub ranking: Vec<RankedStrategy>,
     /// The confidence that the most preferred strategy is the operator's
@@ -442,15 +437,9 @@ pub struct Assistance {
 }
 
 impl Assistance {
-    /// The chosen strategy's proposal, as planned.
+    /// The grasp to execute: the chosen strategy's proposal.
     pub fn grasp(&self) -> &Proposal {
         &self.proposals[self.chosen]
-    }
-
-    /// The grasp to execute: the chosen proposal settled on the object
-    /// (the configuration the hand reaches, its contacts and quality).
-    pub fn executed_grasp(&self) -> &ExecutedProposal {
-        &self.executed[self.chosen]
     }
 
     /// Every strategy's solve report, in strategy order.
@@ -497,7 +486,6 @@ pub struct Assistant {
     model: AssistantModel,
     policy: Box<dyn Policy>,
     warm: Vec<Option<GraspAttributes>>,
-    execution: ExecutionSettings,
 }
 
 /// [`IntentModel`] with `Debug`, for storage in the assistant.
@@ -516,7 +504,6 @@ pub struct AssistantBuilder {
     model: Option<AssistantModel>,
     policy: Box<dyn Policy>,
     image_side: usize,
-    execution: ExecutionSettings,
 }
 
 impl AssistantBuilder {
@@ -560,13 +547,6 @@ impl AssistantBuilder {
     /// Sets the policy (default: [`MostPreferred`]).
     pub fn policy(mut self, policy: Box<dyn Policy>) -> Self {
         self.policy = policy;
-        self
-    }
-    /// Sets how proposals are executed (settling, grasp quality) and which
-    /// grasp the features see (default: [`ExecutionSettings::default`],
-    /// features on the executed grasp).
-    pub fn execution(mut self, execution: ExecutionSettings) -> Self {
-        self.execution = execution;
         self
     }
 
@@ -639,7 +619,6 @@ impl AssistantBuilder {
             None => builtin::human()?,
         })?;
         let warm = vec![None; strategies.len()];
-        self.execution.validate()?;
         Ok(Assistant {
             human,
             robot: PreparedHand::new(self.robot)?,
@@ -650,7 +629,6 @@ impl AssistantBuilder {
             model,
             policy: self.policy,
             warm,
-            execution: self.execution,
         })
     }
 }
@@ -717,7 +695,6 @@ impl Assistant {
             model: None,
             policy: Box::new(MostPreferred),
             image_side: 32,
-            execution: ExecutionSettings::default(),
         }
     }
 
@@ -784,27 +761,15 @@ impl Assistant {
             }
             proposals.push(s.propose(&input)?);
         }
-        let executed = proposals
-            .iter()
-            .map(|p| {
-                ExecutedProposal::execute(
-                    p.clone(),
-                    &self.robot,
-                    self.layer.environment(),
-                    &self.execution,
-                )
-            })
-            .collect::<std::result::Result<Vec<_>, _>>()?;
-        let on = self.execution.features_on;
-        let grasps: Vec<ProposedGrasp<'_>> = executed.iter().map(|e| e.feature_grasp(on)).collect();
+        let grasps: Vec<ProposedGrasp<'_>> = proposals.iter().map(ProposedGrasp::from).collect();
         let features = self.layer.compute(&operator, &self.robot, &grasps)?;
         let ranking = self.model.model.rank(features.as_slice())?;
         let task = intent.most_likely();
         let task_model = &self.layer.environment().task_model;
         let mut ranked = Vec::with_capacity(proposals.len());
-        for (k, (p, g)) in proposals.iter().zip(&grasps).enumerate() {
+        for (k, p) in proposals.iter().enumerate() {
             let success = task_model
-                .posterior(g.attributes.as_slice())?
+                .posterior(p.attributes.as_slice())?
                 .get(task)
                 .copied()
                 .unwrap_or(0.0);
@@ -834,7 +799,6 @@ impl Assistant {
         Ok(Assistance {
             chosen,
             proposals,
-            executed,
             ranking: ranked,
             confidence,
             intent,

@@ -52,12 +52,8 @@
 //! let out = assistant.assist(&Command::new(command))?;
 //! assert_eq!(out.ranking.len(), 3);
 //! assert!(out.confidence > 0.0 && out.confidence < 1.0);
-//! let grasp = out.grasp(); // as planned: attributes, joint configuration, solve report
+//! let grasp = out.grasp(); // attributes, joint configuration, solve report
 //! assert_eq!(grasp.configuration.joints.len(), assistant.robot().model.dof());
-//! // as executed: settled on the cup, fingers stopped where they touch
-//! let executed = out.executed_grasp();
-//! assert!(executed.settle.max_penetration <= 2e-4);
-//! assert!(executed.quality.epsilon >= 0.0);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 

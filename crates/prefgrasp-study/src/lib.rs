@@ -17,9 +17,7 @@ pub use experiment::{
 };
 pub use report::{StudyResults, TableRow};
 pub use simulate::{NoiseModel, Simulation, SimulationConfig, TaskPopulation};
-pub use trial::{
-    ExecutedGrasp, Proposal, SourceKind, TRIAL_FORMAT_VERSION, TrialRecord, TrialSet, TrialSource,
-};
+pub use trial::{Proposal, SourceKind, TRIAL_FORMAT_VERSION, TrialRecord, TrialSet, TrialSource};
 
 /// The most used items of this crate.
 pub mod prelude {

@@ -5,22 +5,18 @@
 //! involved: `per_task` commands per task are drawn from the control crate's
 //! human grasp distributions (with their habit modes, e.g. handle vs. body
 //! for Use), the intent is inferred (eq. 5), the three strategies (C1, C2,
-//! C3) propose a grasp for every robot hand, every proposal is settled on
-//! the cup (the grasp the robot executes, with its quality; DESIGN decision
-//! 9) and the interpretation layer computes O1-O5 on the executed grasp.
+//! C3) propose a grasp for every robot hand, and the interpretation layer
+//! computes O1-O5 for each proposal.
 
 use prefgrasp_control::cup::{CupModels, CupTaskData, HAND_OVER_TASK, MOVE_TASK, USE_TASK};
 use prefgrasp_control::intent::IntentModel;
 use prefgrasp_control::strategy::StrategyInput;
-use prefgrasp_features::{
-    Environment, ExecutedProposal, ExecutionSettings, InterpretationLayer, Operator, PreparedHand,
-    ProposedGrasp,
-};
+use prefgrasp_features::{Environment, InterpretationLayer, Operator, PreparedHand, ProposedGrasp};
 use prefgrasp_kinematics::{Hand, WorkspaceBox, builtin};
 use serde::{Deserialize, Serialize};
 
 use crate::error::Result;
-use crate::trial::{ATTRIBUTES, ExecutedGrasp, Proposal};
+use crate::trial::{ATTRIBUTES, Proposal};
 
 /// The task names of the study's trial files, by control-crate task index
 /// (`USE_TASK`, `MOVE_TASK`, `HAND_OVER_TASK`).
@@ -130,7 +126,6 @@ impl Scenario {
     ) -> Result<Self> {
         let models = CupModels::builtin()?;
         let layer = InterpretationLayer::standard(Environment::builtin()?, image_side)?;
-        let execution = &ExecutionSettings::default();
         let human = PreparedHand::new(builtin::human()?)?;
         let raw = CupTaskData::default().commands(&human.hand, per_task, seed)?;
         let mut commands = Vec::with_capacity(raw.len());
@@ -167,31 +162,16 @@ impl Scenario {
                 if strategy_names.is_empty() {
                     strategy_names = props.iter().map(|p| p.strategy.clone()).collect();
                 }
-                // every proposal settled on the cup (DESIGN decision 9)
-                let executed = props
-                    .into_iter()
-                    .map(|p| ExecutedProposal::execute(p, &robot, layer.environment(), execution))
-                    .collect::<std::result::Result<Vec<_>, _>>()?;
-                let grasps: Vec<ProposedGrasp<'_>> = executed
-                    .iter()
-                    .map(|e| e.feature_grasp(execution.features_on))
-                    .collect();
+                let grasps: Vec<ProposedGrasp<'_>> =
+                    props.iter().map(ProposedGrasp::from).collect();
                 let matrix = layer.compute(&operator, &robot, &grasps)?;
-                let proposals_k = executed
+                let proposals_k = props
                     .iter()
                     .enumerate()
-                    .map(|(k, e)| Proposal {
-                        attributes: *e.planned.attributes.as_array(),
-                        joints: e.planned.configuration.joints.clone(),
+                    .map(|(k, p)| Proposal {
+                        attributes: *p.attributes.as_array(),
+                        joints: p.configuration.joints.clone(),
                         features: matrix.row(k).map(<[f64]>::to_vec).unwrap_or_default(),
-                        executed: Some(ExecutedGrasp {
-                            attributes: *e.attributes.as_array(),
-                            joints: e.configuration.joints.clone(),
-                            palm_retreat: e.settle.palm_retreat,
-                            max_penetration: e.settle.max_penetration,
-                            force_closure: e.quality.force_closure,
-                            epsilon: e.quality.epsilon,
-                        }),
                     })
                     .collect();
                 proposals.push(HandProposals {

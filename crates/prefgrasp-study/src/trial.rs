@@ -50,35 +50,12 @@ pub struct TrialSource {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Proposal {
-    /// The proposed (planned) robot grasp attributes.
+    /// The proposed robot grasp attributes.
     pub attributes: [f64; ATTRIBUTES],
-    /// The planned robot joint configuration (the hand's joint order).
+    /// The robot joint configuration (the hand's joint order).
     pub joints: Vec<f64>,
     /// The preference features, in the set's feature order.
     pub features: Vec<f64>,
-    /// The grasp as the robot executes it (the plan settled on the object)
-    /// and its quality, when known. JSON only: CSV files carry the planned
-    /// grasp and the features.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub executed: Option<ExecutedGrasp>,
-}
-
-/// A proposal as the robot executes it: the plan settled on the object.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ExecutedGrasp {
-    /// The executed grasp attributes.
-    pub attributes: [f64; ATTRIBUTES],
-    /// The executed joint configuration.
-    pub joints: Vec<f64>,
-    /// How far the palm retreated along its normal (m).
-    pub palm_retreat: f64,
-    /// The largest penetration of the executed hand into the object (m).
-    pub max_penetration: f64,
-    /// Whether the executed contacts are in force closure.
-    pub force_closure: bool,
-    /// The Ferrari-Canny L1 ε of the executed contacts.
-    pub epsilon: f64,
 }
 
 /// One evaluator's ranking of the proposals for one command.
@@ -526,7 +503,6 @@ impl TrialSet {
                     attributes,
                     joints,
                     features: feats,
-                    executed: None,
                 },
             });
         }

@@ -41,8 +41,8 @@ fn the_default_study_has_the_papers_size_and_stated_disagreement() {
         assert_eq!(n, 1080, "{hand}");
     }
     // The stated rates (docs/results.md): evaluators disagree with their
-    // command's majority order in 3-30 % of the trials per task, the tasks
-    // differ in difficulty, and the ceiling is 0.7-0.97.
+    // command's majority order in 3-30 % of the trials per task, Use is the
+    // hardest task on the 3-finger hand, and the ceiling is 0.7-0.97.
     let mut use_ceiling = 0.0;
     let mut others: Vec<f64> = Vec::new();
     for hand in ["three_finger", "two_finger"] {
@@ -70,13 +70,10 @@ fn the_default_study_has_the_papers_size_and_stated_disagreement() {
             }
         }
     }
-    // The tasks differ in difficulty. (With features on the planned grasps
-    // Use was the hardest task on the 3-finger hand; on the executed grasps
-    // of DESIGN decision 9 HandOver is: 0.78 vs 0.89 for Use in the default study.)
-    others.push(use_ceiling);
-    let hardest = others.iter().copied().fold(f64::INFINITY, f64::min);
-    let easiest = others.iter().copied().fold(0.0, f64::max);
-    assert!(easiest - hardest >= 0.05, "ceilings {others:?}");
+    assert!(
+        others.iter().all(|&c| c > use_ceiling),
+        "Use is the hardest task: {use_ceiling} vs {others:?}"
+    );
     // The 2-finger population differs: its majority order differs from the
     // 3-finger one for some commands.
     let m3 = sim.trials.majority_orders(|t| t.hand == "three_finger");

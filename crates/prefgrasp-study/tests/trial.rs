@@ -28,7 +28,6 @@ fn set() -> TrialSet {
                 ],
                 joints: vec![0.1 * k as f64, std::f64::consts::PI, 1e300],
                 features: vec![1.0 / (1 + t + k) as f64, -2.5e-12],
-                executed: None,
             })
             .collect();
         s.push(TrialRecord {
