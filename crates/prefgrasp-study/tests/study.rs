@@ -41,9 +41,10 @@ fn the_default_study_has_the_papers_size_and_stated_disagreement() {
         assert_eq!(n, 1080, "{hand}");
     }
     // The stated rates (docs/results.md): evaluators disagree with their
-    // command's majority order in 3-30 % of the trials per task, Use is the
-    // hardest task on the 3-finger hand, and the ceiling is 0.7-0.97.
-    let mut use_ceiling = 0.0;
+    // command's majority order in 3-30 % of the trials per task, Hand Over
+    // is the hardest task on the 3-finger hand (since issue 12; Use before),
+    // and the ceiling is 0.7-0.97.
+    let mut hardest_ceiling = 0.0;
     let mut others: Vec<f64> = Vec::new();
     for hand in ["three_finger", "two_finger"] {
         for task in ["hand_over", "move", "use"] {
@@ -62,8 +63,8 @@ fn the_default_study_has_the_papers_size_and_stated_disagreement() {
             );
             assert!(a.pairwise_disagreement > a.disagreement);
             if hand == "three_finger" {
-                if task == "use" {
-                    use_ceiling = a.ceiling;
+                if task == "hand_over" {
+                    hardest_ceiling = a.ceiling;
                 } else {
                     others.push(a.ceiling);
                 }
@@ -71,8 +72,8 @@ fn the_default_study_has_the_papers_size_and_stated_disagreement() {
         }
     }
     assert!(
-        others.iter().all(|&c| c > use_ceiling),
-        "Use is the hardest task: {use_ceiling} vs {others:?}"
+        others.iter().all(|&c| c > hardest_ceiling),
+        "Hand Over is the hardest task: {hardest_ceiling} vs {others:?}"
     );
     // The 2-finger population differs: its majority order differs from the
     // 3-finger one for some commands.
