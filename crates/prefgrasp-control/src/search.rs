@@ -185,10 +185,10 @@ impl Search<'_> {
     /// A lower bound of the objective over region `b` (`0` without a
     /// mimic term or support): the mimic term's Lagrangian dual bound over
     /// the ellipsoid alone (box and unit sphere relaxed, the intent term
-    /// bounded below by 0). `g(λ) = min_x Σ_a w_a (x_a - h_a)² + λ (e_b(x)
-    /// - t)` for the `λ` a bisection finds; `g(λ) <= ` the true minimum for
-    /// every `λ >= 0` (weak duality), so a region whose bound is above the
-    /// best objective found cannot hold a better point.
+    /// bounded below by 0): `g(λ) = min_x Σ_a w_a (x_a - h_a)² + λ (e_b(x) -
+    /// t)` for the `λ` a bisection finds. `g(λ)` is below the true minimum
+    /// for every `λ >= 0` (weak duality), so a region whose bound is above
+    /// the best objective found cannot hold a better point.
     fn lower_bound(&self, b: usize) -> f64 {
         let (Some(t), Some((w, h))) = (self.threshold, self.obj.mimic.as_ref()) else {
             return 0.0;
@@ -420,7 +420,7 @@ fn cholesky_solve(m: &mut [[f64; DIM]; DIM], r: &mut Attr) -> bool {
         for k in 0..j {
             d -= m[j][k] * m[j][k];
         }
-        if !(d > 0.0) {
+        if d.is_nan() || d <= 0.0 {
             return false;
         }
         let d = d.sqrt();

@@ -148,7 +148,7 @@ impl Region<'_> {
                 sg[a] = metric[a] * g[a];
                 gsg += g[a] * sg[a];
             }
-            if !(gsg > 0.0) {
+            if gsg.is_nan() || gsg <= 0.0 {
                 break;
             }
             // Aim a little inside: e is convex, so the linear model
