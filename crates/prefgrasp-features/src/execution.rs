@@ -32,7 +32,7 @@ pub enum FeatureGrasp {
 }
 
 /// How proposals are executed and which grasp features see.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ExecutionSettings {
     /// Settling.
@@ -41,6 +41,23 @@ pub struct ExecutionSettings {
     pub quality: QualitySettings,
     /// Which grasp the features are computed on.
     pub features_on: FeatureGrasp,
+}
+
+impl Default for ExecutionSettings {
+    /// [`SettleSettings::default`] without measuring the plan's penetration
+    /// (a diagnostic about as costly as settling; turn
+    /// `settle.measure_plan` on to report it), [`QualitySettings::default`],
+    /// features on the executed grasp.
+    fn default() -> Self {
+        Self {
+            settle: SettleSettings {
+                measure_plan: false,
+                ..SettleSettings::default()
+            },
+            quality: QualitySettings::default(),
+            features_on: FeatureGrasp::Executed,
+        }
+    }
 }
 
 impl ExecutionSettings {

@@ -27,7 +27,11 @@ fn side(hand: &Hand, az: f64, standoff: f64, closure: f64) -> HandConfiguration 
 
 fn bench(c: &mut Criterion) {
     let cup = CupGeometry::new(&Cup::default()).expect("default cup");
-    let settings = SettleSettings::default();
+    // as the execution stage settles (the plan's penetration not measured)
+    let settings = SettleSettings {
+        measure_plan: false,
+        ..SettleSettings::default()
+    };
     let quality = QualitySettings::default();
     let mut group = c.benchmark_group("settle");
     for which in [BuiltinHand::ThreeFinger, BuiltinHand::TwoFinger] {

@@ -1,5 +1,6 @@
 #![doc = include_str!("../README.md")]
 
+mod clearance;
 pub mod cup;
 pub mod error;
 mod hull;

@@ -19,33 +19,42 @@
 //!    that follow others through `<mimic>` follow them through forward
 //!    kinematics) and stops at its first contact with the object. The
 //!    sweep is conservative advancement: from a clearance `d`, the finger
-//!    advances by `d / L`, where `L` bounds the speed of every point of the
-//!    finger's shapes along the path (a triangle-inequality bound over the
-//!    chain, exact for rigid links), so no contact is skipped; it stops
-//!    when the clearance is below the tolerance. A finger that is inside
+//!    advances by `(d + tol) / L`, where `L` bounds the speed of every
+//!    point of the finger's shapes along the path (a triangle-inequality
+//!    bound over the chain, exact for rigid links), so no point moves by
+//!    more than `d + tol`: a step that ends overlapping brackets the first
+//!    contact, which bisection then finds, and a contact the sweep passes
+//!    over is never deeper than `tol / 2`; it stops when the clearance is
+//!    below the tolerance. The clearances come from exact separations
+//!    (GJK, no penetration depths) near the object and cheap lower bounds
+//!    away from it. A finger that is inside
 //!    the object already when open (its open pose points into the object)
 //!    instead opens out of it from the plan: the most closed pose on the
 //!    path, scanning from the plan toward open in
 //!    [`SettleSettings::open_samples`] steps, that is clear, from which it
 //!    closes to first contact as above. If no pose on its path is clear, the
-//!    palm retreats further along its normal (to 0.5 mm) until every finger
+//!    palm retreats further along its normal (to a quarter of the
+//!    tolerance) until every finger
 //!    has one; [`GeometryError::FingerStartsInside`] if none has within
 //!    [`SettleSettings::max_retreat`]. Fingers do not collide with each
 //!    other (not modelled).
 //!
 //! The result keeps every finger's contact (link, point, normal), the
 //! closure reached and planned, the palm's retreat, and the executed
-//! hand's largest penetration (0 up to round-off).
+//! hand's largest penetration (0 up to round-off; against the decomposed
+//! wall of [`crate::hand_cup_contacts`], at most [`CupGeometry::wall_error`],
+//! under 0.05 mm for the default cup).
 
 use prefgrasp_kinematics::model::JointKind;
 use prefgrasp_kinematics::{Hand, HandConfiguration, LimitMode, Vector};
 use serde::{Deserialize, Serialize};
 
+use crate::clearance::Clearance;
 use crate::cup::CupGeometry;
 use crate::error::{GeometryError, Result};
 use crate::quality::ContactPoint;
 use crate::queries::hand_cup_contacts;
-use crate::shapes::{HandShapes, PosedHand};
+use crate::shapes::{HandShapes, PlacedShape, PosedHand};
 
 /// What the approach keeps clear of the object.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -77,11 +86,21 @@ pub struct SettleSettings {
     /// Poses tried, from the plan toward open, for a finger that is inside
     /// the object when open (at least 1).
     pub open_samples: usize,
+    /// Whether to measure the planned hand's penetration
+    /// ([`SettleReport::planned_penetration`]; a contact query with
+    /// penetration depths, about as costly as the settling itself).
+    #[serde(default = "yes")]
+    pub measure_plan: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl Default for SettleSettings {
     /// 0.1 mm tolerance, at most 0.3 m of retreat, 200 steps, the palm
-    /// kept clear, 16 poses to open out of the object.
+    /// kept clear, 16 poses to open out of the object, the plan's
+    /// penetration measured.
     fn default() -> Self {
         Self {
             tolerance: 1e-4,
@@ -89,6 +108,7 @@ impl Default for SettleSettings {
             max_steps: 200,
             approach: Approach::Palm,
             open_samples: 16,
+            measure_plan: true,
         }
     }
 }
@@ -166,8 +186,9 @@ pub struct SettleReport {
     pub palm_retreat: f64,
     /// The largest penetration of the executed hand into the object (m).
     pub max_penetration: f64,
-    /// The largest penetration of the planned hand (m), for comparison.
-    pub planned_penetration: f64,
+    /// The largest penetration of the planned hand (m), for comparison;
+    /// `None` unless [`SettleSettings::measure_plan`].
+    pub planned_penetration: Option<f64>,
     /// Every contact of the executed hand (fingers and palm) within the
     /// tolerance: what the grasp quality is computed from.
     pub contacts: Vec<ContactPoint>,
@@ -293,12 +314,14 @@ fn joint_values(hand: &Hand, q: &[f64]) -> Vec<f64> {
     v
 }
 
-/// The minimal signed distance of some shapes of a posed hand to the cup.
-fn clearance(cup: &CupGeometry, posed: &PosedHand, idx: &[usize]) -> Result<f64> {
-    if idx.is_empty() {
-        return Ok(f64::INFINITY);
-    }
-    Ok(hand_cup_contacts(cup, &subset(posed, idx), 0.0)?.min_distance)
+/// Link poses and placed shapes of `config`.
+fn place(
+    hand: &Hand,
+    shapes: &HandShapes,
+    config: &HandConfiguration,
+) -> Result<(Vec<PlacedShape>, prefgrasp_kinematics::LinkPoses)> {
+    let poses = hand.link_poses(config, LimitMode::Clamp)?;
+    Ok((shapes.place(&poses)?, poses))
 }
 
 fn pose_hand(
@@ -309,6 +332,10 @@ fn pose_hand(
     let poses = hand.link_poses(config, LimitMode::Clamp)?;
     Ok((PosedHand::new(hand, shapes, &poses)?, poses))
 }
+
+/// Clearances above this are returned as cheap lower bounds (m): the
+/// advancement steps they give are long enough.
+const EXACT_BELOW: f64 = 0.01;
 
 /// Settles a planned configuration of `hand` on the cup (see the module
 /// docs for the execution model).
@@ -350,10 +377,15 @@ pub fn settle(
     let tol = settings.tolerance;
     let owner = joint_owners(hand);
     let parts = parts(hand, shapes, &owner);
+    let oracle = Clearance::new(cup);
 
     // the plan, and the open hand at the planned pose
     let (planned_posed, _) = pose_hand(hand, shapes, planned)?;
-    let planned_penetration = hand_cup_contacts(cup, &planned_posed, 0.0)?.max_penetration;
+    let planned_penetration = if settings.measure_plan {
+        Some(hand_cup_contacts(cup, &planned_posed, 0.0)?.max_penetration)
+    } else {
+        None
+    };
     let mut open = planned.clone();
     let mut planned_closures = Vec::with_capacity(hand.fingers.len());
     for f in &hand.fingers {
@@ -376,34 +408,46 @@ pub fn settle(
         c
     };
     let clear_at = |r: f64| -> Result<f64> {
-        let (posed, _) = pose_hand(hand, shapes, &at(r))?;
-        clearance(cup, &posed, &approach_idx)
+        let (placed, _) = place(hand, shapes, &at(r))?;
+        oracle.group(&placed, &approach_idx, EXACT_BELOW)
     };
     let mut retreat = 0.0;
-    let d0 = clear_at(0.0)?;
-    if d0 < 0.0 {
-        // bracket: retreat by the depth (at least tol), doubling
-        let mut hi = (-d0).max(tol).min(settings.max_retreat);
+    if clear_at(0.0)? <= 0.0 {
+        // bracket: 5 mm, doubling
+        let mut lo = 0.0;
+        let mut hi = (5e-3_f64).min(settings.max_retreat);
         let mut d_hi = clear_at(hi)?;
-        while d_hi < 0.0 {
+        while d_hi <= 0.0 {
             if hi >= settings.max_retreat {
-                return Err(GeometryError::PalmCannotClear {
-                    retreat: hi,
-                    depth: -d_hi,
-                });
+                let depth = hand_cup_contacts(
+                    cup,
+                    &subset(&pose_hand(hand, shapes, &at(hi))?.0, &approach_idx),
+                    0.0,
+                )?
+                .max_penetration;
+                return Err(GeometryError::PalmCannotClear { retreat: hi, depth });
             }
+            lo = hi;
             hi = (2.0 * hi).min(settings.max_retreat);
             d_hi = clear_at(hi)?;
         }
-        let mut lo = 0.0;
-        // bisection to a clearance within [0, tol] (or a bracket below tol)
-        while d_hi > tol && hi - lo > 0.25 * tol {
-            let mid = 0.5 * (lo + hi);
-            let d = clear_at(mid)?;
-            if d < 0.0 {
-                lo = mid;
+        // come back toward the plan: a translation by `d` brings no point
+        // nearer than `d` (conservative advancement along the normal),
+        // bisection where the clearance stops shrinking
+        let mut iterations = 0;
+        while d_hi > 0.5 * tol && hi - lo > 0.25 * tol {
+            iterations += 1;
+            let step = d_hi - 0.25 * tol;
+            let next = if iterations <= 8 && hi - step > lo {
+                hi - step
             } else {
-                hi = mid;
+                0.5 * (lo + hi)
+            };
+            let d = clear_at(next)?;
+            if d <= 0.0 {
+                lo = next;
+            } else {
+                hi = next;
                 d_hi = d;
             }
         }
@@ -420,13 +464,12 @@ pub fn settle(
         }
         c
     };
-    let starts_at = |r: f64| -> Result<std::result::Result<Vec<f64>, (usize, f64)>> {
+    let starts_at = |r: f64| -> Result<std::result::Result<Vec<f64>, usize>> {
         let base = at(r);
-        let (posed, _) = pose_hand(hand, shapes, &base)?;
+        let (placed, _) = place(hand, shapes, &base)?;
         let mut out = Vec::with_capacity(hand.fingers.len());
         for (fi, idx) in parts.finger_shapes.iter().enumerate() {
-            let d = clearance(cup, &posed, idx)?;
-            if d >= 0.0 {
+            if oracle.group(&placed, idx, 0.0)? > 0.0 {
                 out.push(0.0);
                 continue;
             }
@@ -434,15 +477,15 @@ pub fn settle(
             let mut found = None;
             for i in (0..n).rev() {
                 let t = (i + 1) as f64 / n as f64;
-                let (p, _) = pose_hand(hand, shapes, &finger_at(&base, fi, t))?;
-                if clearance(cup, &p, idx)? > 0.0 {
+                let (p, _) = place(hand, shapes, &finger_at(&base, fi, t))?;
+                if oracle.group(&p, idx, 0.0)? > 0.0 {
                     found = Some(t);
                     break;
                 }
             }
             match found {
                 Some(t) => out.push(t),
-                None => return Ok(Err((fi, -d))),
+                None => return Ok(Err(fi)),
             }
         }
         Ok(Ok(out))
@@ -456,8 +499,15 @@ pub fn settle(
                 let hi = (lo + step).min(settings.max_retreat.max(retreat));
                 match starts_at(hi)? {
                     Ok(v) => break (hi, v),
-                    Err((fi, depth)) => {
+                    Err(fi) => {
                         if hi >= settings.max_retreat {
+                            let (posed, _) = pose_hand(hand, shapes, &at(hi))?;
+                            let depth = hand_cup_contacts(
+                                cup,
+                                &subset(&posed, &parts.finger_shapes[fi]),
+                                0.0,
+                            )?
+                            .max_penetration;
                             return Err(GeometryError::FingerStartsInside {
                                 finger: hand.fingers[fi].name.clone(),
                                 depth,
@@ -468,8 +518,10 @@ pub fn settle(
                     }
                 }
             };
+            // to the tolerance: the finger that needed the retreat then
+            // rests within it of the object
             let (mut hi, mut v) = found;
-            while hi - lo > 5e-4 {
+            while hi - lo > 0.25 * tol {
                 let mid = 0.5 * (lo + hi);
                 match starts_at(mid)? {
                     Ok(w) => {
@@ -484,7 +536,7 @@ pub fn settle(
         }
     };
     let start = at(retreat);
-    let (start_posed, start_poses) = pose_hand(hand, shapes, &start)?;
+    let (start_placed, start_poses) = place(hand, shapes, &start)?;
 
     // 2. closing: conservative advancement of each finger
     let joints = hand.model.joints();
@@ -504,7 +556,7 @@ pub fn settle(
         // finger's shapes from it (triangle inequality along the chain)
         let mut speed = 0.0_f64;
         for &si in idx {
-            let s = &start_posed.shapes[si];
+            let s = &start_placed[si];
             let chain = hand.model.chain_to(shapes.shapes[si].link);
             let origins: Vec<Vector> = chain
                 .iter()
@@ -535,14 +587,24 @@ pub fn settle(
             }
             c
         };
+        let clearance_at = |s: f64| -> Result<f64> {
+            let (placed, _) = place(hand, shapes, &config_at(s))?;
+            oracle.group(&placed, idx, EXACT_BELOW)
+        };
         let mut s = starts[fi];
         let mut steps = 0usize;
         let mut touching = false;
         if speed > 0.0 && !idx.is_empty() {
+            // from a clear pose with clearance d (a lower bound), a step of
+            // (d + h) / L, h = tol / 2, moves no point by more than d + h:
+            // the finger may overlap by at most h after it (then the
+            // contact is bracketed and bisected), and passes no contact
+            // deeper than h / 2. It stops at a clearance below h, so the
+            // true one is below h + GJK_MARGIN < tol.
+            let h = 0.5 * tol;
+            let mut d = clearance_at(s)?;
             loop {
-                let (posed, _) = pose_hand(hand, shapes, &config_at(s))?;
-                let d = clearance(cup, &posed, idx)?;
-                if d <= tol {
+                if d <= h {
                     touching = true;
                     break;
                 }
@@ -550,7 +612,30 @@ pub fn settle(
                     break;
                 }
                 steps += 1;
-                s = (s + d / speed).min(1.0);
+                let next = (s + (d + h) / speed).min(1.0);
+                let d_next = clearance_at(next)?;
+                if d_next > 0.0 {
+                    s = next;
+                    d = d_next;
+                    continue;
+                }
+                // bracketed: clear at s, overlapping at next
+                let (mut lo, mut hi) = (s, next);
+                let mut d_lo = d;
+                while d_lo > h && hi - lo > 1e-12 && steps < settings.max_steps {
+                    steps += 1;
+                    let mid = 0.5 * (lo + hi);
+                    let dm = clearance_at(mid)?;
+                    if dm > 0.0 {
+                        lo = mid;
+                        d_lo = dm;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                s = lo;
+                touching = d_lo <= h;
+                break;
             }
         } else {
             s = 1.0;

@@ -123,7 +123,9 @@ fn side_grasps_settle_on_the_surface() {
                 before.max_penetration
             );
             assert!((s.report.max_penetration - after.max_penetration).abs() < 1e-12);
-            assert!(s.report.planned_penetration >= before.max_penetration - 1e-12);
+            assert!(
+                s.report.planned_penetration.expect("measured") >= before.max_penetration - 1e-12
+            );
             assert_coupled(&hand, &s.configuration.joints);
             for (f, r) in hand.fingers.iter().zip(&s.report.fingers) {
                 assert!(r.closure <= r.planned_closure + 1e-9, "{}", f.name);
