@@ -1,0 +1,37 @@
+//! The facade's error type.
+
+/// Everything that can go wrong building or calling an [`Assistant`](super::Assistant).
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum AssistError {
+    /// A kinematics error (the command, the hands).
+    #[error(transparent)]
+    Kinematics(#[from] crate::kinematics::Error),
+    /// A geometry error (shapes, contacts, settling, quality).
+    #[error(transparent)]
+    Geometry(#[from] crate::geometry::GeometryError),
+    /// A control error (intent, strategies).
+    #[error(transparent)]
+    Control(#[from] crate::control::ControlError),
+    /// A feature error.
+    #[error(transparent)]
+    Features(#[from] crate::features::FeatureError),
+    /// A model error.
+    #[error(transparent)]
+    Model(#[from] crate::model::ModelError),
+    /// The parts do not fit together.
+    #[error("assistant set-up: {reason}")]
+    Setup {
+        /// What does not fit.
+        reason: String,
+    },
+    /// An assistant model file is invalid.
+    #[error("assistant model: {reason}")]
+    ModelFile {
+        /// What is wrong.
+        reason: String,
+    },
+}
+
+/// The result type of the facade.
+pub type Result<T> = std::result::Result<T, AssistError>;

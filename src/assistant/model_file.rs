@@ -1,0 +1,214 @@
+//! Trained models with what they need to be used: [`AssistantModel`], its
+//! file format, its training and the shipped models.
+
+use serde::{Deserialize, Serialize};
+
+use super::{AssistError, Calibration, Result};
+use crate::kinematics::builtin;
+use crate::model::PreferenceModel;
+
+/// A trained preference model with what it needs to be used: the feature
+/// names it was trained on, its confidence calibration and provenance.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AssistantModel {
+    /// Format version (1).
+    pub format_version: u32,
+    /// The robot hand it was trained for.
+    pub hand: String,
+    /// The strategy names, in output order.
+    pub strategies: Vec<String>,
+    /// The feature names, in input order.
+    pub features: Vec<String>,
+    /// The network (with its normaliser), in the model crate's own file
+    /// format (validated on load).
+    #[serde(with = "model_as_json")]
+    pub model: PreferenceModel,
+    /// The confidence calibration.
+    pub calibration: Calibration,
+    /// How it was made (e.g. "simulated study, seed 1, SMUWT").
+    pub provenance: String,
+}
+
+/// (De)serialises a [`PreferenceModel`] through its own validated JSON format.
+mod model_as_json {
+    use serde::de::Error as _;
+    use serde::ser::Error as _;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    use crate::model::PreferenceModel;
+
+    pub fn serialize<S: Serializer>(
+        m: &PreferenceModel,
+        s: S,
+    ) -> std::result::Result<S::Ok, S::Error> {
+        let text = m.to_json().map_err(S::Error::custom)?;
+        let value: serde_json::Value = serde_json::from_str(&text).map_err(S::Error::custom)?;
+        value.serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(
+        d: D,
+    ) -> std::result::Result<PreferenceModel, D::Error> {
+        let value = serde_json::Value::deserialize(d)?;
+        PreferenceModel::from_json(&value.to_string()).map_err(D::Error::custom)
+    }
+}
+
+/// The format version of [`AssistantModel`] files.
+pub const ASSISTANT_MODEL_VERSION: u32 = 1;
+
+impl AssistantModel {
+    /// Parses a model file (JSON).
+    ///
+    /// # Errors
+    /// [`AssistError::ModelFile`] for malformed JSON, another version, or
+    /// names that do not fit the network.
+    pub fn from_json(text: &str) -> Result<Self> {
+        let m: Self = serde_json::from_str(text).map_err(|e| AssistError::ModelFile {
+            reason: e.to_string(),
+        })?;
+        if m.format_version != ASSISTANT_MODEL_VERSION {
+            return Err(AssistError::ModelFile {
+                reason: format!(
+                    "version {} is not the supported {ASSISTANT_MODEL_VERSION}",
+                    m.format_version
+                ),
+            });
+        }
+        if m.strategies.len() != m.model.strategies() || m.features.len() != m.model.features() {
+            return Err(AssistError::ModelFile {
+                reason: format!(
+                    "{} strategies x {} features named, the network takes {} x {}",
+                    m.strategies.len(),
+                    m.features.len(),
+                    m.model.strategies(),
+                    m.model.features()
+                ),
+            });
+        }
+        Ok(m)
+    }
+
+    /// The model as JSON.
+    ///
+    /// # Errors
+    /// [`AssistError::ModelFile`] if serialisation fails.
+    pub fn to_json(&self) -> Result<String> {
+        serde_json::to_string_pretty(self).map_err(|e| AssistError::ModelFile {
+            reason: e.to_string(),
+        })
+    }
+}
+
+/// How [`AssistantModel::train`] trains.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrainSettings {
+    /// Hidden layer widths (default one layer of 10).
+    pub hidden: &'static [usize],
+    /// The trainer (default SMUWT, the paper's 20 stages x 200 iterations).
+    pub smu: crate::model::SmuConfig,
+    /// Train / validation / test fractions (default 70 / 15 / 15).
+    pub fractions: crate::model::SplitFractions,
+    /// Seed of the split and of the initial weights.
+    pub seed: u64,
+}
+
+impl Default for TrainSettings {
+    fn default() -> Self {
+        Self {
+            hidden: crate::model::DEFAULT_HIDDEN,
+            smu: crate::model::SmuConfig::default().metric(crate::model::SmuMetric::WeightTendency),
+            fractions: crate::model::SplitFractions {
+                train: 0.7,
+                validation: 0.15,
+                test: 0.15,
+            },
+            seed: 1,
+        }
+    }
+}
+
+impl AssistantModel {
+    /// Trains an assistant model on the trials of one hand: a preference
+    /// network with a feature normaliser fitted on the training split, SMU
+    /// training, and the confidence calibrated on the validation split.
+    /// Returns the model and its metrics on the held-out test split.
+    ///
+    /// `hand_name` is the [`Hand::name`](crate::kinematics::Hand::name) the model is for; `keep` selects the
+    /// trials (e.g. `|t| t.hand == "three_finger"`). Works on simulated and
+    /// on a lab's trials alike; `provenance` says which.
+    ///
+    /// # Errors
+    /// The model crate's errors (too few trials, shapes) and
+    /// [`AssistError::Setup`] when no trial is selected.
+    pub fn train(
+        trials: &crate::study::TrialSet,
+        hand_name: &str,
+        keep: impl FnMut(&crate::study::TrialRecord) -> bool,
+        settings: &TrainSettings,
+        provenance: impl Into<String>,
+    ) -> Result<(Self, crate::model::Metrics)> {
+        use crate::model::{Normaliser, PreferenceModel};
+        let data = trials.to_dataset(keep).map_err(|e| AssistError::Setup {
+            reason: e.to_string(),
+        })?;
+        if data.is_empty() {
+            return Err(AssistError::Setup {
+                reason: "no trials selected to train on".into(),
+            });
+        }
+        let split = data.split(settings.fractions, settings.seed);
+        let normaliser = Normaliser::fit(&data.subset(&split.train)?)?;
+        let initial = PreferenceModel::new(
+            data.strategies(),
+            data.features(),
+            settings.hidden,
+            settings.seed,
+        )?
+        .with_normaliser(Some(normaliser))?;
+        let outcome = settings
+            .smu
+            .seed(settings.seed)
+            .fit(&initial, &data, &split)?;
+        let calibration = Calibration::fit(&outcome.model, &data.subset(&split.validation)?)?;
+        let test = outcome.model.evaluate(&data.subset(&split.test)?)?;
+        Ok((
+            Self {
+                format_version: ASSISTANT_MODEL_VERSION,
+                hand: hand_name.to_owned(),
+                strategies: trials.strategies.clone(),
+                features: trials.features.clone(),
+                model: outcome.model,
+                calibration,
+                provenance: provenance.into(),
+            },
+            test,
+        ))
+    }
+}
+
+/// The model shipped for a built-in robot hand, by hand name.
+///
+/// # Errors
+/// [`AssistError::Setup`] for a hand without a shipped model.
+pub fn shipped_model(hand_name: &str) -> Result<AssistantModel> {
+    let text = match hand_name {
+        n if n == builtin::three_finger()?.name() => SHIPPED_THREE_FINGER,
+        n if n == builtin::two_finger()?.name() => SHIPPED_TWO_FINGER,
+        other => {
+            return Err(AssistError::Setup {
+                reason: format!(
+                    "no model is shipped for hand `{other}`: train one and pass it with AssistantBuilder::model"
+                ),
+            });
+        }
+    };
+    AssistantModel::from_json(text)
+}
+
+/// The shipped model of the built-in 3-finger hand (trained on the
+/// simulated study; `cargo run --release --example train_shipped_models`
+/// regenerates it).
+pub const SHIPPED_THREE_FINGER: &str = include_str!("../../models/three_finger.json");
+/// The shipped model of the built-in 2-finger hand.
+pub const SHIPPED_TWO_FINGER: &str = include_str!("../../models/two_finger.json");
