@@ -8,6 +8,7 @@
 
 mod calibration;
 mod error;
+mod execution;
 mod model_file;
 mod policy;
 

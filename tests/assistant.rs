@@ -256,3 +256,59 @@ fn calibration_is_fitted_and_monotone() {
         "larger margins are more often right: {fitted:?}"
     );
 }
+
+#[test]
+fn the_chosen_grasp_executes_on_the_cup_surface() {
+    use prefgrasp::features::ExecutionSettings;
+    use prefgrasp::geometry::{
+        Cup, CupGeometry, HandShapes, PosedHand, ShapeSettings, hand_cup_contacts,
+    };
+    use prefgrasp::kinematics::LimitMode;
+    let cup = CupGeometry::new(&Cup::default()).expect("cup");
+    for which in [BuiltinHand::ThreeFinger, BuiltinHand::TwoFinger] {
+        let mut a = assistant(which);
+        let shapes = HandShapes::new(a.robot(), &ShapeSettings::default()).expect("shapes");
+        let settings = ExecutionSettings::default();
+        let mut touching = 0;
+        for c in commands(6, 7) {
+            let out = a.assist(&c).expect("assist");
+            let all = a.execute_all(&out, &settings).expect("execute all");
+            assert_eq!(all.len(), out.proposals.len());
+            let e = a.execute_chosen(&out, &settings).expect("execute");
+            assert_eq!(e.planned.strategy, out.grasp().strategy);
+            assert_eq!(e, all[out.chosen]);
+            // an independent contact query on the executed configuration
+            let posed = PosedHand::from_configuration(
+                a.robot(),
+                &shapes,
+                &e.configuration,
+                LimitMode::Clamp,
+            )
+            .expect("posed");
+            let report = hand_cup_contacts(&cup, &posed, 1e-4).expect("contacts");
+            assert!(
+                report.max_penetration <= cup.wall_error + 1e-6,
+                "executed grasp penetrates {} m",
+                report.max_penetration
+            );
+            for f in &e.settle.fingers {
+                assert!(f.closure <= f.planned_closure + 1e-9);
+                touching += usize::from(f.contact.is_some());
+            }
+            assert!(e.quality.epsilon >= 0.0);
+        }
+        assert!(
+            touching > 0,
+            "no finger touched the cup in any executed grasp"
+        );
+    }
+    // bad settings are a named error, not a panic
+    let mut a = assistant(BuiltinHand::ThreeFinger);
+    let out = a.assist(&commands(1, 3)[0]).expect("assist");
+    let mut bad = ExecutionSettings::default();
+    bad.settle.tolerance = f64::NAN;
+    assert!(matches!(
+        a.execute_chosen(&out, &bad),
+        Err(AssistError::Features(_)) | Err(AssistError::Geometry(_))
+    ));
+}
