@@ -3,12 +3,15 @@
 //! One module per concern: the assistant, its builder and its output here;
 //! [`Policy`] and the shipped policies in `policy`; the confidence
 //! [`Calibration`] in `calibration`; [`AssistantModel`] files, their training
-//! and the shipped models in `model_file`; the error type in `error`. Every
+//! and the shipped models in `model_file`; one operator's adaptation
+//! (feedback, queries, [`OperatorProfile`] files) in `operator`; the error
+//! type in `error`. Every
 //! item is re-exported here, so its path is `prefgrasp::assistant::Item`.
 
 mod calibration;
 mod error;
 mod model_file;
+mod operator;
 mod policy;
 
 pub use calibration::{Calibration, score_margin};
@@ -17,7 +20,11 @@ pub use model_file::{
     ASSISTANT_MODEL_VERSION, AssistantModel, SHIPPED_THREE_FINGER, SHIPPED_TWO_FINGER,
     TrainSettings, shipped_model,
 };
-pub use policy::{AvoidLeastPreferred, MostPreferred, Policy, PolicyInput, RankedStrategy};
+pub use operator::{OPERATOR_PROFILE_VERSION, OperatorProfile, RECENT_COMMANDS};
+pub use policy::{
+    AvoidLeastPreferred, Decision, Hysteresis, HysteresisConfig, MostPreferred, Policy, PolicyInput,
+    RankedStrategy,
+};
 
 use crate::control::prelude::{
     CupModels, IntentModel, Proposal, SolveReport, Strategy, StrategyInput, TaskDistribution,
@@ -46,6 +53,13 @@ pub struct Assistance {
     pub intent: TaskDistribution,
     /// The feature matrix the model saw (raw, before normalisation).
     pub features: FeatureMatrix,
+    /// This command's id for [`Assistant::feedback`] (unique per assistant).
+    pub id: u64,
+    /// When the policy holds the executed strategy against the model's
+    /// current top choice (e.g. [`Hysteresis`]), the strategy it holds
+    /// against (the wrapped policy's choice); `None` when the executed
+    /// strategy is the current choice.
+    pub held_against: Option<usize>,
 }
 
 impl Assistance {
@@ -98,6 +112,7 @@ pub struct Assistant {
     model: AssistantModel,
     policy: Box<dyn Policy>,
     warm: Vec<Option<GraspAttributes>>,
+    operator: operator::OperatorState,
 }
 
 /// [`IntentModel`] with `Debug`, for storage in the assistant.
@@ -231,6 +246,7 @@ impl AssistantBuilder {
             None => builtin::human()?,
         })?;
         let warm = vec![None; strategies.len()];
+        let operator = operator::OperatorState::new(&model.model, layer.environment().task_model.tasks().len())?;
         Ok(Assistant {
             human,
             robot: PreparedHand::new(self.robot)?,
@@ -241,6 +257,7 @@ impl AssistantBuilder {
             model,
             policy: self.policy,
             warm,
+            operator,
         })
     }
 }
@@ -307,9 +324,12 @@ impl Assistant {
         &self.model
     }
 
-    /// Forgets the warm starts (e.g. when the operator lets go).
+    /// Forgets the warm starts and the policy's state across cycles (e.g.
+    /// a held decision), e.g. when the operator lets go. The operator's
+    /// adaptation stays.
     pub fn reset(&mut self) {
         self.warm.iter_mut().for_each(|w| *w = None);
+        self.policy.reset();
     }
 
     /// One decision: every strategy proposes a grasp for the command, the
@@ -349,7 +369,10 @@ impl Assistant {
         }
         let grasps: Vec<ProposedGrasp<'_>> = proposals.iter().map(ProposedGrasp::from).collect();
         let features = self.layer.compute(&operator, &self.robot, &grasps)?;
-        let ranking = self.model.model.rank(features.as_slice())?;
+        let mut ranking = self.model.model.rank(features.as_slice())?;
+        // The operator's adaptation, if they ranked anything.
+        self.operator
+            .adjust(&self.model.model, &features, &intent, &mut ranking)?;
         let task = intent.most_likely();
         let task_model = &self.layer.environment().task_model;
         let mut ranked = Vec::with_capacity(proposals.len());
@@ -366,14 +389,13 @@ impl Assistant {
                 task_success: success,
             });
         }
-        let chosen = self
-            .policy
-            .choose(&PolicyInput {
-                ranking: &ranked,
-                proposals: &proposals,
-                intent: &intent,
-            })
-            .min(proposals.len() - 1);
+        let decision = self.policy.decide(&PolicyInput {
+            ranking: &ranked,
+            proposals: &proposals,
+            intent: &intent,
+        });
+        let chosen = decision.chosen.min(proposals.len() - 1);
+        let held_against = decision.held_against.filter(|&h| h < proposals.len());
         let confidence = self
             .model
             .calibration
@@ -382,6 +404,7 @@ impl Assistant {
         for (w, p) in self.warm.iter_mut().zip(&proposals) {
             *w = Some(p.attributes);
         }
+        let id = self.operator.remember(&features, &intent);
         Ok(Assistance {
             chosen,
             proposals,
@@ -389,6 +412,8 @@ impl Assistant {
             confidence,
             intent,
             features,
+            id,
+            held_against,
         })
     }
 }

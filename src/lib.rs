@@ -61,7 +61,8 @@ pub mod assistant;
 
 pub use assistant::{
     AssistError, Assistance, Assistant, AssistantBuilder, AssistantModel, AvoidLeastPreferred,
-    Calibration, Command, MostPreferred, Policy, PolicyInput, RankedStrategy,
+    Calibration, Command, Decision, Hysteresis, HysteresisConfig, MostPreferred, OperatorProfile,
+    Policy, PolicyInput, RankedStrategy,
 };
 pub use prefgrasp_control as control;
 pub use prefgrasp_features as features;
@@ -74,7 +75,8 @@ pub use prefgrasp_transfer as transfer;
 /// The most used items of every crate, in one import.
 pub mod prelude {
     pub use crate::assistant::{
-        Assistance, Assistant, AssistantModel, AvoidLeastPreferred, Command, MostPreferred, Policy,
+        Assistance, Assistant, AssistantModel, AvoidLeastPreferred, Command, Hysteresis,
+        HysteresisConfig, MostPreferred, OperatorProfile, Policy,
     };
     // The control and study preludes export names that clash with std or
     // with each other (`Result`, `Proposal`): their items are listed here.

@@ -31,6 +31,30 @@ pub enum AssistError {
         /// What is wrong.
         reason: String,
     },
+    /// Feedback for a command this assistant did not assist, or no longer
+    /// remembers, or was already ranked.
+    #[error("no assisted command with id {id} to rank (unknown, forgotten or already ranked)")]
+    UnknownCommand {
+        /// The id given.
+        id: u64,
+    },
+    /// An operator profile file is malformed, truncated, of another version
+    /// or holds a bad ranking.
+    #[error("operator profile: {reason}")]
+    ProfileFile {
+        /// What is wrong.
+        reason: String,
+    },
+    /// An operator profile is for another hand, strategies, features or tasks.
+    #[error("operator profile is for {what} {profile}, the assistant has {assistant}")]
+    ProfileMismatch {
+        /// What differs: `"hand"`, `"strategies"`, `"features"` or `"tasks"`.
+        what: &'static str,
+        /// The profile's.
+        profile: String,
+        /// The assistant's.
+        assistant: String,
+    },
 }
 
 /// The result type of the facade.

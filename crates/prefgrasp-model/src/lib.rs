@@ -1,5 +1,6 @@
 #![doc = include_str!("../README.md")]
 
+pub mod adapt;
 pub mod baseline;
 pub mod dataset;
 pub mod error;
@@ -15,6 +16,7 @@ pub mod smu;
 pub mod synthetic;
 pub mod train;
 
+pub use adapt::{AdaptConfig, Observation, OperatorAdapter, QueryRule};
 pub use baseline::BaselineConfig;
 pub use dataset::{Example, GroupBy, GroupKey, RankingDataset, Split, SplitFractions};
 pub use error::{ModelError, Result};
