@@ -11,14 +11,16 @@
 //!
 //! ```text
 //! adapted_k = f_k(x) + phi_k · w           w ~ N(0, diag(tau^2)),  r_k - f_k(x) = phi_k · w + N(0, sigma^2)
-//! phi_k     = [x_k, e_k,  c_1 x_k, c_1 e_k,  ...,  c_C x_k, c_C e_k]   (centred over the K strategies)
+//! phi_k     = [x_k, e_k,  c_1 x_k, c_1 e_k,  ...,  c_C x_k, c_C e_k,  f_k(x)]   (centred over the K strategies)
 //! ```
 //!
 //! - `x_k` is strategy `k`'s row of the **normalised** features (the model's
 //!   own normaliser), `e_k` the indicator of strategy `k` (an attitude to the
 //!   strategy beyond its features), `c` an optional context vector (in the
 //!   facade: the inferred task intent, so the correction can differ per
-//!   task).
+//!   task). The last entry, the population output itself, lets the
+//!   operator's rankings say how far to trust the population's order (a
+//!   weight of -1 would cancel it).
 //! - The target is the operator's rank minus the population output, both on
 //!   the rank scale the network is trained on (1 = most preferred).
 //! - `phi` and the target are centred over the strategies of each command:
@@ -33,7 +35,7 @@
 //!   operator's rankings say their weights differ.
 //!
 //! One update is a rank-`K` addition to the `P x P` precision (`P = (M + K)
-//! (1 + C)`, 32 for the built-in 3 strategies, 5 features and 3 tasks) and a
+//! (1 + C) + 1`, 33 for the built-in 3 strategies, 5 features and 3 tasks) and a
 //! Cholesky solve: a few microseconds.
 //!
 //! Which command to ask about next ([`QueryRule`]): the posterior also
@@ -54,10 +56,11 @@ pub struct AdaptConfig {
     /// per normalised feature unit). Default 0.3.
     pub prior_sd: f64,
     /// Prior standard deviation of each context's own residual weights.
-    /// Default 0.3.
+    /// Default 0.6 (the defaults were chosen on simulated individual
+    /// evaluators of seeds 101-102, not on the reported curve's seeds).
     pub context_prior_sd: f64,
     /// Standard deviation of the operator's inconsistency on the rank
-    /// scale. Default 0.6.
+    /// scale. Default 1.0.
     pub noise_sd: f64,
     /// How many rankings are kept; the oldest is dropped beyond (default 500).
     pub max_rankings: usize,
@@ -67,8 +70,8 @@ impl Default for AdaptConfig {
     fn default() -> Self {
         Self {
             prior_sd: 0.3,
-            context_prior_sd: 0.3,
-            noise_sd: 0.6,
+            context_prior_sd: 0.6,
+            noise_sd: 1.0,
             max_rankings: 500,
         }
     }
@@ -169,7 +172,7 @@ impl OperatorAdapter {
             });
         }
         config.validate()?;
-        let p = (features + strategies) * (1 + contexts);
+        let p = (features + strategies) * (1 + contexts) + 1;
         let mut a = Self {
             strategies,
             features,
@@ -213,7 +216,7 @@ impl OperatorAdapter {
         self.contexts
     }
 
-    /// Number of residual weights `P = (M + K)(1 + C)`.
+    /// Number of residual weights `P = (M + K)(1 + C) + 1`.
     pub fn parameter_count(&self) -> usize {
         self.rhs.len()
     }
@@ -339,8 +342,9 @@ impl OperatorAdapter {
         self.check_model(model)?;
         self.check_input(features, context)?;
         let x = normalised(model, features);
+        let f = model.outputs(features)?;
         let mut out = vec![0.0; self.strategies];
-        self.residual_into(&x, context, &mut out);
+        self.residual_into(&x, context, &f, &mut out);
         Ok(out)
     }
 
@@ -365,7 +369,15 @@ impl OperatorAdapter {
                 found: outputs.len(),
             });
         }
-        let r = self.residual(model, features, context)?;
+        self.check_model(model)?;
+        self.check_input(features, context)?;
+        if self.observations.is_empty() {
+            return Ok(());
+        }
+        let x = normalised(model, features);
+        let f = outputs.to_vec();
+        let mut r = vec![0.0; self.strategies];
+        self.residual_into(&x, context, &f, &mut r);
         for (o, r) in outputs.iter_mut().zip(r) {
             *o += r;
         }
@@ -405,11 +417,11 @@ impl OperatorAdapter {
         let x = normalised(model, features);
         let mut outputs = model.outputs(features)?;
         let mut r = vec![0.0; self.strategies];
-        self.residual_into(&x, context, &mut r);
+        self.residual_into(&x, context, &outputs, &mut r);
+        let rows = self.rows(&x, context, &outputs);
         for (o, r) in outputs.iter_mut().zip(&r) {
             *o += r;
         }
-        let rows = self.rows(&x, context);
         let p = self.parameter_count();
         Ok(match rule {
             QueryRule::SmallestMargin => {
@@ -539,8 +551,9 @@ impl OperatorAdapter {
         Ok(())
     }
 
-    /// The `K` centred rows `phi_k` (row-major `K x P`).
-    fn rows(&self, x: &[f64], context: &[f64]) -> Vec<f64> {
+    /// The `K` centred rows `phi_k` (row-major `K x P`); the last column
+    /// is the population output `f_k`.
+    fn rows(&self, x: &[f64], context: &[f64], f: &[f64]) -> Vec<f64> {
         let (k, m) = (self.strategies, self.features);
         let block = m + k;
         let p = self.parameter_count();
@@ -555,6 +568,7 @@ impl OperatorAdapter {
                 }
                 row[base + m + s] = c;
             }
+            row[p - 1] = f[s];
         }
         for j in 0..p {
             let mean = (0..k).map(|s| rows[s * p + j]).sum::<f64>() / k as f64;
@@ -565,12 +579,12 @@ impl OperatorAdapter {
         rows
     }
 
-    fn residual_into(&self, x: &[f64], context: &[f64], out: &mut [f64]) {
+    fn residual_into(&self, x: &[f64], context: &[f64], f: &[f64], out: &mut [f64]) {
         if self.observations.is_empty() {
             out.iter_mut().for_each(|o| *o = 0.0);
             return;
         }
-        let rows = self.rows(x, context);
+        let rows = self.rows(x, context, f);
         let p = self.parameter_count();
         for (s, o) in out.iter_mut().enumerate() {
             *o = rows[s * p..(s + 1) * p]
@@ -584,7 +598,7 @@ impl OperatorAdapter {
     fn accumulate(&mut self, x: &[f64], context: &[f64], outputs: &[f64], rank: &[u32]) {
         let k = self.strategies;
         let p = self.parameter_count();
-        let rows = self.rows(x, context);
+        let rows = self.rows(x, context, outputs);
         let mut y: Vec<f64> = rank
             .iter()
             .zip(outputs)
@@ -615,7 +629,7 @@ impl OperatorAdapter {
         self.precision.iter_mut().for_each(|v| *v = 0.0);
         self.rhs.iter_mut().for_each(|v| *v = 0.0);
         for i in 0..p {
-            let sd = if i < block {
+            let sd = if i < block || i + 1 == p {
                 self.config.prior_sd
             } else {
                 self.config.context_prior_sd
@@ -808,11 +822,13 @@ mod tests {
             max_rankings: 10,
         };
         let mut a = OperatorAdapter::new(2, 1, 0, config).expect("adapter");
-        assert_eq!(a.parameter_count(), 3);
+        assert_eq!(a.parameter_count(), 4);
         a.observe(&model, &[2.0, 0.0], &[], &[1, 2]).expect("observe");
         assert_abs_diff_eq!(a.weights()[0], -0.25, epsilon = 1e-12);
         assert_abs_diff_eq!(a.weights()[1], -0.125, epsilon = 1e-12);
         assert_abs_diff_eq!(a.weights()[2], 0.125, epsilon = 1e-12);
+        // The population-output column is 0 after centring (flat model).
+        assert_abs_diff_eq!(a.weights()[3], 0.0, epsilon = 1e-12);
         let r = a.residual(&model, &[2.0, 0.0], &[]).expect("residual");
         assert_abs_diff_eq!(r[0], -0.375, epsilon = 1e-12);
         assert_abs_diff_eq!(r[1], 0.375, epsilon = 1e-12);

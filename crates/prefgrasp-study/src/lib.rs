@@ -1,5 +1,6 @@
 #![doc = include_str!("../README.md")]
 
+pub mod adaptation;
 pub mod ceiling;
 pub mod error;
 pub mod experiment;
@@ -9,6 +10,7 @@ pub mod scenario;
 pub mod simulate;
 pub mod trial;
 
+pub use adaptation::{AdaptationCurve, AdaptationSettings, CurvePoint, adaptation_curve};
 pub use ceiling::{Agreement, Majority, ceiling_on};
 pub use error::{Result, StudyError};
 pub use experiment::{

@@ -304,3 +304,89 @@ pub fn write_plots(r: &StudyResults, dir: &Path) -> Result<Vec<PathBuf>> {
     }
     Ok(out)
 }
+
+/// Writes the adaptation curves of [`crate::adaptation::adaptation_curve`]
+/// to `path` (SVG): held-out exact-order accuracy against the number of
+/// the evaluator's rankings, one line per method, with bars of ± the
+/// standard deviation of the per-seed means.
+///
+/// # Errors
+/// [`StudyError::Plot`] naming the file.
+pub fn write_adaptation_plot(
+    curve: &crate::adaptation::AdaptationCurve,
+    path: &Path,
+) -> Result<()> {
+    let name = path
+        .file_name()
+        .map_or_else(|| "adaptation.svg".to_owned(), |n| n.to_string_lossy().into_owned());
+    let x_end = curve.settings.budgets.iter().copied().max().unwrap_or(1).max(1) as f64;
+    let lo = curve
+        .points
+        .iter()
+        .map(|p| p.accuracy - p.seed_std)
+        .fold(1.0f64, f64::min);
+    let hi = curve
+        .points
+        .iter()
+        .map(|p| p.accuracy + p.seed_std)
+        .fold(0.0f64, f64::max);
+    let y0 = (((lo - 0.05) * 10.0).floor() / 10.0).clamp(0.0, 0.9);
+    let y1 = (((hi + 0.05) * 10.0).ceil() / 10.0).clamp(y0 + 0.1, 1.0);
+    let root = SVGBackend::new(path, (720, 460)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| perr(&name, e))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!(
+                "Per-operator adaptation, 3-finger hand ({} evaluators x {} seeds, spread x{})",
+                curve.settings.evaluators,
+                curve.settings.seeds.len(),
+                curve.settings.spread_scale
+            ),
+            ("sans-serif", 16),
+        )
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(50)
+        .build_cartesian_2d(-0.5..x_end + 0.5, y0..y1)
+        .map_err(|e| perr(&name, e))?;
+    chart
+        .configure_mesh()
+        .x_desc("the evaluator's rankings used")
+        .y_desc("held-out exact-order accuracy")
+        .x_label_formatter(&|x| format!("{x:.0}"))
+        .y_label_formatter(&|y| format!("{y:.2}"))
+        .draw()
+        .map_err(|e| perr(&name, e))?;
+    for (i, method) in curve.methods().iter().enumerate() {
+        let color = PALETTE[i % PALETTE.len()];
+        let pts: Vec<(f64, f64, f64)> = curve
+            .points
+            .iter()
+            .filter(|p| &p.method == method)
+            .map(|p| (p.rankings as f64, p.accuracy, p.seed_std))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(
+                pts.iter().map(|&(x, y, _)| (x, y)),
+                ShapeStyle::from(&color).stroke_width(2),
+            ))
+            .map_err(|e| perr(&name, e))?
+            .label(method.as_str())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+        let dx = 0.08 * (i as f64 - 2.0);
+        chart
+            .draw_series(pts.iter().map(|&(x, y, s)| {
+                PathElement::new(vec![(x + dx, y - s), (x + dx, y + s)], color)
+            }))
+            .map_err(|e| perr(&name, e))?;
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| perr(&name, e))?;
+    root.present().map_err(|e| perr(&name, e))?;
+    Ok(())
+}

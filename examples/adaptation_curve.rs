@@ -1,0 +1,131 @@
+//! Per-operator adaptation measured: held-out accuracy of the shipped 3-finger model adapted with 0-20 of a simulated evaluator's rankings.
+//!
+//! ```text
+//! cargo run --release --example adaptation_curve -- [--seeds N] [--first-seed S] [--evaluators E] [--spread X]
+//!     [--prior SD] [--context-prior SD] [--noise SD] [--out DIR] [--quick]
+//! ```
+//!
+//! Runs `prefgrasp::study::adaptation::adaptation_curve` with the shipped
+//! 3-finger model as the population model: for each of `N` seeds (default
+//! 5) a study of `E` (default 20) SIMULATED individual evaluators whose
+//! personal weights and attitudes deviate `X` times (default 4) as much
+//! from the population as the study's, on 54 commands of their own; 24 of
+//! each evaluator's commands form the pool they may be asked about, 30 are
+//! held out. Prints the table (mean ± std over every evaluator and seed,
+//! and the std of the per-seed means) and writes `DIR/adaptation.svg` and
+//! `DIR/adaptation.json` (default `docs/results`). `--quick`: 2 seeds, 8
+//! evaluators, 6 commands per task (a smoke run, not a measurement).
+//! `--first-seed S` runs seeds `S..S+N` (the adapter's defaults were tuned
+//! on seeds 101-102, not on the reported 1-5); `--prior`, `--context-prior`
+//! and `--noise` set the adapter's `AdaptConfig`.
+
+use std::error::Error;
+use std::path::PathBuf;
+
+use prefgrasp::assistant::shipped_model;
+use prefgrasp::kinematics::builtin;
+use prefgrasp::study::adaptation::{AdaptationSettings, adaptation_curve};
+use prefgrasp::study::plot::write_adaptation_plot;
+
+const USAGE: &str = "usage: adaptation_curve [--seeds N] [--first-seed S] [--evaluators E] [--spread X] \
+     [--prior SD] [--context-prior SD] [--noise SD] [--out DIR] [--quick]";
+
+fn main() -> Result<(), Box<dyn Error>> {
+    let mut settings = AdaptationSettings::default();
+    let mut out = PathBuf::from("docs/results");
+    let mut first_seed = 1;
+    let mut it = std::env::args().skip(1);
+    while let Some(a) = it.next() {
+        let mut value = |name: &str| {
+            it.next()
+                .ok_or_else(|| format!("{name} needs a value\n{USAGE}"))
+        };
+        match a.as_str() {
+            "--seeds" => {
+                let n: u64 = value("--seeds")?.parse()?;
+                settings.seeds = (first_seed..first_seed + n).collect();
+            }
+            "--first-seed" => {
+                first_seed = value("--first-seed")?.parse()?;
+                let n = settings.seeds.len() as u64;
+                settings.seeds = (first_seed..first_seed + n).collect();
+            }
+            "--prior" => settings.adapt.prior_sd = value("--prior")?.parse()?,
+            "--context-prior" => {
+                settings.adapt.context_prior_sd = value("--context-prior")?.parse()?;
+            }
+            "--noise" => settings.adapt.noise_sd = value("--noise")?.parse()?,
+            "--evaluators" => settings.evaluators = value("--evaluators")?.parse()?,
+            "--spread" => settings.spread_scale = value("--spread")?.parse()?,
+            "--out" => out = PathBuf::from(value("--out")?),
+            "--quick" => {
+                settings.seeds = vec![1, 2];
+                settings.evaluators = 8;
+                settings.commands_per_task = 6;
+                settings.pool = 10;
+                settings.budgets = vec![0, 3, 5, 10];
+            }
+            "-h" | "--help" => {
+                println!("{USAGE}");
+                return Ok(());
+            }
+            other => return Err(format!("unknown argument `{other}`\n{USAGE}").into()),
+        }
+    }
+    let population = shipped_model(builtin::three_finger()?.name())?;
+    let start = std::time::Instant::now();
+    let curve = adaptation_curve(&population.model, &settings, |seed| {
+        eprintln!("seed {seed} ...");
+    })?;
+    println!(
+        "Held-out exact-order accuracy (eq. 1) after n of the evaluator's rankings; SIMULATED individual evaluators \
+         (spread x{}), {} evaluators x {} seeds, pool {}, {} held-out commands each; mean ± std over the {} runs [std of the seed means]\n",
+        settings.spread_scale,
+        settings.evaluators,
+        settings.seeds.len(),
+        settings.pool,
+        curve.held_out,
+        settings.evaluators * settings.seeds.len()
+    );
+    let mut header = String::from("| method |");
+    let mut rule = String::from("|---|");
+    for n in &settings.budgets {
+        header.push_str(&format!(" n = {n} |"));
+        rule.push_str("---|");
+    }
+    println!("{header}\n{rule}");
+    for method in curve.methods() {
+        let mut row = format!("| {method} |");
+        for &n in &settings.budgets {
+            if let Some(p) = curve.point(&method, n) {
+                row.push_str(&format!(
+                    " {:.3} ± {:.3} [{:.3}] |",
+                    p.accuracy, p.accuracy_std, p.seed_std
+                ));
+            }
+        }
+        println!("{row}");
+    }
+    println!("\ntop-1 accuracy (mean):\n\n{header}\n{rule}");
+    for method in curve.methods() {
+        let mut row = format!("| {method} |");
+        for &n in &settings.budgets {
+            if let Some(p) = curve.point(&method, n) {
+                row.push_str(&format!(" {:.3} |", p.top1));
+            }
+        }
+        println!("{row}");
+    }
+    std::fs::create_dir_all(&out)?;
+    let svg = out.join("adaptation.svg");
+    write_adaptation_plot(&curve, &svg)?;
+    let json = out.join("adaptation.json");
+    std::fs::write(&json, serde_json::to_string_pretty(&curve)?)?;
+    println!(
+        "\nwrote {} and {} ({:.1} s)",
+        svg.display(),
+        json.display(),
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
