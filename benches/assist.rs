@@ -75,5 +75,95 @@ fn percentiles(commands: &[Command]) {
     }
 }
 
-criterion_group!(benches, assist);
+/// One adaptation update from a new ranking (`OperatorAdapter::observe`,
+/// what `Assistant::feedback` does) with 20 rankings kept and at the cap
+/// (500 kept: the oldest is downdated), and `assist` of an adapted
+/// assistant with the hysteresis policy (the streaming configuration).
+fn adaptation(c: &mut Criterion) {
+    use criterion::BatchSize;
+    use prefgrasp::model::adapt::{AdaptConfig, OperatorAdapter};
+    use prefgrasp::{Hysteresis, HysteresisConfig, MostPreferred};
+
+    let human = builtin::human().expect("human");
+    let data = CupTaskData::default();
+    let mut rng = StdRng::seed_from_u64(22);
+    let commands: Vec<Command> = (0..24)
+        .map(|i| {
+            Command::new(
+                data.sample_command(&human, i % 3, &mut rng)
+                    .expect("command")
+                    .configuration,
+            )
+        })
+        .collect();
+    let mut a = Assistant::builder(builtin::three_finger().expect("hand"))
+        .policy(Box::new(
+            Hysteresis::new(MostPreferred, HysteresisConfig::default()).expect("policy"),
+        ))
+        .build()
+        .expect("assistant");
+    let outs: Vec<_> = commands
+        .iter()
+        .map(|cmd| a.assist(cmd).expect("assist"))
+        .collect();
+    let rank = |i: usize| match i % 3 {
+        0 => [2, 1, 3],
+        1 => [1, 3, 2],
+        _ => [3, 2, 1],
+    };
+    let model = a.model().model.clone();
+    let contexts = outs[0].intent.len();
+    let mut kept20 = OperatorAdapter::for_model(&model, contexts, AdaptConfig::default())
+        .expect("adapter");
+    for (i, o) in outs.iter().take(20).enumerate() {
+        kept20
+            .observe(&model, o.features.as_slice(), o.intent.probabilities(), &rank(i))
+            .expect("observe");
+    }
+    let config = AdaptConfig {
+        max_rankings: 500,
+        ..AdaptConfig::default()
+    };
+    let mut kept500 = OperatorAdapter::for_model(&model, contexts, config).expect("adapter");
+    for i in 0..500 {
+        let o = &outs[i % outs.len()];
+        kept500
+            .observe(&model, o.features.as_slice(), o.intent.probabilities(), &rank(i))
+            .expect("observe");
+    }
+    let new = &outs[23];
+    let mut g = c.benchmark_group("adaptation");
+    for (name, base) in [("kept_20", &kept20), ("at_cap_500", &kept500)] {
+        g.bench_function(BenchmarkId::new("observe_one_ranking", name), |b| {
+            b.iter_batched(
+                || base.clone(),
+                |mut ad| {
+                    ad.observe(
+                        &model,
+                        new.features.as_slice(),
+                        new.intent.probabilities(),
+                        &[2, 3, 1],
+                    )
+                    .expect("observe");
+                    ad
+                },
+                BatchSize::SmallInput,
+            )
+        });
+    }
+    // An adapted assistant with hysteresis in the stream.
+    for (i, o) in outs.iter().take(20).enumerate() {
+        a.feedback(o.id, &rank(i)).expect("feedback");
+    }
+    let mut i = 0;
+    g.bench_function("assist_adapted_hysteresis", |b| {
+        b.iter(|| {
+            i = (i + 1) % commands.len();
+            black_box(a.assist(black_box(&commands[i])).expect("assist"))
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, assist, adaptation);
 criterion_main!(benches);

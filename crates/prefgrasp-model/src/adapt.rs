@@ -270,20 +270,29 @@ impl OperatorAdapter {
         check_rank(rank, self.strategies)?;
         let outputs = model.outputs(features)?;
         let x = normalised(model, features);
+        // At the cap the oldest ranking leaves: its outputs are computed
+        // before anything changes (kept rankings were validated on entry).
+        let oldest = if self.observations.len() >= self.config.max_rankings {
+            match self.observations.first() {
+                Some(o) => Some((normalised(model, &o.features), model.outputs(&o.features)?)),
+                None => None,
+            }
+        } else {
+            None
+        };
+        self.accumulate(&x, context, &outputs, rank, 1.0);
         self.observations.push(Observation {
             features: features.to_vec(),
             context: context.to_vec(),
             rank: rank.to_vec(),
         });
-        if self.observations.len() > self.config.max_rankings {
-            let drop = self.observations.len() - self.config.max_rankings;
-            self.observations.drain(..drop);
-            self.refit(model)
-        } else {
-            self.accumulate(&x, context, &outputs, rank);
-            self.solve();
-            Ok(())
+        if let Some((xo, fo)) = oldest {
+            let o = self.observations.remove(0);
+            // Downdate: remove its term from the precision and right-hand side.
+            self.accumulate(&xo, &o.context, &fo, &o.rank, -1.0);
         }
+        self.solve();
+        Ok(())
     }
 
     /// Recomputes the posterior from the kept rankings against `model` (e.g.
@@ -301,7 +310,7 @@ impl OperatorAdapter {
             check_rank(&o.rank, self.strategies)?;
             let outputs = model.outputs(&o.features)?;
             let x = normalised(model, &o.features);
-            fresh.accumulate(&x, &o.context, &outputs, &o.rank);
+            fresh.accumulate(&x, &o.context, &outputs, &o.rank, 1.0);
         }
         fresh.solve();
         fresh.observations = std::mem::take(&mut self.observations);
@@ -595,7 +604,8 @@ impl OperatorAdapter {
         }
     }
 
-    fn accumulate(&mut self, x: &[f64], context: &[f64], outputs: &[f64], rank: &[u32]) {
+    /// Adds (`sign` = 1) or removes (`sign` = -1) one ranking's term.
+    fn accumulate(&mut self, x: &[f64], context: &[f64], outputs: &[f64], rank: &[u32], sign: f64) {
         let k = self.strategies;
         let p = self.parameter_count();
         let rows = self.rows(x, context, outputs);
@@ -606,7 +616,7 @@ impl OperatorAdapter {
             .collect();
         let mean = y.iter().sum::<f64>() / k as f64;
         y.iter_mut().for_each(|v| *v -= mean);
-        let inv_s2 = 1.0 / (self.config.noise_sd * self.config.noise_sd);
+        let inv_s2 = sign / (self.config.noise_sd * self.config.noise_sd);
         for s in 0..k {
             let row = &rows[s * p..(s + 1) * p];
             for i in 0..p {
