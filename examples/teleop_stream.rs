@@ -1,0 +1,375 @@
+//! The assistant in a 200 Hz control loop: latency per cycle and strategy switches with and without hysteresis.
+//!
+//! ```text
+//! cargo run --release --example teleop_stream -- [--seed S] [--seconds T] [--hz F] [--json FILE]
+//! ```
+//!
+//! A simulated operator (seed `S`, default 1) makes four grasps of the cup
+//! in `T` seconds (default 5) sampled at `F` Hz (default 200): Use by the
+//! handle, Move from the top or side, Hand Over, Use by the body. Each
+//! grasp is a smooth trajectory in three phases of minimum-jerk motion —
+//! approach (the open hand comes in from 12 cm back along the palm
+//! direction, turned by up to 0.3 rad), pre-shape (the fingers close to 60
+//! % of the grasp while the palm reaches it), grasp (the fingers close) —
+//! with a seeded tremor of about 1 mm and 0.01 rad on top. Between grasps
+//! the operator lets go: both assistants are reset (warm starts and the
+//! hysteresis' held decision).
+//!
+//! Every cycle's command goes to two assistants on the 3-finger hand: one
+//! with the plain "most preferred" policy, one with that policy wrapped in
+//! [`Hysteresis`] (default settings: a 0.1 rank margin for 10 cycles). The
+//! example prints the latency of `assist` (wall clock of every call of the
+//! hysteresis assistant, which is the one a robot would run; the plain one's
+//! is printed beside it), the number of times the executed strategy changes
+//! from one cycle to the next within a grasp, and the cycles the hysteresis
+//! assistant held a decision against the model's top choice. `--json`
+//! writes `p50_us`, `p99_us`, `max_us`, `switches_plain`,
+//! `switches_hysteresis`, `cycles` (and a few more fields).
+
+use std::error::Error;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use prefgrasp::control::prelude::{CupTaskData, HumanCommand, SeedableRng};
+use prefgrasp::control::rand::RngExt;
+use prefgrasp::control::rand::rngs::StdRng;
+use prefgrasp::kinematics::{Hand, HandConfiguration, Pose, Rotation, Vector, builtin};
+use prefgrasp::{Assistant, Command, Hysteresis, HysteresisConfig, MostPreferred};
+use serde::Serialize;
+
+const USAGE: &str = "usage: teleop_stream [--seed S] [--seconds T] [--hz F] [--json FILE]";
+
+struct Args {
+    seed: u64,
+    seconds: f64,
+    hz: f64,
+    json: Option<PathBuf>,
+}
+
+fn parse_args() -> Result<Args, String> {
+    let mut args = Args {
+        seed: 1,
+        seconds: 5.0,
+        hz: 200.0,
+        json: None,
+    };
+    let mut it = std::env::args().skip(1);
+    while let Some(a) = it.next() {
+        let mut value = |name: &str| {
+            it.next()
+                .ok_or_else(|| format!("{name} needs a value\n{USAGE}"))
+        };
+        let positive = |name: &str, v: String| {
+            v.parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite() && *x > 0.0)
+                .ok_or_else(|| format!("{name}: `{v}` is not a positive number\n{USAGE}"))
+        };
+        match a.as_str() {
+            "--seed" => {
+                let v = value("--seed")?;
+                args.seed = v
+                    .parse()
+                    .map_err(|_| format!("--seed: `{v}` is not a whole number\n{USAGE}"))?;
+            }
+            "--seconds" => args.seconds = positive("--seconds", value("--seconds")?)?,
+            "--hz" => args.hz = positive("--hz", value("--hz")?)?,
+            "--json" => args.json = Some(PathBuf::from(value("--json")?)),
+            "-h" | "--help" => return Err(USAGE.to_owned()),
+            other => return Err(format!("unknown argument `{other}`\n{USAGE}")),
+        }
+    }
+    Ok(args)
+}
+
+/// Minimum-jerk time scaling of `t` in [0, 1].
+fn min_jerk(t: f64) -> f64 {
+    let t = t.clamp(0.0, 1.0);
+    t * t * t * (10.0 - 15.0 * t + 6.0 * t * t)
+}
+
+/// One grasp to make: where the hand ends and where it starts.
+struct Grasp {
+    task: usize,
+    habit: &'static str,
+    start: Pose,
+    pre: Pose,
+    end: Pose,
+    open: Vec<f64>,
+    closed: Vec<f64>,
+}
+
+/// A sampled command of `task` with the given habit (rejection sampling).
+fn command_with_habit(
+    human: &Hand,
+    data: &CupTaskData,
+    task: usize,
+    habit: &str,
+    rng: &mut StdRng,
+) -> Result<HumanCommand, Box<dyn Error>> {
+    for _ in 0..200 {
+        let c = data.sample_command(human, task, rng)?;
+        if c.habit == habit {
+            return Ok(c);
+        }
+    }
+    Err(format!("no `{habit}` command in 200 draws").into())
+}
+
+fn plan(human: &Hand, c: &HumanCommand, rng: &mut StdRng) -> Grasp {
+    let end = c.configuration.base;
+    let dir = c.attributes.palm_direction();
+    let axis = Vector::new(
+        rng.random_range(-1.0..1.0),
+        rng.random_range(-1.0..1.0),
+        rng.random_range(-1.0..1.0),
+    )
+    .normalize_or(Vector::Z);
+    let turn = Rotation::from_axis_angle(axis, rng.random_range(-0.3..0.3));
+    let start = Pose::from_parts(end.translation - 0.12 * dir, turn * end.rotation);
+    let pre = Pose::from_parts(end.translation - 0.03 * dir, end.rotation);
+    let open = human.joints_from_closures([0.0; 3]);
+    Grasp {
+        task: c.task,
+        habit: c.habit,
+        start,
+        pre,
+        end,
+        open,
+        closed: c.configuration.joints.clone(),
+    }
+}
+
+/// The operator's hand at phase `s` in [0, 1] of a grasp, with tremor.
+fn sample(g: &Grasp, s: f64, tremor: &Tremor, t: f64) -> HandConfiguration {
+    let (pose, closure) = if s < 0.5 {
+        let u = min_jerk(s / 0.5);
+        (g.start.lerp(&g.pre, u), 0.3 * u)
+    } else if s < 0.75 {
+        let u = min_jerk((s - 0.5) / 0.25);
+        (g.pre.lerp(&g.end, u), 0.3 + 0.3 * u)
+    } else {
+        let u = min_jerk((s - 0.75) / 0.25);
+        (g.end, 0.6 + 0.4 * u)
+    };
+    let joints = g
+        .open
+        .iter()
+        .zip(&g.closed)
+        .map(|(a, b)| a + closure * (b - a))
+        .collect();
+    let (dp, dr) = tremor.at(t);
+    HandConfiguration {
+        base: Pose::from_parts(pose.translation + dp, dr * pose.rotation),
+        joints,
+    }
+}
+
+/// A smooth seeded tremor: three sinusoids per axis (4-11 Hz).
+struct Tremor {
+    waves: Vec<(f64, f64, f64)>,
+}
+
+impl Tremor {
+    fn new(rng: &mut StdRng) -> Self {
+        let waves = (0..18)
+            .map(|_| {
+                (
+                    rng.random_range(4.0..11.0),
+                    rng.random_range(0.0..std::f64::consts::TAU),
+                    rng.random_range(0.5..1.0),
+                )
+            })
+            .collect();
+        Self { waves }
+    }
+
+    fn at(&self, t: f64) -> (Vector, Rotation) {
+        let v = |i: usize| {
+            self.waves[3 * i..3 * i + 3]
+                .iter()
+                .map(|(f, p, a)| a * (std::f64::consts::TAU * f * t + p).sin())
+                .sum::<f64>()
+                / 2.0
+        };
+        let dp = Vector::new(v(0), v(1), v(2)) * 1e-3;
+        let w = Vector::new(v(3), v(4), v(5)) * 0.01;
+        (dp, Rotation::from_scaled_axis(w))
+    }
+}
+
+#[derive(Serialize)]
+struct Report {
+    p50_us: f64,
+    p99_us: f64,
+    max_us: f64,
+    switches_plain: usize,
+    switches_hysteresis: usize,
+    cycles: usize,
+    held_cycles: usize,
+    plain_p50_us: f64,
+    plain_p99_us: f64,
+    plain_max_us: f64,
+    grasps: usize,
+    seed: u64,
+    hz: f64,
+    seconds: f64,
+    hysteresis_margin: f64,
+    hysteresis_cycles: u32,
+}
+
+fn percentile(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return 0.0;
+    }
+    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
+}
+
+fn main() -> Result<(), Box<dyn Error>> {
+    let args = match parse_args() {
+        Ok(a) => a,
+        Err(e) => {
+            eprintln!("{e}");
+            std::process::exit(2);
+        }
+    };
+    let human = builtin::human()?;
+    let robot = builtin::three_finger()?;
+    let data = CupTaskData::default();
+    let mut rng = StdRng::seed_from_u64(args.seed);
+    use prefgrasp::control::cup::{HAND_OVER_TASK, MOVE_TASK, USE_TASK};
+    let move_habit = if rng.random::<bool>() { "top" } else { "side" };
+    let plan_of = [
+        (USE_TASK, "handle"),
+        (MOVE_TASK, move_habit),
+        (HAND_OVER_TASK, "rim"),
+        (USE_TASK, "body"),
+    ];
+    let mut grasps = Vec::new();
+    for (task, habit) in plan_of {
+        let c = command_with_habit(&human, &data, task, habit, &mut rng)?;
+        grasps.push(plan(&human, &c, &mut rng));
+    }
+    let tremor = Tremor::new(&mut rng);
+
+    let config = HysteresisConfig::default();
+    let mut plain = Assistant::builder(robot.clone()).build()?;
+    let mut steady = Assistant::builder(robot)
+        .policy(Box::new(Hysteresis::new(MostPreferred, config)?))
+        .build()?;
+
+    let cycles = (args.seconds * args.hz).round() as usize;
+    let per_grasp = cycles.div_ceil(grasps.len()).max(1);
+    let (mut t_plain, mut t_steady) = (Vec::with_capacity(cycles), Vec::with_capacity(cycles));
+    let (mut sw_plain, mut sw_steady, mut held) = (0, 0, 0);
+    let (mut last_plain, mut last_steady) = (None, None);
+    let mut per_grasp_switches = vec![(0usize, 0usize); grasps.len()];
+    // Latency of the hysteresis assistant per phase: approach, pre-shape, grasp.
+    let mut per_phase: [Vec<f64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
+    for i in 0..cycles {
+        let gi = (i / per_grasp).min(grasps.len() - 1);
+        let g = &grasps[gi];
+        if i % per_grasp == 0 {
+            plain.reset();
+            steady.reset();
+            last_plain = None;
+            last_steady = None;
+        }
+        let s = (i % per_grasp) as f64 / (per_grasp - 1).max(1) as f64;
+        let t = i as f64 / args.hz;
+        let command = Command::new(sample(g, s, &tremor, t));
+
+        let t0 = Instant::now();
+        let a = plain.assist(&command)?;
+        t_plain.push(t0.elapsed().as_secs_f64() * 1e6);
+        let t0 = Instant::now();
+        let b = steady.assist(&command)?;
+        let us = t0.elapsed().as_secs_f64() * 1e6;
+        t_steady.push(us);
+        per_phase[usize::from(s >= 0.5) + usize::from(s >= 0.75)].push(us);
+
+        if last_plain.is_some_and(|l| l != a.chosen) {
+            sw_plain += 1;
+            per_grasp_switches[gi].0 += 1;
+        }
+        if last_steady.is_some_and(|l| l != b.chosen) {
+            sw_steady += 1;
+            per_grasp_switches[gi].1 += 1;
+        }
+        held += usize::from(b.held_against.is_some());
+        last_plain = Some(a.chosen);
+        last_steady = Some(b.chosen);
+    }
+    t_plain.sort_by(f64::total_cmp);
+    t_steady.sort_by(f64::total_cmp);
+
+    println!(
+        "teleop_stream: {cycles} cycles ({} s at {} Hz, seed {}), 3-finger hand, {} grasps",
+        args.seconds,
+        args.hz,
+        args.seed,
+        grasps.len()
+    );
+    println!("\n| grasp | task | habit | switches plain | switches hysteresis |");
+    println!("|---|---|---|---|---|");
+    for (k, (g, (a, b))) in grasps.iter().zip(&per_grasp_switches).enumerate() {
+        println!(
+            "| {} | {} | {} | {a} | {b} |",
+            k + 1,
+            prefgrasp::study::scenario::TASK_NAMES
+                .get(g.task)
+                .copied()
+                .unwrap_or("?"),
+            g.habit
+        );
+    }
+    println!("| all | | | {sw_plain} | {sw_steady} |");
+    println!(
+        "\nhysteresis (margin {} ranks, {} cycles) held the executed strategy against the model's top choice in {held} of {cycles} cycles",
+        config.margin, config.cycles
+    );
+    println!("\n| assist latency | p50 | p99 | max |");
+    println!("|---|---|---|---|");
+    for (name, t) in [("hysteresis", &t_steady), ("plain", &t_plain)] {
+        println!(
+            "| {name} | {:.0} µs | {:.0} µs | {:.0} µs |",
+            percentile(t, 0.5),
+            percentile(t, 0.99),
+            percentile(t, 1.0)
+        );
+    }
+    println!("\n| phase (hysteresis assistant) | cycles | p50 | p99 |");
+    println!("|---|---|---|---|");
+    for (name, t) in ["approach", "pre-shape", "grasp"].iter().zip(per_phase.iter_mut()) {
+        t.sort_by(f64::total_cmp);
+        println!(
+            "| {name} | {} | {:.0} µs | {:.0} µs |",
+            t.len(),
+            percentile(t, 0.5),
+            percentile(t, 0.99)
+        );
+    }
+    let report = Report {
+        p50_us: percentile(&t_steady, 0.5),
+        p99_us: percentile(&t_steady, 0.99),
+        max_us: percentile(&t_steady, 1.0),
+        switches_plain: sw_plain,
+        switches_hysteresis: sw_steady,
+        cycles,
+        held_cycles: held,
+        plain_p50_us: percentile(&t_plain, 0.5),
+        plain_p99_us: percentile(&t_plain, 0.99),
+        plain_max_us: percentile(&t_plain, 1.0),
+        grasps: grasps.len(),
+        seed: args.seed,
+        hz: args.hz,
+        seconds: args.seconds,
+        hysteresis_margin: config.margin,
+        hysteresis_cycles: config.cycles,
+    };
+    if let Some(path) = &args.json {
+        std::fs::write(path, serde_json::to_string_pretty(&report)?)?;
+        println!("\nwrote {}", path.display());
+    }
+    Ok(())
+}
