@@ -113,11 +113,16 @@ fn adaptation(c: &mut Criterion) {
     };
     let model = a.model().model.clone();
     let contexts = outs[0].intent.len();
-    let mut kept20 = OperatorAdapter::for_model(&model, contexts, AdaptConfig::default())
-        .expect("adapter");
+    let mut kept20 =
+        OperatorAdapter::for_model(&model, contexts, AdaptConfig::default()).expect("adapter");
     for (i, o) in outs.iter().take(20).enumerate() {
         kept20
-            .observe(&model, o.features.as_slice(), o.intent.probabilities(), &rank(i))
+            .observe(
+                &model,
+                o.features.as_slice(),
+                o.intent.probabilities(),
+                &rank(i),
+            )
             .expect("observe");
     }
     let config = AdaptConfig {
@@ -128,7 +133,12 @@ fn adaptation(c: &mut Criterion) {
     for i in 0..500 {
         let o = &outs[i % outs.len()];
         kept500
-            .observe(&model, o.features.as_slice(), o.intent.probabilities(), &rank(i))
+            .observe(
+                &model,
+                o.features.as_slice(),
+                o.intent.probabilities(),
+                &rank(i),
+            )
             .expect("observe");
     }
     let new = &outs[23];

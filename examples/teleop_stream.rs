@@ -340,7 +340,10 @@ fn main() -> Result<(), Box<dyn Error>> {
     }
     println!("\n| phase (hysteresis assistant) | cycles | p50 | p99 |");
     println!("|---|---|---|---|");
-    for (name, t) in ["approach", "pre-shape", "grasp"].iter().zip(per_phase.iter_mut()) {
+    for (name, t) in ["approach", "pre-shape", "grasp"]
+        .iter()
+        .zip(per_phase.iter_mut())
+    {
         t.sort_by(f64::total_cmp);
         println!(
             "| {name} | {} | {:.0} µs | {:.0} µs |",

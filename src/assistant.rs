@@ -22,8 +22,8 @@ pub use model_file::{
 };
 pub use operator::{OPERATOR_PROFILE_VERSION, OperatorProfile, RECENT_COMMANDS};
 pub use policy::{
-    AvoidLeastPreferred, Decision, Hysteresis, HysteresisConfig, MostPreferred, Policy, PolicyInput,
-    RankedStrategy,
+    AvoidLeastPreferred, Decision, Hysteresis, HysteresisConfig, MostPreferred, Policy,
+    PolicyInput, RankedStrategy,
 };
 
 use crate::control::prelude::{
@@ -246,7 +246,10 @@ impl AssistantBuilder {
             None => builtin::human()?,
         })?;
         let warm = vec![None; strategies.len()];
-        let operator = operator::OperatorState::new(&model.model, layer.environment().task_model.tasks().len())?;
+        let operator = operator::OperatorState::new(
+            &model.model,
+            layer.environment().task_model.tasks().len(),
+        )?;
         Ok(Assistant {
             human,
             robot: PreparedHand::new(self.robot)?,

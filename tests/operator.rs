@@ -56,7 +56,10 @@ fn an_operator_with_a_fixed_taste_is_learned_on_commands_they_never_ranked() {
     let after = agreement(&mut a, &cmds[30..]);
     // The population model rarely orders the strategies this way; the
     // adapted one does on (nearly) every unseen command.
-    assert!(before <= 5, "population agrees with the taste on {before} of 10");
+    assert!(
+        before <= 5,
+        "population agrees with the taste on {before} of 10"
+    );
     assert!(after >= 9, "adapted agrees with the taste on {after} of 10");
     // Clearing the operator gives the population model back exactly.
     a.clear_operator();
@@ -94,11 +97,17 @@ fn bad_feedback_is_named_and_changes_nothing() {
     features.values[4] = f64::NAN;
     assert!(matches!(
         a.feedback_features(&features, &out.intent, &[3, 2, 1]),
-        Err(AssistError::Model(ModelError::NonFiniteFeature { index: 4, .. }))
+        Err(AssistError::Model(ModelError::NonFiniteFeature {
+            index: 4,
+            ..
+        }))
     ));
     // An intent of another number of tasks.
     let two = TaskDistribution::uniform(2).expect("intent");
-    assert!(a.feedback_features(&out.features, &two, &[3, 2, 1]).is_err());
+    assert!(
+        a.feedback_features(&out.features, &two, &[3, 2, 1])
+            .is_err()
+    );
     assert_eq!(a.adapter(), &before);
     // The failed calls did not use the command up; a ranking consumes it.
     a.feedback(out.id, &[3, 2, 1]).expect("good ranking");
@@ -131,7 +140,12 @@ fn profiles_round_trip_and_refuse_another_hand_or_features() {
     a.reset(); // same (cold) warm starts for both
     let (oa, ob) = (a.assist(probe).expect("a"), b.assist(probe).expect("b"));
     for (x, y) in oa.ranking.iter().zip(&ob.ranking) {
-        assert!((x.score - y.score).abs() < 1e-12, "{} vs {}", x.score, y.score);
+        assert!(
+            (x.score - y.score).abs() < 1e-12,
+            "{} vs {}",
+            x.score,
+            y.score
+        );
     }
 
     // Another hand.
@@ -160,7 +174,11 @@ fn profiles_round_trip_and_refuse_another_hand_or_features() {
     for bad in [
         text[..text.len() / 2].to_owned(),
         text.replacen("\"format_version\": 1", "\"format_version\": 2", 1),
-        text.replacen("\"rank\": [\n        3,\n        1,\n        2\n      ]", "\"rank\": [3, 3, 2]", 1),
+        text.replacen(
+            "\"rank\": [\n        3,\n        1,\n        2\n      ]",
+            "\"rank\": [3, 3, 2]",
+            1,
+        ),
     ] {
         assert_ne!(bad, text, "the corruption must change the file");
         std::fs::write(&path, &bad).expect("write");
@@ -184,14 +202,24 @@ fn queries_name_a_remembered_unranked_command() {
         .iter()
         .map(|c| a.assist(c).expect("assist").id)
         .collect();
-    for rule in [QueryRule::Uncertainty, QueryRule::Information, QueryRule::SmallestMargin] {
+    for rule in [
+        QueryRule::Uncertainty,
+        QueryRule::Information,
+        QueryRule::SmallestMargin,
+    ] {
         let q = a.choose_query(rule).expect("query").expect("some");
         assert!(ids.contains(&q));
     }
-    let q = a.choose_query(QueryRule::Uncertainty).expect("q").expect("some");
+    let q = a
+        .choose_query(QueryRule::Uncertainty)
+        .expect("q")
+        .expect("some");
     a.feedback(q, &[1, 2, 3]).expect("feedback");
     for _ in 0..4 {
-        let next = a.choose_query(QueryRule::Uncertainty).expect("q").expect("some");
+        let next = a
+            .choose_query(QueryRule::Uncertainty)
+            .expect("q")
+            .expect("some");
         assert_ne!(next, q);
         a.feedback(next, &[1, 2, 3]).expect("feedback");
     }
@@ -206,7 +234,9 @@ fn the_output_says_when_hysteresis_holds_against_the_top_choice() {
         cycles: u32::MAX,
     };
     let mut a = Assistant::builder(builtin::three_finger().expect("hand"))
-        .policy(Box::new(Hysteresis::new(MostPreferred, never).expect("policy")))
+        .policy(Box::new(
+            Hysteresis::new(MostPreferred, never).expect("policy"),
+        ))
         .build()
         .expect("assistant");
     let cmds = commands(12, 21);

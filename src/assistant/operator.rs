@@ -360,7 +360,11 @@ impl Assistant {
             )));
         }
         if profile.hand != self.robot.hand.name() {
-            return mismatch("hand", profile.hand.clone(), self.robot.hand.name().to_owned());
+            return mismatch(
+                "hand",
+                profile.hand.clone(),
+                self.robot.hand.name().to_owned(),
+            );
         }
         if profile.strategies != self.model.strategies {
             return mismatch(

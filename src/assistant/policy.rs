@@ -338,7 +338,12 @@ mod tests {
             cycles: 1,
         };
         let mut h = Hysteresis::new(MostPreferred, config).expect("hysteresis");
-        for scores in [[1.0, 2.0, 3.0], [2.0, 1.0, 3.0], [3.0, 2.0, 1.0], [1.0, 3.0, 2.0]] {
+        for scores in [
+            [1.0, 2.0, 3.0],
+            [2.0, 1.0, 3.0],
+            [3.0, 2.0, 1.0],
+            [1.0, 3.0, 2.0],
+        ] {
             let inner = MostPreferred.choose(&PolicyInput {
                 ranking: &ranking(&scores),
                 proposals: &[],

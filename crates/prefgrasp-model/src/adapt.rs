@@ -46,8 +46,8 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::{ModelError, Result, invalid};
-use crate::model::{PreferenceModel, Ranking};
 use crate::metrics::predicted_ranks;
+use crate::model::{PreferenceModel, Ranking};
 
 /// Settings of an [`OperatorAdapter`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -192,7 +192,11 @@ impl OperatorAdapter {
     ///
     /// # Errors
     /// As [`OperatorAdapter::new`].
-    pub fn for_model(model: &PreferenceModel, contexts: usize, config: AdaptConfig) -> Result<Self> {
+    pub fn for_model(
+        model: &PreferenceModel,
+        contexts: usize,
+        config: AdaptConfig,
+    ) -> Result<Self> {
         Self::new(model.strategies(), model.features(), contexts, config)
     }
 
@@ -777,15 +781,17 @@ fn normal_cdf(x: f64) -> f64 {
 fn erfc(x: f64) -> f64 {
     let z = x.abs();
     let t = 1.0 / (1.0 + 0.5 * z);
-    let r = t * (-z * z - 1.265_512_23
-        + t * (1.000_023_68
-            + t * (0.374_091_96
-                + t * (0.096_784_18
-                    + t * (-0.186_288_06
-                        + t * (0.278_868_07
-                            + t * (-1.135_203_98
-                                + t * (1.488_515_87 + t * (-0.822_152_23 + t * 0.170_872_77)))))))))
-        .exp();
+    let r = t
+        * (-z * z - 1.265_512_23
+            + t * (1.000_023_68
+                + t * (0.374_091_96
+                    + t * (0.096_784_18
+                        + t * (-0.186_288_06
+                            + t * (0.278_868_07
+                                + t * (-1.135_203_98
+                                    + t * (1.488_515_87
+                                        + t * (-0.822_152_23 + t * 0.170_872_77)))))))))
+            .exp();
     if x >= 0.0 { r } else { 2.0 - r }
 }
 
@@ -833,7 +839,8 @@ mod tests {
         };
         let mut a = OperatorAdapter::new(2, 1, 0, config).expect("adapter");
         assert_eq!(a.parameter_count(), 4);
-        a.observe(&model, &[2.0, 0.0], &[], &[1, 2]).expect("observe");
+        a.observe(&model, &[2.0, 0.0], &[], &[1, 2])
+            .expect("observe");
         assert_abs_diff_eq!(a.weights()[0], -0.25, epsilon = 1e-12);
         assert_abs_diff_eq!(a.weights()[1], -0.125, epsilon = 1e-12);
         assert_abs_diff_eq!(a.weights()[2], 0.125, epsilon = 1e-12);
@@ -850,7 +857,9 @@ mod tests {
     fn no_ranking_is_the_population_model() {
         let model = flat_model();
         let a = OperatorAdapter::for_model(&model, 3, AdaptConfig::default()).expect("adapter");
-        let r = a.residual(&model, &[0.3, -2.0], &[0.2, 0.3, 0.5]).expect("residual");
+        let r = a
+            .residual(&model, &[0.3, -2.0], &[0.2, 0.3, 0.5])
+            .expect("residual");
         assert_eq!(r, vec![0.0, 0.0]);
     }
 
@@ -858,7 +867,8 @@ mod tests {
     fn bad_input_is_named_and_leaves_the_adapter_unchanged() {
         let model = flat_model();
         let mut a = OperatorAdapter::for_model(&model, 1, AdaptConfig::default()).expect("adapter");
-        a.observe(&model, &[1.0, 0.0], &[1.0], &[2, 1]).expect("observe");
+        a.observe(&model, &[1.0, 0.0], &[1.0], &[2, 1])
+            .expect("observe");
         let before = a.clone();
         assert!(matches!(
             a.observe(&model, &[1.0, 0.0], &[1.0], &[1, 1]),
@@ -920,23 +930,32 @@ mod tests {
     fn queries_prefer_the_uncertain_command() {
         let model = flat_model();
         let mut a = OperatorAdapter::for_model(&model, 0, AdaptConfig::default()).expect("adapter");
-        a.observe(&model, &[2.0, -2.0], &[], &[1, 2]).expect("observe");
+        a.observe(&model, &[2.0, -2.0], &[], &[1, 2])
+            .expect("observe");
         // Command 0 has features like the one ranked (the adapted order is
         // clear); command 1 has equal features (a tie, maximally unsure).
         let pool: Vec<(&[f64], &[f64])> = vec![(&[3.0, -3.0], &[]), (&[0.5, 0.5], &[])];
         for rule in [QueryRule::Uncertainty, QueryRule::SmallestMargin] {
-            assert_eq!(a.choose_query(&model, pool.clone(), rule).expect("query"), Some(1));
+            assert_eq!(
+                a.choose_query(&model, pool.clone(), rule).expect("query"),
+                Some(1)
+            );
         }
         // Information prefers the larger feature difference (more variance
         // along the direction still uncertain).
         let pool: Vec<(&[f64], &[f64])> = vec![(&[0.1, 0.0], &[]), (&[5.0, 0.0], &[])];
         assert_eq!(
-            a.choose_query(&model, pool, QueryRule::Information).expect("query"),
+            a.choose_query(&model, pool, QueryRule::Information)
+                .expect("query"),
             Some(1)
         );
         assert_eq!(
-            a.choose_query(&model, Vec::<(&[f64], &[f64])>::new(), QueryRule::Uncertainty)
-                .expect("empty"),
+            a.choose_query(
+                &model,
+                Vec::<(&[f64], &[f64])>::new(),
+                QueryRule::Uncertainty
+            )
+            .expect("empty"),
             None
         );
     }

@@ -30,13 +30,13 @@ use std::collections::BTreeMap;
 use prefgrasp_model::adapt::{AdaptConfig, OperatorAdapter, QueryRule};
 use prefgrasp_model::metrics::{exact_order_match, top1_match};
 use prefgrasp_model::{GroupKey, PreferenceModel, RankingDataset, TrainConfig, Trainer};
+use rand::SeedableRng;
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
-use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, invalid};
-use crate::scenario::{Scenario, THREE_FINGER, TASK_NAMES, task_index};
+use crate::scenario::{Scenario, TASK_NAMES, THREE_FINGER, task_index};
 use crate::simulate::SimulationConfig;
 
 /// Settings of [`adaptation_curve`].
@@ -278,7 +278,12 @@ pub fn adaptation_curve(
     let (k, m) = (population.strategies(), population.features());
     let contexts = TASK_NAMES.len();
     let mut methods = vec!["population".to_owned(), "adapted_random".to_owned()];
-    methods.extend(settings.rules.iter().map(|r| format!("adapted_{}", rule_name(*r))));
+    methods.extend(
+        settings
+            .rules
+            .iter()
+            .map(|r| format!("adapted_{}", rule_name(*r))),
+    );
     methods.push("from_scratch".to_owned());
     // results[method][budget] = per seed, the per-evaluator (exact, top1).
     let nb = settings.budgets.len();
@@ -292,7 +297,10 @@ pub fn adaptation_curve(
             if items.is_empty() || items[0].features.len() != k * m {
                 return Err(invalid(
                     "population",
-                    format!("the model takes {k} x {m} features, the study has {} values", items.first().map_or(0, |i| i.features.len())),
+                    format!(
+                        "the model takes {k} x {m} features, the study has {} values",
+                        items.first().map_or(0, |i| i.features.len())
+                    ),
                 ));
             }
             let mut rng = StdRng::seed_from_u64(seed.wrapping_mul(1_000_003) ^ e as u64);
@@ -326,8 +334,7 @@ pub fn adaptation_curve(
             }
             // Adapted, chosen queries.
             for (ri, &rule) in settings.rules.iter().enumerate() {
-                let mut adapter =
-                    OperatorAdapter::for_model(population, contexts, settings.adapt)?;
+                let mut adapter = OperatorAdapter::for_model(population, contexts, settings.adapt)?;
                 let mut left: Vec<&Item> = pool.clone();
                 let mut at = vec![(0.0, 0.0); max_b + 1];
                 at[0] = adapted_accuracy(population, &adapter, &held)?;
@@ -335,7 +342,8 @@ pub fn adaptation_curve(
                     let pick = adapter
                         .choose_query(
                             population,
-                            left.iter().map(|it| (it.features.as_slice(), it.context.as_slice())),
+                            left.iter()
+                                .map(|it| (it.features.as_slice(), it.context.as_slice())),
                             rule,
                         )?
                         .unwrap_or(0);
@@ -438,7 +446,12 @@ mod tests {
             budgets: vec![0, 30],
             ..AdaptationSettings::default()
         };
-        assert!(s.validate().expect_err("budget").to_string().contains("budgets"));
+        assert!(
+            s.validate()
+                .expect_err("budget")
+                .to_string()
+                .contains("budgets")
+        );
         let s = AdaptationSettings {
             pool: 54,
             ..AdaptationSettings::default()

@@ -316,10 +316,18 @@ pub fn write_adaptation_plot(
     curve: &crate::adaptation::AdaptationCurve,
     path: &Path,
 ) -> Result<()> {
-    let name = path
-        .file_name()
-        .map_or_else(|| "adaptation.svg".to_owned(), |n| n.to_string_lossy().into_owned());
-    let x_end = curve.settings.budgets.iter().copied().max().unwrap_or(1).max(1) as f64;
+    let name = path.file_name().map_or_else(
+        || "adaptation.svg".to_owned(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    let x_end = curve
+        .settings
+        .budgets
+        .iter()
+        .copied()
+        .max()
+        .unwrap_or(1)
+        .max(1) as f64;
     let lo = curve
         .points
         .iter()
@@ -375,9 +383,11 @@ pub fn write_adaptation_plot(
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
         let dx = 0.08 * (i as f64 - 2.0);
         chart
-            .draw_series(pts.iter().map(|&(x, y, s)| {
-                PathElement::new(vec![(x + dx, y - s), (x + dx, y + s)], color)
-            }))
+            .draw_series(
+                pts.iter().map(|&(x, y, s)| {
+                    PathElement::new(vec![(x + dx, y - s), (x + dx, y + s)], color)
+                }),
+            )
             .map_err(|e| perr(&name, e))?;
     }
     chart
