@@ -621,16 +621,15 @@ impl OperatorAdapter {
         let mean = y.iter().sum::<f64>() / k as f64;
         y.iter_mut().for_each(|v| *v -= mean);
         let inv_s2 = sign / (self.config.noise_sd * self.config.noise_sd);
-        for s in 0..k {
-            let row = &rows[s * p..(s + 1) * p];
-            for i in 0..p {
-                if row[i] == 0.0 {
+        for (row, ys) in rows.chunks_exact(p).zip(&y) {
+            for (i, &r) in row.iter().enumerate() {
+                if r == 0.0 {
                     continue;
                 }
-                let ri = row[i] * inv_s2;
-                self.rhs[i] += ri * y[s];
-                for j in 0..p {
-                    self.precision[i * p + j] += ri * row[j];
+                let ri = r * inv_s2;
+                self.rhs[i] += ri * ys;
+                for (a, &rj) in self.precision[i * p..(i + 1) * p].iter_mut().zip(row) {
+                    *a += ri * rj;
                 }
             }
         }

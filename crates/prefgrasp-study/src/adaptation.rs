@@ -178,6 +178,9 @@ pub fn rule_name(rule: QueryRule) -> &'static str {
     }
 }
 
+/// Per seed, each evaluator's (exact-order, top-1) held-out accuracy.
+type PerSeed = Vec<Vec<(f64, f64)>>;
+
 /// One evaluator's ranked command.
 struct Item {
     features: Vec<f64>,
@@ -287,7 +290,7 @@ pub fn adaptation_curve(
     methods.push("from_scratch".to_owned());
     // results[method][budget] = per seed, the per-evaluator (exact, top1).
     let nb = settings.budgets.len();
-    let mut results: Vec<Vec<Vec<Vec<(f64, f64)>>>> =
+    let mut results: Vec<Vec<PerSeed>> =
         vec![vec![vec![Vec::new(); settings.seeds.len()]; nb]; methods.len()];
     let mut held_out = 0;
     for (si, &seed) in settings.seeds.iter().enumerate() {
@@ -315,8 +318,8 @@ pub fn adaptation_curve(
                 .map(|it| population.outputs(&it.features))
                 .collect::<std::result::Result<Vec<_>, _>>()?;
             let pop = accuracy(&pop_out, &held);
-            for b in 0..nb {
-                results[0][b][si].push(pop);
+            for per_budget in &mut results[0] {
+                per_budget[si].push(pop);
             }
             // Adapted, random queries (the pool is already in random order).
             let mut adapter = OperatorAdapter::for_model(population, contexts, settings.adapt)?;
