@@ -266,6 +266,8 @@ fn main() -> Result<(), Box<dyn Error>> {
     let mut per_grasp_switches = vec![(0usize, 0usize); grasps.len()];
     // Latency of the hysteresis assistant per phase: approach, pre-shape, grasp.
     let mut per_phase: [Vec<f64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
+    // Per strategy: SQP iterations, optimised starts, QP solves (summed).
+    let mut solves = vec![(0usize, 0usize, 0usize); steady.strategy_names().len()];
     for i in 0..cycles {
         let gi = (i / per_grasp).min(grasps.len() - 1);
         let g = &grasps[gi];
@@ -297,6 +299,13 @@ fn main() -> Result<(), Box<dyn Error>> {
             per_grasp_switches[gi].1 += 1;
         }
         held += usize::from(b.held_against.is_some());
+        for (k, r) in b.reports().enumerate() {
+            if let Some(acc) = solves.get_mut(k) {
+                acc.0 += r.iterations;
+                acc.1 += r.starts_optimised;
+                acc.2 += r.qp_solves;
+            }
+        }
         last_plain = Some(a.chosen);
         last_steady = Some(b.chosen);
     }
@@ -350,6 +359,17 @@ fn main() -> Result<(), Box<dyn Error>> {
             t.len(),
             percentile(t, 0.5),
             percentile(t, 0.99)
+        );
+    }
+    println!("\n| strategy | mean SQP iterations | mean starts optimised | mean QP solves |");
+    println!("|---|---|---|---|");
+    for (name, (it, st, qp)) in steady.strategy_names().iter().zip(&solves) {
+        let n = cycles.max(1) as f64;
+        println!(
+            "| {name} | {:.1} | {:.2} | {:.1} |",
+            *it as f64 / n,
+            *st as f64 / n,
+            *qp as f64 / n
         );
     }
     let report = Report {
