@@ -161,9 +161,36 @@ fn adaptation(c: &mut Criterion) {
             )
         });
     }
+    // What adaptation adds to each assist call: the residual.
+    let base_out = model.outputs(new.features.as_slice()).expect("outputs");
+    g.bench_function("adjust_outputs", |b| {
+        b.iter(|| {
+            let mut o = base_out.clone();
+            kept20
+                .adjust(
+                    &model,
+                    black_box(new.features.as_slice()),
+                    new.intent.probabilities(),
+                    &mut o,
+                )
+                .expect("adjust");
+            black_box(o)
+        })
+    });
+    // The same assistant and commands before and after adaptation.
+    let mut i = 0;
+    g.bench_function("assist_unadapted_hysteresis", |b| {
+        b.iter(|| {
+            i = (i + 1) % commands.len();
+            black_box(a.assist(black_box(&commands[i])).expect("assist"))
+        })
+    });
     // An adapted assistant with hysteresis in the stream.
     for (i, o) in outs.iter().take(20).enumerate() {
-        a.feedback(o.id, &rank(i)).expect("feedback");
+        // (By ranking the features: the ids are forgotten after the bench
+        // above's thousands of calls.)
+        a.feedback_features(&o.features, &o.intent, &rank(i))
+            .expect("feedback");
     }
     let mut i = 0;
     g.bench_function("assist_adapted_hysteresis", |b| {
