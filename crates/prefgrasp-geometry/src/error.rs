@@ -97,6 +97,20 @@ pub enum GeometryError {
         /// Its penetration depth when open (m).
         depth: f64,
     },
+    /// A PNG could not be encoded.
+    #[error("PNG encoding failed: {message}")]
+    Png {
+        /// The encoder's message.
+        message: String,
+    },
+    /// A file (picture, scene) could not be written.
+    #[error("cannot write `{path}`: {message}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The system's message.
+        message: String,
+    },
     /// parry3d does not support a shape-pair query (not expected for the
     /// primitives of this crate).
     #[error("unsupported geometric query: {what}")]

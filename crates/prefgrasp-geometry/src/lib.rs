@@ -2,12 +2,15 @@
 
 pub mod cup;
 pub mod error;
+pub mod export;
 mod hull;
+pub mod picture;
 pub mod primitive;
 pub mod quality;
 pub mod queries;
 pub mod render;
 pub mod settle;
+pub mod shaded;
 pub mod shapes;
 
 pub use error::{GeometryError, Result};
@@ -27,6 +30,12 @@ pub use render::{
 };
 pub use settle::{
     Approach, FingerContact, FingerSettle, SettleReport, SettleSettings, SettledGrasp, settle,
+};
+pub use export::{ExportMaterial, ExportSettings, SceneExport, TriangleMesh};
+pub use picture::{Picture, Rgb};
+pub use shaded::{
+    CameraPreset, FINGER_COLOURS, FigureScene, LinkColours, ShadedImage, ShadedRenderer,
+    ShadedSettings,
 };
 pub use shapes::{HandShapes, LinkShape, PlacedShape, PosedHand, ShapeSettings};
 

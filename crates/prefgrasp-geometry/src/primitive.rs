@@ -289,6 +289,48 @@ impl Primitive {
         }
     }
 
+    /// The outward unit surface normal at (or nearest to) the local point
+    /// `p`, for a point on the surface such as a ray hit: the normal of the
+    /// face whose signed distance is largest (box, cylinder caps or side),
+    /// radial for spheres and capsules. Exact up to rounding on the surface
+    /// away from edges; at an edge, one of the adjacent faces' normals.
+    pub fn normal_local(&self, p: Vector) -> Vector {
+        let axis = |i: usize, v: f64| {
+            let mut n = Vector::ZERO;
+            n[i] = if v < 0.0 { -1.0 } else { 1.0 };
+            n
+        };
+        match *self {
+            Primitive::Box { half_extents: h } => {
+                let q = p.abs() - h;
+                let i = if q.x >= q.y && q.x >= q.z {
+                    0
+                } else if q.y >= q.z {
+                    1
+                } else {
+                    2
+                };
+                axis(i, p[i])
+            }
+            Primitive::Cylinder {
+                radius,
+                half_length,
+            } => {
+                let rho = p.x.hypot(p.y);
+                if rho - radius >= p.z.abs() - half_length && rho > 0.0 {
+                    Vector::new(p.x / rho, p.y / rho, 0.0)
+                } else {
+                    axis(2, p.z)
+                }
+            }
+            Primitive::Capsule { half_length, .. } => {
+                let c = Vector::new(0.0, 0.0, p.z.clamp(-half_length, half_length));
+                (p - c).try_normalize().unwrap_or(Vector::Z)
+            }
+            Primitive::Sphere { .. } => p.try_normalize().unwrap_or(Vector::Z),
+        }
+    }
+
     /// The exact signed distance from local point `p` to the surface:
     /// negative inside.
     pub fn signed_distance_local(&self, p: Vector) -> f64 {

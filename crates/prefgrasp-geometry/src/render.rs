@@ -321,26 +321,26 @@ impl DepthImage {
 // indirection per ray for no memory worth saving.
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
-enum Solid {
+pub(crate) enum Solid {
     Primitive(Primitive),
     Cup(CupSolid),
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct SceneItem {
-    solid: Solid,
+pub(crate) struct SceneItem {
+    pub(crate) solid: Solid,
     /// Object-from-solid pose (identity for the cup).
-    pose: Pose,
-    label: PixelLabel,
-    centre: Vector,
-    radius: f64,
-    name: &'static str,
+    pub(crate) pose: Pose,
+    pub(crate) label: PixelLabel,
+    pub(crate) centre: Vector,
+    pub(crate) radius: f64,
+    pub(crate) name: &'static str,
 }
 
 /// The solids to render, in the object frame.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Scene {
-    items: Vec<SceneItem>,
+    pub(crate) items: Vec<SceneItem>,
 }
 
 impl Scene {
@@ -389,7 +389,12 @@ impl Scene {
         Ok(self)
     }
 
-    fn push(&mut self, s: &PlacedShape, label: PixelLabel, name: &'static str) -> Result<()> {
+    pub(crate) fn push(
+        &mut self,
+        s: &PlacedShape,
+        label: PixelLabel,
+        name: &'static str,
+    ) -> Result<()> {
         check_pose(name, &s.pose)?;
         s.primitive.validate(name)?;
         self.items.push(SceneItem {
@@ -415,15 +420,64 @@ impl Scene {
 }
 
 /// One solid moved into the camera frame for an image.
-struct Prepared {
-    solid: Solid,
+pub(crate) struct Prepared {
+    pub(crate) solid: Solid,
     /// Solid-from-camera rotation and the camera origin in the solid frame.
-    rot: Mat3,
-    origin: Vector,
+    pub(crate) rot: Mat3,
+    pub(crate) origin: Vector,
     /// Bounding sphere in the camera frame.
-    centre: Vector,
-    radius: f64,
-    label: PixelLabel,
+    pub(crate) centre: Vector,
+    pub(crate) radius: f64,
+    pub(crate) label: PixelLabel,
+    /// Index of the item in the scene.
+    pub(crate) index: usize,
+}
+
+/// Checks the camera and moves every solid of `scene` into its frame,
+/// nearest first (so a depth test skips more casts).
+///
+/// # Errors
+/// [`GeometryError::InvalidPose`] for a bad camera pose;
+/// [`GeometryError::CameraInsideObject`] when the camera is inside (or on) a
+/// solid of the scene.
+pub(crate) fn prepare(scene: &Scene, camera: &Camera) -> Result<Vec<Prepared>> {
+    check_pose("camera", &camera.pose)?;
+    let eye = camera.pose.translation;
+    let cam_inv = camera.pose.inverse();
+    let mut prepared = Vec::with_capacity(scene.items.len());
+    for (index, it) in scene.items.iter().enumerate() {
+        let inside = match it.solid {
+            Solid::Primitive(p) => {
+                let d = p.signed_distance_local(it.pose.inverse_transform_point(eye));
+                (d <= 0.0).then_some(d)
+            }
+            Solid::Cup(c) => {
+                let sp = c.surface_point(eye);
+                (sp.distance <= 0.0).then_some(sp.distance)
+            }
+        };
+        if let Some(distance) = inside {
+            return Err(GeometryError::CameraInsideObject {
+                object: it.name.to_owned(),
+                position: eye.to_array(),
+                distance,
+            });
+        }
+        // solid-from-camera
+        let sc = it.pose.inverse() * camera.pose;
+        prepared.push(Prepared {
+            solid: it.solid,
+            rot: Mat3::from_quat(sc.rotation),
+            origin: sc.translation,
+            centre: cam_inv.transform_point(it.centre),
+            radius: it.radius,
+            label: it.label,
+            index,
+        });
+    }
+    prepared
+        .sort_by(|a, b| (a.centre.length() - a.radius).total_cmp(&(b.centre.length() - b.radius)));
+    Ok(prepared)
 }
 
 /// A ray caster with fixed settings; the per-pixel ray directions are
@@ -431,7 +485,7 @@ struct Prepared {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Renderer {
     settings: RenderSettings,
-    dirs: Vec<Vector>,
+    pub(crate) dirs: Vec<Vector>,
 }
 
 impl Renderer {
@@ -463,7 +517,7 @@ impl Renderer {
     /// The pixel columns `u0..u1` and rows `v0..v1` whose rays may meet
     /// the sphere (camera frame): the projection of a box around it when it
     /// lies in front of the camera, the whole image otherwise.
-    fn pixel_window(&self, c: Vector, r: f64) -> (usize, usize, usize, usize) {
+    pub(crate) fn pixel_window(&self, c: Vector, r: f64) -> (usize, usize, usize, usize) {
         let (w, h) = (self.settings.width, self.settings.height);
         let full = (0, w, 0, h);
         let (zn, zf) = (c.z - r, c.z + r);
@@ -493,47 +547,32 @@ impl Renderer {
     /// [`GeometryError::CameraInsideObject`] when the camera is inside (or on) a
     /// solid of the scene.
     pub fn render(&self, scene: &Scene, camera: &Camera) -> Result<DepthImage> {
-        check_pose("camera", &camera.pose)?;
-        let eye = camera.pose.translation;
-        let cam_inv = camera.pose.inverse();
-        let mut prepared = Vec::with_capacity(scene.items.len());
-        for it in &scene.items {
-            let inside = match it.solid {
-                Solid::Primitive(p) => {
-                    let d = p.signed_distance_local(it.pose.inverse_transform_point(eye));
-                    (d <= 0.0).then_some(d)
-                }
-                Solid::Cup(c) => {
-                    let sp = c.surface_point(eye);
-                    (sp.distance <= 0.0).then_some(sp.distance)
-                }
-            };
-            if let Some(distance) = inside {
-                return Err(GeometryError::CameraInsideObject {
-                    object: it.name.to_owned(),
-                    position: eye.to_array(),
-                    distance,
-                });
-            }
-            // solid-from-camera
-            let sc = it.pose.inverse() * camera.pose;
-            prepared.push(Prepared {
-                solid: it.solid,
-                rot: Mat3::from_quat(sc.rotation),
-                origin: sc.translation,
-                centre: cam_inv.transform_point(it.centre),
-                radius: it.radius,
-                label: it.label,
-            });
-        }
-        // near solids first, so the depth test skips more casts
-        prepared.sort_by(|a, b| {
-            (a.centre.length() - a.radius).total_cmp(&(b.centre.length() - b.radius))
-        });
+        let prepared = prepare(scene, camera)?;
+        let (depth, hits) = self.cast(&prepared);
+        let labels = hits
+            .iter()
+            .map(|&h| {
+                prepared
+                    .get(h as usize)
+                    .map_or(PixelLabel::Background, |p| p.label)
+            })
+            .collect();
+        Ok(DepthImage {
+            width: self.settings.width,
+            height: self.settings.height,
+            depth,
+            labels,
+        })
+    }
+
+    /// Casts every pixel's ray against the prepared solids: the depth of
+    /// the first hit (`f64::INFINITY` for none) and the index into
+    /// `prepared` of the solid hit (`u32::MAX` for none).
+    pub(crate) fn cast(&self, prepared: &[Prepared]) -> (Vec<f64>, Vec<u32>) {
         let n = self.dirs.len();
         let mut depth = vec![f64::INFINITY; n];
-        let mut labels = vec![PixelLabel::Background; n];
-        for p in &prepared {
+        let mut hits = vec![u32::MAX; n];
+        for (k, p) in prepared.iter().enumerate() {
             let (u0, u1, v0, v1) = self.pixel_window(p.centre, p.radius);
             let r2 = p.radius * p.radius;
             let c2 = p.centre.length_squared();
@@ -562,17 +601,12 @@ impl Renderer {
                         && t < depth[i]
                     {
                         depth[i] = t;
-                        labels[i] = p.label;
+                        hits[i] = k as u32;
                     }
                 }
             }
         }
-        Ok(DepthImage {
-            width: self.settings.width,
-            height: self.settings.height,
-            depth,
-            labels,
-        })
+        (depth, hits)
     }
 }
 

@@ -210,7 +210,7 @@ struct Parts {
 
 /// For each joint, the finger whose closure moves it (directly or through
 /// `<mimic>`).
-fn joint_owners(hand: &Hand) -> Vec<Option<usize>> {
+pub(crate) fn joint_owners(hand: &Hand) -> Vec<Option<usize>> {
     let joints = hand.model.joints();
     let mut owner = vec![None; joints.len()];
     for (fi, f) in hand.fingers.iter().enumerate() {
