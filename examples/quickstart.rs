@@ -1,16 +1,17 @@
-//! One operator command: the three proposals, their predicted ranking, the chosen grasp, and a picture of them.
+//! One operator command: the three proposals, their predicted ranking, the chosen grasp, and pictures of them (PNG and a 3-D glTF file).
 
 use std::error::Error;
 use std::path::PathBuf;
 
-use plotters::prelude::*;
 use prefgrasp::control::prelude::{CupTaskData, SeedableRng, USE_TASK};
 use prefgrasp::control::rand::rngs::StdRng;
 use prefgrasp::features::PreparedHand;
 use prefgrasp::geometry::{
-    Camera, Cup, CupGeometry, PixelLabel, PosedHand, RenderSettings, Renderer, Scene,
+    CameraPreset, Cup, CupGeometry, ExportMaterial, ExportSettings, FigureScene, HandShapes,
+    LinkColours, Picture, PosedHand, Rgb, SceneExport, SettleSettings, ShadedRenderer,
+    ShadedSettings, settle, strategy_colour,
 };
-use prefgrasp::kinematics::{LimitMode, Vector, builtin};
+use prefgrasp::kinematics::{Hand, HandConfiguration, LimitMode, Vector, builtin};
 use prefgrasp::{Assistant, Command};
 
 fn main() -> Result<(), Box<dyn Error>> {
@@ -74,94 +75,155 @@ fn main() -> Result<(), Box<dyn Error>> {
             .collect::<Vec<_>>()
     );
 
-    // A picture: the operator's hand and the three proposals on the cup.
+    // Pictures: the operator's hand and the three proposals on the cup,
+    // each proposal as the hand executes it (settled on the cup, its
+    // contacts marked), and the same scene as a 3-D file.
     let out_dir = PathBuf::from("target/quickstart");
     std::fs::create_dir_all(&out_dir)?;
-    let path = out_dir.join("grasps.svg");
     let prepared_robot = PreparedHand::new(builtin::three_finger()?)?;
     let prepared_human = PreparedHand::new(human)?;
     let cup = CupGeometry::new(&Cup::default())?;
-    let side = 96;
-    let renderer = Renderer::new(RenderSettings::with_fov(side, side, 0.75)?)?;
-    let camera = Camera::look_at(
-        Vector::new(0.26, -0.26, 0.2),
-        Vector::new(0.0, 0.0, 0.04),
-        Vector::Z,
-    )?;
-    let mut panels = Vec::new();
-    let human_posed = PosedHand::from_configuration(
-        &prepared_human.hand,
-        &prepared_human.shapes,
-        &sample.configuration,
-        LimitMode::Clamp,
-    )?;
-    panels.push(("operator".to_string(), human_posed));
+    let mut panels: Vec<Panel> = Vec::new();
+    panels.push(Panel {
+        lines: [
+            "operator".to_string(),
+            format!("task Use, habit {}", sample.habit),
+        ],
+        strategy: "operator".to_string(),
+        hand: prepared_human.hand.clone(),
+        shapes: prepared_human.shapes.clone(),
+        configuration: sample.configuration.clone(),
+        contacts: Vec::new(),
+    });
     for p in &out.proposals {
-        let posed = PosedHand::from_configuration(
+        let r = out.ranking.iter().find(|r| r.strategy == p.strategy);
+        // the executed grasp: the plan settled on the cup
+        let (configuration, contacts) = match settle(
             &prepared_robot.hand,
             &prepared_robot.shapes,
+            &cup,
+            &p.configuration,
+            &SettleSettings::default(),
+        ) {
+            Ok(s) => (
+                s.configuration,
+                s.report.contacts.iter().map(|c| c.point).collect(),
+            ),
+            Err(e) => {
+                println!("  ({} not settled: {e}; drawn as planned)", p.strategy);
+                (p.configuration.clone(), Vec::new())
+            }
+        };
+        panels.push(Panel {
+            lines: [
+                format!("{}  rank {}", p.strategy, r.map_or(0, |r| r.rank)),
+                format!(
+                    "task success {:.2}, {} contacts",
+                    r.map_or(f64::NAN, |r| r.task_success),
+                    contacts.len()
+                ),
+            ],
+            strategy: p.strategy.clone(),
+            hand: prepared_robot.hand.clone(),
+            shapes: prepared_robot.shapes.clone(),
+            configuration,
+            contacts,
+        });
+    }
+    let png = out_dir.join("grasps.png");
+    grasps_picture(&panels, &cup)?.write_png(&png)?;
+    let glb = out_dir.join("grasps.glb");
+    let mut scene = SceneExport::new(ExportSettings::default())?;
+    for p in &panels {
+        let poses = p.hand.link_poses(&p.configuration, LimitMode::Clamp)?;
+        let colour = strategy_colour(&p.strategy);
+        scene.add_hand(
+            &p.strategy,
+            &p.hand,
+            &p.shapes,
+            &poses,
+            ExportMaterial::from_rgb(p.strategy.clone(), colour),
+        )?;
+    }
+    scene.add_cup(&cup, ExportMaterial::from_rgb("cup", CUP_COLOUR))?;
+    scene.write_glb(&glb)?;
+    println!();
+    println!(
+        "pictures of the operator's grasp and the three executed proposals: {} (3-D: {})",
+        png.display(),
+        glb.display()
+    );
+    Ok(())
+}
+
+const CUP_COLOUR: Rgb = Rgb::new(236, 234, 224);
+
+/// One panel of `grasps.png`.
+struct Panel {
+    lines: [String; 2],
+    strategy: String,
+    hand: Hand,
+    shapes: HandShapes,
+    configuration: HandConfiguration,
+    contacts: Vec<Vector>,
+}
+
+/// The panels side by side, each seen from the paper's three-quarter view
+/// and from above, with one camera for all (so sizes compare).
+fn grasps_picture(panels: &[Panel], cup: &CupGeometry) -> Result<Picture, Box<dyn Error>> {
+    let (w, h) = (480, 360);
+    let renderer = ShadedRenderer::new(ShadedSettings::with_size(w, h))?;
+    let mut scenes = Vec::new();
+    for p in panels {
+        let posed = PosedHand::from_configuration(
+            &p.hand,
+            &p.shapes,
             &p.configuration,
             LimitMode::Clamp,
         )?;
-        panels.push((
-            format!(
-                "{} (rank {})",
-                p.strategy,
-                out.ranking
-                    .iter()
-                    .find(|r| r.strategy == p.strategy)
-                    .map_or(0, |r| r.rank)
-            ),
-            posed,
-        ));
+        let mut scene = FigureScene::new();
+        scene.add_hand(
+            &posed,
+            &LinkColours::by_finger(&p.hand, strategy_colour(&p.strategy)),
+        )?;
+        scene.add_cup(cup, CUP_COLOUR);
+        scene.add_contacts(&p.contacts)?;
+        scenes.push(scene);
     }
-    let scale = 3u32;
-    let root = SVGBackend::new(
-        &path,
-        (
-            side as u32 * scale * panels.len() as u32,
-            side as u32 * scale + 24,
-        ),
-    )
-    .into_drawing_area();
-    root.fill(&WHITE)?;
-    for (i, (name, posed)) in panels.iter().enumerate() {
-        let mut scene = Scene::new();
-        scene.add_hand(posed)?;
-        scene.add_cup(&cup);
-        let img = renderer.render(&scene, &camera)?;
-        let x0 = (i * side) as i32 * scale as i32;
-        for v in 0..side {
-            for u in 0..side {
-                let k = v * side + u;
-                let shade =
-                    |d: f64| (90.0 + 165.0 * (1.0 - ((d - 0.25) / 0.2).clamp(0.0, 1.0))) as u8;
-                let colour = match img.labels[k] {
-                    PixelLabel::Hand => RGBColor(shade(img.depth[k]), shade(img.depth[k]) / 2, 40),
-                    PixelLabel::Cup => RGBColor(40, 90, shade(img.depth[k])),
-                    _ => continue, // background: the white fill
-                };
-                let (x, y) = (
-                    x0 + (u as i32) * scale as i32,
-                    24 + (v as i32) * scale as i32,
-                );
-                root.draw(&Rectangle::new(
-                    [(x, y), (x + scale as i32, y + scale as i32)],
-                    colour.filled(),
-                ))?;
-            }
+    // one sphere around every panel's scene
+    let spheres: Vec<(Vector, f64)> = scenes.iter().filter_map(|s| s.bounding_sphere()).collect();
+    let lo = spheres
+        .iter()
+        .map(|(c, r)| *c - Vector::splat(*r))
+        .fold(Vector::INFINITY, Vector::min);
+    let hi = spheres
+        .iter()
+        .map(|(c, r)| *c + Vector::splat(*r))
+        .fold(Vector::NEG_INFINITY, Vector::max);
+    let centre = 0.5 * (lo + hi);
+    let radius = spheres
+        .iter()
+        .map(|(c, r)| (*c - centre).length() + r)
+        .fold(0.0, f64::max);
+    let settings = renderer.settings();
+    let aspect = w as f64 / h as f64;
+    let views = [CameraPreset::ThreeQuarter, CameraPreset::Top];
+    let header = 56;
+    let mut picture = Picture::new(w * panels.len(), header + h * views.len(), Rgb::WHITE)?;
+    for (i, (p, scene)) in panels.iter().zip(&scenes).enumerate() {
+        let x = (i * w) as i64;
+        for (k, view) in views.iter().enumerate() {
+            let camera = view.camera(centre, radius, settings.fov_y, aspect)?;
+            let img = renderer.render(scene, &camera)?;
+            picture.blit(&img.picture, x, (header + k * h) as i64);
         }
-        root.draw(&Text::new(
-            name.clone(),
-            (x0 + 6, 4),
-            ("sans-serif", 16).into_font(),
-        ))?;
+        let colour = strategy_colour(&p.strategy);
+        picture.fill_rect(x + 12, 10, 16, 16, colour);
+        picture.draw_text(x + 36, 10, &p.lines[0], 2, Rgb::BLACK);
+        picture.draw_text(x + 36, 34, &p.lines[1], 2, Rgb::new(70, 70, 70));
+        if i > 0 {
+            picture.fill_rect(x, 0, 2, picture.height(), Rgb::new(200, 200, 200));
+        }
     }
-    root.present()?;
-    println!();
-    println!(
-        "picture of the operator's grasp and the three proposals: {}",
-        path.display()
-    );
-    Ok(())
+    Ok(picture)
 }

@@ -35,7 +35,7 @@ pub use export::{ExportMaterial, ExportSettings, SceneExport, TriangleMesh};
 pub use picture::{Picture, Rgb};
 pub use shaded::{
     CameraPreset, FINGER_COLOURS, FigureScene, LinkColours, ShadedImage, ShadedRenderer,
-    ShadedSettings,
+    ShadedSettings, strategy_colour,
 };
 pub use shapes::{HandShapes, LinkShape, PlacedShape, PosedHand, ShapeSettings};
 

@@ -250,6 +250,9 @@ impl Picture {
             let mut enc = png::Encoder::new(&mut out, self.width as u32, self.height as u32);
             enc.set_color(png::ColorType::Rgb);
             enc.set_depth(png::BitDepth::Eight);
+            // figures are flat colour regions: the fast deflate compresses
+            // them nearly as well at a fraction of the time
+            enc.set_compression(png::Compression::Fast);
             let mut w = enc.write_header().map_err(|e| GeometryError::Png {
                 message: e.to_string(),
             })?;

@@ -250,6 +250,31 @@ pub const FINGER_COLOURS: [Rgb; 6] = [
     Rgb::new(213, 94, 0),
 ];
 
+/// The colour that stands for a strategy in figures and scene files: the
+/// palm colour of its hand. The built-in strategies (`intent`, `mimic`,
+/// `hybrid`) and the operator (`operator`, `human`) have their own; other
+/// names get one of four further colours by a hash of the name.
+pub fn strategy_colour(name: &str) -> Rgb {
+    match name {
+        "operator" | "human" => Rgb::new(222, 170, 135),
+        "intent" => Rgb::new(70, 90, 170),
+        "mimic" => Rgb::new(175, 60, 55),
+        "hybrid" => Rgb::new(120, 80, 150),
+        other => {
+            const MORE: [Rgb; 4] = [
+                Rgb::new(60, 130, 120),
+                Rgb::new(150, 120, 60),
+                Rgb::new(100, 100, 100),
+                Rgb::new(160, 90, 130),
+            ];
+            let h = other
+                .bytes()
+                .fold(0u32, |h, b| h.wrapping_mul(31).wrapping_add(b as u32));
+            MORE[h as usize % MORE.len()]
+        }
+    }
+}
+
 impl LinkColours {
     /// Every link in one colour.
     pub fn uniform(colour: Rgb) -> Self {

@@ -225,6 +225,11 @@ pub struct FlowStep {
     pub predicted: Vec<u32>,
     /// The majority rank of all evaluators for this command on this hand.
     pub majority: Vec<u32>,
+    /// The proposals on this hand (in strategy order), for the picture of
+    /// the step (`fig7_flow.png`); empty in results written before they
+    /// were kept.
+    #[serde(default)]
+    pub proposals: Vec<crate::trial::Proposal>,
 }
 
 /// Fig. 7: how one command's predicted ranking changes from the learned
@@ -571,17 +576,22 @@ fn ranking_flow(
 ) -> Result<Option<RankingFlow>> {
     let target = trials.to_dataset(|t| t.hand == cfg.target_hand && t.task == task)?;
     let majorities = trials.majority_orders(|t| t.task == task);
-    let features_of = |hand: &str, command: u32| -> Option<Vec<f64>> {
+    let trial_of = |hand: &str, command: u32| {
         trials
             .trials
             .iter()
             .find(|t| t.hand == hand && t.task == task && t.command == command)
-            .map(|t| {
-                t.proposals
-                    .iter()
-                    .flat_map(|p| p.features.iter().copied())
-                    .collect()
-            })
+    };
+    let features_of = |hand: &str, command: u32| -> Option<Vec<f64>> {
+        trial_of(hand, command).map(|t| {
+            t.proposals
+                .iter()
+                .flat_map(|p| p.features.iter().copied())
+                .collect()
+        })
+    };
+    let proposals_of = |hand: &str, command: u32| {
+        trial_of(hand, command).map_or_else(Vec::new, |t| t.proposals.clone())
     };
     let majority = |hand: &str, command: u32| -> Vec<u32> {
         majorities
@@ -607,12 +617,14 @@ fn ranking_flow(
             hand: cfg.source_hand.clone(),
             predicted: fm.source.rank(&src_f)?.ranks,
             majority: majority(&cfg.source_hand, c),
+            proposals: proposals_of(&cfg.source_hand, c),
         }];
         steps.push(FlowStep {
             label: "direct transfer".into(),
             hand: cfg.target_hand.clone(),
             predicted: fm.direct.rank(&tgt_f)?.ranks,
             majority: majority(&cfg.target_hand, c),
+            proposals: proposals_of(&cfg.target_hand, c),
         });
         if let Some((name, model)) = &fm.trew {
             steps.push(FlowStep {
@@ -620,6 +632,7 @@ fn ranking_flow(
                 hand: cfg.target_hand.clone(),
                 predicted: model.rank(&tgt_f)?.ranks,
                 majority: majority(&cfg.target_hand, c),
+                proposals: proposals_of(&cfg.target_hand, c),
             });
         }
         if let Some((name, model)) = &fm.refined {
@@ -628,6 +641,7 @@ fn ranking_flow(
                 hand: cfg.target_hand.clone(),
                 predicted: model.rank(&tgt_f)?.ranks,
                 majority: majority(&cfg.target_hand, c),
+                proposals: proposals_of(&cfg.target_hand, c),
             });
         }
         // Prefer the paper's story: right, wrong after direct transfer,

@@ -3,6 +3,7 @@
 pub mod ceiling;
 pub mod error;
 pub mod experiment;
+pub mod figure7;
 pub mod plot;
 pub mod report;
 pub mod scenario;

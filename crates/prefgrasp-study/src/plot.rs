@@ -8,7 +8,9 @@
 //! - `fig6_refining_<method>.svg`: refining after TrEW (or the last
 //!   method) across the tasks (Fig. 6).
 //! - `fig7_flow.svg`: one command's ranking from the learned model through
-//!   transfer and refining (Fig. 7).
+//!   transfer and refining (Fig. 7), as text.
+//! - `fig7_flow.png`: the same flow with the rendered grasps at each step,
+//!   as the paper draws it ([`crate::figure7`]).
 //!
 //! Curves are means over the seeds; the grey line is the mean ceiling of
 //! the test trials.
@@ -301,6 +303,9 @@ pub fn write_plots(r: &StudyResults, dir: &Path) -> Result<Vec<PathBuf>> {
             root.present().map_err(|e| perr(name, e))?;
         }
         out.push(path);
+        if let Some(png) = crate::figure7::write_fig7_png(flow, r.simulation.as_ref(), dir)? {
+            out.push(png);
+        }
     }
     Ok(out)
 }
