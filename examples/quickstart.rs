@@ -190,21 +190,8 @@ fn grasps_picture(panels: &[Panel], cup: &CupGeometry) -> Result<Picture, Box<dy
         scene.add_contacts(&p.contacts)?;
         scenes.push(scene);
     }
-    // one sphere around every panel's scene
-    let spheres: Vec<(Vector, f64)> = scenes.iter().filter_map(|s| s.bounding_sphere()).collect();
-    let lo = spheres
-        .iter()
-        .map(|(c, r)| *c - Vector::splat(*r))
-        .fold(Vector::INFINITY, Vector::min);
-    let hi = spheres
-        .iter()
-        .map(|(c, r)| *c + Vector::splat(*r))
-        .fold(Vector::NEG_INFINITY, Vector::max);
-    let centre = 0.5 * (lo + hi);
-    let radius = spheres
-        .iter()
-        .map(|(c, r)| (*c - centre).length() + r)
-        .fold(0.0, f64::max);
+    // one camera per view for every panel: framing all of their solids
+    let spheres: Vec<(Vector, f64)> = scenes.iter().flat_map(FigureScene::spheres).collect();
     let settings = renderer.settings();
     let aspect = w as f64 / h as f64;
     let views = [CameraPreset::ThreeQuarter, CameraPreset::Top];
@@ -213,7 +200,7 @@ fn grasps_picture(panels: &[Panel], cup: &CupGeometry) -> Result<Picture, Box<dy
     for (i, (p, scene)) in panels.iter().zip(&scenes).enumerate() {
         let x = (i * w) as i64;
         for (k, view) in views.iter().enumerate() {
-            let camera = view.camera(centre, radius, settings.fov_y, aspect)?;
+            let camera = view.frame_spheres(&spheres, settings.fov_y, aspect)?;
             let img = renderer.render(scene, &camera)?;
             picture.blit(&img.picture, x, (header + k * h) as i64);
         }

@@ -228,6 +228,61 @@ impl CameraPreset {
     }
 }
 
+impl CameraPreset {
+    /// A camera of this preset that sees every sphere `(centre, radius)`
+    /// (object frame) in an image of vertical field of view `fov_y` and
+    /// `aspect` = width / height, as tightly as the view direction allows
+    /// (the spheres' extent across the image decides the distance, with a
+    /// 5 % margin), the spheres' image-plane extent centred.
+    ///
+    /// # Errors
+    /// [`GeometryError::InvalidPose`] (`camera`) for no sphere, a
+    /// non-finite centre, a negative or non-finite radius, or a field of
+    /// view or aspect that is not finite and positive.
+    pub fn frame_spheres(self, spheres: &[(Vector, f64)], fov_y: f64, aspect: f64) -> Result<Camera> {
+        let bad = |reason| GeometryError::InvalidPose {
+            what: "camera",
+            reason,
+        };
+        if spheres.is_empty() {
+            return Err(bad("nothing to frame"));
+        }
+        if spheres
+            .iter()
+            .any(|(c, r)| !(c.is_finite() && r.is_finite() && *r >= 0.0))
+        {
+            return Err(bad("framed spheres must be finite with radii >= 0"));
+        }
+        // the preset's orientation
+        let rot = self.camera(Vector::ZERO, 1.0, fov_y, aspect)?.pose.rotation;
+        let inv = rot.inverse();
+        let local: Vec<(Vector, f64)> = spheres.iter().map(|(c, r)| (inv * *c, *r)).collect();
+        let span = |k: usize| {
+            let lo = local.iter().map(|(c, r)| c[k] - r).fold(f64::INFINITY, f64::min);
+            let hi = local.iter().map(|(c, r)| c[k] + r).fold(f64::NEG_INFINITY, f64::max);
+            (lo, hi)
+        };
+        let ((x0, x1), (y0, y1), (z0, z1)) = (span(0), span(1), span(2));
+        let target = Vector::new(0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * (z0 + z1));
+        let ty = (0.5 * fov_y).tan() / 1.05;
+        let tx = (0.5 * fov_y).tan() * aspect / 1.05;
+        // camera at target - d z: each sphere within the image's frustum
+        let mut d = 0.0_f64;
+        for (c, r) in &local {
+            let rel = *c - target;
+            // a sphere at depth d + rel.z fits when its centre's offset
+            // plus its radius (widened for the frustum's slant) is inside
+            let gx = (rel.x.abs() + r * (1.0 + tx * tx).sqrt()) / tx;
+            let gy = (rel.y.abs() + r * (1.0 + ty * ty).sqrt()) / ty;
+            d = d.max(gx.max(gy) - rel.z).max(r - rel.z + 1e-3);
+        }
+        let eye_local = target - Vector::Z * d;
+        Ok(Camera {
+            pose: parry3d_f64::math::Pose::from_parts(rot * eye_local, rot),
+        })
+    }
+}
+
 /// The colour of every link of a hand (by link index), for
 /// [`FigureScene::add_hand`].
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -420,6 +475,11 @@ impl FigureScene {
         self.scene.is_empty()
     }
 
+    /// The bounding sphere (centre, radius; object frame) of every solid.
+    pub fn spheres(&self) -> Vec<(Vector, f64)> {
+        self.scene.items.iter().map(|i| (i.centre, i.radius)).collect()
+    }
+
     /// A sphere (centre, radius; object frame) containing every solid's
     /// bounding sphere; `None` for an empty scene.
     pub fn bounding_sphere(&self) -> Option<(Vector, f64)> {
@@ -485,18 +545,15 @@ impl ShadedRenderer {
         &self.settings
     }
 
-    /// A camera of `preset` that frames the whole scene.
+    /// A camera of `preset` that frames the whole scene
+    /// ([`CameraPreset::frame_spheres`] on the solids' bounding spheres).
     ///
     /// # Errors
     /// [`GeometryError::InvalidPose`] (`camera`) for an empty scene (nothing
-    /// to frame), and as [`CameraPreset::camera`].
+    /// to frame).
     pub fn frame(&self, preset: CameraPreset, scene: &FigureScene) -> Result<Camera> {
-        let (c, r) = scene.bounding_sphere().ok_or(GeometryError::InvalidPose {
-            what: "camera",
-            reason: "an empty scene has nothing to frame",
-        })?;
         let s = &self.settings;
-        preset.camera(c, r, s.fov_y, s.width as f64 / s.height as f64)
+        preset.frame_spheres(&scene.spheres(), s.fov_y, s.width as f64 / s.height as f64)
     }
 
     /// Renders `scene` seen from `camera`.

@@ -143,7 +143,7 @@ pub fn write_fig7_png(
             )?;
             s.add_cup(&cup, CUP_COLOUR);
             s.add_contacts(&d.contacts)?;
-            spheres.extend(s.bounding_sphere());
+            spheres.extend(s.spheres());
             v.push(s);
         }
         scenes.push((hand.clone(), v));
@@ -159,30 +159,15 @@ pub fn write_fig7_png(
                 &LinkColours::by_finger(&human, strategy_colour("operator")),
             )?;
             s.add_cup(&cup, CUP_COLOUR);
-            spheres.extend(s.bounding_sphere());
+            spheres.extend(s.spheres());
             Some(s)
         }
         None => None,
     };
-    let lo = spheres
-        .iter()
-        .map(|(c, r)| *c - Vector::splat(*r))
-        .fold(Vector::INFINITY, Vector::min);
-    let hi = spheres
-        .iter()
-        .map(|(c, r)| *c + Vector::splat(*r))
-        .fold(Vector::NEG_INFINITY, Vector::max);
-    let centre = 0.5 * (lo + hi);
-    let radius = spheres
-        .iter()
-        .map(|(c, r)| (*c - centre).length() + r)
-        .fold(0.0, f64::max);
-
     let (w, h) = (360usize, 270usize);
     let renderer = ShadedRenderer::new(ShadedSettings::with_size(w, h))?;
-    let camera = CameraPreset::ThreeQuarter.camera(
-        centre,
-        radius,
+    let camera = CameraPreset::ThreeQuarter.frame_spheres(
+        &spheres,
         renderer.settings().fov_y,
         w as f64 / h as f64,
     )?;
