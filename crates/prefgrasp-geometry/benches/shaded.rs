@@ -55,6 +55,34 @@ fn bench(c: &mut Criterion) {
         })
     });
     group.finish();
+    // Wall time above is what criterion sees; on a machine shared with
+    // other builds it includes waiting for a core. The process's own CPU
+    // time per image (Linux: /proc/self/stat, 10 ms ticks, over 200
+    // images) says what one core spends.
+    if let Some(t0) = cpu_seconds() {
+        let n = 200;
+        let cam = r.frame(CameraPreset::ThreeQuarter, &scene).expect("camera");
+        for _ in 0..n {
+            std::hint::black_box(r.render(&scene, &cam).expect("render"));
+        }
+        if let Some(t1) = cpu_seconds() {
+            println!(
+                "shaded/ThreeQuarter/640x480: {:.1} ms CPU time per image ({n} images)",
+                (t1 - t0) * 1e3 / n as f64
+            );
+        }
+    }
+}
+
+/// User + system CPU time of this process (s), from /proc/self/stat.
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // fields after the command name's closing parenthesis
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let utime: f64 = f.get(11)?.parse().ok()?;
+    let stime: f64 = f.get(12)?.parse().ok()?;
+    Some((utime + stime) / 100.0)
 }
 
 criterion_group!(benches, bench);
