@@ -196,7 +196,20 @@ fn grasps_picture(panels: &[Panel], cup: &CupGeometry) -> Result<Picture, Box<dy
     let aspect = w as f64 / h as f64;
     let views = [CameraPreset::ThreeQuarter, CameraPreset::Top];
     let header = 56;
-    let mut picture = Picture::new(w * panels.len(), header + h * views.len(), Rgb::WHITE)?;
+    let footer = 30;
+    let mut picture = Picture::new(
+        w * panels.len(),
+        header + h * views.len() + footer,
+        Rgb::WHITE,
+    )?;
+    picture.draw_text(
+        12,
+        (header + h * views.len() + 6) as i64,
+        "Top row: the paper's three-quarter view; bottom row: from above. Proposals as executed \
+         (settled on the cup); magenta: their contacts (a ring where hidden).",
+        2,
+        Rgb::new(70, 70, 70),
+    );
     for (i, (p, scene)) in panels.iter().zip(&scenes).enumerate() {
         let x = (i * w) as i64;
         for (k, view) in views.iter().enumerate() {

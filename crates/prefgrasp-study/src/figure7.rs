@@ -178,7 +178,8 @@ pub fn write_fig7_png(
     let cols = flow.steps.len() + usize::from(operator_scene.is_some());
     let gap = 24;
     let width = cols * w + (cols - 1) * gap + 20;
-    let height = title_h + head_h + k * (h + label_h) + 10;
+    let footer_h = 30;
+    let height = title_h + head_h + k * (h + label_h) + footer_h + 10;
     let mut pic = Picture::new(width, height, Rgb::WHITE)?;
     pic.draw_text(
         10,
@@ -266,6 +267,14 @@ pub fn write_fig7_png(
         }
         x += (w + gap) as i64;
     }
+    pic.draw_text(
+        10,
+        (height - footer_h) as i64,
+        "Each grasp as executed (settled on the cup). Magenta: its contacts (a ring where hidden). \
+         Majority: the evaluators' majority rank (green: the step predicts it).",
+        2,
+        GREY,
+    );
     let path = dir.join(name);
     pic.write_png(&path)?;
     Ok(Some(path))
