@@ -115,10 +115,13 @@ impl Picture {
     /// Fills the rectangle of top-left corner `(x, y)` and size `w` x `h`
     /// (clipped to the picture).
     pub fn fill_rect(&mut self, x: i64, y: i64, w: usize, h: usize, colour: Rgb) {
-        let x0 = x.max(0) as usize;
-        let y0 = y.max(0) as usize;
-        let x1 = (x + w as i64).clamp(0, self.width as i64) as usize;
-        let y1 = (y + h as i64).clamp(0, self.height as i64) as usize;
+        let x0 = x.clamp(0, self.width as i64) as usize;
+        let y0 = y.clamp(0, self.height as i64) as usize;
+        let x1 = x.saturating_add(w as i64).clamp(0, self.width as i64) as usize;
+        let y1 = y.saturating_add(h as i64).clamp(0, self.height as i64) as usize;
+        if x0 >= x1 {
+            return;
+        }
         for yy in y0..y1 {
             self.pixels[yy * self.width + x0..yy * self.width + x1].fill(colour);
         }
@@ -424,6 +427,19 @@ mod tests {
         assert_eq!(&buf[0..3], &[10, 20, 30]);
         let last = (4 * 7 + 6) * 3;
         assert_eq!(&buf[last..last + 3], &[200, 100, 50]);
+    }
+
+    #[test]
+    fn drawing_outside_is_clipped() {
+        let mut p = Picture::new(10, 6, Rgb::WHITE).expect("picture");
+        p.fill_rect(12, 2, 5, 5, Rgb::BLACK);
+        p.fill_rect(-20, -20, 5, 5, Rgb::BLACK);
+        p.draw_text(8, 0, "long text off the edge", 3, Rgb::BLACK);
+        p.fill_disc(-100.0, 3.0, 4.0, Rgb::BLACK);
+        p.fill_rect(-2, -2, 4, 4, Rgb::BLACK);
+        assert_eq!(p.get(1, 1), Some(Rgb::BLACK));
+        assert_eq!(p.get(2, 2), Some(Rgb::WHITE));
+        assert_eq!(p.get(5, 5), Some(Rgb::WHITE));
     }
 
     #[test]

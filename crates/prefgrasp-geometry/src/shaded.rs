@@ -81,7 +81,7 @@ pub struct ShadedSettings {
 impl Default for ShadedSettings {
     /// 640 x 480, 40° vertical field of view, the light above and to the
     /// left of the camera, 30 % ambient, white background, 1-pixel dark
-    /// edges with 4 % creases, 6-pixel magenta contact markers.
+    /// edges with 4 % creases, 7.5-pixel magenta contact markers.
     fn default() -> Self {
         Self {
             width: 640,
@@ -94,7 +94,7 @@ impl Default for ShadedSettings {
             edge_width: 1,
             edge_colour: Rgb::new(35, 35, 40),
             crease: 0.04,
-            contact_radius: 6.0,
+            contact_radius: 7.5,
             contact_colour: Rgb::new(230, 0, 126),
         }
     }
@@ -102,12 +102,12 @@ impl Default for ShadedSettings {
 
 impl ShadedSettings {
     /// The default settings at another size; the contact markers scale
-    /// with the height (6 pixels at 480 rows, at least 2).
+    /// with the height (7.5 pixels at 480 rows, at least 3).
     pub fn with_size(width: usize, height: usize) -> Self {
         Self {
             width,
             height,
-            contact_radius: (height as f64 / 80.0).max(2.0),
+            contact_radius: (height as f64 / 64.0).max(3.0),
             ..Self::default()
         }
     }

@@ -178,7 +178,7 @@ pub fn write_fig7_png(
     let cols = flow.steps.len() + usize::from(operator_scene.is_some());
     let gap = 24;
     let width = cols * w + (cols - 1) * gap + 20;
-    let footer_h = 30;
+    let footer_h = 52;
     let height = title_h + head_h + k * (h + label_h) + footer_h + 10;
     let mut pic = Picture::new(width, height, Rgb::WHITE)?;
     pic.draw_text(
@@ -270,8 +270,14 @@ pub fn write_fig7_png(
     pic.draw_text(
         10,
         (height - footer_h) as i64,
-        "Each grasp as executed (settled on the cup). Magenta: its contacts (a ring where hidden). \
-         Majority: the evaluators' majority rank (green: the step predicts it).",
+        "Each grasp as executed (settled on the cup); magenta: its contacts (a ring where hidden).",
+        2,
+        GREY,
+    );
+    pic.draw_text(
+        10,
+        (height - footer_h + 22) as i64,
+        "majority: the evaluators' majority rank of the grasp (green where the step predicts it).",
         2,
         GREY,
     );
