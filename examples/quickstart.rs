@@ -175,12 +175,8 @@ fn grasps_picture(panels: &[Panel], cup: &CupGeometry) -> Result<Picture, Box<dy
     let renderer = ShadedRenderer::new(ShadedSettings::with_size(w, h))?;
     let mut scenes = Vec::new();
     for p in panels {
-        let posed = PosedHand::from_configuration(
-            &p.hand,
-            &p.shapes,
-            &p.configuration,
-            LimitMode::Clamp,
-        )?;
+        let posed =
+            PosedHand::from_configuration(&p.hand, &p.shapes, &p.configuration, LimitMode::Clamp)?;
         let mut scene = FigureScene::new();
         scene.add_hand(
             &posed,
@@ -222,7 +218,7 @@ fn grasps_picture(panels: &[Panel], cup: &CupGeometry) -> Result<Picture, Box<dy
         picture.draw_text(x + 36, 10, &p.lines[0], 2, Rgb::BLACK);
         picture.draw_text(x + 36, 34, &p.lines[1], 2, Rgb::new(70, 70, 70));
         if i > 0 {
-            picture.fill_rect(x, 0, 2, picture.height(), Rgb::new(200, 200, 200));
+            picture.fill_rect(x, 0, 2, header + h * views.len(), Rgb::new(200, 200, 200));
         }
     }
     Ok(picture)

@@ -14,14 +14,18 @@ fn bench(c: &mut Criterion) {
     let planned = hand
         .configuration_from_attributes(&a, Vector::new(-out.y, out.x, 0.0), LimitMode::Clamp)
         .expect("plan");
-    let settled = settle(&hand, &shapes, &cup, &planned, &SettleSettings::default()).expect("settle");
+    let settled =
+        settle(&hand, &shapes, &cup, &planned, &SettleSettings::default()).expect("settle");
     let poses = hand
         .link_poses(&settled.configuration, LimitMode::Clamp)
         .expect("poses");
     let posed = PosedHand::new(&hand, &shapes, &poses).expect("posed");
     let mut scene = FigureScene::new();
     scene
-        .add_hand(&posed, &LinkColours::by_finger(&hand, Rgb::new(120, 120, 130)))
+        .add_hand(
+            &posed,
+            &LinkColours::by_finger(&hand, Rgb::new(120, 120, 130)),
+        )
         .expect("hand");
     scene.add_cup(&cup, Rgb::new(235, 235, 225));
     let points: Vec<Vector> = settled.report.contacts.iter().map(|c| c.point).collect();
@@ -47,10 +51,19 @@ fn bench(c: &mut Criterion) {
     group.bench_function("glb_hand_and_cup", |b| {
         b.iter(|| {
             let mut e = SceneExport::new(ExportSettings::default()).expect("export");
-            e.add_hand("mimic", &hand, &shapes, &poses, ExportMaterial::from_rgb("mimic", Rgb::new(200, 90, 80)))
-                .expect("hand");
-            e.add_cup(&cup, ExportMaterial::from_rgb("cup", Rgb::new(230, 230, 220)))
-                .expect("cup");
+            e.add_hand(
+                "mimic",
+                &hand,
+                &shapes,
+                &poses,
+                ExportMaterial::from_rgb("mimic", Rgb::new(200, 90, 80)),
+            )
+            .expect("hand");
+            e.add_cup(
+                &cup,
+                ExportMaterial::from_rgb("cup", Rgb::new(230, 230, 220)),
+            )
+            .expect("cup");
             e.to_glb().expect("glb")
         })
     });

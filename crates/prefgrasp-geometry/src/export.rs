@@ -73,7 +73,7 @@ impl ExportSettings {
                 reason: format!("{} must be in 3..=1024", self.segments),
             });
         }
-        if !(2..=1024).contains(&self.rings) || self.rings % 2 != 0 {
+        if !(2..=1024).contains(&self.rings) || !self.rings.is_multiple_of(2) {
             return Err(GeometryError::InvalidSetting {
                 field: "export.rings",
                 reason: format!("{} must be even and in 2..=1024", self.rings),
@@ -169,7 +169,9 @@ impl TriangleMesh {
     fn triangle(&mut self, mut t: [u32; 3]) {
         let p = t.map(|i| self.positions[i as usize]);
         let g = (p[1] - p[0]).cross(p[2] - p[0]);
-        let scale = (p[1] - p[0]).length_squared().max((p[2] - p[0]).length_squared());
+        let scale = (p[1] - p[0])
+            .length_squared()
+            .max((p[2] - p[0]).length_squared());
         if g.length_squared() <= 1e-18 * scale * scale || scale == 0.0 {
             return;
         }
@@ -185,8 +187,12 @@ impl TriangleMesh {
         let base = self.positions.len() as u32;
         self.positions
             .extend(other.positions.iter().map(|p| pose.transform_point(*p)));
-        self.normals
-            .extend(other.normals.iter().map(|n| (pose.rotation * *n).normalize()));
+        self.normals.extend(
+            other
+                .normals
+                .iter()
+                .map(|n| (pose.rotation * *n).normalize()),
+        );
         self.triangles
             .extend(other.triangles.iter().map(|t| t.map(|i| i + base)));
     }
@@ -227,7 +233,10 @@ impl TriangleMesh {
                     (0..=seg)
                         .map(|k| {
                             let (c, s) = around(k);
-                            (Vector::new(radius * c, radius * s, z), Vector::new(c, s, 0.0))
+                            (
+                                Vector::new(radius * c, radius * s, z),
+                                Vector::new(c, s, 0.0),
+                            )
                         })
                         .collect()
                 };
@@ -274,13 +283,19 @@ impl TriangleMesh {
         };
         let half = rings / 2;
         for k in 0..=half {
-            rows.push(row(std::f64::consts::PI * k as f64 / rings as f64, half_length));
+            rows.push(row(
+                std::f64::consts::PI * k as f64 / rings as f64,
+                half_length,
+            ));
         }
         for k in half..=rings {
             if k == half && half_length == 0.0 {
                 continue;
             }
-            rows.push(row(std::f64::consts::PI * k as f64 / rings as f64, -half_length));
+            rows.push(row(
+                std::f64::consts::PI * k as f64 / rings as f64,
+                -half_length,
+            ));
         }
         self.grid(&rows);
     }
@@ -432,7 +447,10 @@ impl SceneExport {
         for (i, link) in links.iter().enumerate() {
             let mut mesh = TriangleMesh::default();
             for s in shapes.shapes.iter().filter(|s| s.link == i) {
-                mesh.append(&TriangleMesh::primitive(&s.primitive, &self.settings), &s.origin);
+                mesh.append(
+                    &TriangleMesh::primitive(&s.primitive, &self.settings),
+                    &s.origin,
+                );
             }
             let mesh = if mesh.triangles.is_empty() {
                 None
@@ -638,11 +656,11 @@ impl SceneExport {
             field: "export",
             reason: format!("JSON: {e}"),
         })?;
-        while text.len() % 4 != 0 {
+        while !text.len().is_multiple_of(4) {
             text.push(b' ');
         }
         let bin_len = bin.len();
-        while bin.len() % 4 != 0 {
+        while !bin.len().is_multiple_of(4) {
             bin.push(0);
         }
         let total = 12 + 8 + text.len() + 8 + bin.len();

@@ -16,6 +16,8 @@ pub mod shapes;
 pub use error::{GeometryError, Result};
 
 pub use cup::{CupGeometry, CupPart, CupSolid, SurfacePoint};
+pub use export::{ExportMaterial, ExportSettings, SceneExport, TriangleMesh};
+pub use picture::{Picture, Rgb};
 pub use primitive::Primitive;
 pub use quality::{
     ContactPoint, GraspQuality, QualitySettings, contact_wrenches, cup_grasp_quality, grasp_quality,
@@ -31,8 +33,6 @@ pub use render::{
 pub use settle::{
     Approach, FingerContact, FingerSettle, SettleReport, SettleSettings, SettledGrasp, settle,
 };
-pub use export::{ExportMaterial, ExportSettings, SceneExport, TriangleMesh};
-pub use picture::{Picture, Rgb};
 pub use shaded::{
     CameraPreset, FINGER_COLOURS, FigureScene, LinkColours, ShadedImage, ShadedRenderer,
     ShadedSettings, strategy_colour,

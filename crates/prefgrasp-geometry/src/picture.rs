@@ -17,7 +17,9 @@ use std::path::Path;
 use crate::error::{GeometryError, Result};
 
 /// An sRGB colour, 8 bits per channel (serialised as `[r, g, b]`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
 pub struct Rgb(pub [u8; 3]);
 
 impl Rgb {
@@ -34,7 +36,10 @@ impl Rgb {
     /// The colour with every channel multiplied by `f` (clamped to
     /// `[0, 255]`, rounded to the nearest integer).
     pub fn scaled(self, f: f64) -> Self {
-        Self(self.0.map(|c| (c as f64 * f).round().clamp(0.0, 255.0) as u8))
+        Self(
+            self.0
+                .map(|c| (c as f64 * f).round().clamp(0.0, 255.0) as u8),
+        )
     }
 
     /// The colour `t` of the way from `self` to `other` (`t` in `[0, 1]`).

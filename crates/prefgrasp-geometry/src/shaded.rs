@@ -119,7 +119,8 @@ impl ShadedSettings {
     /// `render.fov_y`, `shaded.light`, ...).
     pub fn validate(&self) -> Result<()> {
         Intrinsics::from_fov(self.width, self.height, self.fov_y)?;
-        let bad = |field: &'static str, reason: String| GeometryError::InvalidSetting { field, reason };
+        let bad =
+            |field: &'static str, reason: String| GeometryError::InvalidSetting { field, reason };
         let l = Vector::from_array(self.light);
         if !(l.is_finite() && l.length() > 1e-12) {
             return Err(bad(
@@ -214,15 +215,10 @@ impl CameraPreset {
         let half = (0.5 * fov_y).min(half_x);
         let distance = 1.05 * radius / half.sin();
         match self {
-            CameraPreset::ThreeQuarter => Camera::orbit(
-                centre,
-                distance,
-                (-45f64).to_radians(),
-                30f64.to_radians(),
-            ),
-            CameraPreset::Top => {
-                Camera::look_at(centre + Vector::Z * distance, centre, Vector::Y)
+            CameraPreset::ThreeQuarter => {
+                Camera::orbit(centre, distance, (-45f64).to_radians(), 30f64.to_radians())
             }
+            CameraPreset::Top => Camera::look_at(centre + Vector::Z * distance, centre, Vector::Y),
             CameraPreset::Side => Camera::orbit(centre, distance, -0.5 * std::f64::consts::PI, 0.0),
         }
     }
@@ -239,7 +235,12 @@ impl CameraPreset {
     /// [`GeometryError::InvalidPose`] (`camera`) for no sphere, a
     /// non-finite centre, a negative or non-finite radius, or a field of
     /// view or aspect that is not finite and positive.
-    pub fn frame_spheres(self, spheres: &[(Vector, f64)], fov_y: f64, aspect: f64) -> Result<Camera> {
+    pub fn frame_spheres(
+        self,
+        spheres: &[(Vector, f64)],
+        fov_y: f64,
+        aspect: f64,
+    ) -> Result<Camera> {
         let bad = |reason| GeometryError::InvalidPose {
             what: "camera",
             reason,
@@ -258,8 +259,14 @@ impl CameraPreset {
         let inv = rot.inverse();
         let local: Vec<(Vector, f64)> = spheres.iter().map(|(c, r)| (inv * *c, *r)).collect();
         let span = |k: usize| {
-            let lo = local.iter().map(|(c, r)| c[k] - r).fold(f64::INFINITY, f64::min);
-            let hi = local.iter().map(|(c, r)| c[k] + r).fold(f64::NEG_INFINITY, f64::max);
+            let lo = local
+                .iter()
+                .map(|(c, r)| c[k] - r)
+                .fold(f64::INFINITY, f64::min);
+            let hi = local
+                .iter()
+                .map(|(c, r)| c[k] + r)
+                .fold(f64::NEG_INFINITY, f64::max);
             (lo, hi)
         };
         let ((x0, x1), (y0, y1), (z0, z1)) = (span(0), span(1), span(2));
@@ -477,7 +484,11 @@ impl FigureScene {
 
     /// The bounding sphere (centre, radius; object frame) of every solid.
     pub fn spheres(&self) -> Vec<(Vector, f64)> {
-        self.scene.items.iter().map(|i| (i.centre, i.radius)).collect()
+        self.scene
+            .items
+            .iter()
+            .map(|i| (i.centre, i.radius))
+            .collect()
     }
 
     /// A sphere (centre, radius; object frame) containing every solid's
@@ -693,8 +704,8 @@ mod tests {
         let r = ShadedRenderer::new(settings).expect("renderer");
         let colour = Rgb::new(200, 150, 100);
         let scene = sphere_scene(0.05, colour);
-        let cam = Camera::look_at(Vector::new(0.0, -0.4, 0.0), Vector::ZERO, Vector::Z)
-            .expect("camera");
+        let cam =
+            Camera::look_at(Vector::new(0.0, -0.4, 0.0), Vector::ZERO, Vector::Z).expect("camera");
         let img = r.render(&scene, &cam).expect("render");
         let k = r.caster.settings().intrinsics;
         let light = Vector::from_array(settings.light).normalize();
@@ -730,8 +741,8 @@ mod tests {
         };
         let r = ShadedRenderer::new(settings).expect("renderer");
         let scene = sphere_scene(0.05, Rgb::new(90, 120, 200));
-        let cam = Camera::look_at(Vector::new(0.0, -0.4, 0.0), Vector::ZERO, Vector::Z)
-            .expect("camera");
+        let cam =
+            Camera::look_at(Vector::new(0.0, -0.4, 0.0), Vector::ZERO, Vector::Z).expect("camera");
         let img = r.render(&scene, &cam).expect("render");
         let k = r.caster.settings().intrinsics;
         // projected radius of the silhouette (pixels)
@@ -774,14 +785,14 @@ mod tests {
         assert!(e.to_string().contains("render.width"), "{e}");
         let r = ShadedRenderer::new(ShadedSettings::with_size(32, 24)).expect("renderer");
         let scene = sphere_scene(0.05, Rgb::BLACK);
-        let inside = Camera::look_at(Vector::new(0.0, 0.01, 0.0), Vector::Y, Vector::Z)
-            .expect("camera");
+        let inside =
+            Camera::look_at(Vector::new(0.0, 0.01, 0.0), Vector::Y, Vector::Z).expect("camera");
         assert!(matches!(
             r.render(&scene, &inside),
             Err(GeometryError::CameraInsideObject { .. })
         ));
-        let mut nan = Camera::look_at(Vector::new(0.0, -1.0, 0.0), Vector::ZERO, Vector::Z)
-            .expect("camera");
+        let mut nan =
+            Camera::look_at(Vector::new(0.0, -1.0, 0.0), Vector::ZERO, Vector::Z).expect("camera");
         nan.pose.translation.x = f64::NAN;
         assert!(matches!(
             r.render(&scene, &nan),
@@ -807,7 +818,10 @@ mod tests {
             let forward = cam.pose.rotation * Vector::Z;
             let eye = cam.pose.translation;
             // looking at the centre from outside the sphere
-            assert!((forward.dot(-eye.normalize()) - 1.0).abs() < 1e-9, "{preset:?}");
+            assert!(
+                (forward.dot(-eye.normalize()) - 1.0).abs() < 1e-9,
+                "{preset:?}"
+            );
             assert!(eye.length() > 0.05);
             let img = r.render(&scene, &cam).expect("render");
             let hit = img.depth.iter().filter(|d| d.is_finite()).count();
@@ -839,8 +853,8 @@ mod tests {
         scene
             .add_contacts(&[Vector::new(0.0, -0.05, 0.0), Vector::new(0.03, 0.04, 0.0)])
             .expect("contacts");
-        let cam = Camera::look_at(Vector::new(0.0, -0.4, 0.0), Vector::ZERO, Vector::Z)
-            .expect("camera");
+        let cam =
+            Camera::look_at(Vector::new(0.0, -0.4, 0.0), Vector::ZERO, Vector::Z).expect("camera");
         let img = r.render(&scene, &cam).expect("render");
         let k = r.caster.settings().intrinsics;
         let centre = (k.cx.round() as usize, k.cy.round() as usize);
@@ -849,7 +863,10 @@ mod tests {
             Some(settings.contact_colour)
         );
         // the hidden one is a ring: its centre keeps the sphere's shading
-        let pc = cam.pose.inverse().transform_point(Vector::new(0.03, 0.04, 0.0));
+        let pc = cam
+            .pose
+            .inverse()
+            .transform_point(Vector::new(0.03, 0.04, 0.0));
         let (x, y) = (k.fx * pc.x / pc.z + k.cx, k.fy * pc.y / pc.z + k.cy);
         assert_ne!(
             img.picture.get(x.round() as usize, y.round() as usize),

@@ -27,12 +27,17 @@ fn a_settled_grasp_renders_with_its_contacts_and_every_preset() {
     let shapes = HandShapes::new(&hand, &ShapeSettings::default()).expect("shapes");
     let cup = CupGeometry::new(&Cup::default()).expect("cup");
     let planned = side_plan(&hand, 0.75);
-    let settled = settle(&hand, &shapes, &cup, &planned, &SettleSettings::default()).expect("settle");
-    let posed = PosedHand::from_configuration(&hand, &shapes, &settled.configuration, LimitMode::Clamp)
-        .expect("posed");
+    let settled =
+        settle(&hand, &shapes, &cup, &planned, &SettleSettings::default()).expect("settle");
+    let posed =
+        PosedHand::from_configuration(&hand, &shapes, &settled.configuration, LimitMode::Clamp)
+            .expect("posed");
     let mut scene = FigureScene::new();
     scene
-        .add_hand(&posed, &LinkColours::by_finger(&hand, Rgb::new(120, 120, 130)))
+        .add_hand(
+            &posed,
+            &LinkColours::by_finger(&hand, Rgb::new(120, 120, 130)),
+        )
         .expect("hand");
     scene.add_cup(&cup, Rgb::new(235, 235, 225));
     let contacts: Vec<Vector> = settled.report.contacts.iter().map(|c| c.point).collect();
@@ -64,7 +69,10 @@ fn a_settled_grasp_renders_with_its_contacts_and_every_preset() {
     })
     .expect("renderer");
     let img = flat
-        .render(&scene, &flat.frame(CameraPreset::Top, &scene).expect("camera"))
+        .render(
+            &scene,
+            &flat.frame(CameraPreset::Top, &scene).expect("camera"),
+        )
         .expect("render");
     let colours = LinkColours::by_finger(&hand, Rgb::new(120, 120, 130));
     for (f, finger) in hand.fingers.iter().enumerate() {
@@ -116,7 +124,10 @@ fn the_glb_reads_back_with_one_node_per_link_and_exact_bounds() {
         expected_names.extend(hand.model.links().iter().map(|l| l.name.clone()));
     }
     export
-        .add_cup(&cup, ExportMaterial::from_rgb("cup", Rgb::new(230, 230, 220)))
+        .add_cup(
+            &cup,
+            ExportMaterial::from_rgb("cup", Rgb::new(230, 230, 220)),
+        )
         .expect("cup");
     expected_names.push("cup".into());
     let bytes = export.to_glb().expect("glb");
@@ -144,17 +155,31 @@ fn the_glb_reads_back_with_one_node_per_link_and_exact_bounds() {
         .primitives()
         .next()
         .expect("primitive");
-    let pos = prim
-        .get(&gltf::Semantic::Positions)
-        .expect("positions");
-    let min: Vec<f64> = pos.min().expect("min").as_array().expect("array").iter()
-        .map(|v| v.as_f64().expect("number")).collect();
-    let max: Vec<f64> = pos.max().expect("max").as_array().expect("array").iter()
-        .map(|v| v.as_f64().expect("number")).collect();
+    let pos = prim.get(&gltf::Semantic::Positions).expect("positions");
+    let min: Vec<f64> = pos
+        .min()
+        .expect("min")
+        .as_array()
+        .expect("array")
+        .iter()
+        .map(|v| v.as_f64().expect("number"))
+        .collect();
+    let max: Vec<f64> = pos
+        .max()
+        .expect("max")
+        .as_array()
+        .expect("array")
+        .iter()
+        .map(|v| v.as_f64().expect("number"))
+        .collect();
     let r = cup_params.radius;
     let tol = 1e-6;
     assert!((min[0] + r).abs() < 2e-3 * r, "min x {}", min[0]);
-    assert!((max[0] - (r + cup_params.handle_reach)).abs() < tol, "max x {}", max[0]);
+    assert!(
+        (max[0] - (r + cup_params.handle_reach)).abs() < tol,
+        "max x {}",
+        max[0]
+    );
     assert!((min[2]).abs() < tol && (max[2] - cup_params.height).abs() < tol);
     assert!((max[1] - r).abs() < 2e-3 * r && (min[1] + r).abs() < 2e-3 * r);
     // and they are the bounds of the data in the buffer
@@ -195,4 +220,3 @@ fn the_glb_reads_back_with_one_node_per_link_and_exact_bounds() {
 }
 
 const ROOT: &str = prefgrasp_geometry::export::ROOT_NODE;
-

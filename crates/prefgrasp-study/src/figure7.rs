@@ -24,9 +24,7 @@ use prefgrasp_geometry::{
     CameraPreset, Cup, CupGeometry, FigureScene, HandShapes, LinkColours, Picture, PosedHand, Rgb,
     SettleSettings, ShadedRenderer, ShadedSettings, ShapeSettings, settle, strategy_colour,
 };
-use prefgrasp_kinematics::{
-    GraspAttributes, Hand, HandConfiguration, LimitMode, Vector, builtin,
-};
+use prefgrasp_kinematics::{GraspAttributes, Hand, HandConfiguration, LimitMode, Vector, builtin};
 
 use crate::error::{Result, StudyError};
 use crate::experiment::RankingFlow;
@@ -49,7 +47,8 @@ fn operator_command(
     let Some(task) = task_index(&flow.task) else {
         return Ok(None);
     };
-    let commands = CupTaskData::default().commands(human, sim.commands_per_task, sim.command_seed)?;
+    let commands =
+        CupTaskData::default().commands(human, sim.commands_per_task, sim.command_seed)?;
     Ok(commands
         .into_iter()
         .filter(|c| c.task == task)
@@ -134,8 +133,12 @@ pub fn write_fig7_png(
     for (hand, list) in &drawn {
         let mut v = Vec::new();
         for d in list {
-            let posed =
-                PosedHand::from_configuration(&d.hand, &d.shapes, &d.configuration, LimitMode::Clamp)?;
+            let posed = PosedHand::from_configuration(
+                &d.hand,
+                &d.shapes,
+                &d.configuration,
+                LimitMode::Clamp,
+            )?;
             let mut s = FigureScene::new();
             s.add_hand(
                 &posed,
@@ -216,11 +219,7 @@ pub fn write_fig7_png(
         pic.draw_text(
             x + 4,
             y + 48,
-            if ok {
-                "order: right"
-            } else {
-                "order: wrong"
-            },
+            if ok { "order: right" } else { "order: wrong" },
             2,
             if ok { RIGHT } else { WRONG },
         );
@@ -260,7 +259,12 @@ pub fn write_fig7_png(
         if si + 1 < flow.steps.len() {
             let ax = x + w as i64 + 2;
             let ay = (title_h + head_h + h / 2) as f64;
-            pic.draw_line((ax as f64, ay), ((ax + gap as i64 - 6) as f64, ay), 3.0, GREY);
+            pic.draw_line(
+                (ax as f64, ay),
+                ((ax + gap as i64 - 6) as f64, ay),
+                3.0,
+                GREY,
+            );
             let tip = (ax + gap as i64 - 4) as f64;
             pic.draw_line((tip - 7.0, ay - 6.0), (tip, ay), 3.0, GREY);
             pic.draw_line((tip - 7.0, ay + 6.0), (tip, ay), 3.0, GREY);
