@@ -4,7 +4,7 @@
 //! majority rank beside each, and the operator's command on the left.
 //!
 //! Each proposal is drawn as the hand executes it: the planned grasp
-//! settled on the cup ([`prefgrasp_geometry::settle`]), its contacts
+//! settled on the cup ([`prefgrasp_geometry::settle()`]), its contacts
 //! marked. The pictures are shaded renders ([`ShadedRenderer`]) from the
 //! paper's three-quarter view, with one camera for every panel so that
 //! sizes compare.
