@@ -220,3 +220,45 @@ fn the_glb_reads_back_with_one_node_per_link_and_exact_bounds() {
 }
 
 const ROOT: &str = prefgrasp_geometry::export::ROOT_NODE;
+
+#[test]
+fn nan_poses_are_named_errors_in_pictures_and_scene_files() {
+    let hand = builtin::three_finger().expect("hand");
+    let shapes = HandShapes::new(&hand, &ShapeSettings::default()).expect("shapes");
+    let config = side_plan(&hand, 0.5);
+    let mut posed =
+        PosedHand::from_configuration(&hand, &shapes, &config, LimitMode::Clamp).expect("posed");
+    posed.shapes[2].pose.translation.y = f64::NAN;
+    let mut scene = FigureScene::new();
+    let e = scene
+        .add_hand(&posed, &LinkColours::uniform(Rgb::BLACK))
+        .expect_err("NaN shape pose");
+    assert!(
+        matches!(
+            e,
+            GeometryError::InvalidPose {
+                what: "hand shape",
+                ..
+            }
+        ),
+        "{e}"
+    );
+    assert!(scene.is_empty(), "nothing added");
+    let mut poses = hand.link_poses(&config, LimitMode::Clamp).expect("poses");
+    poses.poses[1].translation.z = f64::INFINITY;
+    let mut export = SceneExport::new(ExportSettings::default()).expect("export");
+    let e = export
+        .add_hand(
+            "mimic",
+            &hand,
+            &shapes,
+            &poses,
+            ExportMaterial::from_rgb("m", Rgb::BLACK),
+        )
+        .expect_err("infinite link pose");
+    assert!(
+        matches!(e, GeometryError::InvalidPose { what: "link", .. }),
+        "{e}"
+    );
+    assert_eq!(export.node_count(), 1, "only the root");
+}
