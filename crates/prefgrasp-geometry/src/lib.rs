@@ -3,17 +3,22 @@
 mod clearance;
 pub mod cup;
 pub mod error;
+pub mod export;
 mod hull;
+pub mod picture;
 pub mod primitive;
 pub mod quality;
 pub mod queries;
 pub mod render;
 pub mod settle;
+pub mod shaded;
 pub mod shapes;
 
 pub use error::{GeometryError, Result};
 
 pub use cup::{CupGeometry, CupPart, CupSolid, SurfacePoint};
+pub use export::{ExportMaterial, ExportSettings, SceneExport, TriangleMesh};
+pub use picture::{Picture, Rgb};
 pub use primitive::Primitive;
 pub use quality::{
     ContactPoint, GraspQuality, QualitySettings, contact_wrenches, cup_grasp_quality, grasp_quality,
@@ -28,6 +33,10 @@ pub use render::{
 };
 pub use settle::{
     Approach, FingerContact, FingerSettle, SettleReport, SettleSettings, SettledGrasp, settle,
+};
+pub use shaded::{
+    CameraPreset, FINGER_COLOURS, FigureScene, LinkColours, ShadedImage, ShadedRenderer,
+    ShadedSettings, strategy_colour,
 };
 pub use shapes::{HandShapes, LinkShape, PlacedShape, PosedHand, ShapeSettings};
 

@@ -4,6 +4,7 @@ pub mod adaptation;
 pub mod ceiling;
 pub mod error;
 pub mod experiment;
+pub mod figure7;
 pub mod plot;
 pub mod report;
 pub mod scenario;
