@@ -341,7 +341,17 @@ impl CupPiece {
         let outside = (self.aabb_min - centre)
             .max(centre - self.aabb_max)
             .max(Vector::ZERO);
-        let boxed = outside.length() - radius;
+        // Pushing the sphere out along `outside` by `radius - |outside|`
+        // separates it from the box, so that bounds the penetration depth
+        // from below; with the centre inside the box it bounds nothing (a
+        // shape can be deeper than its radius), and only the sphere bound
+        // holds (found by the brute-force property test: a ball in the
+        // bottom's corner 13.2 mm deep, radius 12 mm).
+        let boxed = if outside == Vector::ZERO {
+            f64::NEG_INFINITY
+        } else {
+            outside.length() - radius
+        };
         if let Some((mid, half)) = self.wedge {
             let rho = centre.x.hypot(centre.y);
             if rho > radius {
