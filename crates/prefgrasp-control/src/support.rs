@@ -199,31 +199,35 @@ impl Region<'_> {
     /// mean, `n(s) = μ_n + s (x_n - μ_n)`, to the largest `s <= 1` with
     /// `e_b <= t`; `None` if no `s` in `[0, 1]` gets there.
     fn shrink_rest(&self, x: &Attr, t: f64, bounds: &AttributeBounds) -> Option<Attr> {
-        if self.value(x) <= t {
-            return Some(*x);
-        }
         let mu = &self.model.means()[self.task];
         let p = self.precision();
-        let mut dd = [0.0; DIM];
-        let mut dn = [0.0; DIM];
+        let mut d = [0.0; DIM];
         for a in 0..DIM {
-            if PALM_DIRECTION.contains(&a) {
-                dd[a] = x[a] - mu[a];
-            } else {
-                dn[a] = x[a] - mu[a];
-            }
+            d[a] = x[a] - mu[a];
         }
-        let quad = |u: &Attr, v: &Attr| -> f64 {
+        // e(s) = A s² + 2 B s + C with d = (d_dir, d_rest): C the palm
+        // direction's block, A the rest's, B the cross term (P symmetric) —
+        // the blocks alone, as the other components of each part are 0.
+        let (dir, rest) = (PALM_DIRECTION, PALM_DIRECTION.end..DIM);
+        let block = |is: std::ops::Range<usize>, js: std::ops::Range<usize>| -> f64 {
             let mut s = 0.0;
-            for i in 0..DIM {
-                for j in 0..DIM {
-                    s += u[i] * p[i][j] * v[j];
+            for i in is {
+                let mut r = 0.0;
+                for j in js.clone() {
+                    r += p[i][j] * d[j];
                 }
+                s += d[i] * r;
             }
             s
         };
-        // e(s) = A s² + 2 B s + C.
-        let (a2, b, c) = (quad(&dn, &dn), quad(&dd, &dn), quad(&dd, &dd));
+        let (a2, b, c) = (
+            block(rest.clone(), rest.clone()),
+            block(dir.clone(), rest.clone()),
+            block(dir.clone(), dir),
+        );
+        if a2 + 2.0 * b + c <= t {
+            return Some(*x);
+        }
         if c > t {
             return None;
         }
@@ -239,7 +243,7 @@ impl Region<'_> {
         let mut y = *x;
         for a in 0..DIM {
             if !PALM_DIRECTION.contains(&a) {
-                y[a] = (mu[a] + s * dn[a]).clamp(bounds.lower[a], bounds.upper[a]);
+                y[a] = (mu[a] + s * d[a]).clamp(bounds.lower[a], bounds.upper[a]);
             }
         }
         (self.value(&y) <= self.threshold).then_some(y)
