@@ -5,7 +5,7 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use prefgrasp::control::prelude::{CupTaskData, SeedableRng};
+use prefgrasp::control::prelude::{CupTaskData, SeedableRng, SqpSettings};
 use prefgrasp::control::rand::rngs::StdRng;
 use prefgrasp::kinematics::builtin::{self, BuiltinHand};
 use prefgrasp::{Assistant, Command};
@@ -42,6 +42,21 @@ fn assist(c: &mut Criterion) {
         g.bench_function(BenchmarkId::new("steady_command", which.id()), |b| {
             b.iter(|| black_box(a.assist(black_box(&commands[0])).expect("assist")))
         });
+        // A control loop's setting: a budget of 3 SQP runs per search.
+        let mut a = Assistant::builder(which.load().expect("hand"))
+            .search_settings(SqpSettings::default().max_runs(Some(3)))
+            .build()
+            .expect("assistant");
+        let mut i = 0;
+        g.bench_function(
+            BenchmarkId::new("varying_commands_budget3", which.id()),
+            |b| {
+                b.iter(|| {
+                    i = (i + 1) % commands.len();
+                    black_box(a.assist(black_box(&commands[i])).expect("assist"))
+                })
+            },
+        );
     }
     g.finish();
 }

@@ -1,7 +1,7 @@
 //! The assistant in a 200 Hz control loop: latency per cycle and strategy switches with and without hysteresis.
 //!
 //! ```text
-//! cargo run --release --example teleop_stream -- [--seed S] [--seconds T] [--hz F] [--json FILE]
+//! cargo run --release --example teleop_stream -- [--seed S] [--seconds T] [--hz F] [--max-runs N] [--json FILE]
 //! ```
 //!
 //! A simulated operator (seed `S`, default 1) makes four grasps of the cup
@@ -25,24 +25,37 @@
 //! assistant held a decision against the model's top choice. `--json`
 //! writes `p50_us`, `p99_us`, `max_us`, `switches_plain`,
 //! `switches_hysteresis`, `cycles` (and a few more fields).
+//!
+//! Both assistants run the strategies' search with a budget of `N` SQP
+//! runs per cycle (`--max-runs`, default 3; `0` for no budget: the full
+//! search), the setting a control loop uses
+//! ([`SqpSettings::max_runs`](prefgrasp::control::prelude::SqpSettings)):
+//! the first runs are the warm start's, so the budget bounds the cycle and
+//! gives up the search's global reach within one cycle. What that costs is
+//! measured here against a third assistant running the full search on the
+//! same commands: the cycles whose budgeted proposal's objective is above
+//! the full search's (by more than `1e-6 (1 + f)`), per strategy, and the
+//! cycles whose executed strategy differs.
 
 use std::error::Error;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use prefgrasp::control::prelude::{CupTaskData, HumanCommand, SeedableRng};
+use prefgrasp::control::prelude::{CupTaskData, HumanCommand, SeedableRng, SqpSettings};
 use prefgrasp::control::rand::RngExt;
 use prefgrasp::control::rand::rngs::StdRng;
 use prefgrasp::kinematics::{Hand, HandConfiguration, Pose, Rotation, Vector, builtin};
 use prefgrasp::{Assistant, Command, Hysteresis, HysteresisConfig, MostPreferred};
 use serde::Serialize;
 
-const USAGE: &str = "usage: teleop_stream [--seed S] [--seconds T] [--hz F] [--json FILE]";
+const USAGE: &str =
+    "usage: teleop_stream [--seed S] [--seconds T] [--hz F] [--max-runs N] [--json FILE]";
 
 struct Args {
     seed: u64,
     seconds: f64,
     hz: f64,
+    max_runs: usize,
     json: Option<PathBuf>,
 }
 
@@ -51,6 +64,7 @@ fn parse_args() -> Result<Args, String> {
         seed: 1,
         seconds: 5.0,
         hz: 200.0,
+        max_runs: 3,
         json: None,
     };
     let mut it = std::env::args().skip(1);
@@ -74,6 +88,12 @@ fn parse_args() -> Result<Args, String> {
             }
             "--seconds" => args.seconds = positive("--seconds", value("--seconds")?)?,
             "--hz" => args.hz = positive("--hz", value("--hz")?)?,
+            "--max-runs" => {
+                let v = value("--max-runs")?;
+                args.max_runs = v
+                    .parse()
+                    .map_err(|_| format!("--max-runs: `{v}` is not a whole number\n{USAGE}"))?;
+            }
             "--json" => args.json = Some(PathBuf::from(value("--json")?)),
             "-h" | "--help" => return Err(USAGE.to_owned()),
             other => return Err(format!("unknown argument `{other}`\n{USAGE}")),
@@ -216,6 +236,14 @@ struct Report {
     seconds: f64,
     hysteresis_margin: f64,
     hysteresis_cycles: u32,
+    /// The budget of SQP runs per cycle (0: none).
+    max_runs: usize,
+    /// Per strategy: cycles whose proposal's objective is above the full
+    /// search's `f` by more than `1e-6 (1 + f)`.
+    cycles_above_full_search: Vec<usize>,
+    /// Cycles whose executed strategy (plain policy) differs from the full
+    /// search's.
+    choices_unlike_full_search: usize,
 }
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {
@@ -253,10 +281,19 @@ fn main() -> Result<(), Box<dyn Error>> {
     let tremor = Tremor::new(&mut rng);
 
     let config = HysteresisConfig::default();
-    let mut plain = Assistant::builder(robot.clone()).build()?;
-    let mut steady = Assistant::builder(robot)
+    let budget = SqpSettings::default().max_runs((args.max_runs > 0).then_some(args.max_runs));
+    let mut plain = Assistant::builder(robot.clone())
+        .search_settings(budget)
+        .build()?;
+    let mut steady = Assistant::builder(robot.clone())
+        .search_settings(budget)
         .policy(Box::new(Hysteresis::new(MostPreferred, config)?))
         .build()?;
+    // The full search on the same commands: what the budget gives up.
+    let mut full = Assistant::builder(robot).build()?;
+    let mut worse = vec![0usize; full.strategy_names().len()];
+    let mut worst_gap = vec![0.0_f64; worse.len()];
+    let mut other_choice = 0usize;
 
     let cycles = (args.seconds * args.hz).round() as usize;
     let per_grasp = cycles.div_ceil(grasps.len()).max(1);
@@ -274,6 +311,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         if i % per_grasp == 0 {
             plain.reset();
             steady.reset();
+            full.reset();
             last_plain = None;
             last_steady = None;
         }
@@ -299,6 +337,14 @@ fn main() -> Result<(), Box<dyn Error>> {
             per_grasp_switches[gi].1 += 1;
         }
         held += usize::from(b.held_against.is_some());
+        let f = full.assist(&command)?;
+        other_choice += usize::from(f.chosen != a.chosen);
+        for (k, (rb, rf)) in a.reports().zip(f.reports()).enumerate() {
+            if rb.objective - rf.objective > 1e-6 * (1.0 + rf.objective.abs()) {
+                worse[k] += 1;
+                worst_gap[k] = worst_gap[k].max(rb.objective - rf.objective);
+            }
+        }
         for (k, r) in b.reports().enumerate() {
             if let Some(acc) = solves.get_mut(k) {
                 acc.0 += r.iterations;
@@ -361,17 +407,30 @@ fn main() -> Result<(), Box<dyn Error>> {
             percentile(t, 0.99)
         );
     }
-    println!("\n| strategy | mean SQP iterations | mean starts optimised | mean QP solves |");
-    println!("|---|---|---|---|");
-    for (name, (it, st, qp)) in steady.strategy_names().iter().zip(&solves) {
+    let budget_name = if args.max_runs > 0 {
+        format!("{} SQP runs per cycle", args.max_runs)
+    } else {
+        "none (the full search)".to_owned()
+    };
+    println!("\nsearch budget: {budget_name}");
+    println!(
+        "\n| strategy | mean SQP iterations | mean starts optimised | mean QP solves | cycles above the full search's objective | largest excess |"
+    );
+    println!("|---|---|---|---|---|---|");
+    for (k, (name, (it, st, qp))) in steady.strategy_names().iter().zip(&solves).enumerate() {
         let n = cycles.max(1) as f64;
         println!(
-            "| {name} | {:.1} | {:.2} | {:.1} |",
+            "| {name} | {:.1} | {:.2} | {:.1} | {} | {:.2e} |",
             *it as f64 / n,
             *st as f64 / n,
-            *qp as f64 / n
+            *qp as f64 / n,
+            worse[k],
+            worst_gap[k]
         );
     }
+    println!(
+        "\nthe plain assistant's executed strategy differs from the full search's in {other_choice} of {cycles} cycles"
+    );
     let report = Report {
         p50_us: percentile(&t_steady, 0.5),
         p99_us: percentile(&t_steady, 0.99),
@@ -389,6 +448,9 @@ fn main() -> Result<(), Box<dyn Error>> {
         seconds: args.seconds,
         hysteresis_margin: config.margin,
         hysteresis_cycles: config.cycles,
+        max_runs: args.max_runs,
+        cycles_above_full_search: worse,
+        choices_unlike_full_search: other_choice,
     };
     if let Some(path) = &args.json {
         std::fs::write(path, serde_json::to_string_pretty(&report)?)?;

@@ -28,7 +28,8 @@ pub use policy::{
 };
 
 use crate::control::prelude::{
-    CupModels, IntentModel, Proposal, SolveReport, Strategy, StrategyInput, TaskDistribution,
+    CupModels, IntentModel, Proposal, SolveReport, SqpSettings, Strategy, StrategyInput,
+    TaskDistribution,
 };
 use crate::features::{
     Environment, FeatureMatrix, InterpretationLayer, Operator, PreparedHand, ProposedGrasp,
@@ -132,6 +133,7 @@ pub struct AssistantBuilder {
     model: Option<AssistantModel>,
     policy: Box<dyn Policy>,
     image_side: usize,
+    search: Option<SqpSettings>,
 }
 
 impl AssistantBuilder {
@@ -148,6 +150,15 @@ impl AssistantBuilder {
     /// Replaces the strategies (default: the built-in C1, C2, C3).
     pub fn strategies(mut self, strategies: Vec<Box<dyn Strategy + Send + Sync>>) -> Self {
         self.strategies = Some(strategies);
+        self
+    }
+    /// Sets the solver settings of the default intent and hybrid strategies
+    /// (default: [`SqpSettings::default`]); e.g. a run budget,
+    /// [`SqpSettings::max_runs`], bounds a control cycle (`teleop_stream`).
+    /// With [`AssistantBuilder::strategies`] set the strategies' own
+    /// settings apply and `build` refuses this one.
+    pub fn search_settings(mut self, settings: SqpSettings) -> Self {
+        self.search = Some(settings);
         self
     }
     /// Adds a strategy after the others.
@@ -192,9 +203,19 @@ impl AssistantBuilder {
         } else {
             None
         };
+        if let Some(s) = &self.search {
+            if self.strategies.is_some() {
+                return Err(AssistError::Setup {
+                    reason: "search settings apply to the default strategies; \
+                             set them on the strategies given"
+                        .into(),
+                });
+            }
+            s.validate()?;
+        }
         let mut strategies = match (self.strategies, &cup_models) {
             (Some(s), _) => s,
-            (None, Some(m)) => m.strategies(),
+            (None, Some(m)) => m.strategies_with(self.search.unwrap_or_default()),
             (None, None) => Vec::new(),
         };
         strategies.extend(self.extra);
@@ -302,6 +323,7 @@ impl Assistant {
             model: None,
             policy: Box::new(MostPreferred),
             image_side: 32,
+            search: None,
         }
     }
 

@@ -82,8 +82,8 @@ pub mod prelude {
     // with each other (`Result`, `Proposal`): their items are listed here.
     pub use prefgrasp_control::prelude::{
         CupModels, CupTaskData, FixedIntent, GaussianTaskModel, HybridStrategy, IntentModel,
-        IntentStrategy, MimicStrategy, MimicWeights, Proposal, SolveReport, SolveStatus, Strategy,
-        StrategyInput, TaskDistribution, TaskSet,
+        IntentStrategy, MimicStrategy, MimicWeights, Proposal, SolveReport, SolveStatus,
+        SqpSettings, Strategy, StrategyInput, TaskDistribution, TaskSet,
     };
     pub use prefgrasp_features::prelude::*;
     pub use prefgrasp_geometry::prelude::*;

@@ -208,6 +208,38 @@ fn a_user_strategy_joins_the_ranking() {
     );
 }
 
+/// The search settings reach the default strategies (a run budget shows in
+/// their reports) and are refused beside strategies of the caller's own or
+/// when invalid.
+#[test]
+fn search_settings_reach_the_default_strategies() {
+    let hand = BuiltinHand::ThreeFinger.load().expect("hand");
+    let name = hand.name().to_owned();
+    let budget = SqpSettings::default().max_runs(Some(1));
+    let mut a = Assistant::builder(hand.clone())
+        .model(untrained(&name, &["intent", "mimic", "hybrid"], 3))
+        .search_settings(budget)
+        .build()
+        .expect("assistant");
+    for c in commands(6, 11) {
+        let out = a.assist(&c).expect("assist");
+        assert!(out.reports().all(|r| r.starts_optimised <= 1));
+    }
+    let err = Assistant::builder(hand.clone())
+        .model(untrained(&name, &["intent", "mimic", "hybrid"], 3))
+        .strategies(CupModels::builtin().expect("models").strategies())
+        .search_settings(budget)
+        .build()
+        .unwrap_err();
+    assert!(matches!(err, AssistError::Setup { .. }), "{err}");
+    let err = Assistant::builder(hand)
+        .model(untrained(&name, &["intent", "mimic", "hybrid"], 3))
+        .search_settings(SqpSettings::default().max_runs(Some(0)))
+        .build()
+        .unwrap_err();
+    assert!(err.to_string().contains("max_runs"), "{err}");
+}
+
 #[test]
 fn model_files_round_trip_and_bad_ones_fail() {
     let m = untrained("prefgrasp 3-finger hand", &["intent", "mimic", "hybrid"], 9);

@@ -41,6 +41,7 @@ use rand_distr::{Distribution, Normal};
 use crate::error::{ControlError, Result};
 use crate::gaussian::{GaussianParams, GaussianTaskModel, TaskSamples};
 use crate::kl::{MimicWeightParams, MimicWeights};
+use crate::solver::SqpSettings;
 use crate::strategy::{HybridStrategy, IntentStrategy, MimicStrategy, Strategy};
 use crate::task::TaskSet;
 
@@ -455,10 +456,21 @@ impl CupModels {
     /// The paper's three strategies, in order C1 (intent), C2 (mimic), C3
     /// (hybrid), with default settings.
     pub fn strategies(&self) -> Vec<Box<dyn Strategy + Send + Sync>> {
+        self.strategies_with(SqpSettings::default())
+    }
+
+    /// [`CupModels::strategies`] with the solver settings of C1 and C3 set
+    /// to `settings` (e.g. a run budget, [`SqpSettings::max_runs`], for a
+    /// control loop).
+    pub fn strategies_with(&self, settings: SqpSettings) -> Vec<Box<dyn Strategy + Send + Sync>> {
+        let mut intent = IntentStrategy::new(self.robot.clone());
+        intent.settings = settings;
+        let mut hybrid = HybridStrategy::new(self.robot.clone(), self.weights);
+        hybrid.settings = settings;
         vec![
-            Box::new(IntentStrategy::new(self.robot.clone())),
+            Box::new(intent),
             Box::new(MimicStrategy::new()),
-            Box::new(HybridStrategy::new(self.robot.clone(), self.weights)),
+            Box::new(hybrid),
         ]
     }
 }

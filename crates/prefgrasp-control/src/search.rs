@@ -189,7 +189,10 @@ impl Search<'_> {
     /// t)` for the `λ` a bisection finds. `g(λ)` is below the true minimum
     /// for every `λ >= 0` (weak duality), so a region whose bound is above
     /// the best objective found cannot hold a better point.
-    fn lower_bound(&self, b: usize) -> f64 {
+    ///
+    /// The bisection stops as soon as the bound reaches `enough` (the best
+    /// objective found: the region is pruned whatever the rest would add).
+    fn lower_bound(&self, b: usize, enough: f64) -> f64 {
         let (Some(t), Some((w, h))) = (self.threshold, self.obj.mimic.as_ref()) else {
             return 0.0;
         };
@@ -226,6 +229,9 @@ impl Search<'_> {
             match dual(hi) {
                 Some((g, e)) => {
                     best = best.max(g);
+                    if best >= enough {
+                        return best;
+                    }
                     if e <= t {
                         break;
                     }
@@ -240,6 +246,9 @@ impl Search<'_> {
             match dual(mid) {
                 Some((g, e)) => {
                     best = best.max(g);
+                    if best >= enough {
+                        return best;
+                    }
                     if e > t {
                         lo = mid;
                     } else {
@@ -318,9 +327,11 @@ impl Search<'_> {
         order.sort_by(|a, b| a.1.total_cmp(&b.1));
         let mut best: Option<(usize, Run)> = None;
         let mut searched = 0;
+        let budget = self.settings.max_runs.unwrap_or(usize::MAX);
+        let mut runs = 0usize;
         for &(b, _) in &order {
             let best_f = best.as_ref().map_or(f64::INFINITY, |r| r.1.f);
-            if best_f <= ZERO || self.lower_bound(b) >= best_f {
+            if runs >= budget || best_f <= ZERO || self.lower_bound(b, best_f) >= best_f {
                 continue;
             }
             searched += 1;
@@ -351,7 +362,7 @@ impl Search<'_> {
             let mut started: Vec<Attr> = Vec::new();
             let mut others = 0;
             for c in mine {
-                if !c.priority && others >= self.settings.max_starts {
+                if runs >= budget || (!c.priority && others >= self.settings.max_starts) {
                     break;
                 }
                 if started.iter().any(|s| close(s, &c.x)) {
@@ -362,16 +373,21 @@ impl Search<'_> {
                 }
                 started.push(c.x);
                 let mut run = runner.run(c.x, region.as_ref(), None)?;
+                runs += 1;
                 let mut at = b;
                 // The constraint is the union of the ellipsoids: a run that
                 // stops on its own ellipsoid's boundary inside another one
                 // is not at the union's boundary; it goes on in that one.
                 for _ in 0..2 {
+                    if runs >= budget {
+                        break;
+                    }
                     let Some(next) = self.handoff(at, &run.x) else {
                         break;
                     };
                     let r = self.region(next);
                     let more = runner.run(run.x, r.as_ref(), None)?;
+                    runs += 1;
                     if more.f >= run.f {
                         break;
                     }

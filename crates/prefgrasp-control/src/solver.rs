@@ -85,6 +85,16 @@ pub struct SqpSettings {
     /// a task mean and between two task means.
     #[serde(default = "default_scan_points")]
     pub scan_points: usize,
+    /// A budget of SQP runs per search, for a control loop whose cycle
+    /// must end in time: `None` (the default) runs every start the search
+    /// chooses; `Some(n)` stops after `n` runs (a run handed on to another
+    /// task's ellipsoid counts again; the continuation's stages do not) and
+    /// returns the best point found. With a warm start from the previous
+    /// cycle the first runs are the warm start's, so a budget trades the
+    /// search's global reach in one cycle for a bounded cycle; what it
+    /// costs is measured in `docs/benchmarks.md` (`teleop_stream`).
+    #[serde(default)]
+    pub max_runs: Option<usize>,
     /// Initial Levenberg damping `μ` (relative to the scaled metric).
     pub initial_damping: f64,
     /// Initial trust radius: the largest change of one attribute in one
@@ -112,6 +122,7 @@ impl Default for SqpSettings {
             kkt_tolerance: 1e-6,
             max_starts: 1,
             scan_points: default_scan_points(),
+            max_runs: None,
             initial_damping: 1e-3,
             initial_trust_radius: 1.0,
             max_trust_radius: 10.0,
@@ -138,6 +149,11 @@ impl SqpSettings {
         self.max_starts = n;
         self
     }
+    /// Sets the budget of SQP runs per search ([`SqpSettings::max_runs`]).
+    pub fn max_runs(mut self, n: Option<usize>) -> Self {
+        self.max_runs = n;
+        self
+    }
     /// Sets the points scanned per segment.
     pub fn scan_points(mut self, n: usize) -> Self {
         self.scan_points = n;
@@ -157,6 +173,9 @@ impl SqpSettings {
         let bad = |field, reason: String| Err(ControlError::InvalidSetting { field, reason });
         if self.max_starts == 0 {
             return bad("max_starts", "must be at least 1".into());
+        }
+        if self.max_runs == Some(0) {
+            return bad("max_runs", "a budget must allow at least 1 run".into());
         }
         if !(self.kkt_tolerance.is_finite() && self.kkt_tolerance > 0.0) {
             return bad(

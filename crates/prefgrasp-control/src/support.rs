@@ -182,7 +182,9 @@ impl Region<'_> {
         }
         let (mut lo, mut hi) = (0.0, 1.0);
         let mut best = start;
-        for _ in 0..40 {
+        // 24 halvings: the share kept to 6e-8, well inside what the solver
+        // runs from this start resolve.
+        for _ in 0..24 {
             let m = 0.5 * (lo + hi);
             match self.shrink_rest(&at(m), t, bounds) {
                 Some(y) => {

@@ -307,6 +307,71 @@ fn warm_start_reuses_the_previous_cycle() {
     assert!(second.report.iterations <= first.report.iterations);
 }
 
+/// A run budget bounds the runs of every search, and the full search (which
+/// runs the budgeted search's runs first, then more) is never worse; a
+/// zero budget is refused.
+#[test]
+fn run_budget_bounds_the_search() {
+    let f = fixture();
+    let m = &f.models;
+    let mut capped = 0;
+    for hand in &f.hands {
+        let b = bounds(hand);
+        for cmd in &f.commands {
+            let t = m.intent.infer(&cmd.attributes).unwrap();
+            let input = StrategyInput::new(&cmd.attributes, &t, hand, &b);
+            for budget in [1, 2, 3] {
+                let s = SqpSettings::default().max_runs(Some(budget));
+                let pairs: [(Box<dyn AssistStrategy>, Box<dyn AssistStrategy>); 2] = [
+                    (
+                        Box::new(IntentStrategy::new(m.robot.clone()).settings(s)),
+                        Box::new(IntentStrategy::new(m.robot.clone())),
+                    ),
+                    (
+                        Box::new(HybridStrategy::new(m.robot.clone(), m.weights).settings(s)),
+                        Box::new(HybridStrategy::new(m.robot.clone(), m.weights)),
+                    ),
+                ];
+                for (budgeted, full) in &pairs {
+                    let p = budgeted.propose(&input).unwrap();
+                    let q = full.propose(&input).unwrap();
+                    assert!(p.report.starts_optimised <= budget, "{:?}", p.report);
+                    assert!(b.contains(&p.attributes, 1e-12));
+                    assert!(p.report.max_violation <= 1e-12);
+                    assert!(
+                        q.report.objective <= p.report.objective + 1e-12,
+                        "full {} budgeted {}",
+                        q.report.objective,
+                        p.report.objective
+                    );
+                    capped += usize::from(q.report.starts_optimised > budget);
+                }
+            }
+        }
+    }
+    // The budget did cut some searches short (else this tests nothing).
+    assert!(capped > 0);
+    let zero =
+        IntentStrategy::new(m.robot.clone()).settings(SqpSettings::default().max_runs(Some(0)));
+    let hand = &f.hands[0];
+    let b = bounds(hand);
+    let cmd = &f.commands[0];
+    let t = m.intent.infer(&cmd.attributes).unwrap();
+    let err = zero
+        .propose(&StrategyInput::new(&cmd.attributes, &t, hand, &b))
+        .unwrap_err();
+    assert!(
+        matches!(
+            err,
+            ControlError::InvalidSetting {
+                field: "max_runs",
+                ..
+            }
+        ),
+        "{err}"
+    );
+}
+
 #[test]
 fn invalid_inputs_are_errors() {
     let f = fixture();
