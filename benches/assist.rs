@@ -42,14 +42,14 @@ fn assist(c: &mut Criterion) {
         g.bench_function(BenchmarkId::new("steady_command", which.id()), |b| {
             b.iter(|| black_box(a.assist(black_box(&commands[0])).expect("assist")))
         });
-        // A control loop's setting: a budget of 3 SQP runs per search.
+        // A control loop's setting: a budget of 2 SQP runs per search.
         let mut a = Assistant::builder(which.load().expect("hand"))
-            .search_settings(SqpSettings::default().max_runs(Some(3)))
+            .search_settings(SqpSettings::default().max_runs(Some(2)))
             .build()
             .expect("assistant");
         let mut i = 0;
         g.bench_function(
-            BenchmarkId::new("varying_commands_budget3", which.id()),
+            BenchmarkId::new("varying_commands_budget2", which.id()),
             |b| {
                 b.iter(|| {
                     i = (i + 1) % commands.len();

@@ -27,7 +27,7 @@
 //! `switches_hysteresis`, `cycles` (and a few more fields).
 //!
 //! Both assistants run the strategies' search with a budget of `N` SQP
-//! runs per cycle (`--max-runs`, default 3; `0` for no budget: the full
+//! runs per cycle (`--max-runs`, default 2; `0` for no budget: the full
 //! search), the setting a control loop uses
 //! ([`SqpSettings::max_runs`](prefgrasp::control::prelude::SqpSettings)):
 //! the first runs are the warm start's, so the budget bounds the cycle and
@@ -64,7 +64,7 @@ fn parse_args() -> Result<Args, String> {
         seed: 1,
         seconds: 5.0,
         hz: 200.0,
-        max_runs: 3,
+        max_runs: 2,
         json: None,
     };
     let mut it = std::env::args().skip(1);
