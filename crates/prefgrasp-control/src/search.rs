@@ -30,13 +30,14 @@
 //! Without a support constraint (`support_quantile = None`) the same
 //! search runs on the literal program, all candidates in one region.
 
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use prefgrasp_kinematics::AttributeBounds;
 
 use crate::error::{ControlError, Result};
 use crate::feasible::{project, violation};
-use crate::gaussian::{Attr, DIM};
+use crate::gaussian::{Attr, DIM, Matrix};
 use crate::solver::{Objective, Run, Runner, SolveReport, SqpSettings};
 use crate::support::Region;
 
@@ -58,6 +59,41 @@ pub(crate) struct Chain<'a> {
     pub from_human: Option<Attr>,
 }
 
+/// The candidates that do not depend on the command — the task means and
+/// the scan between every two means, each brought into its region — kept by
+/// a strategy between calls (a control loop asks for them every cycle).
+/// They are recomputed whenever the task model, the bounds, the support
+/// threshold or the scan differ from those they were made for, so a kept
+/// set gives exactly the candidates a fresh scan gives.
+#[derive(Default)]
+pub(crate) struct CandidateCache(Mutex<Option<Arc<Fixed>>>);
+
+impl Clone for CandidateCache {
+    /// An empty cache (it fills on the first search).
+    fn clone(&self) -> Self {
+        Self::default()
+    }
+}
+
+impl std::fmt::Debug for CandidateCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("CandidateCache")
+    }
+}
+
+/// The fixed candidates and what they were made for.
+struct Fixed {
+    threshold: Option<f64>,
+    scan_points: usize,
+    bounds: AttributeBounds,
+    means: Vec<Attr>,
+    precisions: Vec<Matrix>,
+    /// The means' candidates, then the segments': region and admitted
+    /// point (`None` when it could not be brought into its region).
+    at_means: Vec<(usize, Option<Attr>)>,
+    between_means: Vec<(usize, Option<Attr>)>,
+}
+
 /// What the search is given.
 pub(crate) struct Search<'a> {
     pub obj: &'a Objective<'a>,
@@ -70,6 +106,8 @@ pub(crate) struct Search<'a> {
     pub warm: Option<Attr>,
     pub chains: Vec<Chain<'a>>,
     pub settings: &'a SqpSettings,
+    /// Where the command-independent candidates are kept between calls.
+    pub cache: Option<&'a CandidateCache>,
 }
 
 struct Candidate {
@@ -132,7 +170,12 @@ impl Search<'_> {
     }
 
     fn push(&self, out: &mut Vec<Candidate>, x: &Attr, b: usize, priority: bool) {
-        if let Some(y) = self.admit(x, b) {
+        let y = self.admit(x, b);
+        self.push_admitted(out, b, y, priority);
+    }
+
+    fn push_admitted(&self, out: &mut Vec<Candidate>, b: usize, y: Option<Attr>, priority: bool) {
+        if let Some(y) = y {
             out.push(Candidate {
                 region: b,
                 f: self.obj.value(&y),
@@ -142,12 +185,104 @@ impl Search<'_> {
         }
     }
 
+    /// The number of regions candidates are put in.
+    fn region_count(&self) -> usize {
+        if self.threshold.is_some() {
+            self.obj.model.task_count()
+        } else {
+            1
+        }
+    }
+
+    /// The region a scanned point goes to.
+    fn region_of(&self, x: &Attr) -> usize {
+        if self.region_count() == 1 {
+            0
+        } else {
+            self.nearest(x)
+        }
+    }
+
+    /// The `n` scan points strictly between `a` and `c`, projected.
+    fn scan(&self, a: &Attr, c: &Attr) -> impl Iterator<Item = Attr> + '_ {
+        let n = self.settings.scan_points;
+        let (a, c) = (*a, *c);
+        (1..=n).map(move |k| {
+            let t = k as f64 / (n + 1) as f64;
+            let mut x = [0.0; DIM];
+            for i in 0..DIM {
+                x[i] = a[i] + t * (c[i] - a[i]);
+            }
+            project(&x, self.bounds)
+        })
+    }
+
+    /// The command-independent candidates, made now.
+    fn fixed(&self) -> Fixed {
+        let model = self.obj.model;
+        let means = model.means();
+        let single = self.region_count() == 1;
+        let at_means = means
+            .iter()
+            .enumerate()
+            .map(|(b, m)| {
+                let b = if single { 0 } else { b };
+                (b, self.admit(m, b))
+            })
+            .collect();
+        let mut between_means = Vec::new();
+        for b in 0..means.len() {
+            for c in b + 1..means.len() {
+                for x in self.scan(&means[b], &means[c]) {
+                    let r = self.region_of(&x);
+                    between_means.push((r, self.admit(&x, r)));
+                }
+            }
+        }
+        Fixed {
+            threshold: self.threshold,
+            scan_points: self.settings.scan_points,
+            bounds: *self.bounds,
+            means: means.to_vec(),
+            precisions: model.precisions().to_vec(),
+            at_means,
+            between_means,
+        }
+    }
+
+    /// Whether `f` was made for this search's model, bounds and settings.
+    fn fits(&self, f: &Fixed) -> bool {
+        f.threshold == self.threshold
+            && f.scan_points == self.settings.scan_points
+            && f.bounds == *self.bounds
+            && f.means == self.obj.model.means()
+            && f.precisions == self.obj.model.precisions()
+    }
+
+    /// The command-independent candidates: the kept ones when they fit,
+    /// else made (and kept).
+    fn fixed_candidates(&self) -> Arc<Fixed> {
+        let Some(cache) = self.cache else {
+            return Arc::new(self.fixed());
+        };
+        if let Ok(kept) = cache.0.lock()
+            && let Some(f) = kept.as_ref()
+            && self.fits(f)
+        {
+            return Arc::clone(f);
+        }
+        let made = Arc::new(self.fixed());
+        if let Ok(mut kept) = cache.0.lock() {
+            *kept = Some(Arc::clone(&made));
+        }
+        made
+    }
+
     fn candidates(&self) -> Vec<Candidate> {
         let model = self.obj.model;
         let nb = model.task_count();
-        // Without a support constraint every candidate is in one region.
-        let regions = if self.threshold.is_some() { nb } else { 1 };
-        let to = |x: &Attr| if regions == 1 { 0 } else { self.nearest(x) };
+        let regions = self.region_count();
+        let fixed = self.fixed_candidates();
         let mut out = Vec::with_capacity(8 * nb * nb + 4 * nb);
         for b in 0..regions {
             if let Some(w) = &self.warm {
@@ -155,29 +290,16 @@ impl Search<'_> {
             }
             self.push(&mut out, &self.human, b, false);
         }
-        let means = model.means();
-        for (b, m) in means.iter().enumerate() {
-            self.push(&mut out, m, if regions == 1 { 0 } else { b }, false);
+        for &(b, y) in &fixed.at_means {
+            self.push_admitted(&mut out, b, y, false);
         }
-        let n = self.settings.scan_points;
-        let mut segment = |a: &Attr, c: &Attr| {
-            for k in 1..=n {
-                let t = k as f64 / (n + 1) as f64;
-                let mut x = [0.0; DIM];
-                for i in 0..DIM {
-                    x[i] = a[i] + t * (c[i] - a[i]);
-                }
-                let x = project(&x, self.bounds);
-                self.push(&mut out, &x, to(&x), false);
+        for m in model.means() {
+            for x in self.scan(&self.human, m) {
+                self.push(&mut out, &x, self.region_of(&x), false);
             }
-        };
-        for m in means {
-            segment(&self.human, m);
         }
-        for b in 0..nb {
-            for c in b + 1..nb {
-                segment(&means[b], &means[c]);
-            }
+        for &(b, y) in &fixed.between_means {
+            self.push_admitted(&mut out, b, y, false);
         }
         out
     }

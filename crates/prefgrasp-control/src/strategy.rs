@@ -12,7 +12,7 @@ use crate::error::{ControlError, Result};
 use crate::feasible::{project, validate_bounds, violation};
 use crate::gaussian::{Attr, DIM, GaussianTaskModel};
 use crate::kl::MimicWeights;
-use crate::search::{Chain, Search};
+use crate::search::{CandidateCache, Chain, Search};
 use crate::solver::{Objective, SolveReport, SolveStatus, SqpSettings};
 use crate::support::{DEFAULT_SUPPORT_QUANTILE, support_threshold};
 use crate::task::TaskDistribution;
@@ -171,6 +171,8 @@ pub struct IntentStrategy {
     pub support_quantile: Option<f64>,
     /// Solver settings.
     pub settings: SqpSettings,
+    /// The search's command-independent candidates, kept between calls.
+    cache: CandidateCache,
 }
 
 impl IntentStrategy {
@@ -181,6 +183,7 @@ impl IntentStrategy {
             model,
             support_quantile: Some(DEFAULT_SUPPORT_QUANTILE),
             settings: SqpSettings::default(),
+            cache: CandidateCache::default(),
         }
     }
 
@@ -220,6 +223,7 @@ impl Strategy for IntentStrategy {
             warm: input.warm_start.map(|w| *w.as_array()),
             chains: Vec::new(),
             settings: &self.settings,
+            cache: Some(&self.cache),
         }
         .run()?;
         finish(self.name(), x, input, report, t0)
@@ -301,6 +305,8 @@ pub struct HybridStrategy {
     pub continuation_from_mimic: Vec<f64>,
     /// Solver settings.
     pub settings: SqpSettings,
+    /// The search's command-independent candidates, kept between calls.
+    cache: CandidateCache,
 }
 
 impl HybridStrategy {
@@ -315,6 +321,7 @@ impl HybridStrategy {
             continuation: vec![0.01, 0.1],
             continuation_from_mimic: vec![100.0, 10.0],
             settings: SqpSettings::default(),
+            cache: CandidateCache::default(),
         }
     }
 
@@ -431,6 +438,7 @@ impl Strategy for HybridStrategy {
             warm: input.warm_start.map(|w| *w.as_array()),
             chains,
             settings: &self.settings,
+            cache: Some(&self.cache),
         }
         .run()?;
         finish(self.name(), x, input, report, t0)

@@ -307,6 +307,56 @@ fn warm_start_reuses_the_previous_cycle() {
     assert!(second.report.iterations <= first.report.iterations);
 }
 
+/// A strategy keeps its command-independent candidates between calls: a
+/// used strategy proposes exactly what a fresh one does, also after its
+/// model or its bounds change (the kept candidates are then remade).
+#[test]
+fn kept_candidates_give_what_a_fresh_search_gives() {
+    let f = fixture();
+    let m = &f.models;
+    let other = CupModels::fit(
+        &CupTaskData::default(),
+        60,
+        99,
+        &prefgrasp_control::gaussian::GaussianParams::default(),
+    )
+    .unwrap();
+    let mut used_c1 = IntentStrategy::new(m.robot.clone());
+    let mut used_c3 = HybridStrategy::new(m.robot.clone(), m.weights);
+    // Rounds: a model and a hand each; within a round the kept candidates
+    // are reused, between rounds the model or the bounds change.
+    let rounds = [
+        (&m.robot, 0),
+        (&other.robot, 0),
+        (&m.robot, 0),
+        (&m.robot, 1),
+    ];
+    for (round, (model, which)) in rounds.into_iter().enumerate() {
+        used_c1.model = model.clone();
+        used_c3.model = model.clone();
+        for (k, cmd) in f.commands.iter().enumerate() {
+            let hand = &f.hands[which];
+            let b = bounds(hand);
+            let t = m.intent.infer(&cmd.attributes).unwrap();
+            let input = StrategyInput::new(&cmd.attributes, &t, hand, &b);
+            let fresh_c1 = IntentStrategy::new(model.clone());
+            let fresh_c3 = HybridStrategy::new(model.clone(), m.weights);
+            for (used, fresh) in [
+                (
+                    &used_c1 as &dyn AssistStrategy,
+                    &fresh_c1 as &dyn AssistStrategy,
+                ),
+                (&used_c3, &fresh_c3),
+            ] {
+                let a = used.propose(&input).unwrap();
+                let c = fresh.propose(&input).unwrap();
+                assert_eq!(a.attributes, c.attributes, "round {round} command {k}");
+                assert_eq!(a.report.iterations, c.report.iterations);
+            }
+        }
+    }
+}
+
 /// A run budget bounds the runs of every search, and the full search (which
 /// runs the budgeted search's runs first, then more) is never worse; a
 /// zero budget is refused.
