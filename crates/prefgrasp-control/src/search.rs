@@ -413,9 +413,16 @@ impl Search<'_> {
             }
             Ok::<Attr, ControlError>(x)
         };
+        // With a run budget and a warm start the continuation is skipped:
+        // the previous cycle's answer is the start a chain would lead to.
+        let chains: &[Chain<'_>] = if self.settings.max_runs.is_some() && self.warm.is_some() {
+            &[]
+        } else {
+            &self.chains
+        };
         // Chains from the intent end: from the candidate best for their
         // first stage, in that candidate's region.
-        for chain in self.chains.iter().filter(|c| c.from_human.is_none()) {
+        for chain in chains.iter().filter(|c| c.from_human.is_none()) {
             let Some(first) = chain.stages.first() else {
                 continue;
             };
@@ -460,7 +467,7 @@ impl Search<'_> {
             let region = self.region(b);
             // Chains from the mimic end, in this region, from `H` brought in
             // along the mimic metric.
-            for chain in &self.chains {
+            for chain in chains {
                 let Some(metric) = &chain.from_human else {
                     continue;
                 };

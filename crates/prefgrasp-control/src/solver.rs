@@ -90,9 +90,11 @@ pub struct SqpSettings {
     /// chooses; `Some(n)` stops after `n` runs (a run handed on to another
     /// task's ellipsoid counts again; the continuation's stages do not) and
     /// returns the best point found. With a warm start from the previous
-    /// cycle the first runs are the warm start's, so a budget trades the
-    /// search's global reach in one cycle for a bounded cycle; what it
-    /// costs is measured in `docs/benchmarks.md` (`teleop_stream`).
+    /// cycle the first runs are the warm start's, and the hybrid's
+    /// continuation in `κ` is skipped (the warm start is where a chain
+    /// would lead), so a budget trades the search's global reach in one
+    /// cycle for a bounded cycle; what it costs is measured in
+    /// `docs/benchmarks.md` (`teleop_stream`).
     #[serde(default)]
     pub max_runs: Option<usize>,
     /// Initial Levenberg damping `μ` (relative to the scaled metric).
