@@ -1,0 +1,159 @@
+//! Settling seeded random grasps against the outcomes recorded with the
+//! previous clearance oracle (parry3d's GJK less a 10 µm margin, commit
+//! aaf619c): the faster oracle of issue 13 must give the same contacts
+//! within the contact tolerance.
+//!
+//! `PREFGRASP_RECORD_SETTLE=1 cargo test -p prefgrasp-geometry --test
+//! settle_reference` rewrites `tests/data/settle_reference.json`.
+
+use prefgrasp_geometry::*;
+use prefgrasp_kinematics::builtin;
+use prefgrasp_kinematics::{GraspAttributes, Hand, HandConfiguration, LimitMode, Vector};
+use serde::{Deserialize, Serialize};
+
+const TOL: f64 = 1e-4;
+const FIXTURE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/settle_reference.json");
+
+/// A small deterministic generator (SplitMix64).
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next()
+    }
+}
+
+/// Side grasps all around the body (the handle included), top grasps over
+/// the opening and the rim, grasps from below the bottom.
+fn grasps(hand: &Hand, n: usize, seed: u64) -> Vec<HandConfiguration> {
+    let mut rng = Rng(seed);
+    let mut out = Vec::new();
+    while out.len() < n {
+        let kind = rng.next();
+        let az = rng.range(-std::f64::consts::PI, std::f64::consts::PI);
+        let out_dir = Vector::new(az.cos(), az.sin(), 0.0);
+        let standoff = rng.range(-0.005, 0.06);
+        let closures = [rng.range(0.1, 0.95), rng.range(0.1, 0.95), rng.range(0.1, 0.95)];
+        let (dir, centre, forward) = if kind < 0.6 {
+            let z = rng.range(0.02, 0.09);
+            (-out_dir, out_dir * (0.04 + standoff) + Vector::Z * z, Vector::Z)
+        } else if kind < 0.9 {
+            let r = rng.range(0.0, 0.045);
+            (
+                -Vector::Z,
+                out_dir * r + Vector::Z * (0.1 + standoff),
+                Vector::new(-az.sin(), az.cos(), 0.0),
+            )
+        } else {
+            (
+                Vector::Z,
+                Vector::Z * (-standoff.abs()),
+                Vector::new(-az.sin(), az.cos(), 0.0),
+            )
+        };
+        let Ok(a) = GraspAttributes::new(dir, centre, closures) else {
+            continue;
+        };
+        if let Ok(c) = hand.configuration_from_attributes(&a, forward, LimitMode::Strict) {
+            out.push(c);
+        }
+    }
+    out
+}
+
+/// One grasp's outcome.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct Outcome {
+    hand: String,
+    /// `None` when settling failed (the error's text then).
+    report: Option<SettleReport>,
+    error: Option<String>,
+    /// The executed fingertip points (object frame).
+    tips: Vec<Vector>,
+}
+
+fn outcomes() -> Vec<Outcome> {
+    let cup = CupGeometry::new(&Cup::default()).expect("default cup");
+    let settings = SettleSettings {
+        measure_plan: false,
+        ..SettleSettings::default()
+    };
+    let mut out = Vec::new();
+    for (hand, seed) in [
+        (builtin::three_finger().expect("hand"), 13),
+        (builtin::two_finger().expect("hand"), 31),
+    ] {
+        let sh = HandShapes::new(&hand, &ShapeSettings::default()).expect("shapes");
+        for planned in grasps(&hand, 40, seed) {
+            match settle(&hand, &sh, &cup, &planned, &settings) {
+                Ok(s) => {
+                    let posed =
+                        PosedHand::from_configuration(&hand, &sh, &s.configuration, LimitMode::Clamp)
+                            .expect("posed");
+                    out.push(Outcome {
+                        hand: hand.name().to_owned(),
+                        report: Some(s.report),
+                        error: None,
+                        tips: posed.fingertips.clone(),
+                    });
+                }
+                Err(e) => out.push(Outcome {
+                    hand: hand.name().to_owned(),
+                    report: None,
+                    error: Some(e.to_string()),
+                    tips: Vec::new(),
+                }),
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn random_grasps_settle_as_with_the_previous_oracle() {
+    let now = outcomes();
+    if std::env::var_os("PREFGRASP_RECORD_SETTLE").is_some() {
+        std::fs::write(FIXTURE, serde_json::to_string_pretty(&now).expect("json")).expect("write");
+        return;
+    }
+    let then: Vec<Outcome> =
+        serde_json::from_str(&std::fs::read_to_string(FIXTURE).expect("fixture")).expect("parse");
+    assert_eq!(now.len(), then.len());
+    let mut worst_tip = 0.0_f64;
+    let mut worst_retreat = 0.0_f64;
+    for (i, (a, b)) in now.iter().zip(&then).enumerate() {
+        assert_eq!(a.hand, b.hand);
+        assert_eq!(a.error.is_some(), b.error.is_some(), "grasp {i}: {:?} vs {:?}", a.error, b.error);
+        let (Some(ra), Some(rb)) = (&a.report, &b.report) else {
+            continue;
+        };
+        let dr = (ra.palm_retreat - rb.palm_retreat).abs();
+        worst_retreat = worst_retreat.max(dr);
+        assert!(dr <= TOL, "grasp {i}: retreat {} vs {}", ra.palm_retreat, rb.palm_retreat);
+        assert!(ra.max_penetration <= 1e-4, "grasp {i}: penetration {}", ra.max_penetration);
+        for (f, (fa, fb)) in ra.fingers.iter().zip(&rb.fingers).enumerate() {
+            assert_eq!(
+                fa.contact.is_some(),
+                fb.contact.is_some(),
+                "grasp {i} finger {f}: {fa:?} vs {fb:?}"
+            );
+            if let (Some(ca), Some(cb)) = (fa.contact, fb.contact) {
+                assert!(ca.distance.abs() <= TOL, "grasp {i} finger {f}: {ca:?}");
+                assert!(cb.distance.abs() <= TOL, "grasp {i} finger {f}: {cb:?}");
+            }
+        }
+        for (k, (ta, tb)) in a.tips.iter().zip(&b.tips).enumerate() {
+            let d = (*ta - *tb).length();
+            worst_tip = worst_tip.max(d);
+            assert!(d <= 1e-3, "grasp {i} tip {k}: {ta:?} vs {tb:?} ({d} m apart)");
+        }
+    }
+    eprintln!("worst fingertip shift {worst_tip:.2e} m, worst retreat change {worst_retreat:.2e} m");
+}
