@@ -1,149 +1,268 @@
 //! Fast clearance of hand primitives to the cup: what [`crate::settle`]
-//! asks thousands of times per grasp, answered without contact manifolds.
+//! asks hundreds of times per grasp, answered without contact manifolds.
 //!
-//! A clearance is a *lower bound* on the signed distance between a hand
-//! primitive and the cup, exact where it matters:
+//! A clearance is a *certified lower bound* on the distance between a hand
+//! primitive and the exact cup (the solid of [`crate::cup::CupSolid`]),
+//! exact to within [`Clearance::tolerance`] where it matters:
 //!
 //! - far from the cup (the exact distance of the primitive's bounding
 //!   centre, less its bounding radius, above a cut the caller chooses) the
 //!   cheap bound itself is returned — a lower bound is all conservative
 //!   advancement needs;
-//! - near it, the exact separation: against the handle's three capsules,
-//!   and against the body through its convex hull (the solid outer
-//!   cylinder, exact) whenever the closest point of that hull lies on the
-//!   body's material (outer side, bottom, rim annulus); otherwise (a shape
-//!   over the opening or in the cavity) against the body's convex pieces
-//!   (exact up to [`CupGeometry::wall_error`]);
-//! - overlapping shapes get `0` (no penetration depth: the callers only
-//!   need to know that they overlap).
+//! - near it, the separation: against the handle's three capsules, and
+//!   against the body through its convex hull (the solid outer cylinder,
+//!   exact) whenever the closest point of that hull lies on the body's
+//!   material (outer side, bottom, rim annulus); otherwise (a shape over
+//!   the opening or in the cavity) against convex pieces that *contain* the
+//!   body's material: the bottom, and wall prisms whose outer faces touch
+//!   the outer cylinder at their edges' circumscribed radius and whose inner
+//!   faces are the chords of the inner circle (so they are lower bounds,
+//!   within [`CupGeometry::wall_error`] of the wall);
+//! - overlapping shapes (or shapes within the tolerance) get `0` (no
+//!   penetration depth: the callers only need to know that they overlap).
 //!
-//! Separations come from parry3d's GJK (`query::distance`,
-//! `query::closest_points`), never from EPA. GJK between two curved shapes
-//! stops a few micrometres short of convergence (seen: 6.3 µm over a
-//! 2 cm separation of two cylinders): every separation is lowered by
-//! [`GJK_MARGIN`] to stay a lower bound, and one within it counts as an
-//! overlap.
+//! Separations come from this crate's GJK ([`crate::gjk`]), which stops
+//! when its duality gap is below the tolerance and returns the certified
+//! lower bound of its last support plane: no margin is needed to stay
+//! below the true distance.
 
-use parry3d_f64::math::{Pose, Rotation, Vector};
-use parry3d_f64::query::{self, ClosestPoints};
-use parry3d_f64::shape::Cylinder;
+use std::f64::consts::PI;
+
+use parry3d_f64::math::Vector;
 
 use crate::cup::CupGeometry;
-use crate::error::{GeometryError, Result};
+use crate::error::Result;
+use crate::gjk::{self, Core, Rounded};
+use crate::primitive::Primitive;
 use crate::shapes::PlacedShape;
 
-/// What every GJK separation is lowered by (m).
-pub(crate) const GJK_MARGIN: f64 = 1e-5;
+/// The default gap at which a separation counts as converged (m).
+pub(crate) const DEFAULT_TOLERANCE: f64 = 5e-6;
 
-fn lowered(d: f64) -> f64 {
-    (d - GJK_MARGIN).max(0.0)
-}
+/// Relative part of the convergence test: far separations (only lower
+/// bounds for the advancement) stop at this share of the distance.
+const RELATIVE: f64 = 0.02;
+
+/// How far from the rim's inner edge a hull point must be to count as on
+/// the material (m): the GJK witness is an estimate.
+const WITNESS_MARGIN: f64 = 5e-4;
 
 /// Clearance queries against one cup.
 pub(crate) struct Clearance<'a> {
     cup: &'a CupGeometry,
-    hull: Cylinder,
-    hull_pose: Pose,
-    slack: f64,
-    /// Index of the bottom piece.
-    bottom: usize,
-    /// Indices of the wall prisms, in azimuth order.
-    prisms: Vec<usize>,
+    /// The body's convex hull (the solid outer cylinder).
+    hull: Rounded,
+    /// The bottom disc.
+    bottom: Rounded,
+    /// Index of the bottom piece in the cup's pieces (for its bounds).
+    bottom_piece: usize,
+    /// The wall prisms containing the material, in azimuth order, with the
+    /// index of the cup's piece of the same sector.
+    prisms: Vec<(Rounded, usize)>,
+    /// The handle's bars with the index of their cup pieces.
+    handle: Vec<(Rounded, usize)>,
+    /// How much nearer one of `prisms` may be than the cup's piece of its
+    /// sector (the inner vertices moved in from `ri / cos α` to `ri`).
+    prism_shift: f64,
     /// The middle azimuth of the first prism.
     first_azimuth: f64,
     /// Half the angular width of a prism.
     alpha: f64,
+    /// The convergence gap of the separations (m).
+    tol: f64,
 }
 
-fn unsupported(e: query::Unsupported) -> GeometryError {
-    GeometryError::UnsupportedQuery {
-        what: format!("parry3d shape pair: {e:?}"),
+/// The core and radius of a placed primitive (object frame).
+pub(crate) fn rounded(s: &PlacedShape) -> Rounded {
+    let rot = s.pose.rotation;
+    let c = s.pose.translation;
+    match s.primitive {
+        Primitive::Box { half_extents } => Rounded {
+            core: Core::Box {
+                c,
+                axes: [rot * Vector::X, rot * Vector::Y, rot * Vector::Z],
+                half: half_extents,
+            },
+            radius: 0.0,
+        },
+        Primitive::Cylinder {
+            radius,
+            half_length,
+        } => Rounded {
+            core: Core::Cylinder {
+                c,
+                u: rot * Vector::Z,
+                r: radius,
+                h: half_length,
+            },
+            radius: 0.0,
+        },
+        Primitive::Capsule {
+            radius,
+            half_length,
+        } => {
+            let e = rot * Vector::new(0.0, 0.0, half_length);
+            Rounded {
+                core: Core::Segment(c - e, c + e),
+                radius,
+            }
+        }
+        Primitive::Sphere { radius } => Rounded {
+            core: Core::Point(c),
+            radius,
+        },
     }
 }
 
 impl<'a> Clearance<'a> {
     pub(crate) fn new(cup: &'a CupGeometry) -> Self {
-        let h = 0.5 * cup.solid.height;
-        let prisms: Vec<usize> = (0..cup.pieces.len())
-            .filter(|&k| cup.pieces[k].wedge.is_some())
+        let solid = &cup.solid;
+        let h = 0.5 * solid.height;
+        let wedges: Vec<(usize, f64, f64)> = (0..cup.pieces.len())
+            .filter_map(|k| cup.pieces[k].wedge.map(|(m, a)| (k, m, a)))
             .collect();
-        let (first_azimuth, alpha) = prisms
+        let (first_azimuth, alpha) = wedges
             .first()
-            .and_then(|&k| cup.pieces[k].wedge)
-            .unwrap_or((0.0, std::f64::consts::PI));
-        let bottom = (0..cup.pieces.len())
+            .map(|&(_, m, a)| (m, a))
+            .unwrap_or((0.0, PI));
+        let bottom_piece = (0..cup.pieces.len())
             .find(|&k| !cup.pieces[k].is_handle && cup.pieces[k].wedge.is_none())
             .unwrap_or(0);
+        let (ro, ri) = (solid.radius / alpha.cos(), solid.inner_radius);
+        let prisms = wedges
+            .iter()
+            .map(|&(k, mid, a)| {
+                let mut pts = [Vector::ZERO; 8];
+                let mut i = 0;
+                for ang in [mid - a, mid + a] {
+                    let e = Vector::new(ang.cos(), ang.sin(), 0.0);
+                    for rad in [ri, ro] {
+                        for z in [0.0, solid.height] {
+                            pts[i] = e * rad + Vector::Z * z;
+                            i += 1;
+                        }
+                    }
+                }
+                (
+                    Rounded {
+                        core: Core::Hull8(pts),
+                        radius: 0.0,
+                    },
+                    k,
+                )
+            })
+            .collect();
+        let handle = (0..cup.pieces.len())
+            .filter(|&k| cup.pieces[k].is_handle)
+            .zip(solid.handle)
+            .map(|(k, (a, b))| {
+                (
+                    Rounded {
+                        core: Core::Segment(a, b),
+                        radius: solid.handle_radius,
+                    },
+                    k,
+                )
+            })
+            .collect();
         Self {
-            bottom,
+            cup,
+            hull: Rounded {
+                core: Core::Cylinder {
+                    c: Vector::new(0.0, 0.0, h),
+                    u: Vector::Z,
+                    r: solid.radius,
+                    h,
+                },
+                radius: 0.0,
+            },
+            bottom: Rounded {
+                core: Core::Cylinder {
+                    c: Vector::new(0.0, 0.0, 0.5 * solid.floor),
+                    u: Vector::Z,
+                    r: solid.radius,
+                    h: 0.5 * solid.floor,
+                },
+                radius: 0.0,
+            },
+            bottom_piece,
             prisms,
+            handle,
+            prism_shift: ri * (1.0 / alpha.cos() - 1.0) + 1e-12,
             first_azimuth,
             alpha,
-            cup,
-            hull: Cylinder::new(h, cup.solid.radius),
-            // parry's cylinder runs along y: turn it onto the cup's z axis
-            hull_pose: Pose::from_parts(
-                Vector::new(0.0, 0.0, h),
-                Rotation::from_rotation_x(0.5 * std::f64::consts::PI),
-            ),
-            slack: cup.wall_error + 1e-12,
+            tol: DEFAULT_TOLERANCE,
         }
     }
 
-    /// A lower bound on the separation of `s` from the cup; the exact
-    /// separation (0 when overlapping) whenever the cheap bound is at most
-    /// `cut`.
+    /// The same oracle with another convergence gap (m, positive).
+    #[cfg_attr(not(test), allow(dead_code))]
+    pub(crate) fn with_tolerance(mut self, tol: f64) -> Self {
+        self.tol = tol;
+        self
+    }
+
+    /// The convergence gap of the separations (m): a separation returned is
+    /// below the true one by at most this (plus 2 % of it when it is
+    /// large).
+    #[cfg_attr(not(test), allow(dead_code))]
+    pub(crate) fn tolerance(&self) -> f64 {
+        self.tol
+    }
+
+    fn separation(&self, piece: &Rounded, q: &Rounded, stop_above: f64) -> gjk::Separation {
+        gjk::distance(piece, q, self.tol, RELATIVE, stop_above)
+    }
+
+    /// A lower bound on the separation of `s` from the cup; the separation
+    /// to within the tolerance (0 when overlapping or within the
+    /// tolerance) whenever the cheap bound is at most `cut`.
     pub(crate) fn shape(&self, s: &PlacedShape, cut: f64) -> Result<f64> {
         let solid = &self.cup.solid;
-        let lb = solid.surface_point(s.centre).distance - s.radius - self.slack;
+        let lb = solid.surface_point(s.centre).distance - s.radius;
         if lb > cut {
             return Ok(lb);
         }
-        let (p, corr) = s.primitive.to_parry();
-        let pose = corr.map_or(s.pose, |c| s.pose * c);
-        let shape = p.as_shape();
+        let q = rounded(s);
         let mut best = f64::INFINITY;
         let pieces = &self.cup.pieces;
-        // the handle's bars (the last pieces)
-        for piece in pieces.iter().filter(|p| p.is_handle) {
-            if piece.lower_bound(s.centre, s.radius) >= best {
+        // the handle's bars
+        for (bar, k) in &self.handle {
+            if pieces[*k].lower_bound(s.centre, s.radius) >= best {
                 continue;
             }
-            let d = lowered(
-                query::distance(&piece.pose, &*piece.shape, &pose, shape)
-                    .map_err(unsupported)?
-                    .distance,
-            );
-            best = best.min(d);
-            if best <= 0.0 {
+            let d = self.separation(bar, &q, best).lower;
+            if d <= 0.0 {
                 return Ok(0.0);
             }
+            best = best.min(d);
         }
         // the body through its convex hull, when that is exact
-        match query::closest_points(&self.hull_pose, &self.hull, &pose, shape, best)
-            .map_err(unsupported)?
-        {
-            ClosestPoints::Disjoint => return Ok(best),
-            ClosestPoints::WithinMargin(a, b) => {
-                let on_material =
-                    a.z < solid.height - 1e-9 || a.x.hypot(a.y) >= solid.inner_radius - 1e-12;
-                if on_material {
-                    return Ok(best.min(lowered((b - a).length())));
-                }
-            }
-            ClosestPoints::Intersecting => {}
+        let sep = self.separation(&self.hull, &q, best);
+        if sep.lower >= best {
+            return Ok(best);
         }
-        // over the opening or overlapping the hull: the body's pieces,
-        // nearest first (the bottom, and the wall prisms whose angular
-        // sector the shape's bounding sphere reaches)
+        let a = sep.witness_a;
+        let on_material = a.z < solid.height - WITNESS_MARGIN
+            || a.x.hypot(a.y) >= solid.inner_radius + WITNESS_MARGIN;
+        if sep.upper > 0.0 && on_material {
+            return Ok(best.min(sep.lower.max(0.0)));
+        }
+        // over the opening or overlapping the hull: the pieces, nearest
+        // first (the bottom, and the wall prisms whose angular sector the
+        // shape's bounding sphere reaches)
+        // (lower bound, index into `prisms`, or `usize::MAX` for the bottom)
         let mut order: Vec<(f64, usize)> = Vec::with_capacity(16);
-        let mut consider = |k: usize| {
-            let lb = pieces[k].lower_bound(s.centre, s.radius);
+        let lb = pieces[self.bottom_piece].lower_bound(s.centre, s.radius);
+        if lb < best {
+            order.push((lb, usize::MAX));
+        }
+        let mut consider = |i: usize| {
+            let lb = pieces[self.prisms[i].1].lower_bound(s.centre, s.radius) - self.prism_shift;
             if lb < best {
-                order.push((lb, k));
+                order.push((lb, i));
             }
         };
-        consider(self.bottom);
         let rho = s.centre.x.hypot(s.centre.y);
         let n = self.prisms.len();
         if rho > s.radius {
@@ -153,30 +272,30 @@ impl<'a> Clearance<'a> {
             let mid = (az / step).round() as i64;
             let reach = (window / step).ceil() as i64 + 1;
             if 2 * reach + 1 >= n as i64 {
-                self.prisms.iter().for_each(|&k| consider(k));
+                (0..n).for_each(&mut consider);
             } else {
                 for i in mid - reach..=mid + reach {
-                    consider(self.prisms[i.rem_euclid(n as i64) as usize]);
+                    consider(i.rem_euclid(n as i64) as usize);
                 }
             }
         } else {
-            self.prisms.iter().for_each(|&k| consider(k));
+            (0..n).for_each(&mut consider);
         }
         order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
-        for (lb, k) in order {
+        for (lb, i) in order {
             if lb >= best {
                 break;
             }
-            let piece = &pieces[k];
-            let d = lowered(
-                query::distance(&piece.pose, &*piece.shape, &pose, shape)
-                    .map_err(unsupported)?
-                    .distance,
-            );
-            best = best.min(d);
-            if best <= 0.0 {
+            let piece = if i == usize::MAX {
+                &self.bottom
+            } else {
+                &self.prisms[i].0
+            };
+            let d = self.separation(piece, &q, best).lower;
+            if d <= 0.0 {
                 return Ok(0.0);
             }
+            best = best.min(d);
         }
         Ok(best)
     }
@@ -198,8 +317,8 @@ impl<'a> Clearance<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::primitive::Primitive;
     use crate::{Cup, hand_cup_contacts, shapes::PosedHand};
+    use parry3d_f64::math::{Pose, Rotation};
     use proptest::prelude::*;
 
     /// Points on the surface of a placed cylinder, `n` per unit of each
@@ -209,7 +328,7 @@ mod tests {
         for i in 0..=n {
             let z = -h + 2.0 * h * i as f64 / n as f64;
             for k in 0..4 * n {
-                let a = 2.0 * std::f64::consts::PI * k as f64 / (4 * n) as f64;
+                let a = 2.0 * PI * k as f64 / (4 * n) as f64;
                 out.push(s.pose * Vector::new(r * a.cos(), r * a.sin(), z));
             }
         }
@@ -217,7 +336,7 @@ mod tests {
             for i in 0..n {
                 let rr = r * i as f64 / n as f64;
                 for k in 0..4 * n {
-                    let a = 2.0 * std::f64::consts::PI * k as f64 / (4 * n) as f64;
+                    let a = 2.0 * PI * k as f64 / (4 * n) as f64;
                     out.push(s.pose * Vector::new(rr * a.cos(), rr * a.sin(), z));
                 }
             }
@@ -225,66 +344,179 @@ mod tests {
         out
     }
 
-    fn placed(centre: [f64; 3], axis: [f64; 3], r: f64, h: f64) -> PlacedShape {
+    /// Points on the surface of any placed primitive: the projections of
+    /// far points in `2 n²` directions (exact surface points, not evenly
+    /// spread).
+    fn surface_points(s: &PlacedShape, n: usize) -> Vec<Vector> {
+        let (p, pose) = crate::queries::parry_of(s);
+        let shape = p.as_shape();
+        let mut out = Vec::with_capacity(2 * n * n);
+        for i in 0..n {
+            let th = PI * (i as f64 + 0.5) / n as f64;
+            for k in 0..2 * n {
+                let ph = PI * k as f64 / n as f64;
+                let dir = Vector::new(th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos());
+                out.push(shape.project_point(&pose, s.centre + dir, true).point);
+            }
+        }
+        out
+    }
+
+    fn placed(centre: [f64; 3], axis: [f64; 3], primitive: Primitive) -> PlacedShape {
         let a = Vector::from(axis).normalize();
         PlacedShape::new(
             Pose::from_parts(
                 Vector::from(centre),
                 Rotation::from_rotation_arc(Vector::Z, a),
             ),
-            Primitive::Cylinder {
-                radius: r,
-                half_length: h,
-            },
+            primitive,
             None,
         )
     }
 
-    proptest! {
-        #![proptest_config(ProptestConfig::with_cases(300))]
+    fn primitive(kind: u8, r: f64, h: f64) -> Primitive {
+        match kind {
+            0 => Primitive::Cylinder {
+                radius: r,
+                half_length: h,
+            },
+            1 => Primitive::Box {
+                half_extents: Vector::new(r, 0.7 * r + 0.1 * h, h),
+            },
+            2 => Primitive::Capsule {
+                radius: r,
+                half_length: h,
+            },
+            _ => Primitive::Sphere { radius: r },
+        }
+    }
 
-        /// Against two independent references: the smallest exact cup
-        /// distance over points sampled on the cylinder's surface (an upper
-        /// bound on the true separation, within the sampling's covering
-        /// radius of it), and the contact query's separation or overlap.
+    /// The smallest exact cup distance over the points (an upper bound on
+    /// the shape's true separation; 0 when a point is inside).
+    fn sampled(cup: &CupGeometry, pts: &[Vector]) -> f64 {
+        pts.iter()
+            .map(|p| cup.solid.surface_point(*p).distance)
+            .fold(f64::INFINITY, f64::min)
+            .max(0.0)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(600))]
+
+        /// Against three references: the smallest exact cup distance over
+        /// points sampled on the shape's surface (an upper bound on the
+        /// true separation: the oracle is never above it, and for
+        /// cylinders, sampled evenly, within the sampling's covering radius
+        /// of it), and the contact query's separation or overlap on the
+        /// decomposed cup.
         #[test]
         fn clearance_matches_references(
             x in -0.09..0.09f64, y in -0.09..0.09f64, z in -0.03..0.16f64,
             ax in -1.0..1.0f64, ay in -1.0..1.0f64, az in -1.0..1.0f64,
-            r in 0.006..0.012f64, h in 0.01..0.03f64,
+            r in 0.006..0.012f64, h in 0.01..0.03f64, kind in 0u8..4,
         ) {
             prop_assume!(ax.hypot(ay).hypot(az) > 0.1);
             let cup = CupGeometry::new(&Cup::default()).expect("cup");
             let c = Clearance::new(&cup);
-            let s = placed([x, y, z], [ax, ay, az], r, h);
+            let tol = c.tolerance();
+            let s = placed([x, y, z], [ax, ay, az], primitive(kind, r, h));
             let exact = c.shape(&s, f64::INFINITY).expect("clearance");
             let bound = c.shape(&s, f64::NEG_INFINITY).expect("bound");
-            prop_assert!(bound <= exact + 1e-12);
+            prop_assert!(exact >= 0.0);
+            // the cheap bound is a lower bound, the separation within the
+            // tolerance (and 2 % when far, and the prisms' wall error) of
+            // the truth
+            let slack = cup.wall_error + 1e-9;
+            prop_assert!(bound <= exact + tol + RELATIVE * exact + slack, "{} vs {}", bound, exact);
+            // a lower bound on the true separation, with no slack
+            let up = sampled(&cup, &surface_points(&s, 40));
+            prop_assert!(exact <= up + 1e-9, "{} vs sampled {}", exact, up);
+            prop_assert!(bound <= up + 1e-9, "{} vs sampled {}", bound, up);
             let hand = PosedHand { shapes: vec![s], palm: Pose::IDENTITY, fingertips: vec![] };
             let report = hand_cup_contacts(&cup, &hand, 0.0).expect("contacts");
-            // the pieces stick out of the true wall by at most wall_error
-            let slack = cup.wall_error + 1e-9;
-            let gjk = 2.0 * GJK_MARGIN;
+            // the decomposed cup is within wall_error of the true one, and
+            // the oracle's pieces are too
             if report.max_penetration > slack {
                 prop_assert_eq!(exact, 0.0);
             } else if report.min_distance > 0.0 {
-                prop_assert!(exact >= report.min_distance - gjk - slack, "{} vs {}", exact, report.min_distance);
-                prop_assert!(exact <= report.min_distance + slack, "{} vs {}", exact, report.min_distance);
+                let d = report.min_distance;
+                prop_assert!(exact >= d - RELATIVE * d - tol - 2.0 * slack, "{} vs {}", exact, d);
             }
-            if exact > 0.0 {
-                // sampled upper bound: spacing ≤ 2 h / 24 along the axis,
+            if kind == 3 {
+                // a sphere's separation is its centre's distance less its radius
+                let truth = cup.solid.surface_point(s.centre).distance - r;
+                if truth > 0.0 {
+                    prop_assert!(exact <= truth + 1e-9, "{} vs {}", exact, truth);
+                    prop_assert!(
+                        exact >= truth - tol - RELATIVE * truth - slack,
+                        "{} vs {}", exact, truth
+                    );
+                } else {
+                    prop_assert_eq!(exact, 0.0);
+                }
+            }
+            if kind == 0 && exact > 0.0 {
+                // evenly sampled: spacing ≤ 2 h / 24 along the axis,
                 // 2 π r / 96 around it
-                let pts = cylinder_points(&s, r, h, 24);
-                let sampled = pts
-                    .iter()
-                    .map(|p| cup.solid.surface_point(*p).distance)
-                    .fold(f64::INFINITY, f64::min);
-                let cover = (h / 24.0).hypot(std::f64::consts::PI * r / 96.0).max(r / 24.0);
-                // the body's pieces (used over the opening) are off the true
-                // inner wall by up to wall_error
-                prop_assert!(exact <= sampled + slack, "{} vs sampled {}", exact, sampled);
-                prop_assert!(exact >= sampled - cover - gjk, "{} vs sampled {}", exact, sampled);
+                let even = sampled(&cup, &cylinder_points(&s, r, h, 24));
+                let cover = (h / 24.0).hypot(PI * r / 96.0).max(r / 24.0);
+                prop_assert!(exact <= even + 1e-9, "{} vs sampled {}", exact, even);
+                prop_assert!(
+                    exact >= even - cover - tol - RELATIVE * even - slack,
+                    "{} vs sampled {}", exact, even
+                );
             }
         }
+    }
+
+    /// Shapes touching the cup from outside, over the rim, inside the
+    /// cavity, and on the handle: the clearance is within the tolerance
+    /// (and the wall error where prisms answer) below the true gap.
+    #[test]
+    fn near_contacts_are_exact() {
+        let cup = CupGeometry::new(&Cup::default()).expect("cup");
+        let c = Clearance::new(&cup);
+        let solid = cup.solid;
+        let ball = |p: Vector, r: f64| placed(p.to_array(), [0.0, 0.0, 1.0], Primitive::Sphere { radius: r });
+        let away = -solid.handle_direction;
+        for gap in [2e-5, 1e-4, 1e-3] {
+            let cases = [
+                // beside the outer wall, opposite the handle
+                (ball(away * (solid.radius + 0.01 + gap) + Vector::Z * 0.05, 0.01), 1e-5),
+                // above the rim annulus
+                (
+                    ball(away * (solid.radius - 0.002) + Vector::Z * (solid.height + 0.01 + gap), 0.01),
+                    1e-5,
+                ),
+                // in the cavity, beside the inner wall
+                (
+                    ball(away * (solid.inner_radius - 0.01 - gap) + Vector::Z * 0.05, 0.01),
+                    cup.wall_error + 1e-5,
+                ),
+                // on the cavity's floor
+                (ball(Vector::Z * (solid.floor + 0.01 + gap), 0.01), 1e-5),
+            ];
+            for (k, (s, err)) in cases.iter().enumerate() {
+                let d = c.shape(s, f64::INFINITY).expect("clearance");
+                let truth = solid.surface_point(s.centre).distance - 0.01;
+                assert!((truth - gap).abs() < 1e-12);
+                assert!(d <= truth + 1e-12 && d >= truth - err, "case {k} gap {gap}: {d}");
+            }
+        }
+        // a capsule parallel to the outer wall, 50 µm off it
+        let s = placed(
+            (away * (solid.radius + 0.005 + 5e-5) + Vector::Z * 0.05).to_array(),
+            [0.0, 0.0, 1.0],
+            Primitive::Capsule {
+                radius: 0.005,
+                half_length: 0.02,
+            },
+        );
+        let d = c.shape(&s, f64::INFINITY).expect("clearance");
+        assert!(d <= 5e-5 + 1e-12 && d >= 5e-5 - 1e-5, "{d}");
+        // a tighter tolerance is tighter
+        let fine = Clearance::new(&cup).with_tolerance(1e-8);
+        let d = fine.shape(&s, f64::INFINITY).expect("clearance");
+        assert!(d <= 5e-5 + 1e-12 && d >= 5e-5 - 1e-7, "{d}");
     }
 }

@@ -1,6 +1,7 @@
 #![doc = include_str!("../README.md")]
 
 mod clearance;
+mod gjk;
 pub mod cup;
 pub mod error;
 pub mod export;

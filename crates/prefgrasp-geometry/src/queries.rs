@@ -81,7 +81,8 @@ impl ContactReport {
     }
 }
 
-fn parry_of(s: &PlacedShape) -> (ParryPrimitive, Pose) {
+/// The parry3d shape of a placed primitive and its parry pose.
+pub(crate) fn parry_of(s: &PlacedShape) -> (ParryPrimitive, Pose) {
     let (p, corr) = s.primitive.to_parry();
     (p, corr.map_or(s.pose, |c| s.pose * c))
 }
@@ -91,7 +92,8 @@ fn may_reach(piece: &CupPiece, s: &PlacedShape, within: f64) -> bool {
     piece.lower_bound(s.centre, s.radius + within) <= 0.0
 }
 
-fn unsupported(e: query::Unsupported) -> GeometryError {
+/// The error of a shape pair parry3d has no query for.
+pub(crate) fn unsupported(e: query::Unsupported) -> GeometryError {
     GeometryError::UnsupportedQuery {
         what: format!("parry3d shape pair: {e:?}"),
     }

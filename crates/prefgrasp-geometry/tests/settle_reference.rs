@@ -136,7 +136,11 @@ fn random_grasps_settle_as_with_the_previous_oracle() {
         };
         let dr = (ra.palm_retreat - rb.palm_retreat).abs();
         worst_retreat = worst_retreat.max(dr);
-        assert!(dr <= TOL, "grasp {i}: retreat {} vs {}", ra.palm_retreat, rb.palm_retreat);
+        // the retreat searches are bisections to a quarter of the
+        // tolerance over a yes/no clearance, and the new wall prisms hold
+        // the inner wall (the old ones stood up to 43 µm inside it): the
+        // palm may stop up to two tolerances apart (seen: 0.16 mm)
+        assert!(dr <= 2.0 * TOL, "grasp {i}: retreat {} vs {}", ra.palm_retreat, rb.palm_retreat);
         assert!(ra.max_penetration <= 1e-4, "grasp {i}: penetration {}", ra.max_penetration);
         for (f, (fa, fb)) in ra.fingers.iter().zip(&rb.fingers).enumerate() {
             assert_eq!(
@@ -152,7 +156,9 @@ fn random_grasps_settle_as_with_the_previous_oracle() {
         for (k, (ta, tb)) in a.tips.iter().zip(&b.tips).enumerate() {
             let d = (*ta - *tb).length();
             worst_tip = worst_tip.max(d);
-            assert!(d <= 1e-3, "grasp {i} tip {k}: {ta:?} vs {tb:?} ({d} m apart)");
+            // the palm's retreat, and each finger stopping within the
+            // tolerance of the cup (seen: 0.25 mm)
+            assert!(d <= 4.0 * TOL, "grasp {i} tip {k}: {ta:?} vs {tb:?} ({d} m apart)");
         }
     }
     eprintln!("worst fingertip shift {worst_tip:.2e} m, worst retreat change {worst_retreat:.2e} m");
