@@ -57,13 +57,10 @@ pub(crate) struct Clearance<'a> {
     /// Index of the bottom piece in the cup's pieces (for its bounds).
     bottom_piece: usize,
     /// The wall prisms containing the material, in azimuth order, with the
-    /// index of the cup's piece of the same sector.
-    prisms: Vec<(Rounded, usize)>,
+    /// centre and radius of a sphere containing each.
+    prisms: Vec<(Rounded, Vector, f64)>,
     /// The handle's bars with the index of their cup pieces.
     handle: Vec<(Rounded, usize)>,
-    /// How much nearer one of `prisms` may be than the cup's piece of its
-    /// sector (the inner vertices moved in from `ri / cos α` to `ri`).
-    prism_shift: f64,
     /// The middle azimuth of the first prism.
     first_azimuth: f64,
     /// Half the angular width of a prism.
@@ -131,7 +128,7 @@ impl<'a> Clearance<'a> {
         let (ro, ri) = (solid.radius / alpha.cos(), solid.inner_radius);
         let prisms = wedges
             .iter()
-            .map(|&(k, mid, a)| {
+            .map(|&(_, mid, a)| {
                 let mut pts = [Vector::ZERO; 8];
                 let mut i = 0;
                 for ang in [mid - a, mid + a] {
@@ -143,13 +140,14 @@ impl<'a> Clearance<'a> {
                         }
                     }
                 }
-                (
-                    Rounded {
-                        core: Core::Hull8(pts),
-                        radius: 0.0,
-                    },
-                    k,
-                )
+                let core = Core::Hull8(pts);
+                let centre = core.centre();
+                let radius = pts
+                    .iter()
+                    .map(|p| (*p - centre).length())
+                    .fold(0.0, f64::max)
+                    + 1e-12;
+                (Rounded { core, radius: 0.0 }, centre, radius)
             })
             .collect();
         let handle = (0..cup.pieces.len())
@@ -188,7 +186,6 @@ impl<'a> Clearance<'a> {
             bottom_piece,
             prisms,
             handle,
-            prism_shift: ri * (1.0 / alpha.cos() - 1.0) + 1e-12,
             first_azimuth,
             alpha,
             tol: DEFAULT_TOLERANCE,
@@ -217,7 +214,15 @@ impl<'a> Clearance<'a> {
     /// A lower bound on the separation of `s` from the cup; the separation
     /// to within the tolerance (0 when overlapping or within the
     /// tolerance) whenever the cheap bound is at most `cut`.
+    #[cfg_attr(not(test), allow(dead_code))]
     pub(crate) fn shape(&self, s: &PlacedShape, cut: f64) -> Result<f64> {
+        self.shape_until(s, cut, f64::INFINITY)
+    }
+
+    /// [`Clearance::shape`], but any lower bound of at least `enough` may be
+    /// returned as soon as it is found (for callers that only ask whether
+    /// the clearance exceeds `enough`).
+    pub(crate) fn shape_until(&self, s: &PlacedShape, cut: f64, enough: f64) -> Result<f64> {
         let solid = &self.cup.solid;
         let lb = solid.surface_point(s.centre).distance - s.radius;
         if lb > cut {
@@ -231,16 +236,17 @@ impl<'a> Clearance<'a> {
             if pieces[*k].lower_bound(s.centre, s.radius) >= best {
                 continue;
             }
-            let d = self.separation(bar, &q, best).lower;
+            let d = self.separation(bar, &q, best.min(enough)).lower;
             if d <= 0.0 {
                 return Ok(0.0);
             }
             best = best.min(d);
         }
-        // the body through its convex hull, when that is exact
-        let sep = self.separation(&self.hull, &q, best);
-        if sep.lower >= best {
-            return Ok(best);
+        // the body through its convex hull, when that is exact (the hull
+        // contains the body: its separation is a lower bound in any case)
+        let sep = self.separation(&self.hull, &q, best.min(enough));
+        if sep.lower >= best.min(enough) {
+            return Ok(best.min(sep.lower));
         }
         let a = sep.witness_a;
         let on_material = a.z < solid.height - WITNESS_MARGIN
@@ -258,7 +264,8 @@ impl<'a> Clearance<'a> {
             order.push((lb, usize::MAX));
         }
         let mut consider = |i: usize| {
-            let lb = pieces[self.prisms[i].1].lower_bound(s.centre, s.radius) - self.prism_shift;
+            let (_, c, r) = self.prisms[i];
+            let lb = (s.centre - c).length() - s.radius - r;
             if lb < best {
                 order.push((lb, i));
             }
@@ -291,7 +298,7 @@ impl<'a> Clearance<'a> {
             } else {
                 &self.prisms[i].0
             };
-            let d = self.separation(piece, &q, best).lower;
+            let d = self.separation(piece, &q, best.min(enough)).lower;
             if d <= 0.0 {
                 return Ok(0.0);
             }
@@ -303,14 +310,31 @@ impl<'a> Clearance<'a> {
     /// The smallest [`Clearance::shape`] over `idx` of `shapes`; stops at
     /// the first overlap (0).
     pub(crate) fn group(&self, shapes: &[PlacedShape], idx: &[usize], cut: f64) -> Result<f64> {
+        self.group_until(shapes, idx, cut, f64::INFINITY)
+    }
+
+    fn group_until(
+        &self,
+        shapes: &[PlacedShape],
+        idx: &[usize],
+        cut: f64,
+        enough: f64,
+    ) -> Result<f64> {
         let mut best = f64::INFINITY;
         for &i in idx {
-            best = best.min(self.shape(&shapes[i], cut.min(best))?);
+            best = best.min(self.shape_until(&shapes[i], cut.min(best), enough)?);
             if best <= 0.0 {
                 return Ok(0.0);
             }
         }
         Ok(best)
+    }
+
+    /// Whether every shape of `idx` is clear of the cup: the same answer
+    /// as `group(shapes, idx, 0.0) > 0.0`, but each separation stops at
+    /// its first positive certified lower bound.
+    pub(crate) fn clear(&self, shapes: &[PlacedShape], idx: &[usize]) -> Result<bool> {
+        Ok(self.group_until(shapes, idx, 0.0, f64::MIN_POSITIVE)? > 0.0)
     }
 }
 

@@ -469,7 +469,7 @@ pub fn settle(
         let (placed, _) = place(hand, shapes, &base)?;
         let mut out = Vec::with_capacity(hand.fingers.len());
         for (fi, idx) in parts.finger_shapes.iter().enumerate() {
-            if oracle.group(&placed, idx, 0.0)? > 0.0 {
+            if oracle.clear(&placed, idx)? {
                 out.push(0.0);
                 continue;
             }
@@ -478,7 +478,7 @@ pub fn settle(
             for i in (0..n).rev() {
                 let t = (i + 1) as f64 / n as f64;
                 let (p, _) = place(hand, shapes, &finger_at(&base, fi, t))?;
-                if oracle.group(&p, idx, 0.0)? > 0.0 {
+                if oracle.clear(&p, idx)? {
                     found = Some(t);
                     break;
                 }
