@@ -333,6 +333,19 @@ fn pose_hand(
     Ok((PosedHand::new(hand, shapes, &poses)?, poses))
 }
 
+/// The shapes moved by `off`.
+fn translated(shapes: &[PlacedShape], off: Vector) -> Vec<PlacedShape> {
+    shapes
+        .iter()
+        .map(|s| {
+            let mut s = *s;
+            s.pose.translation += off;
+            s.centre += off;
+            s
+        })
+        .collect()
+}
+
 /// Clearances above this are returned as cheap lower bounds (m): the
 /// advancement steps they give are long enough.
 const EXACT_BELOW: f64 = 0.01;
@@ -407,8 +420,11 @@ pub fn settle(
         c.base.translation -= normal * r;
         c
     };
+    // the hand at a retreat `r` is the hand at the plan translated by
+    // `-normal r`: forward kinematics once, translations after
+    let (open_placed, _) = place(hand, shapes, &at(0.0))?;
     let clear_at = |r: f64| -> Result<f64> {
-        let (placed, _) = place(hand, shapes, &at(r))?;
+        let placed = translated(&open_placed, -normal * r);
         oracle.group(&placed, &approach_idx, EXACT_BELOW)
     };
     let mut retreat = 0.0;
@@ -464,9 +480,13 @@ pub fn settle(
         }
         c
     };
+    // the scan poses of each finger at no retreat (placed on first use)
+    let samples: std::cell::RefCell<Vec<Vec<Option<Vec<PlacedShape>>>>> =
+        std::cell::RefCell::new(vec![vec![None; settings.open_samples]; hand.fingers.len()]);
+    let base0 = at(0.0);
     let starts_at = |r: f64| -> Result<std::result::Result<Vec<f64>, usize>> {
-        let base = at(r);
-        let (placed, _) = place(hand, shapes, &base)?;
+        let off = -normal * r;
+        let placed = translated(&open_placed, off);
         let mut out = Vec::with_capacity(hand.fingers.len());
         for (fi, idx) in parts.finger_shapes.iter().enumerate() {
             if oracle.clear(&placed, idx)? {
@@ -477,7 +497,13 @@ pub fn settle(
             let mut found = None;
             for i in (0..n).rev() {
                 let t = (i + 1) as f64 / n as f64;
-                let (p, _) = place(hand, shapes, &finger_at(&base, fi, t))?;
+                let mut cache = samples.borrow_mut();
+                let at_plan = match &mut cache[fi][i] {
+                    Some(p) => p,
+                    slot => slot.insert(place(hand, shapes, &finger_at(&base0, fi, t))?.0),
+                };
+                let p = translated(at_plan, off);
+                drop(cache);
                 if oracle.clear(&p, idx)? {
                     found = Some(t);
                     break;
