@@ -304,6 +304,9 @@ pub(crate) fn distance(a: &Rounded, b: &Rounded, tol: f64, rel: f64, stop_above:
         let w = pa - b.core.support(v);
         lower = lower.max(w.dot(v) / vn - radii);
         let upper = vn - radii;
+        // converged, enough, or within the tolerance of touching (the
+        // separation is known to be in [lower, tol]: the callers treat it
+        // as a contact)
         if upper - lower <= tol + rel * upper.max(0.0) || lower >= stop_above {
             return Separation {
                 lower,

@@ -575,7 +575,8 @@ pub fn settle(
     }
     let v_target = joint_values(hand, &target.joints);
     let mut executed = start.clone();
-    let mut reports = Vec::with_capacity(hand.fingers.len());
+    let mut reports: Vec<FingerSettle> = Vec::with_capacity(hand.fingers.len());
+    let mut touching_at: Vec<(usize, Vec<PlacedShape>)> = Vec::new();
     for (fi, f) in hand.fingers.iter().enumerate() {
         let idx = &parts.finger_shapes[fi];
         // speed bound L: for each moving joint, |Δq| times the reach of the
@@ -667,21 +668,14 @@ pub fn settle(
             s = 1.0;
         }
         executed = config_at(s);
-        let contact = if touching {
-            let (posed, _) = pose_hand(hand, shapes, &executed)?;
-            hand_cup_contacts(cup, &subset(&posed, idx), tol)?
-                .contacts
-                .iter()
-                .min_by(|a, b| a.distance.total_cmp(&b.distance))
-                .map(|c| FingerContact {
-                    link: c.link.unwrap_or(f.tip_link),
-                    point: c.cup_point,
-                    normal: c.normal,
-                    distance: c.distance,
-                })
-        } else {
-            None
-        };
+        // the finger's contact comes from the executed hand's contacts
+        // below (its shapes do not move after this), or from its own query
+        // if a later finger moves them
+        if touching {
+            let (placed, _) = place(hand, shapes, &executed)?;
+            touching_at.push((fi, idx.iter().map(|&i| placed[i]).collect::<Vec<_>>()));
+        }
+        let contact = None;
         reports.push(FingerSettle {
             contact,
             planned_closure: planned_closures[fi],
@@ -693,6 +687,39 @@ pub fn settle(
 
     let (final_posed, _) = pose_hand(hand, shapes, &executed)?;
     let final_contacts = hand_cup_contacts(cup, &final_posed, tol)?;
+    for (fi, then) in touching_at {
+        let idx = &parts.finger_shapes[fi];
+        let f = &hand.fingers[fi];
+        let unmoved = idx
+            .iter()
+            .zip(&then)
+            .all(|(&i, s)| final_posed.shapes[i] == *s);
+        let nearest = if unmoved {
+            final_contacts
+                .contacts
+                .iter()
+                .filter(|c| idx.contains(&c.shape))
+                .min_by(|a, b| a.distance.total_cmp(&b.distance))
+                .copied()
+        } else {
+            let posed = PosedHand {
+                shapes: then,
+                palm: final_posed.palm,
+                fingertips: Vec::new(),
+            };
+            hand_cup_contacts(cup, &posed, tol)?
+                .contacts
+                .iter()
+                .min_by(|a, b| a.distance.total_cmp(&b.distance))
+                .copied()
+        };
+        reports[fi].contact = nearest.map(|c| FingerContact {
+            link: c.link.unwrap_or(f.tip_link),
+            point: c.cup_point,
+            normal: c.normal,
+            distance: c.distance,
+        });
+    }
     let contacts = final_contacts
         .contacts
         .iter()
