@@ -543,4 +543,62 @@ mod tests {
         let d = fine.shape(&s, f64::INFINITY).expect("clearance");
         assert!(d <= 5e-5 + 1e-12 && d >= 5e-5 - 1e-7, "{d}");
     }
+
+    /// The cost of one clearance near contact, and of one parry3d GJK
+    /// distance of the same cylinder to the body's hull (what the previous
+    /// oracle asked at least once per clearance): `cargo test -p
+    /// prefgrasp-geometry --lib clearance_cost -- --ignored --nocapture`.
+    #[test]
+    #[ignore = "a timing, not a check"]
+    fn clearance_cost() {
+        use parry3d_f64::query;
+        use parry3d_f64::shape::Cylinder;
+        use std::time::Instant;
+        let cup = CupGeometry::new(&Cup::default()).expect("cup");
+        let c = Clearance::new(&cup);
+        let solid = cup.solid;
+        // finger-sized cylinders 0-3 mm off the outer wall, tilted
+        let away = solid.handle_direction.y.atan2(solid.handle_direction.x) + PI;
+        let shapes: Vec<PlacedShape> = (0..2000)
+            .map(|k| {
+                // within 60° of the side opposite the handle
+                let a = away + (0.37 * k as f64).sin() * PI / 3.0;
+                let gap = 3e-3 * ((k * 7919) % 1000) as f64 / 1000.0;
+                let e = Vector::new(a.cos(), a.sin(), 0.0);
+                let tilt = Vector::new(-a.sin(), a.cos(), 0.0) * 0.3 + Vector::Z;
+                placed(
+                    (e * (solid.radius + 0.008 + gap) + Vector::Z * 0.03).to_array(),
+                    tilt.to_array(),
+                    Primitive::Cylinder { radius: 0.008, half_length: 0.02 },
+                )
+            })
+            .collect();
+        let t = Instant::now();
+        let mut sum = 0.0;
+        for s in &shapes {
+            sum += c.shape(s, f64::INFINITY).expect("clearance");
+        }
+        let ours = t.elapsed().as_secs_f64() / shapes.len() as f64;
+        let iterations = crate::gjk::ITERATIONS.with(|c| c.get()) as f64 / shapes.len() as f64;
+        let hull = Cylinder::new(0.5 * solid.height, solid.radius);
+        let hull_pose = Pose::from_parts(
+            Vector::new(0.0, 0.0, 0.5 * solid.height),
+            Rotation::from_rotation_x(0.5 * PI),
+        );
+        let t = Instant::now();
+        let mut psum = 0.0;
+        for s in &shapes {
+            let (p, pose) = crate::queries::parry_of(s);
+            psum += query::distance(&hull_pose, &hull, &pose, p.as_shape()).expect("distance").distance;
+        }
+        let parry = t.elapsed().as_secs_f64() / shapes.len() as f64;
+        eprintln!(
+            "clearance {:.2} µs per query ({iterations:.1} GJK iterations), parry GJK to the hull {:.2} µs (mean distances {:.3} / {:.3} mm)",
+            ours * 1e6,
+            parry * 1e6,
+            sum / shapes.len() as f64 * 1e3,
+            psum / shapes.len() as f64 * 1e3
+        );
+        assert!((sum - psum).abs() / (shapes.len() as f64) < 1e-4);
+    }
 }

@@ -277,6 +277,12 @@ fn triangle(a: Vector, b: Vector, c: Vector) -> (Vector, [f64; 3]) {
     (a + ab * v + ac * w, [1.0 - v - w, v, w])
 }
 
+#[cfg(test)]
+thread_local! {
+    /// Iterations run by [`distance`] on this thread (for the cost test).
+    pub(crate) static ITERATIONS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
 /// The most iterations of [`distance`].
 const MAX_ITERATIONS: usize = 64;
 
@@ -298,6 +304,8 @@ pub(crate) fn distance(a: &Rounded, b: &Rounded, tol: f64, rel: f64, stop_above:
     let mut lower = f64::NEG_INFINITY;
     let mut witness = a.core.centre();
     for it in 0..MAX_ITERATIONS {
+        #[cfg(test)]
+        ITERATIONS.with(|c| c.set(c.get() + 1));
         let vv = v.length_squared();
         let vn = vv.sqrt();
         let pa = a.core.support(-v);
@@ -307,7 +315,9 @@ pub(crate) fn distance(a: &Rounded, b: &Rounded, tol: f64, rel: f64, stop_above:
         // converged, enough, or within the tolerance of touching (the
         // separation is known to be in [lower, tol]: the callers treat it
         // as a contact)
-        if upper - lower <= tol + rel * upper.max(0.0) || lower >= stop_above {
+        // converged, enough for the caller, or certainly overlapping (the
+        // separation is at most `upper <= 0`: no bound can be positive)
+        if upper - lower <= tol + rel * upper.max(0.0) || lower >= stop_above || upper <= 0.0 {
             return Separation {
                 lower,
                 upper,
