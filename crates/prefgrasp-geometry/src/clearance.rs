@@ -118,10 +118,7 @@ impl<'a> Clearance<'a> {
         let wedges: Vec<(usize, f64, f64)> = (0..cup.pieces.len())
             .filter_map(|k| cup.pieces[k].wedge.map(|(m, a)| (k, m, a)))
             .collect();
-        let (first_azimuth, alpha) = wedges
-            .first()
-            .map(|&(_, m, a)| (m, a))
-            .unwrap_or((0.0, PI));
+        let (first_azimuth, alpha) = wedges.first().map(|&(_, m, a)| (m, a)).unwrap_or((0.0, PI));
         let bottom_piece = (0..cup.pieces.len())
             .find(|&k| !cup.pieces[k].is_handle && cup.pieces[k].wedge.is_none())
             .unwrap_or(0);
@@ -501,20 +498,35 @@ mod tests {
         let cup = CupGeometry::new(&Cup::default()).expect("cup");
         let c = Clearance::new(&cup);
         let solid = cup.solid;
-        let ball = |p: Vector, r: f64| placed(p.to_array(), [0.0, 0.0, 1.0], Primitive::Sphere { radius: r });
+        let ball = |p: Vector, r: f64| {
+            placed(
+                p.to_array(),
+                [0.0, 0.0, 1.0],
+                Primitive::Sphere { radius: r },
+            )
+        };
         let away = -solid.handle_direction;
         for gap in [2e-5, 1e-4, 1e-3] {
             let cases = [
                 // beside the outer wall, opposite the handle
-                (ball(away * (solid.radius + 0.01 + gap) + Vector::Z * 0.05, 0.01), 1e-5),
+                (
+                    ball(away * (solid.radius + 0.01 + gap) + Vector::Z * 0.05, 0.01),
+                    1e-5,
+                ),
                 // above the rim annulus
                 (
-                    ball(away * (solid.radius - 0.002) + Vector::Z * (solid.height + 0.01 + gap), 0.01),
+                    ball(
+                        away * (solid.radius - 0.002) + Vector::Z * (solid.height + 0.01 + gap),
+                        0.01,
+                    ),
                     1e-5,
                 ),
                 // in the cavity, beside the inner wall
                 (
-                    ball(away * (solid.inner_radius - 0.01 - gap) + Vector::Z * 0.05, 0.01),
+                    ball(
+                        away * (solid.inner_radius - 0.01 - gap) + Vector::Z * 0.05,
+                        0.01,
+                    ),
                     cup.wall_error + 1e-5,
                 ),
                 // on the cavity's floor
@@ -524,7 +536,10 @@ mod tests {
                 let d = c.shape(s, f64::INFINITY).expect("clearance");
                 let truth = solid.surface_point(s.centre).distance - 0.01;
                 assert!((truth - gap).abs() < 1e-12);
-                assert!(d <= truth + 1e-12 && d >= truth - err, "case {k} gap {gap}: {d}");
+                assert!(
+                    d <= truth + 1e-12 && d >= truth - err,
+                    "case {k} gap {gap}: {d}"
+                );
             }
         }
         // a capsule parallel to the outer wall, 50 µm off it
@@ -537,11 +552,11 @@ mod tests {
             },
         );
         let d = c.shape(&s, f64::INFINITY).expect("clearance");
-        assert!(d <= 5e-5 + 1e-12 && d >= 5e-5 - 1e-5, "{d}");
+        assert!((5e-5 - 1e-5..=5e-5 + 1e-12).contains(&d), "{d}");
         // a tighter tolerance is tighter
         let fine = Clearance::new(&cup).with_tolerance(1e-8);
         let d = fine.shape(&s, f64::INFINITY).expect("clearance");
-        assert!(d <= 5e-5 + 1e-12 && d >= 5e-5 - 1e-7, "{d}");
+        assert!((5e-5 - 1e-7..=5e-5 + 1e-12).contains(&d), "{d}");
     }
 
     /// The cost of one clearance near contact, and of one parry3d GJK
@@ -569,7 +584,10 @@ mod tests {
                 placed(
                     (e * (solid.radius + 0.008 + gap) + Vector::Z * 0.03).to_array(),
                     tilt.to_array(),
-                    Primitive::Cylinder { radius: 0.008, half_length: 0.02 },
+                    Primitive::Cylinder {
+                        radius: 0.008,
+                        half_length: 0.02,
+                    },
                 )
             })
             .collect();
@@ -589,7 +607,9 @@ mod tests {
         let mut psum = 0.0;
         for s in &shapes {
             let (p, pose) = crate::queries::parry_of(s);
-            psum += query::distance(&hull_pose, &hull, &pose, p.as_shape()).expect("distance").distance;
+            psum += query::distance(&hull_pose, &hull, &pose, p.as_shape())
+                .expect("distance")
+                .distance;
         }
         let parry = t.elapsed().as_secs_f64() / shapes.len() as f64;
         eprintln!(

@@ -174,8 +174,12 @@ fn nearest(s: &mut [Vert; 4], n: &mut usize, lambda: &mut [f64; 4]) -> Option<Ve
         _ => {
             let w = [s[0].w, s[1].w, s[2].w, s[3].w];
             // faces with the opposite vertex
-            const FACES: [([usize; 3], usize); 4] =
-                [([0, 1, 2], 3), ([0, 2, 3], 1), ([0, 3, 1], 2), ([1, 3, 2], 0)];
+            const FACES: [([usize; 3], usize); 4] = [
+                ([0, 1, 2], 3),
+                ([0, 2, 3], 1),
+                ([0, 3, 1], 2),
+                ([1, 3, 2], 0),
+            ];
             let mut best: Option<(f64, Vector, [f64; 4])> = None;
             let mut any_outside = false;
             for (f, o) in FACES {
@@ -289,7 +293,13 @@ const MAX_ITERATIONS: usize = 64;
 /// The distance between `a` and `b` to within `tol` (absolute, m) plus
 /// `rel` times the distance; stops early once the lower bound reaches
 /// `stop_above` (the caller needs nothing more precise).
-pub(crate) fn distance(a: &Rounded, b: &Rounded, tol: f64, rel: f64, stop_above: f64) -> Separation {
+pub(crate) fn distance(
+    a: &Rounded,
+    b: &Rounded,
+    tol: f64,
+    rel: f64,
+    stop_above: f64,
+) -> Separation {
     let radii = a.radius + b.radius;
     let mut s = [Vert {
         w: Vector::ZERO,
@@ -606,9 +616,18 @@ mod tests {
             (Vector::new(0.02 + 3e-5, 0.0, 0.01), 3e-5),
         ] {
             let s = distance(&cyl(Vector::ZERO), &cyl(c), 1e-7, 0.0, f64::INFINITY);
-            assert!(s.lower <= want + 1e-9 && s.lower >= want - 2e-7, "{c:?}: {s:?} vs {want}");
+            assert!(
+                s.lower <= want + 1e-9 && s.lower >= want - 2e-7,
+                "{c:?}: {s:?} vs {want}"
+            );
         }
-        let s = distance(&cyl(Vector::ZERO), &cyl(Vector::new(0.0, 0.0, 0.01)), 1e-7, 0.0, f64::INFINITY);
+        let s = distance(
+            &cyl(Vector::ZERO),
+            &cyl(Vector::new(0.0, 0.0, 0.01)),
+            1e-7,
+            0.0,
+            f64::INFINITY,
+        );
         assert!(s.lower <= 0.0 && s.upper <= 0.0, "{s:?}");
         // a segment parallel to a box face
         let bx = Rounded {
@@ -620,7 +639,10 @@ mod tests {
             radius: 0.0,
         };
         let seg = Rounded {
-            core: Core::Segment(Vector::new(0.013, -0.005, 0.0), Vector::new(0.013, 0.005, 0.0)),
+            core: Core::Segment(
+                Vector::new(0.013, -0.005, 0.0),
+                Vector::new(0.013, 0.005, 0.0),
+            ),
             radius: 0.002,
         };
         let s = distance(&bx, &seg, 1e-8, 0.0, f64::INFINITY);
@@ -647,6 +669,9 @@ mod tests {
         let exact = distance(&p, &c, 1e-9, 0.0, f64::INFINITY).lower;
         let early = distance(&p, &c, 1e-9, 0.0, 0.05);
         assert!((exact - 0.09).abs() < 1e-8, "{exact}");
-        assert!(early.lower >= 0.05 && early.lower <= exact + 1e-12, "{early:?}");
+        assert!(
+            early.lower >= 0.05 && early.lower <= exact + 1e-12,
+            "{early:?}"
+        );
     }
 }

@@ -1,10 +1,10 @@
 #![doc = include_str!("../README.md")]
 
 mod clearance;
-mod gjk;
 pub mod cup;
 pub mod error;
 pub mod export;
+mod gjk;
 mod hull;
 pub mod picture;
 pub mod primitive;

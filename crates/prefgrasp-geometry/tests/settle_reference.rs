@@ -12,7 +12,10 @@ use prefgrasp_kinematics::{GraspAttributes, Hand, HandConfiguration, LimitMode, 
 use serde::{Deserialize, Serialize};
 
 const TOL: f64 = 1e-4;
-const FIXTURE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/settle_reference.json");
+const FIXTURE: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/tests/data/settle_reference.json"
+);
 
 /// A small deterministic generator (SplitMix64).
 struct Rng(u64);
@@ -40,10 +43,18 @@ fn grasps(hand: &Hand, n: usize, seed: u64) -> Vec<HandConfiguration> {
         let az = rng.range(-std::f64::consts::PI, std::f64::consts::PI);
         let out_dir = Vector::new(az.cos(), az.sin(), 0.0);
         let standoff = rng.range(-0.005, 0.06);
-        let closures = [rng.range(0.1, 0.95), rng.range(0.1, 0.95), rng.range(0.1, 0.95)];
+        let closures = [
+            rng.range(0.1, 0.95),
+            rng.range(0.1, 0.95),
+            rng.range(0.1, 0.95),
+        ];
         let (dir, centre, forward) = if kind < 0.6 {
             let z = rng.range(0.02, 0.09);
-            (-out_dir, out_dir * (0.04 + standoff) + Vector::Z * z, Vector::Z)
+            (
+                -out_dir,
+                out_dir * (0.04 + standoff) + Vector::Z * z,
+                Vector::Z,
+            )
         } else if kind < 0.9 {
             let r = rng.range(0.0, 0.045);
             (
@@ -94,9 +105,13 @@ fn outcomes() -> Vec<Outcome> {
         for planned in grasps(&hand, 40, seed) {
             match settle(&hand, &sh, &cup, &planned, &settings) {
                 Ok(s) => {
-                    let posed =
-                        PosedHand::from_configuration(&hand, &sh, &s.configuration, LimitMode::Clamp)
-                            .expect("posed");
+                    let posed = PosedHand::from_configuration(
+                        &hand,
+                        &sh,
+                        &s.configuration,
+                        LimitMode::Clamp,
+                    )
+                    .expect("posed");
                     out.push(Outcome {
                         hand: hand.name().to_owned(),
                         report: Some(s.report),
@@ -130,7 +145,13 @@ fn random_grasps_settle_as_with_the_previous_oracle() {
     let mut worst_retreat = 0.0_f64;
     for (i, (a, b)) in now.iter().zip(&then).enumerate() {
         assert_eq!(a.hand, b.hand);
-        assert_eq!(a.error.is_some(), b.error.is_some(), "grasp {i}: {:?} vs {:?}", a.error, b.error);
+        assert_eq!(
+            a.error.is_some(),
+            b.error.is_some(),
+            "grasp {i}: {:?} vs {:?}",
+            a.error,
+            b.error
+        );
         let (Some(ra), Some(rb)) = (&a.report, &b.report) else {
             continue;
         };
@@ -140,8 +161,17 @@ fn random_grasps_settle_as_with_the_previous_oracle() {
         // tolerance over a yes/no clearance, and the new wall prisms hold
         // the inner wall (the old ones stood up to 43 µm inside it): the
         // palm may stop up to two tolerances apart (seen: 0.16 mm)
-        assert!(dr <= 2.0 * TOL, "grasp {i}: retreat {} vs {}", ra.palm_retreat, rb.palm_retreat);
-        assert!(ra.max_penetration <= 1e-4, "grasp {i}: penetration {}", ra.max_penetration);
+        assert!(
+            dr <= 2.0 * TOL,
+            "grasp {i}: retreat {} vs {}",
+            ra.palm_retreat,
+            rb.palm_retreat
+        );
+        assert!(
+            ra.max_penetration <= 1e-4,
+            "grasp {i}: penetration {}",
+            ra.max_penetration
+        );
         for (f, (fa, fb)) in ra.fingers.iter().zip(&rb.fingers).enumerate() {
             assert_eq!(
                 fa.contact.is_some(),
@@ -158,8 +188,13 @@ fn random_grasps_settle_as_with_the_previous_oracle() {
             worst_tip = worst_tip.max(d);
             // the palm's retreat, and each finger stopping within the
             // tolerance of the cup (seen: 0.25 mm)
-            assert!(d <= 4.0 * TOL, "grasp {i} tip {k}: {ta:?} vs {tb:?} ({d} m apart)");
+            assert!(
+                d <= 4.0 * TOL,
+                "grasp {i} tip {k}: {ta:?} vs {tb:?} ({d} m apart)"
+            );
         }
     }
-    eprintln!("worst fingertip shift {worst_tip:.2e} m, worst retreat change {worst_retreat:.2e} m");
+    eprintln!(
+        "worst fingertip shift {worst_tip:.2e} m, worst retreat change {worst_retreat:.2e} m"
+    );
 }
