@@ -25,9 +25,10 @@
 //!    more than `d + tol`: a step that ends overlapping brackets the first
 //!    contact, which bisection then finds, and a contact the sweep passes
 //!    over is never deeper than `tol / 2`; it stops when the clearance is
-//!    below the tolerance. The clearances come from exact separations
-//!    (GJK, no penetration depths) near the object and cheap lower bounds
-//!    away from it. A finger that is inside
+//!    below the tolerance. The clearances are certified lower bounds:
+//!    separations to within 5 µm (the crate's own GJK with a duality-gap
+//!    stop, no penetration depths) near the object and cheap bounds away
+//!    from it. A finger that is inside
 //!    the object already when open (its open pose points into the object)
 //!    instead opens out of it from the plan: the most closed pose on the
 //!    path, scanning from the plan toward open in
@@ -627,7 +628,8 @@ pub fn settle(
             // the finger may overlap by at most h after it (then the
             // contact is bracketed and bisected), and passes no contact
             // deeper than h / 2. It stops at a clearance below h, so the
-            // true one is below h + GJK_MARGIN < tol.
+            // true one is below h + the oracle's convergence gap (5 µm,
+            // plus the wall prisms' error inside the cavity) < tol.
             let h = 0.5 * tol;
             let mut d = clearance_at(s)?;
             loop {
