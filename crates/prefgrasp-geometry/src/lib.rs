@@ -4,6 +4,7 @@ mod clearance;
 pub mod cup;
 pub mod error;
 pub mod export;
+mod gjk;
 mod hull;
 pub mod picture;
 pub mod primitive;

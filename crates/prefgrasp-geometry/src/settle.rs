@@ -25,9 +25,10 @@
 //!    more than `d + tol`: a step that ends overlapping brackets the first
 //!    contact, which bisection then finds, and a contact the sweep passes
 //!    over is never deeper than `tol / 2`; it stops when the clearance is
-//!    below the tolerance. The clearances come from exact separations
-//!    (GJK, no penetration depths) near the object and cheap lower bounds
-//!    away from it. A finger that is inside
+//!    below the tolerance. The clearances are certified lower bounds:
+//!    separations to within 5 µm (the crate's own GJK with a duality-gap
+//!    stop, no penetration depths) near the object and cheap bounds away
+//!    from it. A finger that is inside
 //!    the object already when open (its open pose points into the object)
 //!    instead opens out of it from the plan: the most closed pose on the
 //!    path, scanning from the plan toward open in
@@ -333,6 +334,19 @@ fn pose_hand(
     Ok((PosedHand::new(hand, shapes, &poses)?, poses))
 }
 
+/// The shapes moved by `off`.
+fn translated(shapes: &[PlacedShape], off: Vector) -> Vec<PlacedShape> {
+    shapes
+        .iter()
+        .map(|s| {
+            let mut s = *s;
+            s.pose.translation += off;
+            s.centre += off;
+            s
+        })
+        .collect()
+}
+
 /// Clearances above this are returned as cheap lower bounds (m): the
 /// advancement steps they give are long enough.
 const EXACT_BELOW: f64 = 0.01;
@@ -407,8 +421,11 @@ pub fn settle(
         c.base.translation -= normal * r;
         c
     };
+    // the hand at a retreat `r` is the hand at the plan translated by
+    // `-normal r`: forward kinematics once, translations after
+    let (open_placed, _) = place(hand, shapes, &at(0.0))?;
     let clear_at = |r: f64| -> Result<f64> {
-        let (placed, _) = place(hand, shapes, &at(r))?;
+        let placed = translated(&open_placed, -normal * r);
         oracle.group(&placed, &approach_idx, EXACT_BELOW)
     };
     let mut retreat = 0.0;
@@ -464,12 +481,16 @@ pub fn settle(
         }
         c
     };
+    // the scan poses of each finger at no retreat (placed on first use)
+    let samples: std::cell::RefCell<Vec<Vec<Option<Vec<PlacedShape>>>>> =
+        std::cell::RefCell::new(vec![vec![None; settings.open_samples]; hand.fingers.len()]);
+    let base0 = at(0.0);
     let starts_at = |r: f64| -> Result<std::result::Result<Vec<f64>, usize>> {
-        let base = at(r);
-        let (placed, _) = place(hand, shapes, &base)?;
+        let off = -normal * r;
+        let placed = translated(&open_placed, off);
         let mut out = Vec::with_capacity(hand.fingers.len());
         for (fi, idx) in parts.finger_shapes.iter().enumerate() {
-            if oracle.group(&placed, idx, 0.0)? > 0.0 {
+            if oracle.clear(&placed, idx)? {
                 out.push(0.0);
                 continue;
             }
@@ -477,8 +498,14 @@ pub fn settle(
             let mut found = None;
             for i in (0..n).rev() {
                 let t = (i + 1) as f64 / n as f64;
-                let (p, _) = place(hand, shapes, &finger_at(&base, fi, t))?;
-                if oracle.group(&p, idx, 0.0)? > 0.0 {
+                let mut cache = samples.borrow_mut();
+                let at_plan = match &mut cache[fi][i] {
+                    Some(p) => p,
+                    slot => slot.insert(place(hand, shapes, &finger_at(&base0, fi, t))?.0),
+                };
+                let p = translated(at_plan, off);
+                drop(cache);
+                if oracle.clear(&p, idx)? {
                     found = Some(t);
                     break;
                 }
@@ -549,7 +576,8 @@ pub fn settle(
     }
     let v_target = joint_values(hand, &target.joints);
     let mut executed = start.clone();
-    let mut reports = Vec::with_capacity(hand.fingers.len());
+    let mut reports: Vec<FingerSettle> = Vec::with_capacity(hand.fingers.len());
+    let mut touching_at: Vec<(usize, Vec<PlacedShape>)> = Vec::new();
     for (fi, f) in hand.fingers.iter().enumerate() {
         let idx = &parts.finger_shapes[fi];
         // speed bound L: for each moving joint, |Δq| times the reach of the
@@ -600,7 +628,8 @@ pub fn settle(
             // the finger may overlap by at most h after it (then the
             // contact is bracketed and bisected), and passes no contact
             // deeper than h / 2. It stops at a clearance below h, so the
-            // true one is below h + GJK_MARGIN < tol.
+            // true one is below h + the oracle's convergence gap (5 µm,
+            // plus the wall prisms' error inside the cavity) < tol.
             let h = 0.5 * tol;
             let mut d = clearance_at(s)?;
             loop {
@@ -641,21 +670,14 @@ pub fn settle(
             s = 1.0;
         }
         executed = config_at(s);
-        let contact = if touching {
-            let (posed, _) = pose_hand(hand, shapes, &executed)?;
-            hand_cup_contacts(cup, &subset(&posed, idx), tol)?
-                .contacts
-                .iter()
-                .min_by(|a, b| a.distance.total_cmp(&b.distance))
-                .map(|c| FingerContact {
-                    link: c.link.unwrap_or(f.tip_link),
-                    point: c.cup_point,
-                    normal: c.normal,
-                    distance: c.distance,
-                })
-        } else {
-            None
-        };
+        // the finger's contact comes from the executed hand's contacts
+        // below (its shapes do not move after this), or from its own query
+        // if a later finger moves them
+        if touching {
+            let (placed, _) = place(hand, shapes, &executed)?;
+            touching_at.push((fi, idx.iter().map(|&i| placed[i]).collect::<Vec<_>>()));
+        }
+        let contact = None;
         reports.push(FingerSettle {
             contact,
             planned_closure: planned_closures[fi],
@@ -667,6 +689,39 @@ pub fn settle(
 
     let (final_posed, _) = pose_hand(hand, shapes, &executed)?;
     let final_contacts = hand_cup_contacts(cup, &final_posed, tol)?;
+    for (fi, then) in touching_at {
+        let idx = &parts.finger_shapes[fi];
+        let f = &hand.fingers[fi];
+        let unmoved = idx
+            .iter()
+            .zip(&then)
+            .all(|(&i, s)| final_posed.shapes[i] == *s);
+        let nearest = if unmoved {
+            final_contacts
+                .contacts
+                .iter()
+                .filter(|c| idx.contains(&c.shape))
+                .min_by(|a, b| a.distance.total_cmp(&b.distance))
+                .copied()
+        } else {
+            let posed = PosedHand {
+                shapes: then,
+                palm: final_posed.palm,
+                fingertips: Vec::new(),
+            };
+            hand_cup_contacts(cup, &posed, tol)?
+                .contacts
+                .iter()
+                .min_by(|a, b| a.distance.total_cmp(&b.distance))
+                .copied()
+        };
+        reports[fi].contact = nearest.map(|c| FingerContact {
+            link: c.link.unwrap_or(f.tip_link),
+            point: c.cup_point,
+            normal: c.normal,
+            distance: c.distance,
+        });
+    }
     let contacts = final_contacts
         .contacts
         .iter()
