@@ -198,10 +198,7 @@ fn individual_study(settings: &AdaptationSettings, seed: u64) -> Result<Vec<Vec<
         image_side: settings.image_side,
         ..SimulationConfig::default()
     };
-    for t in &mut config.tasks {
-        t.spread *= settings.spread_scale;
-        t.bias_spread *= settings.spread_scale;
-    }
+    config.scale_spread(settings.spread_scale);
     let hand = prefgrasp_kinematics::builtin::three_finger()?;
     let scenario = Scenario::generate(
         settings.commands_per_task,

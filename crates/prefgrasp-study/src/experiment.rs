@@ -152,7 +152,7 @@ impl ExperimentConfig {
         Ok(())
     }
 
-    fn smu(&self, metric: SmuMetric, seed: u64) -> SmuConfig {
+    pub(crate) fn smu(&self, metric: SmuMetric, seed: u64) -> SmuConfig {
         SmuConfig::default()
             .metric(metric)
             .stages(self.stages)
@@ -565,6 +565,58 @@ pub fn run_experiments(
         None => None,
     };
     Ok(ExperimentOutput { tasks, runs, flow })
+}
+
+/// Runs `f` on every job on `threads` worker threads (0: one per core),
+/// calling `on_progress` after each; the results in job order. Stops
+/// handing out work after the first error, which it returns.
+pub(crate) fn parallel_map<J: Sync, T: Send>(
+    jobs: &[J],
+    threads: usize,
+    on_progress: &(dyn Fn(ExperimentProgress) + Sync),
+    f: impl Fn(&J) -> Result<T> + Sync,
+) -> Result<Vec<T>> {
+    let total = jobs.len();
+    let workers = if threads == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        threads
+    }
+    .clamp(1, total.max(1));
+    let next = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<Result<T>>>> = Mutex::new((0..total).map(|_| None).collect());
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|| {
+                loop {
+                    let j = next.fetch_add(1, Ordering::SeqCst);
+                    let Some(job) = jobs.get(j) else { break };
+                    let r = f(job);
+                    let failed = r.is_err();
+                    if let Ok(mut v) = results.lock() {
+                        v[j] = Some(r);
+                    }
+                    let d = done.fetch_add(1, Ordering::SeqCst) + 1;
+                    on_progress(ExperimentProgress { done: d, total });
+                    if failed {
+                        next.store(total, Ordering::SeqCst);
+                    }
+                }
+            });
+        }
+    });
+    let results = results
+        .into_inner()
+        .map_err(|_| invalid("threads", "a worker thread panicked"))?;
+    let mut out = Vec::with_capacity(total);
+    for r in results.into_iter().flatten() {
+        out.push(r?);
+    }
+    if out.len() != total {
+        return Err(invalid("threads", "not every job finished"));
+    }
+    Ok(out)
 }
 
 fn ranking_flow(

@@ -4,7 +4,9 @@ pub mod adaptation;
 pub mod ceiling;
 pub mod error;
 pub mod experiment;
+pub mod families;
 pub mod figure7;
+pub mod holdout;
 pub mod plot;
 pub mod report;
 pub mod scenario;
@@ -19,7 +21,11 @@ pub use experiment::{
     run_experiments,
 };
 pub use report::{StudyResults, TableRow};
-pub use simulate::{NoiseModel, Simulation, SimulationConfig, TaskPopulation};
+pub use families::ScenarioFamily;
+pub use simulate::{
+    LayerTrace, NoiseModel, Simulation, SimulationConfig, SimulationLayer, TaskPopulation,
+    TwoFingerRule,
+};
 pub use trial::{Proposal, SourceKind, TRIAL_FORMAT_VERSION, TrialRecord, TrialSet, TrialSource};
 
 /// The most used items of this crate.

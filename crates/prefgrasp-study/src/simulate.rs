@@ -40,6 +40,7 @@
 use std::collections::BTreeMap;
 
 use rand::rngs::StdRng;
+use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Gumbel, Normal};
 use serde::{Deserialize, Serialize};
@@ -52,6 +53,8 @@ use crate::trial::{SourceKind, TrialRecord, TrialSet, TrialSource};
 pub const FEATURES: usize = 5;
 /// Number of strategies (C1, C2, C3).
 pub const STRATEGIES: usize = 3;
+/// Index of O1 (task success error).
+const O1: usize = 0;
 /// Index of O2 (kinematic distance to the operator's grasp).
 const O2: usize = 1;
 /// Index of O4 (fingertip distance to the operator's fingertips).
@@ -356,7 +359,28 @@ impl SimulationConfig {
     /// match the utility's `FEATURES`, or it has fewer than `STRATEGIES`
     /// strategies.
     pub fn rank(&self, scenario: Scenario) -> Result<Simulation> {
+        self.rank_layered(scenario, &SimulationLayer::default())
+            .map(|(sim, _)| sim)
+    }
+
+    /// [`SimulationConfig::rank`] with the mechanics of a
+    /// [`SimulationLayer`] on top (inattentive evaluators, a 2-finger
+    /// population that is a known transform of the 3-finger one, task
+    /// failure thresholds and a feature interaction), returning what the
+    /// layer did beside the simulation. The default layer gives exactly
+    /// [`SimulationConfig::rank`]'s trials (the layer draws from its own
+    /// random streams).
+    ///
+    /// # Errors
+    /// As [`SimulationConfig::rank`], and [`crate::StudyError::InvalidConfig`]
+    /// for an invalid layer (`layer.<field>`).
+    pub fn rank_layered(
+        &self,
+        scenario: Scenario,
+        layer: &SimulationLayer,
+    ) -> Result<(Simulation, LayerTrace)> {
         self.validate()?;
+        layer.validate()?;
         if scenario.features.len() != FEATURES || scenario.strategies.len() < STRATEGIES {
             return Err(invalid(
                 "scenario",
@@ -369,6 +393,9 @@ impl SimulationConfig {
         }
         let mut rng = StdRng::seed_from_u64(self.seed);
         let evaluators = self.draw_evaluators(&mut rng)?;
+        let two_finger = self.two_finger_population(&evaluators, layer)?;
+        let mut random_rng = StdRng::seed_from_u64(self.seed ^ 0x5EED_0000_0000_0001);
+        let mut random = Vec::new();
         let z = standardise(&scenario);
         let source = TrialSource {
             kind: SourceKind::Simulated,
@@ -391,11 +418,19 @@ impl SimulationConfig {
                 let mut noise = pop.noise;
                 if two {
                     noise += pop.two_finger_shift.extra_noise;
-                    for (wm, s) in w.iter_mut().zip(pop.two_finger_shift.weights) {
-                        *wm += s;
-                    }
-                    for (bk, s) in b.iter_mut().zip(pop.two_finger_shift.strategy_bias) {
-                        *bk += s;
+                    match &two_finger {
+                        Some(pop2) => {
+                            w = pop2[e].0[c.task];
+                            b = pop2[e].1[c.task];
+                        }
+                        None => {
+                            for (wm, s) in w.iter_mut().zip(pop.two_finger_shift.weights) {
+                                *wm += s;
+                            }
+                            for (bk, s) in b.iter_mut().zip(pop.two_finger_shift.strategy_bias) {
+                                *bk += s;
+                            }
+                        }
                     }
                 }
                 if let Some(habit) = &ev.habits[c.task]
@@ -417,23 +452,124 @@ impl SimulationConfig {
                         NoiseModel::PlackettLuce => gumbel.sample(&mut rng),
                     };
                     *uk = b.get(k).copied().unwrap_or(0.0) - cost + noise * eps;
+                    if layer.interaction != 0.0 {
+                        *uk -= layer.interaction * zk[k][O2] * zk[k][O4];
+                    }
+                    if let Some(t) = layer.task_failure_z
+                        && zk[k][O1] > t
+                    {
+                        *uk -= TASK_FAILURE_PENALTY;
+                    }
                 }
+                let mut rank = ranks_of(&u);
+                let is_random =
+                    layer.random_share > 0.0 && random_rng.random::<f64>() < layer.random_share;
+                if is_random {
+                    let mut order: Vec<u32> = (1..=rank.len() as u32).collect();
+                    order.shuffle(&mut random_rng);
+                    rank = order;
+                }
+                random.push(is_random);
                 trials.push(TrialRecord {
                     subject: e as u32,
                     task: TASK_NAMES[c.task].to_owned(),
                     command: c.index,
                     hand: hp.hand.clone(),
                     proposals: hp.proposals.clone(),
-                    rank: ranks_of(&u),
+                    rank,
                 })?;
             }
         }
-        Ok(Simulation {
-            config: self.clone(),
-            scenario,
-            evaluators,
-            trials,
+        let two_finger_weights = match &two_finger {
+            Some(pop2) => pop2.iter().map(|p| p.0.clone()).collect(),
+            None => evaluators
+                .iter()
+                .map(|ev| {
+                    ev.weights
+                        .iter()
+                        .zip(&self.tasks)
+                        .map(|(w, p)| {
+                            let mut w = *w;
+                            for (wm, s) in w.iter_mut().zip(p.two_finger_shift.weights) {
+                                *wm += s;
+                            }
+                            w
+                        })
+                        .collect()
+                })
+                .collect(),
+        };
+        Ok((
+            Simulation {
+                config: self.clone(),
+                scenario,
+                evaluators,
+                trials,
+            },
+            LayerTrace {
+                two_finger_weights,
+                random,
+            },
+        ))
+    }
+
+    /// The 2-finger weights and attitudes of every evaluator (per task)
+    /// under a layer's [`TwoFingerRule`] other than `Shift` (`None` for
+    /// `Shift`, which is applied per trial as in [`SimulationConfig::rank`]).
+    #[allow(clippy::type_complexity)]
+    fn two_finger_population(
+        &self,
+        evaluators: &[Evaluator],
+        layer: &SimulationLayer,
+    ) -> Result<Option<Vec<(Vec<[f64; FEATURES]>, Vec<[f64; STRATEGIES]>)>>> {
+        let per_eval = |f: &dyn Fn(&[f64; FEATURES]) -> [f64; FEATURES]| {
+            evaluators
+                .iter()
+                .map(|ev| {
+                    (
+                        ev.weights.iter().map(f).collect(),
+                        ev.strategy_bias.clone(),
+                    )
+                })
+                .collect::<Vec<_>>()
+        };
+        Ok(match layer.two_finger {
+            TwoFingerRule::Shift => None,
+            TwoFingerRule::Rectified => Some(per_eval(&|w| w.map(|v| v.max(0.0)))),
+            TwoFingerRule::Enhanced { alpha } => Some(per_eval(&|w| {
+                let mean = w.iter().sum::<f64>() / FEATURES as f64;
+                w.map(|v| v + alpha * (v - mean))
+            })),
+            TwoFingerRule::Unrelated => {
+                // A population of its own: the 3-finger means in reverse
+                // feature / strategy order, the same spreads, drawn from a
+                // stream of its own.
+                let mut rng = StdRng::seed_from_u64(self.seed ^ 0x0DD_0000_0000_0002);
+                let mut reversed = self.clone();
+                for p in &mut reversed.tasks {
+                    p.weights.reverse();
+                    p.strategy_bias.reverse();
+                }
+                let other = reversed.draw_evaluators(&mut rng)?;
+                Some(
+                    other
+                        .into_iter()
+                        .map(|ev| (ev.weights, ev.strategy_bias))
+                        .collect(),
+                )
+            }
         })
+    }
+
+    /// Multiplies every task's `spread` and `bias_spread` by `factor`:
+    /// evaluators further from their population's mean (the individual
+    /// evaluators of [`crate::adaptation`] and of the `individuals`
+    /// scenario family).
+    pub fn scale_spread(&mut self, factor: f64) {
+        for t in &mut self.tasks {
+            t.spread *= factor;
+            t.bias_spread *= factor;
+        }
     }
 
     fn draw_evaluators(&self, rng: &mut StdRng) -> Result<Vec<Evaluator>> {
@@ -480,6 +616,84 @@ impl SimulationConfig {
         }
         Ok(out)
     }
+}
+
+/// Utility taken from a proposal whose standardised O1 is above
+/// [`SimulationLayer::task_failure_z`]: far beyond any other term, so a
+/// grasp that fails the task is ranked below every grasp that does not.
+pub const TASK_FAILURE_PENALTY: f64 = 1.0e3;
+
+/// How the 2-finger population's weights relate to the 3-finger one's.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "rule")]
+pub enum TwoFingerRule {
+    /// [`TaskPopulation::two_finger_shift`] added to each evaluator's
+    /// weights and attitudes (the default study).
+    #[default]
+    Shift,
+    /// Each evaluator weighs on the 2-finger hand only the features whose
+    /// 3-finger weight is positive, with that weight (`max(w, 0)`: what the
+    /// rectifiers of TrPW and TrNW keep); attitudes unchanged.
+    Rectified,
+    /// Each evaluator's weights pushed away from their mean,
+    /// `w + alpha (w - mean(w))` (TrEW's reading); attitudes unchanged.
+    Enhanced {
+        /// The enhancement factor.
+        alpha: f64,
+    },
+    /// An unrelated population: the 3-finger mean weights and attitudes in
+    /// reverse order, personal deviations drawn afresh (the control).
+    Unrelated,
+}
+
+/// Mechanics layered over a [`SimulationConfig`] by the scenario families
+/// ([`crate::families`]). `Default` adds nothing.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SimulationLayer {
+    /// Share of trials (in `[0, 1]`) whose ranking is replaced by a
+    /// uniformly random permutation (inattentive evaluators).
+    pub random_share: f64,
+    /// The 2-finger population.
+    pub two_finger: TwoFingerRule,
+    /// A task-failure threshold: a proposal whose standardised O1 (task
+    /// error) is above it is ranked last, whatever else it does.
+    pub task_failure_z: Option<f64>,
+    /// Weight of the interaction `z_O2 * z_O4` (a grasp far from the
+    /// operator's in both palm and fingertips costs more than the sum).
+    pub interaction: f64,
+}
+
+impl SimulationLayer {
+    /// Checks the settings.
+    ///
+    /// # Errors
+    /// [`crate::StudyError::InvalidConfig`] naming the field (`layer.<field>`).
+    pub fn validate(&self) -> Result<()> {
+        if !(self.random_share.is_finite() && (0.0..=1.0).contains(&self.random_share)) {
+            return Err(invalid(
+                "layer.random_share",
+                format!("{} is not a share in [0, 1]", self.random_share),
+            ));
+        }
+        if let TwoFingerRule::Enhanced { alpha } = self.two_finger {
+            finite("layer.two_finger.alpha", alpha)?;
+        }
+        if let Some(t) = self.task_failure_z {
+            finite("layer.task_failure_z", t)?;
+        }
+        finite("layer.interaction", self.interaction)
+    }
+}
+
+/// What a [`SimulationLayer`] did in [`SimulationConfig::rank_layered`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LayerTrace {
+    /// Each evaluator's 2-finger weights per task, before the habit term.
+    pub two_finger_weights: Vec<Vec<[f64; FEATURES]>>,
+    /// For every trial, in [`TrialSet::trials`] order: whether its ranking
+    /// is a uniformly random one.
+    pub random: Vec<bool>,
 }
 
 /// Ranks (1 = highest utility) of utilities; ties go to the lower index.
