@@ -3,6 +3,8 @@
 //! ```text
 //! cargo run --release --example reproduce_paper -- [--quick] [--seeds N] [--out DIR]
 //!                                                  [--trials FILE] [--config FILE]
+//! cargo run --release --example reproduce_paper -- --sweep [--quick] [--seeds N] [--out DIR]
+//!                                                  [--family NAME]...
 //! ```
 //!
 //! - `--quick`: a small run for CI and smoke tests (the full simulated
@@ -14,13 +16,22 @@
 //!   instead of the simulator.
 //! - `--config FILE`: a JSON `StudyConfig` (`{"simulation": {...},
 //!   "experiment": {...}}`, either part optional).
+//! - `--sweep`: the experiments on every scenario family
+//!   (`prefgrasp_study::families`) with a verdict per family and claim of
+//!   the paper; writes `sweep.md`, `sweep.json` and `sweep.svg` (default
+//!   out `target/reproduce_paper/sweep`). `--family NAME` (repeatable)
+//!   limits it to some families or presets.
 
 use std::error::Error;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressStyle};
-use prefgrasp::study::{ExperimentConfig, SimulationConfig, StudyConfig, TrialSet, run_study};
+use indicatif::MultiProgress;
+use prefgrasp::study::families::ScenarioFamily;
+use prefgrasp::study::{
+    ExperimentConfig, SimulationConfig, StudyConfig, SweepConfig, TrialSet, run_study, run_sweep,
+};
 
 struct Args {
     quick: bool,
@@ -28,10 +39,12 @@ struct Args {
     out: PathBuf,
     trials: Option<PathBuf>,
     config: Option<PathBuf>,
+    sweep: bool,
+    families: Vec<String>,
+    out_given: bool,
 }
 
-const USAGE: &str =
-    "usage: reproduce_paper [--quick] [--seeds N] [--out DIR] [--trials FILE] [--config FILE]";
+const USAGE: &str = "usage: reproduce_paper [--quick] [--seeds N] [--out DIR] [--trials FILE] [--config FILE]\n       reproduce_paper --sweep [--quick] [--seeds N] [--out DIR] [--family NAME]...";
 
 fn parse_args() -> Result<Args, String> {
     let mut args = Args {
@@ -40,6 +53,9 @@ fn parse_args() -> Result<Args, String> {
         out: PathBuf::from("target/reproduce_paper"),
         trials: None,
         config: None,
+        sweep: false,
+        families: Vec::new(),
+        out_given: false,
     };
     let mut it = std::env::args().skip(1);
     while let Some(a) = it.next() {
@@ -59,7 +75,12 @@ fn parse_args() -> Result<Args, String> {
                 }
                 args.seeds = Some(n);
             }
-            "--out" => args.out = PathBuf::from(value("--out")?),
+            "--out" => {
+                args.out = PathBuf::from(value("--out")?);
+                args.out_given = true;
+            }
+            "--sweep" => args.sweep = true,
+            "--family" => args.families.push(value("--family")?),
             "--trials" => args.trials = Some(PathBuf::from(value("--trials")?)),
             "--config" => args.config = Some(PathBuf::from(value("--config")?)),
             "-h" | "--help" => return Err(USAGE.to_owned()),
@@ -102,6 +123,9 @@ fn main() -> Result<(), Failure> {
             std::process::exit(2);
         }
     };
+    if args.sweep {
+        return sweep(&args);
+    }
     let start = Instant::now();
     let mut cfg = match &args.config {
         Some(p) => StudyConfig::load(p)?,
@@ -182,4 +206,79 @@ fn main() -> Result<(), Failure> {
         start.elapsed().as_secs_f64()
     );
     Ok(())
+}
+
+/// `--sweep`: every scenario family, one progress bar each.
+fn sweep(args: &Args) -> Result<(), Failure> {
+    if args.trials.is_some() || args.config.is_some() {
+        return Err("--sweep simulates its own studies: no --trials or --config".into());
+    }
+    let mut cfg = SweepConfig::new(args.quick, args.seeds);
+    if !args.families.is_empty() {
+        cfg.families = ScenarioFamily::resolve(&args.families)?;
+    }
+    cfg.validate()?;
+    let out = if args.out_given {
+        args.out.clone()
+    } else {
+        args.out.join("sweep")
+    };
+    println!(
+        "Sweep over {} scenario families of the SIMULATED study, {} seed(s){}.",
+        cfg.families.len(),
+        cfg.experiment.seeds.len(),
+        if args.quick { ", quick settings" } else { "" }
+    );
+    let multi = MultiProgress::new();
+    let bars: Vec<ProgressBar> = cfg
+        .families
+        .iter()
+        .map(|f| {
+            let pb = multi.add(bar(0, &f.name));
+            pb.disable_steady_tick();
+            pb
+        })
+        .collect();
+    let results = run_sweep(&cfg, &|p| {
+        if let Some(pb) = bars.get(p.family) {
+            if pb.length() == Some(0) {
+                pb.enable_steady_tick(Duration::from_millis(200));
+            }
+            pb.set_length(p.total as u64);
+            pb.set_position(p.done as u64);
+            if p.done == p.total {
+                pb.finish();
+            }
+        }
+    })?;
+    for pb in &bars {
+        pb.finish();
+    }
+    println!();
+    let mut header = format!("{:<26}", "family");
+    for (id, _) in &results.claims {
+        header.push_str(&format!(" {:>14}", shorten(id)));
+    }
+    println!("{header}");
+    for f in &results.families {
+        let mut line = format!("{:<26}", f.family.name);
+        for (id, _) in &results.claims {
+            let v = results
+                .cell(&f.family.name, id)
+                .map_or("-", |c| c.verdict.name());
+            line.push_str(&format!(" {v:>14}"));
+        }
+        println!("{line}");
+    }
+    let written = results.write_all(&out)?;
+    println!();
+    for p in &written {
+        println!("  wrote {}", p.display());
+    }
+    println!("Sweep in {:.1} s wall (SIMULATED evaluators).", results.seconds);
+    Ok(())
+}
+
+fn shorten(id: &str) -> String {
+    id.chars().take(14).collect()
 }

@@ -11,6 +11,7 @@ pub mod plot;
 pub mod report;
 pub mod scenario;
 pub mod simulate;
+pub mod sweep;
 pub mod trial;
 
 pub use adaptation::{AdaptationCurve, AdaptationSettings, CurvePoint, adaptation_curve};
@@ -22,6 +23,7 @@ pub use experiment::{
 };
 pub use report::{StudyResults, TableRow};
 pub use families::ScenarioFamily;
+pub use sweep::{SweepConfig, SweepResults, Verdict, run_sweep};
 pub use simulate::{
     LayerTrace, NoiseModel, Simulation, SimulationConfig, SimulationLayer, TaskPopulation,
     TwoFingerRule,

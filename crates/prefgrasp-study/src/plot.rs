@@ -405,3 +405,94 @@ pub fn write_adaptation_plot(
     root.present().map_err(|e| perr(&name, e))?;
     Ok(())
 }
+
+/// The sweep's heat map: one row per family, one column per claim, each
+/// cell coloured by its verdict (green holds, red does not hold, grey not
+/// shown) with the difference the verdict was decided on (mean ± std over
+/// seeds).
+///
+/// # Errors
+/// [`StudyError::Plot`] if the SVG cannot be written.
+pub fn write_sweep_heatmap(r: &crate::sweep::SweepResults, path: &Path) -> Result<()> {
+    use crate::sweep::Verdict;
+    let name = path.display().to_string();
+    let (label_w, col_w, head_h, row_h) = (210i32, 150i32, 120i32, 44i32);
+    let cols = r.claims.len() as i32;
+    let rows = r.families.len() as i32;
+    let legend_h = 40;
+    let size = (
+        (label_w + cols * col_w + 10) as u32,
+        (head_h + rows * row_h + legend_h + 10) as u32,
+    );
+    let root = SVGBackend::new(path, size).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| perr(&name, e))?;
+    let title = format!(
+        "Where the paper's claims hold — SIMULATED study, {} seed(s){}",
+        r.config.experiment.seeds.len(),
+        if r.config.quick { ", quick" } else { "" }
+    );
+    root.draw(&Text::new(title, (10, 8), ("sans-serif", 17).into_font()))
+        .map_err(|e| perr(&name, e))?;
+    let colour = |v: Verdict| match v {
+        Verdict::Holds => RGBColor(120, 200, 120),
+        Verdict::DoesNotHold => RGBColor(230, 120, 110),
+        Verdict::NotShown => RGBColor(210, 210, 210),
+    };
+    for (j, (id, _)) in r.claims.iter().enumerate() {
+        let x = label_w + j as i32 * col_w + 4;
+        // Claim ids split at underscores over up to three lines.
+        let words: Vec<&str> = id.split('_').collect();
+        let per_line = words.len().div_ceil(3).max(1);
+        for (l, chunk) in words.chunks(per_line).enumerate() {
+            root.draw(&Text::new(
+                chunk.join("_"),
+                (x, 40 + l as i32 * 18),
+                ("sans-serif", 14).into_font(),
+            ))
+            .map_err(|e| perr(&name, e))?;
+        }
+    }
+    for (i, f) in r.families.iter().enumerate() {
+        let y = head_h + i as i32 * row_h;
+        root.draw(&Text::new(
+            f.family.name.clone(),
+            (8, y + row_h / 2 - 8),
+            ("sans-serif", 14).into_font(),
+        ))
+        .map_err(|e| perr(&name, e))?;
+        for (j, (id, _)) in r.claims.iter().enumerate() {
+            let x = label_w + j as i32 * col_w;
+            let Some(c) = r.cell(&f.family.name, id) else {
+                continue;
+            };
+            root.draw(&Rectangle::new(
+                [(x + 1, y + 1), (x + col_w - 1, y + row_h - 1)],
+                colour(c.verdict).filled(),
+            ))
+            .map_err(|e| perr(&name, e))?;
+            root.draw(&Text::new(
+                c.verdict.name().replace('_', " "),
+                (x + 6, y + 5),
+                ("sans-serif", 13).into_font(),
+            ))
+            .map_err(|e| perr(&name, e))?;
+            if let Some(q) = c.numbers.iter().find(|q| q.name.contains(" - ")) {
+                root.draw(&Text::new(
+                    format!("d {:+.3} ± {:.3}", q.stat.mean, q.stat.std),
+                    (x + 6, y + 24),
+                    ("sans-serif", 12).into_font(),
+                ))
+                .map_err(|e| perr(&name, e))?;
+            }
+        }
+    }
+    let y = head_h + rows * row_h + 12;
+    root.draw(&Text::new(
+        "d: the per-seed difference the verdict is decided on (see sweep.md); green holds, red does not hold, grey not shown",
+        (8, y),
+        ("sans-serif", 12).into_font(),
+    ))
+    .map_err(|e| perr(&name, e))?;
+    root.present().map_err(|e| perr(&name, e))?;
+    Ok(())
+}
