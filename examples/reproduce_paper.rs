@@ -26,8 +26,8 @@ use std::error::Error;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use indicatif::{ProgressBar, ProgressStyle};
 use indicatif::MultiProgress;
+use indicatif::{ProgressBar, ProgressStyle};
 use prefgrasp::study::families::ScenarioFamily;
 use prefgrasp::study::{
     ExperimentConfig, SimulationConfig, StudyConfig, SweepConfig, TrialSet, run_study, run_sweep,
@@ -275,7 +275,10 @@ fn sweep(args: &Args) -> Result<(), Failure> {
     for p in &written {
         println!("  wrote {}", p.display());
     }
-    println!("Sweep in {:.1} s wall (SIMULATED evaluators).", results.seconds);
+    println!(
+        "Sweep in {:.1} s wall (SIMULATED evaluators).",
+        results.seconds
+    );
     Ok(())
 }
 

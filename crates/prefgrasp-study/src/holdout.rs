@@ -23,9 +23,7 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
-use prefgrasp_model::{
-    Normaliser, PreferenceModel, RankingDataset, SmuMetric, Split,
-};
+use prefgrasp_model::{Normaliser, PreferenceModel, RankingDataset, SmuMetric, Split};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
@@ -63,17 +61,24 @@ pub struct HoldoutRun {
 /// [`StudyError::InvalidConfig`] (`folds`) if `k < 2` or the data has fewer
 /// than `k` commands.
 pub fn command_folds(data: &RankingDataset, k: usize, seed: u64) -> Result<Vec<Vec<usize>>> {
-    let commands: BTreeSet<(u32, u32)> = data.groups().iter().map(|g| (g.task, g.command)).collect();
+    let commands: BTreeSet<(u32, u32)> =
+        data.groups().iter().map(|g| (g.task, g.command)).collect();
     if k < 2 || commands.len() < k {
         return Err(invalid(
             "folds",
-            format!("{k} folds need k >= 2 and at least k commands (the data has {})", commands.len()),
+            format!(
+                "{k} folds need k >= 2 and at least k commands (the data has {})",
+                commands.len()
+            ),
         ));
     }
     let mut order: Vec<(u32, u32)> = commands.into_iter().collect();
     order.shuffle(&mut StdRng::seed_from_u64(seed ^ 0xF01D));
-    let fold_of: BTreeMap<(u32, u32), usize> =
-        order.into_iter().enumerate().map(|(i, c)| (c, i % k)).collect();
+    let fold_of: BTreeMap<(u32, u32), usize> = order
+        .into_iter()
+        .enumerate()
+        .map(|(i, c)| (c, i % k))
+        .collect();
     let mut folds = vec![Vec::new(); k];
     for (i, g) in data.groups().iter().enumerate() {
         if let Some(&f) = fold_of.get(&(g.task, g.command)) {
@@ -126,7 +131,12 @@ pub fn memorise_correct(data: &RankingDataset, train: &[usize], test: &[usize]) 
                     best = Some((r, *c));
                 }
             }
-            let z = f.iter().zip(&mean).zip(&sd).map(|((v, m), s)| (v - m) / s).collect();
+            let z = f
+                .iter()
+                .zip(&mean)
+                .zip(&sd)
+                .map(|((v, m), s)| (v - m) / s)
+                .collect();
             best.map(|b| (z, b.0.clone()))
         })
         .collect();
@@ -135,7 +145,12 @@ pub fn memorise_correct(data: &RankingDataset, train: &[usize], test: &[usize]) 
         let (Some(f), Some(r)) = (data.example_features(i), data.rank(i)) else {
             continue;
         };
-        let z: Vec<f64> = f.iter().zip(&mean).zip(&sd).map(|((v, m), s)| (v - m) / s).collect();
+        let z: Vec<f64> = f
+            .iter()
+            .zip(&mean)
+            .zip(&sd)
+            .map(|((v, m), s)| (v - m) / s)
+            .collect();
         let nearest = majority.iter().min_by(|a, b| {
             let da: f64 = a.0.iter().zip(&z).map(|(x, y)| (x - y).powi(2)).sum();
             let db: f64 = b.0.iter().zip(&z).map(|(x, y)| (x - y).powi(2)).sum();
@@ -163,7 +178,8 @@ fn run_fold(
     rest.shuffle(&mut StdRng::seed_from_u64(seed));
     let f = cfg.fractions;
     let share = f.validation / (f.train + f.validation).max(1e-12);
-    let n_val = ((share * rest.len() as f64).round() as usize).clamp(1, rest.len().saturating_sub(1));
+    let n_val =
+        ((share * rest.len() as f64).round() as usize).clamp(1, rest.len().saturating_sub(1));
     let mut split = Split {
         train: rest[n_val..].to_vec(),
         validation: rest[..n_val].to_vec(),
@@ -173,14 +189,18 @@ fn run_fold(
     split.validation.sort_unstable();
     split.test.sort_unstable();
     let train = data.subset(&split.train)?;
-    let initial =
-        PreferenceModel::new(data.strategies(), data.features(), &cfg.hidden, seed)?
-            .with_normaliser(Some(Normaliser::fit(&train)?))?;
+    let initial = PreferenceModel::new(data.strategies(), data.features(), &cfg.hidden, seed)?
+        .with_normaliser(Some(Normaliser::fit(&train)?))?;
     let out = cfg
         .smu(SmuMetric::WeightTendency, seed)
         .fit(&initial, data, &split)?;
     let learned = out.model.evaluate(&data.subset(test)?)?.accuracy * test.len() as f64;
-    let seen: Vec<usize> = split.train.iter().chain(&split.validation).copied().collect();
+    let seen: Vec<usize> = split
+        .train
+        .iter()
+        .chain(&split.validation)
+        .copied()
+        .collect();
     let memorise = memorise_correct(data, &seen, test);
     let ceiling = ceiling_on(data, test) * test.len() as f64;
     Ok((test.len(), learned, memorise, ceiling))
@@ -271,7 +291,11 @@ mod tests {
         all.sort_unstable();
         assert_eq!(all, (0..d.len()).collect::<Vec<_>>());
         for f in &folds {
-            let cmds: BTreeSet<u32> = f.iter().filter_map(|&i| d.group(i)).map(|g| g.command).collect();
+            let cmds: BTreeSet<u32> = f
+                .iter()
+                .filter_map(|&i| d.group(i))
+                .map(|g| g.command)
+                .collect();
             assert_eq!(cmds.len(), 2);
             assert_eq!(f.len(), 8);
         }

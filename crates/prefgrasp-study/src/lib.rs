@@ -21,13 +21,13 @@ pub use experiment::{
     ExperimentConfig, ExperimentOutput, ExperimentProgress, RankingFlow, Stat, TaskRun,
     run_experiments,
 };
-pub use report::{StudyResults, TableRow};
 pub use families::ScenarioFamily;
-pub use sweep::{SweepConfig, SweepResults, Verdict, run_sweep};
+pub use report::{StudyResults, TableRow};
 pub use simulate::{
     LayerTrace, NoiseModel, Simulation, SimulationConfig, SimulationLayer, TaskPopulation,
     TwoFingerRule,
 };
+pub use sweep::{SweepConfig, SweepResults, Verdict, run_sweep};
 pub use trial::{Proposal, SourceKind, TRIAL_FORMAT_VERSION, TrialRecord, TrialSet, TrialSource};
 
 /// The most used items of this crate.

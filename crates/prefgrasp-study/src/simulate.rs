@@ -525,12 +525,7 @@ impl SimulationConfig {
         let per_eval = |f: &dyn Fn(&[f64; FEATURES]) -> [f64; FEATURES]| {
             evaluators
                 .iter()
-                .map(|ev| {
-                    (
-                        ev.weights.iter().map(f).collect(),
-                        ev.strategy_bias.clone(),
-                    )
-                })
+                .map(|ev| (ev.weights.iter().map(f).collect(), ev.strategy_bias.clone()))
                 .collect::<Vec<_>>()
         };
         Ok(match layer.two_finger {

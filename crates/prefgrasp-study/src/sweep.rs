@@ -62,13 +62,31 @@ pub const CEILING_GAP: f64 = 0.05;
 /// The claims (id, the paper's words), in column order: the seven rows of
 /// `docs/results.md`'s comparison table, *learns* under both splits.
 pub const CLAIMS: [(&str, &str); 8] = [
-    ("learns", "the 3-finger model learns the preferences (random trial split)"),
-    ("learns_new_commands", "the 3-finger model learns the preferences (command hold-out)"),
-    ("stable", "SMU trains more stably than the baseline; SMUWT the most stable"),
+    (
+        "learns",
+        "the 3-finger model learns the preferences (random trial split)",
+    ),
+    (
+        "learns_new_commands",
+        "the 3-finger model learns the preferences (command hold-out)",
+    ),
+    (
+        "stable",
+        "SMU trains more stably than the baseline; SMUWT the most stable",
+    ),
     ("direct_drops", "direct transfer drops the accuracy"),
-    ("transfer_beats_direct", "the transfer methods (TrPW, TrNW, TrEW) beat direct transfer"),
-    ("refining_recovers", "refining recovers the accuracy, comparable with a target model from scratch"),
-    ("transfer_makes_half_enough", "transfer is what makes half the data enough"),
+    (
+        "transfer_beats_direct",
+        "the transfer methods (TrPW, TrNW, TrEW) beat direct transfer",
+    ),
+    (
+        "refining_recovers",
+        "refining recovers the accuracy, comparable with a target model from scratch",
+    ),
+    (
+        "transfer_makes_half_enough",
+        "transfer is what makes half the data enough",
+    ),
     ("trew_best", "TrEW + SMUWT is the best combination"),
 ];
 
@@ -385,7 +403,11 @@ fn per_seed(runs: &[TaskRun], seeds: &[u64], f: impl Fn(&TaskRun) -> Option<f64>
     seeds
         .iter()
         .map(|s| {
-            let v: Vec<f64> = runs.iter().filter(|r| r.seed == *s).filter_map(&f).collect();
+            let v: Vec<f64> = runs
+                .iter()
+                .filter(|r| r.seed == *s)
+                .filter_map(&f)
+                .collect();
             v.iter().sum::<f64>() / v.len().max(1) as f64
         })
         .collect()
@@ -599,13 +621,18 @@ pub fn run_sweep(
                 total,
             })
         })?;
-        let holdout = command_holdout(trials, &cfg.experiment, cfg.folds, &|p: ExperimentProgress| {
-            on_progress(SweepProgress {
-                family: fi,
-                done: runs + p.done,
-                total,
-            })
-        })?;
+        let holdout = command_holdout(
+            trials,
+            &cfg.experiment,
+            cfg.folds,
+            &|p: ExperimentProgress| {
+                on_progress(SweepProgress {
+                    family: fi,
+                    done: runs + p.done,
+                    total,
+                })
+            },
+        )?;
         let inputs = claim_inputs(&output, &holdout, seeds)?;
         cells.extend(judge(&family.name, &inputs));
         let n = sim.trace.random.len().max(1) as f64;
@@ -664,7 +691,11 @@ impl SweepResults {
             self.families.len(),
             self.claims.len(),
             seeds,
-            if self.config.quick { ", QUICK settings" } else { "" },
+            if self.config.quick {
+                ", QUICK settings"
+            } else {
+                ""
+            },
             self.config.folds,
             self.seconds
         );
@@ -691,19 +722,27 @@ impl SweepResults {
         for f in &self.families {
             let _ = write!(s, "| {} |", f.family.name);
             for (id, _) in &self.claims {
-                let v = self.cell(&f.family.name, id).map_or("-", |c| c.verdict.name());
+                let v = self
+                    .cell(&f.family.name, id)
+                    .map_or("-", |c| c.verdict.name());
                 let _ = write!(s, " {v} |");
             }
             let _ = writeln!(s);
         }
-        let _ = writeln!(s, "\n## The numbers behind each cell (mean ± std over seeds)\n");
+        let _ = writeln!(
+            s,
+            "\n## The numbers behind each cell (mean ± std over seeds)\n"
+        );
         for f in &self.families {
             let _ = writeln!(
                 s,
                 "### {}\n\n{} (measured share of random rankings {:.3}; {:.1} s)\n",
                 f.family.name, f.family.hypothesis, f.random_share, f.seconds
             );
-            let _ = writeln!(s, "| claim | verdict | numbers | ceiling |\n|---|---|---|---|");
+            let _ = writeln!(
+                s,
+                "| claim | verdict | numbers | ceiling |\n|---|---|---|---|"
+            );
             for c in self.cells.iter().filter(|c| c.family == f.family.name) {
                 let nums: Vec<String> = c
                     .numbers

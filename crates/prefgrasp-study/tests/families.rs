@@ -39,7 +39,10 @@ fn rectified_two_finger_weights_are_zero_exactly_where_three_finger_ones_are_not
         }
     }
     // Not vacuous: both cases occur often.
-    assert!(non_positive > 20 && positive > 20, "{non_positive} {positive}");
+    assert!(
+        non_positive > 20 && positive > 20,
+        "{non_positive} {positive}"
+    );
 }
 
 #[test]
@@ -52,7 +55,11 @@ fn enhanced_two_finger_weights_are_pushed_away_from_their_mean() {
             let mean = w3.iter().sum::<f64>() / w3.len() as f64;
             for m in 0..w3.len() {
                 let want = w3[m] + (w3[m] - mean);
-                approx::assert_abs_diff_eq!(f.trace.two_finger_weights[e][t][m], want, epsilon = 1e-12);
+                approx::assert_abs_diff_eq!(
+                    f.trace.two_finger_weights[e][t][m],
+                    want,
+                    epsilon = 1e-12
+                );
             }
         }
     }
@@ -71,7 +78,11 @@ fn noisy_raters_have_the_stated_share_of_random_rankings() {
         // Every other trial is the default study's, unchanged; the random
         // ones differ from it about 5/6 of the time.
         let mut changed = 0;
-        for ((t, p), r) in trials.iter().zip(&plain.simulation.trials.trials).zip(&f.trace.random) {
+        for ((t, p), r) in trials
+            .iter()
+            .zip(&plain.simulation.trials.trials)
+            .zip(&f.trace.random)
+        {
             if *r {
                 changed += usize::from(t.rank != p.rank);
             } else {
@@ -86,7 +97,9 @@ fn noisy_raters_have_the_stated_share_of_random_rankings() {
 #[test]
 fn individuals_agree_less_than_the_default_population() {
     let d = ScenarioFamily::paper_default().simulate().expect("default");
-    let i = ScenarioFamily::individuals().simulate().expect("individuals");
+    let i = ScenarioFamily::individuals()
+        .simulate()
+        .expect("individuals");
     for hand in ["three_finger", "two_finger"] {
         let cd = d.simulation.trials.agreement(|t| t.hand == hand).ceiling;
         let ci = i.simulation.trials.agreement(|t| t.hand == hand).ceiling;
@@ -99,7 +112,13 @@ fn small_data_has_the_stated_trials_per_hand() {
     for (n, per_hand) in [(5, 270), (10, 540)] {
         let f = ScenarioFamily::small_data(n).simulate().expect("small");
         for hand in ["three_finger", "two_finger"] {
-            let c = f.simulation.trials.trials.iter().filter(|t| t.hand == hand).count();
+            let c = f
+                .simulation
+                .trials
+                .trials
+                .iter()
+                .filter(|t| t.hand == hand)
+                .count();
             assert_eq!(c, per_hand);
         }
     }
@@ -140,7 +159,10 @@ fn nonlinear_ranks_task_failing_grasps_below_the_others() {
             assert!(best_fail > worst_ok, "{t:?}");
         }
     }
-    assert!(checked > 100, "only {checked} trials with a failing and a passing grasp");
+    assert!(
+        checked > 100,
+        "only {checked} trials with a failing and a passing grasp"
+    );
 }
 
 #[test]
@@ -159,8 +181,10 @@ fn bad_input_names_the_field_before_any_work() {
     let mut cfg = SweepConfig::new(true, None);
     cfg.families.push(f);
     let called = std::sync::atomic::AtomicBool::new(false);
-    let e = run_sweep(&cfg, &|_| called.store(true, std::sync::atomic::Ordering::SeqCst))
-        .expect_err("zero evaluators");
+    let e = run_sweep(&cfg, &|_| {
+        called.store(true, std::sync::atomic::Ordering::SeqCst)
+    })
+    .expect_err("zero evaluators");
     assert!(field_of(e).ends_with("simulation.evaluators"));
     assert!(!called.load(std::sync::atomic::Ordering::SeqCst));
 }
@@ -175,7 +199,12 @@ fn clear_inputs() -> ClaimInputs {
         holdout_memorise: v(0.60, 0.62),
         holdout_ceiling: v(0.82, 0.83),
         degradation: [v(0.5, 0.6), v(0.1, 0.1), v(0.1, 0.12), v(0.02, 0.03)],
-        variance: [v(0.004, 0.003), v(0.001, 0.001), v(0.001, 0.001), v(0.0002, 0.0003)],
+        variance: [
+            v(0.004, 0.003),
+            v(0.001, 0.001),
+            v(0.001, 0.001),
+            v(0.0002, 0.0003),
+        ],
         after_transfer: [v(0.6, 0.62), v(0.7, 0.69), v(0.7, 0.71), v(0.72, 0.7)],
         refined: [v(0.8, 0.8), v(0.8, 0.81), v(0.8, 0.8), v(0.86, 0.87)],
         scratch_all: v(0.8, 0.81),
@@ -232,7 +261,10 @@ fn the_verdict_rule_on_constructed_inputs() {
     // From scratch on the same half as good as refining: not shown.
     let mut y = x.clone();
     y.scratch_half = mean_refined(&y);
-    assert_eq!(verdicts(&y)["transfer_makes_half_enough"], Verdict::NotShown);
+    assert_eq!(
+        verdicts(&y)["transfer_makes_half_enough"],
+        Verdict::NotShown
+    );
     assert_eq!(verdicts(&y)["refining_recovers"], Verdict::Holds);
     y.scratch_all = vec![0.95, 0.95];
     assert_eq!(verdicts(&y)["refining_recovers"], Verdict::DoesNotHold);
@@ -259,7 +291,11 @@ fn quick_sweep_end_to_end() {
     let written = results.write_all(&dir).expect("write");
     assert_eq!(written.len(), 3);
     for p in &written {
-        assert!(std::fs::metadata(p).expect("written").len() > 100, "{}", p.display());
+        assert!(
+            std::fs::metadata(p).expect("written").len() > 100,
+            "{}",
+            p.display()
+        );
     }
     let text = std::fs::read_to_string(dir.join("sweep.json")).expect("json");
     let json: serde_json::Value = serde_json::from_str(&text).expect("parses");
@@ -278,7 +314,11 @@ fn quick_sweep_end_to_end() {
             c["claim"].as_str().expect("claim").to_owned(),
         ));
     }
-    assert_eq!(seen.len(), families * claims, "one entry per family and claim");
+    assert_eq!(
+        seen.len(),
+        families * claims,
+        "one entry per family and claim"
+    );
     let svg = std::fs::read_to_string(dir.join("sweep.svg")).expect("svg");
     assert!(svg.contains("related-hands-rectified") && svg.contains("<rect"));
     let _ = std::fs::remove_dir_all(&dir);
