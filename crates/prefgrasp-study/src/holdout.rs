@@ -88,6 +88,9 @@ pub fn command_folds(data: &RankingDataset, k: usize, seed: u64) -> Result<Vec<V
     Ok(folds)
 }
 
+/// A training command's features and how often each rank was given.
+type CommandCounts = (Vec<f64>, BTreeMap<Vec<u32>, usize>);
+
 /// Exact-order accuracy (count of correct trials) of the memorising
 /// baseline on `test`, trained on `train`.
 pub fn memorise_correct(data: &RankingDataset, train: &[usize], test: &[usize]) -> usize {
@@ -111,7 +114,7 @@ pub fn memorise_correct(data: &RankingDataset, train: &[usize], test: &[usize]) 
         .map(|s| if s > 1e-12 { s } else { 1.0 })
         .collect();
     // Training commands: features and rank counts.
-    let mut commands: BTreeMap<(u32, u32), (Vec<f64>, BTreeMap<Vec<u32>, usize>)> = BTreeMap::new();
+    let mut commands: BTreeMap<(u32, u32), CommandCounts> = BTreeMap::new();
     for &i in train {
         let (Some(g), Some(f), Some(r)) = (data.group(i), data.example_features(i), data.rank(i))
         else {

@@ -53,13 +53,8 @@ fn enhanced_two_finger_weights_are_pushed_away_from_their_mean() {
     for (e, ev) in f.simulation.evaluators.iter().enumerate() {
         for (t, w3) in ev.weights.iter().enumerate() {
             let mean = w3.iter().sum::<f64>() / w3.len() as f64;
-            for m in 0..w3.len() {
-                let want = w3[m] + (w3[m] - mean);
-                approx::assert_abs_diff_eq!(
-                    f.trace.two_finger_weights[e][t][m],
-                    want,
-                    epsilon = 1e-12
-                );
+            for (w2, w) in f.trace.two_finger_weights[e][t].iter().zip(w3) {
+                approx::assert_abs_diff_eq!(*w2, w + (w - mean), epsilon = 1e-12);
             }
         }
     }
@@ -322,4 +317,20 @@ fn quick_sweep_end_to_end() {
     let svg = std::fs::read_to_string(dir.join("sweep.svg")).expect("svg");
     assert!(svg.contains("related-hands-rectified") && svg.contains("<rect"));
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn presets_round_trip_through_json_and_the_default_layer_changes_nothing() {
+    for f in ScenarioFamily::all() {
+        let text = serde_json::to_string(&f).expect("json");
+        let back: ScenarioFamily = serde_json::from_str(&text).expect("parse");
+        assert_eq!(back, f);
+    }
+    // paper-default through the layered path gives the plain simulation.
+    let plain = prefgrasp_study::SimulationConfig::default()
+        .simulate()
+        .expect("plain");
+    let layered = ScenarioFamily::paper_default().simulate().expect("layered");
+    assert_eq!(plain.trials, layered.simulation.trials);
+    assert!(layered.trace.random.iter().all(|r| !r));
 }
