@@ -29,6 +29,7 @@ use std::time::{Duration, Instant};
 use indicatif::MultiProgress;
 use indicatif::{ProgressBar, ProgressStyle};
 use prefgrasp::study::families::ScenarioFamily;
+use prefgrasp::study::holdout;
 use prefgrasp::study::{
     ExperimentConfig, SimulationConfig, StudyConfig, SweepConfig, TrialSet, run_study, run_sweep,
 };
@@ -279,6 +280,38 @@ fn sweep(args: &Args) -> Result<(), Failure> {
         "Sweep in {:.1} s wall (SIMULATED evaluators).",
         results.seconds
     );
+
+    // Every Table II row under the command hold-out, on paper-default.
+    if let Some(f) = cfg.families.iter().find(|f| f.name == "paper-default") {
+        let t0 = Instant::now();
+        let sim = f.simulate()?;
+        let pb = bar(0, "Table II, command hold-out");
+        let table = holdout::table_under_holdout(
+            &sim.simulation.trials,
+            &cfg.experiment,
+            cfg.folds,
+            &|p| {
+                pb.set_length(p.total as u64);
+                pb.set_position(p.done as u64);
+            },
+        )?;
+        pb.finish();
+        let path = out.join("holdout_table.md");
+        let text = format!(
+            "# Table II under the command hold-out (paper-default, SIMULATED)\n\n\
+             Every row's test trials are whole held-out commands ({} folds per task); \
+             mean ± std over {} (seed, fold) runs.\n\n{}\n",
+            cfg.folds,
+            cfg.experiment.seeds.len() * cfg.folds,
+            table.table_text()
+        );
+        std::fs::write(&path, text)?;
+        println!(
+            "  wrote {} ({:.1} s wall)",
+            path.display(),
+            t0.elapsed().as_secs_f64()
+        );
+    }
     Ok(())
 }
 

@@ -319,15 +319,32 @@ struct FlowModels {
     target_test: Vec<usize>,
 }
 
+/// Given splits of the source and the target data (the command hold-out);
+/// `None`: the paper's random splits.
+pub(crate) type GivenSplits = Option<(prefgrasp_model::Split, prefgrasp_transfer::TargetSplit)>;
+
 fn run_task(
     cfg: &ExperimentConfig,
     data: &TaskData,
     seed: u64,
     keep_models: bool,
 ) -> Result<(TaskRun, Option<FlowModels>)> {
+    run_task_with(cfg, data, seed, keep_models, &None)
+}
+
+fn run_task_with(
+    cfg: &ExperimentConfig,
+    data: &TaskData,
+    seed: u64,
+    keep_models: bool,
+    given: &GivenSplits,
+) -> Result<(TaskRun, Option<FlowModels>)> {
     let (k, m) = (data.source.strategies(), data.source.features());
     // 1. Source hand.
-    let split = data.source.split(cfg.fractions, seed);
+    let split = match given {
+        Some((s, _)) => s.clone(),
+        None => data.source.split(cfg.fractions, seed),
+    };
     let train = data.source.subset(&split.train)?;
     let test = data.source.subset(&split.test)?;
     let initial = PreferenceModel::new(k, m, &cfg.hidden, seed)?
@@ -378,7 +395,29 @@ fn run_task(
     let mut flow_refined = None;
     let mut target_split = None;
     for method in &cfg.transfer {
-        let report = transfer_and_refine(method, &learned, &data.target, &rc)?;
+        let report = match given {
+            None => transfer_and_refine(method, &learned, &data.target, &rc)?,
+            Some((_, ts)) => {
+                // `transfer_and_refine` on the given target split.
+                let start = method.transfer(&learned)?;
+                let test = data.target.subset(&ts.refine.test)?;
+                let after_transfer = start.evaluate(&test)?;
+                let outcome = rc.smu.fit(&start, &data.target, &ts.refine)?;
+                let epochs = outcome
+                    .history
+                    .epochs
+                    .iter()
+                    .filter_map(|e| e.test)
+                    .collect();
+                prefgrasp_transfer::RefineReport {
+                    method: method.name(),
+                    after_transfer,
+                    epochs,
+                    outcome,
+                    split: ts.clone(),
+                }
+            }
+        };
         let curve = report.accuracy_curve();
         let test_metrics = report
             .outcome
@@ -464,6 +503,25 @@ fn run_task(
         },
         flow,
     ))
+}
+
+/// The full protocol of one task and seed on given splits (the command
+/// hold-out of [`crate::holdout::table_under_holdout`]).
+pub(crate) fn run_task_on_splits(
+    cfg: &ExperimentConfig,
+    trials: &TrialSet,
+    task: &str,
+    seed: u64,
+    given: &GivenSplits,
+) -> Result<TaskRun> {
+    let source = trials.to_dataset(|t| t.hand == cfg.source_hand && t.task == task)?;
+    let target = trials.to_dataset(|t| t.hand == cfg.target_hand && t.task == task)?;
+    let data = TaskData {
+        task: task.to_owned(),
+        source,
+        target,
+    };
+    run_task_with(cfg, &data, seed, false, given).map(|r| r.0)
 }
 
 /// Runs every task and seed on `trials` (in parallel on

@@ -322,3 +322,113 @@ mod tests {
         assert_eq!(memorise_correct(&d, &far, &test), 4);
     }
 }
+
+/// Every Table II row under the command hold-out: the paper's whole
+/// protocol ([`crate::experiment`]) once per task, seed and fold, with the
+/// fold's commands held out on **both** hands (the source test set and the
+/// target test set are the trials of those commands; the rest is divided
+/// as the paper's split divides it: validation at random on the source
+/// hand, the refining half and the from-scratch data on the target hand).
+/// The rows' statistics are over the `seeds x k` (seed, fold) runs, not
+/// pooled per seed; the ceilings are those of each fold's test trials.
+///
+/// # Errors
+/// As [`crate::experiment::run_experiments`] and [`command_folds`].
+pub fn table_under_holdout(
+    trials: &TrialSet,
+    cfg: &ExperimentConfig,
+    k: usize,
+    on_progress: &(dyn Fn(ExperimentProgress) + Sync),
+) -> Result<crate::report::StudyResults> {
+    use prefgrasp_transfer::TargetSplit;
+    cfg.validate()?;
+    let start = std::time::Instant::now();
+    let tasks = task_columns(&trials.tasks());
+    let mut jobs = Vec::new();
+    for task in &tasks {
+        let source = trials.to_dataset(|t| t.hand == cfg.source_hand && t.task == *task)?;
+        let target = trials.to_dataset(|t| t.hand == cfg.target_hand && t.task == *task)?;
+        if target.is_empty() {
+            return Err(StudyError::Unusable {
+                reason: format!("no trials of hand `{}` for `{task}`", cfg.target_hand),
+            });
+        }
+        for &seed in &cfg.seeds {
+            let folds = command_folds(&source, k, seed)?;
+            for fold in folds {
+                let held: BTreeSet<(u32, u32)> = fold
+                    .iter()
+                    .filter_map(|&i| source.group(i))
+                    .map(|g| (g.task, g.command))
+                    .collect();
+                let is_held = |d: &RankingDataset, i: usize| {
+                    d.group(i)
+                        .is_some_and(|g| held.contains(&(g.task, g.command)))
+                };
+                // Source: the fold is the test set, validation at random.
+                let mut rest: Vec<usize> = (0..source.len())
+                    .filter(|&i| !is_held(&source, i))
+                    .collect();
+                rest.shuffle(&mut StdRng::seed_from_u64(seed));
+                let f = cfg.fractions;
+                let share = f.validation / (f.train + f.validation).max(1e-12);
+                let n_val = ((share * rest.len() as f64).round() as usize)
+                    .clamp(1, rest.len().saturating_sub(1));
+                let mut s = Split {
+                    train: rest[n_val..].to_vec(),
+                    validation: rest[..n_val].to_vec(),
+                    test: fold.clone(),
+                };
+                s.train.sort_unstable();
+                s.validation.sort_unstable();
+                // Target: the same commands held out; refining half and
+                // full split as `RefineConfig::target_split` divides them.
+                let test: Vec<usize> = (0..target.len()).filter(|&i| is_held(&target, i)).collect();
+                let mut pool: Vec<usize> = (0..target.len())
+                    .filter(|&i| !is_held(&target, i))
+                    .collect();
+                pool.shuffle(&mut StdRng::seed_from_u64(seed));
+                let rc = &cfg.refine;
+                let n_refine =
+                    ((rc.fraction * target.len() as f64).round() as usize).min(pool.len());
+                let divide = |part: &[usize]| -> Result<Split> {
+                    let n_val = ((rc.validation_share * part.len() as f64).round() as usize).max(1);
+                    if part.len() < n_val + 1 {
+                        return Err(invalid(
+                            "folds",
+                            "too few target trials to train and validate on",
+                        ));
+                    }
+                    let mut s = Split {
+                        train: part[n_val..].to_vec(),
+                        validation: part[..n_val].to_vec(),
+                        test: test.clone(),
+                    };
+                    s.train.sort_unstable();
+                    s.validation.sort_unstable();
+                    Ok(s)
+                };
+                let ts = TargetSplit {
+                    refine: divide(&pool[..n_refine])?,
+                    full: divide(&pool)?,
+                };
+                jobs.push((task.clone(), seed, Some((s, ts))));
+            }
+        }
+    }
+    let runs = parallel_map(&jobs, cfg.threads, on_progress, |(task, seed, given)| {
+        crate::experiment::run_task_on_splits(cfg, trials, task, *seed, given)
+    })?;
+    let output = crate::experiment::ExperimentOutput {
+        tasks,
+        runs,
+        flow: None,
+    };
+    Ok(crate::report::StudyResults::new(
+        trials,
+        None,
+        cfg.clone(),
+        output,
+        start.elapsed().as_secs_f64(),
+    ))
+}
