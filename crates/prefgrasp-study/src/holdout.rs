@@ -269,60 +269,6 @@ pub fn command_holdout(
         .collect())
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use prefgrasp_model::GroupKey;
-
-    fn toy() -> RankingDataset {
-        let mut d = RankingDataset::new(3, 1).expect("dataset");
-        for c in 0..6u32 {
-            let f = [c as f64, 0.0, -(c as f64)];
-            let r = if c < 3 { [1, 2, 3] } else { [3, 2, 1] };
-            for s in 0..4u32 {
-                d.push(&f, &r, GroupKey::new(s, c, 0)).expect("push");
-            }
-        }
-        d
-    }
-
-    #[test]
-    fn folds_hold_out_whole_commands_once() {
-        let d = toy();
-        let folds = command_folds(&d, 3, 7).expect("folds");
-        let mut all: Vec<usize> = folds.concat();
-        all.sort_unstable();
-        assert_eq!(all, (0..d.len()).collect::<Vec<_>>());
-        for f in &folds {
-            let cmds: BTreeSet<u32> = f
-                .iter()
-                .filter_map(|&i| d.group(i))
-                .map(|g| g.command)
-                .collect();
-            assert_eq!(cmds.len(), 2);
-            assert_eq!(f.len(), 8);
-        }
-        assert!(command_folds(&d, 7, 0).is_err());
-    }
-
-    #[test]
-    fn memorising_baseline_uses_the_nearest_training_command() {
-        let d = toy();
-        // Hold out command 1 (nearest training commands 0 and 2: order [1,2,3])
-        // and command 4 (nearest 3 and 5: [3,2,1]).
-        let test: Vec<usize> = (0..d.len())
-            .filter(|&i| d.group(i).is_some_and(|g| g.command == 1 || g.command == 4))
-            .collect();
-        let train: Vec<usize> = (0..d.len()).filter(|i| !test.contains(i)).collect();
-        assert_eq!(memorise_correct(&d, &train, &test), test.len());
-        // Trained only on commands 3-5, command 1 is predicted [3,2,1]: wrong.
-        let far: Vec<usize> = (0..d.len())
-            .filter(|&i| d.group(i).is_some_and(|g| g.command >= 3 && g.command != 4))
-            .collect();
-        assert_eq!(memorise_correct(&d, &far, &test), 4);
-    }
-}
-
 /// Every Table II row under the command hold-out: the paper's whole
 /// protocol ([`crate::experiment`]) once per task, seed and fold, with the
 /// fold's commands held out on **both** hands (the source test set and the
@@ -431,4 +377,58 @@ pub fn table_under_holdout(
         output,
         start.elapsed().as_secs_f64(),
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use prefgrasp_model::GroupKey;
+
+    fn toy() -> RankingDataset {
+        let mut d = RankingDataset::new(3, 1).expect("dataset");
+        for c in 0..6u32 {
+            let f = [c as f64, 0.0, -(c as f64)];
+            let r = if c < 3 { [1, 2, 3] } else { [3, 2, 1] };
+            for s in 0..4u32 {
+                d.push(&f, &r, GroupKey::new(s, c, 0)).expect("push");
+            }
+        }
+        d
+    }
+
+    #[test]
+    fn folds_hold_out_whole_commands_once() {
+        let d = toy();
+        let folds = command_folds(&d, 3, 7).expect("folds");
+        let mut all: Vec<usize> = folds.concat();
+        all.sort_unstable();
+        assert_eq!(all, (0..d.len()).collect::<Vec<_>>());
+        for f in &folds {
+            let cmds: BTreeSet<u32> = f
+                .iter()
+                .filter_map(|&i| d.group(i))
+                .map(|g| g.command)
+                .collect();
+            assert_eq!(cmds.len(), 2);
+            assert_eq!(f.len(), 8);
+        }
+        assert!(command_folds(&d, 7, 0).is_err());
+    }
+
+    #[test]
+    fn memorising_baseline_uses_the_nearest_training_command() {
+        let d = toy();
+        // Hold out command 1 (nearest training commands 0 and 2: order [1,2,3])
+        // and command 4 (nearest 3 and 5: [3,2,1]).
+        let test: Vec<usize> = (0..d.len())
+            .filter(|&i| d.group(i).is_some_and(|g| g.command == 1 || g.command == 4))
+            .collect();
+        let train: Vec<usize> = (0..d.len()).filter(|i| !test.contains(i)).collect();
+        assert_eq!(memorise_correct(&d, &train, &test), test.len());
+        // Trained only on commands 3-5, command 1 is predicted [3,2,1]: wrong.
+        let far: Vec<usize> = (0..d.len())
+            .filter(|&i| d.group(i).is_some_and(|g| g.command >= 3 && g.command != 4))
+            .collect();
+        assert_eq!(memorise_correct(&d, &far, &test), 4);
+    }
 }
