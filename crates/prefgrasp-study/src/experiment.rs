@@ -152,7 +152,7 @@ impl ExperimentConfig {
         Ok(())
     }
 
-    fn smu(&self, metric: SmuMetric, seed: u64) -> SmuConfig {
+    pub(crate) fn smu(&self, metric: SmuMetric, seed: u64) -> SmuConfig {
         SmuConfig::default()
             .metric(metric)
             .stages(self.stages)
@@ -319,15 +319,32 @@ struct FlowModels {
     target_test: Vec<usize>,
 }
 
+/// Given splits of the source and the target data (the command hold-out);
+/// `None`: the paper's random splits.
+pub(crate) type GivenSplits = Option<(prefgrasp_model::Split, prefgrasp_transfer::TargetSplit)>;
+
 fn run_task(
     cfg: &ExperimentConfig,
     data: &TaskData,
     seed: u64,
     keep_models: bool,
 ) -> Result<(TaskRun, Option<FlowModels>)> {
+    run_task_with(cfg, data, seed, keep_models, &None)
+}
+
+fn run_task_with(
+    cfg: &ExperimentConfig,
+    data: &TaskData,
+    seed: u64,
+    keep_models: bool,
+    given: &GivenSplits,
+) -> Result<(TaskRun, Option<FlowModels>)> {
     let (k, m) = (data.source.strategies(), data.source.features());
     // 1. Source hand.
-    let split = data.source.split(cfg.fractions, seed);
+    let split = match given {
+        Some((s, _)) => s.clone(),
+        None => data.source.split(cfg.fractions, seed),
+    };
     let train = data.source.subset(&split.train)?;
     let test = data.source.subset(&split.test)?;
     let initial = PreferenceModel::new(k, m, &cfg.hidden, seed)?
@@ -378,7 +395,29 @@ fn run_task(
     let mut flow_refined = None;
     let mut target_split = None;
     for method in &cfg.transfer {
-        let report = transfer_and_refine(method, &learned, &data.target, &rc)?;
+        let report = match given {
+            None => transfer_and_refine(method, &learned, &data.target, &rc)?,
+            Some((_, ts)) => {
+                // `transfer_and_refine` on the given target split.
+                let start = method.transfer(&learned)?;
+                let test = data.target.subset(&ts.refine.test)?;
+                let after_transfer = start.evaluate(&test)?;
+                let outcome = rc.smu.fit(&start, &data.target, &ts.refine)?;
+                let epochs = outcome
+                    .history
+                    .epochs
+                    .iter()
+                    .filter_map(|e| e.test)
+                    .collect();
+                prefgrasp_transfer::RefineReport {
+                    method: method.name(),
+                    after_transfer,
+                    epochs,
+                    outcome,
+                    split: ts.clone(),
+                }
+            }
+        };
         let curve = report.accuracy_curve();
         let test_metrics = report
             .outcome
@@ -464,6 +503,25 @@ fn run_task(
         },
         flow,
     ))
+}
+
+/// The full protocol of one task and seed on given splits (the command
+/// hold-out of [`crate::holdout::table_under_holdout`]).
+pub(crate) fn run_task_on_splits(
+    cfg: &ExperimentConfig,
+    trials: &TrialSet,
+    task: &str,
+    seed: u64,
+    given: &GivenSplits,
+) -> Result<TaskRun> {
+    let source = trials.to_dataset(|t| t.hand == cfg.source_hand && t.task == task)?;
+    let target = trials.to_dataset(|t| t.hand == cfg.target_hand && t.task == task)?;
+    let data = TaskData {
+        task: task.to_owned(),
+        source,
+        target,
+    };
+    run_task_with(cfg, &data, seed, false, given).map(|r| r.0)
 }
 
 /// Runs every task and seed on `trials` (in parallel on
@@ -565,6 +623,58 @@ pub fn run_experiments(
         None => None,
     };
     Ok(ExperimentOutput { tasks, runs, flow })
+}
+
+/// Runs `f` on every job on `threads` worker threads (0: one per core),
+/// calling `on_progress` after each; the results in job order. Stops
+/// handing out work after the first error, which it returns.
+pub(crate) fn parallel_map<J: Sync, T: Send>(
+    jobs: &[J],
+    threads: usize,
+    on_progress: &(dyn Fn(ExperimentProgress) + Sync),
+    f: impl Fn(&J) -> Result<T> + Sync,
+) -> Result<Vec<T>> {
+    let total = jobs.len();
+    let workers = if threads == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        threads
+    }
+    .clamp(1, total.max(1));
+    let next = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<Result<T>>>> = Mutex::new((0..total).map(|_| None).collect());
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|| {
+                loop {
+                    let j = next.fetch_add(1, Ordering::SeqCst);
+                    let Some(job) = jobs.get(j) else { break };
+                    let r = f(job);
+                    let failed = r.is_err();
+                    if let Ok(mut v) = results.lock() {
+                        v[j] = Some(r);
+                    }
+                    let d = done.fetch_add(1, Ordering::SeqCst) + 1;
+                    on_progress(ExperimentProgress { done: d, total });
+                    if failed {
+                        next.store(total, Ordering::SeqCst);
+                    }
+                }
+            });
+        }
+    });
+    let results = results
+        .into_inner()
+        .map_err(|_| invalid("threads", "a worker thread panicked"))?;
+    let mut out = Vec::with_capacity(total);
+    for r in results.into_iter().flatten() {
+        out.push(r?);
+    }
+    if out.len() != total {
+        return Err(invalid("threads", "not every job finished"));
+    }
+    Ok(out)
 }
 
 fn ranking_flow(

@@ -4,11 +4,14 @@ pub mod adaptation;
 pub mod ceiling;
 pub mod error;
 pub mod experiment;
+pub mod families;
 pub mod figure7;
+pub mod holdout;
 pub mod plot;
 pub mod report;
 pub mod scenario;
 pub mod simulate;
+pub mod sweep;
 pub mod trial;
 
 pub use adaptation::{AdaptationCurve, AdaptationSettings, CurvePoint, adaptation_curve};
@@ -18,8 +21,13 @@ pub use experiment::{
     ExperimentConfig, ExperimentOutput, ExperimentProgress, RankingFlow, Stat, TaskRun,
     run_experiments,
 };
+pub use families::ScenarioFamily;
 pub use report::{StudyResults, TableRow};
-pub use simulate::{NoiseModel, Simulation, SimulationConfig, TaskPopulation};
+pub use simulate::{
+    LayerTrace, NoiseModel, Simulation, SimulationConfig, SimulationLayer, TaskPopulation,
+    TwoFingerRule,
+};
+pub use sweep::{SweepConfig, SweepResults, Verdict, run_sweep};
 pub use trial::{Proposal, SourceKind, TRIAL_FORMAT_VERSION, TrialRecord, TrialSet, TrialSource};
 
 /// The most used items of this crate.
