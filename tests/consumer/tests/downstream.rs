@@ -7,7 +7,11 @@ fn the_packaged_facade_serves_a_command() {
     assert_eq!(strategies, ["intent", "mimic", "hybrid"]);
     assert_eq!(out.proposals.len(), 3);
     assert!(out.chosen < 3);
-    assert!(out.confidence > 0.0 && out.confidence < 1.0, "{}", out.confidence);
+    assert!(
+        out.confidence > 0.0 && out.confidence < 1.0,
+        "{}",
+        out.confidence
+    );
     let n = out.grasp().attributes.palm_direction().length();
     assert!((n - 1.0).abs() < 1e-9, "palm direction norm {n}");
     // The shipped model of the other built-in hand is in the package too.
