@@ -307,9 +307,6 @@ struct TaskData {
     target: RankingDataset,
 }
 
-/// What one task-and-seed job returns.
-type JobOutput = (TaskRun, Option<FlowModels>);
-
 /// Models kept for the ranking flow.
 struct FlowModels {
     source: PreferenceModel,
@@ -570,53 +567,18 @@ pub fn run_experiments(
         .flat_map(|t| cfg.seeds.iter().map(move |&s| (t, s)))
         .collect();
     let total = jobs.len();
-    let workers = if cfg.threads == 0 {
-        std::thread::available_parallelism().map_or(1, |n| n.get())
-    } else {
-        cfg.threads
-    }
-    .clamp(1, total.max(1));
-    let next = AtomicUsize::new(0);
-    let done = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Result<JobOutput>>>> =
-        Mutex::new((0..total).map(|_| None).collect());
     let flow_seed = cfg.seeds[0];
-    std::thread::scope(|scope| {
-        for _ in 0..workers {
-            scope.spawn(|| {
-                loop {
-                    let j = next.fetch_add(1, Ordering::SeqCst);
-                    let Some(&(t, seed)) = jobs.get(j) else { break };
-                    let keep = seed == flow_seed && data[t].task == cfg.flow_task;
-                    let r = run_task(cfg, &data[t], seed, keep);
-                    let failed = r.is_err();
-                    if let Ok(mut v) = results.lock() {
-                        v[j] = Some(r);
-                    }
-                    let d = done.fetch_add(1, Ordering::SeqCst) + 1;
-                    on_progress(ExperimentProgress { done: d, total });
-                    if failed {
-                        // Stop handing out work; the error is reported below.
-                        next.store(total, Ordering::SeqCst);
-                    }
-                }
-            });
-        }
-    });
-    let results = results
-        .into_inner()
-        .map_err(|_| invalid("threads", "a worker thread panicked"))?;
+    let results = parallel_map(&jobs, cfg.threads, on_progress, |&(t, seed)| {
+        let keep = seed == flow_seed && data[t].task == cfg.flow_task;
+        run_task(cfg, &data[t], seed, keep)
+    })?;
     let mut runs = Vec::with_capacity(total);
     let mut flow_models = None;
-    for r in results.into_iter().flatten() {
-        let (run, fm) = r?;
+    for (run, fm) in results {
         if let Some(fm) = fm {
             flow_models = Some((run.task.clone(), fm));
         }
         runs.push(run);
-    }
-    if runs.len() != total {
-        return Err(invalid("threads", "not every run finished"));
     }
     let flow = match flow_models {
         Some((task, fm)) => ranking_flow(trials, cfg, &task, flow_seed, &fm)?,
