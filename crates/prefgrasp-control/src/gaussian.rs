@@ -255,6 +255,9 @@ impl GaussianParams {
     }
 }
 
+/// Priors whose sum is this close to 1 are taken as normalised already.
+const PRIOR_SUM_TOLERANCE: f64 = 1e-12;
+
 /// The stored form of a [`GaussianTaskModel`]: its parameters only; the
 /// derived quantities are recomputed (and the parameters checked) on load.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -396,7 +399,15 @@ impl GaussianTaskModel {
             });
         }
         let psum: f64 = priors.iter().sum();
-        let normalised: Vec<f64> = priors.iter().map(|p| p / psum).collect();
+        // Priors that already sum to 1 up to rounding are kept as given, so
+        // that storing a model and loading it again gives the same model
+        // (dividing by a sum of 1 ± 1 ulp again would move them by an ulp:
+        // found by the `gaussian_model` fuzz target).
+        let normalised: Vec<f64> = if (psum - 1.0).abs() <= PRIOR_SUM_TOLERANCE {
+            priors.clone()
+        } else {
+            priors.iter().map(|p| p / psum).collect()
+        };
         // Priors whose sum overflows, or whose normalised form underflows to
         // 0 (a log prior of -inf), cannot be stored or read back.
         if !psum.is_finite() || normalised.iter().any(|&p| p <= 0.0) {
@@ -789,6 +800,31 @@ mod tests {
             GaussianTaskModel::try_from(bad),
             Err(ControlError::WrongLength { what: "priors", .. })
         ));
+    }
+
+    #[test]
+    fn loading_a_stored_model_is_idempotent_for_any_priors() {
+        use rand::{RngExt, SeedableRng};
+        let m = two_task_model();
+        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+        for _ in 0..2000 {
+            let n = rng.random_range(2..7);
+            let names: Vec<String> = (0..n).map(|i| format!("t{i}")).collect();
+            let priors: Vec<f64> = (0..n)
+                .map(|_| 10f64.powf(rng.random_range(-6.0..3.0)))
+                .collect();
+            let model = GaussianTaskModel::from_parts(
+                TaskSet::new(names).unwrap(),
+                vec![m.means()[0]; n],
+                vec![m.covariances()[0]; n],
+                priors.clone(),
+            )
+            .unwrap();
+            let sum: f64 = model.priors().iter().sum();
+            assert!((sum - 1.0).abs() <= 1e-12, "{priors:?} -> sum {sum}");
+            let again = GaussianTaskModel::try_from(GaussianModelParts::from(model.clone())).unwrap();
+            assert_eq!(again, model, "priors {priors:?}");
+        }
     }
 
     #[test]

@@ -118,7 +118,9 @@ pub struct TaskDistribution {
 
 impl TaskDistribution {
     /// A distribution from probabilities (finite, non-negative, summing to
-    /// one within [`DISTRIBUTION_TOLERANCE`]; renormalised exactly).
+    /// one within [`DISTRIBUTION_TOLERANCE`]; renormalised unless they sum to one
+    /// within 1e-12 already, so that loading a stored distribution is
+    /// idempotent).
     ///
     /// # Errors
     /// [`ControlError::NonFinite`], [`ControlError::InvalidDistribution`].
@@ -147,6 +149,12 @@ impl TaskDistribution {
             return Err(ControlError::InvalidDistribution {
                 reason: format!("probabilities sum to {s}, not 1"),
             });
+        }
+        // Already normalised up to rounding: kept as given, so a stored
+        // distribution loads back unchanged (dividing by 1 ± 1 ulp again
+        // would move it by an ulp).
+        if (s - 1.0).abs() <= 1e-12 {
+            return Ok(Self { probabilities });
         }
         Ok(Self {
             probabilities: probabilities.into_iter().map(|p| p / s).collect(),
