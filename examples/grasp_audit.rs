@@ -9,11 +9,14 @@
 //! the cup; the table shows, for the executed grasps and beside them for the
 //! planned ones: the share penetrating the cup by more than 0.5 mm, the
 //! median and largest depth, the share in force closure, the median ε, the
-//! mean closure given up to contact and the mean palm retreat. `--json`
-//! writes one object per hand and strategy.
+//! mean closure given up to contact, the mean palm retreat and the time
+//! one execution (settle + quality) took, median and largest (wall clock,
+//! this process alone; a criterion bench is in `prefgrasp-geometry`).
+//! `--json` writes one object per hand and strategy.
 
 use std::error::Error;
 use std::path::PathBuf;
+use std::time::Instant;
 
 use prefgrasp::control::prelude::{CupModels, CupTaskData, IntentModel, StrategyInput};
 use prefgrasp::features::{Environment, ExecutedProposal, ExecutionSettings, PreparedHand};
@@ -117,6 +120,10 @@ struct Row {
     mean_closure_given_up: f64,
     mean_palm_retreat_mm: f64,
     fingers_in_contact_mean: f64,
+    /// Median time of one execution (settle + quality), µs.
+    execute_median_us: f64,
+    /// Largest time of one execution, µs.
+    execute_max_us: f64,
     planned: Summary,
 }
 
@@ -143,6 +150,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         let mut given_up = vec![0.0; strategies.len()];
         let mut retreat = vec![0.0; strategies.len()];
         let mut in_contact = vec![0.0; strategies.len()];
+        let mut took: Vec<Vec<f64>> = vec![Vec::new(); strategies.len()];
         for c in &commands {
             let intent = models.intent.infer(&c.attributes)?;
             let input = StrategyInput::new(&c.attributes, &intent, &robot.hand, &bounds)
@@ -172,7 +180,9 @@ fn main() -> Result<(), Box<dyn Error>> {
                     epsilon: q.epsilon,
                 });
                 // the executed grasp
+                let t0 = Instant::now();
                 let e = ExecutedProposal::execute(p, &robot, &environment, &settings)?;
+                took[k].push(1e6 * t0.elapsed().as_secs_f64());
                 executed[k].push(Sample {
                     depth: e.settle.max_penetration,
                     closure: e.quality.force_closure,
@@ -192,6 +202,8 @@ fn main() -> Result<(), Box<dyn Error>> {
                 mean_closure_given_up: given_up[k] / n,
                 mean_palm_retreat_mm: 1e3 * retreat[k] / n,
                 fingers_in_contact_mean: in_contact[k] / n,
+                execute_median_us: median(took[k].clone()),
+                execute_max_us: took[k].iter().copied().fold(0.0, f64::max),
                 planned: summarise(&planned[k]),
             });
         }
@@ -204,7 +216,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         args.seed
     );
     println!(
-        "{:<24} {:<7} {:>15} {:>17} {:>17} {:>15} {:>17} {:>9} {:>9} {:>7}",
+        "{:<24} {:<7} {:>15} {:>17} {:>17} {:>15} {:>17} {:>9} {:>9} {:>7} {:>15}",
         "hand",
         "strategy",
         "pen>0.5mm",
@@ -214,11 +226,12 @@ fn main() -> Result<(), Box<dyn Error>> {
         "median eps",
         "given up",
         "retreat",
-        "touch"
+        "touch",
+        "execute µs med/max"
     );
     for r in &rows {
         println!(
-            "{:<24} {:<7} {:>6.2} ({:>5.2}) {:>8.2} ({:>5.1}) {:>8.2} ({:>5.1}) {:>6.2} ({:>5.2}) {:>7.4} ({:>6.4}) {:>9.3} {:>6.1}mm {:>7.2}",
+            "{:<24} {:<7} {:>6.2} ({:>5.2}) {:>8.2} ({:>5.1}) {:>8.2} ({:>5.1}) {:>6.2} ({:>5.2}) {:>7.4} ({:>6.4}) {:>9.3} {:>6.1}mm {:>7.2} {:>7.0}/{:>7.0}",
             r.hand,
             r.strategy,
             r.executed.penetrating_share,
@@ -234,6 +247,8 @@ fn main() -> Result<(), Box<dyn Error>> {
             r.mean_closure_given_up,
             r.mean_palm_retreat_mm,
             r.fingers_in_contact_mean,
+            r.execute_median_us,
+            r.execute_max_us,
         );
     }
     if let Some(path) = &args.json {

@@ -12,6 +12,7 @@
 use prefgrasp_control::prelude::Proposal;
 use prefgrasp_geometry::{
     GraspQuality, QualitySettings, SettleReport, SettleSettings, cup_grasp_quality, settle,
+    settle_warm,
 };
 use prefgrasp_kinematics::{GraspAttributes, HandConfiguration, LimitMode};
 use serde::{Deserialize, Serialize};
@@ -103,13 +104,39 @@ impl ExecutedProposal {
         environment: &Environment,
         settings: &ExecutionSettings,
     ) -> Result<Self> {
-        let s = settle(
-            &robot.hand,
-            &robot.shapes,
-            &environment.cup,
-            &planned.configuration,
-            &settings.settle,
-        )?;
+        Self::execute_near(planned, robot, environment, settings, None)
+    }
+
+    /// [`ExecutedProposal::execute`] warm-started from the settle of a
+    /// nearby plan, e.g. the same strategy's in the previous control cycle
+    /// ([`settle_warm`]; `None` settles cold).
+    ///
+    /// # Errors
+    /// As [`ExecutedProposal::execute`].
+    pub fn execute_near(
+        planned: Proposal,
+        robot: &PreparedHand,
+        environment: &Environment,
+        settings: &ExecutionSettings,
+        previous: Option<&SettleReport>,
+    ) -> Result<Self> {
+        let s = match previous {
+            Some(prev) => settle_warm(
+                &robot.hand,
+                &robot.shapes,
+                &environment.cup,
+                &planned.configuration,
+                &settings.settle,
+                prev,
+            )?,
+            None => settle(
+                &robot.hand,
+                &robot.shapes,
+                &environment.cup,
+                &planned.configuration,
+                &settings.settle,
+            )?,
+        };
         let quality = cup_grasp_quality(&environment.cup, &s.report.contacts, &settings.quality)?;
         let attributes = robot
             .hand

@@ -6,7 +6,7 @@ use std::hint::black_box;
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use prefgrasp_geometry::{
     Cup, CupGeometry, HandShapes, QualitySettings, SettleSettings, ShapeSettings,
-    cup_grasp_quality, settle,
+    cup_grasp_quality, settle, settle_warm,
 };
 use prefgrasp_kinematics::builtin::BuiltinHand;
 use prefgrasp_kinematics::{GraspAttributes, Hand, HandConfiguration, LimitMode, Vector};
@@ -49,6 +49,34 @@ fn bench(c: &mut Criterion) {
                     b.iter(|| {
                         let s = settle(&hand, &shapes, &cup, black_box(planned), &settings)
                             .expect("settles");
+                        cup_grasp_quality(&cup, &s.report.contacts, &quality).expect("quality")
+                    })
+                },
+            );
+        }
+        // the next control cycle: the plan moved by 1 mm and 0.01 rad,
+        // settled warm from the previous cycle's settle
+        for (name, planned) in &cases {
+            let previous = settle(&hand, &shapes, &cup, planned, &settings).expect("settles");
+            let mut next = planned.clone();
+            next.base.translation += Vector::new(5e-4, -5e-4, 7e-4);
+            for q in &mut next.joints {
+                *q += 0.01;
+            }
+            group.bench_with_input(
+                BenchmarkId::new(format!("{name}_next_cycle_warm"), hand.name()),
+                &next,
+                |b, next| {
+                    b.iter(|| {
+                        let s = settle_warm(
+                            &hand,
+                            &shapes,
+                            &cup,
+                            black_box(next),
+                            &settings,
+                            &previous.report,
+                        )
+                        .expect("settles");
                         cup_grasp_quality(&cup, &s.report.contacts, &quality).expect("quality")
                     })
                 },

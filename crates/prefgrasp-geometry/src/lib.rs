@@ -34,6 +34,7 @@ pub use render::{
 };
 pub use settle::{
     Approach, FingerContact, FingerSettle, SettleReport, SettleSettings, SettledGrasp, settle,
+    settle_warm,
 };
 pub use shaded::{
     CameraPreset, FINGER_COLOURS, FigureScene, LinkColours, ShadedImage, ShadedRenderer,

@@ -371,6 +371,45 @@ pub fn settle(
     planned: &HandConfiguration,
     settings: &SettleSettings,
 ) -> Result<SettledGrasp> {
+    settle_from(hand, shapes, cup, planned, settings, None)
+}
+
+/// [`settle()`] warm-started from the settle of a nearby plan (the previous
+/// control cycle's, in a streaming loop). Where a finger that is inside the
+/// object when open needs the palm to back off beyond the palm's own
+/// retreat, the search for that retreat starts at `previous`'s palm
+/// retreat and walks from it in steps of a quarter of the tolerance,
+/// doubling, until it brackets the retreat, which halving then resolves:
+/// about `2 log2(Δ / (tol / 4))` tests for a retreat that moved by `Δ`
+/// instead of the cold search's bracket from the palm's retreat in 5 mm
+/// steps and a dozen halvings. The result follows the same rules as a
+/// cold [`settle()`] of `planned`: its retreat is within a quarter of the
+/// tolerance of the cold one (both resolve the same threshold to that
+/// precision), and the fingers close to first contact from it as they
+/// would.
+///
+/// # Errors
+/// As [`settle()`].
+pub fn settle_warm(
+    hand: &Hand,
+    shapes: &HandShapes,
+    cup: &CupGeometry,
+    planned: &HandConfiguration,
+    settings: &SettleSettings,
+    previous: &SettleReport,
+) -> Result<SettledGrasp> {
+    let hint = Some(previous.palm_retreat).filter(|r| r.is_finite() && *r > 0.0);
+    settle_from(hand, shapes, cup, planned, settings, hint)
+}
+
+fn settle_from(
+    hand: &Hand,
+    shapes: &HandShapes,
+    cup: &CupGeometry,
+    planned: &HandConfiguration,
+    settings: &SettleSettings,
+    hint: Option<f64>,
+) -> Result<SettledGrasp> {
     settings.validate()?;
     crate::check_pose("planned base", &planned.base)?;
     hand.check_configuration(planned)?;
@@ -520,10 +559,49 @@ pub fn settle(
     let starts = match starts_at(retreat)? {
         Ok(v) => v,
         Err(_) => {
+            let limit = settings.max_retreat.max(retreat);
             let mut lo = retreat;
+            // the hint: if every finger has a clear pose there, walk down
+            // from it by a quarter of the tolerance, doubling, to the first
+            // retreat where one has none; else walk up from it the same
+            // way (the cold search steps up from the palm's retreat by
+            // 5 mm, doubling). The halving below then resolves the bracket.
             let mut step = 0.005;
+            let mut from_hint = None;
+            if let Some(h) = hint.filter(|&h| h > lo && h <= limit) {
+                match starts_at(h)? {
+                    Ok(v) => {
+                        let (mut hi, mut v_hi, mut d) = (h, v, 0.25 * tol);
+                        loop {
+                            let below = hi - d;
+                            if below <= lo {
+                                break;
+                            }
+                            match starts_at(below)? {
+                                Err(_) => {
+                                    lo = below;
+                                    break;
+                                }
+                                Ok(w) => {
+                                    hi = below;
+                                    v_hi = w;
+                                    d *= 2.0;
+                                }
+                            }
+                        }
+                        from_hint = Some((hi, v_hi));
+                    }
+                    Err(_) => {
+                        lo = h;
+                        step = 0.25 * tol;
+                    }
+                }
+            }
             let found = loop {
-                let hi = (lo + step).min(settings.max_retreat.max(retreat));
+                if let Some((h, v)) = from_hint.take() {
+                    break (h, v);
+                }
+                let hi = (lo + step).min(limit);
                 match starts_at(hi)? {
                     Ok(v) => break (hi, v),
                     Err(fi) => {

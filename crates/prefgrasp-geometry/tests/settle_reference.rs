@@ -198,3 +198,96 @@ fn random_grasps_settle_as_with_the_previous_oracle() {
         "worst fingertip shift {worst_tip:.2e} m, worst retreat change {worst_retreat:.2e} m"
     );
 }
+
+/// A warm settle (hinted by the previous control cycle's settle of a
+/// nearby plan) against a cold settle of the same plan: the same outcome,
+/// retreats within the quarter tolerance both searches resolve, the same
+/// fingers in contact, contacts within the tolerance, fingertips close.
+#[test]
+fn warm_settles_agree_with_cold_ones() {
+    let cup = CupGeometry::new(&Cup::default()).expect("default cup");
+    let settings = SettleSettings {
+        measure_plan: false,
+        ..SettleSettings::default()
+    };
+    let mut hinted_with_retreat = 0;
+    for (hand, seed) in [
+        (builtin::three_finger().expect("hand"), 5),
+        (builtin::two_finger().expect("hand"), 6),
+    ] {
+        let sh = HandShapes::new(&hand, &ShapeSettings::default()).expect("shapes");
+        let mut rng = Rng(seed + 100);
+        for (i, before) in grasps(&hand, 30, seed).into_iter().enumerate() {
+            let Ok(previous) = settle(&hand, &sh, &cup, &before, &settings) else {
+                continue;
+            };
+            // the next cycle's plan: the palm moved by up to 1 mm, every
+            // joint by up to 0.01 rad
+            let mut next = before.clone();
+            next.base.translation += Vector::new(
+                rng.range(-1e-3, 1e-3),
+                rng.range(-1e-3, 1e-3),
+                rng.range(-1e-3, 1e-3),
+            );
+            let limits = hand.model.dof_limits();
+            for (q, l) in next.joints.iter_mut().zip(&limits) {
+                *q = l.clamp(*q + rng.range(-0.01, 0.01));
+            }
+            let cold = settle(&hand, &sh, &cup, &next, &settings);
+            let warm = settle_warm(&hand, &sh, &cup, &next, &settings, &previous.report);
+            let (cold, warm) = match (cold, warm) {
+                (Ok(c), Ok(w)) => (c, w),
+                (Err(a), Err(b)) => {
+                    assert_eq!(a.to_string(), b.to_string(), "grasp {i}");
+                    continue;
+                }
+                (a, b) => panic!("grasp {i}: cold {:?} vs warm {:?}", a.err(), b.err()),
+            };
+            if previous.report.palm_retreat > 0.0 {
+                hinted_with_retreat += 1;
+            }
+            let (rc, rw) = (cold.report.palm_retreat, warm.report.palm_retreat);
+            assert!(
+                (rc - rw).abs() <= 0.25 * TOL + 1e-12,
+                "grasp {i}: retreat cold {rc} warm {rw}"
+            );
+            assert!(warm.report.max_penetration <= 1e-4, "grasp {i}");
+            for (f, (fc, fw)) in cold
+                .report
+                .fingers
+                .iter()
+                .zip(&warm.report.fingers)
+                .enumerate()
+            {
+                assert_eq!(
+                    fc.contact.is_some(),
+                    fw.contact.is_some(),
+                    "grasp {i} finger {f}: cold {fc:?} warm {fw:?}"
+                );
+                if let Some(c) = fw.contact {
+                    assert!(c.distance.abs() <= TOL, "grasp {i} finger {f}: {c:?}");
+                }
+            }
+            let tips = |c: &HandConfiguration| {
+                PosedHand::from_configuration(&hand, &sh, c, LimitMode::Clamp)
+                    .expect("posed")
+                    .fingertips
+            };
+            for (k, (a, b)) in tips(&cold.configuration)
+                .iter()
+                .zip(&tips(&warm.configuration))
+                .enumerate()
+            {
+                assert!(
+                    (*a - *b).length() <= 2.0 * TOL,
+                    "grasp {i} tip {k}: {a:?} vs {b:?}"
+                );
+            }
+        }
+    }
+    // the hint only matters where the palm had to back off
+    assert!(
+        hinted_with_retreat >= 10,
+        "{hinted_with_retreat} hinted grasps"
+    );
+}
