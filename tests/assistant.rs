@@ -21,6 +21,7 @@ fn untrained(hand: &str, strategies: &[&str], seed: u64) -> AssistantModel {
         hand: hand.into(),
         strategies: strategies.iter().map(|s| s.to_string()).collect(),
         features: features.iter().map(|s| s.to_string()).collect(),
+        features_on: prefgrasp::features::FeatureGrasp::Executed,
         model: PreferenceModel::new(strategies.len(), features.len(), &[10], seed).expect("model"),
         calibration: Calibration::default(),
         provenance: "untrained, for tests".into(),
@@ -343,4 +344,22 @@ fn the_chosen_grasp_executes_on_the_cup_surface() {
         a.execute_chosen(&out, &bad),
         Err(AssistError::Features(_)) | Err(AssistError::Geometry(_))
     ));
+}
+
+#[test]
+fn model_files_record_the_grasp_their_features_were_computed_on() {
+    use prefgrasp::features::FeatureGrasp;
+    let m = untrained("prefgrasp 3-finger hand", &["intent", "mimic", "hybrid"], 3);
+    let json = m.to_json().expect("json");
+    assert!(json.contains("\"features_on\": \"executed\""), "{json}");
+    assert_eq!(AssistantModel::from_json(&json).expect("loads"), m);
+    // a file written before the execution stage (no such field) was
+    // trained on planned grasps
+    let mut old: serde_json::Value = serde_json::from_str(&json).expect("value");
+    old.as_object_mut().expect("object").remove("features_on");
+    let old = AssistantModel::from_json(&old.to_string()).expect("old file loads");
+    assert_eq!(old.features_on, FeatureGrasp::Planned);
+    let mut bad: serde_json::Value = serde_json::from_str(&json).expect("value");
+    bad["features_on"] = serde_json::Value::from("imagined");
+    assert!(AssistantModel::from_json(&bad.to_string()).is_err());
 }

@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::{AssistError, Calibration, Result};
+use crate::features::FeatureGrasp;
 use crate::kinematics::builtin;
 use crate::model::PreferenceModel;
 
@@ -19,6 +20,13 @@ pub struct AssistantModel {
     pub strategies: Vec<String>,
     /// The feature names, in input order.
     pub features: Vec<String>,
+    /// The grasp the features were computed on (issue 13): the executed
+    /// grasp (each proposal settled on the object) or the paper's planned
+    /// grasp. An assistant computes its features the same way. Files
+    /// without it were written before the execution stage, on planned
+    /// grasps, and load as [`FeatureGrasp::Planned`].
+    #[serde(default = "planned")]
+    pub features_on: FeatureGrasp,
     /// The network (with its normaliser), in the model crate's own file
     /// format (validated on load).
     #[serde(with = "model_as_json")]
@@ -27,6 +35,10 @@ pub struct AssistantModel {
     pub calibration: Calibration,
     /// How it was made (e.g. "simulated study, seed 1, SMUWT").
     pub provenance: String,
+}
+
+fn planned() -> FeatureGrasp {
+    FeatureGrasp::Planned
 }
 
 /// (De)serialises a [`PreferenceModel`] through its own validated JSON format.
@@ -111,6 +123,9 @@ pub struct TrainSettings {
     pub fractions: crate::model::SplitFractions,
     /// Seed of the split and of the initial weights.
     pub seed: u64,
+    /// The grasp the trials' features were computed on (recorded in the
+    /// model; default: executed, as the simulated study computes them).
+    pub features_on: FeatureGrasp,
 }
 
 impl Default for TrainSettings {
@@ -124,6 +139,7 @@ impl Default for TrainSettings {
                 test: 0.15,
             },
             seed: 1,
+            features_on: FeatureGrasp::Executed,
         }
     }
 }
@@ -178,6 +194,7 @@ impl AssistantModel {
                 hand: hand_name.to_owned(),
                 strategies: trials.strategies.clone(),
                 features: trials.features.clone(),
+                features_on: settings.features_on,
                 model: outcome.model,
                 calibration,
                 provenance: provenance.into(),
