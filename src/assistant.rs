@@ -5,12 +5,14 @@
 //! [`Calibration`] in `calibration`; [`AssistantModel`] files, their training
 //! and the shipped models in `model_file`; one operator's adaptation
 //! (feedback, queries, [`OperatorProfile`] files) in `operator`; the error
-//! type in `error`. Every
+//! type in `error`. Every proposal is executed (settled on the cup, DESIGN
+//! decision 9) inside [`Assistant::assist`], and the features, the ranking
+//! and the task success are computed on the grasp
+//! [`ExecutionSettings::features_on`] names (the executed one by default). Every
 //! item is re-exported here, so its path is `prefgrasp::assistant::Item`.
 
 mod calibration;
 mod error;
-mod execution;
 mod model_file;
 mod operator;
 mod policy;
@@ -32,7 +34,8 @@ use crate::control::prelude::{
     TaskDistribution,
 };
 use crate::features::{
-    Environment, FeatureMatrix, InterpretationLayer, Operator, PreparedHand, ProposedGrasp,
+    Environment, ExecutedProposal, ExecutionSettings, FeatureMatrix, InterpretationLayer, Operator,
+    PreparedHand, ProposedGrasp,
 };
 use crate::kinematics::{
     AttributeBounds, GraspAttributes, Hand, HandConfiguration, Vector, WorkspaceBox, builtin,
@@ -43,9 +46,13 @@ use crate::kinematics::{
 pub struct Assistance {
     /// Index of the chosen strategy.
     pub chosen: usize,
-    /// Every strategy's proposal (attributes, joint configuration, solve
-    /// report), in strategy order.
+    /// Every strategy's proposal as planned (attributes, joint
+    /// configuration, solve report), in strategy order.
     pub proposals: Vec<Proposal>,
+    /// Every proposal as the robot executes it (settled on the cup: the
+    /// executed configuration and attributes, the settle report with every
+    /// finger's contact, the grasp quality), in strategy order.
+    pub executed: Vec<ExecutedProposal>,
     /// Every strategy's place in the predicted ranking, in strategy order.
     pub ranking: Vec<RankedStrategy>,
     /// The confidence that the most preferred strategy is the operator's
@@ -53,7 +60,9 @@ pub struct Assistance {
     pub confidence: f64,
     /// The inferred intent `T`.
     pub intent: TaskDistribution,
-    /// The feature matrix the model saw (raw, before normalisation).
+    /// The feature matrix the model saw (raw, before normalisation), on
+    /// the grasps [`ExecutionSettings::features_on`] names (the executed
+    /// ones by default).
     pub features: FeatureMatrix,
     /// This command's id for [`Assistant::feedback`] (unique per assistant).
     pub id: u64,
@@ -65,9 +74,15 @@ pub struct Assistance {
 }
 
 impl Assistance {
-    /// The grasp to execute: the chosen strategy's proposal.
+    /// The chosen strategy's proposal, as planned.
     pub fn grasp(&self) -> &Proposal {
         &self.proposals[self.chosen]
+    }
+
+    /// The grasp to execute: the chosen proposal settled on the cup (the
+    /// configuration the hand reaches, its contacts and quality).
+    pub fn executed_grasp(&self) -> &ExecutedProposal {
+        &self.executed[self.chosen]
     }
 
     /// Every strategy's solve report, in strategy order.
@@ -98,8 +113,9 @@ impl Command {
 }
 
 /// Preference-aware assistance for one robot hand: strategies propose
-/// grasps, the interpretation layer turns them into features, the
-/// preference model ranks them, the policy chooses.
+/// grasps, each is settled on the cup (the grasp the robot executes), the
+/// interpretation layer turns them into features, the preference model
+/// ranks them, the policy chooses.
 ///
 /// An assistant is meant to be called once per control cycle: it keeps each
 /// strategy's last grasp as the next solve's warm start. A bad command (NaN,
@@ -115,6 +131,7 @@ pub struct Assistant {
     policy: Box<dyn Policy>,
     warm: Vec<Option<GraspAttributes>>,
     operator: operator::OperatorState,
+    execution: ExecutionSettings,
 }
 
 /// [`IntentModel`] with `Debug`, for storage in the assistant.
@@ -134,6 +151,7 @@ pub struct AssistantBuilder {
     policy: Box<dyn Policy>,
     image_side: usize,
     search: Option<SqpSettings>,
+    execution: ExecutionSettings,
 }
 
 impl AssistantBuilder {
@@ -188,14 +206,25 @@ impl AssistantBuilder {
         self.policy = policy;
         self
     }
+    /// Sets how proposals are executed (settling, grasp quality) and which
+    /// grasp the features see (default: [`ExecutionSettings::default`],
+    /// features on the executed grasp). The shipped models are trained on
+    /// executed-grasp features: with [`FeatureGrasp::Planned`](crate::features::FeatureGrasp::Planned)
+    /// give a model trained on planned-grasp features.
+    pub fn execution(mut self, execution: ExecutionSettings) -> Self {
+        self.execution = execution;
+        self
+    }
 
     /// Builds the assistant.
     ///
     /// # Errors
     /// [`AssistError::Setup`] when the model's strategies or features are not
     /// those of the assistant, or no model is given for a hand without a
-    /// shipped one; the errors of building the defaults.
+    /// shipped one; [`AssistError::Features`] for invalid execution settings;
+    /// the errors of building the defaults.
     pub fn build(self) -> Result<Assistant> {
+        self.execution.validate()?;
         let need_models =
             self.strategies.is_none() || self.intent_model.is_none() || self.layer.is_none();
         let cup_models = if need_models {
@@ -283,6 +312,7 @@ impl AssistantBuilder {
             policy: self.policy,
             warm,
             operator,
+            execution: self.execution,
         })
     }
 }
@@ -324,6 +354,7 @@ impl Assistant {
             policy: Box::new(MostPreferred),
             image_side: 32,
             search: None,
+            execution: ExecutionSettings::default(),
         }
     }
 
@@ -350,6 +381,11 @@ impl Assistant {
         &self.model
     }
 
+    /// How proposals are executed and which grasp the features see.
+    pub fn execution(&self) -> &ExecutionSettings {
+        &self.execution
+    }
+
     /// Forgets the warm starts and the policy's state across cycles (e.g.
     /// a held decision), e.g. when the operator lets go. The operator's
     /// adaptation stays.
@@ -358,14 +394,18 @@ impl Assistant {
         self.policy.reset();
     }
 
-    /// One decision: every strategy proposes a grasp for the command, the
-    /// features are computed, the model ranks the proposals, the policy
-    /// chooses.
+    /// One decision: every strategy proposes a grasp for the command, every
+    /// proposal is settled on the cup (the palm stops clear of it, each
+    /// finger at first contact) and its quality measured, the features are
+    /// computed on the grasps [`ExecutionSettings::features_on`] names (the
+    /// executed ones by default), the model ranks the proposals, the policy
+    /// chooses. Task success is read at the same grasps.
     ///
     /// # Errors
     /// A command that does not fit the human hand or is not finite, and the
-    /// errors of the strategies, features and model; on error the assistant
-    /// is unchanged.
+    /// errors of the strategies, settling ([`AssistError::Geometry`] or
+    /// [`AssistError::Features`]: e.g. a finger that cannot clear the cup),
+    /// features and model; on error the assistant is unchanged.
     pub fn assist(&mut self, command: &Command) -> Result<Assistance> {
         let human_attrs = self
             .human
@@ -393,7 +433,20 @@ impl Assistant {
             }
             proposals.push(s.propose(&input)?);
         }
-        let grasps: Vec<ProposedGrasp<'_>> = proposals.iter().map(ProposedGrasp::from).collect();
+        // Every proposal as the robot executes it (DESIGN decision 9).
+        let executed = proposals
+            .iter()
+            .map(|p| {
+                ExecutedProposal::execute(
+                    p.clone(),
+                    &self.robot,
+                    self.layer.environment(),
+                    &self.execution,
+                )
+            })
+            .collect::<std::result::Result<Vec<_>, _>>()?;
+        let on = self.execution.features_on;
+        let grasps: Vec<ProposedGrasp<'_>> = executed.iter().map(|e| e.feature_grasp(on)).collect();
         let features = self.layer.compute(&operator, &self.robot, &grasps)?;
         let mut ranking = self.model.model.rank(features.as_slice())?;
         // The operator's adaptation, if they ranked anything.
@@ -402,9 +455,9 @@ impl Assistant {
         let task = intent.most_likely();
         let task_model = &self.layer.environment().task_model;
         let mut ranked = Vec::with_capacity(proposals.len());
-        for (k, p) in proposals.iter().enumerate() {
+        for (k, (p, g)) in proposals.iter().zip(&grasps).enumerate() {
             let success = task_model
-                .posterior(p.attributes.as_slice())?
+                .posterior(g.attributes.as_slice())?
                 .get(task)
                 .copied()
                 .unwrap_or(0.0);
@@ -434,6 +487,7 @@ impl Assistant {
         Ok(Assistance {
             chosen,
             proposals,
+            executed,
             ranking: ranked,
             confidence,
             intent,

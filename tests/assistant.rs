@@ -290,7 +290,7 @@ fn calibration_is_fitted_and_monotone() {
 }
 
 #[test]
-fn the_chosen_grasp_executes_on_the_cup_surface() {
+fn assist_executes_every_proposal_on_the_cup_surface() {
     use prefgrasp::features::ExecutionSettings;
     use prefgrasp::geometry::{
         Cup, CupGeometry, HandShapes, PosedHand, ShapeSettings, hand_cup_contacts,
@@ -299,48 +299,170 @@ fn the_chosen_grasp_executes_on_the_cup_surface() {
     let cup = CupGeometry::new(&Cup::default()).expect("cup");
     for which in [BuiltinHand::ThreeFinger, BuiltinHand::TwoFinger] {
         let mut a = assistant(which);
+        assert_eq!(*a.execution(), ExecutionSettings::default());
         let shapes = HandShapes::new(a.robot(), &ShapeSettings::default()).expect("shapes");
-        let settings = ExecutionSettings::default();
+        let finger_dofs: Vec<usize> = a
+            .robot()
+            .fingers
+            .iter()
+            .flat_map(|f| f.joints.iter().map(|j| j.dof))
+            .collect();
         let mut touching = 0;
         for c in commands(6, 7) {
             let out = a.assist(&c).expect("assist");
-            let all = a.execute_all(&out, &settings).expect("execute all");
-            assert_eq!(all.len(), out.proposals.len());
-            let e = a.execute_chosen(&out, &settings).expect("execute");
-            assert_eq!(e.planned.strategy, out.grasp().strategy);
-            assert_eq!(e, all[out.chosen]);
-            // an independent contact query on the executed configuration
-            let posed = PosedHand::from_configuration(
-                a.robot(),
-                &shapes,
-                &e.configuration,
-                LimitMode::Clamp,
-            )
-            .expect("posed");
-            let report = hand_cup_contacts(&cup, &posed, 1e-4).expect("contacts");
-            assert!(
-                report.max_penetration <= cup.wall_error + 1e-6,
-                "executed grasp penetrates {} m",
-                report.max_penetration
-            );
-            for f in &e.settle.fingers {
-                assert!(f.closure <= f.planned_closure + 1e-9);
-                touching += usize::from(f.contact.is_some());
+            assert_eq!(out.executed.len(), out.proposals.len());
+            assert_eq!(out.executed_grasp(), &out.executed[out.chosen]);
+            for (e, p) in out.executed.iter().zip(&out.proposals) {
+                assert_eq!(&e.planned, p, "the executed proposal keeps its plan");
+                assert!(
+                    e.settle.max_penetration <= 0.5e-3,
+                    "{}: executed grasp penetrates {} m",
+                    p.strategy,
+                    e.settle.max_penetration
+                );
+                // an independent contact query on the executed configuration
+                let posed = PosedHand::from_configuration(
+                    a.robot(),
+                    &shapes,
+                    &e.configuration,
+                    LimitMode::Clamp,
+                )
+                .expect("posed");
+                let report = hand_cup_contacts(&cup, &posed, 1e-4).expect("contacts");
+                assert!(
+                    report.max_penetration <= (cup.wall_error + 1e-6).min(0.5e-3),
+                    "executed grasp penetrates {} m",
+                    report.max_penetration
+                );
+                // Only the palm's translation along its normal and the
+                // finger joints differ from the plan.
+                let (pb, eb) = (&p.configuration.base, &e.configuration.base);
+                assert!(
+                    pb.rotation.dot(eb.rotation).abs() > 1.0 - 1e-12,
+                    "the palm turned: {:?} -> {:?}",
+                    pb.rotation,
+                    eb.rotation
+                );
+                let n = p.attributes.palm_direction();
+                let d = eb.translation - pb.translation;
+                let across = d - n * d.dot(n);
+                assert!(
+                    across.length() <= 1e-9,
+                    "the palm moved {across:?} across its normal"
+                );
+                assert!(
+                    (d.length() - e.settle.palm_retreat).abs() <= 1e-9,
+                    "the palm moved {} m, retreat {} m",
+                    d.length(),
+                    e.settle.palm_retreat
+                );
+                assert!(
+                    (e.attributes.palm_direction() - n).length() <= 1e-9,
+                    "the palm direction changed"
+                );
+                assert_eq!(e.configuration.joints.len(), p.configuration.joints.len());
+                for (j, (q, qp)) in e
+                    .configuration
+                    .joints
+                    .iter()
+                    .zip(&p.configuration.joints)
+                    .enumerate()
+                {
+                    if !finger_dofs.contains(&j) {
+                        assert_eq!(q, qp, "joint {j} is no finger joint and moved");
+                    }
+                }
+                for f in &e.settle.fingers {
+                    assert!(f.closure <= f.planned_closure + 1e-9);
+                    touching += usize::from(f.contact.is_some());
+                }
+                assert!(e.quality.epsilon >= 0.0);
             }
-            assert!(e.quality.epsilon >= 0.0);
+            // task success is read at the grasp the features see
+            let task = out.intent.most_likely();
+            let tm = &prefgrasp::features::Environment::builtin()
+                .expect("environment")
+                .task_model;
+            for (r, e) in out.ranking.iter().zip(&out.executed) {
+                let s = tm.posterior(e.attributes.as_slice()).expect("posterior")[task];
+                assert!((r.task_success - s).abs() <= 1e-12, "{}", r.strategy);
+            }
         }
         assert!(
             touching > 0,
             "no finger touched the cup in any executed grasp"
         );
     }
-    // bad settings are a named error, not a panic
-    let mut a = assistant(BuiltinHand::ThreeFinger);
-    let out = a.assist(&commands(1, 3)[0]).expect("assist");
+    // bad settings are a named error at build, not a panic
     let mut bad = ExecutionSettings::default();
     bad.settle.tolerance = f64::NAN;
+    let hand = BuiltinHand::ThreeFinger.load().expect("hand");
     assert!(matches!(
-        a.execute_chosen(&out, &bad),
+        Assistant::builder(hand)
+            .model(untrained("three_finger", &["intent", "mimic", "hybrid"], 3))
+            .execution(bad)
+            .build(),
         Err(AssistError::Features(_)) | Err(AssistError::Geometry(_))
     ));
+}
+
+#[test]
+fn features_are_those_of_the_grasps_features_on_names() {
+    use prefgrasp::features::{
+        Environment, ExecutionSettings, FeatureGrasp, InterpretationLayer, Operator, PreparedHand,
+        ProposedGrasp,
+    };
+    let layer =
+        InterpretationLayer::standard(Environment::builtin().expect("env"), 32).expect("layer");
+    let human =
+        PreparedHand::new(prefgrasp::kinematics::builtin::human().expect("human")).expect("human");
+    for which in [BuiltinHand::ThreeFinger, BuiltinHand::TwoFinger] {
+        let robot = PreparedHand::new(which.load().expect("hand")).expect("robot");
+        let name = robot.hand.name().to_owned();
+        let build = |on| {
+            Assistant::builder(which.load().expect("hand"))
+                .model(untrained(&name, &["intent", "mimic", "hybrid"], 3))
+                .execution(ExecutionSettings {
+                    features_on: on,
+                    ..ExecutionSettings::default()
+                })
+                .build()
+                .expect("assistant")
+        };
+        let mut planned = build(FeatureGrasp::Planned);
+        let mut executed = build(FeatureGrasp::Executed);
+        let mut differ = 0;
+        for c in commands(4, 5) {
+            let p = planned.assist(&c).expect("assist");
+            let e = executed.assist(&c).expect("assist");
+            for (x, y) in p.proposals.iter().zip(&e.proposals) {
+                // the same plans (the solve times differ)
+                assert_eq!(x.attributes, y.attributes);
+                assert_eq!(x.configuration, y.configuration);
+            }
+            let operator = Operator::new(&human, &c.configuration, &p.intent).expect("operator");
+            // Planned: the features before the execution stage, computed
+            // directly on the proposals.
+            let grasps: Vec<ProposedGrasp<'_>> =
+                p.proposals.iter().map(ProposedGrasp::from).collect();
+            let direct = layer.compute(&operator, &robot, &grasps).expect("features");
+            assert_eq!(p.features.values, direct.values);
+            let task = p.intent.most_likely();
+            let tm = &layer.environment().task_model;
+            for (r, g) in p.ranking.iter().zip(&p.proposals) {
+                let s = tm.posterior(g.attributes.as_slice()).expect("posterior")[task];
+                assert!((r.task_success - s).abs() <= 1e-12);
+            }
+            // Executed: the features of the settled grasps.
+            let grasps: Vec<ProposedGrasp<'_>> = e
+                .executed
+                .iter()
+                .map(|x| x.feature_grasp(FeatureGrasp::Executed))
+                .collect();
+            let direct = layer.compute(&operator, &robot, &grasps).expect("features");
+            assert_eq!(e.features.values, direct.values);
+            differ += usize::from(e.features.values != p.features.values);
+        }
+        assert!(differ > 0, "settling changed no feature on {name}");
+    }
 }
