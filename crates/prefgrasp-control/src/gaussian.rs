@@ -822,7 +822,8 @@ mod tests {
             .unwrap();
             let sum: f64 = model.priors().iter().sum();
             assert!((sum - 1.0).abs() <= 1e-12, "{priors:?} -> sum {sum}");
-            let again = GaussianTaskModel::try_from(GaussianModelParts::from(model.clone())).unwrap();
+            let again =
+                GaussianTaskModel::try_from(GaussianModelParts::from(model.clone())).unwrap();
             assert_eq!(again, model, "priors {priors:?}");
         }
     }
