@@ -200,7 +200,9 @@ fn individual_study(settings: &AdaptationSettings, seed: u64) -> Result<Vec<Vec<
     };
     config.scale_spread(settings.spread_scale);
     let hand = prefgrasp_kinematics::builtin::three_finger()?;
-    let scenario = Scenario::generate(
+    let scenario = Scenario::generate_executed(
+        &prefgrasp_control::cup::CupModels::builtin()?.strategies(),
+        &config.execution,
         settings.commands_per_task,
         config.command_seed,
         settings.image_side,

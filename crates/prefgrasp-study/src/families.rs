@@ -350,7 +350,9 @@ impl ScenarioFamily {
     pub fn simulate(&self) -> Result<FamilySimulation> {
         self.validate()?;
         let s = &self.simulation;
-        let scenario = Scenario::generate(
+        let scenario = Scenario::generate_executed(
+            &prefgrasp_control::cup::CupModels::builtin()?.strategies(),
+            &s.execution,
             s.commands_per_task,
             s.command_seed,
             s.image_side,

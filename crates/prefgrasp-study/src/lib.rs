@@ -28,7 +28,9 @@ pub use simulate::{
     TwoFingerRule,
 };
 pub use sweep::{SweepConfig, SweepResults, Verdict, run_sweep};
-pub use trial::{Proposal, SourceKind, TRIAL_FORMAT_VERSION, TrialRecord, TrialSet, TrialSource};
+pub use trial::{
+    ExecutedGrasp, Proposal, SourceKind, TRIAL_FORMAT_VERSION, TrialRecord, TrialSet, TrialSource,
+};
 
 /// The most used items of this crate.
 pub mod prelude {

@@ -5,18 +5,23 @@
 //! involved: `per_task` commands per task are drawn from the control crate's
 //! human grasp distributions (with their habit modes, e.g. handle vs. body
 //! for Use), the intent is inferred (eq. 5), the three strategies (C1, C2,
-//! C3) propose a grasp for every robot hand, and the interpretation layer
-//! computes O1-O5 for each proposal.
+//! C3) propose a grasp for every robot hand, every proposal is settled on
+//! the cup (the grasp the robot executes, with its quality; DESIGN decision
+//! 9) and the interpretation layer computes O1-O5 on the grasp
+//! [`ExecutionSettings::features_on`] names (the executed one by default).
 
 use prefgrasp_control::cup::{CupModels, CupTaskData, HAND_OVER_TASK, MOVE_TASK, USE_TASK};
 use prefgrasp_control::intent::IntentModel;
 use prefgrasp_control::strategy::StrategyInput;
-use prefgrasp_features::{Environment, InterpretationLayer, Operator, PreparedHand, ProposedGrasp};
+use prefgrasp_features::{
+    Environment, ExecutedProposal, ExecutionSettings, InterpretationLayer, Operator, PreparedHand,
+    ProposedGrasp,
+};
 use prefgrasp_kinematics::{Hand, WorkspaceBox, builtin};
 use serde::{Deserialize, Serialize};
 
 use crate::error::Result;
-use crate::trial::{ATTRIBUTES, Proposal};
+use crate::trial::{ATTRIBUTES, ExecutedGrasp, Proposal};
 
 /// The task names of the study's trial files, by control-crate task index
 /// (`USE_TASK`, `MOVE_TASK`, `HAND_OVER_TASK`).
@@ -93,13 +98,15 @@ pub fn builtin_robot_hands() -> Result<Vec<(String, Hand)>> {
 
 impl Scenario {
     /// Draws `per_task` commands per task from `seed`, runs the three
-    /// built-in strategies on each hand of `hands` and computes O1-O5 (O5
-    /// at `image_side` x `image_side` pixels). `on_command` is called after
-    /// each (hand, command) with the number done and the total.
+    /// built-in strategies on each hand of `hands`, settles every proposal
+    /// on the cup with the default [`ExecutionSettings`] and computes O1-O5
+    /// on the executed grasps (O5 at `image_side` x `image_side` pixels).
+    /// `on_command` is called after each (hand, command) with the number
+    /// done and the total.
     ///
     /// # Errors
-    /// Control, features and kinematics errors (none in practice for the
-    /// built-in models).
+    /// Control, features, geometry (settling) and kinematics errors (none in
+    /// practice for the built-in models).
     pub fn generate(
         per_task: usize,
         seed: u64,
@@ -122,8 +129,37 @@ impl Scenario {
         seed: u64,
         image_side: usize,
         hands: Vec<(String, Hand)>,
+        on_command: impl FnMut(usize, usize),
+    ) -> Result<Self> {
+        Self::generate_executed(
+            strategies,
+            &ExecutionSettings::default(),
+            per_task,
+            seed,
+            image_side,
+            hands,
+            on_command,
+        )
+    }
+
+    /// [`Scenario::generate_with`] with the given execution settings
+    /// (settling, grasp quality, and which grasp the features see:
+    /// [`prefgrasp_features::FeatureGrasp::Planned`] gives the paper's
+    /// literal planned-grasp features).
+    ///
+    /// # Errors
+    /// As [`Scenario::generate`], and the features crate's error for invalid
+    /// settings.
+    pub fn generate_executed(
+        strategies: &[Box<dyn prefgrasp_control::prelude::Strategy + Send + Sync>],
+        execution: &ExecutionSettings,
+        per_task: usize,
+        seed: u64,
+        image_side: usize,
+        hands: Vec<(String, Hand)>,
         mut on_command: impl FnMut(usize, usize),
     ) -> Result<Self> {
+        execution.validate()?;
         let models = CupModels::builtin()?;
         let layer = InterpretationLayer::standard(Environment::builtin()?, image_side)?;
         let human = PreparedHand::new(builtin::human()?)?;
@@ -162,16 +198,32 @@ impl Scenario {
                 if strategy_names.is_empty() {
                     strategy_names = props.iter().map(|p| p.strategy.clone()).collect();
                 }
-                let grasps: Vec<ProposedGrasp<'_>> =
-                    props.iter().map(ProposedGrasp::from).collect();
+                // every proposal settled on the cup (DESIGN decision 9)
+                let executed = props
+                    .into_iter()
+                    .map(|p| ExecutedProposal::execute(p, &robot, layer.environment(), execution))
+                    .collect::<std::result::Result<Vec<_>, _>>()?;
+                let grasps: Vec<ProposedGrasp<'_>> = executed
+                    .iter()
+                    .map(|e| e.feature_grasp(execution.features_on))
+                    .collect();
                 let matrix = layer.compute(&operator, &robot, &grasps)?;
-                let proposals_k = props
+                let proposals_k = executed
                     .iter()
                     .enumerate()
-                    .map(|(k, p)| Proposal {
-                        attributes: *p.attributes.as_array(),
-                        joints: p.configuration.joints.clone(),
+                    .map(|(k, e)| Proposal {
+                        attributes: *e.planned.attributes.as_array(),
+                        joints: e.planned.configuration.joints.clone(),
                         features: matrix.row(k).map(<[f64]>::to_vec).unwrap_or_default(),
+                        executed: Some(ExecutedGrasp {
+                            attributes: *e.attributes.as_array(),
+                            joints: e.configuration.joints.clone(),
+                            palm_retreat: e.settle.palm_retreat,
+                            fingers_in_contact: e.settle.fingers_in_contact(),
+                            max_penetration: e.settle.max_penetration,
+                            force_closure: e.quality.force_closure,
+                            epsilon: e.quality.epsilon,
+                        }),
                     })
                     .collect();
                 proposals.push(HandProposals {

@@ -39,6 +39,7 @@
 
 use std::collections::BTreeMap;
 
+use prefgrasp_features::{ExecutionSettings, FeatureGrasp};
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
@@ -130,6 +131,11 @@ pub struct SimulationConfig {
     pub noise_model: NoiseModel,
     /// The populations of Use, Move and HandOver, in that order.
     pub tasks: Vec<TaskPopulation>,
+    /// How every proposal is executed on the cup and which grasp the
+    /// features see (default: [`ExecutionSettings::default`], features on
+    /// the executed grasp; absent in config files written before the
+    /// execution stage, which still load with the default).
+    pub execution: ExecutionSettings,
 }
 
 impl Default for SimulationConfig {
@@ -167,6 +173,7 @@ impl Default for SimulationConfig {
             evaluators: 20,
             image_side: 32,
             noise_model: NoiseModel::Thurstone,
+            execution: ExecutionSettings::default(),
             tasks: vec![
                 pop(
                     "use",
@@ -243,6 +250,9 @@ impl SimulationConfig {
         if self.image_side < 2 {
             return Err(invalid("image_side", "must be at least 2"));
         }
+        self.execution
+            .validate()
+            .map_err(|e| invalid("execution", e.to_string()))?;
         if self.tasks.len() != TASK_NAMES.len() {
             return Err(invalid(
                 "tasks",
@@ -305,14 +315,18 @@ impl SimulationConfig {
     pub fn describe(&self) -> String {
         format!(
             "SIMULATED evaluators (prefgrasp-study SimulationConfig): seed {}, command seed {}, \
-             {} commands per task, {} evaluators, {:?} noise, O5 at {}x{}",
+             {} commands per task, {} evaluators, {:?} noise, O5 at {}x{}, features on the {} grasps",
             self.seed,
             self.command_seed,
             self.commands_per_task,
             self.evaluators,
             self.noise_model,
             self.image_side,
-            self.image_side
+            self.image_side,
+            match self.execution.features_on {
+                FeatureGrasp::Executed => "executed",
+                FeatureGrasp::Planned => "planned",
+            }
         )
     }
 
@@ -329,7 +343,9 @@ impl SimulationConfig {
         on_progress: impl FnMut(usize, usize),
     ) -> Result<Simulation> {
         self.validate()?;
-        let scenario = Scenario::generate(
+        let scenario = Scenario::generate_executed(
+            &prefgrasp_control::cup::CupModels::builtin()?.strategies(),
+            &self.execution,
             self.commands_per_task,
             self.command_seed,
             self.image_side,

@@ -50,12 +50,41 @@ pub struct TrialSource {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Proposal {
-    /// The proposed robot grasp attributes.
+    /// The proposed (planned) robot grasp attributes.
     pub attributes: [f64; ATTRIBUTES],
-    /// The robot joint configuration (the hand's joint order).
+    /// The planned robot joint configuration (the hand's joint order).
     pub joints: Vec<f64>,
-    /// The preference features, in the set's feature order.
+    /// The preference features, in the set's feature order (in the
+    /// simulated study: on the executed grasp, DESIGN decision 9).
     pub features: Vec<f64>,
+    /// The grasp as the robot executes it (the plan settled on the object)
+    /// and its quality, when known. JSON only: CSV files carry the planned
+    /// grasp and the features; absent in files written before the execution
+    /// stage, which still load.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub executed: Option<ExecutedGrasp>,
+}
+
+/// A proposal as the robot executes it: the plan settled on the object
+/// (the palm moved along its normal, each finger stopped at first contact),
+/// and the executed grasp's quality.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExecutedGrasp {
+    /// The executed grasp attributes.
+    pub attributes: [f64; ATTRIBUTES],
+    /// The executed joint configuration (the hand's joint order).
+    pub joints: Vec<f64>,
+    /// How far the palm retreated along its normal (m).
+    pub palm_retreat: f64,
+    /// The number of fingers touching the object.
+    pub fingers_in_contact: usize,
+    /// The largest penetration of the executed hand into the object (m).
+    pub max_penetration: f64,
+    /// Whether the executed contacts are in force closure.
+    pub force_closure: bool,
+    /// The Ferrari-Canny L1 ε of the executed contacts.
+    pub epsilon: f64,
 }
 
 /// One evaluator's ranking of the proposals for one command.
@@ -503,6 +532,7 @@ impl TrialSet {
                     attributes,
                     joints,
                     features: feats,
+                    executed: None,
                 },
             });
         }

@@ -41,9 +41,10 @@ fn the_default_study_has_the_papers_size_and_stated_disagreement() {
         assert_eq!(n, 1080, "{hand}");
     }
     // The stated rates (docs/results.md): evaluators disagree with their
-    // command's majority order in 3-30 % of the trials per task, Hand Over
-    // is the hardest task on the 3-finger hand (since issue 12; Use before),
-    // and the ceiling is 0.7-0.97.
+    // command's majority order in 3-30 % of the trials per task, Move is
+    // the hardest task on the 3-finger hand (since the features are computed
+    // on the executed grasps, issue 13; Hand Over on the planned grasps
+    // since issue 12, Use before), and the ceiling is 0.7-0.97.
     let mut hardest_ceiling = 0.0;
     let mut others: Vec<f64> = Vec::new();
     for hand in ["three_finger", "two_finger"] {
@@ -63,7 +64,7 @@ fn the_default_study_has_the_papers_size_and_stated_disagreement() {
             );
             assert!(a.pairwise_disagreement > a.disagreement);
             if hand == "three_finger" {
-                if task == "hand_over" {
+                if task == "move" {
                     hardest_ceiling = a.ceiling;
                 } else {
                     others.push(a.ceiling);
@@ -73,7 +74,7 @@ fn the_default_study_has_the_papers_size_and_stated_disagreement() {
     }
     assert!(
         others.iter().all(|&c| c > hardest_ceiling),
-        "Hand Over is the hardest task: {hardest_ceiling} vs {others:?}"
+        "Move is the hardest task: {hardest_ceiling} vs {others:?}"
     );
     // The 2-finger population differs: its majority order differs from the
     // 3-finger one for some commands.
@@ -199,37 +200,85 @@ fn lab_trials_need_both_hands() {
 
 #[test]
 fn habits_change_how_much_evaluators_want_to_be_followed() {
-    // Use (task 0): on handle commands, evaluators whose habit is the
-    // handle rank the mimic strategy (index 1) better on average than
-    // evaluators whose habit is the body.
+    // On every task and hand: evaluators whose habit is the habit the
+    // command came from rank the proposal that follows the operator best
+    // (smallest O2, kinematic distance, among the command's proposals)
+    // better on average than evaluators of another habit.
+    // (Before issue 13 this was asserted on Use handle commands, 3-finger
+    // hand, for the mimic strategy: on the planned grasps mimic followed
+    // the operator best there. On the executed grasps settling moves the
+    // palm back and nearly every evaluator ranks that proposal first on
+    // those 65 trials per habit (mean ranks 1.14 vs 1.02), so the test names
+    // the proposal by its feature and pools the tasks.)
     let sim = SimulationConfig::default().simulate().expect("simulate");
-    let habit_of = |subject: u32| sim.evaluators[subject as usize].habits[0].clone();
-    let handle_commands: Vec<u32> = sim
-        .scenario
-        .commands
-        .iter()
-        .filter(|c| c.task == 0 && c.habit == "handle")
-        .map(|c| c.index)
-        .collect();
-    let mean_mimic_rank = |habit: &str| {
-        let ranks: Vec<f64> = sim
-            .trials
-            .trials
+    let tasks = ["use", "move", "hand_over"];
+    let habit_of =
+        |subject: u32, task: usize| sim.evaluators[subject as usize].habits[task].clone();
+    let command_habit = |task: usize, index: u32| {
+        sim.scenario
+            .commands
             .iter()
-            .filter(|t| {
-                t.task == "use"
-                    && t.hand == "three_finger"
-                    && handle_commands.contains(&t.command)
-                    && habit_of(t.subject).as_deref() == Some(habit)
-            })
-            .map(|t| f64::from(t.rank[1]))
-            .collect();
-        assert!(!ranks.is_empty(), "no {habit} evaluators");
-        ranks.iter().sum::<f64>() / ranks.len() as f64
+            .find(|c| c.task == task && c.index == index)
+            .map(|c| c.habit.clone())
     };
-    let (own, other) = (mean_mimic_rank("handle"), mean_mimic_rank("body"));
+    let (mut own, mut other) = (Vec::new(), Vec::new());
+    for t in &sim.trials.trials {
+        let task = tasks.iter().position(|n| *n == t.task).expect("task");
+        let (Some(h), Some(c)) = (habit_of(t.subject, task), command_habit(task, t.command)) else {
+            continue;
+        };
+        let o2 = |k: usize| t.proposals[k].features[1];
+        let best = (0..t.proposals.len())
+            .min_by(|&a, &b| o2(a).total_cmp(&o2(b)))
+            .expect("proposals");
+        let r = f64::from(t.rank[best]);
+        if h == c { own.push(r) } else { other.push(r) }
+    }
+    assert!(!own.is_empty() && !other.is_empty());
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let (own, other) = (mean(&own), mean(&other));
     assert!(
         own < other,
-        "mimic rank {own} (handle habit) vs {other} (body habit)"
+        "rank of the closest follower {own} (own habit) vs {other} (another habit)"
     );
+}
+
+#[test]
+fn the_study_settles_every_proposal_and_old_configs_load() {
+    use prefgrasp_study::prelude::TrialSet;
+    let cfg = SimulationConfig {
+        commands_per_task: 2,
+        evaluators: 2,
+        ..SimulationConfig::quick()
+    };
+    let sim = cfg.simulate().expect("simulate");
+    let mut n = 0;
+    for hp in &sim.scenario.proposals {
+        for p in &hp.proposals {
+            let e = p.executed.as_ref().expect("every proposal executed");
+            assert!(e.max_penetration <= 0.5e-3, "{}", e.max_penetration);
+            assert!(e.palm_retreat >= 0.0 && e.epsilon >= 0.0);
+            assert_eq!(e.joints.len(), p.joints.len());
+            n += 1;
+        }
+    }
+    assert_eq!(n, 2 * 3 * 2 * 3);
+    // the trial JSON carries them
+    let back = TrialSet::from_json(&sim.trials.to_json().expect("json")).expect("parse");
+    assert!(
+        back.trials[0]
+            .proposals
+            .iter()
+            .all(|p| p.executed.is_some())
+    );
+    // a config file written before the execution stage loads with the default
+    let mut value = serde_json::to_value(&cfg).expect("to value");
+    value.as_object_mut().expect("object").remove("execution");
+    let old: SimulationConfig = serde_json::from_value(value).expect("old config");
+    assert_eq!(old, cfg);
+    // bad execution settings name the field
+    let mut bad = cfg.clone();
+    bad.execution.quality.friction = -1.0;
+    let e = bad.simulate().expect_err("bad friction").to_string();
+    assert!(e.contains("execution"), "{e}");
 }

@@ -1,6 +1,8 @@
 //! Trial files: exact JSON and CSV round trips, errors with line and field.
 
-use prefgrasp_study::{Proposal, SourceKind, StudyError, TrialRecord, TrialSet, TrialSource};
+use prefgrasp_study::{
+    ExecutedGrasp, Proposal, SourceKind, StudyError, TrialRecord, TrialSet, TrialSource,
+};
 
 fn set() -> TrialSet {
     let mut s = TrialSet::new(
@@ -28,6 +30,7 @@ fn set() -> TrialSet {
                 ],
                 joints: vec![0.1 * k as f64, std::f64::consts::PI, 1e300],
                 features: vec![1.0 / (1 + t + k) as f64, -2.5e-12],
+                executed: None,
             })
             .collect();
         s.push(TrialRecord {
@@ -231,4 +234,76 @@ fn documented_examples_parse() {
     assert_eq!(json.trials, csv.trials);
     assert_eq!(json.strategies, csv.strategies);
     assert_eq!(json.features, csv.features);
+}
+
+/// `set()` with the executed grasp of every proposal.
+fn executed_set() -> TrialSet {
+    let mut s = set();
+    for (t, trial) in s.trials.iter_mut().enumerate() {
+        for (k, p) in trial.proposals.iter_mut().enumerate() {
+            let mut attributes = p.attributes;
+            attributes[5] -= 0.003 * k as f64;
+            p.executed = Some(ExecutedGrasp {
+                attributes,
+                joints: p.joints.iter().map(|q| q * 0.5).collect(),
+                palm_retreat: 0.003 * k as f64,
+                fingers_in_contact: (t + k) % 4,
+                max_penetration: 1.5e-5,
+                force_closure: k % 2 == 0,
+                epsilon: 0.0125 / (1 + k) as f64,
+            });
+        }
+    }
+    s
+}
+
+#[test]
+fn executed_grasps_round_trip_in_json_and_are_left_out_of_csv() {
+    let s = executed_set();
+    let text = s.to_json().expect("json");
+    assert!(text.contains("\"executed\""));
+    assert!(text.contains("\"fingers_in_contact\""));
+    let back = TrialSet::from_json(&text).expect("parse");
+    assert_eq!(back, s);
+    // CSV carries the planned grasp and the features only
+    let csv = TrialSet::from_csv(&s.to_csv()).expect("csv");
+    assert_eq!(csv, set());
+}
+
+#[test]
+fn a_trial_file_written_before_the_execution_stage_loads() {
+    // A JSON trial file as `TrialSet::to_json` wrote it before proposals
+    // carried their executed grasp: no `executed` field.
+    let old = r#"{
+  "format_version": 1,
+  "source": { "kind": "simulated", "description": "before issue 13" },
+  "strategies": ["intent", "mimic", "hybrid"],
+  "features": ["o1", "o2"],
+  "trials": [
+    {
+      "subject": 3,
+      "task": "move",
+      "command": 2,
+      "hand": "two_finger",
+      "proposals": [
+        { "attributes": [0.0, -1.0, 0.0, 0.0, 0.09, 0.06, 0.5, 0.4, 0.4],
+          "joints": [0.55, 0.6, 0.0, 0.44],
+          "features": [0.012, 1.7] },
+        { "attributes": [0.0, -0.9, 0.43589, 0.01, 0.1, 0.08, 0.7, 0.6, 0.6],
+          "joints": [0.77, 0.84, 0.0, 0.66],
+          "features": [0.2, 0.0] },
+        { "attributes": [1.0, 0.0, 0.0, 0.01, 0.1, 0.08, 0.7, 0.6, 0.6],
+          "joints": [0.7, 0.8, 0.1, 0.6],
+          "features": [0.3, 0.1] }
+      ],
+      "rank": [2, 1, 3]
+    }
+  ]
+}"#;
+    let s = TrialSet::from_json(old).expect("an old trial file loads");
+    assert_eq!(s.trials.len(), 1);
+    assert!(s.trials[0].proposals.iter().all(|p| p.executed.is_none()));
+    assert_eq!(s.trials[0].proposals[1].features, vec![0.2, 0.0]);
+    // and writes back without the field
+    assert!(!s.to_json().expect("json").contains("executed"));
 }
