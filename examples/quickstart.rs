@@ -1,4 +1,4 @@
-//! One operator command: the three proposals, their predicted ranking, the chosen grasp, and pictures of them (PNG and a 3-D glTF file).
+//! One operator command: the three proposals as planned and as executed on the cup, their predicted ranking, the chosen grasp, and pictures of them (PNG and a 3-D glTF file).
 
 use std::error::Error;
 use std::path::PathBuf;
@@ -8,8 +8,8 @@ use prefgrasp::control::rand::rngs::StdRng;
 use prefgrasp::features::PreparedHand;
 use prefgrasp::geometry::{
     CameraPreset, Cup, CupGeometry, ExportMaterial, ExportSettings, FigureScene, HandShapes,
-    LinkColours, Picture, PosedHand, Rgb, SceneExport, SettleSettings, ShadedRenderer,
-    ShadedSettings, settle, strategy_colour,
+    LinkColours, Picture, PosedHand, Rgb, SceneExport, ShadedRenderer, ShadedSettings,
+    hand_cup_contacts, strategy_colour,
 };
 use prefgrasp::kinematics::{Hand, HandConfiguration, LimitMode, Vector, builtin};
 use prefgrasp::{Assistant, Command};
@@ -35,32 +35,62 @@ fn main() -> Result<(), Box<dyn Error>> {
         t[0], t[1], t[2]
     );
     println!();
+    // `assist` settles every proposal on the cup: the palm stops clear of
+    // it, each finger closes until it touches; the features, the ranking
+    // and the task success are those of the executed grasps. Depth: the
+    // deepest penetration of the planned hand and of the executed one.
+    let prepared_robot = PreparedHand::new(builtin::three_finger()?)?;
+    let cup = CupGeometry::new(&Cup::default())?;
     println!(
-        "{:<8} {:>5} {:>8} {:>13} {:>10} {:>9}",
-        "strategy", "rank", "score", "task success", "solve", "time"
+        "{:<8} {:>4} {:>7} {:>8} {:>10} {:>7} {:>16} {:>8} {:>8} {:>7} {:>7}",
+        "strategy",
+        "rank",
+        "score",
+        "task succ",
+        "solve",
+        "time",
+        "depth mm pl->ex",
+        "retreat",
+        "touching",
+        "closure",
+        "eps"
     );
-    for (r, report) in out.ranking.iter().zip(out.reports()) {
+    for ((r, report), e) in out.ranking.iter().zip(out.reports()).zip(&out.executed) {
+        let planned = PosedHand::from_configuration(
+            &prepared_robot.hand,
+            &prepared_robot.shapes,
+            &e.planned.configuration,
+            LimitMode::Clamp,
+        )?;
+        let planned_depth = hand_cup_contacts(&cup, &planned, 0.0)?.max_penetration;
         println!(
-            "{:<8} {:>5} {:>8.3} {:>13.3} {:>10} {:>7.0}us",
+            "{:<8} {:>4} {:>7.3} {:>8.3} {:>10} {:>5.0}us {:>7.1} -> {:>5.2} {:>6.1}mm {:>6}/{} {:>7} {:>7.4}",
             r.strategy,
             r.rank,
             r.score,
             r.task_success,
             format!("{:?}", report.status),
-            report.elapsed.as_secs_f64() * 1e6
+            report.elapsed.as_secs_f64() * 1e6,
+            planned_depth * 1e3,
+            e.settle.max_penetration * 1e3,
+            e.settle.palm_retreat * 1e3,
+            e.settle.fingers_in_contact(),
+            e.settle.fingers.len(),
+            if e.quality.force_closure { "yes" } else { "no" },
+            e.quality.epsilon
         );
     }
-    let g = out.grasp();
+    let g = out.executed_grasp();
     println!();
     println!(
         "chosen: {} (confidence {:.2}) for the {} task",
-        g.strategy,
+        g.strategy(),
         out.confidence,
         tasks[out.intent.most_likely()]
     );
     let a = g.attributes;
     println!(
-        "  palm direction {:?}\n  palm centre    {:?} m\n  closures       {:?}\n  joints         {:?}",
+        "  executed (settled on the cup):\n  palm direction {:?}\n  palm centre    {:?} m\n  closures       {:?}\n  joints         {:?}",
         a.palm_direction()
             .to_array()
             .map(|v| (v * 1000.0).round() / 1000.0),
@@ -76,13 +106,11 @@ fn main() -> Result<(), Box<dyn Error>> {
     );
 
     // Pictures: the operator's hand and the three proposals on the cup,
-    // each proposal as the hand executes it (settled on the cup, its
-    // contacts marked), and the same scene as a 3-D file.
+    // each proposal as the hand executes it (the assistant's executed
+    // grasps, their contacts marked), and the same scene as a 3-D file.
     let out_dir = PathBuf::from("target/quickstart");
     std::fs::create_dir_all(&out_dir)?;
-    let prepared_robot = PreparedHand::new(builtin::three_finger()?)?;
     let prepared_human = PreparedHand::new(human)?;
-    let cup = CupGeometry::new(&Cup::default())?;
     let mut panels: Vec<Panel> = Vec::new();
     panels.push(Panel {
         lines: [
@@ -95,38 +123,22 @@ fn main() -> Result<(), Box<dyn Error>> {
         configuration: sample.configuration.clone(),
         contacts: Vec::new(),
     });
-    for p in &out.proposals {
-        let r = out.ranking.iter().find(|r| r.strategy == p.strategy);
-        // the executed grasp: the plan settled on the cup
-        let (configuration, contacts) = match settle(
-            &prepared_robot.hand,
-            &prepared_robot.shapes,
-            &cup,
-            &p.configuration,
-            &SettleSettings::default(),
-        ) {
-            Ok(s) => (
-                s.configuration,
-                s.report.contacts.iter().map(|c| c.point).collect(),
-            ),
-            Err(e) => {
-                println!("  ({} not settled: {e}; drawn as planned)", p.strategy);
-                (p.configuration.clone(), Vec::new())
-            }
-        };
+    for e in &out.executed {
+        let r = out.ranking.iter().find(|r| r.strategy == e.strategy());
+        let contacts: Vec<Vector> = e.settle.contacts.iter().map(|c| c.point).collect();
         panels.push(Panel {
             lines: [
-                format!("{}  rank {}", p.strategy, r.map_or(0, |r| r.rank)),
+                format!("{}  rank {}", e.strategy(), r.map_or(0, |r| r.rank)),
                 format!(
                     "task success {:.2}, {} contacts",
                     r.map_or(f64::NAN, |r| r.task_success),
                     contacts.len()
                 ),
             ],
-            strategy: p.strategy.clone(),
+            strategy: e.strategy().to_owned(),
             hand: prepared_robot.hand.clone(),
             shapes: prepared_robot.shapes.clone(),
-            configuration,
+            configuration: e.configuration.clone(),
             contacts,
         });
     }
