@@ -265,6 +265,26 @@ fn check(assistant: &Assistant, out: &Assistance, robot: &Hand, tally: &mut Tall
             }
         }
     }
+    if out.executed.len() != out.proposals.len() {
+        fail(format!(
+            "{} executed grasps for {} proposals",
+            out.executed.len(),
+            out.proposals.len()
+        ));
+    }
+    for e in &out.executed {
+        let depth = e.settle.max_penetration;
+        if depth.is_nan() || depth > 0.5e-3 {
+            fail(format!(
+                "{} executed grasp penetrates {} m",
+                e.strategy(),
+                depth
+            ));
+        }
+        if !e.quality.epsilon.is_finite() || e.quality.epsilon < 0.0 {
+            fail(format!("{} epsilon {}", e.strategy(), e.quality.epsilon));
+        }
+    }
     if let Some(v) = out.features.values.iter().find(|v| !v.is_finite()) {
         fail(format!("feature {v} not finite"));
     }

@@ -15,7 +15,9 @@ pub struct RankedStrategy {
     /// The predicted rank (1 = most preferred).
     pub rank: u32,
     /// How well the proposal serves the inferred task: the robot task
-    /// model's probability of the most likely intended task at the grasp.
+    /// model's probability of the most likely intended task at the grasp
+    /// the features see (the executed grasp by default,
+    /// [`crate::features::ExecutionSettings::features_on`]).
     pub task_success: f64,
 }
 

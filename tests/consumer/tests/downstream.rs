@@ -6,6 +6,9 @@ fn the_packaged_facade_serves_a_command() {
     let (strategies, out) = prefgrasp_consumer::one_decision().expect("one decision");
     assert_eq!(strategies, ["intent", "mimic", "hybrid"]);
     assert_eq!(out.proposals.len(), 3);
+    // every proposal executed on the cup
+    assert_eq!(out.executed.len(), 3);
+    assert!(out.executed_grasp().settle.max_penetration <= 0.5e-3);
     assert!(out.chosen < 3);
     assert!(
         out.confidence > 0.0 && out.confidence < 1.0,
