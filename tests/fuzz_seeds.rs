@@ -158,7 +158,15 @@ fn every_seed_of_the_fuzz_targets_loads() {
         assert_eq!(TrialSet::from_json(&j).expect("trial JSON reads"), set);
         seeds.write("trial_json", &format!("simulated_{n}.json"), j.as_bytes());
         let c = set.to_csv();
-        assert_eq!(TrialSet::from_csv(&c).expect("trial CSV reads"), set);
+        // CSV carries the planned grasp and the features, not the executed
+        // grasp (docs/data-format.md)
+        let mut planned_only = set.clone();
+        for t in &mut planned_only.trials {
+            for p in &mut t.proposals {
+                p.executed = None;
+            }
+        }
+        assert_eq!(TrialSet::from_csv(&c).expect("trial CSV reads"), planned_only);
         seeds.write("trial_csv", &format!("simulated_{n}.csv"), c.as_bytes());
     }
 
