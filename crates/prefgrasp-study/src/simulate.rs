@@ -140,7 +140,8 @@ pub struct SimulationConfig {
 
 impl Default for SimulationConfig {
     /// The paper-like setting (see `docs/results.md` for its measured
-    /// agreement): Use is the hardest task (noisier, and the evaluators'
+    /// agreement; measured on the executed-grasp features, Move is the
+    /// hardest task there): Use is meant as the hardest task (noisier, and the evaluators'
     /// handle/body habits weigh following the operator differently); on
     /// the 2-finger hand task success (O1) matters more for Use and Move,
     /// following the operator's palm (O2) more for Hand Over, where the
