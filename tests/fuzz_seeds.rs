@@ -166,7 +166,10 @@ fn every_seed_of_the_fuzz_targets_loads() {
                 p.executed = None;
             }
         }
-        assert_eq!(TrialSet::from_csv(&c).expect("trial CSV reads"), planned_only);
+        assert_eq!(
+            TrialSet::from_csv(&c).expect("trial CSV reads"),
+            planned_only
+        );
         seeds.write("trial_csv", &format!("simulated_{n}.csv"), c.as_bytes());
     }
 
