@@ -80,7 +80,9 @@ fn main() -> Result<(), Box<dyn Error>> {
             e.quality.epsilon
         );
     }
-    let g = out.executed_grasp();
+    let g = out
+        .executed_grasp()
+        .ok_or("the shipped models rank executed grasps: every proposal is settled")?;
     println!();
     println!(
         "chosen: {} (confidence {:.2}) for the {} task",

@@ -41,21 +41,24 @@ use std::error::Error;
 use std::path::PathBuf;
 use std::time::Instant;
 
+use prefgrasp::assistant::{AssistantModel, TrainSettings, shipped_model};
 use prefgrasp::control::prelude::{CupTaskData, HumanCommand, SeedableRng, SqpSettings};
 use prefgrasp::control::rand::RngExt;
 use prefgrasp::control::rand::rngs::StdRng;
+use prefgrasp::features::{ExecutionSettings, FeatureGrasp};
 use prefgrasp::kinematics::{Hand, HandConfiguration, Pose, Rotation, Vector, builtin};
+use prefgrasp::study::SimulationConfig;
 use prefgrasp::{Assistant, Command, Hysteresis, HysteresisConfig, MostPreferred};
 use serde::Serialize;
 
-const USAGE: &str =
-    "usage: teleop_stream [--seed S] [--seconds T] [--hz F] [--max-runs N] [--json FILE]";
+const USAGE: &str = "usage: teleop_stream [--seed S] [--seconds T] [--hz F] [--max-runs N] [--features-on planned|executed] [--json FILE]";
 
 struct Args {
     seed: u64,
     seconds: f64,
     hz: f64,
     max_runs: usize,
+    features_on: FeatureGrasp,
     json: Option<PathBuf>,
 }
 
@@ -65,6 +68,7 @@ fn parse_args() -> Result<Args, String> {
         seconds: 5.0,
         hz: 200.0,
         max_runs: 2,
+        features_on: FeatureGrasp::Planned,
         json: None,
     };
     let mut it = std::env::args().skip(1);
@@ -93,6 +97,17 @@ fn parse_args() -> Result<Args, String> {
                 args.max_runs = v
                     .parse()
                     .map_err(|_| format!("--max-runs: `{v}` is not a whole number\n{USAGE}"))?;
+            }
+            "--features-on" => {
+                args.features_on = match value("--features-on")?.as_str() {
+                    "planned" => FeatureGrasp::Planned,
+                    "executed" => FeatureGrasp::Executed,
+                    v => {
+                        return Err(format!(
+                            "--features-on: `{v}` is not `planned` or `executed`\n{USAGE}"
+                        ));
+                    }
+                }
             }
             "--json" => args.json = Some(PathBuf::from(value("--json")?)),
             "-h" | "--help" => return Err(USAGE.to_owned()),
@@ -238,12 +253,47 @@ struct Report {
     hysteresis_cycles: u32,
     /// The budget of SQP runs per cycle (0: none).
     max_runs: usize,
+    /// The grasps the model ranks: `planned` (nothing settled per cycle,
+    /// a model trained on planned-grasp features at start-up) or
+    /// `executed` (every proposal settled each cycle, the shipped model).
+    features_on: FeatureGrasp,
     /// Per strategy: cycles whose proposal's objective is above the full
     /// search's `f` by more than `1e-6 (1 + f)`.
     cycles_above_full_search: Vec<usize>,
     /// Cycles whose executed strategy (plain policy) differs from the full
     /// search's.
     choices_unlike_full_search: usize,
+}
+
+/// A model of the paper's planned-grasp features for the 3-finger hand,
+/// trained as the shipped one is (same simulated study and settings) but
+/// with the study's features on the planned grasps: the streaming loop's
+/// model while settling three proposals per cycle costs more than the
+/// cycle's budget (docs/benchmarks.md).
+fn planned_model(hand: &str) -> Result<AssistantModel, Box<dyn Error>> {
+    let config = SimulationConfig {
+        execution: ExecutionSettings {
+            features_on: FeatureGrasp::Planned,
+            ..ExecutionSettings::default()
+        },
+        ..SimulationConfig::default()
+    };
+    let trials = config.simulate()?.trials;
+    let settings = TrainSettings {
+        features_on: FeatureGrasp::Planned,
+        ..TrainSettings::default()
+    };
+    let (model, _) = AssistantModel::train(
+        &trials,
+        hand,
+        |t| t.hand == "three_finger",
+        &settings,
+        format!(
+            "SMUWT on the three_finger SIMULATED trials, features on the planned grasps (teleop_stream); {}",
+            config.describe()
+        ),
+    )?;
+    Ok(model)
 }
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {
@@ -282,15 +332,21 @@ fn main() -> Result<(), Box<dyn Error>> {
 
     let config = HysteresisConfig::default();
     let budget = SqpSettings::default().max_runs((args.max_runs > 0).then_some(args.max_runs));
+    let model = match args.features_on {
+        FeatureGrasp::Executed => shipped_model(robot.name())?,
+        FeatureGrasp::Planned => planned_model(robot.name())?,
+    };
     let mut plain = Assistant::builder(robot.clone())
         .search_settings(budget)
+        .model(model.clone())
         .build()?;
     let mut steady = Assistant::builder(robot.clone())
         .search_settings(budget)
+        .model(model.clone())
         .policy(Box::new(Hysteresis::new(MostPreferred, config)?))
         .build()?;
     // The full search on the same commands: what the budget gives up.
-    let mut full = Assistant::builder(robot).build()?;
+    let mut full = Assistant::builder(robot).model(model).build()?;
     let mut worse = vec![0usize; full.strategy_names().len()];
     let mut worst_gap = vec![0.0_f64; worse.len()];
     let mut other_choice = 0usize;
@@ -359,11 +415,21 @@ fn main() -> Result<(), Box<dyn Error>> {
     t_steady.sort_by(f64::total_cmp);
 
     println!(
-        "teleop_stream: {cycles} cycles ({} s at {} Hz, seed {}), 3-finger hand, {} grasps",
+        "teleop_stream: {cycles} cycles ({} s at {} Hz, seed {}), 3-finger hand, {} grasps, features on the {} grasps{}",
         args.seconds,
         args.hz,
         args.seed,
-        grasps.len()
+        grasps.len(),
+        match args.features_on {
+            FeatureGrasp::Planned => "planned",
+            FeatureGrasp::Executed => "executed",
+        },
+        match args.features_on {
+            FeatureGrasp::Planned =>
+                " (a model of planned-grasp features trained at start-up on the simulated study; nothing settled per cycle; `--features-on executed` settles every proposal, as the default assistant does)",
+            FeatureGrasp::Executed =>
+                " (every proposal settled on the cup each cycle, the shipped model)",
+        }
     );
     println!("\n| grasp | task | habit | switches plain | switches hysteresis |");
     println!("|---|---|---|---|---|");
@@ -449,6 +515,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         hysteresis_margin: config.margin,
         hysteresis_cycles: config.cycles,
         max_runs: args.max_runs,
+        features_on: args.features_on,
         cycles_above_full_search: worse,
         choices_unlike_full_search: other_choice,
     };

@@ -24,7 +24,11 @@ fn main() -> Result<(), Box<dyn Error>> {
     let config = SimulationConfig::default();
     println!("simulating the study ({})", config.describe());
     let trials = config.simulate()?.trials;
-    let settings = TrainSettings::default();
+    // the model records the grasp the study computed its features on
+    let settings = TrainSettings {
+        features_on: config.execution.features_on,
+        ..TrainSettings::default()
+    };
     for which in BuiltinHand::ROBOTS {
         let hand = which.load()?;
         let provenance = format!(

@@ -7,8 +7,9 @@
 //! (feedback, queries, [`OperatorProfile`] files) in `operator`; the error
 //! type in `error`. Every proposal is executed (settled on the cup, DESIGN
 //! decision 9) inside [`Assistant::assist`], and the features, the ranking
-//! and the task success are computed on the grasp
-//! [`ExecutionSettings::features_on`] names (the executed one by default). Every
+//! and the task success are computed on the executed grasps — unless the
+//! model ranks the paper's planned-grasp features
+//! ([`AssistantModel::features_on`]), then nothing is settled. Every
 //! item is re-exported here, so its path is `prefgrasp::assistant::Item`.
 
 mod calibration;
@@ -34,9 +35,10 @@ use crate::control::prelude::{
     TaskDistribution,
 };
 use crate::features::{
-    Environment, ExecutedProposal, ExecutionSettings, FeatureMatrix, InterpretationLayer, Operator,
-    PreparedHand, ProposedGrasp,
+    Environment, ExecutedProposal, ExecutionSettings, FeatureGrasp, FeatureMatrix,
+    InterpretationLayer, Operator, PreparedHand, ProposedGrasp,
 };
+use crate::geometry::SettleReport;
 use crate::kinematics::{
     AttributeBounds, GraspAttributes, Hand, HandConfiguration, Vector, WorkspaceBox, builtin,
 };
@@ -51,7 +53,9 @@ pub struct Assistance {
     pub proposals: Vec<Proposal>,
     /// Every proposal as the robot executes it (settled on the cup: the
     /// executed configuration and attributes, the settle report with every
-    /// finger's contact, the grasp quality), in strategy order.
+    /// finger's contact, the grasp quality), in strategy order. Empty for
+    /// an assistant whose model ranks planned-grasp features (nothing is
+    /// settled then: [`Assistant::execute`] settles a proposal on request).
     pub executed: Vec<ExecutedProposal>,
     /// Every strategy's place in the predicted ranking, in strategy order.
     pub ranking: Vec<RankedStrategy>,
@@ -80,9 +84,10 @@ impl Assistance {
     }
 
     /// The grasp to execute: the chosen proposal settled on the cup (the
-    /// configuration the hand reaches, its contacts and quality).
-    pub fn executed_grasp(&self) -> &ExecutedProposal {
-        &self.executed[self.chosen]
+    /// configuration the hand reaches, its contacts and quality); `None`
+    /// when the assistant ranks planned-grasp features and settles nothing.
+    pub fn executed_grasp(&self) -> Option<&ExecutedProposal> {
+        self.executed.get(self.chosen)
     }
 
     /// Every strategy's solve report, in strategy order.
@@ -130,6 +135,8 @@ pub struct Assistant {
     model: AssistantModel,
     policy: Box<dyn Policy>,
     warm: Vec<Option<GraspAttributes>>,
+    /// Each strategy's last settle, the next settle's warm start.
+    settled: Vec<Option<SettleReport>>,
     operator: operator::OperatorState,
     execution: ExecutionSettings,
 }
@@ -137,6 +144,14 @@ pub struct Assistant {
 /// [`IntentModel`] with `Debug`, for storage in the assistant.
 pub trait IntentModelDyn: IntentModel + Send + Sync + std::fmt::Debug {}
 impl<T: IntentModel + Send + Sync + std::fmt::Debug> IntentModelDyn for T {}
+
+/// How a feature grasp is named in messages.
+fn grasp_name(on: FeatureGrasp) -> &'static str {
+    match on {
+        FeatureGrasp::Executed => "executed",
+        FeatureGrasp::Planned => "planned",
+    }
+}
 
 /// Builds an [`Assistant`]; every part has a default.
 pub struct AssistantBuilder {
@@ -151,7 +166,7 @@ pub struct AssistantBuilder {
     policy: Box<dyn Policy>,
     image_side: usize,
     search: Option<SqpSettings>,
-    execution: ExecutionSettings,
+    execution: Option<ExecutionSettings>,
 }
 
 impl AssistantBuilder {
@@ -207,12 +222,16 @@ impl AssistantBuilder {
         self
     }
     /// Sets how proposals are executed (settling, grasp quality) and which
-    /// grasp the features see (default: [`ExecutionSettings::default`],
-    /// features on the executed grasp). The shipped models are trained on
-    /// executed-grasp features: with [`FeatureGrasp::Planned`](crate::features::FeatureGrasp::Planned)
-    /// give a model trained on planned-grasp features.
+    /// grasp the features see. Default: [`ExecutionSettings::default`] with
+    /// the grasp the model's features were computed on
+    /// ([`AssistantModel::features_on`]; the shipped models: executed).
+    /// Settings whose `features_on` is not the model's are refused at
+    /// build: a model ranks the features it was trained on. With
+    /// [`FeatureGrasp::Planned`] (the paper's features, a model trained on
+    /// them) nothing is settled in [`Assistant::assist`]: the fast mode for
+    /// a control loop whose budget settling would break (docs/benchmarks.md).
     pub fn execution(mut self, execution: ExecutionSettings) -> Self {
-        self.execution = execution;
+        self.execution = Some(execution);
         self
     }
 
@@ -224,7 +243,9 @@ impl AssistantBuilder {
     /// shipped one; [`AssistError::Features`] for invalid execution settings;
     /// the errors of building the defaults.
     pub fn build(self) -> Result<Assistant> {
-        self.execution.validate()?;
+        if let Some(e) = &self.execution {
+            e.validate()?;
+        }
         let need_models =
             self.strategies.is_none() || self.intent_model.is_none() || self.layer.is_none();
         let cup_models = if need_models {
@@ -291,12 +312,30 @@ impl AssistantBuilder {
                 ),
             });
         }
+        let execution = match self.execution {
+            None => ExecutionSettings {
+                features_on: model.features_on,
+                ..ExecutionSettings::default()
+            },
+            Some(e) if e.features_on != model.features_on => {
+                return Err(AssistError::Setup {
+                    reason: format!(
+                        "the model was trained on features of the {} grasps, the execution \
+                         settings compute them on the {} grasps",
+                        grasp_name(model.features_on),
+                        grasp_name(e.features_on)
+                    ),
+                });
+            }
+            Some(e) => e,
+        };
         let bounds = self.robot.attribute_bounds(&self.workspace)?;
         let human = PreparedHand::new(match self.human {
             Some(h) => h,
             None => builtin::human()?,
         })?;
         let warm = vec![None; strategies.len()];
+        let settled = vec![None; strategies.len()];
         let operator = operator::OperatorState::new(
             &model.model,
             layer.environment().task_model.tasks().len(),
@@ -311,8 +350,9 @@ impl AssistantBuilder {
             model,
             policy: self.policy,
             warm,
+            settled,
             operator,
-            execution: self.execution,
+            execution,
         })
     }
 }
@@ -354,7 +394,7 @@ impl Assistant {
             policy: Box::new(MostPreferred),
             image_side: 32,
             search: None,
-            execution: ExecutionSettings::default(),
+            execution: None,
         }
     }
 
@@ -386,20 +426,42 @@ impl Assistant {
         &self.execution
     }
 
+    /// A proposal as the robot executes it (settled cold on the cup, its
+    /// quality measured) with the assistant's execution settings: what
+    /// [`Assistance::executed`] holds when the model ranks executed grasps,
+    /// on request when it ranks planned ones (e.g. for the chosen grasp
+    /// once the operator commits to it).
+    ///
+    /// # Errors
+    /// [`AssistError::Features`] / [`AssistError::Geometry`] for a grasp
+    /// that cannot be settled (the palm or a finger cannot clear the cup)
+    /// or a proposal of another hand.
+    pub fn execute(&self, proposal: &Proposal) -> Result<ExecutedProposal> {
+        Ok(ExecutedProposal::execute(
+            proposal.clone(),
+            &self.robot,
+            self.layer.environment(),
+            &self.execution,
+        )?)
+    }
+
     /// Forgets the warm starts and the policy's state across cycles (e.g.
     /// a held decision), e.g. when the operator lets go. The operator's
     /// adaptation stays.
     pub fn reset(&mut self) {
         self.warm.iter_mut().for_each(|w| *w = None);
+        self.settled.iter_mut().for_each(|w| *w = None);
         self.policy.reset();
     }
 
     /// One decision: every strategy proposes a grasp for the command, every
     /// proposal is settled on the cup (the palm stops clear of it, each
-    /// finger at first contact) and its quality measured, the features are
-    /// computed on the grasps [`ExecutionSettings::features_on`] names (the
-    /// executed ones by default), the model ranks the proposals, the policy
-    /// chooses. Task success is read at the same grasps.
+    /// finger at first contact; warm-started from the same strategy's
+    /// settle of the previous call) and its quality measured, the features
+    /// are computed on the executed grasps, the model ranks the proposals,
+    /// the policy chooses. Task success is read at the same grasps. For a
+    /// model of planned-grasp features ([`AssistantModel::features_on`])
+    /// nothing is settled and everything is read at the planned grasps.
     ///
     /// # Errors
     /// A command that does not fit the human hand or is not finite, and the
@@ -433,20 +495,30 @@ impl Assistant {
             }
             proposals.push(s.propose(&input)?);
         }
-        // Every proposal as the robot executes it (DESIGN decision 9).
-        let executed = proposals
-            .iter()
-            .map(|p| {
-                ExecutedProposal::execute(
-                    p.clone(),
-                    &self.robot,
-                    self.layer.environment(),
-                    &self.execution,
-                )
-            })
-            .collect::<std::result::Result<Vec<_>, _>>()?;
+        // Every proposal as the robot executes it (DESIGN decision 9),
+        // each settle warm-started from the same strategy's last one;
+        // nothing settled for a model of planned-grasp features.
         let on = self.execution.features_on;
-        let grasps: Vec<ProposedGrasp<'_>> = executed.iter().map(|e| e.feature_grasp(on)).collect();
+        let executed = match on {
+            FeatureGrasp::Planned => Vec::new(),
+            FeatureGrasp::Executed => proposals
+                .iter()
+                .zip(&self.settled)
+                .map(|(p, previous)| {
+                    ExecutedProposal::execute_near(
+                        p.clone(),
+                        &self.robot,
+                        self.layer.environment(),
+                        &self.execution,
+                        previous.as_ref(),
+                    )
+                })
+                .collect::<std::result::Result<Vec<_>, _>>()?,
+        };
+        let grasps: Vec<ProposedGrasp<'_>> = match on {
+            FeatureGrasp::Planned => proposals.iter().map(ProposedGrasp::from).collect(),
+            FeatureGrasp::Executed => executed.iter().map(|e| e.feature_grasp(on)).collect(),
+        };
         let features = self.layer.compute(&operator, &self.robot, &grasps)?;
         let mut ranking = self.model.model.rank(features.as_slice())?;
         // The operator's adaptation, if they ranked anything.
@@ -482,6 +554,9 @@ impl Assistant {
         // Success: remember the grasps as the next cycle's warm starts.
         for (w, p) in self.warm.iter_mut().zip(&proposals) {
             *w = Some(p.attributes);
+        }
+        for (w, e) in self.settled.iter_mut().zip(&executed) {
+            *w = Some(e.settle.clone());
         }
         let id = self.operator.remember(&features, &intent);
         Ok(Assistance {

@@ -312,7 +312,7 @@ fn assist_executes_every_proposal_on_the_cup_surface() {
         for c in commands(6, 7) {
             let out = a.assist(&c).expect("assist");
             assert_eq!(out.executed.len(), out.proposals.len());
-            assert_eq!(out.executed_grasp(), &out.executed[out.chosen]);
+            assert_eq!(out.executed_grasp(), Some(&out.executed[out.chosen]));
             for (e, p) in out.executed.iter().zip(&out.proposals) {
                 assert_eq!(&e.planned, p, "the executed proposal keeps its plan");
                 assert!(
@@ -487,4 +487,56 @@ fn features_are_those_of_the_grasps_features_on_names() {
         }
         assert!(differ > 0, "settling changed no feature on {name}");
     }
+}
+
+#[test]
+fn the_model_decides_which_grasps_are_ranked_and_settled() {
+    use prefgrasp::features::{ExecutionSettings, FeatureGrasp};
+    let hand = || BuiltinHand::ThreeFinger.load().expect("hand");
+    let name = hand().name().to_owned();
+    let planned_model = AssistantModel {
+        features_on: FeatureGrasp::Planned,
+        ..untrained(&name, &["intent", "mimic", "hybrid"], 4)
+    };
+    // default execution settings follow the model: nothing settled
+    let mut fast = Assistant::builder(hand())
+        .model(planned_model.clone())
+        .build()
+        .expect("assistant");
+    assert_eq!(fast.execution().features_on, FeatureGrasp::Planned);
+    let c = &commands(1, 9)[0];
+    let out = fast.assist(c).expect("assist");
+    assert!(out.executed.is_empty());
+    assert!(out.executed_grasp().is_none());
+    // settled on request, as assist settles for an executed-grasp model
+    let e = fast.execute(out.grasp()).expect("execute");
+    assert!(
+        e.settle.max_penetration <= 0.5e-3,
+        "{}",
+        e.settle.max_penetration
+    );
+    let mut settling = Assistant::builder(hand())
+        .model(AssistantModel {
+            features_on: FeatureGrasp::Executed,
+            ..planned_model.clone()
+        })
+        .build()
+        .expect("assistant");
+    let out2 = settling.assist(c).expect("assist");
+    assert_eq!(out2.executed[out2.chosen].configuration, {
+        let again = settling
+            .execute(&out2.proposals[out2.chosen])
+            .expect("execute");
+        again.configuration
+    });
+    // settings that compute other features than the model's are refused
+    let err = Assistant::builder(hand())
+        .model(planned_model)
+        .execution(ExecutionSettings::default())
+        .build()
+        .unwrap_err();
+    assert!(
+        matches!(&err, AssistError::Setup { reason } if reason.contains("planned")),
+        "{err}"
+    );
 }

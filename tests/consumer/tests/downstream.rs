@@ -8,7 +8,13 @@ fn the_packaged_facade_serves_a_command() {
     assert_eq!(out.proposals.len(), 3);
     // every proposal executed on the cup
     assert_eq!(out.executed.len(), 3);
-    assert!(out.executed_grasp().settle.max_penetration <= 0.5e-3);
+    assert!(
+        out.executed_grasp()
+            .expect("the shipped model ranks executed grasps")
+            .settle
+            .max_penetration
+            <= 0.5e-3
+    );
     assert!(out.chosen < 3);
     assert!(
         out.confidence > 0.0 && out.confidence < 1.0,
