@@ -1,7 +1,7 @@
 //! The assistant in a 200 Hz control loop: latency per cycle and strategy switches with and without hysteresis.
 //!
 //! ```text
-//! cargo run --release --example teleop_stream -- [--seed S] [--seconds T] [--hz F] [--max-runs N] [--json FILE]
+//! cargo run --release --example teleop_stream -- [--seed S] [--seconds T] [--hz F] [--max-runs N] [--features-on planned|executed] [--json FILE]
 //! ```
 //!
 //! A simulated operator (seed `S`, default 1) makes four grasps of the cup
@@ -25,6 +25,14 @@
 //! assistant held a decision against the model's top choice. `--json`
 //! writes `p50_us`, `p99_us`, `max_us`, `switches_plain`,
 //! `switches_hysteresis`, `cycles` (and a few more fields).
+//!
+//! The assistants rank planned-grasp features by default (`--features-on
+//! planned`): a model trained on them at start-up (the shipped models'
+//! simulated study and settings, features on the planned grasps), so no
+//! proposal is settled per cycle; `--features-on executed` uses the shipped
+//! models, which rank executed grasps, and settles every proposal each
+//! cycle (warm-started from the previous cycle's settles) — the default
+//! assistant, over the loop's budget today (docs/benchmarks.md).
 //!
 //! Both assistants run the strategies' search with a budget of `N` SQP
 //! runs per cycle (`--max-runs`, default 2; `0` for no budget: the full
