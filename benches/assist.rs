@@ -5,8 +5,10 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use prefgrasp::assistant::train_simulated;
 use prefgrasp::control::prelude::{CupTaskData, SeedableRng, SqpSettings};
 use prefgrasp::control::rand::rngs::StdRng;
+use prefgrasp::features::FeatureGrasp;
 use prefgrasp::kinematics::builtin::{self, BuiltinHand};
 use prefgrasp::{Assistant, Command};
 
@@ -50,6 +52,24 @@ fn assist(c: &mut Criterion) {
         let mut i = 0;
         g.bench_function(
             BenchmarkId::new("varying_commands_budget2", which.id()),
+            |b| {
+                b.iter(|| {
+                    i = (i + 1) % commands.len();
+                    black_box(a.assist(black_box(&commands[i])).expect("assist"))
+                })
+            },
+        );
+        // The control loop's assistant: the budget and a model of
+        // planned-grasp features (nothing settled per cycle).
+        let (planned, _) = train_simulated(which, FeatureGrasp::Planned).expect("planned model");
+        let mut a = Assistant::builder(which.load().expect("hand"))
+            .search_settings(SqpSettings::default().max_runs(Some(2)))
+            .model(planned)
+            .build()
+            .expect("assistant");
+        let mut i = 0;
+        g.bench_function(
+            BenchmarkId::new("varying_commands_budget2_planned", which.id()),
             |b| {
                 b.iter(|| {
                     i = (i + 1) % commands.len();

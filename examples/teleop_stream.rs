@@ -49,13 +49,13 @@ use std::error::Error;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use prefgrasp::assistant::{AssistantModel, TrainSettings, shipped_model};
+use prefgrasp::assistant::{shipped_model, train_simulated};
 use prefgrasp::control::prelude::{CupTaskData, HumanCommand, SeedableRng, SqpSettings};
 use prefgrasp::control::rand::RngExt;
 use prefgrasp::control::rand::rngs::StdRng;
-use prefgrasp::features::{ExecutionSettings, FeatureGrasp};
+use prefgrasp::features::FeatureGrasp;
+use prefgrasp::kinematics::builtin::BuiltinHand;
 use prefgrasp::kinematics::{Hand, HandConfiguration, Pose, Rotation, Vector, builtin};
-use prefgrasp::study::SimulationConfig;
 use prefgrasp::{Assistant, Command, Hysteresis, HysteresisConfig, MostPreferred};
 use serde::Serialize;
 
@@ -273,37 +273,6 @@ struct Report {
     choices_unlike_full_search: usize,
 }
 
-/// A model of the paper's planned-grasp features for the 3-finger hand,
-/// trained as the shipped one is (same simulated study and settings) but
-/// with the study's features on the planned grasps: the streaming loop's
-/// model while settling three proposals per cycle costs more than the
-/// cycle's budget (docs/benchmarks.md).
-fn planned_model(hand: &str) -> Result<AssistantModel, Box<dyn Error>> {
-    let config = SimulationConfig {
-        execution: ExecutionSettings {
-            features_on: FeatureGrasp::Planned,
-            ..ExecutionSettings::default()
-        },
-        ..SimulationConfig::default()
-    };
-    let trials = config.simulate()?.trials;
-    let settings = TrainSettings {
-        features_on: FeatureGrasp::Planned,
-        ..TrainSettings::default()
-    };
-    let (model, _) = AssistantModel::train(
-        &trials,
-        hand,
-        |t| t.hand == "three_finger",
-        &settings,
-        format!(
-            "SMUWT on the three_finger SIMULATED trials, features on the planned grasps (teleop_stream); {}",
-            config.describe()
-        ),
-    )?;
-    Ok(model)
-}
-
 fn percentile(sorted: &[f64], p: f64) -> f64 {
     if sorted.is_empty() {
         return 0.0;
@@ -342,7 +311,9 @@ fn main() -> Result<(), Box<dyn Error>> {
     let budget = SqpSettings::default().max_runs((args.max_runs > 0).then_some(args.max_runs));
     let model = match args.features_on {
         FeatureGrasp::Executed => shipped_model(robot.name())?,
-        FeatureGrasp::Planned => planned_model(robot.name())?,
+        FeatureGrasp::Planned => {
+            train_simulated(BuiltinHand::ThreeFinger, FeatureGrasp::Planned)?.0
+        }
     };
     let mut plain = Assistant::builder(robot.clone())
         .search_settings(budget)

@@ -3,15 +3,16 @@
 //! `cargo run --release --example train_shipped_models` regenerates
 //! `models/three_finger.json` and `models/two_finger.json` (or writes them to
 //! the folder given as the first argument). Each model is a preference
-//! network trained by SMUWT on all tasks of that hand's simulated trials,
-//! with a feature normaliser fitted on its training split and a confidence
-//! calibrated on its validation split.
+//! network trained by SMUWT on all tasks of that hand's simulated trials
+//! (features on the executed grasps), with a feature normaliser fitted on
+//! its training split and a confidence calibrated on its validation split
+//! ([`prefgrasp::assistant::train_simulated`]).
 
 use std::error::Error;
 use std::path::PathBuf;
 
-use prefgrasp::AssistantModel;
-use prefgrasp::assistant::TrainSettings;
+use prefgrasp::assistant::train_simulated;
+use prefgrasp::features::FeatureGrasp;
 use prefgrasp::kinematics::builtin::BuiltinHand;
 use prefgrasp::study::simulate::SimulationConfig;
 
@@ -21,30 +22,12 @@ fn main() -> Result<(), Box<dyn Error>> {
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from("models"));
     std::fs::create_dir_all(&out)?;
-    let config = SimulationConfig::default();
-    println!("simulating the study ({})", config.describe());
-    let trials = config.simulate()?.trials;
-    // the model records the grasp the study computed its features on
-    let settings = TrainSettings {
-        features_on: config.execution.features_on,
-        ..TrainSettings::default()
-    };
+    println!(
+        "simulating the study ({})",
+        SimulationConfig::default().describe()
+    );
     for which in BuiltinHand::ROBOTS {
-        let hand = which.load()?;
-        let provenance = format!(
-            "SMUWT (20 stages x 200 iterations) on the {} SIMULATED trials of all tasks, 70/15/15 split seed {}; {}. \
-             Regenerate: cargo run --release --example train_shipped_models",
-            which.id(),
-            settings.seed,
-            config.describe()
-        );
-        let (model, test) = AssistantModel::train(
-            &trials,
-            hand.name(),
-            |t| t.hand == which.id(),
-            &settings,
-            provenance,
-        )?;
+        let (model, test) = train_simulated(which, FeatureGrasp::Executed)?;
         let path = out.join(format!("{}.json", which.id()));
         std::fs::write(&path, model.to_json()?)?;
         println!(

@@ -204,6 +204,57 @@ impl AssistantModel {
     }
 }
 
+/// A model for a built-in robot hand trained as the shipped ones are (the
+/// default SIMULATED study, [`TrainSettings::default`]: SMUWT on all tasks
+/// of that hand's trials), with the study's features on the `features_on`
+/// grasps: [`FeatureGrasp::Executed`] reproduces the shipped model,
+/// [`FeatureGrasp::Planned`] gives the model of the paper's planned-grasp
+/// features a control loop uses (its assistant settles nothing per cycle).
+/// About 1.5 s in a release build. Returns the model and its metrics on
+/// the held-out test split.
+///
+/// # Errors
+/// The study's and the training's errors (none for the built-in hands).
+pub fn train_simulated(
+    which: builtin::BuiltinHand,
+    features_on: FeatureGrasp,
+) -> Result<(AssistantModel, crate::model::Metrics)> {
+    use crate::features::ExecutionSettings;
+    use crate::study::simulate::SimulationConfig;
+    let config = SimulationConfig {
+        execution: ExecutionSettings {
+            features_on,
+            ..ExecutionSettings::default()
+        },
+        ..SimulationConfig::default()
+    };
+    let trials = config
+        .simulate()
+        .map_err(|e| AssistError::Setup {
+            reason: e.to_string(),
+        })?
+        .trials;
+    let settings = TrainSettings {
+        features_on,
+        ..TrainSettings::default()
+    };
+    let hand = which.load()?;
+    let provenance = format!(
+        "SMUWT (20 stages x 200 iterations) on the {} SIMULATED trials of all tasks, 70/15/15 split seed {}; {}. \
+         Regenerate: cargo run --release --example train_shipped_models",
+        which.id(),
+        settings.seed,
+        config.describe()
+    );
+    AssistantModel::train(
+        &trials,
+        hand.name(),
+        |t| t.hand == which.id(),
+        &settings,
+        provenance,
+    )
+}
+
 /// The model shipped for a built-in robot hand, by hand name.
 ///
 /// # Errors
