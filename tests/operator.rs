@@ -3,6 +3,7 @@
 
 use prefgrasp::control::prelude::{CupTaskData, SeedableRng, TaskDistribution};
 use prefgrasp::control::rand::rngs::StdRng;
+use prefgrasp::features::FeatureGrasp;
 use prefgrasp::kinematics::builtin;
 use prefgrasp::model::ModelError;
 use prefgrasp::model::adapt::QueryRule;
@@ -164,6 +165,24 @@ fn profiles_round_trip_and_refuse_another_hand_or_features() {
         b.load_operator_profile(&other),
         Err(AssistError::ProfileMismatch {
             what: "features",
+            ..
+        })
+    ));
+    assert_eq!(b.adapter(), &before);
+    // Ranked on other grasps (planned, not executed features): a profile
+    // file written before the field loads as planned and is refused here.
+    assert_eq!(profile.features_on, FeatureGrasp::Executed);
+    let mut old: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).expect("read")).expect("json");
+    old.as_object_mut().expect("object").remove("features_on");
+    let old_path = dir.join("op7-old.json");
+    std::fs::write(&old_path, old.to_string()).expect("write");
+    let old = OperatorProfile::load(&old_path).expect("an old profile loads");
+    assert_eq!(old.features_on, FeatureGrasp::Planned);
+    assert!(matches!(
+        b.load_operator_profile(&old),
+        Err(AssistError::ProfileMismatch {
+            what: "features_on",
             ..
         })
     ));

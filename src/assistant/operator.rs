@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{AssistError, Assistant, Result};
 use crate::control::prelude::TaskDistribution;
-use crate::features::FeatureMatrix;
+use crate::features::{FeatureGrasp, FeatureMatrix};
 use crate::model::adapt::{AdaptConfig, Observation, OperatorAdapter, QueryRule};
 use crate::model::{PreferenceModel, Ranking, predicted_ranks};
 
@@ -41,6 +41,11 @@ pub struct OperatorProfile {
     pub strategies: Vec<String>,
     /// The feature names, in input order.
     pub features: Vec<String>,
+    /// The grasps the ranked features were computed on (the model's
+    /// [`super::AssistantModel::features_on`]); profiles written before the
+    /// execution stage load as planned, what they were ranked on.
+    #[serde(default = "planned")]
+    pub features_on: FeatureGrasp,
     /// The task names of the intent (the adaptation's context), in order.
     pub tasks: Vec<String>,
     /// The provenance of the population model the rankings adapted.
@@ -49,6 +54,10 @@ pub struct OperatorProfile {
     pub adapt: AdaptConfig,
     /// The operator's rankings, oldest first.
     pub rankings: Vec<Observation>,
+}
+
+fn planned() -> FeatureGrasp {
+    FeatureGrasp::Planned
 }
 
 fn file_error(reason: impl Into<String>) -> AssistError {
@@ -330,6 +339,7 @@ impl Assistant {
             hand: self.robot.hand.name().to_owned(),
             strategies: self.model.strategies.clone(),
             features: self.model.features.clone(),
+            features_on: self.model.features_on,
             tasks: self.task_names(),
             model_provenance: self.model.provenance.clone(),
             adapt: *a.config(),
@@ -343,7 +353,7 @@ impl Assistant {
     ///
     /// # Errors
     /// [`AssistError::ProfileMismatch`] for a profile of another hand,
-    /// strategies, features or tasks; [`AssistError::ProfileFile`] for a bad
+    /// strategies, features, feature grasps (planned vs executed) or tasks; [`AssistError::ProfileFile`] for a bad
     /// ranking or setting in it. On error nothing changes.
     pub fn load_operator_profile(&mut self, profile: &OperatorProfile) -> Result<()> {
         let mismatch = |what: &'static str, p: String, a: String| {
@@ -378,6 +388,13 @@ impl Assistant {
                 "features",
                 format!("{:?}", profile.features),
                 format!("{:?}", self.model.features),
+            );
+        }
+        if profile.features_on != self.model.features_on {
+            return mismatch(
+                "features_on",
+                format!("{:?}", profile.features_on),
+                format!("{:?}", self.model.features_on),
             );
         }
         let tasks = self.task_names();
