@@ -32,53 +32,53 @@ fn assist(c: &mut Criterion) {
             .build()
             .expect("assistant");
         // A new command each call (the solvers warm-start from the previous cycle).
-        let mut i = 0;
-        g.bench_function(BenchmarkId::new("varying_commands", which.id()), |b| {
-            b.iter(|| {
-                i = (i + 1) % commands.len();
-                black_box(a.assist(black_box(&commands[i])).expect("assist"))
-            })
-        });
+        varying(&mut g, "varying_commands", which, &mut a, &commands);
         // The same command every cycle (a steady hand).
         a.reset();
         g.bench_function(BenchmarkId::new("steady_command", which.id()), |b| {
             b.iter(|| black_box(a.assist(black_box(&commands[0])).expect("assist")))
         });
         // A control loop's setting: a budget of 2 SQP runs per search.
+        let budget = SqpSettings::default().max_runs(Some(2));
         let mut a = Assistant::builder(which.load().expect("hand"))
-            .search_settings(SqpSettings::default().max_runs(Some(2)))
+            .search_settings(budget)
             .build()
             .expect("assistant");
-        let mut i = 0;
-        g.bench_function(
-            BenchmarkId::new("varying_commands_budget2", which.id()),
-            |b| {
-                b.iter(|| {
-                    i = (i + 1) % commands.len();
-                    black_box(a.assist(black_box(&commands[i])).expect("assist"))
-                })
-            },
-        );
+        varying(&mut g, "varying_commands_budget2", which, &mut a, &commands);
         // The control loop's assistant: the budget and a model of
         // planned-grasp features (nothing settled per cycle).
         let (planned, _) = train_simulated(which, FeatureGrasp::Planned).expect("planned model");
         let mut a = Assistant::builder(which.load().expect("hand"))
-            .search_settings(SqpSettings::default().max_runs(Some(2)))
+            .search_settings(budget)
             .model(planned)
             .build()
             .expect("assistant");
-        let mut i = 0;
-        g.bench_function(
-            BenchmarkId::new("varying_commands_budget2_planned", which.id()),
-            |b| {
-                b.iter(|| {
-                    i = (i + 1) % commands.len();
-                    black_box(a.assist(black_box(&commands[i])).expect("assist"))
-                })
-            },
+        varying(
+            &mut g,
+            "varying_commands_budget2_planned",
+            which,
+            &mut a,
+            &commands,
         );
     }
     g.finish();
+}
+
+/// `assist` on a new command each call, in turn.
+fn varying(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    name: &str,
+    which: BuiltinHand,
+    a: &mut Assistant,
+    commands: &[Command],
+) {
+    let mut i = 0;
+    g.bench_function(BenchmarkId::new(name, which.id()), |b| {
+        b.iter(|| {
+            i = (i + 1) % commands.len();
+            black_box(a.assist(black_box(&commands[i])).expect("assist"))
+        })
+    });
 }
 
 /// Streaming p50 / p99 / max of one `assist` call: 20 passes over the

@@ -399,10 +399,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         args.hz,
         args.seed,
         grasps.len(),
-        match args.features_on {
-            FeatureGrasp::Planned => "planned",
-            FeatureGrasp::Executed => "executed",
-        },
+        args.features_on.name(),
         match args.features_on {
             FeatureGrasp::Planned =>
                 " (a model of planned-grasp features trained at start-up on the simulated study; nothing settled per cycle; `--features-on executed` settles every proposal, as the default assistant does)",

@@ -145,14 +145,6 @@ pub struct Assistant {
 pub trait IntentModelDyn: IntentModel + Send + Sync + std::fmt::Debug {}
 impl<T: IntentModel + Send + Sync + std::fmt::Debug> IntentModelDyn for T {}
 
-/// How a feature grasp is named in messages.
-fn grasp_name(on: FeatureGrasp) -> &'static str {
-    match on {
-        FeatureGrasp::Executed => "executed",
-        FeatureGrasp::Planned => "planned",
-    }
-}
-
 /// Builds an [`Assistant`]; every part has a default.
 pub struct AssistantBuilder {
     robot: Hand,
@@ -322,8 +314,8 @@ impl AssistantBuilder {
                     reason: format!(
                         "the model was trained on features of the {} grasps, the execution \
                          settings compute them on the {} grasps",
-                        grasp_name(model.features_on),
-                        grasp_name(e.features_on)
+                        model.features_on.name(),
+                        e.features_on.name()
                     ),
                 });
             }

@@ -11,8 +11,7 @@
 
 use prefgrasp_control::prelude::Proposal;
 use prefgrasp_geometry::{
-    GraspQuality, QualitySettings, SettleReport, SettleSettings, cup_grasp_quality, settle,
-    settle_warm,
+    GraspQuality, QualitySettings, SettleReport, SettleSettings, cup_grasp_quality, settle_warm,
 };
 use prefgrasp_kinematics::{GraspAttributes, HandConfiguration, LimitMode};
 use serde::{Deserialize, Serialize};
@@ -30,6 +29,16 @@ pub enum FeatureGrasp {
     /// The planned grasp, as the paper computes features (the hand may pass
     /// through the object).
     Planned,
+}
+
+impl FeatureGrasp {
+    /// `"executed"` or `"planned"` (as in files and messages).
+    pub fn name(self) -> &'static str {
+        match self {
+            FeatureGrasp::Executed => "executed",
+            FeatureGrasp::Planned => "planned",
+        }
+    }
 }
 
 /// How proposals are executed and which grasp features see.
@@ -96,7 +105,7 @@ impl ExecutedProposal {
     /// the executed grasp's quality.
     ///
     /// # Errors
-    /// The geometry errors of [`settle()`] and [`cup_grasp_quality`], and the
+    /// The geometry errors of [`settle()`](prefgrasp_geometry::settle()) and [`cup_grasp_quality`], and the
     /// kinematics errors of the executed attributes.
     pub fn execute(
         planned: Proposal,
@@ -120,23 +129,14 @@ impl ExecutedProposal {
         settings: &ExecutionSettings,
         previous: Option<&SettleReport>,
     ) -> Result<Self> {
-        let s = match previous {
-            Some(prev) => settle_warm(
-                &robot.hand,
-                &robot.shapes,
-                &environment.cup,
-                &planned.configuration,
-                &settings.settle,
-                prev,
-            )?,
-            None => settle(
-                &robot.hand,
-                &robot.shapes,
-                &environment.cup,
-                &planned.configuration,
-                &settings.settle,
-            )?,
-        };
+        let s = settle_warm(
+            &robot.hand,
+            &robot.shapes,
+            &environment.cup,
+            &planned.configuration,
+            &settings.settle,
+            previous,
+        )?;
         let quality = cup_grasp_quality(&environment.cup, &s.report.contacts, &settings.quality)?;
         let attributes = robot
             .hand

@@ -74,7 +74,7 @@ fn bench(c: &mut Criterion) {
                             &cup,
                             black_box(next),
                             &settings,
-                            &previous.report,
+                            Some(&previous.report),
                         )
                         .expect("settles");
                         cup_grasp_quality(&cup, &s.report.contacts, &quality).expect("quality")

@@ -371,11 +371,11 @@ pub fn settle(
     planned: &HandConfiguration,
     settings: &SettleSettings,
 ) -> Result<SettledGrasp> {
-    settle_from(hand, shapes, cup, planned, settings, None)
+    settle_warm(hand, shapes, cup, planned, settings, None)
 }
 
 /// [`settle()`] warm-started from the settle of a nearby plan (the previous
-/// control cycle's, in a streaming loop). Where a finger that is inside the
+/// control cycle's, in a streaming loop; `None` settles cold). Where a finger that is inside the
 /// object when open needs the palm to back off beyond the palm's own
 /// retreat, the search for that retreat starts at `previous`'s palm
 /// retreat and walks from it in steps of a quarter of the tolerance,
@@ -396,9 +396,11 @@ pub fn settle_warm(
     cup: &CupGeometry,
     planned: &HandConfiguration,
     settings: &SettleSettings,
-    previous: &SettleReport,
+    previous: Option<&SettleReport>,
 ) -> Result<SettledGrasp> {
-    let hint = Some(previous.palm_retreat).filter(|r| r.is_finite() && *r > 0.0);
+    let hint = previous
+        .map(|p| p.palm_retreat)
+        .filter(|r| r.is_finite() && *r > 0.0);
     settle_from(hand, shapes, cup, planned, settings, hint)
 }
 

@@ -234,7 +234,7 @@ fn warm_settles_agree_with_cold_ones() {
                 *q = l.clamp(*q + rng.range(-0.01, 0.01));
             }
             let cold = settle(&hand, &sh, &cup, &next, &settings);
-            let warm = settle_warm(&hand, &sh, &cup, &next, &settings, &previous.report);
+            let warm = settle_warm(&hand, &sh, &cup, &next, &settings, Some(&previous.report));
             let (cold, warm) = match (cold, warm) {
                 (Ok(c), Ok(w)) => (c, w),
                 (Err(a), Err(b)) => {

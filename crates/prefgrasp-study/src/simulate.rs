@@ -39,7 +39,7 @@
 
 use std::collections::BTreeMap;
 
-use prefgrasp_features::{ExecutionSettings, FeatureGrasp};
+use prefgrasp_features::ExecutionSettings;
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
@@ -324,10 +324,7 @@ impl SimulationConfig {
             self.noise_model,
             self.image_side,
             self.image_side,
-            match self.execution.features_on {
-                FeatureGrasp::Executed => "executed",
-                FeatureGrasp::Planned => "planned",
-            }
+            self.execution.features_on.name()
         )
     }
 
