@@ -327,11 +327,53 @@ impl<'a> Clearance<'a> {
         Ok(best)
     }
 
-    /// Whether every shape of `idx` is clear of the cup: the same answer
-    /// as `group(shapes, idx, 0.0) > 0.0`, but each separation stops at
-    /// its first positive certified lower bound.
-    pub(crate) fn clear(&self, shapes: &[PlacedShape], idx: &[usize]) -> Result<bool> {
-        Ok(self.group_until(shapes, idx, 0.0, f64::MIN_POSITIVE)? > 0.0)
+    /// A lower bound on the smallest separation over `idx` of `shapes`
+    /// (0 at the first overlap), exact to the tolerance below `enough` and
+    /// any certified bound of at least `enough` above it: what a caller
+    /// needs to know that the shapes stay clear under any motion of less
+    /// than the bound (separations are 1-Lipschitz in translation).
+    pub(crate) fn bound(&self, shapes: &[PlacedShape], idx: &[usize], enough: f64) -> Result<f64> {
+        self.group_until(shapes, idx, enough, enough)
+    }
+
+    /// A certified overlap of `s` with the cup: a radius `o > 0` such that
+    /// `s` overlaps the cup's solid under every translation shorter than
+    /// `o`, or 0 when none is found. Probes are balls inside the shape
+    /// (its core's points with the radius that fits): a ball of radius `ρ`
+    /// whose centre `x` lies at signed distance `δ(x) < ρ` from the cup
+    /// reaches into it, and stays so under translations shorter than
+    /// `ρ - δ(x)`, the signed distance being 1-Lipschitz. Inside the
+    /// cup, [`crate::cup::CupSolid::surface_point`] gives the depth below
+    /// the nearer part, at most the true depth: the radius is
+    /// conservative.
+    pub(crate) fn overlap_radius(&self, s: &PlacedShape) -> f64 {
+        let solid = &self.cup.solid;
+        if solid.surface_point(s.centre).distance >= s.radius {
+            return 0.0;
+        }
+        let probe = |x: Vector, rho: f64| rho - solid.surface_point(x).distance;
+        // balls along a segment `c ± e` of radius `rho`
+        let along = |c: Vector, e: Vector, rho: f64| {
+            (0..5)
+                .map(|k| probe(c + e * (0.5 * k as f64 - 1.0), rho))
+                .fold(0.0_f64, f64::max)
+        };
+        let q = rounded(s);
+        match q.core {
+            Core::Point(c) => probe(c, q.radius).max(0.0),
+            Core::Segment(a, b) => along(0.5 * (a + b), 0.5 * (b - a), q.radius),
+            Core::Box { c, axes, half } => {
+                let h = [half.x, half.y, half.z];
+                let m = h[0].min(h[1]).min(h[2]);
+                let k = (0..3).max_by(|&i, &j| h[i].total_cmp(&h[j])).unwrap_or(0);
+                along(c, axes[k] * (h[k] - m), m)
+            }
+            Core::Cylinder { c, u, r, h } => {
+                let m = r.min(h);
+                along(c, u * (h - m), m)
+            }
+            Core::Hull8(_) => 0.0,
+        }
     }
 }
 
@@ -488,6 +530,69 @@ mod tests {
                 );
             }
         }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(400))]
+
+        /// An overlap radius is sound: the shape moved by less than it in
+        /// any direction still overlaps the cup, by the clearance oracle
+        /// (0) and by the contact query on the decomposed cup (within its
+        /// wall error of touching). Shapes are drawn across the wall, rim,
+        /// floor and handle, so that many overlap.
+        #[test]
+        fn overlap_radius_is_sound(
+            x in -0.06..0.06f64, y in -0.06..0.06f64, z in -0.01..0.12f64,
+            ax in -1.0..1.0f64, ay in -1.0..1.0f64, az in -1.0..1.0f64,
+            r in 0.004..0.012f64, h in 0.005..0.03f64, kind in 0u8..4,
+            dx in -1.0..1.0f64, dy in -1.0..1.0f64, dz in -1.0..1.0f64, share in 0.0..0.999f64,
+        ) {
+            prop_assume!(ax.hypot(ay).hypot(az) > 0.1 && dx.hypot(dy).hypot(dz) > 0.1);
+            let cup = CupGeometry::new(&Cup::default()).expect("cup");
+            let c = Clearance::new(&cup);
+            let s = placed([x, y, z], [ax, ay, az], primitive(kind, r, h));
+            let o = c.overlap_radius(&s);
+            prop_assert!(o >= 0.0);
+            if o > 0.0 {
+                let mut moved = s;
+                let off = Vector::new(dx, dy, dz).normalize() * (share * o);
+                moved.pose.translation += off;
+                moved.centre += off;
+                prop_assert_eq!(c.shape(&moved, f64::INFINITY).expect("clearance"), 0.0);
+                let hand = PosedHand { shapes: vec![moved], palm: Pose::IDENTITY, fingertips: vec![] };
+                let report = hand_cup_contacts(&cup, &hand, 0.0).expect("contacts");
+                prop_assert!(
+                    report.max_penetration > 0.0 || report.min_distance <= cup.wall_error + 1e-9,
+                    "moved {} of {}: distance {}", share * o, o, report.min_distance
+                );
+            }
+        }
+    }
+
+    /// Shapes fully inside the wall get a radius, shapes clear of the cup
+    /// get none, and a sphere's radius is its depth plus its radius.
+    #[test]
+    fn overlap_radius_cases() {
+        let cup = CupGeometry::new(&Cup::default()).expect("cup");
+        let c = Clearance::new(&cup);
+        let solid = cup.solid;
+        let away = -solid.handle_direction;
+        let mid_wall = 0.5 * (solid.radius + solid.inner_radius);
+        let ball = |p: Vector, r: f64| {
+            placed(
+                p.to_array(),
+                [0.0, 0.0, 1.0],
+                Primitive::Sphere { radius: r },
+            )
+        };
+        // a ball centred in the wall: its radius plus its centre's depth
+        let s = ball(away * mid_wall + Vector::Z * 0.05, 0.004);
+        let depth = -solid.surface_point(s.centre).distance;
+        assert!(depth > 0.0);
+        assert!((c.overlap_radius(&s) - (0.004 + depth)).abs() < 1e-12);
+        // clear of the cup, and in the cavity's middle: none
+        assert_eq!(c.overlap_radius(&ball(away * 0.2, 0.01)), 0.0);
+        assert_eq!(c.overlap_radius(&ball(Vector::Z * 0.06, 0.01)), 0.0);
     }
 
     /// Shapes touching the cup from outside, over the rim, inside the

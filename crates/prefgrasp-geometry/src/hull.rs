@@ -158,6 +158,32 @@ fn make_facet(points: &[[f64; D]], vertices: [usize; D], interior: &[f64; D]) ->
 ///
 /// `eps` is the distance within which a point counts as on a facet's plane.
 pub(crate) fn hull_facets(points: &[[f64; D]], eps: f64) -> Option<Vec<Facet>> {
+    quickhull(points, eps, false).map(|(facets, _)| facets)
+}
+
+/// When the origin is strictly inside the convex hull of `points`, the
+/// smallest offset of a hull facet (the distance from the origin to the
+/// hull's boundary); otherwise the offset of some facet the origin is
+/// beyond or on (`<= 0`, not necessarily the smallest). `None` as for
+/// [`hull_facets`].
+///
+/// Quickhull may expand the facets with outside points in any order; this
+/// one always expands the facet of the smallest offset and stops as soon
+/// as that facet has none. That facet is then a facet of the hull, and no
+/// other is nearer: every other facet of the polytope built so far is at
+/// least as far, and the hull contains that polytope, so (with the origin
+/// inside it) the hull's boundary is no nearer than the polytope's; with
+/// the origin beyond or on that facet, it is not strictly inside. Only
+/// the facets near the origin are refined, which is what the Ferrari-Canny
+/// ε needs (the idea of the expanding polytope algorithm).
+pub(crate) fn nearest_facet_offset(points: &[[f64; D]], eps: f64) -> Option<f64> {
+    quickhull(points, eps, true).map(|(_, nearest)| nearest)
+}
+
+/// Quickhull; with `nearest_first`, expands the facet of the smallest
+/// offset and stops once it has no outside points (the facets returned are
+/// then those built so far). Returns the facets and the smallest offset.
+fn quickhull(points: &[[f64; D]], eps: f64, nearest_first: bool) -> Option<(Vec<Facet>, f64)> {
     if points.len() < D + 1 {
         return None;
     }
@@ -225,16 +251,33 @@ pub(crate) fn hull_facets(points: &[[f64; D]], eps: f64) -> Option<Vec<Facet>> {
     }
     // expand
     let mut guard = 0usize;
-    while let Some(fi) = facets.iter().position(|f| !f.outside.is_empty()) {
+    loop {
+        let height = |f: &Facet, i: usize| dot(&f.normal, &points[i]) - f.offset;
+        let apex = if nearest_first {
+            // the nearest facet, and the point farthest above it among all
+            // (a point above it may sit in another facet's outside set:
+            // a facet without outside points is final only once no point
+            // is above it)
+            let f = facets.iter().min_by(|a, b| a.offset.total_cmp(&b.offset))?;
+            let (apex, h) = (0..points.len())
+                .map(|i| (i, height(f, i)))
+                .max_by(|a, b| a.1.total_cmp(&b.1))?;
+            if h <= eps {
+                break;
+            }
+            apex
+        } else {
+            let Some(f) = facets.iter().find(|f| !f.outside.is_empty()) else {
+                break;
+            };
+            *f.outside
+                .iter()
+                .max_by(|&&a, &&b| height(f, a).total_cmp(&height(f, b)))?
+        };
         guard += 1;
         if guard > 100_000 {
             return None;
         }
-        let apex = *facets[fi].outside.iter().max_by(|&&a, &&b| {
-            let da = dot(&facets[fi].normal, &points[a]) - facets[fi].offset;
-            let db = dot(&facets[fi].normal, &points[b]) - facets[fi].offset;
-            da.total_cmp(&db)
-        })?;
         let p = &points[apex];
         let visible: Vec<usize> = (0..facets.len())
             .filter(|&k| dot(&facets[k].normal, p) - facets[k].offset > eps)
@@ -302,7 +345,11 @@ pub(crate) fn hull_facets(points: &[[f64; D]], eps: f64) -> Option<Vec<Facet>> {
             }
         }
     }
-    Some(facets)
+    let nearest = facets
+        .iter()
+        .map(|f| f.offset)
+        .fold(f64::INFINITY, f64::min);
+    Some((facets, nearest))
 }
 
 fn assign(facets: &mut [Facet], i: usize, p: &[f64; D], eps: f64) {
@@ -351,6 +398,69 @@ mod tests {
         pts.push([0.0; D]);
         let facets = hull_facets(&pts, 1e-12).expect("full-dimensional");
         assert_eq!(facets.len(), 64);
+    }
+
+    /// The early-stopping search gives the full hull's smallest offset when
+    /// the origin is inside, and a non-positive one when it is not, on
+    /// random sets around the origin and beside it, some with coplanar
+    /// groups.
+    #[test]
+    fn nearest_facet_is_the_full_hulls_nearest() {
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut uniform = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut inside, mut outside) = (0, 0);
+        for case in 0..300 {
+            let n = 7 + case % 30;
+            let shift = if case % 3 == 0 { 0.8 } else { 0.0 };
+            let mut pts: Vec<[f64; D]> = (0..n)
+                .map(|_| {
+                    let mut p = [0.0; D];
+                    for x in &mut p {
+                        *x = 2.0 * uniform() - 1.0;
+                    }
+                    p[0] += shift;
+                    p
+                })
+                .collect();
+            if case % 5 == 0 {
+                // a coplanar group: copies with one coordinate pinned
+                let extra: Vec<[f64; D]> = pts
+                    .iter()
+                    .take(6)
+                    .map(|p| {
+                        let mut q = *p;
+                        q[2] = 1.0;
+                        q
+                    })
+                    .collect();
+                pts.extend(extra);
+            }
+            let full = hull_facets(&pts, 1e-12)
+                .map(|f| f.iter().map(|f| f.offset).fold(f64::INFINITY, f64::min));
+            let nearest = nearest_facet_offset(&pts, 1e-12);
+            match (full, nearest) {
+                (Some(a), Some(b)) if a > 1e-9 => {
+                    assert!((a - b).abs() < 1e-9, "case {case}: {a} vs {b}");
+                    inside += 1;
+                }
+                (Some(a), Some(b)) => {
+                    // the origin outside: some facet it is beyond
+                    assert!(a <= b + 1e-12 && b <= 1e-9, "case {case}: {a} vs {b}");
+                    outside += 1;
+                }
+                (None, None) => {}
+                other => panic!("case {case}: {other:?}"),
+            }
+        }
+        assert!(
+            inside > 50 && outside > 20,
+            "{inside} sets with the origin inside, {outside} outside"
+        );
     }
 
     #[test]

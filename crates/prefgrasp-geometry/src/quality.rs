@@ -20,8 +20,10 @@
 //!   space that lies inside the convex hull of all contact wrenches: the
 //!   smallest distance from the origin to a facet of that hull. It is the
 //!   smallest wrench (in the units above) that the grasp can fail to resist
-//!   with unit total normal force. The hull is computed exactly in 6-D
-//!   (quickhull, this crate's own; tested against brute-force facet
+//!   with unit total normal force. The nearest facet is found exactly in
+//!   6-D (quickhull, this crate's own, refining the facet nearest the
+//!   origin first and stopping once it is a facet of the hull, so the rest
+//!   of the hull is not built; tested against brute-force facet
 //!   enumeration). ε = 0 when the origin is not strictly inside the hull;
 //!   the grasp is in **force closure** exactly when ε > 0.
 
@@ -30,7 +32,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::cup::CupGeometry;
 use crate::error::{GeometryError, Result};
-use crate::hull::{D, affine_rank, hull_facets};
+use crate::hull::{D, affine_rank, nearest_facet_offset};
 
 /// Settings of the grasp quality.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -213,13 +215,9 @@ pub fn grasp_quality(
     if rank < D {
         return Ok(q);
     }
-    let Some(facets) = hull_facets(&w, HULL_EPS) else {
+    let Some(eps) = nearest_facet_offset(&w, HULL_EPS) else {
         return Ok(q);
     };
-    let eps = facets
-        .iter()
-        .map(|f| f.offset)
-        .fold(f64::INFINITY, f64::min);
     if eps > HULL_EPS {
         q.force_closure = true;
         q.epsilon = eps;

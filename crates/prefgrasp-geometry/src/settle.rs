@@ -351,6 +351,31 @@ fn translated(shapes: &[PlacedShape], off: Vector) -> Vec<PlacedShape> {
 /// advancement steps they give are long enough.
 const EXACT_BELOW: f64 = 0.01;
 
+/// The clearance a scan pose is certified to (m): a pose clear by this
+/// much is clear for every retreat within it.
+const CERTIFY: f64 = 2e-3;
+
+/// Taken off a certified clearance before it is trusted at other
+/// retreats (m): twice the oracle's convergence gap, so that an answer
+/// reused is the one a fresh query would give.
+const CLEAR_MARGIN: f64 = 1e-5;
+
+/// What one query told of a scan pose: at retreat `r`, clear or not, and
+/// the same answer at every retreat within `radius` of `r`.
+#[derive(Debug, Clone, Copy)]
+struct Known {
+    r: f64,
+    clear: bool,
+    radius: f64,
+}
+
+impl Known {
+    /// The answer at retreat `r`, if this one certifies it.
+    fn answer(&self, r: f64) -> Option<bool> {
+        (r == self.r || (r - self.r).abs() < self.radius).then_some(self.clear)
+    }
+}
+
 /// Settles a planned configuration of `hand` on the cup (see the module
 /// docs for the execution model).
 ///
@@ -522,20 +547,48 @@ fn settle_from(
         }
         c
     };
-    // the scan poses of each finger at no retreat (placed on first use)
+    // the scan poses of each finger at no retreat (placed on first use),
+    // and what is known of each pose's clearance (slot `open_samples` is
+    // the open pose): the hand at retreat `r` is the hand at no retreat
+    // translated by `-normal r`, and separations and overlaps are
+    // 1-Lipschitz in translation, so one answer holds for every retreat
+    // within its certified radius, and the retreat searches below (which
+    // ask each pose at many nearby retreats) rarely query twice
+    let n = settings.open_samples;
     let samples: std::cell::RefCell<Vec<Vec<Option<Vec<PlacedShape>>>>> =
-        std::cell::RefCell::new(vec![vec![None; settings.open_samples]; hand.fingers.len()]);
+        std::cell::RefCell::new(vec![vec![None; n]; hand.fingers.len()]);
+    let known: std::cell::RefCell<Vec<Vec<Option<Known>>>> =
+        std::cell::RefCell::new(vec![vec![None; n + 1]; hand.fingers.len()]);
     let base0 = at(0.0);
-    let starts_at = |r: f64| -> Result<std::result::Result<Vec<f64>, usize>> {
+    let clear_pose = |fi: usize, slot: usize, at_plan: &[PlacedShape], r: f64| -> Result<bool> {
+        if let Some(k) = known.borrow()[fi][slot]
+            && let Some(clear) = k.answer(r)
+        {
+            return Ok(clear);
+        }
+        let idx = &parts.finger_shapes[fi];
         let off = -normal * r;
-        let placed = translated(&open_placed, off);
+        let p = translated(at_plan, off);
+        let overlap = idx
+            .iter()
+            .map(|&i| oracle.overlap_radius(&p[i]))
+            .fold(0.0, f64::max);
+        let (clear, radius) = if overlap > 0.0 {
+            (false, overlap)
+        } else {
+            let b = oracle.bound(&p, idx, CERTIFY)?;
+            (b > 0.0, (b - CLEAR_MARGIN).max(0.0))
+        };
+        known.borrow_mut()[fi][slot] = Some(Known { r, clear, radius });
+        Ok(clear)
+    };
+    let starts_at = |r: f64| -> Result<std::result::Result<Vec<f64>, usize>> {
         let mut out = Vec::with_capacity(hand.fingers.len());
-        for (fi, idx) in parts.finger_shapes.iter().enumerate() {
-            if oracle.clear(&placed, idx)? {
+        for fi in 0..parts.finger_shapes.len() {
+            if clear_pose(fi, n, &open_placed, r)? {
                 out.push(0.0);
                 continue;
             }
-            let n = settings.open_samples;
             let mut found = None;
             for i in (0..n).rev() {
                 let t = (i + 1) as f64 / n as f64;
@@ -544,9 +597,9 @@ fn settle_from(
                     Some(p) => p,
                     slot => slot.insert(place(hand, shapes, &finger_at(&base0, fi, t))?.0),
                 };
-                let p = translated(at_plan, off);
+                let clear = clear_pose(fi, i, at_plan, r)?;
                 drop(cache);
-                if oracle.clear(&p, idx)? {
+                if clear {
                     found = Some(t);
                     break;
                 }
