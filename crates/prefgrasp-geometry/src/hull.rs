@@ -157,6 +157,7 @@ fn make_facet(points: &[[f64; D]], vertices: [usize; D], interior: &[f64; D]) ->
 /// numerically degenerate step.
 ///
 /// `eps` is the distance within which a point counts as on a facet's plane.
+#[cfg(test)]
 pub(crate) fn hull_facets(points: &[[f64; D]], eps: f64) -> Option<Vec<Facet>> {
     quickhull(points, eps, false).map(|(facets, _)| facets)
 }
@@ -164,8 +165,8 @@ pub(crate) fn hull_facets(points: &[[f64; D]], eps: f64) -> Option<Vec<Facet>> {
 /// When the origin is strictly inside the convex hull of `points`, the
 /// smallest offset of a hull facet (the distance from the origin to the
 /// hull's boundary); otherwise the offset of some facet the origin is
-/// beyond or on (`<= 0`, not necessarily the smallest). `None` as for
-/// [`hull_facets`].
+/// beyond or on (`<= 0`, not necessarily the smallest). `None` when the points do
+/// not span 6-D or the construction meets a degenerate step.
 ///
 /// Quickhull may expand the facets with outside points in any order; this
 /// one always expands the facet of the smallest offset and stops as soon
