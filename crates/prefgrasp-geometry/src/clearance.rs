@@ -221,7 +221,7 @@ impl<'a> Clearance<'a> {
     /// the clearance exceeds `enough`).
     pub(crate) fn shape_until(&self, s: &PlacedShape, cut: f64, enough: f64) -> Result<f64> {
         let solid = &self.cup.solid;
-        let lb = solid.surface_point(s.centre).distance - s.radius;
+        let lb = solid.sdf(s.centre) - s.radius;
         if lb > cut {
             return Ok(lb);
         }
@@ -343,15 +343,15 @@ impl<'a> Clearance<'a> {
     /// whose centre `x` lies at signed distance `δ(x) < ρ` from the cup
     /// reaches into it, and stays so under translations shorter than
     /// `ρ - δ(x)`, the signed distance being 1-Lipschitz. Inside the
-    /// cup, [`crate::cup::CupSolid::surface_point`] gives the depth below
+    /// cup, [`crate::cup::CupSolid::signed_distance`] gives the depth below
     /// the nearer part, at most the true depth: the radius is
     /// conservative.
     pub(crate) fn overlap_radius(&self, s: &PlacedShape) -> f64 {
         let solid = &self.cup.solid;
-        if solid.surface_point(s.centre).distance >= s.radius {
+        if solid.sdf(s.centre) >= s.radius {
             return 0.0;
         }
-        let probe = |x: Vector, rho: f64| rho - solid.surface_point(x).distance;
+        let probe = |x: Vector, rho: f64| rho - solid.sdf(x);
         // balls along a segment `c ± e` of radius `rho`
         let along = |c: Vector, e: Vector, rho: f64| {
             (0..5)

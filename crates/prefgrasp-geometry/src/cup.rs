@@ -228,6 +228,32 @@ impl CupSolid {
         }
     }
 
+    /// The signed distance of [`CupSolid::surface_point`] alone, without
+    /// the closest point and normal: what the clearance bounds and overlap
+    /// certificates ask many times per settle.
+    pub fn sdf(&self, p: Vector) -> f64 {
+        let r = (p.x * p.x + p.y * p.y).sqrt();
+        let q = [r, p.z];
+        let mut d2 = f64::INFINITY;
+        for (a, b) in self.section_segments() {
+            let ab = [b[0] - a[0], b[1] - a[1]];
+            let l2 = ab[0] * ab[0] + ab[1] * ab[1];
+            let s = (((q[0] - a[0]) * ab[0] + (q[1] - a[1]) * ab[1]) / l2).clamp(0.0, 1.0);
+            let e = [q[0] - a[0] - s * ab[0], q[1] - a[1] - s * ab[1]];
+            d2 = d2.min(e[0] * e[0] + e[1] * e[1]);
+        }
+        let inside = r <= self.radius
+            && p.z >= 0.0
+            && p.z <= self.height
+            && !(r < self.inner_radius && p.z > self.floor);
+        let body = if inside { -d2.sqrt() } else { d2.sqrt() };
+        let mut h2 = f64::INFINITY;
+        for (a, b) in self.handle {
+            h2 = h2.min((p - closest_on_segment(p, a, b)).length_squared());
+        }
+        body.min(h2.sqrt() - self.handle_radius)
+    }
+
     /// The closest surface point of the whole cup (body and handle) to `p`:
     /// the one of the smaller signed distance. Exact outside the cup; inside,
     /// the depth below the nearer part's surface.

@@ -141,7 +141,7 @@ pub fn hand_cup_contacts(
     let bounds: Vec<f64> = hand
         .shapes
         .iter()
-        .map(|s| cup.solid.surface_point(s.centre).distance - s.radius - slack)
+        .map(|s| cup.solid.sdf(s.centre) - s.radius - slack)
         .collect();
     let mut contacts = Vec::new();
     let mut min_distance = f64::INFINITY;

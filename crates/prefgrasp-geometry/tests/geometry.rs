@@ -994,6 +994,22 @@ fn mesh_only_links_become_capsules_along_their_chains() {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(256))]
 
+    /// The bare signed distance is the surface point's, everywhere (the
+    /// hand-worked cases above check the latter), and its sign is the
+    /// body's containment test outside the handle.
+    #[test]
+    fn the_bare_signed_distance_is_the_surface_points(
+        x in -0.12f64..0.12, y in -0.12f64..0.12, z in -0.03f64..0.14,
+    ) {
+        let g = geometry();
+        let p = Vector::new(x, y, z);
+        let full = g.solid.surface_point(p).distance;
+        prop_assert!((g.solid.sdf(p) - full).abs() < 1e-12, "{} vs {}", g.solid.sdf(p), full);
+        if g.solid.handle_surface_point(p).distance > 0.0 {
+            prop_assert_eq!(g.solid.sdf(p) <= 0.0, g.solid.body_contains(p) || full == 0.0);
+        }
+    }
+
     /// The first hit of a ray lies on the cup's surface, and the ray's
     /// points before it are outside the cup.
     #[test]
