@@ -133,6 +133,19 @@ pub fn hand_cup_contacts(
     hand: &PosedHand,
     margin: f64,
 ) -> Result<ContactReport> {
+    contacts_within(cup, hand, margin, true)
+}
+
+/// [`hand_cup_contacts`]; without `clearance`, a hand with no contact
+/// within the margin gets `min_distance = ∞` instead of its clearance (the
+/// pass over every shape that measures it is skipped: settling only needs
+/// the contacts and the penetration).
+pub(crate) fn contacts_within(
+    cup: &CupGeometry,
+    hand: &PosedHand,
+    margin: f64,
+    clearance: bool,
+) -> Result<ContactReport> {
     check_margin("contact_margin", margin)?;
     hand.validate()?;
     // a lower bound on each shape's distance to the decomposed cup: the
@@ -198,7 +211,7 @@ pub fn hand_cup_contacts(
     // clearance of the shapes not within the margin, nearest first, each
     // against its nearest pieces first, stopping at the first piece whose
     // lower bound is above the best distance found
-    if contacts.is_empty() {
+    if clearance && contacts.is_empty() {
         let mut order: Vec<usize> = (0..hand.shapes.len()).collect();
         order.sort_by(|&a, &b| bounds[a].total_cmp(&bounds[b]));
         for si in order {

@@ -54,7 +54,7 @@ use crate::clearance::Clearance;
 use crate::cup::CupGeometry;
 use crate::error::{GeometryError, Result};
 use crate::quality::ContactPoint;
-use crate::queries::hand_cup_contacts;
+use crate::queries::{contacts_within, hand_cup_contacts};
 use crate::shapes::{HandShapes, PlacedShape, PosedHand};
 
 /// What the approach keeps clear of the object.
@@ -325,6 +325,27 @@ fn place(
     Ok((shapes.place(&poses)?, poses))
 }
 
+/// The shapes `idx` of `config`, in that order (forward kinematics once;
+/// only those shapes placed).
+fn place_subset(
+    hand: &Hand,
+    shapes: &HandShapes,
+    config: &HandConfiguration,
+    idx: &[usize],
+) -> Result<Vec<PlacedShape>> {
+    let poses = hand.link_poses(config, LimitMode::Clamp)?;
+    for p in &poses.poses {
+        crate::check_pose("link", p)?;
+    }
+    Ok(idx
+        .iter()
+        .map(|&i| {
+            let s = &shapes.shapes[i];
+            PlacedShape::new(poses.poses[s.link] * s.origin, s.primitive, Some(s.link))
+        })
+        .collect())
+}
+
 fn pose_hand(
     hand: &Hand,
     shapes: &HandShapes,
@@ -560,23 +581,29 @@ fn settle_from(
     let known: std::cell::RefCell<Vec<Vec<Option<Known>>>> =
         std::cell::RefCell::new(vec![vec![None; n + 1]; hand.fingers.len()]);
     let base0 = at(0.0);
+    // each finger's shapes alone (`at_plan` below holds those of one
+    // finger, indexed by `local`)
+    let local: Vec<usize> = (0..shapes.shapes.len()).collect();
+    let open_fingers: Vec<Vec<PlacedShape>> = parts
+        .finger_shapes
+        .iter()
+        .map(|idx| idx.iter().map(|&i| open_placed[i]).collect())
+        .collect();
     let clear_pose = |fi: usize, slot: usize, at_plan: &[PlacedShape], r: f64| -> Result<bool> {
         if let Some(k) = known.borrow()[fi][slot]
             && let Some(clear) = k.answer(r)
         {
             return Ok(clear);
         }
-        let idx = &parts.finger_shapes[fi];
-        let off = -normal * r;
-        let p = translated(at_plan, off);
-        let overlap = idx
+        let p = translated(at_plan, -normal * r);
+        let overlap = p
             .iter()
-            .map(|&i| oracle.overlap_radius(&p[i]))
+            .map(|s| oracle.overlap_radius(s))
             .fold(0.0, f64::max);
         let (clear, radius) = if overlap > 0.0 {
             (false, overlap)
         } else {
-            let b = oracle.bound(&p, idx, CERTIFY)?;
+            let b = oracle.bound(&p, &local[..p.len()], CERTIFY)?;
             (b > 0.0, (b - CLEAR_MARGIN).max(0.0))
         };
         known.borrow_mut()[fi][slot] = Some(Known { r, clear, radius });
@@ -585,7 +612,7 @@ fn settle_from(
     let starts_at = |r: f64| -> Result<std::result::Result<Vec<f64>, usize>> {
         let mut out = Vec::with_capacity(hand.fingers.len());
         for fi in 0..parts.finger_shapes.len() {
-            if clear_pose(fi, n, &open_placed, r)? {
+            if clear_pose(fi, n, &open_fingers[fi], r)? {
                 out.push(0.0);
                 continue;
             }
@@ -595,7 +622,12 @@ fn settle_from(
                 let mut cache = samples.borrow_mut();
                 let at_plan = match &mut cache[fi][i] {
                     Some(p) => p,
-                    slot => slot.insert(place(hand, shapes, &finger_at(&base0, fi, t))?.0),
+                    slot => slot.insert(place_subset(
+                        hand,
+                        shapes,
+                        &finger_at(&base0, fi, t),
+                        &parts.finger_shapes[fi],
+                    )?),
                 };
                 let clear = clear_pose(fi, i, at_plan, r)?;
                 drop(cache);
@@ -749,8 +781,8 @@ fn settle_from(
             c
         };
         let clearance_at = |s: f64| -> Result<f64> {
-            let (placed, _) = place(hand, shapes, &config_at(s))?;
-            oracle.group(&placed, idx, EXACT_BELOW)
+            let placed = place_subset(hand, shapes, &config_at(s), idx)?;
+            oracle.group(&placed, &local[..placed.len()], EXACT_BELOW)
         };
         let mut s = starts[fi];
         let mut steps = 0usize;
@@ -821,7 +853,7 @@ fn settle_from(
     }
 
     let (final_posed, _) = pose_hand(hand, shapes, &executed)?;
-    let final_contacts = hand_cup_contacts(cup, &final_posed, tol)?;
+    let final_contacts = contacts_within(cup, &final_posed, tol, false)?;
     for (fi, then) in touching_at {
         let idx = &parts.finger_shapes[fi];
         let f = &hand.fingers[fi];
@@ -842,7 +874,7 @@ fn settle_from(
                 palm: final_posed.palm,
                 fingertips: Vec::new(),
             };
-            hand_cup_contacts(cup, &posed, tol)?
+            contacts_within(cup, &posed, tol, false)?
                 .contacts
                 .iter()
                 .min_by(|a, b| a.distance.total_cmp(&b.distance))
