@@ -215,15 +215,7 @@ impl Scenario {
                         attributes: *e.planned.attributes.as_array(),
                         joints: e.planned.configuration.joints.clone(),
                         features: matrix.row(k).map(<[f64]>::to_vec).unwrap_or_default(),
-                        executed: Some(ExecutedGrasp {
-                            attributes: *e.attributes.as_array(),
-                            joints: e.configuration.joints.clone(),
-                            palm_retreat: e.settle.palm_retreat,
-                            fingers_in_contact: e.settle.fingers_in_contact(),
-                            max_penetration: e.settle.max_penetration,
-                            force_closure: e.quality.force_closure,
-                            epsilon: e.quality.epsilon,
-                        }),
+                        executed: Some(ExecutedGrasp::from(e)),
                     })
                     .collect();
                 proposals.push(HandProposals {

@@ -87,6 +87,22 @@ pub struct ExecutedGrasp {
     pub epsilon: f64,
 }
 
+impl From<&prefgrasp_features::ExecutedProposal> for ExecutedGrasp {
+    /// The record of an executed proposal: its executed attributes and
+    /// joints, the settle's retreat, contacts and penetration, the quality.
+    fn from(e: &prefgrasp_features::ExecutedProposal) -> Self {
+        Self {
+            attributes: *e.attributes.as_array(),
+            joints: e.configuration.joints.clone(),
+            palm_retreat: e.settle.palm_retreat,
+            fingers_in_contact: e.settle.fingers_in_contact(),
+            max_penetration: e.settle.max_penetration,
+            force_closure: e.quality.force_closure,
+            epsilon: e.quality.epsilon,
+        }
+    }
+}
+
 /// One evaluator's ranking of the proposals for one command.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
