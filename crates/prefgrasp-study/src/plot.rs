@@ -350,7 +350,7 @@ pub fn write_adaptation_plot(
     let mut chart = ChartBuilder::on(&root)
         .caption(
             format!(
-                "Per-operator adaptation, 3-finger hand ({} evaluators x {} seeds, spread x{})",
+                "Per-operator adaptation, 3-finger hand, SIMULATED evaluators ({} x {} seeds, spread x{})",
                 curve.settings.evaluators,
                 curve.settings.seeds.len(),
                 curve.settings.spread_scale
