@@ -13,8 +13,9 @@ use std::path::{Path, PathBuf};
 
 use prefgrasp::AssistantModel;
 use prefgrasp::assistant::{SHIPPED_THREE_FINGER, SHIPPED_TWO_FINGER};
-use prefgrasp::control::cup::CupModels;
+use prefgrasp::control::cup::{CupModels, CupTaskData};
 use prefgrasp::control::gaussian::GaussianTaskModel;
+use prefgrasp::control::samples::GraspSamples;
 use prefgrasp::kinematics::{Hand, builtin};
 use prefgrasp::model::PreferenceModel;
 use prefgrasp::study::{ExperimentConfig, SimulationConfig, StudyConfig, TrialSet};
@@ -133,6 +134,22 @@ fn every_seed_of_the_fuzz_targets_loads() {
         assert_eq!(&back, m);
         seeds.write("gaussian_model", &format!("{name}.json"), text.as_bytes());
     }
+
+    // Grasp sample files: the built-in cup's generators, a few grasps of
+    // them, in both forms.
+    let samples = GraspSamples::from_cup(&CupTaskData::default(), 3, 1).expect("cup samples");
+    let csv = samples.to_csv();
+    assert_eq!(
+        GraspSamples::from_csv(&csv, None).expect("CSV reads"),
+        samples
+    );
+    seeds.write("grasp_samples", "cup.csv", csv.as_bytes());
+    let json = samples.to_json().expect("samples JSON");
+    assert_eq!(
+        GraspSamples::from_json(&json, None).expect("JSON reads"),
+        samples
+    );
+    seeds.write("grasp_samples", "cup.json", json.as_bytes());
 
     // Trials: the documented examples and a quick simulated study's output
     // (a few trials of it: small seeds mutate faster).

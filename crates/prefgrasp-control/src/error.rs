@@ -77,6 +77,17 @@ pub enum ControlError {
         /// Samples needed.
         required: usize,
     },
+    /// A grasp sample file is malformed ([`crate::samples`]).
+    #[error("grasp samples, {at}, `{field}`: {reason}")]
+    SampleFile {
+        /// Where: `line N` of a CSV file, `samples[k]` of a JSON file, or
+        /// `file`.
+        at: String,
+        /// The field (a column, an attribute, `task`, `header`, ...).
+        field: String,
+        /// What is wrong.
+        reason: String,
+    },
     /// The task list is invalid (empty, empty or repeated names).
     #[error("task list: {reason}")]
     InvalidTasks {

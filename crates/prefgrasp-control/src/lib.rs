@@ -8,6 +8,7 @@ pub mod feasible;
 pub mod gaussian;
 pub mod intent;
 pub mod kl;
+pub mod samples;
 pub mod search;
 pub mod solver;
 pub mod strategy;
@@ -29,6 +30,7 @@ pub mod prelude {
     };
     pub use crate::intent::{FixedIntent, IntentModel};
     pub use crate::kl::{MimicWeightParams, MimicWeights, kl_multivariate, kl_univariate};
+    pub use crate::samples::{GraspSamples, SampleSource};
     pub use crate::solver::{QpBackend, SolveReport, SolveStatus, SqpSettings};
     pub use crate::strategy::{
         HybridStrategy, IntentStrategy, MimicStrategy, Proposal, Strategy, StrategyInput,
