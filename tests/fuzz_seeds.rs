@@ -138,7 +138,7 @@ fn every_seed_of_the_fuzz_targets_loads() {
     // Grasp sample files: the built-in cup's generators, a few grasps of
     // them, in both forms.
     let samples = GraspSamples::from_cup(&CupTaskData::default(), 3, 1).expect("cup samples");
-    let csv = samples.to_csv();
+    let csv = samples.to_csv().expect("samples CSV");
     assert_eq!(
         GraspSamples::from_csv(&csv, None).expect("CSV reads"),
         samples

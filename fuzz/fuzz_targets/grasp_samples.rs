@@ -27,7 +27,8 @@ fuzz_target!(|data: &[u8]| {
                 assert!((n - 1.0).abs() < 1e-6, "unit palm direction");
             }
         }
-        let csv = GraspSamples::from_csv(&samples.to_csv(), None).expect("written CSV reads back");
+        let csv = GraspSamples::from_csv(&samples.to_csv().expect("samples write as CSV"), None)
+            .expect("written CSV reads back");
         assert_eq!(csv, samples, "CSV round trip");
         let json = samples.to_json().expect("samples write as JSON");
         let back = GraspSamples::from_json(&json, None).expect("written JSON reads back");

@@ -25,6 +25,9 @@
 //! ```
 //!
 //! `source` is `robot` or `operator`; the header must be exactly this one.
+//! Fields are read trimmed; task names are written quoted where CSV needs
+//! it (a comma, a quote). A task name may be any text without whitespace
+//! around it and without control characters.
 //!
 //! **JSON**:
 //!
@@ -170,6 +173,29 @@ impl Rows {
     }
 }
 
+/// Checks a task name: not empty, no whitespace around it (CSV fields are
+/// read trimmed), no control characters.
+fn check_task(at: &str, name: &str) -> Result<()> {
+    if name.is_empty() {
+        return Err(error(at, "task", "empty task name"));
+    }
+    if name.trim() != name {
+        return Err(error(
+            at,
+            "task",
+            format!("`{name}` has whitespace around it"),
+        ));
+    }
+    if name.chars().any(char::is_control) {
+        return Err(error(
+            at,
+            "task",
+            format!("{name:?} has a control character"),
+        ));
+    }
+    Ok(())
+}
+
 /// Checks one grasp's values: finite, a unit palm direction.
 fn grasp(at: &str, values: [f64; ATTRIBUTE_COUNT]) -> Result<[f64; ATTRIBUTE_COUNT]> {
     GraspAttributes::from_array(values)
@@ -245,9 +271,7 @@ impl GraspSamples {
                 )
             })?;
             let task = record[1].to_owned();
-            if task.is_empty() {
-                return Err(error(at, "task", "empty task name"));
-            }
+            check_task(&at, &task)?;
             let mut values = [0.0; ATTRIBUTE_COUNT];
             for (k, v) in values.iter_mut().enumerate() {
                 let text = &record[2 + k];
@@ -295,9 +319,7 @@ impl GraspSamples {
         let mut rows = Rows { rows: Vec::new() };
         for (k, s) in file.samples.into_iter().enumerate() {
             let at = format!("samples[{k}]");
-            if s.task.is_empty() {
-                return Err(error(at, "task", "empty task name"));
-            }
+            check_task(&at, &s.task)?;
             let values: [f64; ATTRIBUTE_COUNT] =
                 s.attributes.as_slice().try_into().map_err(|_| {
                     error(
@@ -363,22 +385,27 @@ impl GraspSamples {
     }
 
     /// The CSV form; reading it back gives these samples exactly (values
-    /// are written in their shortest round-trip form).
-    pub fn to_csv(&self) -> String {
+    /// are written in their shortest round-trip form, task names quoted
+    /// where CSV needs it).
+    ///
+    /// # Errors
+    /// [`ControlError::SampleFile`] if writing fails (not expected).
+    pub fn to_csv(&self) -> Result<String> {
         let names = self.tasks().names();
-        let mut out = Self::csv_header();
-        out.push('\n');
+        let mut w = csv::WriterBuilder::new().from_writer(Vec::new());
+        let fail = |e: csv::Error| error("file", "csv", e.to_string());
+        let mut header = vec!["source", "task"];
+        header.extend(ATTRIBUTE_NAMES);
+        w.write_record(&header).map_err(fail)?;
         for (source, task, a) in self.rows() {
-            out.push_str(source.name());
-            out.push(',');
-            out.push_str(&names[task]);
-            for v in a {
-                out.push(',');
-                out.push_str(&v.to_string());
-            }
-            out.push('\n');
+            let mut row = vec![source.name().to_owned(), names[task].clone()];
+            row.extend(a.iter().map(f64::to_string));
+            w.write_record(&row).map_err(fail)?;
         }
-        out
+        let bytes = w
+            .into_inner()
+            .map_err(|e| error("file", "csv", e.to_string()))?;
+        String::from_utf8(bytes).map_err(|e| error("file", "csv", e.to_string()))
     }
 
     /// The JSON form; reading it back gives these samples exactly.

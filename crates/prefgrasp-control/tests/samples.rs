@@ -71,7 +71,10 @@ fn the_cup_as_a_file_fits_the_cup_models() {
     let data = CupTaskData::default();
     let samples = GraspSamples::from_cup(&data, 60, 7).expect("cup samples");
     let direct = CupModels::fit(&data, 60, 7, &GaussianParams::default()).expect("fit");
-    for text in [samples.to_csv(), samples.to_json().expect("json")] {
+    for text in [
+        samples.to_csv().expect("csv"),
+        samples.to_json().expect("json"),
+    ] {
         let read = if text.starts_with('{') {
             GraspSamples::from_json(&text, None)
         } else {
@@ -89,10 +92,10 @@ fn the_cup_as_a_file_fits_the_cup_models() {
     let dir = std::env::temp_dir().join(format!("prefgrasp-samples-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("dir");
     let path = dir.join("cup.CSV");
-    std::fs::write(&path, samples.to_csv()).expect("write");
+    std::fs::write(&path, samples.to_csv().expect("csv")).expect("write");
     assert_eq!(GraspSamples::load(&path, None).expect("load"), samples);
     let bad = dir.join("cup.txt");
-    std::fs::write(&bad, samples.to_csv()).expect("write");
+    std::fs::write(&bad, samples.to_csv().expect("csv")).expect("write");
     assert_eq!(sample_error(GraspSamples::load(&bad, None)).1, "extension");
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -148,6 +151,33 @@ fn malformed_csv_is_named_by_line_and_field() {
         sample_error(GraspSamples::from_csv(HEADER, None)).1,
         "samples"
     );
+    // task names: CSV fields are read trimmed (quoted or not), control
+    // characters are refused
+    let trimmed = GraspSamples::from_csv(
+        &with(1, "robot,\"pour \",1,0,0,-0.06,0,0.04,0.7,0.7,0.7"),
+        None,
+    )
+    .expect("trimmed");
+    assert_eq!(trimmed.tasks().names(), ["pour", "stack"]);
+    let (at, field) = sample_error(GraspSamples::from_csv(
+        &with(1, "robot,\"po\tur\",1,0,0,-0.06,0,0.04,0.7,0.7,0.7"),
+        None,
+    ));
+    assert_eq!((at.as_str(), field.as_str()), ("line 2", "task"));
+    // a task name CSV must quote comes back through the writer
+    let quoted = with(
+        1,
+        "robot,\"pour, \"\"hot\"\"\",1,0,0,-0.06,0,0.04,0.7,0.7,0.7",
+    )
+    .replacen(
+        "robot,pour,1,0,0,-0.07",
+        "robot,\"pour, \"\"hot\"\"\",1,0,0,-0.07",
+        1,
+    );
+    let s = GraspSamples::from_csv(&quoted, None).expect("quoted task");
+    assert!(s.tasks().names().iter().any(|n| n == "pour, \"hot\""));
+    let again = GraspSamples::from_csv(&s.to_csv().expect("csv"), None).expect("reads back");
+    assert_eq!(again, s);
     // binary bytes read as text: no panic, a named error
     let junk = String::from_utf8_lossy(&[0xff, 0x00, 0x13, 0x88, b',', 0x01]).into_owned();
     assert_eq!(
@@ -216,11 +246,21 @@ fn malformed_json_is_named_by_sample_and_field() {
         (at.as_str(), field.as_str()),
         ("samples[1]", "palm_direction")
     );
-    let (at, field) = sample_error(GraspSamples::from_json(
-        &one("operator", "", "1, 0, 0, -0.05, 0.01, 0.04, 0.6, 0.6, 0.6"),
-        None,
-    ));
-    assert_eq!((at.as_str(), field.as_str()), ("samples[1]", "task"));
+    for task in ["", "pour ", "po\\nur"] {
+        let (at, field) = sample_error(GraspSamples::from_json(
+            &one(
+                "operator",
+                task,
+                "1, 0, 0, -0.05, 0.01, 0.04, 0.6, 0.6, 0.6",
+            ),
+            None,
+        ));
+        assert_eq!(
+            (at.as_str(), field.as_str()),
+            ("samples[1]", "task"),
+            "{task:?}"
+        );
+    }
     // an unknown source, an unknown field, a wrong version, truncated text
     assert_eq!(
         sample_error(GraspSamples::from_json(
