@@ -118,6 +118,82 @@ pub enum GeometryError {
         /// The shapes involved.
         what: String,
     },
+    /// A mesh file (OBJ, STL) could not be parsed.
+    #[error("cannot parse {format} mesh: {message}")]
+    MeshParse {
+        /// The format tried (`OBJ`, `STL`).
+        format: &'static str,
+        /// What the parser reported, with the line or byte where known.
+        message: String,
+    },
+    /// A mesh file could not be read.
+    #[error("cannot read mesh file `{path}`: {message}")]
+    MeshRead {
+        /// The file.
+        path: String,
+        /// The system's message.
+        message: String,
+    },
+    /// A mesh file's extension names no format this crate reads.
+    #[error(
+        "cannot tell the mesh format of `{path}` from its extension `{extension}`: expected .obj or .stl"
+    )]
+    UnknownMeshFormat {
+        /// The file.
+        path: String,
+        /// Its extension (empty when it has none).
+        extension: String,
+    },
+    /// A mesh holds no triangles.
+    #[error("the {what} holds no triangles")]
+    EmptyMesh {
+        /// What was loaded (`OBJ data`, `STL data`, `triangle list`).
+        what: &'static str,
+    },
+    /// A mesh vertex has a NaN or infinite coordinate (before or after
+    /// scaling).
+    #[error("mesh vertex {vertex}{} is not finite: {value:?}", line.map(|l| format!(" (line {l})")).unwrap_or_default())]
+    NonFiniteVertex {
+        /// The vertex's index (0-based, in the order of the file or of the
+        /// vertex list).
+        vertex: usize,
+        /// The line of the file that defines it, where known (1-based).
+        line: Option<usize>,
+        /// Its coordinates.
+        value: [f64; 3],
+    },
+    /// A triangle refers to a vertex the mesh does not have.
+    #[error("mesh triangle {triangle} refers to vertex {index}, the mesh has {vertices} vertices")]
+    TriangleIndexOutOfRange {
+        /// The triangle's index (0-based).
+        triangle: usize,
+        /// The index out of range.
+        index: u32,
+        /// The number of vertices.
+        vertices: usize,
+    },
+    /// Every triangle of a mesh has zero area.
+    #[error("all {triangles} triangles of the mesh have zero area")]
+    DegenerateMesh {
+        /// The number of triangles given.
+        triangles: usize,
+    },
+    /// A query that needs a closed mesh (an inside and an outside) was
+    /// asked of an open one.
+    #[error(
+        "{what} needs a closed mesh (every edge shared by two consistently oriented triangles); this mesh is open"
+    )]
+    MeshNotClosed {
+        /// The query (`signed distance`).
+        what: &'static str,
+    },
+    /// parry3d refused to build its triangle mesh (not expected after this
+    /// crate's validation).
+    #[error("cannot build the triangle mesh: {message}")]
+    MeshBuild {
+        /// parry3d's message.
+        message: String,
+    },
 }
 
 /// The result type of the geometry crate.

@@ -6,6 +6,7 @@ pub mod error;
 pub mod export;
 mod gjk;
 mod hull;
+pub mod mesh;
 pub mod picture;
 pub mod primitive;
 pub mod quality;
@@ -19,6 +20,7 @@ pub use error::{GeometryError, Result};
 
 pub use cup::{CupGeometry, CupPart, CupSolid, SurfacePoint};
 pub use export::{ExportMaterial, ExportSettings, SceneExport, TriangleMesh};
+pub use mesh::{MeshObject, MeshSettings};
 pub use picture::{Picture, Rgb};
 pub use primitive::Primitive;
 pub use quality::{

@@ -1,0 +1,595 @@
+//! Mesh objects loaded from OBJ, STL and triangle lists (issue 19): hand-worked
+//! areas, volumes, distances and ray hits of a unit cube and a corner
+//! tetrahedron, and the named errors of bad input.
+
+use approx::assert_abs_diff_eq;
+use prefgrasp_geometry::{GeometryError, MeshObject, MeshSettings};
+use prefgrasp_kinematics::Vector;
+use proptest::prelude::*;
+
+const TOL: f64 = 1e-9;
+
+fn v(x: f64, y: f64, z: f64) -> Vector {
+    Vector::new(x, y, z)
+}
+
+/// The corners of the cube [0, 1]³ (OBJ numbers them from 1).
+fn cube_vertices() -> Vec<Vector> {
+    vec![
+        v(0.0, 0.0, 0.0),
+        v(1.0, 0.0, 0.0),
+        v(1.0, 1.0, 0.0),
+        v(0.0, 1.0, 0.0),
+        v(0.0, 0.0, 1.0),
+        v(1.0, 0.0, 1.0),
+        v(1.0, 1.0, 1.0),
+        v(0.0, 1.0, 1.0),
+    ]
+}
+
+/// The cube's faces, counter-clockwise seen from outside (0-based):
+/// bottom, top, front (y = 0), back, left (x = 0), right.
+const CUBE_QUADS: [[u32; 4]; 6] = [
+    [0, 3, 2, 1],
+    [4, 5, 6, 7],
+    [0, 1, 5, 4],
+    [2, 3, 7, 6],
+    [0, 4, 7, 3],
+    [1, 2, 6, 5],
+];
+
+fn cube_triangles() -> Vec<[u32; 3]> {
+    CUBE_QUADS
+        .iter()
+        .flat_map(|&[a, b, c, d]| [[a, b, c], [a, c, d]])
+        .collect()
+}
+
+/// The cube as OBJ text, six quads for tobj to triangulate.
+const CUBE_OBJ: &str = "# unit cube
+o cube
+v 0 0 0
+v 1 0 0
+v 1 1 0
+v 0 1 0
+v 0 0 1
+v 1 0 1
+v 1 1 1
+v 0 1 1
+f 1 4 3 2
+f 5 6 7 8
+f 1 2 6 5
+f 3 4 8 7
+f 1 5 8 4
+f 2 3 7 6
+";
+
+/// The cube with a normal per face: single-index mode makes 24 vertices
+/// (one per corner of each face) that welding merges back into 8.
+const CUBE_OBJ_NORMALS: &str = "v 0 0 0
+v 1 0 0
+v 1 1 0
+v 0 1 0
+v 0 0 1
+v 1 0 1
+v 1 1 1
+v 0 1 1
+vn 0 0 -1
+vn 0 0 1
+vn 0 -1 0
+vn 0 1 0
+vn -1 0 0
+vn 1 0 0
+f 1//1 4//1 3//1 2//1
+f 5//2 6//2 7//2 8//2
+f 1//3 2//3 6//3 5//3
+f 3//4 4//4 8//4 7//4
+f 1//5 5//5 8//5 4//5
+f 2//6 3//6 7//6 6//6
+";
+
+fn cube_corners() -> Vec<[Vector; 3]> {
+    let vs = cube_vertices();
+    cube_triangles()
+        .iter()
+        .map(|t| t.map(|i| vs[i as usize]))
+        .collect()
+}
+
+fn ascii_stl(triangles: &[[Vector; 3]]) -> String {
+    let mut s = String::from("solid cube\n");
+    for t in triangles {
+        s.push_str("  facet normal 0 0 0\n    outer loop\n");
+        for p in t {
+            s.push_str(&format!("      vertex {} {} {}\n", p.x, p.y, p.z));
+        }
+        s.push_str("    endloop\n  endfacet\n");
+    }
+    s.push_str("endsolid cube\n");
+    s
+}
+
+fn binary_stl(triangles: &[[Vector; 3]]) -> Vec<u8> {
+    let mut b = vec![0u8; 80];
+    b.extend_from_slice(&(triangles.len() as u32).to_le_bytes());
+    for t in triangles {
+        for _ in 0..3 {
+            b.extend_from_slice(&0f32.to_le_bytes());
+        }
+        for p in t {
+            for c in [p.x, p.y, p.z] {
+                b.extend_from_slice(&(c as f32).to_le_bytes());
+            }
+        }
+        b.extend_from_slice(&[0, 0]);
+    }
+    b
+}
+
+fn cube() -> MeshObject {
+    MeshObject::from_triangles(cube_vertices(), cube_triangles(), &MeshSettings::default())
+        .expect("the cube is valid")
+}
+
+/// The cube without its top face.
+fn open_box() -> MeshObject {
+    let mut t = cube_triangles();
+    t.drain(2..4);
+    MeshObject::from_triangles(cube_vertices(), t, &MeshSettings::default())
+        .expect("the open box is valid")
+}
+
+/// Checks the hand-worked measures of the unit cube.
+fn assert_unit_cube(m: &MeshObject) {
+    assert_eq!(m.vertices().len(), 8);
+    assert_eq!(m.triangles().len(), 12);
+    assert!(m.is_closed());
+    assert_abs_diff_eq!(m.area(), 6.0, epsilon = TOL);
+    assert_abs_diff_eq!(m.volume().expect("closed"), 1.0, epsilon = TOL);
+    let (lo, hi) = m.aabb();
+    assert_eq!((lo, hi), (Vector::ZERO, Vector::ONE));
+    let sd = |p| m.signed_distance(p).expect("closed");
+    assert_abs_diff_eq!(sd(v(0.5, 0.5, 0.5)), -0.5, epsilon = TOL);
+    assert_abs_diff_eq!(sd(v(2.0, 0.5, 0.5)), 1.0, epsilon = TOL);
+    assert_abs_diff_eq!(sd(v(0.5, 0.5, 0.9)), -0.1, epsilon = TOL);
+    for d in [0.1, 1.0, 2.5] {
+        assert_abs_diff_eq!(
+            sd(v(1.0 + d, 1.0 + d, 1.0 + d)),
+            3f64.sqrt() * d,
+            epsilon = TOL
+        );
+        assert_abs_diff_eq!(sd(v(-d, -d, -d)), 3f64.sqrt() * d, epsilon = TOL);
+    }
+    let t = m.cast_ray(v(-1.0, 0.5, 0.5), Vector::X).expect("hits");
+    assert_abs_diff_eq!(t, 1.0, epsilon = TOL);
+}
+
+#[test]
+fn cube_from_triangles_has_hand_worked_measures() {
+    let m = cube();
+    assert_unit_cube(&m);
+    assert!(!m.flipped());
+    assert_eq!(m.dropped(), 0);
+}
+
+#[test]
+fn cube_from_obj_quads_is_triangulated() {
+    let m = MeshObject::from_obj(CUBE_OBJ.as_bytes(), &MeshSettings::default()).expect("loads");
+    assert_unit_cube(&m);
+}
+
+#[test]
+fn cube_from_obj_with_normals_is_welded() {
+    let welded =
+        MeshObject::from_obj(CUBE_OBJ_NORMALS.as_bytes(), &MeshSettings::default()).expect("loads");
+    assert_unit_cube(&welded);
+    // Without welding, every face has its own four corners: 24 vertices, no
+    // edge shared, not closed.
+    let settings = MeshSettings {
+        weld: 0.0,
+        ..MeshSettings::default()
+    };
+    let apart = MeshObject::from_obj(CUBE_OBJ_NORMALS.as_bytes(), &settings).expect("loads");
+    assert_eq!(apart.vertices().len(), 24);
+    assert!(!apart.is_closed());
+    assert_eq!(apart.volume(), None);
+    assert_abs_diff_eq!(apart.area(), 6.0, epsilon = TOL);
+}
+
+#[test]
+fn cube_from_ascii_stl() {
+    let text = ascii_stl(&cube_corners());
+    let m = MeshObject::from_stl(text.as_bytes(), &MeshSettings::default()).expect("loads");
+    assert_unit_cube(&m);
+}
+
+#[test]
+fn cube_from_binary_stl() {
+    let bytes = binary_stl(&cube_corners());
+    assert_eq!(bytes.len(), 84 + 12 * 50);
+    let m = MeshObject::from_stl(&bytes, &MeshSettings::default()).expect("loads");
+    assert_unit_cube(&m);
+}
+
+#[test]
+fn load_chooses_the_format_by_extension_in_any_case() {
+    let dir = std::env::temp_dir().join(format!("prefgrasp-mesh-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let obj = dir.join("cube.OBJ");
+    let stl = dir.join("cube.Stl");
+    std::fs::write(&obj, CUBE_OBJ).expect("write");
+    std::fs::write(&stl, binary_stl(&cube_corners())).expect("write");
+    let s = MeshSettings::default();
+    assert_unit_cube(&MeshObject::load(&obj, &s).expect("obj"));
+    assert_unit_cube(&MeshObject::load(&stl, &s).expect("stl"));
+    let ply = dir.join("cube.ply");
+    std::fs::write(&ply, CUBE_OBJ).expect("write");
+    match MeshObject::load(&ply, &s) {
+        Err(GeometryError::UnknownMeshFormat { extension, .. }) => assert_eq!(extension, "ply"),
+        other => panic!("expected UnknownMeshFormat, got {other:?}"),
+    }
+    assert!(matches!(
+        MeshObject::load(dir.join("cube"), &s),
+        Err(GeometryError::UnknownMeshFormat { .. })
+    ));
+    assert!(matches!(
+        MeshObject::load(dir.join("missing.obj"), &s),
+        Err(GeometryError::MeshRead { .. })
+    ));
+    std::fs::remove_dir_all(&dir).expect("clean up");
+}
+
+/// The corner tetrahedron (0,0,0), (1,0,0), (0,1,0), (0,0,1), outward.
+fn tetrahedron(settings: &MeshSettings) -> MeshObject {
+    MeshObject::from_triangles(
+        vec![
+            v(0.0, 0.0, 0.0),
+            v(1.0, 0.0, 0.0),
+            v(0.0, 1.0, 0.0),
+            v(0.0, 0.0, 1.0),
+        ],
+        vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
+        settings,
+    )
+    .expect("the tetrahedron is valid")
+}
+
+#[test]
+fn corner_tetrahedron_volume_and_area() {
+    let m = tetrahedron(&MeshSettings::default());
+    assert!(m.is_closed());
+    assert_abs_diff_eq!(m.volume().expect("closed"), 1.0 / 6.0, epsilon = TOL);
+    assert_abs_diff_eq!(m.area(), 1.5 + 3f64.sqrt() / 2.0, epsilon = TOL);
+    // (1,1,1) projects onto the slanted face x + y + z = 1 at its centroid
+    // (1/3,1/3,1/3), (3 - 1)/√3 away.
+    let d = m.signed_distance(v(1.0, 1.0, 1.0)).expect("closed");
+    assert_abs_diff_eq!(d, 2.0 / 3f64.sqrt(), epsilon = TOL);
+    // The centroid (1/4, 1/4, 1/4) is 1/4 from the three axis faces and
+    // |3/4 - 1|/√3 from the slanted one, the nearest.
+    let d = m.signed_distance(v(0.25, 0.25, 0.25)).expect("closed");
+    assert_abs_diff_eq!(d, -0.25 / 3f64.sqrt(), epsilon = TOL);
+}
+
+#[test]
+fn scale_converts_millimetres_to_metres() {
+    let mm = MeshSettings {
+        scale: 0.001,
+        ..MeshSettings::default()
+    };
+    let m = tetrahedron(&mm);
+    assert_abs_diff_eq!(m.volume().expect("closed"), 1e-9 / 6.0, epsilon = 1e-18);
+    assert_abs_diff_eq!(m.area(), 1e-6 * (1.5 + 3f64.sqrt() / 2.0), epsilon = 1e-15);
+    let c = MeshObject::from_obj(CUBE_OBJ.as_bytes(), &mm).expect("loads");
+    assert_abs_diff_eq!(c.area(), 6e-6, epsilon = 1e-15);
+    assert_abs_diff_eq!(c.volume().expect("closed"), 1e-9, epsilon = 1e-18);
+    assert_eq!(c.aabb().1, Vector::splat(0.001));
+}
+
+#[test]
+fn inside_out_cube_is_flipped_to_positive_volume() {
+    let inverted: Vec<[u32; 3]> = cube_triangles()
+        .iter()
+        .map(|&[a, b, c]| [a, c, b])
+        .collect();
+    let m = MeshObject::from_triangles(cube_vertices(), inverted, &MeshSettings::default())
+        .expect("valid");
+    assert!(m.flipped());
+    assert_unit_cube(&m);
+    assert_eq!(m.triangles()[0], [0, 3, 2]);
+}
+
+#[test]
+fn open_box_has_no_volume_or_sign_but_distances() {
+    let m = open_box();
+    assert!(!m.is_closed());
+    assert_eq!(m.volume(), None);
+    assert_abs_diff_eq!(m.area(), 5.0, epsilon = TOL);
+    assert!(matches!(
+        m.signed_distance(v(0.5, 0.5, 0.5)),
+        Err(GeometryError::MeshNotClosed { .. })
+    ));
+    // From the centre the nearest walls are all 0.5 away (the open top is
+    // 0.5 away too, but it holds no surface: the rim is at √(0.25+0.25)).
+    let (_, d) = m.closest_point(v(0.5, 0.5, 0.5));
+    assert_abs_diff_eq!(d, 0.5, epsilon = TOL);
+    // Above the open top, the nearest surface point is on the rim.
+    let (p, d) = m.closest_point(v(0.5, 0.5, 1.5));
+    assert_abs_diff_eq!(d, (0.25f64 + 0.25).sqrt(), epsilon = TOL);
+    assert_abs_diff_eq!(p.z, 1.0, epsilon = TOL);
+    // A ray down through the open top hits the bottom at t = 2.
+    let t = m
+        .cast_ray(v(0.5, 0.5, 2.0), -Vector::Z)
+        .expect("hits the bottom");
+    assert_abs_diff_eq!(t, 2.0, epsilon = TOL);
+}
+
+#[test]
+fn closest_point_on_the_cube() {
+    let m = cube();
+    let (p, d) = m.closest_point(v(0.5, 0.5, 3.0));
+    assert_abs_diff_eq!(d, 2.0, epsilon = TOL);
+    assert_abs_diff_eq!((p - v(0.5, 0.5, 1.0)).length(), 0.0, epsilon = TOL);
+    // Inside: the unsigned distance to the nearest face.
+    let (_, d) = m.closest_point(v(0.2, 0.5, 0.5));
+    assert_abs_diff_eq!(d, 0.2, epsilon = TOL);
+    assert!(m.closest_point(v(f64::NAN, 0.0, 0.0)).1.is_nan());
+    assert!(matches!(
+        m.signed_distance(v(f64::INFINITY, 0.0, 0.0)),
+        Err(GeometryError::NonFinitePoint { .. })
+    ));
+}
+
+#[test]
+fn rays_from_inside_and_missing() {
+    let m = cube();
+    // From the centre, the first surface hit is the face 0.5 away.
+    let t = m.cast_ray(v(0.5, 0.5, 0.5), Vector::Y).expect("exits");
+    assert_abs_diff_eq!(t, 0.5, epsilon = TOL);
+    // t is in units of the direction.
+    let t = m
+        .cast_ray(v(-1.0, 0.5, 0.5), 2.0 * Vector::X)
+        .expect("hits");
+    assert_abs_diff_eq!(t, 0.5, epsilon = TOL);
+    assert_eq!(m.cast_ray(v(-1.0, 0.5, 0.5), -Vector::X), None);
+    assert_eq!(m.cast_ray(v(-1.0, 2.0, 0.5), Vector::X), None);
+    assert_eq!(m.cast_ray(v(-1.0, 0.5, 0.5), Vector::ZERO), None);
+}
+
+#[test]
+fn bounding_sphere_contains_the_cube() {
+    let (c, r) = cube().bounding_sphere();
+    assert_abs_diff_eq!((c - Vector::splat(0.5)).length(), 0.0, epsilon = TOL);
+    assert_abs_diff_eq!(r, 3f64.sqrt() / 2.0, epsilon = TOL);
+}
+
+#[test]
+fn zero_area_triangles_are_dropped() {
+    let mut vs = cube_vertices();
+    vs.push(v(0.5, 0.0, 0.0)); // on the edge from vertex 0 to vertex 1
+    let mut t = cube_triangles();
+    t.push([0, 8, 1]); // collinear
+    t.push([2, 2, 5]); // repeated vertex
+    let m = MeshObject::from_triangles(vs, t, &MeshSettings::default()).expect("valid");
+    assert_eq!(m.dropped(), 2);
+    // Vertex 8 only served a dropped triangle: it is gone.
+    assert_unit_cube(&m);
+}
+
+#[test]
+fn only_zero_area_triangles_is_an_error() {
+    let vs = vec![v(0.0, 0.0, 0.0), v(1.0, 0.0, 0.0), v(2.0, 0.0, 0.0)];
+    match MeshObject::from_triangles(vs, vec![[0, 1, 2], [1, 1, 2]], &MeshSettings::default()) {
+        Err(GeometryError::DegenerateMesh { triangles }) => assert_eq!(triangles, 2),
+        other => panic!("expected DegenerateMesh, got {other:?}"),
+    }
+    let obj = "v 0 0 0\nv 1 1 1\nv 2 2 2\nf 1 2 3\n";
+    assert!(matches!(
+        MeshObject::from_obj(obj.as_bytes(), &MeshSettings::default()),
+        Err(GeometryError::DegenerateMesh { triangles: 1 })
+    ));
+}
+
+#[test]
+fn non_finite_vertices_are_named() {
+    let s = MeshSettings::default();
+    for word in ["nan", "NaN", "inf", "-inf", "1e400"] {
+        let obj = format!("v 0 0 0\nv 1 0 0\n# comment\nv 0 {word} 0\nf 1 2 3\n");
+        match MeshObject::from_obj(obj.as_bytes(), &s) {
+            Err(GeometryError::NonFiniteVertex { vertex, line, .. }) => {
+                assert_eq!((vertex, line), (2, Some(4)), "{word}");
+            }
+            other => panic!("{word}: expected NonFiniteVertex, got {other:?}"),
+        }
+    }
+    let mut vs = cube_vertices();
+    vs[5].z = f64::NAN;
+    match MeshObject::from_triangles(vs, cube_triangles(), &s) {
+        Err(GeometryError::NonFiniteVertex { vertex, line, .. }) => {
+            assert_eq!((vertex, line), (5, None));
+        }
+        other => panic!("expected NonFiniteVertex, got {other:?}"),
+    }
+    // Finite in the file, infinite once scaled.
+    let huge = MeshSettings { scale: 1e300, ..s };
+    let vs = vec![v(0.0, 0.0, 0.0), v(1e10, 0.0, 0.0), v(0.0, 1.0, 0.0)];
+    assert!(matches!(
+        MeshObject::from_triangles(vs, vec![[0, 1, 2]], &huge),
+        Err(GeometryError::NonFiniteVertex { vertex: 1, .. })
+    ));
+    let mut corners = cube_corners();
+    corners[3][1].y = f32::INFINITY as f64;
+    assert!(matches!(
+        MeshObject::from_stl(&binary_stl(&corners), &s),
+        Err(GeometryError::NonFiniteVertex { .. })
+    ));
+}
+
+#[test]
+fn triangle_index_out_of_range_is_named() {
+    let mut t = cube_triangles();
+    t[7] = [0, 1, 8];
+    match MeshObject::from_triangles(cube_vertices(), t, &MeshSettings::default()) {
+        Err(GeometryError::TriangleIndexOutOfRange {
+            triangle,
+            index,
+            vertices,
+        }) => assert_eq!((triangle, index, vertices), (7, 8, 8)),
+        other => panic!("expected TriangleIndexOutOfRange, got {other:?}"),
+    }
+    // tobj rejects the face itself.
+    assert!(matches!(
+        MeshObject::from_obj(
+            b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n",
+            &MeshSettings::default()
+        ),
+        Err(GeometryError::MeshParse { format: "OBJ", .. })
+    ));
+}
+
+#[test]
+fn empty_inputs_are_named() {
+    let s = MeshSettings::default();
+    for bytes in [&b""[..], b"# nothing\n", b"v 0 0 0\nv 1 0 0\nv 0 1 0\n"] {
+        assert!(matches!(
+            MeshObject::from_obj(bytes, &s),
+            Err(GeometryError::EmptyMesh { what: "OBJ data" })
+        ));
+    }
+    for bytes in [&b""[..], b"solid empty\nendsolid empty\n"] {
+        assert!(matches!(
+            MeshObject::from_stl(bytes, &s),
+            Err(GeometryError::EmptyMesh { what: "STL data" })
+        ));
+    }
+    assert!(matches!(
+        MeshObject::from_stl(&binary_stl(&[]), &s),
+        Err(GeometryError::EmptyMesh { .. })
+    ));
+    assert!(matches!(
+        MeshObject::from_triangles(cube_vertices(), vec![], &s),
+        Err(GeometryError::EmptyMesh { .. })
+    ));
+}
+
+#[test]
+fn binary_bytes_as_obj_are_a_parse_error() {
+    // Not UTF-8: the bytes of a binary STL, and arbitrary high bytes.
+    let stl = binary_stl(&cube_corners());
+    let mut noise: Vec<u8> = (0..=255u8).cycle().take(1000).collect();
+    noise.reverse();
+    for bytes in [&stl[..], &noise[..]] {
+        match MeshObject::from_obj(bytes, &MeshSettings::default()) {
+            Err(GeometryError::MeshParse { format, message }) => {
+                assert_eq!(format, "OBJ");
+                assert!(message.contains("UTF-8"), "{message}");
+            }
+            other => panic!("expected MeshParse, got {other:?}"),
+        }
+    }
+}
+
+#[test]
+fn truncated_binary_stl_is_a_parse_error() {
+    let bytes = binary_stl(&cube_corners());
+    for len in [10, 83, 84 + 50 * 5 + 7, bytes.len() - 1] {
+        match MeshObject::from_stl(&bytes[..len], &MeshSettings::default()) {
+            Err(GeometryError::MeshParse { format, .. }) => assert_eq!(format, "STL"),
+            other => panic!("{len} bytes: expected MeshParse, got {other:?}"),
+        }
+    }
+    match MeshObject::from_stl(&bytes[..200], &MeshSettings::default()) {
+        Err(GeometryError::MeshParse { message, .. }) => {
+            assert!(message.contains("12 triangles"), "{message}");
+        }
+        other => panic!("expected MeshParse, got {other:?}"),
+    }
+}
+
+#[test]
+fn settings_are_validated_and_strict() {
+    for (scale, weld, field) in [
+        (0.0, 1e-9, "mesh.scale"),
+        (-1.0, 1e-9, "mesh.scale"),
+        (f64::NAN, 1e-9, "mesh.scale"),
+        (1.0, -1e-9, "mesh.weld"),
+        (1.0, f64::INFINITY, "mesh.weld"),
+    ] {
+        let s = MeshSettings { scale, weld };
+        match s.validate() {
+            Err(GeometryError::InvalidSetting { field: f, .. }) => assert_eq!(f, field),
+            other => panic!("expected InvalidSetting, got {other:?}"),
+        }
+        assert!(matches!(
+            MeshObject::from_obj(CUBE_OBJ.as_bytes(), &s),
+            Err(GeometryError::InvalidSetting { .. })
+        ));
+    }
+    let s: MeshSettings = serde_json::from_str(r#"{"scale": 0.001}"#).expect("parses");
+    assert_eq!(
+        s,
+        MeshSettings {
+            scale: 0.001,
+            weld: 1e-9
+        }
+    );
+    assert!(serde_json::from_str::<MeshSettings>(r#"{"scael": 0.001}"#).is_err());
+}
+
+/// The exact signed distance of the box [0, 1]³.
+fn box_sdf(p: Vector) -> f64 {
+    let q = (p - Vector::splat(0.5)).abs() - Vector::splat(0.5);
+    q.max(Vector::ZERO).length() + q.max_element().min(0.0)
+}
+
+/// The first hit t >= 0 of `o + t d` with the surface of [0, 1]³ (slabs),
+/// and how far the ray is from grazing (the length of the inside interval).
+fn box_ray(o: Vector, d: Vector) -> Option<(f64, f64)> {
+    let (mut enter, mut exit) = (f64::NEG_INFINITY, f64::INFINITY);
+    for i in 0..3 {
+        let (t0, t1) = ((0.0 - o[i]) / d[i], (1.0 - o[i]) / d[i]);
+        enter = enter.max(t0.min(t1));
+        exit = exit.min(t0.max(t1));
+    }
+    if exit < enter.max(0.0) {
+        return None;
+    }
+    Some((if enter >= 0.0 { enter } else { exit }, exit - enter))
+}
+
+proptest! {
+    #[test]
+    fn cube_signed_distance_is_the_box_sdf(
+        x in -2.0..3.0f64, y in -2.0..3.0f64, z in -2.0..3.0f64,
+    ) {
+        let p = v(x, y, z);
+        let m = cube();
+        let d = m.signed_distance(p).expect("closed");
+        prop_assert!((d - box_sdf(p)).abs() <= TOL, "{p:?}: {d} vs {}", box_sdf(p));
+        let (_, u) = m.closest_point(p);
+        prop_assert!((u - box_sdf(p).abs()).abs() <= TOL);
+    }
+
+    #[test]
+    fn cube_ray_cast_is_the_slab_intersection(
+        x in -2.0..3.0f64, y in -2.0..3.0f64, z in -2.0..3.0f64,
+        dx in -1.0..1.0f64, dy in -1.0..1.0f64, dz in -1.0..1.0f64,
+    ) {
+        let (o, d) = (v(x, y, z), v(dx, dy, dz));
+        prop_assume!(d.abs().min_element() > 1e-6);
+        let got = cube().cast_ray(o, d);
+        match box_ray(o, d) {
+            // A ray that only grazes an edge or a corner may go either way.
+            Some((_, span)) if span < 1e-6 => {}
+            Some((t, _)) => {
+                let got = got.expect("the ray hits the box");
+                prop_assert!((got - t).abs() <= TOL, "{o:?} {d:?}: {got} vs {t}");
+            }
+            None => {
+                // Near misses within rounding of an edge may hit.
+                if let Some(t) = got {
+                    prop_assert!(box_sdf(o + t * d).abs() <= 1e-9, "{o:?} {d:?}: hit at {t}");
+                }
+            }
+        }
+    }
+}
