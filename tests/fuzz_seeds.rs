@@ -1,7 +1,7 @@
 //! The seed corpora of the fuzz targets (`fuzz/`), written from the real
 //! files: the built-in and example hands, the shipped models, the built-in
 //! Gaussian task models, a quick simulated study's trials, the trial examples
-//! of `docs/data-format.md`, and the URDF corpus when
+//! of `docs/data-format.md`, small OBJ and STL meshes, and the URDF corpus when
 //! `PREFGRASP_URDF_CORPUS` names it (read by path, never copied into the
 //! repository). Every seed must load: a seed that does not is a broken
 //! example or a broken loader.
@@ -15,6 +15,7 @@ use prefgrasp::AssistantModel;
 use prefgrasp::assistant::{SHIPPED_THREE_FINGER, SHIPPED_TWO_FINGER};
 use prefgrasp::control::cup::CupModels;
 use prefgrasp::control::gaussian::GaussianTaskModel;
+use prefgrasp::geometry::{MeshObject, MeshSettings};
 use prefgrasp::kinematics::{Hand, builtin};
 use prefgrasp::model::PreferenceModel;
 use prefgrasp::study::{ExperimentConfig, SimulationConfig, StudyConfig, TrialSet};
@@ -194,6 +195,50 @@ fn every_seed_of_the_fuzz_targets_loads() {
         seeds.write("study_config", &format!("{name}.json"), text.as_bytes());
     }
 
+    // Meshes: a cube of quads and a tetrahedron as OBJ, the tetrahedron as
+    // ASCII and binary STL.
+    let cube_obj = "o cube\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n\
+                    f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 3 4 8 7\nf 1 5 8 4\nf 2 3 7 6\n";
+    let tet_obj = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n";
+    let tet: [[[f32; 3]; 3]; 4] = [
+        [[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]],
+        [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]],
+        [[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]],
+        [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+    ];
+    let mut ascii = String::from("solid tet\n");
+    let mut binary = vec![0u8; 80];
+    binary.extend_from_slice(&(tet.len() as u32).to_le_bytes());
+    for t in &tet {
+        ascii.push_str("facet normal 0 0 0\nouter loop\n");
+        binary.extend_from_slice(&[0; 12]);
+        for p in t {
+            ascii.push_str(&format!("vertex {} {} {}\n", p[0], p[1], p[2]));
+            for c in p {
+                binary.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+        ascii.push_str("endloop\nendfacet\n");
+        binary.extend_from_slice(&[0, 0]);
+    }
+    ascii.push_str("endsolid tet\n");
+    let settings = MeshSettings::default();
+    for (name, bytes, obj) in [
+        ("cube.obj", cube_obj.as_bytes(), true),
+        ("tetrahedron.obj", tet_obj.as_bytes(), true),
+        ("tetrahedron_ascii.stl", ascii.as_bytes(), false),
+        ("tetrahedron_binary.stl", &binary[..], false),
+    ] {
+        let mesh = if obj {
+            MeshObject::from_obj(bytes, &settings)
+        } else {
+            MeshObject::from_stl(bytes, &settings)
+        };
+        let mesh = mesh.unwrap_or_else(|e| panic!("mesh {name}: {e}"));
+        assert!(mesh.is_closed(), "mesh {name} is closed");
+        seeds.write("mesh_obj", name, bytes);
+    }
+
     // Every target has seeds.
     for target in [
         "urdf_model",
@@ -205,6 +250,7 @@ fn every_seed_of_the_fuzz_targets_loads() {
         "assistant_model",
         "gaussian_model",
         "study_config",
+        "mesh_obj",
     ] {
         let n = std::fs::read_dir(seeds.dir.join(target))
             .map(|d| d.count())
