@@ -179,6 +179,17 @@ fn cube_from_obj_quads_is_triangulated() {
 }
 
 #[test]
+fn obj_materials_are_not_read_and_objects_merge() {
+    // Real exports name a material library; it is not opened. Two objects
+    // (each half of the cube's faces) merge into one closed mesh.
+    let obj = CUBE_OBJ
+        .replace("o cube\n", "mtllib cube.mtl\no bottom_half\nusemtl red\n")
+        .replace("f 3 4 8 7\n", "o top_half\nusemtl blue\nf 3 4 8 7\n");
+    let m = MeshObject::from_obj(obj.as_bytes(), &MeshSettings::default()).expect("loads");
+    assert_unit_cube(&m);
+}
+
+#[test]
 fn cube_from_obj_with_normals_is_welded() {
     let welded =
         MeshObject::from_obj(CUBE_OBJ_NORMALS.as_bytes(), &MeshSettings::default()).expect("loads");
