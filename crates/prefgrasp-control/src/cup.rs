@@ -432,10 +432,25 @@ impl CupModels {
     ) -> Result<Self> {
         let robot_s = data.robot_samples(per_task, seed)?;
         let human_s = data.human_samples(per_task, seed.wrapping_add(1))?;
+        Self::from_samples(&robot_s, &human_s, params)
+    }
+
+    /// `M_r` fitted on `robot` and `M` on `operator` (both with `params`),
+    /// the mimic weights from both pools (default [`MimicWeightParams`]):
+    /// the fit of [`CupModels::fit`] and of a lab's grasp sample file
+    /// ([`crate::samples::GraspSamples::fit`]).
+    ///
+    /// # Errors
+    /// Fitting errors (e.g. a task with fewer than 2 samples).
+    pub fn from_samples(
+        robot: &TaskSamples,
+        operator: &TaskSamples,
+        params: &GaussianParams,
+    ) -> Result<Self> {
         Ok(Self {
-            robot: params.fit(&robot_s)?,
-            intent: params.fit(&human_s)?,
-            weights: MimicWeights::from_samples(&robot_s, &human_s, MimicWeightParams::default())?,
+            robot: params.fit(robot)?,
+            intent: params.fit(operator)?,
+            weights: MimicWeights::from_samples(robot, operator, MimicWeightParams::default())?,
         })
     }
 

@@ -52,7 +52,6 @@ use serde::{Deserialize, Serialize};
 use crate::cup::{CupModels, CupTaskData};
 use crate::error::{ControlError, Result};
 use crate::gaussian::{GaussianParams, TaskSamples};
-use crate::kl::{MimicWeightParams, MimicWeights};
 use crate::task::TaskSet;
 
 /// The version of the JSON sample file this crate writes and reads.
@@ -429,7 +428,7 @@ impl GraspSamples {
     }
 
     /// The robot task model `M_r`, the intent model `M` (both with
-    /// `params`) and the mimic weights (default [`MimicWeightParams`]), as
+    /// `params`) and the mimic weights (default [`crate::kl::MimicWeightParams`]), as
     /// [`CupModels::fit`] fits the cup's.
     ///
     /// # Errors
@@ -453,14 +452,6 @@ impl GraspSamples {
                 }
             }
         }
-        Ok(CupModels {
-            robot: params.fit(&self.robot)?,
-            intent: params.fit(&self.operator)?,
-            weights: MimicWeights::from_samples(
-                &self.robot,
-                &self.operator,
-                MimicWeightParams::default(),
-            )?,
-        })
+        CupModels::from_samples(&self.robot, &self.operator, params)
     }
 }

@@ -159,22 +159,20 @@ impl CupSolid {
 
     /// Whether `p` (object frame) is inside the body's material (closed set).
     pub fn body_contains(&self, p: Vector) -> bool {
-        let r = p.x.hypot(p.y);
-        r <= self.radius
-            && p.z >= 0.0
-            && p.z <= self.height
-            && !(r < self.inner_radius && p.z > self.floor)
+        self.section_contains(p.x.hypot(p.y), p.z)
     }
 
-    /// The exact closest point of the body's surface to `p`.
-    pub fn body_surface_point(&self, p: Vector) -> SurfacePoint {
-        let r = p.x.hypot(p.y);
-        let er = if r > 0.0 {
-            Vector::new(p.x / r, p.y / r, 0.0)
-        } else {
-            self.handle_direction
-        };
-        let q = [r, p.z];
+    /// Whether `(r, z)` of the cross-section is in the body's material.
+    fn section_contains(&self, r: f64, z: f64) -> bool {
+        r <= self.radius
+            && z >= 0.0
+            && z <= self.height
+            && !(r < self.inner_radius && z > self.floor)
+    }
+
+    /// The closest point of the cross-section's edges to `q = (r, z)`: its
+    /// squared distance, the point and the edge's index.
+    fn section_closest(&self, q: [f64; 2]) -> (f64, [f64; 2], usize) {
         let mut best = (f64::INFINITY, [0.0; 2], 0usize);
         for (k, (a, b)) in self.section_segments().into_iter().enumerate() {
             let ab = [b[0] - a[0], b[1] - a[1]];
@@ -186,9 +184,21 @@ impl CupSolid {
                 best = (d2, c, k);
             }
         }
-        let (d2, c, k) = best;
+        best
+    }
+
+    /// The exact closest point of the body's surface to `p`.
+    pub fn body_surface_point(&self, p: Vector) -> SurfacePoint {
+        let r = p.x.hypot(p.y);
+        let er = if r > 0.0 {
+            Vector::new(p.x / r, p.y / r, 0.0)
+        } else {
+            self.handle_direction
+        };
+        let q = [r, p.z];
+        let (d2, c, k) = self.section_closest(q);
         let dist = d2.sqrt();
-        let inside = self.body_contains(p);
+        let inside = self.section_contains(r, p.z);
         let (part, n) = SECTION[k];
         let n2 = if dist > 1e-12 {
             let s = if inside { -1.0 } else { 1.0 };
@@ -233,20 +243,8 @@ impl CupSolid {
     /// certificates ask many times per settle.
     pub fn sdf(&self, p: Vector) -> f64 {
         let r = (p.x * p.x + p.y * p.y).sqrt();
-        let q = [r, p.z];
-        let mut d2 = f64::INFINITY;
-        for (a, b) in self.section_segments() {
-            let ab = [b[0] - a[0], b[1] - a[1]];
-            let l2 = ab[0] * ab[0] + ab[1] * ab[1];
-            let s = (((q[0] - a[0]) * ab[0] + (q[1] - a[1]) * ab[1]) / l2).clamp(0.0, 1.0);
-            let e = [q[0] - a[0] - s * ab[0], q[1] - a[1] - s * ab[1]];
-            d2 = d2.min(e[0] * e[0] + e[1] * e[1]);
-        }
-        let inside = r <= self.radius
-            && p.z >= 0.0
-            && p.z <= self.height
-            && !(r < self.inner_radius && p.z > self.floor);
-        let body = if inside { -d2.sqrt() } else { d2.sqrt() };
+        let d = self.section_closest([r, p.z]).0.sqrt();
+        let body = if self.section_contains(r, p.z) { -d } else { d };
         let mut h2 = f64::INFINITY;
         for (a, b) in self.handle {
             h2 = h2.min((p - closest_on_segment(p, a, b)).length_squared());
