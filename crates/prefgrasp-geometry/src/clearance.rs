@@ -30,10 +30,15 @@ use std::f64::consts::PI;
 
 use parry3d_f64::math::Vector;
 
+use parry3d_f64::math::Pose;
+use parry3d_f64::query;
+
 use crate::cup::CupGeometry;
 use crate::error::Result;
 use crate::gjk::{self, Core, Rounded};
+use crate::object::{MeshGeometry, ObjectRef};
 use crate::primitive::Primitive;
+use crate::queries::{parry_of, unsupported};
 use crate::shapes::PlacedShape;
 
 /// The default gap at which a separation counts as converged (m).
@@ -47,8 +52,17 @@ const RELATIVE: f64 = 0.02;
 /// the material (m): the GJK witness is an estimate.
 const WITNESS_MARGIN: f64 = 5e-4;
 
-/// Clearance queries against one cup.
+/// Clearance queries against one object.
 pub(crate) struct Clearance<'a> {
+    object: ObjectRef<'a>,
+    /// The cup's pieces, for a cup.
+    cup: Option<CupOracle<'a>>,
+    /// The convergence gap of the separations (m).
+    tol: f64,
+}
+
+/// The cup's side of [`Clearance`].
+struct CupOracle<'a> {
     cup: &'a CupGeometry,
     /// The body's convex hull (the solid outer cylinder).
     hull: Rounded,
@@ -65,8 +79,6 @@ pub(crate) struct Clearance<'a> {
     first_azimuth: f64,
     /// Half the angular width of a prism.
     alpha: f64,
-    /// The convergence gap of the separations (m).
-    tol: f64,
 }
 
 /// The core and radius of a placed primitive (object frame).
@@ -112,7 +124,79 @@ pub(crate) fn rounded(s: &PlacedShape) -> Rounded {
 }
 
 impl<'a> Clearance<'a> {
-    pub(crate) fn new(cup: &'a CupGeometry) -> Self {
+    pub(crate) fn new(object: impl Into<ObjectRef<'a>>) -> Self {
+        let object = object.into();
+        Self {
+            object,
+            cup: match object {
+                ObjectRef::Cup(c) => Some(CupOracle::new(c)),
+                ObjectRef::Mesh(_) => None,
+            },
+            tol: DEFAULT_TOLERANCE,
+        }
+    }
+
+    /// The same oracle with another convergence gap (m, positive).
+    #[cfg_attr(not(test), allow(dead_code))]
+    pub(crate) fn with_tolerance(mut self, tol: f64) -> Self {
+        self.tol = tol;
+        self
+    }
+
+    /// The convergence gap of the separations (m): a separation returned is
+    /// below the true one by at most this (plus 2 % of it when it is
+    /// large).
+    #[cfg_attr(not(test), allow(dead_code))]
+    pub(crate) fn tolerance(&self) -> f64 {
+        self.tol
+    }
+
+    /// A lower bound on the separation of `s` from the object; the
+    /// separation to within the tolerance (0 when overlapping or within
+    /// the tolerance) whenever the cheap bound is at most `cut`.
+    #[cfg_attr(not(test), allow(dead_code))]
+    pub(crate) fn shape(&self, s: &PlacedShape, cut: f64) -> Result<f64> {
+        self.shape_until(s, cut, f64::INFINITY)
+    }
+
+    /// [`Clearance::shape`], but any lower bound of at least `enough` may be
+    /// returned as soon as it is found (for callers that only ask whether
+    /// the clearance exceeds `enough`).
+    pub(crate) fn shape_until(&self, s: &PlacedShape, cut: f64, enough: f64) -> Result<f64> {
+        match (&self.cup, self.object) {
+            (Some(c), _) => c.shape_until(s, cut, enough, self.tol),
+            (None, ObjectRef::Mesh(m)) => mesh_separation(m, s, cut),
+            (None, ObjectRef::Cup(c)) => CupOracle::new(c).shape_until(s, cut, enough, self.tol),
+        }
+    }
+}
+
+/// The separation of `s` from a closed mesh: the cheap bound above `cut`,
+/// 0 when its centre is inside (a convex shape containing a point inside
+/// overlaps the solid), else parry3d's exact distance to the triangles (a
+/// convex shape with its centre outside overlaps the solid exactly when it
+/// crosses the surface).
+fn mesh_separation(mesh: &MeshGeometry, s: &PlacedShape, cut: f64) -> Result<f64> {
+    let c = mesh.sdf(s.centre);
+    if c - s.radius > cut {
+        return Ok(c - s.radius);
+    }
+    if c < 0.0 {
+        return Ok(0.0);
+    }
+    let (hp, hpose) = parry_of(s);
+    let d = query::distance(
+        &Pose::IDENTITY,
+        mesh.mesh().trimesh(),
+        &hpose,
+        hp.as_shape(),
+    )
+    .map_err(unsupported)?;
+    Ok(d.distance.max(0.0))
+}
+
+impl<'a> CupOracle<'a> {
+    fn new(cup: &'a CupGeometry) -> Self {
         let solid = &cup.solid;
         let h = 0.5 * solid.height;
         let wedges: Vec<(usize, f64, f64)> = (0..cup.pieces.len())
@@ -185,41 +269,14 @@ impl<'a> Clearance<'a> {
             handle,
             first_azimuth,
             alpha,
-            tol: DEFAULT_TOLERANCE,
         }
     }
 
-    /// The same oracle with another convergence gap (m, positive).
-    #[cfg_attr(not(test), allow(dead_code))]
-    pub(crate) fn with_tolerance(mut self, tol: f64) -> Self {
-        self.tol = tol;
-        self
-    }
-
-    /// The convergence gap of the separations (m): a separation returned is
-    /// below the true one by at most this (plus 2 % of it when it is
-    /// large).
-    #[cfg_attr(not(test), allow(dead_code))]
-    pub(crate) fn tolerance(&self) -> f64 {
-        self.tol
-    }
-
-    fn separation(&self, piece: &Rounded, q: &Rounded, stop_above: f64) -> gjk::Separation {
-        gjk::distance(piece, q, self.tol, RELATIVE, stop_above)
-    }
-
-    /// A lower bound on the separation of `s` from the cup; the separation
-    /// to within the tolerance (0 when overlapping or within the
-    /// tolerance) whenever the cheap bound is at most `cut`.
-    #[cfg_attr(not(test), allow(dead_code))]
-    pub(crate) fn shape(&self, s: &PlacedShape, cut: f64) -> Result<f64> {
-        self.shape_until(s, cut, f64::INFINITY)
-    }
-
-    /// [`Clearance::shape`], but any lower bound of at least `enough` may be
-    /// returned as soon as it is found (for callers that only ask whether
-    /// the clearance exceeds `enough`).
-    pub(crate) fn shape_until(&self, s: &PlacedShape, cut: f64, enough: f64) -> Result<f64> {
+    /// [`Clearance::shape_until`] on the cup.
+    fn shape_until(&self, s: &PlacedShape, cut: f64, enough: f64, tol: f64) -> Result<f64> {
+        let separation = |piece: &Rounded, q: &Rounded, stop_above: f64| {
+            gjk::distance(piece, q, tol, RELATIVE, stop_above)
+        };
         let solid = &self.cup.solid;
         let lb = solid.sdf(s.centre) - s.radius;
         if lb > cut {
@@ -233,7 +290,7 @@ impl<'a> Clearance<'a> {
             if pieces[*k].lower_bound(s.centre, s.radius) >= best {
                 continue;
             }
-            let d = self.separation(bar, &q, best.min(enough)).lower;
+            let d = separation(bar, &q, best.min(enough)).lower;
             if d <= 0.0 {
                 return Ok(0.0);
             }
@@ -241,7 +298,7 @@ impl<'a> Clearance<'a> {
         }
         // the body through its convex hull, when that is exact (the hull
         // contains the body: its separation is a lower bound in any case)
-        let sep = self.separation(&self.hull, &q, best.min(enough));
+        let sep = separation(&self.hull, &q, best.min(enough));
         if sep.lower >= best.min(enough) {
             return Ok(best.min(sep.lower));
         }
@@ -295,7 +352,7 @@ impl<'a> Clearance<'a> {
             } else {
                 &self.prisms[i].0
             };
-            let d = self.separation(piece, &q, best.min(enough)).lower;
+            let d = separation(piece, &q, best.min(enough)).lower;
             if d <= 0.0 {
                 return Ok(0.0);
             }
@@ -303,7 +360,9 @@ impl<'a> Clearance<'a> {
         }
         Ok(best)
     }
+}
 
+impl Clearance<'_> {
     /// The smallest [`Clearance::shape`] over `idx` of `shapes`; stops at
     /// the first overlap (0).
     pub(crate) fn group(&self, shapes: &[PlacedShape], idx: &[usize], cut: f64) -> Result<f64> {
@@ -347,11 +406,11 @@ impl<'a> Clearance<'a> {
     /// the nearer part, at most the true depth: the radius is
     /// conservative.
     pub(crate) fn overlap_radius(&self, s: &PlacedShape) -> f64 {
-        let solid = &self.cup.solid;
-        if solid.sdf(s.centre) >= s.radius {
+        let object = self.object;
+        if object.sdf(s.centre) >= s.radius {
             return 0.0;
         }
-        let probe = |x: Vector, rho: f64| rho - solid.sdf(x);
+        let probe = |x: Vector, rho: f64| rho - object.sdf(x);
         // balls along a segment `c ± e` of radius `rho`
         let along = |c: Vector, e: Vector, rho: f64| {
             (0..5)

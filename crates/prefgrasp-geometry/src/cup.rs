@@ -51,6 +51,8 @@ pub enum CupPart {
     Bottom,
     /// The handle.
     Handle,
+    /// A point of a mesh object's surface (meshes have no named parts).
+    Surface,
 }
 
 impl CupPart {

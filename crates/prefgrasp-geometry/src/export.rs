@@ -37,6 +37,8 @@ use serde_json::{Value, json};
 use crate::check_pose;
 use crate::cup::CupGeometry;
 use crate::error::{GeometryError, Result};
+use crate::mesh::MeshObject;
+use crate::object::ObjectRef;
 use crate::picture::Rgb;
 use crate::primitive::Primitive;
 use crate::shapes::HandShapes;
@@ -301,6 +303,23 @@ impl TriangleMesh {
     }
 
     /// The tessellation of the cup (object frame).
+    /// A mesh object as it is: its triangles, each with its own three
+    /// vertices and the face normal (flat shading, sharp edges kept).
+    pub fn mesh(mesh: &MeshObject) -> Self {
+        let v = mesh.vertices();
+        let mut m = Self::default();
+        for t in mesh.triangles() {
+            let [a, b, c] = t.map(|i| v[i as usize]);
+            let n = (b - a).cross(c - a).normalize_or_zero();
+            let base = m.positions.len() as u32;
+            m.positions.extend([a, b, c]);
+            m.normals.extend([n; 3]);
+            m.triangles.push([base, base + 1, base + 2]);
+        }
+        m
+    }
+
+    /// The cup, tessellated with [`ExportSettings::segments`].
     pub fn cup(cup: &CupGeometry, settings: &ExportSettings) -> Self {
         let s = &cup.solid;
         let seg = settings.segments.max(8) * 2;
@@ -493,6 +512,37 @@ impl SceneExport {
         });
         self.nodes.push(NodeEntry {
             name: "cup".into(),
+            pose: None,
+            mesh: Some(self.meshes.len() - 1),
+            children: Vec::new(),
+        });
+        self.roots.push(self.nodes.len() - 1);
+        Ok(self)
+    }
+
+    /// Adds the object at the origin, named `cup` or `object`
+    /// ([`SceneExport::add_cup`] for the cup, [`TriangleMesh::mesh`] for a
+    /// mesh).
+    ///
+    /// # Errors
+    /// As [`SceneExport::add_cup`].
+    pub fn add_object<'a>(
+        &mut self,
+        object: impl Into<ObjectRef<'a>>,
+        material: ExportMaterial,
+    ) -> Result<&mut Self> {
+        let m = match object.into() {
+            ObjectRef::Cup(c) => return self.add_cup(c, material),
+            ObjectRef::Mesh(m) => m,
+        };
+        let mat = self.material(material)?;
+        self.meshes.push(MeshEntry {
+            name: "object".into(),
+            mesh: TriangleMesh::mesh(m.mesh()),
+            material: mat,
+        });
+        self.nodes.push(NodeEntry {
+            name: "object".into(),
             pose: None,
             mesh: Some(self.meshes.len() - 1),
             children: Vec::new(),

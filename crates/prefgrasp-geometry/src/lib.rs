@@ -7,6 +7,7 @@ pub mod export;
 mod gjk;
 mod hull;
 pub mod mesh;
+pub mod object;
 pub mod picture;
 pub mod primitive;
 pub mod quality;
@@ -21,10 +22,12 @@ pub use error::{GeometryError, Result};
 pub use cup::{CupGeometry, CupPart, CupSolid, SurfacePoint};
 pub use export::{ExportMaterial, ExportSettings, SceneExport, TriangleMesh};
 pub use mesh::{MeshObject, MeshSettings};
+pub use object::{GraspObject, MeshGeometry, ObjectRef};
 pub use picture::{Picture, Rgb};
 pub use primitive::Primitive;
 pub use quality::{
-    ContactPoint, GraspQuality, QualitySettings, contact_wrenches, cup_grasp_quality, grasp_quality,
+    ContactPoint, GraspQuality, QualitySettings, contact_wrenches, cup_grasp_quality,
+    grasp_quality, object_grasp_quality,
 };
 pub use queries::{
     ContactReport, FingertipDistance, GraspGeometry, HandCupContact, HandleRelation,

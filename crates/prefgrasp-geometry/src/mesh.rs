@@ -475,6 +475,19 @@ impl MeshObject {
         self.shape
             .cast_local_ray(&Ray::new(origin, dir), f64::MAX, false)
     }
+
+    /// The whole mesh as a parry3d shape (object frame), for the contact
+    /// and clearance queries of [`crate::object`].
+    pub(crate) fn trimesh(&self) -> &TriMesh {
+        &self.shape
+    }
+
+    /// The outward normal of the triangle nearest `p` (for points on the
+    /// surface, where the direction to the closest point is undefined).
+    pub(crate) fn normal_near(&self, p: Vector) -> Vector {
+        let (_, (tri, _)) = self.shape.project_local_point_and_get_location(p, false);
+        self.shape.triangle(tri).normal().unwrap_or(Vector::Z)
+    }
 }
 
 fn too_many(format: &'static str) -> GeometryError {

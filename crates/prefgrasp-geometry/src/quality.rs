@@ -33,6 +33,7 @@ use serde::{Deserialize, Serialize};
 use crate::cup::CupGeometry;
 use crate::error::{GeometryError, Result};
 use crate::hull::{D, affine_rank, nearest_facet_offset};
+use crate::object::ObjectRef;
 
 /// Settings of the grasp quality.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -226,7 +227,8 @@ pub fn grasp_quality(
 }
 
 /// [`grasp_quality`] on the cup: torques about the centre of the body's
-/// axis (`z = height / 2`), divided by the body's outer radius.
+/// axis (`z = height / 2`), divided by the body's outer radius
+/// ([`object_grasp_quality`] of the cup).
 ///
 /// # Errors
 /// As [`grasp_quality`].
@@ -235,11 +237,21 @@ pub fn cup_grasp_quality(
     contacts: &[ContactPoint],
     settings: &QualitySettings,
 ) -> Result<GraspQuality> {
-    let s = &cup.solid;
-    grasp_quality(
-        contacts,
-        Vector::new(0.0, 0.0, 0.5 * s.height),
-        s.radius,
-        settings,
-    )
+    object_grasp_quality(cup, contacts, settings)
+}
+
+/// [`grasp_quality`] on any object, about its torque reference
+/// ([`ObjectRef::torque_reference`]): for the cup the body's axis at half
+/// height and the body's radius; for a mesh the solid's centroid and the
+/// largest distance of a vertex from it.
+///
+/// # Errors
+/// As [`grasp_quality`].
+pub fn object_grasp_quality<'a>(
+    object: impl Into<ObjectRef<'a>>,
+    contacts: &[ContactPoint],
+    settings: &QualitySettings,
+) -> Result<GraspQuality> {
+    let (centre, length) = object.into().torque_reference();
+    grasp_quality(contacts, centre, length, settings)
 }

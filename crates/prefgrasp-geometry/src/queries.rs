@@ -1,33 +1,39 @@
-//! Hand-cup queries: fingertip distances, contacts and penetration, whether
-//! the hand covers the opening, and where the handle points relative to the
-//! hand.
+//! Hand-object queries: fingertip distances, contacts and penetration (any
+//! [`crate::GraspObject`]); and for the cup, whether the hand covers the
+//! opening and where the handle points relative to the hand.
 
 use parry3d_f64::math::{Pose, Vector};
 use parry3d_f64::query;
 use serde::{Deserialize, Serialize};
 
 use super::cup::{CupGeometry, CupPart, CupPiece, SurfacePoint};
+use super::object::{MeshGeometry, ObjectRef};
 use super::primitive::ParryPrimitive;
 use super::shapes::{PlacedShape, PosedHand};
 use crate::error::{GeometryError, Result};
 
-/// The distance of one fingertip to the cup.
+/// The distance of one fingertip to the object.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FingertipDistance {
     /// Index of the finger (see [`prefgrasp_kinematics::Hand::fingers`]).
     pub finger: usize,
     /// The fingertip (object frame).
     pub point: Vector,
-    /// The closest cup surface point and the signed distance to it.
+    /// The closest surface point and the signed distance to it.
     pub surface: SurfacePoint,
 }
 
-/// The exact signed distance of every fingertip to the cup's surface
-/// (negative inside the material), in finger order.
+/// The signed distance of every fingertip to the object's surface
+/// (negative inside the material), in finger order: exact for the cup,
+/// and for a mesh as [`crate::MeshObject::signed_distance`].
 ///
 /// # Errors
 /// As [`PosedHand::validate`].
-pub fn fingertip_distances(cup: &CupGeometry, hand: &PosedHand) -> Result<Vec<FingertipDistance>> {
+pub fn fingertip_distances<'a>(
+    object: impl Into<ObjectRef<'a>>,
+    hand: &PosedHand,
+) -> Result<Vec<FingertipDistance>> {
+    let object = object.into();
     hand.validate()?;
     Ok(hand
         .fingertips
@@ -36,31 +42,33 @@ pub fn fingertip_distances(cup: &CupGeometry, hand: &PosedHand) -> Result<Vec<Fi
         .map(|(finger, &p)| FingertipDistance {
             finger,
             point: p,
-            surface: cup.solid.surface_point(p),
+            surface: object.surface_point(p),
         })
         .collect())
 }
 
-/// A contact (or near contact) between one hand primitive and the cup.
+/// A contact (or near contact) between one hand primitive and the object
+/// (the name is the cup's, from when it was the only object).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HandCupContact {
     /// Index into [`PosedHand::shapes`].
     pub shape: usize,
     /// The hand link of that shape.
     pub link: Option<usize>,
-    /// The cup part touched (classified from `cup_point`).
+    /// The cup part touched (classified from `cup_point`);
+    /// [`CupPart::Surface`] on a mesh.
     pub part: CupPart,
     /// Signed distance (m): positive gap, negative penetration depth.
     pub distance: f64,
     /// The contact point on the hand shape (object frame).
     pub hand_point: Vector,
-    /// The contact point on the cup (object frame).
+    /// The contact point on the object (object frame).
     pub cup_point: Vector,
-    /// Unit normal, out of the cup toward the hand.
+    /// Unit normal, out of the object toward the hand.
     pub normal: Vector,
 }
 
-/// Every contact between a posed hand and the cup, and summaries.
+/// Every contact between a posed hand and the object, and summaries.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ContactReport {
     /// For each hand shape within the margin of the body or of the handle,
@@ -75,7 +83,7 @@ pub struct ContactReport {
 }
 
 impl ContactReport {
-    /// Whether any hand shape penetrates the cup.
+    /// Whether any hand shape penetrates the object.
     pub fn penetrates(&self) -> bool {
         self.max_penetration > 0.0
     }
@@ -110,30 +118,37 @@ fn check_margin(field: &'static str, v: f64) -> Result<()> {
     }
 }
 
-/// Contacts between a posed hand and the cup: every hand primitive against
-/// every convex piece of the cup with parry3d's `contact` (penetration
-/// depth by EPA when overlapping). Pairs that cannot be within `margin`
-/// are culled first (the exact distance of the shape's centre to the cup,
-/// bounding spheres and boxes, the wall prisms' angular sectors); pairs
-/// farther apart than `margin` are not reported, but still count for
-/// [`ContactReport::min_distance`].
+/// Contacts between a posed hand and the object.
 ///
+/// **The cup**: every hand primitive against every convex piece of the cup
+/// with parry3d's `contact` (penetration depth by EPA when overlapping).
+/// Pairs that cannot be within `margin` are culled first (the exact
+/// distance of the shape's centre to the cup, bounding spheres and boxes,
+/// the wall prisms' angular sectors); pairs farther apart than `margin`
+/// are not reported, but still count for [`ContactReport::min_distance`].
 /// Precision: the handle and the bottom are exact shapes, the wall is the
 /// prism decomposition of [`CupGeometry`] (exact at prism middles, at most
 /// [`CupGeometry::wall_error`] off at prism edges); parry3d's GJK / EPA
 /// add round-off of order 1e-9 m or less for curved shapes.
+///
+/// **A mesh**: every hand primitive within `margin` of the mesh (by the
+/// signed distance of its centre, less its radius) against the triangle
+/// mesh with parry3d's `contact`, one contact per shape (the deepest or
+/// closest triangle). Exact for shapes outside or shallowly inside; for a
+/// shape whose centre is inside the solid, the depth reported is at least
+/// the centre's depth (a lower bound on the true depth: [`crate::object`]).
 ///
 /// # Errors
 /// [`GeometryError::InvalidSetting`] for a negative or non-finite margin;
 /// the errors of [`PosedHand::validate`];
 /// [`GeometryError::UnsupportedQuery`] if parry3d cannot handle a shape pair (not
 /// expected for these primitives).
-pub fn hand_cup_contacts(
-    cup: &CupGeometry,
+pub fn hand_cup_contacts<'a>(
+    object: impl Into<ObjectRef<'a>>,
     hand: &PosedHand,
     margin: f64,
 ) -> Result<ContactReport> {
-    contacts_within(cup, hand, margin, true)
+    contacts_within(object.into(), hand, margin, true)
 }
 
 /// [`hand_cup_contacts`]; without `clearance`, a hand with no contact
@@ -141,6 +156,18 @@ pub fn hand_cup_contacts(
 /// pass over every shape that measures it is skipped: settling only needs
 /// the contacts and the penetration).
 pub(crate) fn contacts_within(
+    object: ObjectRef<'_>,
+    hand: &PosedHand,
+    margin: f64,
+    clearance: bool,
+) -> Result<ContactReport> {
+    match object {
+        ObjectRef::Cup(cup) => cup_contacts(cup, hand, margin, clearance),
+        ObjectRef::Mesh(mesh) => mesh_contacts(mesh, hand, margin, clearance),
+    }
+}
+
+fn cup_contacts(
     cup: &CupGeometry,
     hand: &PosedHand,
     margin: f64,
@@ -237,6 +264,89 @@ pub(crate) fn contacts_within(
                     .map_err(unsupported)?;
                 min_distance = min_distance.min(d.distance);
             }
+        }
+    }
+    let max_penetration = contacts.iter().map(|c| -c.distance).fold(0.0_f64, f64::max);
+    Ok(ContactReport {
+        contacts,
+        min_distance,
+        max_penetration,
+    })
+}
+
+fn mesh_contacts(
+    mesh: &MeshGeometry,
+    hand: &PosedHand,
+    margin: f64,
+    clearance: bool,
+) -> Result<ContactReport> {
+    check_margin("contact_margin", margin)?;
+    hand.validate()?;
+    let tri = mesh.mesh().trimesh();
+    let id = Pose::IDENTITY;
+    let centre_sdf: Vec<f64> = hand.shapes.iter().map(|s| mesh.sdf(s.centre)).collect();
+    let mut contacts = Vec::new();
+    let mut min_distance = f64::INFINITY;
+    for (si, s) in hand.shapes.iter().enumerate() {
+        let inside = centre_sdf[si] < 0.0;
+        if !inside && centre_sdf[si] - s.radius > margin {
+            continue;
+        }
+        let (hp, hpose) = parry_of(s);
+        let c = query::contact(&id, tri, &hpose, hp.as_shape(), margin).map_err(unsupported)?;
+        let contact = match (c, inside) {
+            (Some(c), false) => Some(HandCupContact {
+                shape: si,
+                link: s.link,
+                part: CupPart::Surface,
+                distance: c.dist,
+                hand_point: c.point2,
+                cup_point: c.point1,
+                normal: c.normal1,
+            }),
+            // the centre inside: at least as deep as the centre
+            (c, true) => {
+                let sp = mesh.surface_point(s.centre);
+                let deeper = c.is_none_or(|c| sp.distance < c.dist);
+                Some(match c {
+                    Some(c) if !deeper => HandCupContact {
+                        shape: si,
+                        link: s.link,
+                        part: CupPart::Surface,
+                        distance: c.dist,
+                        hand_point: c.point2,
+                        cup_point: c.point1,
+                        normal: sp.normal,
+                    },
+                    _ => HandCupContact {
+                        shape: si,
+                        link: s.link,
+                        part: CupPart::Surface,
+                        distance: sp.distance,
+                        hand_point: s.centre,
+                        cup_point: sp.point,
+                        normal: sp.normal,
+                    },
+                })
+            }
+            (None, false) => None,
+        };
+        if let Some(c) = contact {
+            min_distance = min_distance.min(c.distance);
+            contacts.push(c);
+        }
+    }
+    if clearance && contacts.is_empty() {
+        let mut order: Vec<usize> = (0..hand.shapes.len()).collect();
+        let lb = |i: usize| centre_sdf[i] - hand.shapes[i].radius;
+        order.sort_by(|&a, &b| lb(a).total_cmp(&lb(b)));
+        for si in order {
+            if lb(si) >= min_distance {
+                break;
+            }
+            let (hp, hpose) = parry_of(&hand.shapes[si]);
+            let d = query::distance(&id, tri, &hpose, hp.as_shape()).map_err(unsupported)?;
+            min_distance = min_distance.min(d.distance);
         }
     }
     let max_penetration = contacts.iter().map(|c| -c.distance).fold(0.0_f64, f64::max);

@@ -17,7 +17,11 @@
 use parry3d_f64::math::{Mat3, Pose, Vector};
 use serde::{Deserialize, Serialize};
 
+use std::sync::Arc;
+
 use super::cup::{CupGeometry, CupSolid};
+use super::mesh::MeshObject;
+use super::object::ObjectRef;
 use super::primitive::Primitive;
 use super::shapes::{PlacedShape, PosedHand};
 use crate::check_pose;
@@ -231,7 +235,7 @@ pub enum PixelLabel {
     Background = 0,
     /// A hand shape.
     Hand = 1,
-    /// The cup.
+    /// The object grasped: the cup, or a mesh object.
     Cup = 2,
     /// Another shape added to the scene.
     Other = 3,
@@ -320,13 +324,27 @@ impl DepthImage {
 // A scene holds one cup and a dozen primitives: boxing the cup would cost an
 // indirection per ray for no memory worth saving.
 #[allow(clippy::large_enum_variant)]
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone)]
 pub(crate) enum Solid {
     Primitive(Primitive),
     Cup(CupSolid),
+    /// A closed mesh object (shared, not copied, by scenes and images).
+    Mesh(Arc<MeshObject>),
 }
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+impl PartialEq for Solid {
+    /// Primitives and cups by value, meshes by identity.
+    fn eq(&self, other: &Self) -> bool {
+        match (self, other) {
+            (Self::Primitive(a), Self::Primitive(b)) => a == b,
+            (Self::Cup(a), Self::Cup(b)) => a == b,
+            (Self::Mesh(a), Self::Mesh(b)) => Arc::ptr_eq(a, b),
+            _ => false,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
 pub(crate) struct SceneItem {
     pub(crate) solid: Solid,
     /// Object-from-solid pose (identity for the cup).
@@ -373,6 +391,27 @@ impl Scene {
             name: "cup",
         });
         self
+    }
+
+    /// Adds the object (at the object-frame origin), labelled
+    /// [`PixelLabel::Cup`] whichever it is: [`Scene::add_cup`] for the
+    /// cup; a mesh is ray-cast exactly on its triangles.
+    pub fn add_object<'a>(&mut self, object: impl Into<ObjectRef<'a>>) -> &mut Self {
+        match object.into() {
+            ObjectRef::Cup(c) => self.add_cup(c),
+            ObjectRef::Mesh(m) => {
+                let (centre, radius) = m.mesh().bounding_sphere();
+                self.items.push(SceneItem {
+                    solid: Solid::Mesh(m.shared_mesh()),
+                    pose: Pose::IDENTITY,
+                    label: PixelLabel::Cup,
+                    centre,
+                    radius: radius + 1e-9,
+                    name: "mesh object",
+                });
+                self
+            }
+        }
     }
 
     /// Adds a primitive at `pose` (object-from-primitive), labelled
@@ -446,7 +485,11 @@ pub(crate) fn prepare(scene: &Scene, camera: &Camera) -> Result<Vec<Prepared>> {
     let cam_inv = camera.pose.inverse();
     let mut prepared = Vec::with_capacity(scene.items.len());
     for (index, it) in scene.items.iter().enumerate() {
-        let inside = match it.solid {
+        let inside = match &it.solid {
+            Solid::Mesh(m) => {
+                let d = m.signed_distance(eye).unwrap_or(f64::INFINITY);
+                (d <= 0.0).then_some(d)
+            }
             Solid::Primitive(p) => {
                 let d = p.signed_distance_local(it.pose.inverse_transform_point(eye));
                 (d <= 0.0).then_some(d)
@@ -466,7 +509,7 @@ pub(crate) fn prepare(scene: &Scene, camera: &Camera) -> Result<Vec<Prepared>> {
         // solid-from-camera
         let sc = it.pose.inverse() * camera.pose;
         prepared.push(Prepared {
-            solid: it.solid,
+            solid: it.solid.clone(),
             rot: Mat3::from_quat(sc.rotation),
             origin: sc.translation,
             centre: cam_inv.transform_point(it.centre),
@@ -593,9 +636,10 @@ impl Renderer {
                         continue;
                     }
                     let dl = p.rot * d;
-                    let t = match p.solid {
+                    let t = match &p.solid {
                         Solid::Primitive(s) => s.cast_local(p.origin, dl),
                         Solid::Cup(c) => c.cast(p.origin, dl),
+                        Solid::Mesh(m) => m.cast_ray(p.origin, dl),
                     };
                     if let Some(t) = t
                         && t < depth[i]

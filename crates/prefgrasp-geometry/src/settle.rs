@@ -51,8 +51,8 @@ use prefgrasp_kinematics::{Hand, HandConfiguration, LimitMode, Vector};
 use serde::{Deserialize, Serialize};
 
 use crate::clearance::Clearance;
-use crate::cup::CupGeometry;
 use crate::error::{GeometryError, Result};
+use crate::object::ObjectRef;
 use crate::quality::ContactPoint;
 use crate::queries::{contacts_within, hand_cup_contacts};
 use crate::shapes::{HandShapes, PlacedShape, PosedHand};
@@ -397,7 +397,7 @@ impl Known {
     }
 }
 
-/// Settles a planned configuration of `hand` on the cup (see the module
+/// Settles a planned configuration of `hand` on the object (see the module
 /// docs for the execution model).
 ///
 /// # Errors
@@ -410,14 +410,14 @@ impl Known {
 /// [`SettleSettings::max_retreat`]; [`GeometryError::FingerStartsInside`]
 /// for a finger inside the object when open that cannot open out of it
 /// (inside at every pose tried between open and the plan).
-pub fn settle(
+pub fn settle<'a>(
     hand: &Hand,
     shapes: &HandShapes,
-    cup: &CupGeometry,
+    object: impl Into<ObjectRef<'a>>,
     planned: &HandConfiguration,
     settings: &SettleSettings,
 ) -> Result<SettledGrasp> {
-    settle_warm(hand, shapes, cup, planned, settings, None)
+    settle_warm(hand, shapes, object, planned, settings, None)
 }
 
 /// [`settle()`] warm-started from the settle of a nearby plan (the previous
@@ -436,10 +436,10 @@ pub fn settle(
 ///
 /// # Errors
 /// As [`settle()`].
-pub fn settle_warm(
+pub fn settle_warm<'a>(
     hand: &Hand,
     shapes: &HandShapes,
-    cup: &CupGeometry,
+    object: impl Into<ObjectRef<'a>>,
     planned: &HandConfiguration,
     settings: &SettleSettings,
     previous: Option<&SettleReport>,
@@ -447,13 +447,13 @@ pub fn settle_warm(
     let hint = previous
         .map(|p| p.palm_retreat)
         .filter(|r| r.is_finite() && *r > 0.0);
-    settle_from(hand, shapes, cup, planned, settings, hint)
+    settle_from(hand, shapes, object.into(), planned, settings, hint)
 }
 
 fn settle_from(
     hand: &Hand,
     shapes: &HandShapes,
-    cup: &CupGeometry,
+    cup: ObjectRef<'_>,
     planned: &HandConfiguration,
     settings: &SettleSettings,
     hint: Option<f64>,

@@ -38,6 +38,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::cup::CupGeometry;
 use crate::error::{GeometryError, Result};
+use crate::object::ObjectRef;
 use crate::picture::{Picture, Rgb};
 use crate::primitive::Primitive;
 use crate::render::{
@@ -430,6 +431,16 @@ impl FigureScene {
         self
     }
 
+    /// Adds the object (the cup or a mesh, [`Scene::add_object`]) in
+    /// `colour`.
+    pub fn add_object<'a>(&mut self, object: impl Into<ObjectRef<'a>>, colour: Rgb) -> &mut Self {
+        self.scene.add_object(object);
+        self.colours.push(colour);
+        self.parts.push(self.next_part);
+        self.next_part += 1;
+        self
+    }
+
     /// Adds a primitive at `pose` (object-from-primitive) in `colour`.
     ///
     /// # Errors
@@ -590,9 +601,10 @@ impl ShadedRenderer {
             let t = depth[i];
             let dl = p.rot * d;
             let local = p.origin + dl * t;
-            let n_local = match p.solid {
+            let n_local = match &p.solid {
                 Solid::Primitive(prim) => prim.normal_local(local),
                 Solid::Cup(cup) => cup.surface_point(local).normal,
+                Solid::Mesh(m) => m.normal_near(local),
             };
             // camera-from-solid rotation: the transpose of solid-from-camera
             let n = Mat3::transpose(&p.rot) * n_local;
