@@ -11,7 +11,7 @@
 //! | query | cup | mesh |
 //! |---|---|---|
 //! | signed distance of a point | exact, analytic | exact outside; inside, correctly signed (the smallest over the mesh's closed parts, [`MeshObject::signed_distance`]) |
-//! | contacts of a hand shape | parry3d `contact` on the cup's convex pieces (the wall's prisms stand at most [`CupGeometry::wall_error`] out) | parry3d `contact` on the triangle mesh; a shape whose centre is inside the solid is at least as deep as its centre (see below) |
+//! | contacts of a hand shape | parry3d `contact` on the cup's convex pieces (the wall's prisms stand at most [`CupGeometry::wall_error`] out) | parry3d `contact` on the triangle mesh: exact gaps; depths a lower bound (see below) |
 //! | clearance (settling) | this crate's GJK on the cup's exact pieces | parry3d `distance` to the triangle mesh, 0 when the shape's centre is inside |
 //! | ray casts (rendering) | exact, analytic | exact, parry3d's triangle-mesh ray cast |
 //! | torque centre, characteristic length (grasp quality) | the body's axis at half height; the body's radius | the solid's centroid; the largest distance of a vertex from it |
@@ -23,17 +23,19 @@
 //! ([`GeometryError::MeshNotClosed`]).
 //!
 //! Why no convex decomposition for meshes: the triangles are the exact
-//! surface, so a shape's contact with them is exact wherever the shape
-//! touches or penetrates shallowly (settling leaves at most its tolerance,
-//! 0.1 mm). A decomposition (parry3d's V-HACD) would add its concavity
-//! error to every contact and cost a second or more to build for a mesh of
-//! a few thousand triangles. What the triangles cannot give is the depth
-//! of a shape deep inside the solid: there the reported depth is the
-//! larger of parry3d's depth against the triangles it crosses and the
-//! depth of the shape's centre, a lower bound on the true depth (the shape
-//! must move at least its centre out). Settled grasps never need it; the
-//! planned grasps of `grasp_audit` on a mesh would report depths at least
-//! this large.
+//! surface, so distances to them are exact (to parry3d's GJK gap, a few
+//! micrometres: `tests/object.rs`), and so is the clearance settling asks
+//! (overlap or not, and the gap). A decomposition (parry3d's V-HACD) would
+//! add its concavity error to every contact and cost a second or more to
+//! build for a mesh of a few thousand triangles. What the triangles do not
+//! give exactly is a penetration depth: the depth reported is that of the
+//! deepest triangle (exact for a shape pressing into one face; across an
+//! edge a shape can leave a single triangle sideways, so it is a lower
+//! bound there: 2.0 mm for a true 2.6 mm at a prism's 90° bottom edge),
+//! and at least the depth of the shape's centre when that is inside the
+//! solid. Settled grasps penetrate by at most the settle tolerance (the
+//! clearance, not the depth, decides where fingers stop); planned grasps
+//! on a mesh report depths no larger than the true ones.
 
 use std::sync::Arc;
 

@@ -134,9 +134,9 @@ fn check_margin(field: &'static str, v: f64) -> Result<()> {
 /// **A mesh**: every hand primitive within `margin` of the mesh (by the
 /// signed distance of its centre, less its radius) against the triangle
 /// mesh with parry3d's `contact`, one contact per shape (the deepest or
-/// closest triangle). Exact for shapes outside or shallowly inside; for a
-/// shape whose centre is inside the solid, the depth reported is at least
-/// the centre's depth (a lower bound on the true depth: [`crate::object`]).
+/// closest triangle). Gaps are exact; a depth is the deepest triangle's
+/// (exact into one face, a lower bound across edges) and at least the
+/// depth of the shape's centre when that is inside ([`crate::object`]).
 ///
 /// # Errors
 /// [`GeometryError::InvalidSetting`] for a negative or non-finite margin;

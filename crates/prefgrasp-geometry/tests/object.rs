@@ -1,0 +1,315 @@
+//! Mesh objects as grasp objects (issue 19): contacts, settling, quality
+//! and rendering on a closed mesh, against parry3d's convex-polyhedron
+//! queries on the same solid (an independent reference: GJK / EPA on one
+//! convex shape, not the triangle-mesh code path).
+
+use parry3d_f64::query;
+use parry3d_f64::shape::ConvexPolyhedron;
+use prefgrasp_geometry::*;
+use prefgrasp_kinematics::builtin;
+use prefgrasp_kinematics::{GraspAttributes, Hand, HandConfiguration, LimitMode, Pose, Vector};
+use proptest::prelude::*;
+
+const TOL: f64 = 1e-4;
+const SIDES: usize = 24;
+const RADIUS: f64 = 0.035;
+const HEIGHT: f64 = 0.12;
+
+/// A closed regular prism standing on z = 0: `SIDES` sides, vertices on the
+/// circle of `RADIUS`.
+fn prism_vertices() -> Vec<Vector> {
+    let mut v = Vec::new();
+    for z in [0.0, HEIGHT] {
+        for k in 0..SIDES {
+            let a = 2.0 * std::f64::consts::PI * k as f64 / SIDES as f64;
+            v.push(Vector::new(RADIUS * a.cos(), RADIUS * a.sin(), z));
+        }
+    }
+    v.push(Vector::new(0.0, 0.0, 0.0));
+    v.push(Vector::new(0.0, 0.0, HEIGHT));
+    v
+}
+
+fn prism_mesh() -> MeshObject {
+    let n = SIDES as u32;
+    let (bottom, top) = (2 * n, 2 * n + 1);
+    let mut t = Vec::new();
+    for k in 0..n {
+        let k1 = (k + 1) % n;
+        t.push([k, k1, n + k1]);
+        t.push([k, n + k1, n + k]);
+        t.push([bottom, k1, k]);
+        t.push([top, n + k, n + k1]);
+    }
+    MeshObject::from_triangles(prism_vertices(), t, &MeshSettings::default()).expect("prism")
+}
+
+fn object() -> GraspObject {
+    GraspObject::mesh(prism_mesh()).expect("closed")
+}
+
+fn reference() -> ConvexPolyhedron {
+    ConvexPolyhedron::from_convex_hull(&prism_vertices()).expect("hull")
+}
+
+/// The reference signed distance of a placed shape to the prism: the gap
+/// apart, minus the EPA depth when overlapping (`-1` m when EPA gives up on
+/// a deep overlap: the bisections below only need the sign there).
+fn reference_distance(s: &PlacedShape) -> f64 {
+    let (p, corr) = s.primitive.to_parry();
+    let pose = corr.map_or(s.pose, |c| s.pose * c);
+    let id = Pose::IDENTITY;
+    let r = reference();
+    if query::intersection_test(&id, &r, &pose, p.as_shape())
+        .expect("supported")
+        .intersecting
+    {
+        query::contact(&id, &r, &pose, p.as_shape(), 0.0)
+            .expect("supported")
+            .map_or(-1.0, |c| c.dist.min(0.0))
+    } else {
+        query::distance(&id, &r, &pose, p.as_shape())
+            .expect("supported")
+            .distance
+    }
+}
+
+fn one_shape(s: PlacedShape) -> PosedHand {
+    PosedHand {
+        shapes: vec![s],
+        palm: Pose::IDENTITY,
+        fingertips: vec![],
+    }
+}
+
+fn primitive(kind: u8, a: f64, b: f64) -> Primitive {
+    match kind {
+        0 => Primitive::Sphere { radius: a },
+        1 => Primitive::Capsule {
+            radius: a,
+            half_length: b,
+        },
+        2 => Primitive::Box {
+            half_extents: Vector::new(a, b, 0.5 * (a + b)),
+        },
+        _ => Primitive::Cylinder {
+            radius: a,
+            half_length: b,
+        },
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(300))]
+
+    /// Shapes near the prism, apart or overlapping by up to 3 mm: the mesh
+    /// object's contact distance is the convex reference's.
+    #[test]
+    fn mesh_contacts_match_the_convex_reference(
+        kind in 0u8..4,
+        a in 0.004f64..0.012,
+        b in 0.004f64..0.02,
+        az in -3.2f64..3.2,
+        z in -0.02f64..0.14,
+        gap in -0.003f64..0.008,
+        axis in prop::array::uniform3(-1.0f64..1.0),
+        roll in -3.2f64..3.2,
+    ) {
+        let axis = Vector::from(axis);
+        prop_assume!(axis.length() > 0.1);
+        let rot = parry3d_f64::math::Rotation::from_scaled_axis(axis.normalize() * roll);
+        let prim = primitive(kind, a, b);
+        // place the shape along the outward radial direction, then move it
+        // so that the reference gap is `gap` (bisection on the offset)
+        let dir = Vector::new(az.cos(), az.sin(), 0.0);
+        let base = Vector::new(0.0, 0.0, z);
+        let at = |r: f64| PlacedShape::new(Pose::from_parts(base + dir * r, rot), prim, None);
+        let (mut lo, mut hi) = (0.0, 0.3);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if reference_distance(&at(mid)) < gap { lo = mid } else { hi = mid }
+        }
+        let s = at(0.5 * (lo + hi));
+        let truth = reference_distance(&s);
+        prop_assume!((truth - gap).abs() < 1e-6);
+        let report = hand_cup_contacts(&object(), &one_shape(s), 0.01).unwrap();
+        prop_assert_eq!(report.contacts.len(), 1);
+        let c = report.contacts[0];
+        prop_assert_eq!(c.part, CupPart::Surface);
+        prop_assert!((c.normal.length() - 1.0).abs() < 1e-9);
+        if truth > 0.0 {
+            // parry3d's GJK stops at a relative gap: its convex-polyhedron,
+            // triangle-by-triangle and triangle-mesh answers differ by up to
+            // a few micrometres on the same pair (measured: 6.4150, 6.4088
+            // and 6.4093 mm); 10 um is a tenth of the settle tolerance
+            prop_assert!((c.distance - truth).abs() < 1e-5, "mesh {} reference {}", c.distance, truth);
+            prop_assert!((report.min_distance - truth).abs() < 1e-5);
+            prop_assert!(((c.hand_point - c.cup_point).length() - c.distance).abs() < 1e-9);
+        } else {
+            // overlapping: the deepest triangle's depth, a lower bound on
+            // the solid's (across an edge a shape may leave one triangle
+            // sideways)
+            prop_assert!(c.distance < 0.0);
+            prop_assert!(-c.distance <= -truth + 1e-5, "mesh {} reference {}", c.distance, truth);
+        }
+    }
+
+    /// A ball overlapping the middle of a side face: the triangle's depth
+    /// is the solid's.
+    #[test]
+    fn a_ball_in_a_face_gets_the_exact_depth(
+        k in 0usize..SIDES,
+        z in 0.03f64..0.09,
+        radius in 0.002f64..0.004,
+        depth in 0.0f64..0.0015,
+    ) {
+        let mid = 2.0 * std::f64::consts::PI * (k as f64 + 0.5) / SIDES as f64;
+        let apothem = RADIUS * (std::f64::consts::PI / SIDES as f64).cos();
+        let n = Vector::new(mid.cos(), mid.sin(), 0.0);
+        let centre = n * (apothem + radius - depth) + Vector::Z * z;
+        let s = PlacedShape::new(Pose::from_translation(centre), Primitive::Sphere { radius }, None);
+        let report = hand_cup_contacts(&object(), &one_shape(s), 0.0).unwrap();
+        prop_assert!((report.max_penetration - depth).abs() < 1e-9, "{} vs {}", report.max_penetration, depth);
+        prop_assert!((report.contacts[0].normal - n).length() < 1e-9);
+    }
+}
+
+#[test]
+fn far_shapes_get_the_exact_clearance() {
+    for (centre, radius) in [
+        (Vector::new(0.2, 0.0, 0.05), 0.01),
+        (Vector::new(0.0, 0.0, 0.3), 0.02),
+        (Vector::new(-0.1, 0.1, -0.05), 0.005),
+    ] {
+        let s = PlacedShape::new(
+            Pose::from_translation(centre),
+            Primitive::Sphere { radius },
+            None,
+        );
+        let truth = reference_distance(&s);
+        let report = hand_cup_contacts(&object(), &one_shape(s), 0.001).unwrap();
+        assert!(report.contacts.is_empty());
+        assert!((report.min_distance - truth).abs() < 1e-5, "{centre}");
+        assert_eq!(report.max_penetration, 0.0);
+    }
+}
+
+#[test]
+fn a_shape_deep_inside_is_at_least_as_deep_as_its_centre() {
+    // a 5 mm ball 2 cm inside the side: no triangle within reach
+    let centre = Vector::new(RADIUS - 0.02, 0.0, 0.06);
+    let s = PlacedShape::new(
+        Pose::from_translation(centre),
+        Primitive::Sphere { radius: 0.005 },
+        None,
+    );
+    let o = object();
+    let centre_depth = -o.signed_distance(centre).unwrap().distance;
+    assert!(centre_depth > 0.019);
+    let report = hand_cup_contacts(&o, &one_shape(s), 0.0).unwrap();
+    assert!(report.penetrates());
+    assert!(report.max_penetration >= centre_depth - 1e-12);
+    // and never deeper than the true depth (the reference's EPA depth)
+    assert!(report.max_penetration <= -reference_distance(&s) + 1e-9);
+}
+
+#[test]
+fn an_open_mesh_is_not_a_grasp_object() {
+    let v = vec![Vector::ZERO, Vector::X, Vector::Y];
+    let m = MeshObject::from_triangles(v, vec![[0, 1, 2]], &MeshSettings::default()).unwrap();
+    assert!(matches!(
+        GraspObject::mesh(m),
+        Err(GeometryError::MeshNotClosed { .. })
+    ));
+}
+
+#[test]
+fn the_torque_reference_is_the_centroid_and_the_outer_radius() {
+    let o = object();
+    let (c, l) = o.as_ref().torque_reference();
+    assert!((c - Vector::new(0.0, 0.0, 0.5 * HEIGHT)).length() < 1e-12);
+    assert!((l - RADIUS.hypot(0.5 * HEIGHT)).abs() < 1e-12);
+    assert_eq!(o.kind(), "mesh");
+    assert!(o.as_cup().is_none());
+}
+
+fn plan(hand: &Hand, dir: Vector, centre: Vector, closure: f64) -> HandConfiguration {
+    let a = GraspAttributes::new(dir, centre, [closure; 3]).expect("valid attributes");
+    hand.configuration_from_attributes(&a, Vector::Z, LimitMode::Strict)
+        .expect("reachable")
+}
+
+#[test]
+fn side_grasps_settle_on_the_mesh_surface() {
+    let o = object();
+    let mut touching = 0;
+    for hand in [
+        builtin::three_finger().unwrap(),
+        builtin::two_finger().unwrap(),
+    ] {
+        let sh = HandShapes::new(&hand, &ShapeSettings::default()).unwrap();
+        for (az, closure) in [(-1.2, 0.75), (2.0, 0.6), (3.1, 0.9), (0.4, 0.5)] {
+            let dir = Vector::new(-f64::cos(az), -f64::sin(az), 0.0);
+            // palm 5 mm off the side, fingers wrapped into the solid
+            let centre = Vector::new(f64::cos(az), f64::sin(az), 0.0) * (RADIUS + 0.005)
+                + Vector::new(0.0, 0.0, 0.06);
+            let planned = plan(&hand, dir, centre, closure);
+            let s = settle(&hand, &sh, &o, &planned, &SettleSettings::default()).unwrap();
+            let posed =
+                PosedHand::from_configuration(&hand, &sh, &s.configuration, LimitMode::Clamp)
+                    .unwrap();
+            // the reference: each shape against the convex prism
+            let depth = posed
+                .shapes
+                .iter()
+                .map(|s| -reference_distance(s))
+                .fold(0.0_f64, f64::max);
+            assert!(depth <= 2.0 * TOL, "az {az}: reference depth {depth}");
+            for (f, r) in hand.fingers.iter().zip(&s.report.fingers) {
+                if let Some(c) = r.contact {
+                    touching += 1;
+                    let near = posed
+                        .shapes
+                        .iter()
+                        .filter(|s| s.link == Some(c.link))
+                        .map(reference_distance)
+                        .fold(f64::INFINITY, f64::min);
+                    assert!(near.abs() <= TOL + 1e-9, "{}: link at {near}", f.name);
+                } else {
+                    assert!((r.closure - r.planned_closure).abs() < 1e-9);
+                }
+            }
+            let q =
+                object_grasp_quality(&o, &s.report.contacts, &QualitySettings::default()).unwrap();
+            assert!(q.epsilon >= 0.0);
+        }
+    }
+    assert!(touching > 4, "only {touching} finger contacts");
+}
+
+#[test]
+fn the_mesh_renders_at_its_analytic_depth() {
+    // a camera 0.5 m above the top face, looking down
+    let camera = Camera::look_at(
+        Vector::new(0.0, 0.0, HEIGHT + 0.5),
+        Vector::new(0.0, 0.0, 0.0),
+        Vector::Y,
+    )
+    .unwrap();
+    let mut scene = Scene::new();
+    scene.add_object(&object());
+    let settings = RenderSettings::default();
+    let img = render_image(&settings, &scene, &camera).unwrap();
+    let (u, v) = (img.width / 2, img.height / 2);
+    let d = img.depth_at(u, v).expect("the centre pixel hits the top");
+    // the centre ray is not exactly the axis for an even image: its depth
+    // (camera z) is still the plane's, 0.5 m
+    assert!((d - 0.5).abs() < 1e-9, "{d}");
+    assert_eq!(img.label_at(u, v), PixelLabel::Cup);
+    // a camera inside the solid is refused
+    let inside = Camera::look_at(Vector::new(0.0, 0.0, 0.05), Vector::X, Vector::Z).unwrap();
+    assert!(matches!(
+        render_image(&settings, &scene, &inside),
+        Err(GeometryError::CameraInsideObject { .. })
+    ));
+}
