@@ -20,7 +20,7 @@ use std::time::Instant;
 
 use prefgrasp::control::prelude::{CupModels, CupTaskData, IntentModel, StrategyInput};
 use prefgrasp::features::{Environment, ExecutedProposal, ExecutionSettings, PreparedHand};
-use prefgrasp::geometry::{PosedHand, cup_grasp_quality, hand_cup_contacts};
+use prefgrasp::geometry::{PosedHand, hand_cup_contacts, object_grasp_quality};
 use prefgrasp::kinematics::{LimitMode, WorkspaceBox, builtin};
 use serde::Serialize;
 
@@ -164,7 +164,7 @@ fn main() -> Result<(), Box<dyn Error>> {
                     &p.configuration,
                     LimitMode::Clamp,
                 )?;
-                let report = hand_cup_contacts(&environment.cup, &posed, 1e-4)?;
+                let report = hand_cup_contacts(&environment.object, &posed, 1e-4)?;
                 let contacts: Vec<_> = report
                     .contacts
                     .iter()
@@ -173,7 +173,7 @@ fn main() -> Result<(), Box<dyn Error>> {
                         normal: c.normal,
                     })
                     .collect();
-                let q = cup_grasp_quality(&environment.cup, &contacts, &settings.quality)?;
+                let q = object_grasp_quality(&environment.object, &contacts, &settings.quality)?;
                 planned[k].push(Sample {
                     depth: report.max_penetration,
                     closure: q.force_closure,

@@ -11,7 +11,7 @@
 
 use prefgrasp_control::prelude::Proposal;
 use prefgrasp_geometry::{
-    GraspQuality, QualitySettings, SettleReport, SettleSettings, cup_grasp_quality, settle_warm,
+    GraspQuality, QualitySettings, SettleReport, SettleSettings, object_grasp_quality, settle_warm,
 };
 use prefgrasp_kinematics::{GraspAttributes, HandConfiguration, LimitMode};
 use serde::{Deserialize, Serialize};
@@ -101,11 +101,11 @@ pub struct ExecutedProposal {
 }
 
 impl ExecutedProposal {
-    /// Settles a proposal of `robot` on the environment's cup and measures
+    /// Settles a proposal of `robot` on the environment's object and measures
     /// the executed grasp's quality.
     ///
     /// # Errors
-    /// The geometry errors of [`settle()`](prefgrasp_geometry::settle()) and [`cup_grasp_quality`], and the
+    /// The geometry errors of [`settle()`](prefgrasp_geometry::settle()) and [`object_grasp_quality`], and the
     /// kinematics errors of the executed attributes.
     pub fn execute(
         planned: Proposal,
@@ -132,12 +132,13 @@ impl ExecutedProposal {
         let s = settle_warm(
             &robot.hand,
             &robot.shapes,
-            &environment.cup,
+            &environment.object,
             &planned.configuration,
             &settings.settle,
             previous,
         )?;
-        let quality = cup_grasp_quality(&environment.cup, &s.report.contacts, &settings.quality)?;
+        let quality =
+            object_grasp_quality(&environment.object, &s.report.contacts, &settings.quality)?;
         let attributes = robot
             .hand
             .attributes_with(&s.configuration, LimitMode::Clamp)?;

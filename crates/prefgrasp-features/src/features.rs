@@ -270,7 +270,7 @@ impl VisionDistance {
         let mut scene = Scene::new();
         scene.add_hand(&posed)?;
         if self.settings.include_cup {
-            scene.add_cup(&environment.cup);
+            scene.add_object(&environment.object);
         }
         let img = self.renderer.render(&scene, &self.settings.camera)?;
         Ok(img

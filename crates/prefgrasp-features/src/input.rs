@@ -6,7 +6,7 @@ use std::cell::OnceCell;
 use prefgrasp_control::prelude::{
     CupModels, GaussianTaskModel, MimicWeights, Proposal, TaskDistribution,
 };
-use prefgrasp_geometry::{Cup, CupGeometry, HandShapes, ShapeSettings};
+use prefgrasp_geometry::{Cup, CupGeometry, GraspObject, HandShapes, ShapeSettings};
 use prefgrasp_kinematics::{
     GraspAttributes, Hand, HandConfiguration, HandMapping, LimitMode, LinkPoses,
 };
@@ -42,8 +42,8 @@ pub struct Environment {
     pub task_model: GaussianTaskModel,
     /// `λ_a` (eq. 12), for O2.
     pub weights: MimicWeights,
-    /// The object.
-    pub cup: CupGeometry,
+    /// The object grasped: the built-in cup or a closed mesh.
+    pub object: GraspObject,
 }
 
 impl Environment {
@@ -62,11 +62,18 @@ impl Environment {
     /// # Errors
     /// [`FeatureError::Kinematics`] for an invalid cup.
     pub fn from_models(models: &CupModels, cup: &Cup) -> Result<Self> {
-        Ok(Self {
+        Ok(Self::new(models, CupGeometry::new(cup)?.into()))
+    }
+
+    /// The environment of fitted task models (the cup's, or a lab's own
+    /// from [`prefgrasp_control::samples::GraspSamples::fit`]) and any
+    /// object.
+    pub fn new(models: &CupModels, object: GraspObject) -> Self {
+        Self {
             task_model: models.robot.clone(),
             weights: models.weights,
-            cup: CupGeometry::new(cup)?,
-        })
+            object,
+        }
     }
 }
 
