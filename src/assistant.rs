@@ -5,7 +5,7 @@
 //! [`Calibration`] in `calibration`; [`AssistantModel`] files, their training
 //! and the shipped models in `model_file`; one operator's adaptation
 //! (feedback, queries, [`OperatorProfile`] files) in `operator`; the error
-//! type in `error`. Every proposal is executed (settled on the cup, DESIGN
+//! type in `error`. Every proposal is executed (settled on the object, DESIGN
 //! decision 9) inside [`Assistant::assist`], and the features, the ranking
 //! and the task success are computed on the executed grasps — unless the
 //! model ranks the paper's planned-grasp features
@@ -38,7 +38,7 @@ use crate::features::{
     Environment, ExecutedProposal, ExecutionSettings, FeatureGrasp, FeatureMatrix,
     InterpretationLayer, Operator, PreparedHand, ProposedGrasp,
 };
-use crate::geometry::SettleReport;
+use crate::geometry::{CupGeometry, GraspObject, SettleReport};
 use crate::kinematics::{
     AttributeBounds, GraspAttributes, Hand, HandConfiguration, Vector, WorkspaceBox, builtin,
 };
@@ -51,7 +51,7 @@ pub struct Assistance {
     /// Every strategy's proposal as planned (attributes, joint
     /// configuration, solve report), in strategy order.
     pub proposals: Vec<Proposal>,
-    /// Every proposal as the robot executes it (settled on the cup: the
+    /// Every proposal as the robot executes it (settled on the object: the
     /// executed configuration and attributes, the settle report with every
     /// finger's contact, the grasp quality), in strategy order. Empty for
     /// an assistant whose model ranks planned-grasp features (nothing is
@@ -83,7 +83,7 @@ impl Assistance {
         &self.proposals[self.chosen]
     }
 
-    /// The grasp to execute: the chosen proposal settled on the cup (the
+    /// The grasp to execute: the chosen proposal settled on the object (the
     /// configuration the hand reaches, its contacts and quality); `None`
     /// when the assistant ranks planned-grasp features and settles nothing.
     pub fn executed_grasp(&self) -> Option<&ExecutedProposal> {
@@ -118,7 +118,7 @@ impl Command {
 }
 
 /// Preference-aware assistance for one robot hand: strategies propose
-/// grasps, each is settled on the cup (the grasp the robot executes), the
+/// grasps, each is settled on the object (the grasp the robot executes), the
 /// interpretation layer turns them into features, the preference model
 /// ranks them, the policy chooses.
 ///
@@ -159,6 +159,8 @@ pub struct AssistantBuilder {
     image_side: usize,
     search: Option<SqpSettings>,
     execution: Option<ExecutionSettings>,
+    task_models: Option<CupModels>,
+    object: Option<GraspObject>,
 }
 
 impl AssistantBuilder {
@@ -186,6 +188,24 @@ impl AssistantBuilder {
         self.search = Some(settings);
         self
     }
+    /// Sets the task models the defaults are made from: the robot task
+    /// model, the intent model and the mimic weights (default:
+    /// [`CupModels::builtin`]). A lab's own, from its recorded grasps:
+    /// [`GraspSamples::fit`](crate::control::samples::GraspSamples::fit).
+    /// The default strategies, intent model and layer then use them; parts
+    /// set explicitly keep their own.
+    pub fn task_models(mut self, models: CupModels) -> Self {
+        self.task_models = Some(models);
+        self
+    }
+    /// Sets the object grasped (default: the built-in cup): the default
+    /// layer's environment settles and renders on it. With
+    /// [`AssistantBuilder::layer`] set the layer's own environment applies
+    /// and `build` refuses this one.
+    pub fn object(mut self, object: GraspObject) -> Self {
+        self.object = Some(object);
+        self
+    }
     /// Adds a strategy after the others.
     pub fn add_strategy(mut self, strategy: Box<dyn Strategy + Send + Sync>) -> Self {
         self.extra.push(strategy);
@@ -203,7 +223,9 @@ impl AssistantBuilder {
         self
     }
     /// Sets the trained model (default: the shipped model of a built-in
-    /// hand, when the robot is one).
+    /// hand, when the robot is one and the object and task models are the
+    /// built-in cup's; with [`AssistantBuilder::object`] or
+    /// [`AssistantBuilder::task_models`] a model is required).
     pub fn model(mut self, model: AssistantModel) -> Self {
         self.model = Some(model);
         self
@@ -240,10 +262,18 @@ impl AssistantBuilder {
         }
         let need_models =
             self.strategies.is_none() || self.intent_model.is_none() || self.layer.is_none();
-        let cup_models = if need_models {
-            Some(CupModels::builtin()?)
-        } else {
-            None
+        if self.object.is_some() && self.layer.is_some() {
+            return Err(AssistError::Setup {
+                reason: "the object applies to the default layer; \
+                         give the layer's environment the object instead"
+                    .into(),
+            });
+        }
+        let custom_object = self.object.is_some() || self.task_models.is_some();
+        let cup_models = match (need_models, self.task_models) {
+            (_, Some(m)) => Some(m),
+            (true, None) => Some(CupModels::builtin()?),
+            (false, None) => None,
         };
         if let Some(s) = &self.search {
             if self.strategies.is_some() {
@@ -272,10 +302,13 @@ impl AssistantBuilder {
         };
         let layer = match (self.layer, &cup_models) {
             (Some(l), _) => l,
-            (None, Some(m)) => InterpretationLayer::standard(
-                Environment::from_models(m, &crate::geometry::Cup::default())?,
-                self.image_side,
-            )?,
+            (None, Some(m)) => {
+                let object = match self.object {
+                    Some(o) => o,
+                    None => CupGeometry::new(&crate::geometry::Cup::default())?.into(),
+                };
+                InterpretationLayer::standard(Environment::new(m, object), self.image_side)?
+            }
             (None, None) => {
                 return Err(AssistError::Setup {
                     reason: "no interpretation layer".into(),
@@ -284,6 +317,14 @@ impl AssistantBuilder {
         };
         let model = match self.model {
             Some(m) => m,
+            None if custom_object => {
+                return Err(AssistError::Setup {
+                    reason: "the shipped models were trained on the built-in cup and its \
+                             tasks; give a model trained for this object and these task \
+                             models (examples/custom_object.rs trains one)"
+                        .into(),
+                });
+            }
             None => shipped_model(self.robot.name())?,
         };
         let names: Vec<String> = strategies.iter().map(|s| s.name().to_owned()).collect();
@@ -387,6 +428,8 @@ impl Assistant {
             image_side: 32,
             search: None,
             execution: None,
+            task_models: None,
+            object: None,
         }
     }
 
@@ -447,7 +490,7 @@ impl Assistant {
     }
 
     /// One decision: every strategy proposes a grasp for the command, every
-    /// proposal is settled on the cup (the palm stops clear of it, each
+    /// proposal is settled on the object (the palm stops clear of it, each
     /// finger at first contact; warm-started from the same strategy's
     /// settle of the previous call) and its quality measured, the features
     /// are computed on the executed grasps, the model ranks the proposals,
