@@ -10,7 +10,9 @@
 //! 9) and the interpretation layer computes O1-O5 on the grasp
 //! [`ExecutionSettings::features_on`] names (the executed one by default).
 
-use prefgrasp_control::cup::{CupModels, CupTaskData, HAND_OVER_TASK, MOVE_TASK, USE_TASK};
+use prefgrasp_control::cup::{
+    CupModels, CupTaskData, HAND_OVER_TASK, HumanCommand, MOVE_TASK, USE_TASK,
+};
 use prefgrasp_control::intent::IntentModel;
 use prefgrasp_control::strategy::StrategyInput;
 use prefgrasp_features::{
@@ -75,6 +77,10 @@ pub struct HandProposals {
 /// Commands, proposals and features of the study, before any evaluator.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Scenario {
+    /// The task names, in task-index order (the built-in cup's
+    /// [`TASK_NAMES`] unless the scenario is of another object).
+    #[serde(default = "cup_task_names")]
+    pub tasks: Vec<String>,
     /// Strategy names (C1, C2, C3: `intent`, `mimic`, `hybrid`).
     pub strategies: Vec<String>,
     /// Feature names (O1-O5).
@@ -83,6 +89,10 @@ pub struct Scenario {
     pub commands: Vec<CommandInfo>,
     /// For each hand in turn, every command's proposals.
     pub proposals: Vec<HandProposals>,
+}
+
+fn cup_task_names() -> Vec<String> {
+    TASK_NAMES.map(str::to_owned).to_vec()
 }
 
 /// The built-in robot hands of the study, 3-finger first.
@@ -157,17 +167,67 @@ impl Scenario {
         seed: u64,
         image_side: usize,
         hands: Vec<(String, Hand)>,
-        mut on_command: impl FnMut(usize, usize),
+        on_command: impl FnMut(usize, usize),
     ) -> Result<Self> {
         execution.validate()?;
         let models = CupModels::builtin()?;
-        let layer = InterpretationLayer::standard(Environment::builtin()?, image_side)?;
         let human = PreparedHand::new(builtin::human()?)?;
         let raw = CupTaskData::default().commands(&human.hand, per_task, seed)?;
+        Self::generate_on(
+            &models,
+            Environment::builtin()?,
+            &human,
+            &raw,
+            strategies,
+            execution,
+            image_side,
+            hands,
+            on_command,
+        )
+    }
+
+    /// The scenario of any object and task models: the operator commands
+    /// `raw` (each with its task index into `models`' task set), the given
+    /// strategies on each hand of `hands`, every proposal executed on
+    /// `environment`'s object with `execution`, O1-O5 at `image_side`
+    /// pixels. [`Scenario::generate_executed`] is this on the built-in cup
+    /// with commands drawn from its task data; a lab's object comes with
+    /// its own models ([`prefgrasp_control::samples::GraspSamples::fit`])
+    /// and commands (e.g. its operators' recorded grasps realised on the
+    /// human hand: `examples/custom_object.rs`).
+    ///
+    /// # Errors
+    /// [`crate::StudyError::InvalidConfig`] for a command whose task is not
+    /// one of the models'; as [`Scenario::generate_executed`].
+    #[allow(clippy::too_many_arguments)]
+    pub fn generate_on(
+        models: &CupModels,
+        environment: Environment,
+        human: &PreparedHand,
+        raw: &[HumanCommand],
+        strategies: &[Box<dyn prefgrasp_control::prelude::Strategy + Send + Sync>],
+        execution: &ExecutionSettings,
+        image_side: usize,
+        hands: Vec<(String, Hand)>,
+        mut on_command: impl FnMut(usize, usize),
+    ) -> Result<Self> {
+        execution.validate()?;
+        let tasks: Vec<String> = models.intent.tasks().names().to_vec();
+        if let Some(c) = raw.iter().find(|c| c.task >= tasks.len()) {
+            return Err(crate::StudyError::InvalidConfig {
+                field: "commands".into(),
+                reason: format!(
+                    "a command of task #{} where the models have {} tasks",
+                    c.task,
+                    tasks.len()
+                ),
+            });
+        }
+        let layer = InterpretationLayer::standard(environment, image_side)?;
         let mut commands = Vec::with_capacity(raw.len());
         let mut intents = Vec::with_capacity(raw.len());
-        let mut counters = [0u32; 3];
-        for c in &raw {
+        let mut counters = vec![0u32; tasks.len()];
+        for c in raw {
             let intent = models.intent.infer(&c.attributes)?;
             let index = counters[c.task];
             counters[c.task] += 1;
@@ -188,7 +248,7 @@ impl Scenario {
             let robot = PreparedHand::new(hand)?;
             let bounds = robot.hand.attribute_bounds(&WorkspaceBox::default())?;
             for (ci, (c, intent)) in raw.iter().zip(&intents).enumerate() {
-                let operator = Operator::new(&human, &c.configuration, intent)?;
+                let operator = Operator::new(human, &c.configuration, intent)?;
                 let input = StrategyInput::new(&operator.attributes, intent, &robot.hand, &bounds)
                     .forward_hint(c.forward);
                 let props = strategies
@@ -198,7 +258,7 @@ impl Scenario {
                 if strategy_names.is_empty() {
                     strategy_names = props.iter().map(|p| p.strategy.clone()).collect();
                 }
-                // every proposal settled on the cup (DESIGN decision 9)
+                // every proposal settled on the object (DESIGN decision 9)
                 let executed = props
                     .into_iter()
                     .map(|p| ExecutedProposal::execute(p, &robot, layer.environment(), execution))
@@ -228,6 +288,7 @@ impl Scenario {
             }
         }
         Ok(Self {
+            tasks,
             strategies: strategy_names,
             features: layer.names(),
             commands,

@@ -237,11 +237,22 @@ impl SimulationConfig {
         }
     }
 
-    /// Checks every setting.
+    /// Checks every setting, with one population per task of the built-in
+    /// cup ([`TASK_NAMES`], in that order).
     ///
     /// # Errors
     /// [`crate::StudyError::InvalidConfig`] naming the field.
     pub fn validate(&self) -> Result<()> {
+        self.validate_for(&TASK_NAMES)
+    }
+
+    /// [`SimulationConfig::validate`] for a scenario of the tasks `names`
+    /// (another object's: [`Scenario::tasks`]): one population per task,
+    /// named as the task, in the same order.
+    ///
+    /// # Errors
+    /// As [`SimulationConfig::validate`].
+    pub fn validate_for<S: AsRef<str>>(&self, names: &[S]) -> Result<()> {
         if self.commands_per_task == 0 {
             return Err(invalid("commands_per_task", "must be at least 1"));
         }
@@ -254,16 +265,17 @@ impl SimulationConfig {
         self.execution
             .validate()
             .map_err(|e| invalid("execution", e.to_string()))?;
-        if self.tasks.len() != TASK_NAMES.len() {
+        let names: Vec<&str> = names.iter().map(AsRef::as_ref).collect();
+        if self.tasks.len() != names.len() {
             return Err(invalid(
                 "tasks",
                 format!(
-                    "{} populations, need one per task {TASK_NAMES:?}",
+                    "{} populations, need one per task {names:?}",
                     self.tasks.len()
                 ),
             ));
         }
-        for (i, (p, want)) in self.tasks.iter().zip(TASK_NAMES).enumerate() {
+        for (i, (p, &want)) in self.tasks.iter().zip(&names).enumerate() {
             let f = |name: &str| format!("tasks[{i}].{name}");
             if p.task != want {
                 return Err(invalid(
@@ -393,7 +405,7 @@ impl SimulationConfig {
         scenario: Scenario,
         layer: &SimulationLayer,
     ) -> Result<(Simulation, LayerTrace)> {
-        self.validate()?;
+        self.validate_for(&scenario.tasks)?;
         layer.validate()?;
         if scenario.features.len() != FEATURES || scenario.strategies.len() < STRATEGIES {
             return Err(invalid(
@@ -486,7 +498,7 @@ impl SimulationConfig {
                 random.push(is_random);
                 trials.push(TrialRecord {
                     subject: e as u32,
-                    task: TASK_NAMES[c.task].to_owned(),
+                    task: scenario.tasks[c.task].clone(),
                     command: c.index,
                     hand: hp.hand.clone(),
                     proposals: hp.proposals.clone(),
