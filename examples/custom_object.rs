@@ -1,0 +1,299 @@
+//! The assistant for an object of your own: a mesh, task models fitted on
+//! recorded grasps, a preference model trained on SIMULATED rankings of it,
+//! and one assisted command, with a picture.
+//!
+//! `cargo run --release --example custom_object` (about a second once
+//! built). It ships a bottle (`examples/objects/bottle.obj`, 7 cm wide, 22
+//! cm tall, written by `MeshObject::lathe` from `mesh::bottle_profile`) and
+//! a grasp-sample file for two tasks, `pour` and `hand_over`
+//! (`examples/objects/bottle_grasps.csv`, SIMULATED grasps drawn by
+//! `make_bottle_grasps.py` around grasps chosen by hand).
+//!
+//! What a lab changes to use its own object and trials:
+//! - the mesh: its own OBJ or STL file (`MeshObject::load`, in metres or
+//!   with `MeshSettings::scale`; it must be closed);
+//! - the sample file: its robots' and operators' recorded grasps per task
+//!   (docs/data-format.md, "Grasp sample files");
+//! - the rankings: its evaluators' trials (`TrialSet::load`, the format of
+//!   docs/data-format.md) instead of the simulated ones below, and
+//!   `AssistantModel::train` on them.
+
+use std::error::Error;
+use std::path::{Path, PathBuf};
+
+use prefgrasp::assistant::TrainSettings;
+use prefgrasp::control::cup::HumanCommand;
+use prefgrasp::control::prelude::GaussianParams;
+use prefgrasp::control::samples::GraspSamples;
+use prefgrasp::features::{Environment, ExecutionSettings, PreparedHand};
+use prefgrasp::geometry::{
+    CameraPreset, FigureScene, GraspObject, LinkColours, MeshObject, MeshSettings, Picture,
+    PosedHand, Rgb, ShadedRenderer, ShadedSettings, strategy_colour,
+};
+use prefgrasp::kinematics::{GraspAttributes, Hand, LimitMode, Vector, builtin};
+use prefgrasp::study::scenario::Scenario;
+use prefgrasp::study::simulate::SimulationConfig;
+use prefgrasp::{Assistant, AssistantModel, Command};
+
+fn main() -> Result<(), Box<dyn Error>> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/objects");
+
+    // 1. The object: a closed triangle mesh in metres.
+    let mesh = MeshObject::load(dir.join("bottle.obj"), &MeshSettings::default())?;
+    println!(
+        "object: bottle.obj, {} triangles, closed {}, volume {:.0} ml",
+        mesh.triangles().len(),
+        mesh.is_closed(),
+        mesh.volume().unwrap_or(0.0) * 1e6
+    );
+    let object = GraspObject::mesh(mesh)?;
+
+    // 2. The task models from recorded grasps: M_r (eq. 6-8), the intent
+    // model M (eq. 5) and the mimic weights (eq. 12-13).
+    let samples = GraspSamples::load(&dir.join("bottle_grasps.csv"), None)?;
+    let models = samples.fit(&GaussianParams::default())?;
+    let tasks: Vec<String> = samples.tasks().names().to_vec();
+    println!(
+        "task models: {:?}, fitted on {} robot and {} operator grasps (SIMULATED samples)",
+        tasks,
+        samples.robot.len(),
+        samples.operator.len()
+    );
+
+    // 3. Operator commands: each recorded operator grasp realised on the
+    // human hand. Every other one trains; the rest are held out.
+    let human = PreparedHand::new(builtin::human()?)?;
+    let commands = commands_of(&samples, &human.hand)?;
+    let (train, held_out): (Vec<_>, Vec<_>) = commands
+        .into_iter()
+        .enumerate()
+        .partition(|(i, _)| i % 2 == 0);
+    let train: Vec<HumanCommand> = train.into_iter().map(|(_, c)| c).collect();
+    let held_out: Vec<HumanCommand> = held_out.into_iter().map(|(_, c)| c).collect();
+
+    // 4. The three built-in strategies on the 3-finger hand, every proposal
+    // settled on the bottle, O1-O5 on the executed grasps.
+    let robot = builtin::three_finger()?;
+    let strategies = models.strategies();
+    let scenario = Scenario::generate_on(
+        &models,
+        Environment::new(&models, object.clone()),
+        &human,
+        &train,
+        &strategies,
+        &ExecutionSettings::default(),
+        32,
+        vec![("three_finger".to_owned(), robot.clone())],
+        |_, _| {},
+    )?;
+
+    // 5. SIMULATED evaluators rank them: the built-in study's populations
+    // of Use (for pour) and HandOver (for hand_over), without the cup's
+    // grasp habits.
+    let cup_study = SimulationConfig::default();
+    let mut config = SimulationConfig {
+        tasks: vec![cup_study.tasks[0].clone(), cup_study.tasks[2].clone()],
+        ..cup_study
+    };
+    for (p, name) in config.tasks.iter_mut().zip(&tasks) {
+        p.task = name.clone();
+        p.habits.clear();
+    }
+    let trials = config.rank(scenario)?.trials;
+    println!(
+        "{} SIMULATED rankings ({} commands x {} evaluators)",
+        trials.trials.len(),
+        train.len(),
+        config.evaluators
+    );
+
+    // 6. Train the preference model (SMUWT) on them.
+    let (model, test) = AssistantModel::train(
+        &trials,
+        robot.name(),
+        |_| true,
+        &TrainSettings::default(),
+        "SMUWT on SIMULATED rankings of the bottle (examples/custom_object.rs)",
+    )?;
+    println!(
+        "trained: held-out exact-order accuracy {:.3}, least preferred {:.3}",
+        test.accuracy, test.least_preferred_accuracy
+    );
+
+    // 7. The assistant for the bottle, and one held-out command.
+    let mut assistant = Assistant::builder(robot.clone())
+        .object(object.clone())
+        .task_models(models)
+        .model(model)
+        .build()?;
+    let command = &held_out[0];
+    let out = assistant.assist(&Command::new(command.configuration.clone()))?;
+    let t = out.intent.probabilities();
+    println!();
+    println!(
+        "held-out command of task `{}`: inferred intent {}",
+        tasks[command.task],
+        tasks
+            .iter()
+            .zip(t)
+            .map(|(n, p)| format!("{n} {p:.2}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    println!(
+        "{:<8} {:>4} {:>7} {:>9} {:>12} {:>8} {:>7} {:>7}",
+        "strategy", "rank", "score", "task succ", "depth mm", "retreat", "touch", "eps"
+    );
+    for r in &out.ranking {
+        let e = out
+            .executed
+            .iter()
+            .find(|e| e.strategy() == r.strategy)
+            .ok_or("every proposal is executed")?;
+        println!(
+            "{:<8} {:>4} {:>7.3} {:>9.3} {:>12.3} {:>6.1}mm {:>5}/{} {:>7.4}",
+            r.strategy,
+            r.rank,
+            r.score,
+            r.task_success,
+            e.settle.max_penetration * 1e3,
+            e.settle.palm_retreat * 1e3,
+            e.settle.fingers_in_contact(),
+            e.settle.fingers.len(),
+            e.quality.epsilon
+        );
+    }
+    let g = out.executed_grasp().ok_or("executed grasps are ranked")?;
+    println!(
+        "chosen: {} (confidence {:.2}), settled on the bottle with {} contacts",
+        g.strategy(),
+        out.confidence,
+        g.settle.contacts.len()
+    );
+
+    // 8. A picture: the operator's grasp and the three executed proposals.
+    let out_dir = PathBuf::from("target/custom_object");
+    std::fs::create_dir_all(&out_dir)?;
+    let prepared_robot = PreparedHand::new(robot)?;
+    let mut panels = vec![(
+        "operator".to_owned(),
+        format!("task {}", tasks[command.task]),
+        PosedHand::from_configuration(
+            &human.hand,
+            &human.shapes,
+            &command.configuration,
+            LimitMode::Clamp,
+        )?,
+        human.hand.clone(),
+        Vec::new(),
+    )];
+    for r in &out.ranking {
+        let e = out
+            .executed
+            .iter()
+            .find(|e| e.strategy() == r.strategy)
+            .ok_or("every proposal is executed")?;
+        panels.push((
+            e.strategy().to_owned(),
+            format!("rank {}, eps {:.3}", r.rank, e.quality.epsilon),
+            PosedHand::from_configuration(
+                &prepared_robot.hand,
+                &prepared_robot.shapes,
+                &e.configuration,
+                LimitMode::Clamp,
+            )?,
+            prepared_robot.hand.clone(),
+            e.settle.contacts.iter().map(|c| c.point).collect(),
+        ));
+    }
+    let png = out_dir.join("grasps.png");
+    picture(&panels, &object)?.write_png(&png)?;
+    println!(
+        "picture of the command and the executed proposals: {}",
+        png.display()
+    );
+    Ok(())
+}
+
+/// Each operator grasp of the sample file as a command of the human hand:
+/// the attributes realised by `configuration_from_attributes`, the palm's
+/// forward axis horizontal and across the palm direction.
+fn commands_of(samples: &GraspSamples, human: &Hand) -> Result<Vec<HumanCommand>, Box<dyn Error>> {
+    let mut out = Vec::new();
+    for task in 0..samples.operator.tasks().len() {
+        for a in samples.operator.samples(task) {
+            let a = GraspAttributes::from_slice(a)?;
+            let d = a.palm_direction();
+            let across = d.cross(Vector::Z);
+            let forward = if across.length() > 0.1 {
+                across.normalize()
+            } else {
+                Vector::X
+            };
+            let configuration =
+                human.configuration_from_attributes(&a, forward, LimitMode::Clamp)?;
+            out.push(HumanCommand {
+                task,
+                habit: "recorded",
+                attributes: human.attributes_with(&configuration, LimitMode::Clamp)?,
+                forward: human.palm_forward(&configuration)?,
+                configuration,
+            });
+        }
+    }
+    Ok(out)
+}
+
+type Panel = (String, String, PosedHand, Hand, Vec<Vector>);
+
+const OBJECT_COLOUR: Rgb = Rgb::new(200, 222, 236);
+
+/// The panels side by side, from the three-quarter view and from the side,
+/// one camera per view for all.
+fn picture(panels: &[Panel], object: &GraspObject) -> Result<Picture, Box<dyn Error>> {
+    let (w, h) = (420, 420);
+    let renderer = ShadedRenderer::new(ShadedSettings::with_size(w, h))?;
+    let mut scenes = Vec::new();
+    for (strategy, _, posed, hand, contacts) in panels {
+        let mut scene = FigureScene::new();
+        scene.add_hand(
+            posed,
+            &LinkColours::by_finger(hand, strategy_colour(strategy)),
+        )?;
+        scene.add_object(object, OBJECT_COLOUR);
+        scene.add_contacts(contacts)?;
+        scenes.push(scene);
+    }
+    let spheres: Vec<(Vector, f64)> = scenes.iter().flat_map(FigureScene::spheres).collect();
+    let settings = renderer.settings();
+    let views = [CameraPreset::ThreeQuarter, CameraPreset::Top];
+    let (header, footer) = (56, 30);
+    let mut pic = Picture::new(
+        w * panels.len(),
+        header + h * views.len() + footer,
+        Rgb::WHITE,
+    )?;
+    pic.draw_text(
+        12,
+        (header + h * views.len() + 6) as i64,
+        "SIMULATED study. Top: three-quarter view; bottom: from above. Proposals as executed \
+         (settled on the bottle mesh); magenta: contacts.",
+        2,
+        Rgb::new(70, 70, 70),
+    );
+    for (i, ((strategy, line, ..), scene)) in panels.iter().zip(&scenes).enumerate() {
+        let x = (i * w) as i64;
+        for (k, view) in views.iter().enumerate() {
+            let camera = view.frame_spheres(&spheres, settings.fov_y, w as f64 / h as f64)?;
+            let img = renderer.render(scene, &camera)?;
+            pic.blit(&img.picture, x, (header + k * h) as i64);
+        }
+        pic.fill_rect(x + 12, 10, 16, 16, strategy_colour(strategy));
+        pic.draw_text(x + 36, 10, strategy, 2, Rgb::BLACK);
+        pic.draw_text(x + 36, 34, line, 2, Rgb::new(70, 70, 70));
+        if i > 0 {
+            pic.fill_rect(x, 0, 2, header + h * views.len(), Rgb::new(200, 200, 200));
+        }
+    }
+    Ok(pic)
+}
