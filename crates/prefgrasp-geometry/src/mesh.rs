@@ -24,19 +24,52 @@
 //! 4. Drops zero-area triangles (a repeated vertex, or edges parallel to
 //!    within rounding); a mesh whose triangles all have zero area is
 //!    [`GeometryError::DegenerateMesh`].
-//! 5. Decides whether the mesh is **closed** ([`MeshObject::is_closed`]).
-//!    A closed mesh whose triangles wind inward (negative signed volume,
-//!    an "inside-out" file) has every triangle flipped so that its normals
-//!    point outward and its volume is positive ([`MeshObject::flipped`]
-//!    says whether this happened).
+//! 5. Splits the mesh into its **connected components** (triangles that
+//!    share a vertex, after welding, belong to one component) and decides
+//!    whether it is **closed** ([`MeshObject::is_closed`]): every component
+//!    is. Each component of a closed mesh whose triangles wind inward
+//!    (negative signed volume, an "inside-out" part) has its triangles
+//!    flipped so that its normals point outward and its volume is positive
+//!    ([`MeshObject::flipped`] says whether this happened to any).
+//!
+//! # Several closed parts: their union
+//!
+//! A closed mesh of several components (a mug's body and a handle modelled
+//! as separate closed shells that pass into each other, as CAD exports and
+//! [`MeshObject::union`] make them) stands for the **union** of the solids
+//! its components enclose. [`MeshObject::signed_distance`] is the minimum,
+//! over the components, of each component's own signed distance (each its
+//! own parry3d `TriMesh`, its inside told by its own pseudo-normals):
+//!
+//! * **outside** the union (outside every part) this is the exact distance
+//!   to the union: the nearest point of the union lies on the nearest part;
+//! * **on** the union's surface it is 0, and on a part's surface embedded
+//!   in another part it is negative (that surface is material);
+//! * **inside** it is negative, correctly signed, and its magnitude is the
+//!   depth below the surface of the part the point is deepest in: a lower
+//!   bound on the true depth below the union's surface (that surface lies
+//!   outside the interior of every part, so it is at least as far), equal to
+//!   it except where parts overlap.
+//!
+//! A single pseudo-normal test over the whole mesh would be wrong there: at
+//! a point inside one part, near the embedded surface of another part (the
+//! handle's end inside the wall), the nearest triangle is that embedded
+//! surface, whose pseudo-normal points away from the point, so the point
+//! would be called outside.
+//!
+//! [`MeshObject::volume`] is the sum of the components' volumes: where
+//! parts overlap, the overlap is counted twice (once per part).
 //!
 //! # Queries
 //!
 //! [`MeshObject::closest_point`] (any mesh), [`MeshObject::signed_distance`]
 //! (closed meshes: inside and outside are told by parry3d's angle-weighted
-//! pseudo-normals, exact for a closed, consistently oriented mesh) and
-//! [`MeshObject::cast_ray`] (any mesh) go through parry3d's `TriMesh` and
-//! its bounding-volume hierarchy.
+//! pseudo-normals, exact for a closed, consistently oriented component, and
+//! combined over components as above), [`MeshObject::cast_ray`] and
+//! [`MeshObject::cast_ray_normal`] (any mesh) go through parry3d's
+//! `TriMesh` and its bounding-volume hierarchy. [`MeshObject::to_obj`]
+//! writes the mesh as OBJ text that loads back to the same vertices and
+//! triangles.
 
 use std::collections::HashMap;
 use std::io::Cursor;
@@ -119,7 +152,24 @@ pub struct MeshObject {
     volume: Option<f64>,
     aabb: (Vector, Vector),
     sphere: (Vector, f64),
-    shape: TriMesh,
+    /// One per connected component (never empty).
+    parts: Vec<MeshPart>,
+    /// The whole mesh for closest points and rays, when it has several
+    /// components (with one, it is `parts[0].shape`).
+    whole: Option<TriMesh>,
+}
+
+/// One connected component of a [`MeshObject`], for the crate's contact
+/// code: its own parry3d mesh (oriented, with pseudo-normals, when the
+/// mesh is closed) and its bounds.
+#[derive(Debug, Clone)]
+pub(crate) struct MeshPart {
+    /// The component's triangles (object frame).
+    pub(crate) shape: TriMesh,
+    /// Its vertices' axis-aligned bounding box, `(min, max)`.
+    pub(crate) aabb: (Vector, Vector),
+    /// A sphere containing it, `(centre, radius)`.
+    pub(crate) sphere: (Vector, f64),
 }
 
 impl MeshObject {
@@ -312,17 +362,7 @@ impl MeshObject {
             return Err(GeometryError::DegenerateMesh { triangles: dropped });
         }
 
-        let mut lo = Vector::splat(f64::INFINITY);
-        let mut hi = Vector::splat(f64::NEG_INFINITY);
-        for v in &vertices {
-            lo = lo.min(*v);
-            hi = hi.max(*v);
-        }
-        let centre = 0.5 * (lo + hi);
-        let radius = vertices
-            .iter()
-            .map(|v| (*v - centre).length())
-            .fold(0.0, f64::max);
+        let (lo, hi, centre, radius) = bounds(vertices.iter().copied());
 
         let corners = |t: &[u32; 3]| t.map(|i| vertices[i as usize]);
         let area = triangles
@@ -332,24 +372,37 @@ impl MeshObject {
                 0.5 * (b - a).cross(c - a).length()
             })
             .sum();
-        let closed = is_closed(&triangles);
+        let components = components(vertices.len(), &triangles);
+        let closed = components
+            .iter()
+            .all(|c| is_closed(c.iter().map(|&t| &triangles[t])));
         let mut flipped = false;
         let volume = if closed {
-            // Relative to the box centre, for fewer cancellation errors.
-            let signed: f64 = triangles
-                .iter()
-                .map(|t| {
-                    let [a, b, c] = corners(t).map(|v| v - centre);
-                    a.dot(b.cross(c)) / 6.0
-                })
-                .sum();
-            if signed < 0.0 {
-                for t in &mut triangles {
-                    t.swap(1, 2);
+            let mut total = 0.0;
+            for component in &components {
+                let used = component
+                    .iter()
+                    .flat_map(|&t| triangles[t])
+                    .map(|i| vertices[i as usize]);
+                let (_, _, middle, _) = bounds(used);
+                // Relative to the component's box centre, for fewer
+                // cancellation errors.
+                let signed: f64 = component
+                    .iter()
+                    .map(|&t| {
+                        let [a, b, c] = corners(&triangles[t]).map(|v| v - middle);
+                        a.dot(b.cross(c)) / 6.0
+                    })
+                    .sum();
+                if signed < 0.0 {
+                    for &t in component {
+                        triangles[t].swap(1, 2);
+                    }
+                    flipped = true;
                 }
-                flipped = true;
+                total += signed.abs();
             }
-            Some(signed.abs())
+            Some(total)
         } else {
             None
         };
@@ -358,12 +411,47 @@ impl MeshObject {
         } else {
             TriMeshFlags::empty()
         };
-        let shape =
-            TriMesh::with_flags(vertices.clone(), triangles.clone(), flags).map_err(|e| {
-                GeometryError::MeshBuild {
-                    message: e.to_string(),
+        let build = |vs: Vec<Vector>, ts: Vec<[u32; 3]>, flags| {
+            TriMesh::with_flags(vs, ts, flags).map_err(|e| GeometryError::MeshBuild {
+                message: e.to_string(),
+            })
+        };
+        let (parts, whole) = if components.len() == 1 {
+            let shape = build(vertices.clone(), triangles.clone(), flags)?;
+            let part = MeshPart {
+                shape,
+                aabb: (lo, hi),
+                sphere: (centre, radius),
+            };
+            (vec![part], None)
+        } else {
+            let mut parts = Vec::with_capacity(components.len());
+            let mut local = vec![u32::MAX; vertices.len()];
+            for component in &components {
+                let mut vs = Vec::new();
+                let mut ts = Vec::with_capacity(component.len());
+                for &t in component {
+                    ts.push(triangles[t].map(|i| {
+                        let slot = &mut local[i as usize];
+                        if *slot == u32::MAX {
+                            // Fewer vertices than the whole mesh's u32
+                            // indices address.
+                            *slot = vs.len() as u32;
+                            vs.push(vertices[i as usize]);
+                        }
+                        *slot
+                    }));
                 }
-            })?;
+                let (plo, phi, pc, pr) = bounds(vs.iter().copied());
+                parts.push(MeshPart {
+                    shape: build(vs, ts, flags)?,
+                    aabb: (plo, phi),
+                    sphere: (pc, pr),
+                });
+            }
+            let whole = build(vertices.clone(), triangles.clone(), TriMeshFlags::empty())?;
+            (parts, Some(whole))
+        };
         Ok(Self {
             vertices,
             triangles,
@@ -374,7 +462,8 @@ impl MeshObject {
             volume,
             aabb: (lo, hi),
             sphere: (centre, radius),
-            shape,
+            parts,
+            whole,
         })
     }
 
@@ -396,13 +485,16 @@ impl MeshObject {
 
     /// Whether the mesh is a closed, consistently oriented 2-manifold
     /// surface: every undirected edge is shared by exactly two triangles
-    /// that traverse it in opposite directions.
+    /// that traverse it in opposite directions. A mesh of several
+    /// components is closed when every component is; it then stands for
+    /// the union of their solids (see the [module docs](self)).
     pub fn is_closed(&self) -> bool {
         self.closed
     }
 
-    /// Whether loading flipped every triangle of a closed, inside-out mesh
-    /// so that its normals point outward.
+    /// Whether loading flipped the triangles of a closed, inside-out
+    /// component (of any, when there are several) so that its normals point
+    /// outward.
     pub fn flipped(&self) -> bool {
         self.flipped
     }
@@ -413,7 +505,9 @@ impl MeshObject {
     }
 
     /// The enclosed volume (m³) for a closed mesh (positive: inside-out
-    /// meshes are flipped at load), `None` for an open one.
+    /// components are flipped at load), `None` for an open one. With
+    /// several components it is the sum of their volumes: a region where
+    /// parts overlap is counted once per part.
     pub fn volume(&self) -> Option<f64> {
         self.volume
     }
@@ -430,6 +524,27 @@ impl MeshObject {
         self.sphere
     }
 
+    /// The number of connected components (sets of triangles joined
+    /// through shared vertices); at least 1.
+    pub fn component_count(&self) -> usize {
+        self.parts.len()
+    }
+
+    /// The connected components, one parry3d mesh each, with their bounds
+    /// (for the contact code).
+    pub(crate) fn parts(&self) -> &[MeshPart] {
+        &self.parts
+    }
+
+    /// The whole mesh as one parry3d mesh, its triangles in the order of
+    /// [`MeshObject::triangles`].
+    fn whole(&self) -> &TriMesh {
+        match &self.whole {
+            Some(whole) => whole,
+            None => &self.parts[0].shape,
+        }
+    }
+
     /// The closest point of the surface to `p` and its (unsigned)
     /// distance. For any mesh, open or closed.
     ///
@@ -438,12 +553,14 @@ impl MeshObject {
         if !p.is_finite() {
             return (p, f64::NAN);
         }
-        let proj = self.shape.project_local_point(p, false);
+        let proj = self.whole().project_local_point(p, false);
         (proj.point, (proj.point - p).length())
     }
 
     /// The signed distance of `p` to the surface (m): negative inside,
-    /// positive outside, zero on it.
+    /// positive outside, zero on it. With several components, the minimum
+    /// of the components' signed distances: exact outside their union, a
+    /// correctly signed bound inside it (see the [module docs](self)).
     ///
     /// # Errors
     /// [`GeometryError::MeshNotClosed`] for an open mesh (it has no
@@ -459,9 +576,22 @@ impl MeshObject {
                 what: "mesh signed-distance point",
             });
         }
-        let (proj, _) = self.shape.project_local_point_and_get_location(p, false);
-        let d = (proj.point - p).length();
-        Ok(if proj.is_inside { -d } else { d })
+        let mut best = f64::INFINITY;
+        for part in self.parts() {
+            // Lower bounds on the distance to the part: skip it when it
+            // cannot beat the best so far.
+            let (lo, hi) = part.aabb;
+            let boxed = (lo - p).max(p - hi).max(Vector::ZERO).length();
+            let (centre, radius) = part.sphere;
+            let sphere = (p - centre).length() - radius;
+            if boxed.max(sphere) >= best {
+                continue;
+            }
+            let (proj, _) = part.shape.project_local_point_and_get_location(p, false);
+            let d = (proj.point - p).length();
+            best = best.min(if proj.is_inside { -d } else { d });
+        }
+        Ok(best)
     }
 
     /// The first hit of the ray `origin + t dir`, `t >= 0`, with the
@@ -472,9 +602,135 @@ impl MeshObject {
         if !(origin.is_finite() && dir.is_finite()) || dir == Vector::ZERO {
             return None;
         }
-        self.shape
+        self.whole()
             .cast_local_ray(&Ray::new(origin, dir), f64::MAX, false)
     }
+
+    /// The first hit of the ray `origin + t dir`, `t >= 0`, as
+    /// [`MeshObject::cast_ray`], with the unit normal of the triangle hit:
+    /// the side its winding faces, which for a closed mesh is the outward
+    /// side (out of the solid, whichever side the ray came from). `None` as
+    /// for [`MeshObject::cast_ray`].
+    pub fn cast_ray_normal(&self, origin: Vector, dir: Vector) -> Option<(f64, Vector)> {
+        if !(origin.is_finite() && dir.is_finite()) || dir == Vector::ZERO {
+            return None;
+        }
+        let hit =
+            self.whole()
+                .cast_local_ray_and_get_normal(&Ray::new(origin, dir), f64::MAX, false)?;
+        let normal = self
+            .triangles
+            .get(hit.subshape as usize)
+            .map(|t| {
+                let [a, b, c] = t.map(|i| self.vertices[i as usize]);
+                (b - a).cross(c - a).normalize_or_zero()
+            })
+            .filter(|n| *n != Vector::ZERO)
+            .unwrap_or_else(|| hit.normal.normalize_or_zero());
+        Some((hit.time_of_impact, normal))
+    }
+
+    /// The mesh as OBJ text: a comment line, one `v x y z` line per vertex
+    /// (each coordinate written with the fewest digits that read back to the
+    /// same `f64`), in the order the triangles first use them, and one
+    /// `f a b c` line per triangle (1-based), in the order of
+    /// [`MeshObject::triangles`].
+    ///
+    /// Loading it with [`MeshObject::from_obj`] at the default settings
+    /// gives the same triangles with the same corners (for a mesh whose
+    /// vertices are farther apart than the weld distance), numbered in that
+    /// first-use order, which is how `from_obj` numbers a file's vertices;
+    /// for a mesh already in that order ([`MeshObject::lathe`]'s) the
+    /// vertex and triangle lists come back equal.
+    pub fn to_obj(&self) -> String {
+        use std::fmt::Write;
+        let (vertices, triangles) = first_use_order(&self.vertices, &self.triangles);
+        let mut s = format!(
+            "# prefgrasp mesh: {} vertices, {} triangles (m)\n",
+            vertices.len(),
+            triangles.len()
+        );
+        for v in &vertices {
+            // Writing to a String cannot fail.
+            let _ = writeln!(s, "v {:?} {:?} {:?}", v.x, v.y, v.z);
+        }
+        for [a, b, c] in &triangles {
+            let _ = writeln!(s, "f {} {} {}", a + 1, b + 1, c + 1);
+        }
+        s
+    }
+}
+
+/// The vertices renumbered in the order the triangles first use them
+/// (dropping unused ones), and the triangles with the new numbers.
+pub(crate) fn first_use_order(
+    vertices: &[Vector],
+    triangles: &[[u32; 3]],
+) -> (Vec<Vector>, Vec<[u32; 3]>) {
+    let mut new = vec![u32::MAX; vertices.len()];
+    let mut out = Vec::with_capacity(vertices.len());
+    let triangles = triangles
+        .iter()
+        .map(|t| {
+            t.map(|i| {
+                let slot = &mut new[i as usize];
+                if *slot == u32::MAX {
+                    // No more vertices than the u32 indices address.
+                    *slot = out.len() as u32;
+                    out.push(vertices[i as usize]);
+                }
+                *slot
+            })
+        })
+        .collect();
+    (out, triangles)
+}
+
+/// The bounding box of the points, its centre and the radius of the
+/// sphere about that centre containing them.
+fn bounds(points: impl Iterator<Item = Vector> + Clone) -> (Vector, Vector, Vector, f64) {
+    let mut lo = Vector::splat(f64::INFINITY);
+    let mut hi = Vector::splat(f64::NEG_INFINITY);
+    for v in points.clone() {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    let centre = 0.5 * (lo + hi);
+    let radius = points.map(|v| (v - centre).length()).fold(0.0, f64::max);
+    (lo, hi, centre, radius)
+}
+
+/// The connected components of the triangles (through shared vertices),
+/// as lists of triangle indices, in the order of their first triangle.
+fn components(vertex_count: usize, triangles: &[[u32; 3]]) -> Vec<Vec<usize>> {
+    let mut parent: Vec<usize> = (0..vertex_count).collect();
+    fn root(parent: &mut [usize], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
+        }
+        i
+    }
+    for t in triangles {
+        let a = root(&mut parent, t[0] as usize);
+        for &j in &t[1..] {
+            let b = root(&mut parent, j as usize);
+            if a != b {
+                parent[b] = a;
+            }
+        }
+    }
+    let mut index: HashMap<usize, usize> = HashMap::new();
+    let mut out: Vec<Vec<usize>> = Vec::new();
+    for (k, t) in triangles.iter().enumerate() {
+        let r = root(&mut parent, t[0] as usize);
+        let c = *index.entry(r).or_insert_with(|| {
+            out.push(Vec::new());
+            out.len() - 1
+        });
+        out[c].push(k);
+    }
+    out
 }
 
 fn too_many(format: &'static str) -> GeometryError {
@@ -606,8 +862,8 @@ fn weld_and_clean(
 
 /// Every undirected edge shared by exactly two triangles, traversed in
 /// opposite directions.
-fn is_closed(triangles: &[[u32; 3]]) -> bool {
-    let mut directed: HashMap<(u32, u32), u32> = HashMap::with_capacity(3 * triangles.len());
+fn is_closed<'a>(triangles: impl Iterator<Item = &'a [u32; 3]>) -> bool {
+    let mut directed: HashMap<(u32, u32), u32> = HashMap::new();
     for [a, b, c] in triangles {
         for e in [(*a, *b), (*b, *c), (*c, *a)] {
             *directed.entry(e).or_insert(0) += 1;

@@ -604,3 +604,156 @@ proptest! {
         }
     }
 }
+
+/// The cube [0, 1]³ and the cube [0.5, 1.5]³ as one mesh of two closed
+/// components (the second inside-out when `invert_second`): their union.
+fn two_cubes(invert_second: bool) -> MeshObject {
+    let mut vs = cube_vertices();
+    vs.extend(cube_vertices().iter().map(|p| *p + Vector::splat(0.5)));
+    let mut t = cube_triangles();
+    t.extend(cube_triangles().iter().map(|&[a, b, c]| {
+        if invert_second {
+            [a + 8, c + 8, b + 8]
+        } else {
+            [a + 8, b + 8, c + 8]
+        }
+    }));
+    MeshObject::from_triangles(vs, t, &MeshSettings::default()).expect("valid")
+}
+
+#[test]
+fn overlapping_cubes_are_their_union() {
+    for invert in [false, true] {
+        let m = two_cubes(invert);
+        assert!(m.is_closed());
+        assert_eq!(m.flipped(), invert);
+        assert_eq!(m.component_count(), 2);
+        // 1 + 1: the overlap [0.5, 1]³ (1/8) is counted once per cube.
+        assert_abs_diff_eq!(m.volume().expect("closed"), 2.0, epsilon = TOL);
+        assert_abs_diff_eq!(m.area(), 12.0, epsilon = TOL);
+        let sd = |p| m.signed_distance(p).expect("closed");
+        // In the overlap: 0.25 deep in each cube, so -0.25 (the union's
+        // surface is farther: √(0.25² + 0.25²), the bound is on the safe side).
+        let d = sd(v(0.75, 0.75, 0.75));
+        assert_abs_diff_eq!(d, -0.25, epsilon = TOL);
+        assert!(d < 0.0 && -d <= (0.125f64).sqrt());
+        // Inside the first cube only, 0.05 from the second cube's embedded
+        // face x = 0.5: 0.25 deep in the first cube (faces y = 1, z = 1), and
+        // the union's surface is that far too (y = 1 is exposed for x < 0.5).
+        // One pseudo-normal test would say +0.05 (outside).
+        assert_abs_diff_eq!(sd(v(0.45, 0.75, 0.75)), -0.25, epsilon = TOL);
+        // On the embedded face: material, negative.
+        assert!(sd(v(0.5, 0.75, 0.75)) < -0.2);
+        // Outside, exact: beyond the second cube's face x = 1.5 by 0.5.
+        assert_abs_diff_eq!(sd(v(2.0, 0.75, 0.75)), 0.5, epsilon = TOL);
+        // Nearest the first cube's edge x = 1, y = 0: √(0.2² + 0.3²) (the
+        // second cube is 0.8 away).
+        assert_abs_diff_eq!(sd(v(1.2, -0.3, 0.75)), 0.13f64.sqrt(), epsilon = TOL);
+        // In the notch by the concave corner: the first cube's face x = 1 at
+        // 0.2, the second cube's edge at √0.08.
+        assert_abs_diff_eq!(sd(v(1.2, 0.3, 0.3)), 0.2, epsilon = TOL);
+        // Closest points and rays see the whole mesh.
+        let (_, d) = m.closest_point(v(0.45, 0.75, 0.75));
+        assert_abs_diff_eq!(d, 0.05, epsilon = TOL);
+        let t = m.cast_ray(v(-1.0, 0.75, 0.75), Vector::X).expect("hits");
+        assert_abs_diff_eq!(t, 1.0, epsilon = TOL);
+    }
+}
+
+#[test]
+fn ray_normals_point_out_of_the_solid() {
+    for m in [cube(), two_cubes(false), two_cubes(true)] {
+        let (t, n) = m
+            .cast_ray_normal(v(-1.0, 0.75, 0.75), Vector::X)
+            .expect("hits");
+        assert_abs_diff_eq!(t, 1.0, epsilon = TOL);
+        assert_abs_diff_eq!((n - -Vector::X).length(), 0.0, epsilon = TOL);
+        // From inside, the face hit still reports its outward side.
+        let (t, n) = m
+            .cast_ray_normal(v(0.25, 0.25, 0.25), -Vector::Z)
+            .expect("hits");
+        assert_abs_diff_eq!(t, 0.25, epsilon = TOL);
+        assert_abs_diff_eq!((n - -Vector::Z).length(), 0.0, epsilon = TOL);
+    }
+    let (t, n) = two_cubes(true)
+        .cast_ray_normal(v(3.0, 1.2, 1.2), -2.0 * Vector::X)
+        .expect("hits");
+    assert_abs_diff_eq!(t, 0.75, epsilon = TOL);
+    assert_abs_diff_eq!((n - Vector::X).length(), 0.0, epsilon = TOL);
+    assert_eq!(cube().cast_ray_normal(v(-1.0, 2.0, 0.5), Vector::X), None);
+    assert_eq!(
+        cube().cast_ray_normal(v(-1.0, 0.5, 0.5), Vector::ZERO),
+        None
+    );
+}
+
+#[test]
+fn closed_and_open_components_are_not_closed() {
+    let mut vs = cube_vertices();
+    vs.extend(cube_vertices().iter().map(|p| *p + Vector::splat(3.0)));
+    let mut t = cube_triangles();
+    // The second cube without its bottom face: open.
+    t.extend(cube_triangles()[2..].iter().map(|tri| tri.map(|i| i + 8)));
+    let m = MeshObject::from_triangles(vs, t, &MeshSettings::default()).expect("valid");
+    assert_eq!(m.component_count(), 2);
+    assert!(!m.is_closed());
+    assert_eq!(m.volume(), None);
+    assert!(matches!(
+        m.signed_distance(v(0.5, 0.5, 0.5)),
+        Err(GeometryError::MeshNotClosed { .. })
+    ));
+    assert_abs_diff_eq!(m.area(), 11.0, epsilon = TOL);
+    // The open box's floor is gone: a ray up from below enters it and hits
+    // its lid from inside, at z = 4.
+    let t = m
+        .cast_ray(v(3.5, 3.5, 2.0), Vector::Z)
+        .expect("hits the lid");
+    assert_abs_diff_eq!(t, 2.0, epsilon = TOL);
+    assert_eq!(cube().component_count(), 1);
+}
+
+/// Each triangle as its three corners.
+fn corners_of(m: &MeshObject) -> Vec<[Vector; 3]> {
+    m.triangles()
+        .iter()
+        .map(|t| t.map(|i| m.vertices()[i as usize]))
+        .collect()
+}
+
+#[test]
+fn obj_text_round_trips() {
+    for m in [
+        cube(),
+        two_cubes(true),
+        tetrahedron(&MeshSettings::default()),
+    ] {
+        let text = m.to_obj();
+        let back = MeshObject::from_obj(text.as_bytes(), &MeshSettings::default()).expect("loads");
+        assert_eq!(corners_of(&back), corners_of(&m));
+        assert_eq!(back.vertices().len(), m.vertices().len());
+        assert!(!back.flipped());
+        // Written once more, the text is the same.
+        assert_eq!(back.to_obj(), text);
+    }
+    // The cube's triangles use its vertices in the order 0, 3, 2, 1, 4, ...
+    let text = cube().to_obj();
+    assert!(
+        text.contains("\nv 0.0 0.0 0.0\nv 0.0 1.0 0.0\nv 1.0 1.0 0.0\n"),
+        "{text}"
+    );
+    assert!(text.contains("\nf 1 2 3\nf 1 3 4\n"), "{text}");
+    // Digits that need all 17 significant figures survive, and a mesh in
+    // first-use order comes back equal.
+    let third = 1.0 / 3.0;
+    let vs = vec![
+        v(third, 0.1, 0.2),
+        v(1.0 + f64::EPSILON, 0.0, 0.0),
+        v(0.0, 1e-7, 7e-3),
+    ];
+    let m = MeshObject::from_triangles(vs.clone(), vec![[0, 1, 2]], &MeshSettings::default())
+        .expect("valid");
+    let back =
+        MeshObject::from_obj(m.to_obj().as_bytes(), &MeshSettings::default()).expect("loads");
+    assert_eq!(back.vertices(), &vs[..]);
+    assert_eq!(back.triangles(), &[[0, 1, 2]]);
+}
