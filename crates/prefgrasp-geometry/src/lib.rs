@@ -15,6 +15,7 @@ pub mod render;
 pub mod settle;
 pub mod shaded;
 pub mod shapes;
+pub mod tessellate;
 
 pub use error::{GeometryError, Result};
 

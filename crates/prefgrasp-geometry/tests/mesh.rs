@@ -757,3 +757,173 @@ fn obj_text_round_trips() {
     assert_eq!(back.vertices(), &vs[..]);
     assert_eq!(back.triangles(), &[[0, 1, 2]]);
 }
+
+/// `a` and `b` agree to `rel` relative to `b`.
+fn close(a: f64, b: f64, rel: f64) -> bool {
+    (a - b).abs() <= rel * b.abs()
+}
+
+#[test]
+fn lathe_cylinder_is_the_polygon_prism() {
+    let (r, h) = (2.0, 3.0);
+    for n in [3, 7, 8, 64] {
+        let nf = n as f64;
+        for profile in [
+            vec![[0.0, 0.0], [r, 0.0], [r, h], [0.0, h]],
+            vec![[0.0, h], [r, h], [r, 0.0], [0.0, 0.0]],
+        ] {
+            let m = MeshObject::lathe(&profile, n, &MeshSettings::default()).expect("valid");
+            assert!(m.is_closed());
+            assert!(!m.flipped());
+            assert_eq!(m.component_count(), 1);
+            assert_eq!(m.vertices().len(), 2 * n + 2);
+            assert_eq!(m.triangles().len(), 4 * n);
+            // The regular n-gon of circumradius r: area n/2 r² sin(2π/n),
+            // side 2 r sin(π/n).
+            let base = 0.5 * nf * r * r * (std::f64::consts::TAU / nf).sin();
+            let side = 2.0 * r * (std::f64::consts::PI / nf).sin();
+            let volume = m.volume().expect("closed");
+            assert!(close(volume, base * h, 1e-12), "{n}: {volume}");
+            assert!(close(m.area(), 2.0 * base + nf * side * h, 1e-12), "{n}");
+        }
+    }
+}
+
+#[test]
+fn lathe_cylinder_signed_distances() {
+    let (r, h, n) = (1.0, 4.0, 8usize);
+    let m = MeshObject::lathe(
+        &[[0.0, 0.0], [r, 0.0], [r, h], [0.0, h]],
+        n,
+        &MeshSettings::default(),
+    )
+    .expect("valid");
+    let sd = |p| m.signed_distance(p).expect("closed");
+    let apothem = r * (std::f64::consts::PI / n as f64).cos();
+    // On the axis: the nearer of the bottom and the side faces (apothem).
+    assert_abs_diff_eq!(sd(v(0.0, 0.0, 0.25)), -0.25, epsilon = TOL);
+    assert_abs_diff_eq!(sd(v(0.0, 0.0, 2.0)), -apothem, epsilon = TOL);
+    assert_abs_diff_eq!(sd(v(0.0, 0.0, h + 0.5)), 0.5, epsilon = TOL);
+    // Beyond the vertex (r, 0, h), inside its normal cone: √2.
+    assert_abs_diff_eq!(sd(v(r + 1.0, 0.0, h + 1.0)), 2f64.sqrt(), epsilon = TOL);
+    // Off the middle of a side face (azimuth π/n), 0.3 out.
+    let az = std::f64::consts::PI / n as f64;
+    let p = (apothem + 0.3) * v(az.cos(), az.sin(), 0.0) + v(0.0, 0.0, 2.0);
+    assert_abs_diff_eq!(sd(p), 0.3, epsilon = TOL);
+    // The true circle's point at that azimuth is outside the mesh by the
+    // sagitta r (1 - cos(π/n)).
+    let p = r * v(az.cos(), az.sin(), 0.0) + v(0.0, 0.0, 2.0);
+    assert_abs_diff_eq!(sd(p), r - apothem, epsilon = TOL);
+}
+
+#[test]
+fn lathe_cone_is_the_polygon_pyramid() {
+    let (r, h, n) = (1.5, 2.0, 12usize);
+    let nf = n as f64;
+    let m = MeshObject::lathe(
+        &[[0.0, 0.0], [r, 0.0], [0.0, h]],
+        n,
+        &MeshSettings::default(),
+    )
+    .expect("valid");
+    assert!(m.is_closed());
+    assert_eq!(m.vertices().len(), n + 2);
+    assert_eq!(m.triangles().len(), 2 * n);
+    let base = 0.5 * nf * r * r * (std::f64::consts::TAU / nf).sin();
+    assert!(close(m.volume().expect("closed"), base * h / 3.0, 1e-12));
+    // Each lateral triangle: base 2 r sin(π/n), height from the apex to the
+    // chord's middle √(h² + (r cos(π/n))²).
+    let (s, c) = (std::f64::consts::PI / nf).sin_cos();
+    let lateral = nf * r * s * (h * h + (r * c).powi(2)).sqrt();
+    assert!(close(m.area(), base + lateral, 1e-12));
+    let sd = |p| m.signed_distance(p).expect("closed");
+    // Above the apex: the apex is nearest.
+    assert_abs_diff_eq!(sd(v(0.0, 0.0, h + 0.7)), 0.7, epsilon = TOL);
+    // Below the base centre.
+    assert_abs_diff_eq!(sd(v(0.0, 0.0, -0.4)), 0.4, epsilon = TOL);
+    // Just above the base centre, the base is nearest: -0.1.
+    assert_abs_diff_eq!(sd(v(0.0, 0.0, 0.1)), -0.1, epsilon = TOL);
+}
+
+#[test]
+fn lathe_rejects_bad_profiles() {
+    let s = MeshSettings::default();
+    let field = |r: Result<MeshObject, GeometryError>| match r {
+        Err(GeometryError::InvalidSetting { field, .. }) => field,
+        other => panic!("expected InvalidSetting, got {other:?}"),
+    };
+    let ok = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+    assert!(MeshObject::lathe(&ok, 3, &s).is_ok());
+    assert_eq!(field(MeshObject::lathe(&ok, 2, &s)), "lathe.segments");
+    assert_eq!(field(MeshObject::lathe(&ok, 0, &s)), "lathe.segments");
+    assert_eq!(
+        field(MeshObject::lathe(&ok, usize::MAX / 2, &s)),
+        "lathe.segments"
+    );
+    for bad in [
+        vec![[0.0, 0.0], [0.0, 1.0]],
+        vec![],
+        vec![[0.1, 0.0], [1.0, 0.0], [0.0, 1.0]],
+        vec![[0.0, 0.0], [1.0, 0.0], [-1e-9, 1.0]],
+        vec![[0.0, 0.0], [1.0, 0.0], [0.0, 0.5], [1.0, 1.0], [0.0, 1.0]],
+        vec![[0.0, 0.0], [-1.0, 0.0], [0.0, 1.0]],
+        vec![[0.0, 0.0], [f64::NAN, 0.0], [0.0, 1.0]],
+        vec![[0.0, 0.0], [1.0, f64::INFINITY], [0.0, 1.0]],
+        // Folds back onto itself: out and back along the same line.
+        vec![[0.0, 0.0], [1.0, 0.0], [0.0, 0.0]],
+    ] {
+        assert_eq!(
+            field(MeshObject::lathe(&bad, 8, &s)),
+            "lathe.profile",
+            "{bad:?}"
+        );
+    }
+}
+
+#[test]
+fn capsule_mesh_is_inscribed_and_convex() {
+    let (a, b, t) = (v(0.1, -0.2, 0.3), v(0.4, 0.2, 0.3), 0.05);
+    let n = 16;
+    let m = MeshObject::capsule(a, b, t, n).expect("valid");
+    assert!(m.is_closed());
+    let bound = prefgrasp_geometry::tessellate::capsule_tessellation_error(t, n);
+    // n = 16: 1 - cos(π/16) twice (q = 4 steps on a quarter circle).
+    let sag = 1.0 - (std::f64::consts::PI / 16.0).cos();
+    assert_abs_diff_eq!(bound, 2.0 * t * sag, epsilon = 1e-15);
+    // Every vertex on the true capsule surface.
+    for p in m.vertices() {
+        let s = (*p - a).dot(b - a) / (b - a).length_squared();
+        let c = a + (b - a) * s.clamp(0.0, 1.0);
+        assert_abs_diff_eq!((*p - c).length(), t, epsilon = 1e-12);
+    }
+    // Volume below the capsule's, by less than its area times the bound.
+    let len = (b - a).length();
+    let pi = std::f64::consts::PI;
+    let true_volume = pi * t * t * len + 4.0 / 3.0 * pi * t.powi(3);
+    let true_area = 2.0 * pi * t * len + 4.0 * pi * t * t;
+    let vol = m.volume().expect("closed");
+    assert!(vol < true_volume && true_volume - vol <= true_area * bound);
+    // The ends' poles: the surface point on the axis beyond b is 0 away,
+    // and the middle is t (less the sagitta) deep.
+    let beyond = b + (b - a) / len * t;
+    assert_abs_diff_eq!(
+        m.signed_distance(beyond).expect("closed"),
+        0.0,
+        epsilon = 1e-12
+    );
+    let d = m.signed_distance(0.5 * (a + b)).expect("closed");
+    assert!(d < 0.0 && (d + t).abs() <= bound, "{d}");
+    assert!(
+        MeshObject::capsule(a, a, t, n)
+            .expect("a sphere")
+            .is_closed()
+    );
+    assert!(matches!(
+        MeshObject::capsule(a, b, -1.0, n),
+        Err(GeometryError::InvalidShape { .. })
+    ));
+    assert!(matches!(
+        MeshObject::capsule(a, v(f64::NAN, 0.0, 0.0), t, n),
+        Err(GeometryError::NonFinitePoint { .. })
+    ));
+}
