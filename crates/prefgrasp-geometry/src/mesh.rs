@@ -578,13 +578,21 @@ impl MeshObject {
         }
         let mut best = f64::INFINITY;
         for part in self.parts() {
-            // Lower bounds on the distance to the part: skip it when it
-            // cannot beat the best so far.
+            // A lower bound on the part's signed distance: skip the part
+            // when it cannot beat the best so far. Outside its box, the
+            // distance to the box or to its sphere; inside the box the part
+            // may hold `p`, and only the sphere bounds the depth (the part
+            // is inside its sphere, so no deeper than the sphere).
             let (lo, hi) = part.aabb;
             let boxed = (lo - p).max(p - hi).max(Vector::ZERO).length();
             let (centre, radius) = part.sphere;
             let sphere = (p - centre).length() - radius;
-            if boxed.max(sphere) >= best {
+            let bound = if boxed > 0.0 {
+                boxed.max(sphere)
+            } else {
+                sphere
+            };
+            if bound >= best {
                 continue;
             }
             let (proj, _) = part.shape.project_local_point_and_get_location(p, false);

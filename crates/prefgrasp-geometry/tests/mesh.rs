@@ -637,6 +637,9 @@ fn overlapping_cubes_are_their_union() {
         let d = sd(v(0.75, 0.75, 0.75));
         assert_abs_diff_eq!(d, -0.25, epsilon = TOL);
         assert!(d < 0.0 && -d <= (0.125f64).sqrt());
+        // Deeper in the second cube (0.4, face x = 0.5) than in the first
+        // (0.1): the deeper part counts, whichever part comes first.
+        assert_abs_diff_eq!(sd(v(0.9, 0.9, 0.9)), -0.4, epsilon = TOL);
         // Inside the first cube only, 0.05 from the second cube's embedded
         // face x = 0.5: 0.25 deep in the first cube (faces y = 1, z = 1), and
         // the union's surface is that far too (y = 1 is exposed for x < 0.5).
