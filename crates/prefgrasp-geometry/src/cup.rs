@@ -26,6 +26,10 @@
 //! the default cup and 64 prisms) and the inner face recedes into it by at
 //! most `inner_radius * (1 / cos(pi / segments) - 1)`; both are exact at
 //! the prism middles.
+//!
+//! [`CupSolid::to_mesh`] (in [`crate::tessellate`]) makes the cup a closed
+//! triangle mesh of four parts, within the proven
+//! [`CupSolid::tessellation_error`] of [`CupSolid::sdf`].
 
 use std::f64::consts::PI;
 
