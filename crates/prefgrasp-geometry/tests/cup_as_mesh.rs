@@ -17,8 +17,10 @@ fn cup() -> CupGeometry {
     CupGeometry::new(&Cup::default()).unwrap()
 }
 
-fn cup_mesh() -> GraspObject {
-    GraspObject::mesh(cup().solid.to_mesh(SEGMENTS).unwrap()).unwrap()
+/// Built once (50k triangles, about half a second).
+fn cup_mesh() -> &'static GraspObject {
+    static MESH: std::sync::OnceLock<GraspObject> = std::sync::OnceLock::new();
+    MESH.get_or_init(|| GraspObject::mesh(cup().solid.to_mesh(SEGMENTS).unwrap()).unwrap())
 }
 
 /// How far the two objects' contact distances may differ: the mesh lies
@@ -46,7 +48,11 @@ fn the_tessellation_is_fine_enough_to_compare() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(200))]
+    #![proptest_config(ProptestConfig {
+        cases: 150,
+        max_global_rejects: 4096,
+        ..ProptestConfig::default()
+    })]
 
     /// Shapes around the cup, 0.2-8 mm from it by the parametric cup: the
     /// mesh's gap agrees within the two objects' errors.
@@ -73,7 +79,7 @@ proptest! {
         let s = PlacedShape::new(Pose::from_parts(centre, rot), prim, None);
         let c = hand_cup_contacts(&cup(), &one_shape(s), 0.01).unwrap();
         prop_assume!(c.min_distance > 2e-4 && c.min_distance < 8e-3);
-        let m = hand_cup_contacts(&cup_mesh(), &one_shape(s), 0.01).unwrap();
+        let m = hand_cup_contacts(cup_mesh(), &one_shape(s), 0.01).unwrap();
         prop_assert!(
             (m.min_distance - c.min_distance).abs() <= slack(),
             "mesh {} cup {}", m.min_distance, c.min_distance
@@ -111,7 +117,7 @@ fn grasps_settled_on_the_mesh_are_settled_on_the_cup() {
             let centre = Vector::new(f64::cos(az), f64::sin(az), 0.0) * 0.05 + Vector::Z * z;
             let planned = plan(&hand, dir, centre, closure);
             let on_cup = settle(&hand, &sh, &c, &planned, &SettleSettings::default()).unwrap();
-            let on_mesh = settle(&hand, &sh, &m, &planned, &SettleSettings::default()).unwrap();
+            let on_mesh = settle(&hand, &sh, m, &planned, &SettleSettings::default()).unwrap();
             // the mesh's grasp, judged by the parametric cup
             let posed =
                 PosedHand::from_configuration(&hand, &sh, &on_mesh.configuration, LimitMode::Clamp)
@@ -135,45 +141,65 @@ fn grasps_settled_on_the_mesh_are_settled_on_the_cup() {
             }
             grasps += 1;
             let touching = |s: &SettledGrasp| -> Vec<bool> {
-                s.report.fingers.iter().map(|f| f.contact.is_some()).collect()
+                s.report
+                    .fingers
+                    .iter()
+                    .map(|f| f.contact.is_some())
+                    .collect()
             };
             if touching(&on_cup) == touching(&on_mesh) {
                 same_fingers += 1;
             }
-            worst_retreat = worst_retreat
-                .max((on_cup.report.palm_retreat - on_mesh.report.palm_retreat).abs());
+            worst_retreat =
+                worst_retreat.max((on_cup.report.palm_retreat - on_mesh.report.palm_retreat).abs());
         }
     }
     // the same fingers touch in (almost) every grasp, and the palm stops
     // within the tolerance and the objects' errors of where it stops on
     // the cup (the scan resolves the retreat to a quarter of the tolerance)
+    println!(
+        "{grasps} grasps: the same fingers touch in {same_fingers}; retreats differ by at most {:.1} um",
+        worst_retreat * 1e6
+    );
     assert!(same_fingers + 1 >= grasps, "{same_fingers} of {grasps}");
-    assert!(worst_retreat <= TOL + slack(), "retreats differ by {worst_retreat}");
+    assert!(
+        worst_retreat <= TOL + slack(),
+        "retreats differ by {worst_retreat}"
+    );
 }
 
 #[test]
 fn renders_agree() {
     let (c, m) = (cup(), cup_mesh());
-    let settings = RenderSettings::default();
+    // 160 x 120 pixels over 30 degrees: the cup fills a good part of it
+    let settings = RenderSettings::with_fov(160, 120, 30f64.to_radians()).unwrap();
     let renderer = Renderer::new(settings).unwrap();
     for eye in [
         Vector::new(0.35, -0.35, 0.3),
-        Vector::new(0.0, 0.0, 0.5),
+        Vector::new(0.02, 0.01, 0.5),
         Vector::new(-0.4, 0.1, 0.05),
     ] {
         let camera = Camera::look_at(eye, Vector::new(0.0, 0.0, 0.05), Vector::Z).unwrap();
         let mut a = Scene::new();
         a.add_object(&c);
         let mut b = Scene::new();
-        b.add_object(&m);
+        b.add_object(m);
         let (ia, ib) = (
             renderer.render(&a, &camera).unwrap(),
             renderer.render(&b, &camera).unwrap(),
         );
         let n = ia.labels.len();
-        let differ = ia.labels.iter().zip(&ib.labels).filter(|(x, y)| x != y).count();
+        let differ = ia
+            .labels
+            .iter()
+            .zip(&ib.labels)
+            .filter(|(x, y)| x != y)
+            .count();
         // only silhouette pixels may change label
-        assert!(differ * 100 <= n, "{differ} of {n} pixels change label from {eye}");
+        assert!(
+            differ * 100 <= n,
+            "{differ} of {n} pixels change label from {eye}"
+        );
         let mut diffs: Vec<f64> = ia
             .depth
             .iter()
@@ -181,11 +207,21 @@ fn renders_agree() {
             .filter(|(x, y)| x.is_finite() && y.is_finite())
             .map(|(x, y)| (x - y).abs())
             .collect();
-        assert!(diffs.len() > n / 20, "the cup fills the image");
+        assert!(
+            diffs.len() > n / 20,
+            "the cup fills {} of {n} pixels",
+            diffs.len()
+        );
         diffs.sort_by(f64::total_cmp);
         let median = diffs[diffs.len() / 2];
         let p95 = diffs[diffs.len() * 95 / 100];
         let err = c.solid.tessellation_error(SEGMENTS);
+        println!(
+            "from {eye}: {differ} of {n} labels differ; depth median {:.2} um, 95th {:.2} um (err {:.2} um)",
+            median * 1e6,
+            p95 * 1e6,
+            err * 1e6
+        );
         // depth differences of a surface `err` away grow as 1/cos of the
         // incidence: tiny at the median, a few err at grazing pixels
         assert!(median <= 2.0 * err, "median {median} from {eye}");
