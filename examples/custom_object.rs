@@ -30,7 +30,7 @@ use prefgrasp::geometry::{
     CameraPreset, FigureScene, GraspObject, LinkColours, MeshObject, MeshSettings, Picture,
     PosedHand, Rgb, ShadedRenderer, ShadedSettings, strategy_colour,
 };
-use prefgrasp::kinematics::{GraspAttributes, Hand, LimitMode, Vector, builtin};
+use prefgrasp::kinematics::{Hand, LimitMode, Vector, builtin};
 use prefgrasp::study::scenario::Scenario;
 use prefgrasp::study::simulate::SimulationConfig;
 use prefgrasp::{Assistant, AssistantModel, Command};
@@ -63,7 +63,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     // 3. Operator commands: each recorded operator grasp realised on the
     // human hand. Every other one trains; the rest are held out.
     let human = PreparedHand::new(builtin::human()?)?;
-    let commands = commands_of(&samples, &human.hand)?;
+    let commands = samples.operator_commands(&human.hand)?;
     let (train, held_out): (Vec<_>, Vec<_>) = commands
         .into_iter()
         .enumerate()
@@ -213,35 +213,6 @@ fn main() -> Result<(), Box<dyn Error>> {
         png.display()
     );
     Ok(())
-}
-
-/// Each operator grasp of the sample file as a command of the human hand:
-/// the attributes realised by `configuration_from_attributes`, the palm's
-/// forward axis horizontal and across the palm direction.
-fn commands_of(samples: &GraspSamples, human: &Hand) -> Result<Vec<HumanCommand>, Box<dyn Error>> {
-    let mut out = Vec::new();
-    for task in 0..samples.operator.tasks().len() {
-        for a in samples.operator.samples(task) {
-            let a = GraspAttributes::from_slice(a)?;
-            let d = a.palm_direction();
-            let across = d.cross(Vector::Z);
-            let forward = if across.length() > 0.1 {
-                across.normalize()
-            } else {
-                Vector::X
-            };
-            let configuration =
-                human.configuration_from_attributes(&a, forward, LimitMode::Clamp)?;
-            out.push(HumanCommand {
-                task,
-                habit: "recorded",
-                attributes: human.attributes_with(&configuration, LimitMode::Clamp)?,
-                forward: human.palm_forward(&configuration)?,
-                configuration,
-            });
-        }
-    }
-    Ok(out)
 }
 
 type Panel = (String, String, PosedHand, Hand, Vec<Vector>);

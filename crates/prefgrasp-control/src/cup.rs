@@ -108,6 +108,35 @@ pub struct HumanCommand {
     pub configuration: HandConfiguration,
 }
 
+impl HumanCommand {
+    /// The command of grasp attributes `attributes` realised on the human
+    /// hand `hand`: [`Hand::configuration_from_attributes`] with the palm's
+    /// forward axis `forward` (closures clamped to the finger limits), the
+    /// command's attributes and forward axis read back from the
+    /// configuration.
+    ///
+    /// # Errors
+    /// Kinematics errors (a zero or non-finite `forward`, one parallel to
+    /// the palm direction).
+    pub fn realise(
+        hand: &Hand,
+        task: usize,
+        habit: &'static str,
+        attributes: &GraspAttributes,
+        forward: Vector,
+    ) -> Result<Self> {
+        let configuration =
+            hand.configuration_from_attributes(attributes, forward, LimitMode::Clamp)?;
+        Ok(Self {
+            task,
+            habit,
+            attributes: hand.attributes_with(&configuration, LimitMode::Clamp)?,
+            forward: hand.palm_forward(&configuration)?,
+            configuration,
+        })
+    }
+}
+
 impl CupTaskData {
     /// The tasks: Use, Move, HandOver.
     pub fn tasks(&self) -> TaskSet {
@@ -335,18 +364,7 @@ impl CupTaskData {
         rng: &mut R,
     ) -> Result<HumanCommand> {
         let (d, habit) = self.draft_human(task, rng)?;
-        let attrs = d.attributes()?;
-        let configuration =
-            hand.configuration_from_attributes(&attrs, d.forward, LimitMode::Clamp)?;
-        let attributes = hand.attributes_with(&configuration, LimitMode::Clamp)?;
-        let forward = hand.palm_forward(&configuration)?;
-        Ok(HumanCommand {
-            task,
-            habit,
-            attributes,
-            forward,
-            configuration,
-        })
+        HumanCommand::realise(hand, task, habit, &d.attributes()?, d.forward)
     }
 
     /// `per_task` commands of each task from a seed, in task order.

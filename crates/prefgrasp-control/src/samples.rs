@@ -45,11 +45,11 @@
 
 use std::path::Path;
 
-use prefgrasp_kinematics::GraspAttributes;
 use prefgrasp_kinematics::attributes::{ATTRIBUTE_COUNT, ATTRIBUTE_NAMES};
+use prefgrasp_kinematics::{GraspAttributes, Hand, Vector};
 use serde::{Deserialize, Serialize};
 
-use crate::cup::{CupModels, CupTaskData};
+use crate::cup::{CupModels, CupTaskData, HumanCommand};
 use crate::error::{ControlError, Result};
 use crate::gaussian::{GaussianParams, TaskSamples};
 use crate::task::TaskSet;
@@ -425,6 +425,30 @@ impl GraspSamples {
                 .collect(),
         };
         serde_json::to_string_pretty(&file).map_err(|e| error("file", "json", e.to_string()))
+    }
+
+    /// Every operator grasp as a command of the human hand `hand`, task by
+    /// task in file order, habit `recorded` ([`HumanCommand::realise`]):
+    /// the palm's forward axis is horizontal, across the palm direction
+    /// (`palm_direction x z`, as the cup's side grasps hold it), or `+x`
+    /// for a palm facing up or down (within 6 degrees). For a simulated
+    /// study of a lab's object (`examples/custom_object.rs`).
+    ///
+    /// # Errors
+    /// Kinematics errors realising a grasp on `hand`.
+    pub fn operator_commands(&self, hand: &Hand) -> Result<Vec<HumanCommand>> {
+        let mut out = Vec::with_capacity(self.operator.len());
+        for (task, a) in self.operator.iter() {
+            let a = GraspAttributes::from_slice(a)?;
+            let across = a.palm_direction().cross(Vector::Z);
+            let forward = if across.length() > 0.1 {
+                across.normalize()
+            } else {
+                Vector::X
+            };
+            out.push(HumanCommand::realise(hand, task, "recorded", &a, forward)?);
+        }
+        Ok(out)
     }
 
     /// The robot task model `M_r`, the intent model `M` (both with

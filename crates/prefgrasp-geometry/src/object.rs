@@ -144,6 +144,9 @@ fn solid_centroid(mesh: &MeshObject) -> Vector {
 }
 
 /// The object a hand grasps (object frame, m).
+// One object per environment: boxing the cup would cost an indirection in
+// every query for no memory worth saving.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum GraspObject {
     /// The built-in parametric cup.

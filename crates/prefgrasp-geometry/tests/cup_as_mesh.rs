@@ -14,13 +14,16 @@ const TOL: f64 = 1e-4;
 const GJK: f64 = 1e-5;
 
 fn cup() -> CupGeometry {
-    CupGeometry::new(&Cup::default()).unwrap()
+    CupGeometry::new(&Cup::default()).expect("the default cup")
 }
 
 /// Built once (50k triangles, about half a second).
 fn cup_mesh() -> &'static GraspObject {
     static MESH: std::sync::OnceLock<GraspObject> = std::sync::OnceLock::new();
-    MESH.get_or_init(|| GraspObject::mesh(cup().solid.to_mesh(SEGMENTS).unwrap()).unwrap())
+    MESH.get_or_init(|| {
+        let mesh = cup().solid.to_mesh(SEGMENTS).expect("tessellates");
+        GraspObject::mesh(mesh).expect("closed")
+    })
 }
 
 /// How far the two objects' contact distances may differ: the mesh lies

@@ -1,11 +1,11 @@
 //! The cup as a mesh (`CupSolid::to_mesh`) against the parametric cup's
 //! exact signed distance, ray casts and volume, within the proven
-//! tessellation bound; and the shipped bottle mesh against its generator.
+//! tessellation bound. (The shipped bottle against its generator: the
+//! workspace's `tests/custom_object.rs`, which ships with the file.)
 
 use std::f64::consts::PI;
 
-use prefgrasp_geometry::tessellate::{BOTTLE_SEGMENTS, bottle, bottle_profile};
-use prefgrasp_geometry::{Cup, CupSolid, MeshObject, MeshSettings};
+use prefgrasp_geometry::{Cup, CupSolid};
 use prefgrasp_kinematics::Vector;
 
 /// Rounding allowance on top of the proven bound (m).
@@ -223,58 +223,4 @@ fn cup_mesh_volume_against_the_analytic_parts() {
             error / total_true
         );
     }
-}
-
-fn bottle_file() -> String {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../examples/objects/bottle.obj"
-    );
-    if std::env::var_os("PREFGRASP_WRITE_BOTTLE").is_some() {
-        let text = bottle().expect("valid").to_obj();
-        std::fs::write(path, text).expect("write the bottle");
-    }
-    std::fs::read_to_string(path).expect("examples/objects/bottle.obj is shipped")
-}
-
-/// The shipped file is exactly what its generator writes (regenerate with
-/// `PREFGRASP_WRITE_BOTTLE=1 cargo test -p prefgrasp-geometry --test
-/// cup_mesh shipped_bottle`).
-#[test]
-fn shipped_bottle_is_its_generator() {
-    let text = bottle_file();
-    let made = bottle().expect("valid");
-    assert!(text.len() < 100_000, "{} bytes", text.len());
-    assert_eq!(text, made.to_obj());
-    let loaded = MeshObject::from_obj(text.as_bytes(), &MeshSettings::default()).expect("loads");
-    assert!(loaded.is_closed());
-    assert!(!loaded.flipped());
-    assert_eq!(loaded.component_count(), 1);
-    assert_eq!(loaded.vertices(), made.vertices());
-    assert_eq!(loaded.triangles(), made.triangles());
-    assert_eq!(loaded.volume(), made.volume());
-    let profile = bottle_profile();
-    let rings = profile.len() - 2;
-    assert_eq!(loaded.vertices().len(), rings * BOTTLE_SEGMENTS + 2);
-    assert_eq!(loaded.triangles().len(), 2 * rings * BOTTLE_SEGMENTS);
-    // 7 cm wide, 22 cm tall, standing on z = 0.
-    let (lo, hi) = loaded.aabb();
-    assert!((hi.x - 0.035).abs() < 1e-12 && (lo.z, hi.z) == (0.0, 0.22));
-    // Inside the true solid of revolution (a convex-in-r section): volume
-    // below the profile's Pappus volume, within the polygon factor.
-    let mut pappus = 0.0;
-    for w in profile.windows(2) {
-        let ([r0, z0], [r1, z1]) = (w[0], w[1]);
-        pappus += PI / 3.0 * (z1 - z0) * (r0 * r0 + r0 * r1 + r1 * r1);
-    }
-    let nf = BOTTLE_SEGMENTS as f64;
-    let factor = nf * (2.0 * PI / nf).sin() / (2.0 * PI);
-    let v = loaded.volume().expect("closed");
-    assert!(
-        (v - factor * pappus).abs() <= 1e-12 * pappus,
-        "{v} vs {}",
-        factor * pappus
-    );
-    // About half a litre.
-    assert!((0.5e-3..0.8e-3).contains(&v), "{v}");
 }
