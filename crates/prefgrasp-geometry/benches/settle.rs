@@ -5,8 +5,8 @@ use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use prefgrasp_geometry::{
-    Cup, CupGeometry, HandShapes, QualitySettings, SettleSettings, ShapeSettings,
-    cup_grasp_quality, settle, settle_warm,
+    Cup, CupGeometry, GraspObject, HandShapes, PosedHand, QualitySettings, SettleSettings,
+    ShapeSettings, cup_grasp_quality, hand_cup_contacts, settle, settle_warm,
 };
 use prefgrasp_kinematics::builtin::BuiltinHand;
 use prefgrasp_kinematics::{GraspAttributes, Hand, HandConfiguration, LimitMode, Vector};
@@ -92,5 +92,56 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
+/// Contacts and settle of one grasp on the cup as a mesh (32 azimuths,
+/// 3.6k triangles, within 0.19 mm of the cup) against the parametric cup
+/// (issue 19: within 2x).
+fn bench_mesh(c: &mut Criterion) {
+    let cup = CupGeometry::new(&Cup::default()).expect("default cup");
+    let mesh = cup.solid.to_mesh(32).expect("tessellates");
+    let triangles = mesh.triangles().len();
+    let objects = [
+        ("cup".to_owned(), GraspObject::from(cup.clone())),
+        (
+            format!("cup_mesh_{triangles}_triangles"),
+            GraspObject::mesh(mesh).expect("closed"),
+        ),
+    ];
+    let settings = SettleSettings {
+        measure_plan: false,
+        ..SettleSettings::default()
+    };
+    let mut group = c.benchmark_group("settle_and_contacts");
+    for which in [BuiltinHand::ThreeFinger, BuiltinHand::TwoFinger] {
+        let hand = which.load().expect("built-in hand");
+        let shapes = HandShapes::new(&hand, &ShapeSettings::default()).expect("shapes");
+        for (case, planned) in [
+            ("side_wrapped", side(&hand, -1.6, 0.01, 0.75)),
+            ("side_apart", side(&hand, 2.0, 0.06, 0.3)),
+        ] {
+            for (name, object) in &objects {
+                group.bench_with_input(
+                    BenchmarkId::new(format!("{case}_{name}"), hand.name()),
+                    &planned,
+                    |b, planned| {
+                        b.iter(|| {
+                            let s = settle(&hand, &shapes, object, black_box(planned), &settings)
+                                .expect("settles");
+                            let posed = PosedHand::from_configuration(
+                                &hand,
+                                &shapes,
+                                &s.configuration,
+                                LimitMode::Clamp,
+                            )
+                            .expect("posed");
+                            hand_cup_contacts(object, &posed, 1e-4).expect("contacts")
+                        })
+                    },
+                );
+            }
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench, bench_mesh);
 criterion_main!(benches);

@@ -165,20 +165,24 @@ impl<'a> Clearance<'a> {
     pub(crate) fn shape_until(&self, s: &PlacedShape, cut: f64, enough: f64) -> Result<f64> {
         match (&self.cup, self.object) {
             (Some(c), _) => c.shape_until(s, cut, enough, self.tol),
-            (None, ObjectRef::Mesh(m)) => mesh_separation(m, s, cut),
+            (None, ObjectRef::Mesh(m)) => mesh_separation(m, s, cut, enough),
             (None, ObjectRef::Cup(c)) => CupOracle::new(c).shape_until(s, cut, enough, self.tol),
         }
     }
 }
 
-/// The separation of `s` from a closed mesh: the cheap bound above `cut`,
-/// 0 when its centre is inside (a convex shape containing a point inside
-/// overlaps the solid), else parry3d's exact distance to the triangles (a
-/// convex shape with its centre outside overlaps the solid exactly when it
-/// crosses the surface).
-fn mesh_separation(mesh: &MeshGeometry, s: &PlacedShape, cut: f64) -> Result<f64> {
+/// The separation of `s` from a closed mesh: the cheap bound above `cut`
+/// (or at least `enough`), 0 when its centre is inside (a convex shape
+/// containing a point inside overlaps the solid), else parry3d's exact
+/// distance to the triangles (a convex shape with its centre outside
+/// overlaps the solid exactly when it crosses the surface).
+fn mesh_separation(mesh: &MeshGeometry, s: &PlacedShape, cut: f64, enough: f64) -> Result<f64> {
+    let lb = mesh.sdf_lower_bound(s.centre) - s.radius;
+    if lb > cut || lb >= enough {
+        return Ok(lb);
+    }
     let c = mesh.sdf(s.centre);
-    if c - s.radius > cut {
+    if c - s.radius > cut || c - s.radius >= enough {
         return Ok(c - s.radius);
     }
     if c < 0.0 {

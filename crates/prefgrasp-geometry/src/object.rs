@@ -98,6 +98,24 @@ impl MeshGeometry {
         self.outer_radius
     }
 
+    /// A cheap lower bound on the signed distance of `p`: the distance to
+    /// the nearest part's bounding box (or sphere, the larger of the two)
+    /// when `p` is outside every part's box; `-∞` when it is inside one
+    /// (where only the full query can tell).
+    pub(crate) fn sdf_lower_bound(&self, p: Vector) -> f64 {
+        let mut best = f64::INFINITY;
+        for part in self.mesh.parts() {
+            let (lo, hi) = part.aabb;
+            let outside = (lo - p).max(p - hi).max(Vector::ZERO);
+            if outside == Vector::ZERO {
+                return f64::NEG_INFINITY;
+            }
+            let (c, r) = part.sphere;
+            best = best.min(outside.length().max((p - c).length() - r));
+        }
+        best
+    }
+
     /// The signed distance of a finite point (negative inside).
     pub(crate) fn sdf(&self, p: Vector) -> f64 {
         self.mesh.signed_distance(p).unwrap_or(f64::NAN)

@@ -284,7 +284,20 @@ fn mesh_contacts(
     hand.validate()?;
     let tri = mesh.mesh().trimesh();
     let id = Pose::IDENTITY;
-    let centre_sdf: Vec<f64> = hand.shapes.iter().map(|s| mesh.sdf(s.centre)).collect();
+    // the signed distance of each centre, or a lower bound on it above
+    // the margin (a point projection saved)
+    let centre_sdf: Vec<f64> = hand
+        .shapes
+        .iter()
+        .map(|s| {
+            let lb = mesh.sdf_lower_bound(s.centre);
+            if lb - s.radius > margin {
+                lb
+            } else {
+                mesh.sdf(s.centre)
+            }
+        })
+        .collect();
     let mut contacts = Vec::new();
     let mut min_distance = f64::INFINITY;
     for (si, s) in hand.shapes.iter().enumerate() {

@@ -43,7 +43,7 @@
 //! The result keeps every finger's contact (link, point, normal), the
 //! closure reached and planned, the palm's retreat, and the executed
 //! hand's largest penetration (0 up to round-off; against the decomposed
-//! wall of [`crate::hand_cup_contacts`], at most [`CupGeometry::wall_error`],
+//! wall of [`crate::hand_cup_contacts`], at most [`crate::CupGeometry::wall_error`],
 //! under 0.05 mm for the default cup).
 
 use prefgrasp_kinematics::model::JointKind;
