@@ -171,7 +171,36 @@ fn main() -> Result<(), Box<dyn Error>> {
         g.settle.contacts.len()
     );
 
-    // 8. A picture: the operator's grasp and the three executed proposals.
+    // 8. The cost of one decision on the bottle: `--cycles N` assists (200
+    // by default) through the held-out commands in turn, each a different
+    // task and grasp from the last (the worst case for warm starts).
+    let cycles: usize = std::env::args()
+        .skip_while(|a| a != "--cycles")
+        .nth(1)
+        .map(|v| v.parse())
+        .transpose()?
+        .unwrap_or(200);
+    let mut times = Vec::with_capacity(cycles);
+    for k in 0..cycles {
+        let c = &held_out[k % held_out.len()];
+        let start = std::time::Instant::now();
+        let a = assistant.assist(&Command::new(c.configuration.clone()))?;
+        times.push(start.elapsed().as_secs_f64() * 1e6);
+        std::hint::black_box(a);
+    }
+    times.sort_by(f64::total_cmp);
+    if let (Some(p50), Some(p99), Some(max)) = (
+        times.get(times.len() / 2),
+        times.get(times.len() * 99 / 100),
+        times.last(),
+    ) {
+        println!(
+            "assist on the bottle, {cycles} cycles over {} held-out commands: p50 {p50:.0} us, p99 {p99:.0} us, max {max:.0} us",
+            held_out.len()
+        );
+    }
+
+    // 9. A picture: the operator's grasp and the three executed proposals.
     let out_dir = PathBuf::from("target/custom_object");
     std::fs::create_dir_all(&out_dir)?;
     let prepared_robot = PreparedHand::new(robot)?;

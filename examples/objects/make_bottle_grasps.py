@@ -42,11 +42,14 @@ def draw(task, source):
                     rng.gauss(BODY_R + standoff, 0.003), rng.gauss(0.0, 0.08))
         k = closures((0.75, 0.75, 0.75), 0.05)
     else:
-        # hand_over: the neck, tilted down, leaving the body free
-        spread = 0.35 if source == "robot" else 0.6
-        d, c = side(rng.gauss(0.0, spread), rng.gauss(0.19, 0.008),
-                    rng.gauss(NECK_R + standoff, 0.003), rng.gauss(0.25, 0.1))
-        k = closures((0.55, 0.6, 0.5), 0.05)
+        # hand_over: from above, around the neck and cap, leaving the body
+        # free for the receiver
+        height = 0.03 if source == "robot" else 0.025
+        c = (rng.gauss(0, 0.006), rng.gauss(0, 0.006), 0.22 + height + rng.gauss(0, 0.004))
+        d = (rng.gauss(0, 0.1), rng.gauss(0, 0.1), -1.0)
+        n = math.sqrt(sum(x * x for x in d))
+        d = tuple(x / n for x in d)
+        k = closures((0.6, 0.6, 0.6), 0.06)
     return d + c + k
 
 

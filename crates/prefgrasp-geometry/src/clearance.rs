@@ -188,15 +188,24 @@ fn mesh_separation(mesh: &MeshGeometry, s: &PlacedShape, cut: f64, enough: f64) 
     if c < 0.0 {
         return Ok(0.0);
     }
+    // the exact separation only below `cut` (and `enough`): triangles
+    // farther than that are pruned from the search, and a pair farther
+    // apart answers with the margin, a lower bound
+    let margin = cut.min(enough).max(0.0);
     let (hp, hpose) = parry_of(s);
-    let d = query::distance(
+    let cp = query::closest_points(
         &Pose::IDENTITY,
         mesh.mesh().trimesh(),
         &hpose,
         hp.as_shape(),
+        margin,
     )
     .map_err(unsupported)?;
-    Ok(d.distance.max(0.0))
+    Ok(match cp {
+        query::ClosestPoints::Intersecting => 0.0,
+        query::ClosestPoints::WithinMargin(a, b) => (a - b).length(),
+        query::ClosestPoints::Disjoint => margin.max(lb),
+    })
 }
 
 impl<'a> CupOracle<'a> {
