@@ -420,6 +420,22 @@ impl Clearance<'_> {
     /// conservative.
     pub(crate) fn overlap_radius(&self, s: &PlacedShape) -> f64 {
         let object = self.object;
+        if let ObjectRef::Mesh(m) = object {
+            // a mesh's signed distance costs a point projection: the ball
+            // at the centre only (the others' depths are bounded by the
+            // centre's and their offsets, 1-Lipschitz, and cost as much)
+            if m.sdf_lower_bound(s.centre) >= s.radius {
+                return 0.0;
+            }
+            let q = rounded(s);
+            let rho = match q.core {
+                Core::Point(_) | Core::Segment(..) => q.radius,
+                Core::Box { half, .. } => half.x.min(half.y).min(half.z),
+                Core::Cylinder { r, h, .. } => r.min(h),
+                Core::Hull8(_) => return 0.0,
+            };
+            return (rho - m.sdf(s.centre)).max(0.0);
+        }
         if object.sdf(s.centre) >= s.radius {
             return 0.0;
         }
