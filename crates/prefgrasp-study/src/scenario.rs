@@ -77,8 +77,9 @@ pub struct HandProposals {
 /// Commands, proposals and features of the study, before any evaluator.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Scenario {
-    /// The task names, in task-index order (the built-in cup's
-    /// [`TASK_NAMES`] unless the scenario is of another object).
+    /// The task names, in task-index order: the built-in cup's study names
+    /// ([`TASK_NAMES`]) for its scenarios, the task models' names for
+    /// [`Scenario::generate_on`]'s.
     #[serde(default = "cup_task_names")]
     pub tasks: Vec<String>,
     /// Strategy names (C1, C2, C3: `intent`, `mimic`, `hybrid`).
@@ -173,7 +174,7 @@ impl Scenario {
         let models = CupModels::builtin()?;
         let human = PreparedHand::new(builtin::human()?)?;
         let raw = CupTaskData::default().commands(&human.hand, per_task, seed)?;
-        Self::generate_on(
+        let mut scenario = Self::generate_on(
             &models,
             Environment::builtin()?,
             &human,
@@ -183,7 +184,10 @@ impl Scenario {
             image_side,
             hands,
             on_command,
-        )
+        )?;
+        // the study's (and its trial files') names of the cup's tasks
+        scenario.tasks = cup_task_names();
+        Ok(scenario)
     }
 
     /// The scenario of any object and task models: the operator commands
