@@ -1092,8 +1092,10 @@ proptest! {
             brute = brute.min(d);
         }
         let r = hand_cup_contacts(&g, &shapes_hand(vec![s]), margin).unwrap();
-        // pieces sharing a nearest edge differ by GJK round-off only
-        prop_assert!((r.min_distance - brute).abs() < 1e-9,
+        // pieces sharing a nearest edge differ by GJK round-off only: a
+        // piece culled by its lower bound may be 1e-9 m nearer by parry3d's
+        // GJK on a cylinder (found by a random case: 1.04e-9 at 65 mm)
+        prop_assert!((r.min_distance - brute).abs() < 1e-8,
             "culled {} vs brute force {}", r.min_distance, brute);
         prop_assert_eq!(r.contacts.is_empty(), brute > margin);
     }
