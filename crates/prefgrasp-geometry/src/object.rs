@@ -11,7 +11,7 @@
 //! | query | cup | mesh |
 //! |---|---|---|
 //! | signed distance of a point | exact, analytic | exact outside; inside, correctly signed (the smallest over the mesh's closed parts, [`MeshObject::signed_distance`]) |
-//! | contacts of a hand shape | parry3d `contact` on the cup's convex pieces (the wall's prisms stand at most [`CupGeometry::wall_error`] out) | parry3d `contact` on the triangle mesh: exact gaps; depths a lower bound (see below) |
+//! | contacts of a hand shape | parry3d `contact` on the cup's convex pieces (the wall's prisms stand at most [`CupGeometry::wall_error`] out) | parry3d `contact` on the triangle mesh: exact gaps; depths approximate across edges (see below) |
 //! | clearance (settling) | this crate's GJK on the cup's exact pieces | parry3d `distance` to the triangle mesh, 0 when the shape's centre is inside |
 //! | ray casts (rendering) | exact, analytic | exact, parry3d's triangle-mesh ray cast |
 //! | torque centre, characteristic length (grasp quality) | the body's axis at half height; the body's radius | the solid's centroid; the largest distance of a vertex from it |
@@ -28,14 +28,14 @@
 //! (overlap or not, and the gap). A decomposition (parry3d's V-HACD) would
 //! add its concavity error to every contact and cost a second or more to
 //! build for a mesh of a few thousand triangles. What the triangles do not
-//! give exactly is a penetration depth: the depth reported is that of the
-//! deepest triangle (exact for a shape pressing into one face; across an
-//! edge a shape can leave a single triangle sideways, so it is a lower
-//! bound there: 2.0 mm for a true 2.6 mm at a prism's 90° bottom edge),
-//! and at least the depth of the shape's centre when that is inside the
-//! solid. Settled grasps penetrate by at most the settle tolerance (the
-//! clearance, not the depth, decides where fingers stop); planned grasps
-//! on a mesh report depths no larger than the true ones.
+//! give exactly is a penetration depth: the depth reported is parry3d's
+//! EPA depth against the deepest triangle, exact for a shape pressing into
+//! one face (`tests/object.rs`), approximate across an edge (measured at a
+//! prism's edges: 2.0 mm where parry3d's EPA on the convex solid gives 2.6,
+//! and 2.4 where it gives 1.5), and at least the depth of the shape's
+//! centre when that is inside the solid. Settled grasps penetrate by at
+//! most the settle tolerance whichever depth is reported: the clearance,
+//! exact, decides where fingers stop, not the depth.
 
 use std::sync::Arc;
 

@@ -135,8 +135,8 @@ fn check_margin(field: &'static str, v: f64) -> Result<()> {
 /// signed distance of its centre, less its radius) against the triangle
 /// mesh with parry3d's `contact`, one contact per shape (the deepest or
 /// closest triangle). Gaps are exact; a depth is the deepest triangle's
-/// (exact into one face, a lower bound across edges) and at least the
-/// depth of the shape's centre when that is inside ([`crate::object`]).
+/// (exact into one face, approximate across edges) and at least the depth
+/// of the shape's centre when that is inside ([`crate::object`]).
 ///
 /// # Errors
 /// [`GeometryError::InvalidSetting`] for a negative or non-finite margin;

@@ -10,8 +10,9 @@ use proptest::prelude::*;
 
 const SEGMENTS: usize = 128;
 const TOL: f64 = 1e-4;
-/// parry3d's GJK gap on the same pair (`tests/object.rs`).
-const GJK: f64 = 1e-5;
+/// parry3d's GJK gap on the same pair: up to 13 um measured on a convex
+/// polyhedron, the cup's wall prisms (`tests/object.rs`).
+const GJK: f64 = 2e-5;
 
 fn cup() -> CupGeometry {
     CupGeometry::new(&Cup::default()).expect("the default cup")
@@ -47,7 +48,7 @@ fn the_tessellation_is_fine_enough_to_compare() {
     let c = cup();
     let err = c.solid.tessellation_error(SEGMENTS);
     assert!(err < 2e-5, "{err}");
-    assert!(slack() < 1e-4);
+    assert!(slack() < 1.2e-4);
 }
 
 proptest! {

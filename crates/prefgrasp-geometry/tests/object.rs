@@ -137,20 +137,36 @@ proptest! {
         let c = report.contacts[0];
         prop_assert_eq!(c.part, CupPart::Surface);
         prop_assert!((c.normal.length() - 1.0).abs() < 1e-9);
-        if truth > 0.0 {
-            // parry3d's GJK stops at a relative gap: its convex-polyhedron,
-            // triangle-by-triangle and triangle-mesh answers differ by up to
-            // a few micrometres on the same pair (measured: 6.4150, 6.4088
-            // and 6.4093 mm); 10 um is a tenth of the settle tolerance
-            prop_assert!((c.distance - truth).abs() < 1e-5, "mesh {} reference {}", c.distance, truth);
-            prop_assert!((report.min_distance - truth).abs() < 1e-5);
-            prop_assert!(((c.hand_point - c.cup_point).length() - c.distance).abs() < 1e-9);
+        if kind < 2 && truth > 1e-5 {
+            // balls and capsules apart: against the exact gap, to 10 um
+            // (parry3d's GJK on the triangles stops at a relative gap:
+            // 2.2 um off at 4.5 mm is the worst case found)
+            let half = if kind == 1 { b } else { 0.0 };
+            let core = (
+                s.pose.transform_point(Vector::new(0.0, 0.0, -half)),
+                s.pose.transform_point(Vector::new(0.0, 0.0, half)),
+            );
+            let exact = exact_gap(core, a);
+            prop_assert!((c.distance - exact).abs() < 1e-5, "mesh {} exact {}", c.distance, exact);
+        }
+        if truth > -1e-5 {
+            // parry3d's GJK stops at a relative gap: its convex-polyhedron
+            // answer, the reference here, was 13 um off the exact gap of a
+            // capsule at 4.5 mm (4.5459 against 4.5324 mm; the mesh's was
+            // 4.5325); 20 um is a fifth of the settle tolerance
+            prop_assert!((c.distance - truth).abs() < 2e-5, "mesh {} reference {}", c.distance, truth);
+            prop_assert!((report.min_distance - truth).abs() < 2e-5);
+            if c.distance > 0.0 {
+                prop_assert!(((c.hand_point - c.cup_point).length() - c.distance).abs() < 1e-9);
+            }
         } else {
-            // overlapping: the deepest triangle's depth, a lower bound on
-            // the solid's (across an edge a shape may leave one triangle
-            // sideways)
-            prop_assert!(c.distance < 0.0);
-            prop_assert!(-c.distance <= -truth + 1e-5, "mesh {} reference {}", c.distance, truth);
+            // overlapping by more than the GJK gap: an overlap, its depth
+            // the deepest triangle's by parry3d's EPA (not the solid's:
+            // across an edge it measured 2.0 mm for 2.6, and 2.4 mm for
+            // 1.5 by the convex reference's own EPA; the exact depth of a
+            // ball in a face is checked below)
+            prop_assert!(c.distance < 0.0, "mesh {} reference {}", c.distance, truth);
+            prop_assert!(report.penetrates());
         }
     }
 
@@ -312,4 +328,37 @@ fn the_mesh_renders_at_its_analytic_depth() {
         render_image(&settings, &scene, &inside),
         Err(GeometryError::CameraInsideObject { .. })
     ));
+}
+
+/// The exact gap of a ball or capsule apart from the prism: the distance of
+/// its core (a point, a segment) to the solid, by closed-form point-triangle
+/// projections over every face triangle (the solid is convex, so outside it
+/// the distance to the surface is the distance to the solid) and a golden
+/// section along the segment (that distance is convex along it), less the
+/// radius.
+fn exact_gap(core: (Vector, Vector), radius: f64) -> f64 {
+    use parry3d_f64::query::PointQuery;
+    let m = prism_mesh();
+    let v = m.vertices();
+    let tris: Vec<parry3d_f64::shape::Triangle> = m
+        .triangles()
+        .iter()
+        .map(|t| {
+            parry3d_f64::shape::Triangle::new(v[t[0] as usize], v[t[1] as usize], v[t[2] as usize])
+        })
+        .collect();
+    let dist = |p: Vector| {
+        tris.iter()
+            .map(|t| t.distance_to_local_point(p, false))
+            .fold(f64::INFINITY, f64::min)
+    };
+    let (a, b) = core;
+    let at = |t: f64| dist(a + (b - a) * t);
+    let (mut lo, mut hi) = (0.0_f64, 1.0_f64);
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    for _ in 0..80 {
+        let (x1, x2) = (hi - g * (hi - lo), lo + g * (hi - lo));
+        if at(x1) <= at(x2) { hi = x2 } else { lo = x1 }
+    }
+    at(0.5 * (lo + hi)).min(at(0.0)).min(at(1.0)) - radius
 }
