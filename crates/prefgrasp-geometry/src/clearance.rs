@@ -171,6 +171,12 @@ impl<'a> Clearance<'a> {
     }
 }
 
+/// Separations from a mesh are exact below this (m), lower bounds of this
+/// above: parry3d's closest-point search costs with the triangles within
+/// the margin, and conservative advancement needs exactness only near
+/// contact.
+const MESH_EXACT_BELOW: f64 = 4e-3;
+
 /// The separation of `s` from a closed mesh: the cheap bound above `cut`
 /// (or at least `enough`), 0 when its centre is inside (a convex shape
 /// containing a point inside overlaps the solid), else parry3d's exact
@@ -191,7 +197,7 @@ fn mesh_separation(mesh: &MeshGeometry, s: &PlacedShape, cut: f64, enough: f64) 
     // the exact separation only below `cut` (and `enough`): triangles
     // farther than that are pruned from the search, and a pair farther
     // apart answers with the margin, a lower bound
-    let margin = cut.min(enough).max(0.0);
+    let margin = cut.min(enough).min(MESH_EXACT_BELOW).max(0.0);
     let (hp, hpose) = parry_of(s);
     let cp = query::closest_points(
         &Pose::IDENTITY,
