@@ -197,7 +197,7 @@ fn mesh_separation(mesh: &MeshGeometry, s: &PlacedShape, cut: f64, enough: f64) 
     // the exact separation only below `cut` (and `enough`): triangles
     // farther than that are pruned from the search, and a pair farther
     // apart answers with the margin, a lower bound
-    let margin = cut.min(enough).min(MESH_EXACT_BELOW).max(0.0);
+    let margin = cut.min(enough).clamp(0.0, MESH_EXACT_BELOW);
     let (hp, hpose) = parry_of(s);
     let cp = query::closest_points(
         &Pose::IDENTITY,
