@@ -12,7 +12,7 @@
 //! |---|---|---|
 //! | signed distance of a point | exact, analytic | exact outside; inside, correctly signed (the smallest over the mesh's closed parts, [`MeshObject::signed_distance`]) |
 //! | contacts of a hand shape | parry3d `contact` on the cup's convex pieces (the wall's prisms stand at most [`CupGeometry::wall_error`] out) | parry3d `contact` on the triangle mesh: exact gaps; depths approximate across edges (see below) |
-//! | clearance (settling) | this crate's GJK on the cup's exact pieces | parry3d `distance` to the triangle mesh, 0 when the shape's centre is inside |
+//! | clearance (settling) | this crate's GJK on the cup's exact pieces | parry3d's closest points on the triangle mesh, exact below 4 mm (a lower bound of 4 mm above), 0 when the shape's centre is inside |
 //! | ray casts (rendering) | exact, analytic | exact, parry3d's triangle-mesh ray cast |
 //! | torque centre, characteristic length (grasp quality) | the body's axis at half height; the body's radius | the solid's centroid; the largest distance of a vertex from it |
 //!
