@@ -144,12 +144,16 @@ fn main() -> Result<(), Box<dyn Error>> {
         "{:<8} {:>4} {:>7} {:>9} {:>12} {:>8} {:>7} {:>7}",
         "strategy", "rank", "score", "task succ", "depth mm", "retreat", "touch", "eps"
     );
-    for r in &out.ranking {
-        let e = out
-            .executed
-            .iter()
-            .find(|e| e.strategy() == r.strategy)
-            .ok_or("every proposal is executed")?;
+    // each ranked strategy with its executed proposal
+    let ranked = out
+        .ranking
+        .iter()
+        .map(|r| {
+            let e = out.executed.iter().find(|e| e.strategy() == r.strategy);
+            e.map(|e| (r, e)).ok_or("every proposal is executed")
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    for (r, e) in &ranked {
         println!(
             "{:<8} {:>4} {:>7.3} {:>9.3} {:>12.3} {:>6.1}mm {:>5}/{} {:>7.4}",
             r.strategy,
@@ -216,12 +220,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         human.hand.clone(),
         Vec::new(),
     )];
-    for r in &out.ranking {
-        let e = out
-            .executed
-            .iter()
-            .find(|e| e.strategy() == r.strategy)
-            .ok_or("every proposal is executed")?;
+    for (r, e) in &ranked {
         panels.push((
             e.strategy().to_owned(),
             format!("rank {}, eps {:.3}", r.rank, e.quality.epsilon),

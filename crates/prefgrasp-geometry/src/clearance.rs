@@ -201,7 +201,7 @@ fn mesh_separation(mesh: &MeshGeometry, s: &PlacedShape, cut: f64, enough: f64) 
     let (hp, hpose) = parry_of(s);
     let cp = query::closest_points(
         &Pose::IDENTITY,
-        mesh.mesh().trimesh(),
+        mesh.mesh().whole(),
         &hpose,
         hp.as_shape(),
         margin,

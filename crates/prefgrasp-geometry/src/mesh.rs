@@ -537,8 +537,9 @@ impl MeshObject {
     }
 
     /// The whole mesh as one parry3d mesh, its triangles in the order of
-    /// [`MeshObject::triangles`].
-    fn whole(&self) -> &TriMesh {
+    /// [`MeshObject::triangles`] (also for the contact and clearance
+    /// queries of [`crate::object`]).
+    pub(crate) fn whole(&self) -> &TriMesh {
         match &self.whole {
             Some(whole) => whole,
             None => &self.parts[0].shape,
@@ -614,24 +615,23 @@ impl MeshObject {
             .cast_local_ray(&Ray::new(origin, dir), f64::MAX, false)
     }
 
-    /// The whole mesh as a parry3d shape (object frame), for the contact
-    /// and clearance queries of [`crate::object`].
-    pub(crate) fn trimesh(&self) -> &TriMesh {
-        self.whole()
-    }
-
     /// The outward normal of the triangle nearest `p` (for points on the
     /// surface, where the direction to the closest point is undefined).
     pub(crate) fn normal_near(&self, p: Vector) -> Vector {
         let (_, (tri, _)) = self.whole().project_local_point_and_get_location(p, false);
+        self.winding_normal(tri).unwrap_or(Vector::Z)
+    }
+
+    /// The unit normal of triangle `t` by its winding (outward for a closed
+    /// mesh); `None` for an index out of range.
+    fn winding_normal(&self, t: u32) -> Option<Vector> {
         self.triangles
-            .get(tri as usize)
+            .get(t as usize)
             .map(|t| {
                 let [a, b, c] = t.map(|i| self.vertices[i as usize]);
                 (b - a).cross(c - a).normalize_or_zero()
             })
             .filter(|n| *n != Vector::ZERO)
-            .unwrap_or(Vector::Z)
     }
 
     /// The first hit of the ray `origin + t dir`, `t >= 0`, as
@@ -647,13 +647,7 @@ impl MeshObject {
             self.whole()
                 .cast_local_ray_and_get_normal(&Ray::new(origin, dir), f64::MAX, false)?;
         let normal = self
-            .triangles
-            .get(hit.subshape as usize)
-            .map(|t| {
-                let [a, b, c] = t.map(|i| self.vertices[i as usize]);
-                (b - a).cross(c - a).normalize_or_zero()
-            })
-            .filter(|n| *n != Vector::ZERO)
+            .winding_normal(hit.subshape)
             .unwrap_or_else(|| hit.normal.normalize_or_zero());
         Some((hit.time_of_impact, normal))
     }

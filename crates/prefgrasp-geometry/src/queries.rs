@@ -161,20 +161,28 @@ pub(crate) fn contacts_within(
     margin: f64,
     clearance: bool,
 ) -> Result<ContactReport> {
-    match object {
-        ObjectRef::Cup(cup) => cup_contacts(cup, hand, margin, clearance),
-        ObjectRef::Mesh(mesh) => mesh_contacts(mesh, hand, margin, clearance),
-    }
+    check_margin("contact_margin", margin)?;
+    hand.validate()?;
+    let (contacts, min_distance) = match object {
+        ObjectRef::Cup(cup) => cup_contacts(cup, hand, margin, clearance)?,
+        ObjectRef::Mesh(mesh) => mesh_contacts(mesh, hand, margin, clearance)?,
+    };
+    let max_penetration = contacts.iter().map(|c| -c.distance).fold(0.0_f64, f64::max);
+    Ok(ContactReport {
+        contacts,
+        min_distance,
+        max_penetration,
+    })
 }
 
+/// The contacts within `margin` and the smallest signed distance on the
+/// cup (the inputs checked by [`contacts_within`]).
 fn cup_contacts(
     cup: &CupGeometry,
     hand: &PosedHand,
     margin: f64,
     clearance: bool,
-) -> Result<ContactReport> {
-    check_margin("contact_margin", margin)?;
-    hand.validate()?;
+) -> Result<(Vec<HandCupContact>, f64)> {
     // a lower bound on each shape's distance to the decomposed cup: the
     // exact distance of its centre, less its radius and the prisms' excess
     let slack = cup.wall_error + 1e-12;
@@ -266,23 +274,17 @@ fn cup_contacts(
             }
         }
     }
-    let max_penetration = contacts.iter().map(|c| -c.distance).fold(0.0_f64, f64::max);
-    Ok(ContactReport {
-        contacts,
-        min_distance,
-        max_penetration,
-    })
+    Ok((contacts, min_distance))
 }
 
+/// [`cup_contacts`] on a mesh.
 fn mesh_contacts(
     mesh: &MeshGeometry,
     hand: &PosedHand,
     margin: f64,
     clearance: bool,
-) -> Result<ContactReport> {
-    check_margin("contact_margin", margin)?;
-    hand.validate()?;
-    let tri = mesh.mesh().trimesh();
+) -> Result<(Vec<HandCupContact>, f64)> {
+    let tri = mesh.mesh().whole();
     let id = Pose::IDENTITY;
     // the signed distance of each centre, or a lower bound on it above
     // the margin (a point projection saved)
@@ -307,42 +309,26 @@ fn mesh_contacts(
         }
         let (hp, hpose) = parry_of(s);
         let c = query::contact(&id, tri, &hpose, hp.as_shape(), margin).map_err(unsupported)?;
+        let at = |distance, hand_point, cup_point, normal| HandCupContact {
+            shape: si,
+            link: s.link,
+            part: CupPart::Surface,
+            distance,
+            hand_point,
+            cup_point,
+            normal,
+        };
         let contact = match (c, inside) {
-            (Some(c), false) => Some(HandCupContact {
-                shape: si,
-                link: s.link,
-                part: CupPart::Surface,
-                distance: c.dist,
-                hand_point: c.point2,
-                cup_point: c.point1,
-                normal: c.normal1,
-            }),
+            (Some(c), false) => Some(at(c.dist, c.point2, c.point1, c.normal1)),
+            (None, false) => None,
             // the centre inside: at least as deep as the centre
             (c, true) => {
                 let sp = mesh.surface_point(s.centre);
-                let deeper = c.is_none_or(|c| sp.distance < c.dist);
                 Some(match c {
-                    Some(c) if !deeper => HandCupContact {
-                        shape: si,
-                        link: s.link,
-                        part: CupPart::Surface,
-                        distance: c.dist,
-                        hand_point: c.point2,
-                        cup_point: c.point1,
-                        normal: sp.normal,
-                    },
-                    _ => HandCupContact {
-                        shape: si,
-                        link: s.link,
-                        part: CupPart::Surface,
-                        distance: sp.distance,
-                        hand_point: s.centre,
-                        cup_point: sp.point,
-                        normal: sp.normal,
-                    },
+                    Some(c) if c.dist <= sp.distance => at(c.dist, c.point2, c.point1, sp.normal),
+                    _ => at(sp.distance, s.centre, sp.point, sp.normal),
                 })
             }
-            (None, false) => None,
         };
         if let Some(c) = contact {
             min_distance = min_distance.min(c.distance);
@@ -362,12 +348,7 @@ fn mesh_contacts(
             min_distance = min_distance.min(d.distance);
         }
     }
-    let max_penetration = contacts.iter().map(|c| -c.distance).fold(0.0_f64, f64::max);
-    Ok(ContactReport {
-        contacts,
-        min_distance,
-        max_penetration,
-    })
+    Ok((contacts, min_distance))
 }
 
 /// Settings of [`opening_coverage`].
