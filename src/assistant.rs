@@ -38,7 +38,7 @@ use crate::features::{
     Environment, ExecutedProposal, ExecutionSettings, FeatureGrasp, FeatureMatrix,
     InterpretationLayer, Operator, PreparedHand, ProposedGrasp,
 };
-use crate::geometry::{CupGeometry, GraspObject, SettleReport};
+use crate::geometry::{CupGeometry, GraspObject, SettleMemory};
 use crate::kinematics::{
     AttributeBounds, GraspAttributes, Hand, HandConfiguration, Vector, WorkspaceBox, builtin,
 };
@@ -136,7 +136,8 @@ pub struct Assistant {
     policy: Box<dyn Policy>,
     warm: Vec<Option<GraspAttributes>>,
     /// Each strategy's last settle, the next settle's warm start.
-    settled: Vec<Option<SettleReport>>,
+    /// Each strategy's last settle, what its next one reuses.
+    settled: Vec<SettleMemory>,
     operator: operator::OperatorState,
     execution: ExecutionSettings,
 }
@@ -368,7 +369,7 @@ impl AssistantBuilder {
             None => builtin::human()?,
         })?;
         let warm = vec![None; strategies.len()];
-        let settled = vec![None; strategies.len()];
+        let settled = vec![SettleMemory::new(); strategies.len()];
         let operator = operator::OperatorState::new(
             &model.model,
             layer.environment().task_model.tasks().len(),
@@ -485,7 +486,9 @@ impl Assistant {
     /// adaptation stays.
     pub fn reset(&mut self) {
         self.warm.iter_mut().for_each(|w| *w = None);
-        self.settled.iter_mut().for_each(|w| *w = None);
+        self.settled
+            .iter_mut()
+            .for_each(|w| *w = SettleMemory::new());
         self.policy.reset();
     }
 
@@ -534,21 +537,23 @@ impl Assistant {
         // each settle warm-started from the same strategy's last one;
         // nothing settled for a model of planned-grasp features.
         let on = self.execution.features_on;
-        let executed = match on {
-            FeatureGrasp::Planned => Vec::new(),
+        let (executed, memories): (Vec<_>, Vec<_>) = match on {
+            FeatureGrasp::Planned => (Vec::new(), Vec::new()),
             FeatureGrasp::Executed => proposals
                 .iter()
                 .zip(&self.settled)
-                .map(|(p, previous)| {
-                    ExecutedProposal::execute_near(
+                .map(|(p, memory)| {
+                    ExecutedProposal::execute_remembering(
                         p.clone(),
                         &self.robot,
                         self.layer.environment(),
                         &self.execution,
-                        previous.as_ref(),
+                        Some(memory),
                     )
                 })
-                .collect::<std::result::Result<Vec<_>, _>>()?,
+                .collect::<std::result::Result<Vec<_>, _>>()?
+                .into_iter()
+                .unzip(),
         };
         let grasps: Vec<ProposedGrasp<'_>> = match on {
             FeatureGrasp::Planned => proposals.iter().map(ProposedGrasp::from).collect(),
@@ -590,8 +595,8 @@ impl Assistant {
         for (w, p) in self.warm.iter_mut().zip(&proposals) {
             *w = Some(p.attributes);
         }
-        for (w, e) in self.settled.iter_mut().zip(&executed) {
-            *w = Some(e.settle.clone());
+        for (w, m) in self.settled.iter_mut().zip(memories) {
+            *w = m;
         }
         let id = self.operator.remember(&features, &intent);
         Ok(Assistance {

@@ -11,7 +11,8 @@
 
 use prefgrasp_control::prelude::Proposal;
 use prefgrasp_geometry::{
-    GraspQuality, QualitySettings, SettleReport, SettleSettings, object_grasp_quality, settle_warm,
+    GraspQuality, QualitySettings, SettleMemory, SettleReport, SettleSettings,
+    object_grasp_quality, settle_remembering,
 };
 use prefgrasp_kinematics::{GraspAttributes, HandConfiguration, LimitMode};
 use serde::{Deserialize, Serialize};
@@ -118,7 +119,7 @@ impl ExecutedProposal {
 
     /// [`ExecutedProposal::execute`] warm-started from the settle of a
     /// nearby plan, e.g. the same strategy's in the previous control cycle
-    /// ([`settle_warm`]; `None` settles cold).
+    /// ([`prefgrasp_geometry::settle_warm`]; `None` settles cold).
     ///
     /// # Errors
     /// As [`ExecutedProposal::execute`].
@@ -129,26 +130,48 @@ impl ExecutedProposal {
         settings: &ExecutionSettings,
         previous: Option<&SettleReport>,
     ) -> Result<Self> {
-        let s = settle_warm(
+        let memory = previous.map(SettleMemory::from);
+        Ok(Self::execute_remembering(planned, robot, environment, settings, memory.as_ref())?.0)
+    }
+
+    /// [`ExecutedProposal::execute_near`] from the memory of the same
+    /// strategy's previous settle ([`settle_remembering`]: the same
+    /// result as from its report, with the open-out scan's certified
+    /// answers reused), returning the memory for the next cycle. `memory`
+    /// is not changed.
+    ///
+    /// # Errors
+    /// As [`ExecutedProposal::execute`].
+    pub fn execute_remembering(
+        planned: Proposal,
+        robot: &PreparedHand,
+        environment: &Environment,
+        settings: &ExecutionSettings,
+        memory: Option<&SettleMemory>,
+    ) -> Result<(Self, SettleMemory)> {
+        let (s, memory) = settle_remembering(
             &robot.hand,
             &robot.shapes,
             &environment.object,
             &planned.configuration,
             &settings.settle,
-            previous,
+            memory,
         )?;
         let quality =
             object_grasp_quality(&environment.object, &s.report.contacts, &settings.quality)?;
         let attributes = robot
             .hand
             .attributes_with(&s.configuration, LimitMode::Clamp)?;
-        Ok(Self {
-            planned,
-            attributes,
-            configuration: s.configuration,
-            settle: s.report,
-            quality,
-        })
+        Ok((
+            Self {
+                planned,
+                attributes,
+                configuration: s.configuration,
+                settle: s.report,
+                quality,
+            },
+            memory,
+        ))
     }
 
     /// The strategy's name.

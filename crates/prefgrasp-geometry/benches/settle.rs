@@ -6,7 +6,7 @@ use std::hint::black_box;
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use prefgrasp_geometry::{
     Cup, CupGeometry, GraspObject, HandShapes, PosedHand, QualitySettings, SettleSettings,
-    ShapeSettings, cup_grasp_quality, hand_cup_contacts, settle, settle_warm,
+    ShapeSettings, cup_grasp_quality, hand_cup_contacts, settle, settle_remembering, settle_warm,
 };
 use prefgrasp_kinematics::builtin::BuiltinHand;
 use prefgrasp_kinematics::{GraspAttributes, Hand, HandConfiguration, LimitMode, Vector};
@@ -75,6 +75,28 @@ fn bench(c: &mut Criterion) {
                             black_box(next),
                             &settings,
                             Some(&previous.report),
+                        )
+                        .expect("settles");
+                        cup_grasp_quality(&cup, &s.report.contacts, &quality).expect("quality")
+                    })
+                },
+            );
+            // the same, from the previous settle's memory (its scan's
+            // certified answers reused)
+            let (_, memory) = settle_remembering(&hand, &shapes, &cup, planned, &settings, None)
+                .expect("settles");
+            group.bench_with_input(
+                BenchmarkId::new(format!("{name}_next_cycle_remembered"), hand.name()),
+                &next,
+                |b, next| {
+                    b.iter(|| {
+                        let (s, _) = settle_remembering(
+                            &hand,
+                            &shapes,
+                            &cup,
+                            black_box(next),
+                            &settings,
+                            Some(&memory),
                         )
                         .expect("settles");
                         cup_grasp_quality(&cup, &s.report.contacts, &quality).expect("quality")

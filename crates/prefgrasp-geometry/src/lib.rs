@@ -39,8 +39,8 @@ pub use render::{
     Camera, DepthImage, Intrinsics, PixelLabel, RenderSettings, Renderer, Scene, render_image,
 };
 pub use settle::{
-    Approach, FingerContact, FingerSettle, SettleReport, SettleSettings, SettledGrasp, settle,
-    settle_warm,
+    Approach, FingerContact, FingerSettle, SettleMemory, SettleReport, SettleSettings,
+    SettledGrasp, settle, settle_remembering, settle_warm,
 };
 pub use shaded::{
     CameraPreset, FINGER_COLOURS, FigureScene, LinkColours, ShadedImage, ShadedRenderer,

@@ -46,6 +46,18 @@
 //! wall of [`crate::hand_cup_contacts`], at most [`crate::CupGeometry::wall_error`],
 //! under 0.05 mm for the default cup).
 
+//!
+//! # In a control loop
+//!
+//! Consecutive cycles settle nearby plans. [`settle_warm`] starts the
+//! retreat search at the previous settle's retreat; [`settle_remembering`]
+//! also carries the open-out scan's certified answers over (a
+//! [`SettleMemory`]: each scan pose's answers hold under any motion of the
+//! pose shorter than their certificates, and the next settle bounds how far
+//! each pose moved). Both return what a settle from the same hint returns,
+//! to the bit; the memory saves about half of the scan's geometric queries
+//! at 1 mm and 0.01 rad of motion per cycle (`tests/settle_reference.rs`).
+
 use prefgrasp_kinematics::model::JointKind;
 use prefgrasp_kinematics::{Hand, HandConfiguration, LimitMode, Vector};
 use serde::{Deserialize, Serialize};
@@ -381,20 +393,132 @@ const CERTIFY: f64 = 2e-3;
 /// reused is the one a fresh query would give.
 const CLEAR_MARGIN: f64 = 1e-5;
 
-/// What one query told of a scan pose: at retreat `r`, clear or not, and
-/// the same answer at every retreat within `radius` of `r`.
+/// What one query told of a scan pose: at retreat `r` (the pose translated
+/// by `-normal r`), clear or not, and the same answer for every pose
+/// within `radius` of it.
 #[derive(Debug, Clone, Copy)]
-struct Known {
+struct Cert {
+    /// The retreat it was asked at, this settle.
     r: f64,
+    /// The palm normal times `r` (the translation, up to sign).
+    t: Vector,
     clear: bool,
+    /// For a certificate of this settle: the answer holds at every retreat
+    /// within it of `r`. For one carried from an earlier settle: at every
+    /// translation within it of `t` (the pose's own motion since then
+    /// already taken off).
     radius: f64,
+    /// Carried from an earlier settle (of a nearby plan).
+    carried: bool,
 }
 
-impl Known {
-    /// The answer at retreat `r`, if this one certifies it.
-    fn answer(&self, r: f64) -> Option<bool> {
-        (r == self.r || (r - self.r).abs() < self.radius).then_some(self.clear)
+impl Cert {
+    /// The answer at retreat `r` along `normal`, if this certifies it.
+    fn answer(&self, normal: Vector, r: f64) -> Option<bool> {
+        let covered = if self.carried {
+            (normal * r - self.t).length() < self.radius
+        } else {
+            r == self.r || (r - self.r).abs() < self.radius
+        };
+        covered.then_some(self.clear)
     }
+}
+
+/// The most certificates a scan pose carries to the next settle.
+const CARRIED: usize = 6;
+
+/// What a settle learnt that the settle of a nearby plan (the same
+/// strategy's in the next control cycle) reuses: the palm's retreat (the
+/// hint of [`settle_warm`]) and, for every pose of the open-out scan that
+/// it tested, where that pose was and which answers it certified.
+///
+/// Separations and overlaps are 1-Lipschitz under rigid motion: a scan
+/// pose certified clear by a separation `d` (or overlapping with a probe
+/// ball `ρ` deep) stays so under any motion that moves no point of it by
+/// `d` (or `ρ`) or more. The next settle bounds how far each of its scan
+/// poses moved from the remembered one (the bounding sphere's centre
+/// displacement plus its radius times the rotation's chord,
+/// `2 |q₁ ∓ q₀|`) and reuses every remembered answer still certified.
+/// The answers reused are the ones a fresh query would give, so a settle
+/// from a memory returns exactly what [`settle_warm`] from the same
+/// previous report returns, with fewer geometric queries.
+///
+/// A memory belongs to one hand, shape set, object and scan setting
+/// ([`SettleSettings::open_samples`]); a memory of other scan settings or
+/// another hand's fingers is ignored (the retreat hint is still used), but
+/// one of another *object* is not detected: keep one memory per object.
+#[derive(Debug, Clone, Default)]
+pub struct SettleMemory {
+    retreat: Option<f64>,
+    scan: Option<ScanMemory>,
+    queries: usize,
+}
+
+#[derive(Debug, Clone)]
+struct ScanMemory {
+    open_samples: usize,
+    /// Per finger, per slot (`open_samples` is the open pose).
+    slots: Vec<Vec<Option<SlotMemory>>>,
+}
+
+#[derive(Debug, Clone)]
+struct SlotMemory {
+    /// The pose's shapes at no retreat.
+    shapes: Vec<PlacedShape>,
+    certs: Vec<Cert>,
+}
+
+impl SettleMemory {
+    /// An empty memory (the first settle is cold).
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The palm retreat of the settle that wrote it (m), if it retreated.
+    pub fn palm_retreat(&self) -> Option<f64> {
+        self.retreat
+    }
+
+    /// The geometric pose queries (overlap or separation of one scan pose)
+    /// the settle that wrote it made in its open-out scan: the answers it
+    /// could not reuse.
+    pub fn scan_queries(&self) -> usize {
+        self.queries
+    }
+}
+
+impl From<&SettleReport> for SettleMemory {
+    /// The retreat hint of a report, without scan certificates (what
+    /// [`settle_warm`] uses).
+    fn from(report: &SettleReport) -> Self {
+        Self {
+            retreat: Some(report.palm_retreat),
+            scan: None,
+            queries: 0,
+        }
+    }
+}
+
+/// A bound on how far any point of the shapes `new` moved from `old` (m):
+/// per shape, its bounding sphere's centre displacement plus the sphere's
+/// radius times the rotation's chord `‖R₁ − R₀‖ = 2 sin(θ/2) ≤ 2 |q₁ ∓ q₀|`.
+fn displacement(old: &[PlacedShape], new: &[PlacedShape]) -> f64 {
+    if old.len() != new.len() {
+        return f64::INFINITY;
+    }
+    old.iter()
+        .zip(new)
+        .map(|(a, b)| {
+            if a.primitive != b.primitive || a.link != b.link {
+                return f64::INFINITY;
+            }
+            let (qa, qb) = (a.pose.rotation, b.pose.rotation);
+            let dq = if qa.dot(qb) >= 0.0 { qb - qa } else { qb + qa };
+            (b.centre - a.centre).length() + 2.0 * dq.length() * a.radius.max(b.radius)
+        })
+        .fold(0.0, f64::max)
+        // round-off of the poses and of this bound
+        + 1e-9
 }
 
 /// Settles a planned configuration of `hand` on the object (see the module
@@ -444,10 +568,37 @@ pub fn settle_warm<'a>(
     settings: &SettleSettings,
     previous: Option<&SettleReport>,
 ) -> Result<SettledGrasp> {
-    let hint = previous
-        .map(|p| p.palm_retreat)
-        .filter(|r| r.is_finite() && *r > 0.0);
-    settle_from(hand, shapes, object.into(), planned, settings, hint)
+    let memory = previous.map(SettleMemory::from);
+    settle_from(
+        hand,
+        shapes,
+        object.into(),
+        planned,
+        settings,
+        memory.as_ref(),
+    )
+    .map(|(g, _)| g)
+}
+
+/// [`settle_warm`] from a [`SettleMemory`] (`None` settles cold), returning
+/// the settle and its memory for the next one: the retreat hint of
+/// [`settle_warm`] and the certified answers of the open-out scan. The
+/// settle is the one [`settle_warm`] returns from the report that wrote
+/// the memory (the same configuration and report, to the bit); only the
+/// number of geometric queries differs ([`SettleMemory::scan_queries`]).
+/// `memory` is not changed (on error nothing is lost).
+///
+/// # Errors
+/// As [`settle()`].
+pub fn settle_remembering<'a>(
+    hand: &Hand,
+    shapes: &HandShapes,
+    object: impl Into<ObjectRef<'a>>,
+    planned: &HandConfiguration,
+    settings: &SettleSettings,
+    memory: Option<&SettleMemory>,
+) -> Result<(SettledGrasp, SettleMemory)> {
+    settle_from(hand, shapes, object.into(), planned, settings, memory)
 }
 
 fn settle_from(
@@ -456,8 +607,14 @@ fn settle_from(
     cup: ObjectRef<'_>,
     planned: &HandConfiguration,
     settings: &SettleSettings,
-    hint: Option<f64>,
-) -> Result<SettledGrasp> {
+    memory: Option<&SettleMemory>,
+) -> Result<(SettledGrasp, SettleMemory)> {
+    let hint = memory
+        .and_then(|m| m.retreat)
+        .filter(|r| r.is_finite() && *r > 0.0);
+    let carried = memory
+        .and_then(|m| m.scan.as_ref())
+        .filter(|m| m.open_samples == settings.open_samples && m.slots.len() == hand.fingers.len());
     settings.validate()?;
     crate::check_pose("planned base", &planned.base)?;
     hand.check_configuration(planned)?;
@@ -578,8 +735,11 @@ fn settle_from(
     let n = settings.open_samples;
     let samples: std::cell::RefCell<Vec<Vec<Option<Vec<PlacedShape>>>>> =
         std::cell::RefCell::new(vec![vec![None; n]; hand.fingers.len()]);
-    let known: std::cell::RefCell<Vec<Vec<Option<Known>>>> =
-        std::cell::RefCell::new(vec![vec![None; n + 1]; hand.fingers.len()]);
+    let known: std::cell::RefCell<Vec<Vec<Vec<Cert>>>> =
+        std::cell::RefCell::new(vec![vec![Vec::new(); n + 1]; hand.fingers.len()]);
+    // whether a pose's remembered certificates were carried over yet
+    let imported = std::cell::RefCell::new(vec![vec![false; n + 1]; hand.fingers.len()]);
+    let queries = std::cell::Cell::new(0usize);
     let base0 = at(0.0);
     // each finger's shapes alone (`at_plan` below holds those of one
     // finger, indexed by `local`)
@@ -590,11 +750,27 @@ fn settle_from(
         .map(|idx| idx.iter().map(|&i| open_placed[i]).collect())
         .collect();
     let clear_pose = |fi: usize, slot: usize, at_plan: &[PlacedShape], r: f64| -> Result<bool> {
-        if let Some(k) = known.borrow()[fi][slot]
-            && let Some(clear) = k.answer(r)
+        if !std::mem::replace(&mut imported.borrow_mut()[fi][slot], true)
+            && let Some(old) = carried.and_then(|m| m.slots[fi][slot].as_ref())
+        {
+            let moved = displacement(&old.shapes, at_plan);
+            known.borrow_mut()[fi][slot].extend(old.certs.iter().filter_map(|c| {
+                let radius = c.radius - moved;
+                (radius > 0.0).then_some(Cert {
+                    radius,
+                    carried: true,
+                    ..*c
+                })
+            }));
+        }
+        if let Some(clear) = known.borrow()[fi][slot]
+            .iter()
+            .rev()
+            .find_map(|k| k.answer(normal, r))
         {
             return Ok(clear);
         }
+        queries.set(queries.get() + 1);
         let p = translated(at_plan, -normal * r);
         let overlap = p
             .iter()
@@ -606,7 +782,13 @@ fn settle_from(
             let b = oracle.bound(&p, &local[..p.len()], CERTIFY)?;
             (b > 0.0, (b - CLEAR_MARGIN).max(0.0))
         };
-        known.borrow_mut()[fi][slot] = Some(Known { r, clear, radius });
+        known.borrow_mut()[fi][slot].push(Cert {
+            r,
+            t: normal * r,
+            clear,
+            radius,
+            carried: false,
+        });
         Ok(clear)
     };
     let starts_at = |r: f64| -> Result<std::result::Result<Vec<f64>, usize>> {
@@ -896,14 +1078,149 @@ fn settle_from(
             normal: c.normal,
         })
         .collect();
-    Ok(SettledGrasp {
-        configuration: executed,
-        report: SettleReport {
-            fingers: reports,
-            palm_retreat: retreat,
-            max_penetration: final_contacts.max_penetration,
-            planned_penetration,
-            contacts,
+    // what the next settle of a nearby plan may reuse: each scan pose
+    // tested, with its certificates (as translations: the next plan's
+    // palm normal differs), the widest first
+    let samples = samples.into_inner();
+    let slots = known
+        .into_inner()
+        .into_iter()
+        .enumerate()
+        .map(|(fi, per_slot)| {
+            per_slot
+                .into_iter()
+                .enumerate()
+                .map(|(slot, mut certs)| {
+                    let shapes = if slot == n {
+                        open_fingers[fi].clone()
+                    } else {
+                        samples[fi][slot].clone()?
+                    };
+                    certs.retain(|c| c.radius > 0.0);
+                    if certs.is_empty() {
+                        return None;
+                    }
+                    certs.sort_by(|a, b| b.radius.total_cmp(&a.radius));
+                    certs.truncate(CARRIED);
+                    certs.iter_mut().for_each(|c| c.carried = true);
+                    Some(SlotMemory { shapes, certs })
+                })
+                .collect()
+        })
+        .collect();
+    let memory = SettleMemory {
+        retreat: Some(retreat),
+        scan: Some(ScanMemory {
+            open_samples: n,
+            slots,
+        }),
+        queries: queries.get(),
+    };
+    Ok((
+        SettledGrasp {
+            configuration: executed,
+            report: SettleReport {
+                fingers: reports,
+                palm_retreat: retreat,
+                max_penetration: final_contacts.max_penetration,
+                planned_penetration,
+                contacts,
+            },
         },
-    })
+        memory,
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::primitive::Primitive;
+    use prefgrasp_kinematics::{Pose, Rotation};
+    use proptest::prelude::*;
+
+    fn pose(t: [f64; 3], axis: [f64; 3], angle: f64) -> Pose {
+        let axis = Vector::from_array(axis).normalize_or(Vector::Z);
+        Pose::from_parts(
+            Vector::from_array(t),
+            Rotation::from_axis_angle(axis, angle),
+        )
+    }
+
+    proptest! {
+        /// Every point of a shape (sampled in its bounding ball, which
+        /// contains it) moves by at most the bound, for small and large
+        /// rigid motions; and the bound is not loose by more than the
+        /// sphere's diameter plus the centre's motion.
+        #[test]
+        fn displacement_bounds_every_point(
+            t0 in prop::array::uniform3(-0.1..0.1f64),
+            t1 in prop::array::uniform3(-0.1..0.1f64),
+            a0 in prop::array::uniform3(-1.0..1.0f64),
+            a1 in prop::array::uniform3(-1.0..1.0f64),
+            ang0 in -3.1..3.1f64,
+            ang1 in -3.1..3.1f64,
+            small in any::<bool>(),
+            u in prop::collection::vec(prop::array::uniform3(-1.0..1.0f64), 40),
+        ) {
+            let prims = [
+                Primitive::Capsule { radius: 0.01, half_length: 0.02 },
+                Primitive::Box { half_extents: Vector::new(0.01, 0.02, 0.005) },
+                Primitive::Cylinder { radius: 0.008, half_length: 0.015 },
+                Primitive::Sphere { radius: 0.01 },
+            ];
+            let p0 = pose(t0, a0, ang0);
+            // a small motion (a control cycle's) or an arbitrary one
+            let p1 = if small {
+                Pose::from_parts(
+                    p0.translation + Vector::from_array(t1) * 1e-2,
+                    Rotation::from_axis_angle(
+                        Vector::from_array(a1).normalize_or(Vector::X),
+                        ang1 * 1e-2,
+                    ) * p0.rotation,
+                )
+            } else {
+                pose(t1, a1, ang1)
+            };
+            let old: Vec<PlacedShape> = prims.iter().map(|&p| PlacedShape::new(p0, p, Some(3))).collect();
+            let new: Vec<PlacedShape> = prims.iter().map(|&p| PlacedShape::new(p1, p, Some(3))).collect();
+            let bound = displacement(&old, &new);
+            let mut worst = 0.0_f64;
+            for (s, n) in old.iter().zip(&new) {
+                for v in &u {
+                    let local = Vector::from_array(*v).clamp_length_max(1.0) * s.radius;
+                    let moved = (n.pose.transform_point(local) - s.pose.transform_point(local)).length();
+                    worst = worst.max(moved);
+                    prop_assert!(moved <= bound, "{moved} > {bound}");
+                }
+            }
+            let centre = (p1.translation - p0.translation).length();
+            // the chord is at most 2 |q1 - q0| <= 2 sqrt 2; the capsule reaches 3 cm
+            prop_assert!(bound <= centre + 2.0 * std::f64::consts::SQRT_2 * 0.03 + 1e-9);
+            prop_assert!(bound >= worst);
+        }
+    }
+
+    #[test]
+    fn displacement_of_other_shapes_is_infinite() {
+        let p = Pose::IDENTITY;
+        let a = [PlacedShape::new(
+            p,
+            Primitive::Sphere { radius: 0.01 },
+            Some(1),
+        )];
+        let b = [PlacedShape::new(
+            p,
+            Primitive::Sphere { radius: 0.02 },
+            Some(1),
+        )];
+        let c = [PlacedShape::new(
+            p,
+            Primitive::Sphere { radius: 0.01 },
+            Some(2),
+        )];
+        assert_eq!(displacement(&a, &b), f64::INFINITY);
+        assert_eq!(displacement(&a, &c), f64::INFINITY);
+        assert_eq!(displacement(&a, &a[..0]), f64::INFINITY);
+        assert!(displacement(&a, &a) <= 1e-9);
+    }
 }

@@ -8,7 +8,7 @@
 
 use prefgrasp_geometry::*;
 use prefgrasp_kinematics::builtin;
-use prefgrasp_kinematics::{GraspAttributes, Hand, HandConfiguration, LimitMode, Vector};
+use prefgrasp_kinematics::{GraspAttributes, Hand, HandConfiguration, LimitMode, Rotation, Vector};
 use serde::{Deserialize, Serialize};
 
 const TOL: f64 = 1e-4;
@@ -290,4 +290,113 @@ fn warm_settles_agree_with_cold_ones() {
         hinted_with_retreat >= 10,
         "{hinted_with_retreat} hinted grasps"
     );
+}
+
+/// The next control cycle's plan: the palm moved by up to `mm` millimetres
+/// and turned by up to `mm / 100` rad about a random axis, every joint
+/// moved by up to `mm / 100` rad.
+fn nudged(hand: &Hand, plan: &HandConfiguration, rng: &mut Rng, mm: f64) -> HandConfiguration {
+    let mut next = plan.clone();
+    let d = 1e-3 * mm;
+    next.base.translation += Vector::new(rng.range(-d, d), rng.range(-d, d), rng.range(-d, d));
+    let axis = Vector::new(
+        rng.range(-1.0, 1.0),
+        rng.range(-1.0, 1.0),
+        rng.range(-1.0, 1.0),
+    );
+    let turn = Rotation::from_axis_angle(axis.normalize_or(Vector::Z), rng.range(-0.01, 0.01) * mm);
+    next.base.rotation = (turn * next.base.rotation).normalize();
+    let limits = hand.model.dof_limits();
+    for (q, l) in next.joints.iter_mut().zip(&limits) {
+        *q = l.clamp(*q + rng.range(-0.01, 0.01) * mm);
+    }
+    next
+}
+
+/// A stream of nearby plans settled from the memory of the previous settle
+/// ([`settle_remembering`]) against the same stream settled from the
+/// previous report ([`settle_warm`]): the same settles to the bit (the
+/// certificates reused give the answers fresh queries give), with fewer
+/// scan queries. A memory of a far plan (another grasp) or of the other
+/// hand changes nothing either.
+#[test]
+fn remembered_settles_equal_warm_ones_with_fewer_queries() {
+    let cup = CupGeometry::new(&Cup::default()).expect("default cup");
+    let settings = SettleSettings {
+        measure_plan: false,
+        ..SettleSettings::default()
+    };
+    let three = builtin::three_finger().expect("hand");
+    let two = builtin::two_finger().expect("hand");
+    let sh3 = HandShapes::new(&three, &ShapeSettings::default()).expect("shapes");
+    let sh2 = HandShapes::new(&two, &ShapeSettings::default()).expect("shapes");
+    let mut other_hand_memory = None;
+    for (hand, sh, seed) in [(&three, &sh3, 41), (&two, &sh2, 42)] {
+        let mut rng = Rng(seed + 7);
+        let (mut with_memory, mut hint_only, mut compared) = (0usize, 0usize, 0usize);
+        let starts = grasps(hand, 12, seed);
+        let mut far: Option<SettleMemory> = None;
+        for (i, start) in starts.iter().enumerate() {
+            let mut plan = start.clone();
+            let mut report: Option<SettleReport> = None;
+            let mut memory: Option<SettleMemory> = None;
+            for cycle in 0..8 {
+                let warm = settle_warm(hand, sh, &cup, &plan, &settings, report.as_ref());
+                let hinted = report.as_ref().map(SettleMemory::from);
+                let bare = settle_remembering(hand, sh, &cup, &plan, &settings, hinted.as_ref());
+                let remembered =
+                    settle_remembering(hand, sh, &cup, &plan, &settings, memory.as_ref());
+                match (warm, bare, remembered) {
+                    (Ok(w), Ok((b, bm)), Ok((r, rm))) => {
+                        assert_eq!(w, r, "grasp {i} cycle {cycle}: warm vs remembered");
+                        assert_eq!(w, b, "grasp {i} cycle {cycle}: warm vs hinted");
+                        hint_only += bm.scan_queries();
+                        with_memory += rm.scan_queries();
+                        compared += 1;
+                        // a memory of a far plan (valid, mostly useless) and
+                        // one of the other hand (ignored but for its retreat
+                        // hint) settle as the hint alone does
+                        for (what, m) in [("far plan", &far), ("other hand", &other_hand_memory)] {
+                            let Some(m) = m else { continue };
+                            let (x, _) =
+                                settle_remembering(hand, sh, &cup, &plan, &settings, Some(m))
+                                    .expect("settles as above");
+                            let hint = m.palm_retreat().map(|r| SettleReport {
+                                palm_retreat: r,
+                                ..w.report.clone()
+                            });
+                            let y = settle_warm(hand, sh, &cup, &plan, &settings, hint.as_ref())
+                                .expect("settles as above");
+                            assert_eq!(x, y, "grasp {i} cycle {cycle}: memory of the {what}");
+                        }
+                        report = Some(r.report);
+                        memory = Some(rm);
+                    }
+                    (Err(a), Err(b), Err(c)) => {
+                        assert_eq!(a.to_string(), b.to_string());
+                        assert_eq!(a.to_string(), c.to_string());
+                        break;
+                    }
+                    (a, b, c) => panic!(
+                        "grasp {i} cycle {cycle}: {:?} / {:?} / {:?}",
+                        a.err(),
+                        b.err(),
+                        c.err()
+                    ),
+                }
+                plan = nudged(hand, &plan, &mut rng, 1.0);
+            }
+            far = memory;
+        }
+        eprintln!(
+            "{}: {compared} settles, scan queries {hint_only} from reports, {with_memory} from memories",
+            hand.name()
+        );
+        assert!(compared >= 40, "{compared} settles compared");
+        assert!(
+            (with_memory as f64) < 0.8 * hint_only as f64,
+            "memories saved too little: {with_memory} vs {hint_only}"
+        );
+        other_hand_memory = far;
+    }
 }
