@@ -420,7 +420,10 @@ impl Clearance<'_> {
     /// (its core's points with the radius that fits): a ball of radius `ρ`
     /// whose centre `x` lies at signed distance `δ(x) < ρ` from the cup
     /// reaches into it, and stays so under translations shorter than
-    /// `ρ - δ(x)`, the signed distance being 1-Lipschitz. Inside the
+    /// `ρ - δ(x)`, the signed distance being 1-Lipschitz. When no ball
+    /// reaches in, the shape's point deepest toward the object (its
+    /// support opposite the outward normal at the surface point nearest
+    /// its centre) is tried as a ball of radius 0. Inside the
     /// cup, [`crate::cup::CupSolid::signed_distance`] gives the depth below
     /// the nearer part, at most the true depth: the radius is
     /// conservative.
@@ -453,7 +456,7 @@ impl Clearance<'_> {
                 .fold(0.0_f64, f64::max)
         };
         let q = rounded(s);
-        match q.core {
+        let balls = match q.core {
             Core::Point(c) => probe(c, q.radius).max(0.0),
             Core::Segment(a, b) => along(0.5 * (a + b), 0.5 * (b - a), q.radius),
             Core::Box { c, axes, half } => {
@@ -467,7 +470,18 @@ impl Clearance<'_> {
                 along(c, u * (h - m), m)
             }
             Core::Hull8(_) => 0.0,
+        };
+        if balls > 0.0 {
+            return balls;
         }
+        // The balls miss what only a box's or cylinder's edges reach (a
+        // finger's end over the rim): the shape's point deepest toward the
+        // object, its support opposite the outward normal at the surface
+        // point nearest its centre. A point of the shape `δ` inside the
+        // solid stays inside under any motion shorter than `δ`.
+        let n = object.surface_point(s.centre).normal;
+        let deepest = q.core.support(-n) - n * q.radius;
+        (-object.sdf(deepest)).max(0.0)
     }
 }
 
@@ -687,6 +701,38 @@ mod tests {
         // clear of the cup, and in the cavity's middle: none
         assert_eq!(c.overlap_radius(&ball(away * 0.2, 0.01)), 0.0);
         assert_eq!(c.overlap_radius(&ball(Vector::Z * 0.06, 0.01)), 0.0);
+        // a finger's end over the rim: a standing cylinder outside the
+        // body whose bottom cap's edge is 0.5 mm into the rim. No ball
+        // along its axis reaches the wall (the lowest one passes 4 mm
+        // above the rim's outer edge); the cap's point deepest toward the
+        // rim's outer edge (its support opposite the normal there) is
+        // 0.5 mm under the rim, 2 mm from both sides of the wall.
+        let (r, h) = (0.011, 0.0275);
+        let centre = away * (solid.radius + r - 0.002) + Vector::Z * (solid.height + h - 5e-4);
+        let finger = placed(
+            centre.to_array(),
+            [0.0, 0.0, 1.0],
+            Primitive::Cylinder {
+                radius: r,
+                half_length: h,
+            },
+        );
+        assert!((c.overlap_radius(&finger) - 5e-4).abs() < 1e-12);
+        // and it overlaps when moved by less than that
+        let mut moved = finger;
+        moved.pose.translation += Vector::new(0.3, -0.2, 0.4).normalize() * 4.9e-4;
+        moved.centre = moved.pose.translation;
+        let hand = PosedHand {
+            shapes: vec![moved],
+            palm: Pose::IDENTITY,
+            fingertips: vec![],
+        };
+        assert!(
+            hand_cup_contacts(&cup, &hand, 0.0)
+                .expect("contacts")
+                .max_penetration
+                > 0.0
+        );
     }
 
     /// Shapes touching the cup from outside, over the rim, inside the
