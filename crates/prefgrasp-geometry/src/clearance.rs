@@ -643,6 +643,45 @@ mod tests {
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(400))]
 
+        /// The contact query with the oracle ruling shapes out gives the
+        /// report without it, to the bit: random shapes near and in the
+        /// cup, three margins.
+        #[test]
+        fn ruled_out_shapes_have_no_contacts(
+            shapes in prop::collection::vec(
+                (
+                    (-0.06..0.06f64, -0.06..0.06f64, -0.01..0.12f64),
+                    (-1.0..1.0f64, -1.0..1.0f64, 0.1..1.0f64),
+                    (0.004..0.012f64, 0.005..0.03f64, 0u8..4),
+                ),
+                1..6,
+            ),
+        ) {
+            let cup = CupGeometry::new(&Cup::default()).expect("cup");
+            let c = Clearance::new(&cup);
+            let hand = PosedHand {
+                shapes: shapes
+                    .iter()
+                    .map(|&((x, y, z), (ax, ay, az), (r, h, kind))| {
+                        placed([x, y, z], [ax, ay, az], primitive(kind, r, h))
+                    })
+                    .collect(),
+                palm: Pose::IDENTITY,
+                fingertips: vec![],
+            };
+            for margin in [0.0, 1e-4, 2e-3] {
+                for clearance in [false, true] {
+                    let plain = crate::queries::contacts_within(
+                        (&cup).into(), &hand, margin, clearance, None,
+                    ).expect("contacts");
+                    let ruled = crate::queries::contacts_within(
+                        (&cup).into(), &hand, margin, clearance, Some(&c),
+                    ).expect("contacts");
+                    prop_assert_eq!(plain, ruled);
+                }
+            }
+        }
+
         /// An overlap radius is sound: the shape moved by less than it in
         /// any direction still overlaps the cup, by the clearance oracle
         /// (0) and by the contact query on the decomposed cup (within its

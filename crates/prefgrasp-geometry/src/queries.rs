@@ -10,6 +10,7 @@ use super::cup::{CupGeometry, CupPart, CupPiece, SurfacePoint};
 use super::object::{MeshGeometry, ObjectRef};
 use super::primitive::ParryPrimitive;
 use super::shapes::{PlacedShape, PosedHand};
+use crate::clearance::Clearance;
 use crate::error::{GeometryError, Result};
 
 /// The distance of one fingertip to the object.
@@ -100,6 +101,12 @@ fn may_reach(piece: &CupPiece, s: &PlacedShape, within: f64) -> bool {
     piece.lower_bound(s.centre, s.radius + within) <= 0.0
 }
 
+/// Added to the margin before a certified clearance rules a shape out of
+/// parry3d's contact queries (m): far above the round-off of either query,
+/// so the shapes ruled out are exactly those parry3d finds beyond the
+/// margin from every piece.
+const RULED_OUT_ABOVE: f64 = 1e-7;
+
 /// The error of a shape pair parry3d has no query for.
 pub(crate) fn unsupported(e: query::Unsupported) -> GeometryError {
     GeometryError::UnsupportedQuery {
@@ -148,23 +155,27 @@ pub fn hand_cup_contacts<'a>(
     hand: &PosedHand,
     margin: f64,
 ) -> Result<ContactReport> {
-    contacts_within(object.into(), hand, margin, true)
+    contacts_within(object.into(), hand, margin, true, None)
 }
 
 /// [`hand_cup_contacts`]; without `clearance`, a hand with no contact
 /// within the margin gets `min_distance = ∞` instead of its clearance (the
 /// pass over every shape that measures it is skipped: settling only needs
-/// the contacts and the penetration).
+/// the contacts and the penetration). With the object's clearance oracle,
+/// a cup's shapes it certifies beyond the margin skip the contact queries
+/// (settling's final query: the palm and the fingers that touch nothing;
+/// the same report).
 pub(crate) fn contacts_within(
     object: ObjectRef<'_>,
     hand: &PosedHand,
     margin: f64,
     clearance: bool,
+    oracle: Option<&Clearance<'_>>,
 ) -> Result<ContactReport> {
     check_margin("contact_margin", margin)?;
     hand.validate()?;
     let (contacts, min_distance) = match object {
-        ObjectRef::Cup(cup) => cup_contacts(cup, hand, margin, clearance)?,
+        ObjectRef::Cup(cup) => cup_contacts(cup, hand, margin, clearance, oracle)?,
         ObjectRef::Mesh(mesh) => mesh_contacts(mesh, hand, margin, clearance)?,
     };
     let max_penetration = contacts.iter().map(|c| -c.distance).fold(0.0_f64, f64::max);
@@ -182,6 +193,7 @@ fn cup_contacts(
     hand: &PosedHand,
     margin: f64,
     clearance: bool,
+    oracle: Option<&Clearance<'_>>,
 ) -> Result<(Vec<HandCupContact>, f64)> {
     // a lower bound on each shape's distance to the decomposed cup: the
     // exact distance of its centre, less its radius and the prisms' excess
@@ -194,8 +206,17 @@ fn cup_contacts(
     let mut contacts = Vec::new();
     let mut min_distance = f64::INFINITY;
     let mut candidates: Vec<(f64, usize)> = Vec::with_capacity(cup.pieces.len());
+    // beyond this from the exact solid, a shape is beyond the margin from
+    // every piece (they stick out of it by at most `wall_error`), with room
+    // for both queries' round-off
+    let beyond = margin + slack + RULED_OUT_ABOVE;
     for (si, s) in hand.shapes.iter().enumerate() {
         if bounds[si] > margin {
+            continue;
+        }
+        if let Some(o) = oracle
+            && o.shape_until(s, beyond, beyond)? > beyond
+        {
             continue;
         }
         let (hp, hpose) = parry_of(s);

@@ -1035,7 +1035,7 @@ fn settle_from(
     }
 
     let (final_posed, _) = pose_hand(hand, shapes, &executed)?;
-    let final_contacts = contacts_within(cup, &final_posed, tol, false)?;
+    let final_contacts = contacts_within(cup, &final_posed, tol, false, Some(&oracle))?;
     for (fi, then) in touching_at {
         let idx = &parts.finger_shapes[fi];
         let f = &hand.fingers[fi];
@@ -1056,7 +1056,7 @@ fn settle_from(
                 palm: final_posed.palm,
                 fingertips: Vec::new(),
             };
-            contacts_within(cup, &posed, tol, false)?
+            contacts_within(cup, &posed, tol, false, Some(&oracle))?
                 .contacts
                 .iter()
                 .min_by(|a, b| a.distance.total_cmp(&b.distance))
