@@ -27,8 +27,8 @@ use prefgrasp::control::prelude::GaussianParams;
 use prefgrasp::control::samples::GraspSamples;
 use prefgrasp::features::{Environment, ExecutionSettings, PreparedHand};
 use prefgrasp::geometry::{
-    CameraPreset, FigureScene, GraspObject, LinkColours, MeshObject, MeshSettings, Picture,
-    PosedHand, Rgb, ShadedRenderer, ShadedSettings, strategy_colour,
+    CameraPreset, FigureScene, GraspObject, LabelledScene, LinkColours, MeshObject, MeshSettings,
+    Picture, PosedHand, Rgb, ShadedRenderer, ShadedSettings, strategy_colour,
 };
 use prefgrasp::kinematics::{Hand, LimitMode, Vector, builtin};
 use prefgrasp::study::scenario::Scenario;
@@ -250,8 +250,7 @@ const OBJECT_COLOUR: Rgb = Rgb::new(200, 222, 236);
 /// The panels side by side, from the three-quarter view and from the side,
 /// one camera per view for all.
 fn picture(panels: &[Panel], object: &GraspObject) -> Result<Picture, Box<dyn Error>> {
-    let (w, h) = (420, 420);
-    let renderer = ShadedRenderer::new(ShadedSettings::with_size(w, h))?;
+    let renderer = ShadedRenderer::new(ShadedSettings::with_size(420, 420))?;
     let mut scenes = Vec::new();
     for (strategy, _, posed, hand, contacts) in panels {
         let mut scene = FigureScene::new();
@@ -263,36 +262,20 @@ fn picture(panels: &[Panel], object: &GraspObject) -> Result<Picture, Box<dyn Er
         scene.add_contacts(contacts)?;
         scenes.push(scene);
     }
-    let spheres: Vec<(Vector, f64)> = scenes.iter().flat_map(FigureScene::spheres).collect();
-    let settings = renderer.settings();
-    let views = [CameraPreset::ThreeQuarter, CameraPreset::Top];
-    let (header, footer) = (56, 30);
-    let mut pic = Picture::new(
-        w * panels.len(),
-        header + h * views.len() + footer,
-        Rgb::WHITE,
-    )?;
-    pic.draw_text(
-        12,
-        (header + h * views.len() + 6) as i64,
+    let labelled: Vec<LabelledScene<'_>> = panels
+        .iter()
+        .zip(&scenes)
+        .map(|((strategy, line, ..), scene)| LabelledScene {
+            scene,
+            colour: strategy_colour(strategy),
+            title: strategy,
+            subtitle: line,
+        })
+        .collect();
+    Ok(renderer.panel_grid(
+        &labelled,
+        &[CameraPreset::ThreeQuarter, CameraPreset::Top],
         "SIMULATED study. Top: three-quarter view; bottom: from above. Proposals as executed \
          (settled on the bottle mesh); magenta: contacts.",
-        2,
-        Rgb::new(70, 70, 70),
-    );
-    for (i, ((strategy, line, ..), scene)) in panels.iter().zip(&scenes).enumerate() {
-        let x = (i * w) as i64;
-        for (k, view) in views.iter().enumerate() {
-            let camera = view.frame_spheres(&spheres, settings.fov_y, w as f64 / h as f64)?;
-            let img = renderer.render(scene, &camera)?;
-            pic.blit(&img.picture, x, (header + k * h) as i64);
-        }
-        pic.fill_rect(x + 12, 10, 16, 16, strategy_colour(strategy));
-        pic.draw_text(x + 36, 10, strategy, 2, Rgb::BLACK);
-        pic.draw_text(x + 36, 34, line, 2, Rgb::new(70, 70, 70));
-        if i > 0 {
-            pic.fill_rect(x, 0, 2, header + h * views.len(), Rgb::new(200, 200, 200));
-        }
-    }
-    Ok(pic)
+    )?)
 }

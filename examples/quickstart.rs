@@ -8,8 +8,8 @@ use prefgrasp::control::rand::rngs::StdRng;
 use prefgrasp::features::PreparedHand;
 use prefgrasp::geometry::{
     CameraPreset, Cup, CupGeometry, ExportMaterial, ExportSettings, FigureScene, HandShapes,
-    LinkColours, Picture, PosedHand, Rgb, SceneExport, ShadedRenderer, ShadedSettings,
-    hand_cup_contacts, strategy_colour,
+    LabelledScene, LinkColours, Picture, PosedHand, Rgb, SceneExport, ShadedRenderer,
+    ShadedSettings, hand_cup_contacts, strategy_colour,
 };
 use prefgrasp::kinematics::{Hand, HandConfiguration, LimitMode, Vector, builtin};
 use prefgrasp::{Assistant, Command};
@@ -185,8 +185,7 @@ struct Panel {
 /// The panels side by side, each seen from the paper's three-quarter view
 /// and from above, with one camera for all (so sizes compare).
 fn grasps_picture(panels: &[Panel], cup: &CupGeometry) -> Result<Picture, Box<dyn Error>> {
-    let (w, h) = (480, 360);
-    let renderer = ShadedRenderer::new(ShadedSettings::with_size(w, h))?;
+    let renderer = ShadedRenderer::new(ShadedSettings::with_size(480, 360))?;
     let mut scenes = Vec::new();
     for p in panels {
         let posed =
@@ -200,40 +199,20 @@ fn grasps_picture(panels: &[Panel], cup: &CupGeometry) -> Result<Picture, Box<dy
         scene.add_contacts(&p.contacts)?;
         scenes.push(scene);
     }
-    // one camera per view for every panel: framing all of their solids
-    let spheres: Vec<(Vector, f64)> = scenes.iter().flat_map(FigureScene::spheres).collect();
-    let settings = renderer.settings();
-    let aspect = w as f64 / h as f64;
-    let views = [CameraPreset::ThreeQuarter, CameraPreset::Top];
-    let header = 56;
-    let footer = 30;
-    let mut picture = Picture::new(
-        w * panels.len(),
-        header + h * views.len() + footer,
-        Rgb::WHITE,
-    )?;
-    picture.draw_text(
-        12,
-        (header + h * views.len() + 6) as i64,
+    let labelled: Vec<LabelledScene<'_>> = panels
+        .iter()
+        .zip(&scenes)
+        .map(|(p, scene)| LabelledScene {
+            scene,
+            colour: strategy_colour(&p.strategy),
+            title: &p.lines[0],
+            subtitle: &p.lines[1],
+        })
+        .collect();
+    Ok(renderer.panel_grid(
+        &labelled,
+        &[CameraPreset::ThreeQuarter, CameraPreset::Top],
         "Top row: the paper's three-quarter view; bottom row: from above. Proposals as executed \
          (settled on the cup); magenta: their contacts (a ring where hidden).",
-        2,
-        Rgb::new(70, 70, 70),
-    );
-    for (i, (p, scene)) in panels.iter().zip(&scenes).enumerate() {
-        let x = (i * w) as i64;
-        for (k, view) in views.iter().enumerate() {
-            let camera = view.frame_spheres(&spheres, settings.fov_y, aspect)?;
-            let img = renderer.render(scene, &camera)?;
-            picture.blit(&img.picture, x, (header + k * h) as i64);
-        }
-        let colour = strategy_colour(&p.strategy);
-        picture.fill_rect(x + 12, 10, 16, 16, colour);
-        picture.draw_text(x + 36, 10, &p.lines[0], 2, Rgb::BLACK);
-        picture.draw_text(x + 36, 34, &p.lines[1], 2, Rgb::new(70, 70, 70));
-        if i > 0 {
-            picture.fill_rect(x, 0, 2, header + h * views.len(), Rgb::new(200, 200, 200));
-        }
-    }
-    Ok(picture)
+    )?)
 }

@@ -43,8 +43,8 @@ pub use settle::{
     SettledGrasp, settle, settle_remembering, settle_warm,
 };
 pub use shaded::{
-    CameraPreset, FINGER_COLOURS, FigureScene, LinkColours, ShadedImage, ShadedRenderer,
-    ShadedSettings, strategy_colour,
+    CameraPreset, FINGER_COLOURS, FigureScene, LabelledScene, LinkColours, ShadedImage,
+    ShadedRenderer, ShadedSettings, strategy_colour,
 };
 pub use shapes::{HandShapes, LinkShape, PlacedShape, PosedHand, ShapeSettings};
 

@@ -538,6 +538,19 @@ pub struct ShadedImage {
     pub edges: Vec<bool>,
 }
 
+/// One column of [`ShadedRenderer::panel_grid`].
+#[derive(Debug, Clone, Copy)]
+pub struct LabelledScene<'a> {
+    /// What the column shows.
+    pub scene: &'a FigureScene,
+    /// The swatch beside the title (e.g. [`strategy_colour`]).
+    pub colour: Rgb,
+    /// The first line above the column.
+    pub title: &'a str,
+    /// The second line.
+    pub subtitle: &'a str,
+}
+
 /// A shaded ray caster with fixed settings.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ShadedRenderer {
@@ -576,6 +589,57 @@ impl ShadedRenderer {
     pub fn frame(&self, preset: CameraPreset, scene: &FigureScene) -> Result<Camera> {
         let s = &self.settings;
         preset.frame_spheres(&scene.spheres(), s.fov_y, s.width as f64 / s.height as f64)
+    }
+
+    /// Scenes side by side, a column each and a row per view, every panel
+    /// of a row seen through the same camera (framing the solids of all
+    /// the scenes, so that sizes compare across columns); above each
+    /// column its colour swatch, title and second line, below the grid a
+    /// caption. The figure of the quickstart and `custom_object` examples.
+    ///
+    /// # Errors
+    /// [`GeometryError::InvalidSetting`] for no panels or no views;
+    /// [`GeometryError::InvalidPose`] (`camera`) when the scenes hold
+    /// nothing to frame; the errors of [`ShadedRenderer::render`].
+    pub fn panel_grid(
+        &self,
+        panels: &[LabelledScene<'_>],
+        views: &[CameraPreset],
+        caption: &str,
+    ) -> Result<Picture> {
+        if panels.is_empty() || views.is_empty() {
+            return Err(GeometryError::InvalidSetting {
+                field: "panel_grid",
+                reason: format!(
+                    "{} panels and {} views: at least one of each",
+                    panels.len(),
+                    views.len()
+                ),
+            });
+        }
+        let (w, h) = (self.settings.width, self.settings.height);
+        let spheres: Vec<(Vector, f64)> = panels.iter().flat_map(|p| p.scene.spheres()).collect();
+        let aspect = w as f64 / h as f64;
+        let (header, footer) = (56, 30);
+        let grid = h * views.len();
+        let mut picture = Picture::new(w * panels.len(), header + grid + footer, Rgb::WHITE)?;
+        let grey = Rgb::new(70, 70, 70);
+        picture.draw_text(12, (header + grid + 6) as i64, caption, 2, grey);
+        for (i, p) in panels.iter().enumerate() {
+            let x = (i * w) as i64;
+            for (k, view) in views.iter().enumerate() {
+                let camera = view.frame_spheres(&spheres, self.settings.fov_y, aspect)?;
+                let img = self.render(p.scene, &camera)?;
+                picture.blit(&img.picture, x, (header + k * h) as i64);
+            }
+            picture.fill_rect(x + 12, 10, 16, 16, p.colour);
+            picture.draw_text(x + 36, 10, p.title, 2, Rgb::BLACK);
+            picture.draw_text(x + 36, 34, p.subtitle, 2, grey);
+            if i > 0 {
+                picture.fill_rect(x, 0, 2, header + grid, Rgb::new(200, 200, 200));
+            }
+        }
+        Ok(picture)
     }
 
     /// Renders `scene` seen from `camera`.

@@ -262,3 +262,93 @@ fn nan_poses_are_named_errors_in_pictures_and_scene_files() {
     );
     assert_eq!(export.node_count(), 1, "only the root");
 }
+
+/// The panel grid against its parts composed by hand: the size, each
+/// panel the scene's own render through the camera that frames all the
+/// scenes, the swatches, the separators; and its errors.
+#[test]
+fn a_panel_grid_is_its_renders_side_by_side() {
+    let hand = builtin::three_finger().expect("hand");
+    let shapes = HandShapes::new(&hand, &ShapeSettings::default()).expect("shapes");
+    let cup = CupGeometry::new(&Cup::default()).expect("cup");
+    let (w, h) = (160, 120);
+    let r = ShadedRenderer::new(ShadedSettings::with_size(w, h)).expect("renderer");
+    let scenes: Vec<FigureScene> = [0.3, 0.75]
+        .iter()
+        .map(|&closure| {
+            let posed = PosedHand::from_configuration(
+                &hand,
+                &shapes,
+                &side_plan(&hand, closure),
+                LimitMode::Clamp,
+            )
+            .expect("posed");
+            let mut scene = FigureScene::new();
+            scene
+                .add_hand(
+                    &posed,
+                    &LinkColours::by_finger(&hand, Rgb::new(90, 90, 200)),
+                )
+                .expect("hand");
+            scene.add_cup(&cup, Rgb::new(235, 235, 225));
+            scene
+        })
+        .collect();
+    let colours = [Rgb::new(200, 30, 30), Rgb::new(30, 160, 30)];
+    let panels: Vec<LabelledScene<'_>> = scenes
+        .iter()
+        .zip(colours)
+        .map(|(scene, colour)| LabelledScene {
+            scene,
+            colour,
+            title: "title",
+            subtitle: "second line",
+        })
+        .collect();
+    let views = [CameraPreset::ThreeQuarter, CameraPreset::Top];
+    let grid = r.panel_grid(&panels, &views, "caption").expect("grid");
+    let (header, footer) = (56, 30);
+    assert_eq!(
+        (grid.width(), grid.height()),
+        (2 * w, header + 2 * h + footer)
+    );
+    let spheres: Vec<(Vector, f64)> = scenes.iter().flat_map(FigureScene::spheres).collect();
+    for (i, scene) in scenes.iter().enumerate() {
+        for (k, view) in views.iter().enumerate() {
+            let camera = view
+                .frame_spheres(&spheres, r.settings().fov_y, w as f64 / h as f64)
+                .expect("camera");
+            let own = r.render(scene, &camera).expect("render").picture;
+            // the separator covers the first two columns of the second panel
+            let x0 = if i > 0 { 2 } else { 0 };
+            for y in 0..h {
+                for x in x0..w {
+                    assert_eq!(
+                        grid.get(i * w + x, header + k * h + y),
+                        own.get(x, y),
+                        "panel {i} view {k} pixel ({x}, {y})"
+                    );
+                }
+            }
+        }
+        assert_eq!(grid.get(i * w + 20, 18), Some(colours[i]), "swatch {i}");
+    }
+    assert_eq!(grid.get(w, 5), Some(Rgb::new(200, 200, 200)), "separator");
+    // errors, not panics
+    assert!(matches!(
+        r.panel_grid(&[], &views, ""),
+        Err(GeometryError::InvalidSetting { .. })
+    ));
+    assert!(matches!(
+        r.panel_grid(&panels, &[], ""),
+        Err(GeometryError::InvalidSetting { .. })
+    ));
+    let empty = FigureScene::new();
+    let nothing = [LabelledScene {
+        scene: &empty,
+        colour: Rgb::BLACK,
+        title: "",
+        subtitle: "",
+    }];
+    assert!(r.panel_grid(&nothing, &views, "").is_err());
+}
