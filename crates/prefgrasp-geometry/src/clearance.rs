@@ -381,6 +381,26 @@ impl<'a> CupOracle<'a> {
     }
 }
 
+/// The balls inside a shape along its core: centres `c + u e` for `u` in
+/// `[-1, 1]`, radius `ρ` (`e = 0` for a point core); `None` for a hull.
+fn core_balls(q: &Rounded) -> Option<(Vector, Vector, f64)> {
+    match q.core {
+        Core::Point(c) => Some((c, Vector::ZERO, q.radius)),
+        Core::Segment(a, b) => Some((0.5 * (a + b), 0.5 * (b - a), q.radius)),
+        Core::Box { c, axes, half } => {
+            let h = [half.x, half.y, half.z];
+            let m = h[0].min(h[1]).min(h[2]);
+            let k = (0..3).max_by(|&i, &j| h[i].total_cmp(&h[j])).unwrap_or(0);
+            Some((c, axes[k] * (h[k] - m), m))
+        }
+        Core::Cylinder { c, u, r, h } => {
+            let m = r.min(h);
+            Some((c, u * (h - m), m))
+        }
+        Core::Hull8(_) => None,
+    }
+}
+
 impl Clearance<'_> {
     /// The smallest [`Clearance::shape`] over `idx` of `shapes`; stops at
     /// the first overlap (0).
@@ -436,12 +456,8 @@ impl Clearance<'_> {
             if m.sdf_lower_bound(s.centre) >= s.radius {
                 return 0.0;
             }
-            let q = rounded(s);
-            let rho = match q.core {
-                Core::Point(_) | Core::Segment(..) => q.radius,
-                Core::Box { half, .. } => half.x.min(half.y).min(half.z),
-                Core::Cylinder { r, h, .. } => r.min(h),
-                Core::Hull8(_) => return 0.0,
+            let Some((_, _, rho)) = core_balls(&rounded(s)) else {
+                return 0.0;
             };
             return (rho - m.sdf(s.centre)).max(0.0);
         }
@@ -449,27 +465,14 @@ impl Clearance<'_> {
             return 0.0;
         }
         let probe = |x: Vector, rho: f64| rho - object.sdf(x);
-        // balls along a segment `c ± e` of radius `rho`
-        let along = |c: Vector, e: Vector, rho: f64| {
-            (0..5)
-                .map(|k| probe(c + e * (0.5 * k as f64 - 1.0), rho))
-                .fold(0.0_f64, f64::max)
-        };
         let q = rounded(s);
-        let balls = match q.core {
-            Core::Point(c) => probe(c, q.radius).max(0.0),
-            Core::Segment(a, b) => along(0.5 * (a + b), 0.5 * (b - a), q.radius),
-            Core::Box { c, axes, half } => {
-                let h = [half.x, half.y, half.z];
-                let m = h[0].min(h[1]).min(h[2]);
-                let k = (0..3).max_by(|&i, &j| h[i].total_cmp(&h[j])).unwrap_or(0);
-                along(c, axes[k] * (h[k] - m), m)
-            }
-            Core::Cylinder { c, u, r, h } => {
-                let m = r.min(h);
-                along(c, u * (h - m), m)
-            }
-            Core::Hull8(_) => 0.0,
+        // the balls along the core, five where it has a length
+        let balls = match core_balls(&q) {
+            None => 0.0,
+            Some((c, e, rho)) if e == Vector::ZERO => probe(c, rho).max(0.0),
+            Some((c, e, rho)) => (0..5)
+                .map(|k| probe(c + e * (0.5 * k as f64 - 1.0), rho))
+                .fold(0.0_f64, f64::max),
         };
         if balls > 0.0 {
             return balls;
