@@ -153,9 +153,13 @@ proptest! {
             // parry3d's GJK stops at a relative gap: its convex-polyhedron
             // answer, the reference here, was 13 um off the exact gap of a
             // capsule at 4.5 mm (4.5459 against 4.5324 mm; the mesh's was
-            // 4.5325); 20 um is a fifth of the settle tolerance
-            prop_assert!((c.distance - truth).abs() < 2e-5, "mesh {} reference {}", c.distance, truth);
-            prop_assert!((report.min_distance - truth).abs() < 2e-5);
+            // 4.5325), and the two answers for a cylinder 7.28 mm away
+            // differed by 25 um (0.35 %; recorded in the regressions file).
+            // 20 um (a fifth of the settle tolerance) near contact, plus
+            // 0.4 % of the gap
+            let within = 2e-5 + 4e-3 * truth.max(0.0);
+            prop_assert!((c.distance - truth).abs() < within, "mesh {} reference {}", c.distance, truth);
+            prop_assert!((report.min_distance - truth).abs() < within);
             if c.distance > 0.0 {
                 prop_assert!(((c.hand_point - c.cup_point).length() - c.distance).abs() < 1e-9);
             }
