@@ -371,16 +371,23 @@ impl GraspSamples {
         self.robot.tasks()
     }
 
-    /// Every sample with its source and task index, robot ones first.
+    /// Every sample with its source and task index, task by task (the
+    /// robot's grasps of a task, then the operator's): the tasks first
+    /// appear in their order, so a file written from these samples reads
+    /// back with the same task order.
     fn rows(&self) -> impl Iterator<Item = (SampleSource, usize, &[f64; ATTRIBUTE_COUNT])> {
-        self.robot
-            .iter()
-            .map(|(t, a)| (SampleSource::Robot, t, a))
-            .chain(
-                self.operator
-                    .iter()
-                    .map(|(t, a)| (SampleSource::Operator, t, a)),
-            )
+        (0..self.tasks().len()).flat_map(move |t| {
+            self.robot
+                .samples(t)
+                .iter()
+                .map(move |a| (SampleSource::Robot, t, a))
+                .chain(
+                    self.operator
+                        .samples(t)
+                        .iter()
+                        .map(move |a| (SampleSource::Operator, t, a)),
+                )
+        })
     }
 
     /// The CSV form; reading it back gives these samples exactly (values

@@ -284,3 +284,36 @@ fn malformed_json_is_named_by_sample_and_field() {
     assert_eq!(field, "json");
     assert!(at.starts_with("line "), "{at}");
 }
+
+/// The fuzz target `grasp_samples` found a file whose tasks came back in
+/// another order once written: a task seen first in an operator row, after
+/// the robot rows of an earlier task and before those of a later one. The
+/// writers go task by task now; both forms read back as the file read.
+#[test]
+fn written_files_keep_the_order_of_the_tasks() {
+    let text = format!(
+        "{HEADER}
+robot,use,1,0,0,-0.06,0,0.04,0.7,0.7,0.7
+operator,hand_over,0,0,-1,0,0,0.12,0.4,0.4,0.4
+robot,use!,0,1,0,-0.08,0,0.06,0.9,0.9,0.9
+robot,hand_over,0,0,-1,0.01,0,0.13,0.5,0.5,0.5
+operator,use,1,0,0,-0.05,0.01,0.04,0.6,0.6,0.6
+"
+    );
+    let samples = GraspSamples::from_csv(&text, None).expect("loads");
+    assert_eq!(samples.tasks().names(), ["use", "hand_over", "use!"]);
+    let csv = GraspSamples::from_csv(&samples.to_csv().expect("csv"), None).expect("reads back");
+    assert_eq!(csv, samples);
+    let json =
+        GraspSamples::from_json(&samples.to_json().expect("json"), None).expect("reads back");
+    assert_eq!(json, samples);
+    // the rows go task by task: the operator's `use` grasp comes before
+    // any `hand_over` row
+    let written = samples.to_csv().expect("csv");
+    let tasks: Vec<&str> = written
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).expect("task column"))
+        .collect();
+    assert_eq!(tasks, ["use", "use", "hand_over", "hand_over", "use!"]);
+}
