@@ -135,7 +135,6 @@ pub struct Assistant {
     model: AssistantModel,
     policy: Box<dyn Policy>,
     warm: Vec<Option<GraspAttributes>>,
-    /// Each strategy's last settle, the next settle's warm start.
     /// Each strategy's last settle, what its next one reuses.
     settled: Vec<SettleMemory>,
     operator: operator::OperatorState,
