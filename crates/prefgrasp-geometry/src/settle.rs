@@ -239,6 +239,9 @@ pub struct SettledGrasp {
 struct Parts {
     /// `finger_shapes[f]`: indices into the hand's shapes.
     finger_shapes: Vec<Vec<usize>>,
+    /// `finger_joints[f]`: the joints that place finger `f`'s shapes
+    /// ([`prefgrasp_kinematics::HandModel::joints_placing`]).
+    finger_joints: Vec<Vec<usize>>,
     palm_shapes: Vec<usize>,
 }
 
@@ -281,8 +284,16 @@ fn parts(hand: &Hand, shapes: &HandShapes, owner: &[Option<usize>]) -> Parts {
             None => palm_shapes.push(si),
         }
     }
+    let finger_joints = finger_shapes
+        .iter()
+        .map(|idx| {
+            let links: Vec<usize> = idx.iter().map(|&i| shapes.shapes[i].link).collect();
+            hand.model.joints_placing(&links)
+        })
+        .collect();
     Parts {
         finger_shapes,
+        finger_joints,
         palm_shapes,
     }
 }
@@ -337,25 +348,37 @@ fn place(
     Ok((shapes.place(&poses)?, poses))
 }
 
-/// The shapes `idx` of `config`, in that order (forward kinematics once;
-/// only those shapes placed).
+/// The shapes `idx` of `config`, in that order, placed by forward
+/// kinematics of the `joints` that place them only (the same poses, to the
+/// bit, as the whole hand's).
 fn place_subset(
     hand: &Hand,
     shapes: &HandShapes,
     config: &HandConfiguration,
     idx: &[usize],
+    joints: &[usize],
 ) -> Result<Vec<PlacedShape>> {
-    let poses = hand.link_poses(config, LimitMode::Clamp)?;
-    for p in &poses.poses {
-        crate::check_pose("link", p)?;
-    }
-    Ok(idx
-        .iter()
+    let mut poses = prefgrasp_kinematics::LinkPoses {
+        poses: Vec::new(),
+        clamped: Vec::new(),
+    };
+    let mut scratch = Vec::new();
+    hand.model.fk_links_into(
+        &config.base,
+        &config.joints,
+        LimitMode::Clamp,
+        joints,
+        &mut scratch,
+        &mut poses,
+    )?;
+    idx.iter()
         .map(|&i| {
             let s = &shapes.shapes[i];
-            PlacedShape::new(poses.poses[s.link] * s.origin, s.primitive, Some(s.link))
+            let link = poses.poses[s.link];
+            crate::check_pose("link", &link)?;
+            Ok(PlacedShape::new(link * s.origin, s.primitive, Some(s.link)))
         })
-        .collect())
+        .collect()
 }
 
 fn pose_hand(
@@ -809,6 +832,7 @@ fn settle_from(
                         shapes,
                         &finger_at(&base0, fi, t),
                         &parts.finger_shapes[fi],
+                        &parts.finger_joints[fi],
                     )?),
                 };
                 let clear = clear_pose(fi, i, at_plan, r)?;
@@ -963,7 +987,7 @@ fn settle_from(
             c
         };
         let clearance_at = |s: f64| -> Result<f64> {
-            let placed = place_subset(hand, shapes, &config_at(s), idx)?;
+            let placed = place_subset(hand, shapes, &config_at(s), idx, &parts.finger_joints[fi])?;
             oracle.group(&placed, &local[..placed.len()], EXACT_BELOW)
         };
         let mut s = starts[fi];

@@ -894,6 +894,72 @@ impl HandModel {
         Ok(())
     }
 
+    /// The joints whose motion places `links`: those on the paths from the
+    /// root to each, in parent-before-child order (the input of
+    /// [`HandModel::fk_links_into`]). Unknown link indices place nothing.
+    pub fn joints_placing(&self, links: &[usize]) -> Vec<usize> {
+        let mut needed = vec![false; self.joints.len()];
+        for &l in links {
+            let mut cur = l;
+            while let Some(j) = self.links.get(cur).and_then(|l| l.parent_joint) {
+                if std::mem::replace(&mut needed[j], true) {
+                    break;
+                }
+                cur = self.joints[j].parent;
+            }
+        }
+        self.order.iter().copied().filter(|&j| needed[j]).collect()
+    }
+
+    /// [`HandModel::fk_into`] for some links only: the poses of the root
+    /// and of the children of `joints` (from [`HandModel::joints_placing`]),
+    /// each the same to the bit as [`HandModel::fk_into`]'s; every other
+    /// link's pose is left at the identity. A finger's links cost a finger's
+    /// chain instead of the whole hand (settling places one finger at a
+    /// time). The configuration is checked as a whole, as by
+    /// [`HandModel::fk_into`].
+    ///
+    /// # Errors
+    /// As [`HandModel::fk_in_world`]; [`Error::UnknownLink`] for a joint
+    /// index out of range; on error `out` is unspecified.
+    pub fn fk_links_into(
+        &self,
+        base: &Pose,
+        q: &[f64],
+        mode: LimitMode,
+        joints: &[usize],
+        scratch: &mut Vec<f64>,
+        out: &mut LinkPoses,
+    ) -> Result<()> {
+        check_pose("base", base)?;
+        if let Some(&bad) = joints.iter().find(|&&j| j >= self.joints.len()) {
+            return Err(Error::UnknownLink {
+                link: format!("(the child of joint #{bad})"),
+            });
+        }
+        out.clamped.clear();
+        self.check_configuration(q, mode, &mut out.clamped)?;
+        if out.clamped.is_empty() {
+            self.joint_values_unchecked(q, scratch);
+        } else {
+            let mut qc = q.to_vec();
+            for c in &out.clamped {
+                qc[c.index] = c.applied;
+            }
+            self.joint_values_unchecked(&qc, scratch);
+        }
+        let poses = &mut out.poses;
+        poses.clear();
+        poses.resize(self.links.len(), Pose::IDENTITY);
+        poses[self.root] = *base;
+        for &ji in joints {
+            let j = &self.joints[ji];
+            let motion = joint_motion(j, scratch[ji]);
+            poses[j.child] = poses[j.parent] * j.origin * motion;
+        }
+        Ok(())
+    }
+
     /// Forward kinematics from one value per *movable* joint (mimic joints
     /// included, in the order of [`HandModel::movable_joints`]), ignoring
     /// `<mimic>` tags and limits. This is the "independent" configuration of

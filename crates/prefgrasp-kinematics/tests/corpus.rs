@@ -155,6 +155,73 @@ fn fk_matches_pinocchio_on_every_link_mimic_applied() {
     );
 }
 
+/// Forward kinematics of some links only (`joints_placing` +
+/// `fk_links_into`, what settling uses for one finger): each link placed
+/// alone is pinocchio's pose, and the same to the bit as the whole model's;
+/// the links not asked for are left at the identity.
+#[test]
+#[ignore = "needs PREFGRASP_URDF_CORPUS"]
+fn partial_fk_matches_pinocchio_link_by_link() {
+    use prefgrasp_kinematics::LinkPoses;
+    use prefgrasp_kinematics::parry3d_f64::math::Pose;
+    let mut links_checked = 0;
+    for (_, r) in references() {
+        let Some(case) = &r.mimic_applied else {
+            continue;
+        };
+        let model = HandModel::from_urdf_file(corpus().join(&r.urdf)).expect("load");
+        let given: Vec<(&str, f64)> = model
+            .joint_names()
+            .into_iter()
+            .map(|n| (n, case.q_by_joint[n]))
+            .collect();
+        let q = model.configuration_by_name(given).expect("configuration");
+        let whole = model.fk(&q, LimitMode::Strict).expect("fk");
+        let (mut out, mut scratch) = (
+            LinkPoses {
+                poses: Vec::new(),
+                clamped: Vec::new(),
+            },
+            Vec::new(),
+        );
+        for (name, m) in &case.link_poses {
+            let l = model.link_index(name).expect("link");
+            let joints = model.joints_placing(&[l]);
+            // one link's path from the root, root first
+            assert_eq!(joints, model.chain_to(l), "{}: {name}", r.urdf);
+            model
+                .fk_links_into(
+                    &Pose::IDENTITY,
+                    &q,
+                    LimitMode::Strict,
+                    &joints,
+                    &mut scratch,
+                    &mut out,
+                )
+                .expect("partial fk");
+            assert_eq!(
+                out.poses[l], whole.poses[l],
+                "{}: {name} not bitwise",
+                r.urdf
+            );
+            let ours = out.poses[l].to_mat4().to_cols_array_2d();
+            for (row, vals) in m.iter().enumerate() {
+                for (col, v) in vals.iter().enumerate() {
+                    assert!((ours[col][row] - v).abs() <= 1e-9, "{}: {name}", r.urdf);
+                }
+            }
+            let placed: Vec<usize> = joints.iter().map(|&j| model.joints()[j].child).collect();
+            for (k, p) in out.poses.iter().enumerate() {
+                if k != model.root() && !placed.contains(&k) {
+                    assert_eq!(*p, Pose::IDENTITY, "{}: link #{k} was placed", r.urdf);
+                }
+            }
+            links_checked += 1;
+        }
+    }
+    assert!(links_checked >= 20, "only {links_checked} links checked");
+}
+
 #[test]
 #[ignore = "needs PREFGRASP_URDF_CORPUS"]
 fn invalid_reflex_is_rejected_naming_a_link_with_two_parents() {

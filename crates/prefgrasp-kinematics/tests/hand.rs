@@ -436,3 +436,41 @@ proptest! {
         }
     }
 }
+
+/// Forward kinematics of every link through `joints_placing` is the whole
+/// model's, to the bit; a joint index out of range is a named error.
+#[test]
+fn partial_fk_of_every_link_is_the_whole_fk() {
+    use prefgrasp_kinematics::LinkPoses;
+    for hand in all_hands() {
+        let m = &hand.model;
+        let all: Vec<usize> = (0..m.links().len()).collect();
+        let joints = m.joints_placing(&all);
+        assert_eq!(joints.len(), m.joints().len(), "{}", hand.name());
+        let (lo, hi): (Vec<f64>, Vec<f64>) = m
+            .dof_limits()
+            .iter()
+            .map(|l| (l.lower.max(-3.0), l.upper.min(3.0)))
+            .unzip();
+        let q: Vec<f64> = lo
+            .iter()
+            .zip(&hi)
+            .map(|(a, b)| a + 0.37 * (b - a))
+            .collect();
+        let base = Pose::from_translation(Vector::new(0.1, -0.2, 0.3));
+        let whole = m.fk_in_world(&base, &q, LimitMode::Clamp).unwrap();
+        let mut out = LinkPoses {
+            poses: Vec::new(),
+            clamped: Vec::new(),
+        };
+        let mut scratch = Vec::new();
+        m.fk_links_into(&base, &q, LimitMode::Clamp, &joints, &mut scratch, &mut out)
+            .unwrap();
+        assert_eq!(out.poses, whole.poses, "{}", hand.name());
+        let bad = m.joints().len();
+        assert!(matches!(
+            m.fk_links_into(&base, &q, LimitMode::Clamp, &[bad], &mut scratch, &mut out),
+            Err(Error::UnknownLink { .. })
+        ));
+    }
+}
