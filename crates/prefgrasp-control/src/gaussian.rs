@@ -303,6 +303,9 @@ pub struct GaussianTaskModel {
     covariances: Vec<Matrix>,
     priors: Vec<f64>,
     precisions: Vec<Matrix>,
+    /// The precisions transposed (`Σ_b⁻¹` as computed need not be exactly
+    /// symmetric): [`GaussianTaskModel::mahalanobis`] walks them by column.
+    precisions_t: Vec<Matrix>,
     log_dets: Vec<f64>,
     /// `ln P(b) - ½ ln det Σ_b - d/2 ln 2π`.
     log_weights: Vec<f64>,
@@ -467,6 +470,10 @@ impl GaussianTaskModel {
         for i in PALM_DIRECTION {
             scale[i] = dir;
         }
+        let precisions_t = precisions
+            .iter()
+            .map(|p| std::array::from_fn(|j| std::array::from_fn(|i| p[i][j])))
+            .collect();
         Ok(Self {
             tasks,
             kind: if diagonal {
@@ -478,6 +485,7 @@ impl GaussianTaskModel {
             covariances,
             priors,
             precisions,
+            precisions_t,
             log_dets,
             log_weights,
             scale,
@@ -615,16 +623,21 @@ impl GaussianTaskModel {
         for i in 0..DIM {
             d[i] = x[i] - self.means[b][i];
         }
-        let p = &self.precisions[b];
+        // y = P d column by column: each y_i sums p_ij d_j in the order of
+        // j, as a row-by-row product does (the same bits), and the columns
+        // are contiguous (the rows of the transpose), so the i loop is
+        // vectorised
+        let pt = &self.precisions_t[b];
         let mut y = [0.0; DIM];
+        for j in 0..DIM {
+            let dj = d[j];
+            for i in 0..DIM {
+                y[i] += pt[j][i] * dj;
+            }
+        }
         let mut q = 0.0;
         for i in 0..DIM {
-            let mut s = 0.0;
-            for j in 0..DIM {
-                s += p[i][j] * d[j];
-            }
-            y[i] = s;
-            q += d[i] * s;
+            q += d[i] * y[i];
         }
         (q, y)
     }

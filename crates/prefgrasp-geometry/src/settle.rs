@@ -348,6 +348,21 @@ fn place(
     Ok((shapes.place(&poses)?, poses))
 }
 
+/// Buffers of [`place_subset`]'s forward kinematics, reused across calls.
+struct FkBuffers(std::cell::RefCell<(prefgrasp_kinematics::LinkPoses, Vec<f64>)>);
+
+impl FkBuffers {
+    fn new() -> Self {
+        Self(std::cell::RefCell::new((
+            prefgrasp_kinematics::LinkPoses {
+                poses: Vec::new(),
+                clamped: Vec::new(),
+            },
+            Vec::new(),
+        )))
+    }
+}
+
 /// The shapes `idx` of `config`, in that order, placed by forward
 /// kinematics of the `joints` that place them only (the same poses, to the
 /// bit, as the whole hand's).
@@ -357,19 +372,17 @@ fn place_subset(
     config: &HandConfiguration,
     idx: &[usize],
     joints: &[usize],
+    buffers: &FkBuffers,
 ) -> Result<Vec<PlacedShape>> {
-    let mut poses = prefgrasp_kinematics::LinkPoses {
-        poses: Vec::new(),
-        clamped: Vec::new(),
-    };
-    let mut scratch = Vec::new();
+    let mut b = buffers.0.borrow_mut();
+    let (poses, scratch) = &mut *b;
     hand.model.fk_links_into(
         &config.base,
         &config.joints,
         LimitMode::Clamp,
         joints,
-        &mut scratch,
-        &mut poses,
+        scratch,
+        poses,
     )?;
     idx.iter()
         .map(|&i| {
@@ -659,6 +672,7 @@ fn settle_from(
     let owner = joint_owners(hand);
     let parts = parts(hand, shapes, &owner);
     let oracle = Clearance::new(cup);
+    let fk = FkBuffers::new();
 
     // the plan, and the open hand at the planned pose
     let (planned_posed, _) = pose_hand(hand, shapes, planned)?;
@@ -833,6 +847,7 @@ fn settle_from(
                         &finger_at(&base0, fi, t),
                         &parts.finger_shapes[fi],
                         &parts.finger_joints[fi],
+                        &fk,
                     )?),
                 };
                 let clear = clear_pose(fi, i, at_plan, r)?;
@@ -987,7 +1002,14 @@ fn settle_from(
             c
         };
         let clearance_at = |s: f64| -> Result<f64> {
-            let placed = place_subset(hand, shapes, &config_at(s), idx, &parts.finger_joints[fi])?;
+            let placed = place_subset(
+                hand,
+                shapes,
+                &config_at(s),
+                idx,
+                &parts.finger_joints[fi],
+                &fk,
+            )?;
             oracle.group(&placed, &local[..placed.len()], EXACT_BELOW)
         };
         let mut s = starts[fi];
