@@ -312,7 +312,18 @@ pub(crate) fn distance(
         v = Vector::X * 1e-12;
     }
     let mut lower = f64::NEG_INFINITY;
-    let mut witness = a.core.centre();
+    // The witness is the simplex's point of `a` nearest the origin (or
+    // `a`'s centre before the first simplex), formed only when returned:
+    // `m` is how many of the simplex's vertices it weighs (0: the centre).
+    let centre = a.core.centre();
+    let witness = |s: &[Vert; 4], lambda: &[f64; 4], m: usize| -> Vector {
+        if m == 0 {
+            centre
+        } else {
+            (0..m).map(|k| s[k].a * lambda[k]).sum()
+        }
+    };
+    let mut m = 0usize;
     for it in 0..MAX_ITERATIONS {
         #[cfg(test)]
         ITERATIONS.with(|c| c.set(c.get() + 1));
@@ -322,16 +333,13 @@ pub(crate) fn distance(
         let w = pa - b.core.support(v);
         lower = lower.max(w.dot(v) / vn - radii);
         let upper = vn - radii;
-        // converged, enough, or within the tolerance of touching (the
-        // separation is known to be in [lower, tol]: the callers treat it
-        // as a contact)
         // converged, enough for the caller, or certainly overlapping (the
         // separation is at most `upper <= 0`: no bound can be positive)
         if upper - lower <= tol + rel * upper.max(0.0) || lower >= stop_above || upper <= 0.0 {
             return Separation {
                 lower,
                 upper,
-                witness_a: witness,
+                witness_a: witness(&s, &lambda, m),
             };
         }
         // a support point already in the simplex: no progress possible
@@ -342,21 +350,23 @@ pub(crate) fn distance(
         n += 1;
         match nearest(&mut s, &mut n, &mut lambda) {
             None => {
-                // the origin is inside: the cores overlap
+                // the origin is inside: the cores overlap (the simplex is
+                // the last one's and the new vertex, the weights the last
+                // one's)
                 return Separation {
                     lower: lower.min(-radii),
                     upper: -radii,
-                    witness_a: witness,
+                    witness_a: witness(&s, &lambda, m),
                 };
             }
             Some(p) => {
                 let pp = p.length_squared();
-                witness = (0..n).map(|k| s[k].a * lambda[k]).sum();
+                m = n;
                 if pp <= 1e-30 {
                     return Separation {
                         lower: lower.min(-radii),
                         upper: -radii,
-                        witness_a: witness,
+                        witness_a: witness(&s, &lambda, m),
                     };
                 }
                 if it > 0 && pp >= vv {
@@ -371,7 +381,7 @@ pub(crate) fn distance(
     Separation {
         lower,
         upper: v.length() - radii,
-        witness_a: witness,
+        witness_a: witness(&s, &lambda, m),
     }
 }
 
