@@ -293,9 +293,15 @@ impl Search<'_> {
         for &(b, y) in &fixed.at_means {
             self.push_admitted(&mut out, b, y, false);
         }
-        for m in model.means() {
-            for x in self.scan(&self.human, m) {
-                self.push(&mut out, &x, self.region_of(&x), false);
+        // With a run budget and a warm start (a control loop's cycle) the
+        // scan from the command toward each mean is skipped: the budget's
+        // runs start from the warm start and the best of the rest, and
+        // every region keeps the command and its mean as starts.
+        if self.settings.max_runs.is_none() || self.warm.is_none() {
+            for m in model.means() {
+                for x in self.scan(&self.human, m) {
+                    self.push(&mut out, &x, self.region_of(&x), false);
+                }
             }
         }
         for &(b, y) in &fixed.between_means {

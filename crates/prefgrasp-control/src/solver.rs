@@ -90,9 +90,11 @@ pub struct SqpSettings {
     /// chooses; `Some(n)` stops after `n` runs (a run handed on to another
     /// task's ellipsoid counts again; the continuation's stages do not) and
     /// returns the best point found. With a warm start from the previous
-    /// cycle the first runs are the warm start's, and the hybrid's
+    /// cycle the first runs are the warm start's, the hybrid's
     /// continuation in `κ` is skipped (the warm start is where a chain
-    /// would lead), so a budget trades the search's global reach in one
+    /// would lead), and so are the starts scanned from the command toward
+    /// each task's mean (every region keeps the command and its mean as
+    /// starts), so a budget trades the search's global reach in one
     /// cycle for a bounded cycle; what it costs is measured in
     /// `docs/benchmarks.md` (`teleop_stream`).
     #[serde(default)]

@@ -422,6 +422,57 @@ fn run_budget_bounds_the_search() {
     );
 }
 
+/// A control loop's search (a run budget and a warm start: the scan toward
+/// the means is skipped) from the full search's answer keeps it or finds
+/// better, within the budget; from another command's answer (a jump) it
+/// stays feasible and within the budget.
+#[test]
+fn warm_budgeted_search_keeps_the_full_searchs_answer() {
+    let f = fixture();
+    let m = &f.models;
+    for hand in &f.hands {
+        let b = bounds(hand);
+        for (k, cmd) in f.commands.iter().enumerate() {
+            let t = m.intent.infer(&cmd.attributes).unwrap();
+            let input = StrategyInput::new(&cmd.attributes, &t, hand, &b);
+            let s = SqpSettings::default().max_runs(Some(2));
+            let pairs: [(Box<dyn AssistStrategy>, Box<dyn AssistStrategy>); 2] = [
+                (
+                    Box::new(IntentStrategy::new(m.robot.clone()).settings(s)),
+                    Box::new(IntentStrategy::new(m.robot.clone())),
+                ),
+                (
+                    Box::new(HybridStrategy::new(m.robot.clone(), m.weights).settings(s)),
+                    Box::new(HybridStrategy::new(m.robot.clone(), m.weights)),
+                ),
+            ];
+            let other = &f.commands[(k + 1) % f.commands.len()];
+            let t_other = m.intent.infer(&other.attributes).unwrap();
+            for (budgeted, full) in &pairs {
+                let q = full.propose(&input).unwrap();
+                let p = budgeted.propose(&input.warm_start(&q.attributes)).unwrap();
+                assert!(p.report.starts_optimised <= 2, "{:?}", p.report);
+                assert!(b.contains(&p.attributes, 1e-12));
+                assert!(
+                    p.report.objective <= q.report.objective + 1e-9 * (1.0 + q.report.objective),
+                    "warm {} full {}",
+                    p.report.objective,
+                    q.report.objective
+                );
+                let jump = full
+                    .propose(&StrategyInput::new(&other.attributes, &t_other, hand, &b))
+                    .unwrap();
+                let p = budgeted
+                    .propose(&input.warm_start(&jump.attributes))
+                    .unwrap();
+                assert!(p.report.starts_optimised <= 2, "{:?}", p.report);
+                assert!(b.contains(&p.attributes, 1e-12));
+                assert!(p.report.max_violation <= 1e-12);
+            }
+        }
+    }
+}
+
 #[test]
 fn invalid_inputs_are_errors() {
     let f = fixture();
