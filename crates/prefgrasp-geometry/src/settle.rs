@@ -501,7 +501,103 @@ struct ScanMemory {
 struct SlotMemory {
     /// The pose's shapes at no retreat.
     shapes: Vec<PlacedShape>,
+    /// The base and the values of the configuration's entries in
+    /// [`Reach::dofs`] (in that order) that placed them: [`Reach::moved`]
+    /// bounds the motion from them without forward kinematics.
+    base: prefgrasp_kinematics::Pose,
+    dofs: Vec<f64>,
     certs: Vec<Cert>,
+}
+
+/// How far a finger's shapes can move per unit of each independent joint
+/// and of the base's rotation, whatever the configuration (chain lengths of
+/// the hand's description): a bound on a scan pose's motion between two
+/// cycles without placing it.
+struct Reach {
+    /// `(dof, m per unit)`: the joints a configuration value drives
+    /// (`<mimic>` followers with their multipliers) move no point of the
+    /// finger's shapes by more than this times its change. A revolute
+    /// joint's share is the point's distance from the joint's frame,
+    /// through the chain's link offsets; a prismatic joint's is 1.
+    dofs: Vec<(usize, f64)>,
+    /// The farthest the finger's shapes reach from the base's origin (m).
+    from_base: f64,
+}
+
+impl Reach {
+    /// The reach of finger shapes `idx`.
+    fn of(hand: &Hand, shapes: &HandShapes, idx: &[usize]) -> Self {
+        let joints = hand.model.joints();
+        let mut per_joint = vec![0.0_f64; joints.len()];
+        let mut from_base = 0.0_f64;
+        for &si in idx {
+            let s = &shapes.shapes[si];
+            // distance from the current frame to any point of the shape
+            let mut acc = s.origin.translation.length() + s.primitive.bounding_radius();
+            for &j in hand.model.chain_to(s.link).iter().rev() {
+                let joint = &joints[j];
+                let (per_unit, travel) = match joint.kind {
+                    JointKind::Prismatic => {
+                        (1.0, joint.limits.lower.abs().max(joint.limits.upper.abs()))
+                    }
+                    JointKind::Fixed => (0.0, 0.0),
+                    JointKind::Revolute | JointKind::Continuous => (acc, 0.0),
+                    // a kind of joint this bound does not know: no bound
+                    _ => (f64::INFINITY, f64::INFINITY),
+                };
+                per_joint[j] = per_joint[j].max(per_unit);
+                acc += joint.origin.translation.length() + travel;
+            }
+            from_base = from_base.max(acc);
+        }
+        let mut per_dof = vec![0.0_f64; hand.model.dof_limits().len()];
+        for (j, r) in per_joint.into_iter().enumerate() {
+            if r > 0.0
+                && let Some((d, m, _)) = hand.model.drive_of_joint(j)
+                && m != 0.0
+            {
+                per_dof[d] += m.abs() * r;
+            }
+        }
+        Self {
+            dofs: per_dof
+                .into_iter()
+                .enumerate()
+                .filter(|&(_, r)| r > 0.0)
+                .collect(),
+            from_base,
+        }
+    }
+
+    /// A bound on how far any point of the finger's shapes moves from the
+    /// hand at (`b0`, `v0`: the values of [`Reach::dofs`], in order) to the
+    /// hand at base `b1` with configuration values `v1(dof)` (m): the base's
+    /// translation, its rotation's chord `2 |q₁ ∓ q₀|` times the reach from
+    /// the base, and each configuration value's change times its reach (the
+    /// triangle inequality along the straight line between the two; forward
+    /// kinematics' clamping into the limits moves a joint no further).
+    fn moved(
+        &self,
+        b0: &prefgrasp_kinematics::Pose,
+        v0: &[f64],
+        b1: &prefgrasp_kinematics::Pose,
+        v1: impl Fn(usize) -> f64,
+    ) -> f64 {
+        if v0.len() != self.dofs.len() {
+            return f64::INFINITY;
+        }
+        let (qa, qb) = (b0.rotation, b1.rotation);
+        let dq = if qa.dot(qb) >= 0.0 { qb - qa } else { qb + qa };
+        // a term whose change is 0 adds 0, even with an unbounded reach
+        let term = |change: f64, reach: f64| if change == 0.0 { 0.0 } else { change * reach };
+        let mut d =
+            (b1.translation - b0.translation).length() + term(2.0 * dq.length(), self.from_base);
+        for (&(k, r), &old) in self.dofs.iter().zip(v0) {
+            d += term((v1(k) - old).abs(), r);
+        }
+        // round-off of the poses and of this bound
+        d + 1e-9
+    }
 }
 
 impl SettleMemory {
@@ -774,10 +870,47 @@ fn settle_from(
         std::cell::RefCell::new(vec![vec![None; n]; hand.fingers.len()]);
     let known: std::cell::RefCell<Vec<Vec<Vec<Cert>>>> =
         std::cell::RefCell::new(vec![vec![Vec::new(); n + 1]; hand.fingers.len()]);
-    // whether a pose's remembered certificates were carried over yet
-    let imported = std::cell::RefCell::new(vec![vec![false; n + 1]; hand.fingers.len()]);
+    // how far each pose's remembered certificates were carried over: 0 not
+    // yet, 1 with the joint-space bound (no placement), 2 with the placed
+    // shapes' bound as well
+    let imported = std::cell::RefCell::new(vec![vec![0u8; n + 1]; hand.fingers.len()]);
+    // the joint-space bound each pose's certificates were carried with
+    let cheap = std::cell::RefCell::new(vec![vec![f64::INFINITY; n + 1]; hand.fingers.len()]);
     let queries = std::cell::Cell::new(0usize);
     let base0 = at(0.0);
+    let reach: Vec<Reach> = parts
+        .finger_shapes
+        .iter()
+        .map(|idx| Reach::of(hand, shapes, idx))
+        .collect();
+    // the configuration of scan pose `slot` of finger `fi` (slot `n`:
+    // open), and its value `dof` without building it (as `finger_at`)
+    let slot_config = |fi: usize, slot: usize| -> HandConfiguration {
+        if slot == n {
+            base0.clone()
+        } else {
+            finger_at(&base0, fi, (slot + 1) as f64 / n as f64)
+        }
+    };
+    let finger_dofs: Vec<Vec<bool>> = hand
+        .fingers
+        .iter()
+        .map(|f| {
+            let mut own = vec![false; base0.joints.len()];
+            for j in &f.joints {
+                own[j.dof] = true;
+            }
+            own
+        })
+        .collect();
+    let slot_value = |fi: usize, slot: usize, dof: usize| -> f64 {
+        let a = base0.joints[dof];
+        if slot == n || !finger_dofs[fi][dof] {
+            a
+        } else {
+            a + ((slot + 1) as f64 / n as f64) * (planned.joints[dof] - a)
+        }
+    };
     // each finger's shapes alone (`at_plan` below holds those of one
     // finger, indexed by `local`)
     let local: Vec<usize> = (0..shapes.shapes.len()).collect();
@@ -786,26 +919,73 @@ fn settle_from(
         .iter()
         .map(|idx| idx.iter().map(|&i| open_placed[i]).collect())
         .collect();
-    let clear_pose = |fi: usize, slot: usize, at_plan: &[PlacedShape], r: f64| -> Result<bool> {
-        if !std::mem::replace(&mut imported.borrow_mut()[fi][slot], true)
-            && let Some(old) = carried.and_then(|m| m.slots[fi][slot].as_ref())
-        {
-            let moved = displacement(&old.shapes, at_plan);
-            known.borrow_mut()[fi][slot].extend(old.certs.iter().filter_map(|c| {
-                let radius = c.radius - moved;
-                (radius > 0.0).then_some(Cert {
-                    radius,
-                    carried: true,
-                    ..*c
-                })
-            }));
-        }
-        if let Some(clear) = known.borrow()[fi][slot]
+    // carries the remembered certificates of a pose over, less `moved`
+    // (replacing those carried before)
+    let carry = |fi: usize, slot: usize, old: &SlotMemory, moved: f64| {
+        let mut k = known.borrow_mut();
+        let certs = &mut k[fi][slot];
+        certs.retain(|c| !c.carried);
+        certs.extend(old.certs.iter().filter_map(|c| {
+            let radius = c.radius - moved;
+            (radius > 0.0).then_some(Cert {
+                radius,
+                carried: true,
+                ..*c
+            })
+        }));
+    };
+    let lookup = |fi: usize, slot: usize, r: f64| -> Option<bool> {
+        known.borrow()[fi][slot]
             .iter()
             .rev()
             .find_map(|k| k.answer(normal, r))
-        {
+    };
+    let clear_pose = |fi: usize, slot: usize, r: f64| -> Result<bool> {
+        let old = carried.and_then(|m| m.slots[fi][slot].as_ref());
+        // the remembered answers first, carried with the joint-space bound
+        // of the pose's motion (no forward kinematics)
+        if imported.borrow()[fi][slot] == 0 {
+            imported.borrow_mut()[fi][slot] = 1;
+            if let Some(old) = old {
+                let moved = reach[fi].moved(&old.base, &old.dofs, &base0.base, |d| {
+                    slot_value(fi, slot, d)
+                });
+                cheap.borrow_mut()[fi][slot] = moved;
+                carry(fi, slot, old, moved);
+            }
+        }
+        if let Some(clear) = lookup(fi, slot, r) {
             return Ok(clear);
+        }
+        // the pose placed, and the remembered answers carried with the
+        // placed shapes' bound if it is the smaller
+        if slot < n && samples.borrow()[fi][slot].is_none() {
+            let placed = place_subset(
+                hand,
+                shapes,
+                &slot_config(fi, slot),
+                &parts.finger_shapes[fi],
+                &parts.finger_joints[fi],
+                &fk,
+            )?;
+            samples.borrow_mut()[fi][slot] = Some(placed);
+        }
+        let cache = samples.borrow();
+        let at_plan: &[PlacedShape] = match cache[fi].get(slot) {
+            Some(Some(p)) => p,
+            _ => &open_fingers[fi],
+        };
+        if imported.borrow()[fi][slot] == 1 {
+            imported.borrow_mut()[fi][slot] = 2;
+            if let Some(old) = old {
+                let moved = displacement(&old.shapes, at_plan);
+                if moved < cheap.borrow()[fi][slot] {
+                    carry(fi, slot, old, moved);
+                    if let Some(clear) = lookup(fi, slot, r) {
+                        return Ok(clear);
+                    }
+                }
+            }
         }
         queries.set(queries.get() + 1);
         let p = translated(at_plan, -normal * r);
@@ -831,29 +1011,14 @@ fn settle_from(
     let starts_at = |r: f64| -> Result<std::result::Result<Vec<f64>, usize>> {
         let mut out = Vec::with_capacity(hand.fingers.len());
         for fi in 0..parts.finger_shapes.len() {
-            if clear_pose(fi, n, &open_fingers[fi], r)? {
+            if clear_pose(fi, n, r)? {
                 out.push(0.0);
                 continue;
             }
             let mut found = None;
             for i in (0..n).rev() {
-                let t = (i + 1) as f64 / n as f64;
-                let mut cache = samples.borrow_mut();
-                let at_plan = match &mut cache[fi][i] {
-                    Some(p) => p,
-                    slot => slot.insert(place_subset(
-                        hand,
-                        shapes,
-                        &finger_at(&base0, fi, t),
-                        &parts.finger_shapes[fi],
-                        &parts.finger_joints[fi],
-                        &fk,
-                    )?),
-                };
-                let clear = clear_pose(fi, i, at_plan, r)?;
-                drop(cache);
-                if clear {
-                    found = Some(t);
+                if clear_pose(fi, i, r)? {
+                    found = Some((i + 1) as f64 / n as f64);
                     break;
                 }
             }
@@ -1140,7 +1305,12 @@ fn settle_from(
                     let shapes = if slot == n {
                         open_fingers[fi].clone()
                     } else {
-                        samples[fi][slot].clone()?
+                        match samples[fi][slot].clone() {
+                            Some(placed) => placed,
+                            // not placed: its answers came from the
+                            // memory, which stays the reference
+                            None => return carried.and_then(|m| m.slots[fi][slot].clone()),
+                        }
                     };
                     certs.retain(|c| c.radius > 0.0);
                     if certs.is_empty() {
@@ -1149,7 +1319,16 @@ fn settle_from(
                     certs.sort_by(|a, b| b.radius.total_cmp(&a.radius));
                     certs.truncate(CARRIED);
                     certs.iter_mut().for_each(|c| c.carried = true);
-                    Some(SlotMemory { shapes, certs })
+                    Some(SlotMemory {
+                        shapes,
+                        base: base0.base,
+                        dofs: reach[fi]
+                            .dofs
+                            .iter()
+                            .map(|&(d, _)| slot_value(fi, slot, d))
+                            .collect(),
+                        certs,
+                    })
                 })
                 .collect()
         })
@@ -1243,6 +1422,83 @@ mod tests {
             // the chord is at most 2 |q1 - q0| <= 2 sqrt 2; the capsule reaches 3 cm
             prop_assert!(bound <= centre + 2.0 * std::f64::consts::SQRT_2 * 0.03 + 1e-9);
             prop_assert!(bound >= worst);
+        }
+    }
+
+    proptest! {
+        /// The joint-space bound of a scan pose's motion ([`Reach::moved`])
+        /// holds for every point of every finger shape of the built-in
+        /// hands (sampled in their bounding balls, placed by forward
+        /// kinematics) between two configurations a control cycle apart
+        /// or far apart, joints clamped into their limits included.
+        #[test]
+        fn reach_bounds_every_point_of_a_finger(
+            which in 0..2usize,
+            t0 in prop::array::uniform3(-0.1..0.1f64),
+            t1 in prop::array::uniform3(-0.1..0.1f64),
+            a0 in prop::array::uniform3(-1.0..1.0f64),
+            a1 in prop::array::uniform3(-1.0..1.0f64),
+            ang0 in -3.1..3.1f64,
+            ang1 in -3.1..3.1f64,
+            q0 in prop::collection::vec(-0.3..1.9f64, 16),
+            dq in prop::collection::vec(-1.0..1.0f64, 16),
+            small in any::<bool>(),
+            u in prop::collection::vec(prop::array::uniform3(-1.0..1.0f64), 12),
+        ) {
+            let hand = if which == 0 {
+                prefgrasp_kinematics::builtin::three_finger()
+            } else {
+                prefgrasp_kinematics::builtin::two_finger()
+            }
+            .unwrap();
+            let shapes = HandShapes::new(&hand, &crate::shapes::ShapeSettings::default()).unwrap();
+            let owner = joint_owners(&hand);
+            let parts = parts(&hand, &shapes, &owner);
+            let m = hand.model.dof_limits().len();
+            let scale = if small { 1e-2 } else { 1.0 };
+            let c0 = HandConfiguration { base: pose(t0, a0, ang0), joints: q0[..m].to_vec() };
+            let c1 = HandConfiguration {
+                base: if small {
+                    Pose::from_parts(
+                        c0.base.translation + Vector::from_array(t1) * scale,
+                        Rotation::from_axis_angle(
+                            Vector::from_array(a1).normalize_or(Vector::X),
+                            ang1 * scale,
+                        ) * c0.base.rotation,
+                    )
+                } else {
+                    pose(t1, a1, ang1)
+                },
+                joints: (0..m).map(|k| q0[k] + dq[k] * scale).collect(),
+            };
+            // the motion, the base's rotation alone, the joints alone
+            let turned = HandConfiguration {
+                base: Pose::from_parts(c0.base.translation, c1.base.rotation),
+                joints: c0.joints.clone(),
+            };
+            let bent = HandConfiguration { base: c0.base, joints: c1.joints.clone() };
+            for c1 in [c1, turned, bent] {
+            let p0 = hand.link_poses(&c0, LimitMode::Clamp).unwrap();
+            let p1 = hand.link_poses(&c1, LimitMode::Clamp).unwrap();
+            for idx in &parts.finger_shapes {
+                let reach = Reach::of(&hand, &shapes, idx);
+                let v0: Vec<f64> = reach.dofs.iter().map(|&(d, _)| c0.joints[d]).collect();
+                let bound = reach.moved(&c0.base, &v0, &c1.base, |d| c1.joints[d]);
+                for &si in idx {
+                    let sh = &shapes.shapes[si];
+                    let (w0, w1) = (p0.poses[sh.link] * sh.origin, p1.poses[sh.link] * sh.origin);
+                    let r = sh.primitive.bounding_radius();
+                    for v in &u {
+                        let local = Vector::from_array(*v).clamp_length_max(1.0) * r;
+                        let moved = (w1.transform_point(local) - w0.transform_point(local)).length();
+                        prop_assert!(moved <= bound, "{moved} > {bound}");
+                    }
+                }
+                // the same configuration: no motion
+                let same = reach.moved(&c0.base, &v0, &c0.base, |d| c0.joints[d]);
+                prop_assert!(same <= 1e-9 + 1e-15);
+            }
+            }
         }
     }
 
