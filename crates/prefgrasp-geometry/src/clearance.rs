@@ -61,9 +61,32 @@ pub(crate) struct Clearance<'a> {
     tol: f64,
 }
 
-/// The cup's side of [`Clearance`].
+/// The cup's side of [`Clearance`]: the cup and its oracle's pieces (built
+/// once per cup, [`CupOracleData::of`]).
 struct CupOracle<'a> {
     cup: &'a CupGeometry,
+    data: std::sync::Arc<CupOracleData>,
+}
+
+impl std::ops::Deref for CupOracle<'_> {
+    type Target = CupOracleData;
+    fn deref(&self) -> &CupOracleData {
+        &self.data
+    }
+}
+
+/// What a cup's oracle pieces are built from: its solid, and each piece's
+/// handle flag and wedge.
+type OracleKey = (crate::cup::CupSolid, Vec<(bool, Option<(f64, f64)>)>);
+
+/// What the cup's oracle is made of, kept in its [`CupGeometry`] (the
+/// first settle on a cup builds it, the next ones reuse it while the cup's
+/// solid and pieces are the ones it was built from).
+#[derive(Debug)]
+pub(crate) struct CupOracleData {
+    /// What it was built from: the solid, and each piece's handle flag and
+    /// wedge.
+    key: OracleKey,
     /// The body's convex hull (the solid outer cylinder).
     hull: Rounded,
     /// The bottom disc.
@@ -216,6 +239,41 @@ fn mesh_separation(mesh: &MeshGeometry, s: &PlacedShape, cut: f64, enough: f64) 
 
 impl<'a> CupOracle<'a> {
     fn new(cup: &'a CupGeometry) -> Self {
+        let data = match cup.oracle.get() {
+            Some(d) if d.fits(cup) => std::sync::Arc::clone(d),
+            Some(_) => std::sync::Arc::new(CupOracleData::of(cup)),
+            None => {
+                let d = std::sync::Arc::new(CupOracleData::of(cup));
+                // another thread's, if it was first: the same pieces
+                let _ = cup.oracle.set(std::sync::Arc::clone(&d));
+                d
+            }
+        };
+        Self { cup, data }
+    }
+}
+
+impl CupOracleData {
+    fn key(cup: &CupGeometry) -> OracleKey {
+        (
+            cup.solid,
+            cup.pieces.iter().map(|p| (p.is_handle, p.wedge)).collect(),
+        )
+    }
+
+    /// Whether it was built from `cup`'s solid and pieces.
+    fn fits(&self, cup: &CupGeometry) -> bool {
+        self.key.0 == cup.solid
+            && self.key.1.len() == cup.pieces.len()
+            && self
+                .key
+                .1
+                .iter()
+                .zip(&cup.pieces)
+                .all(|(&(h, w), p)| h == p.is_handle && w == p.wedge)
+    }
+
+    fn of(cup: &CupGeometry) -> Self {
         let solid = &cup.solid;
         let h = 0.5 * solid.height;
         let wedges: Vec<(usize, f64, f64)> = (0..cup.pieces.len())
@@ -264,7 +322,7 @@ impl<'a> CupOracle<'a> {
             })
             .collect();
         Self {
-            cup,
+            key: Self::key(cup),
             hull: Rounded {
                 core: Core::Cylinder {
                     c: Vector::new(0.0, 0.0, h),
@@ -290,7 +348,9 @@ impl<'a> CupOracle<'a> {
             alpha,
         }
     }
+}
 
+impl CupOracle<'_> {
     /// [`Clearance::shape_until`] on the cup.
     fn shape_until(&self, s: &PlacedShape, cut: f64, enough: f64, tol: f64) -> Result<f64> {
         let separation = |piece: &Rounded, q: &Rounded, stop_above: f64| {
@@ -717,6 +777,72 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// The oracle's pieces are built once per cup and reused; a cup whose
+    /// solid was changed after (its fields are public) gets pieces of its
+    /// own, which answer as a cup built with that solid does.
+    #[test]
+    fn oracle_pieces_are_kept_per_cup_and_rebuilt_for_a_changed_one() {
+        let cup = CupGeometry::new(&Cup::default()).expect("cup");
+        let (a, b) = (CupOracle::new(&cup), CupOracle::new(&cup));
+        assert!(std::sync::Arc::ptr_eq(&a.data, &b.data));
+        let taller = Cup {
+            height: Cup::default().height + 0.02,
+            ..Cup::default()
+        };
+        let fresh = CupGeometry::new(&taller).expect("taller cup");
+        // the default cup's geometry, its solid replaced (the cache cloned
+        // with it)
+        let mut changed = cup.clone();
+        changed.solid = fresh.solid;
+        let c = CupOracle::new(&changed);
+        assert!(!std::sync::Arc::ptr_eq(&a.data, &c.data));
+        assert!(c.fits(&changed) && !c.fits(&cup));
+        let d = CupOracle::new(&fresh);
+        let mut compared = 0;
+        for k in 0..40 {
+            let t = k as f64 / 40.0;
+            let s = placed(
+                [0.03 + 0.03 * t, -0.02, 0.02 + 0.13 * t],
+                [1.0, t, 0.3],
+                Primitive::Capsule {
+                    radius: 0.008,
+                    half_length: 0.02,
+                },
+            );
+            let (x, y) = (
+                c.shape_until(&s, 0.01, f64::INFINITY, DEFAULT_TOLERANCE)
+                    .unwrap(),
+                d.shape_until(&s, 0.01, f64::INFINITY, DEFAULT_TOLERANCE)
+                    .unwrap(),
+            );
+            assert_eq!(x, y, "pose {k}");
+            compared += usize::from(x < 0.01);
+        }
+        // some near the taller rim, where the two cups differ
+        assert!(compared > 5, "{compared}");
+        let old = a.shape_until(
+            &placed(
+                [0.0, 0.0, Cup::default().height + 0.015],
+                [0.0, 0.0, 1.0],
+                Primitive::Sphere { radius: 0.008 },
+            ),
+            0.01,
+            f64::INFINITY,
+            DEFAULT_TOLERANCE,
+        );
+        let new = c.shape_until(
+            &placed(
+                [0.0, 0.0, Cup::default().height + 0.015],
+                [0.0, 0.0, 1.0],
+                Primitive::Sphere { radius: 0.008 },
+            ),
+            0.01,
+            f64::INFINITY,
+            DEFAULT_TOLERANCE,
+        );
+        assert_ne!(old.unwrap(), new.unwrap());
     }
 
     /// Shapes fully inside the wall get a radius, shapes clear of the cup

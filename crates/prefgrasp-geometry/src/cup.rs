@@ -411,6 +411,8 @@ pub struct CupGeometry {
     /// `radius * (1 / cos(pi / segments) - 1)`. Every point of the pieces
     /// is within this distance of the exact solid.
     pub wall_error: f64,
+    /// The clearance oracle's pieces, built by the first settle on this cup.
+    pub(crate) oracle: std::sync::OnceLock<std::sync::Arc<crate::clearance::CupOracleData>>,
 }
 
 impl CupGeometry {
@@ -508,6 +510,7 @@ impl CupGeometry {
             solid,
             pieces,
             wall_error: solid.radius * (1.0 / alpha.cos() - 1.0),
+            oracle: std::sync::OnceLock::new(),
         })
     }
 

@@ -494,7 +494,8 @@ pub struct SettleMemory {
 struct ScanMemory {
     open_samples: usize,
     /// Per finger, per slot (`open_samples` is the open pose).
-    slots: Vec<Vec<Option<SlotMemory>>>,
+    /// (shared: a pose answered from memory carries its slot on as is)
+    slots: Vec<Vec<Option<std::sync::Arc<SlotMemory>>>>,
 }
 
 #[derive(Debug, Clone)]
@@ -941,7 +942,7 @@ fn settle_from(
             .find_map(|k| k.answer(normal, r))
     };
     let clear_pose = |fi: usize, slot: usize, r: f64| -> Result<bool> {
-        let old = carried.and_then(|m| m.slots[fi][slot].as_ref());
+        let old = carried.and_then(|m| m.slots[fi][slot].as_deref());
         // the remembered answers first, carried with the joint-space bound
         // of the pose's motion (no forward kinematics)
         if imported.borrow()[fi][slot] == 0 {
@@ -1292,7 +1293,7 @@ fn settle_from(
     // what the next settle of a nearby plan may reuse: each scan pose
     // tested, with its certificates (as translations: the next plan's
     // palm normal differs), the widest first
-    let samples = samples.into_inner();
+    let mut samples = samples.into_inner();
     let slots = known
         .into_inner()
         .into_iter()
@@ -1305,7 +1306,7 @@ fn settle_from(
                     let shapes = if slot == n {
                         open_fingers[fi].clone()
                     } else {
-                        match samples[fi][slot].clone() {
+                        match samples[fi][slot].take() {
                             Some(placed) => placed,
                             // not placed: its answers came from the
                             // memory, which stays the reference
@@ -1319,7 +1320,7 @@ fn settle_from(
                     certs.sort_by(|a, b| b.radius.total_cmp(&a.radius));
                     certs.truncate(CARRIED);
                     certs.iter_mut().for_each(|c| c.carried = true);
-                    Some(SlotMemory {
+                    Some(std::sync::Arc::new(SlotMemory {
                         shapes,
                         base: base0.base,
                         dofs: reach[fi]
@@ -1328,7 +1329,7 @@ fn settle_from(
                             .map(|&(d, _)| slot_value(fi, slot, d))
                             .collect(),
                         certs,
-                    })
+                    }))
                 })
                 .collect()
         })
