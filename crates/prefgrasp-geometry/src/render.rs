@@ -524,11 +524,61 @@ pub(crate) fn prepare(scene: &Scene, camera: &Camera) -> Result<Vec<Prepared>> {
 }
 
 /// A ray caster with fixed settings; the per-pixel ray directions are
-/// computed once.
-#[derive(Debug, Clone, PartialEq)]
+/// computed once, and so are the casts of the last object seen (the cup or
+/// a mesh, which stays where it is while the hand moves: a feature's
+/// images of one object from one camera cast the object once).
+#[derive(Debug)]
 pub struct Renderer {
     settings: RenderSettings,
     pub(crate) dirs: Vec<Vector>,
+    /// The per-pixel casts of one object, prepared as in its key.
+    object_casts: std::sync::Mutex<Option<Arc<ObjectCasts>>>,
+}
+
+impl Clone for Renderer {
+    fn clone(&self) -> Self {
+        Self {
+            settings: self.settings,
+            dirs: self.dirs.clone(),
+            object_casts: std::sync::Mutex::new(None),
+        }
+    }
+}
+
+impl PartialEq for Renderer {
+    /// The settings (the kept casts are a cache).
+    fn eq(&self, other: &Self) -> bool {
+        self.settings == other.settings && self.dirs == other.dirs
+    }
+}
+
+/// What [`Renderer::cast`] computes of an object for each pixel without
+/// knowing the depth so far: whether the ray meets the bounding sphere,
+/// the sphere's nearest depth along it, and the object's own cast.
+#[derive(Debug)]
+struct ObjectCasts {
+    /// The object as prepared (solid, pose in the camera frame, sphere).
+    solid: Solid,
+    rot: Mat3,
+    origin: Vector,
+    centre: Vector,
+    radius: f64,
+    /// Per pixel of the sphere's window (row-major in it): the sphere's
+    /// nearest depth (NaN where the ray misses the sphere) and the cast
+    /// (NaN for none).
+    window: (usize, usize, usize, usize),
+    near: Vec<f64>,
+    t: Vec<f64>,
+}
+
+impl ObjectCasts {
+    fn fits(&self, p: &Prepared) -> bool {
+        self.solid == p.solid
+            && self.rot == p.rot
+            && self.origin == p.origin
+            && self.centre == p.centre
+            && self.radius == p.radius
+    }
 }
 
 impl Renderer {
@@ -549,7 +599,11 @@ impl Renderer {
                 ));
             }
         }
-        Ok(Self { settings, dirs })
+        Ok(Self {
+            settings,
+            dirs,
+            object_casts: std::sync::Mutex::new(None),
+        })
     }
 
     /// The settings.
@@ -616,32 +670,41 @@ impl Renderer {
         let mut depth = vec![f64::INFINITY; n];
         let mut hits = vec![u32::MAX; n];
         for (k, p) in prepared.iter().enumerate() {
+            if !matches!(p.solid, Solid::Primitive(_)) {
+                // an object: its casts are the same whatever is in front,
+                // so they are kept (the same steps as below, in order)
+                let c = self.object_casts_of(p);
+                let (u0, u1, v0, v1) = c.window;
+                let mut w = 0;
+                for v in v0..v1 {
+                    for u in u0..u1 {
+                        let i = v * self.settings.width + u;
+                        let (near, t) = (c.near[w], c.t[w]);
+                        w += 1;
+                        if near.is_nan() || near >= depth[i] {
+                            continue;
+                        }
+                        if t < depth[i] {
+                            depth[i] = t;
+                            hits[i] = k as u32;
+                        }
+                    }
+                }
+                continue;
+            }
             let (u0, u1, v0, v1) = self.pixel_window(p.centre, p.radius);
             let r2 = p.radius * p.radius;
             let c2 = p.centre.length_squared();
             for v in v0..v1 {
                 for u in u0..u1 {
                     let i = v * self.settings.width + u;
-                    let d = self.dirs[i];
-                    let d2 = d.length_squared();
-                    let cd = p.centre.dot(d);
-                    // perpendicular distance of the centre from the ray's line
-                    let perp2 = c2 - cd * cd / d2;
-                    if perp2 > r2 || (cd < 0.0 && c2 > r2) {
+                    let Some(near) = self.sphere_near(p, i, r2, c2) else {
                         continue;
-                    }
-                    // the nearest possible depth of the sphere along this ray
-                    let near = (cd - (r2 - perp2).max(0.0).sqrt() * d2.sqrt()) / d2;
+                    };
                     if near >= depth[i] {
                         continue;
                     }
-                    let dl = p.rot * d;
-                    let t = match &p.solid {
-                        Solid::Primitive(s) => s.cast_local(p.origin, dl),
-                        Solid::Cup(c) => c.cast(p.origin, dl),
-                        Solid::Mesh(m) => m.cast_ray(p.origin, dl),
-                    };
-                    if let Some(t) = t
+                    if let Some(t) = Self::solid_cast(p, self.dirs[i])
                         && t < depth[i]
                     {
                         depth[i] = t;
@@ -651,6 +714,79 @@ impl Renderer {
             }
         }
         (depth, hits)
+    }
+
+    /// The nearest possible depth along pixel `i`'s ray of `p`'s bounding
+    /// sphere (`r2`, `c2`: its radius and its centre's distance squared);
+    /// `None` when the ray misses it.
+    #[inline]
+    fn sphere_near(&self, p: &Prepared, i: usize, r2: f64, c2: f64) -> Option<f64> {
+        let d = self.dirs[i];
+        let d2 = d.length_squared();
+        let cd = p.centre.dot(d);
+        // perpendicular distance of the centre from the ray's line
+        let perp2 = c2 - cd * cd / d2;
+        if perp2 > r2 || (cd < 0.0 && c2 > r2) {
+            return None;
+        }
+        Some((cd - (r2 - perp2).max(0.0).sqrt() * d2.sqrt()) / d2)
+    }
+
+    /// The depth at which the ray along `d` (camera frame) enters `p`.
+    #[inline]
+    fn solid_cast(p: &Prepared, d: Vector) -> Option<f64> {
+        let dl = p.rot * d;
+        match &p.solid {
+            Solid::Primitive(s) => s.cast_local(p.origin, dl),
+            Solid::Cup(c) => c.cast(p.origin, dl),
+            Solid::Mesh(m) => m.cast_ray(p.origin, dl),
+        }
+    }
+
+    /// The kept casts of the object `p`, made now if the kept ones are of
+    /// another object or pose.
+    fn object_casts_of(&self, p: &Prepared) -> Arc<ObjectCasts> {
+        if let Ok(kept) = self.object_casts.lock()
+            && let Some(c) = kept.as_ref()
+            && c.fits(p)
+        {
+            return Arc::clone(c);
+        }
+        let window = self.pixel_window(p.centre, p.radius);
+        let (u0, u1, v0, v1) = window;
+        let r2 = p.radius * p.radius;
+        let c2 = p.centre.length_squared();
+        let cells = (u1 - u0) * (v1 - v0);
+        let (mut near, mut t) = (Vec::with_capacity(cells), Vec::with_capacity(cells));
+        for v in v0..v1 {
+            for u in u0..u1 {
+                let i = v * self.settings.width + u;
+                match self.sphere_near(p, i, r2, c2) {
+                    None => {
+                        near.push(f64::NAN);
+                        t.push(f64::NAN);
+                    }
+                    Some(n) => {
+                        near.push(n);
+                        t.push(Self::solid_cast(p, self.dirs[i]).unwrap_or(f64::NAN));
+                    }
+                }
+            }
+        }
+        let made = Arc::new(ObjectCasts {
+            solid: p.solid.clone(),
+            rot: p.rot,
+            origin: p.origin,
+            centre: p.centre,
+            radius: p.radius,
+            window,
+            near,
+            t,
+        });
+        if let Ok(mut kept) = self.object_casts.lock() {
+            *kept = Some(Arc::clone(&made));
+        }
+        made
     }
 }
 

@@ -1150,3 +1150,105 @@ proptest! {
         }
     }
 }
+
+/// A renderer keeps the casts of the last object it saw: a stream of
+/// images of primitives moving in front of, into and behind one cup, from
+/// two cameras, each the same (depth and labels, to the bit) as a fresh
+/// renderer's, and as the nearer of the shapes' image without the cup and
+/// the cup's image alone, pixel by pixel.
+#[test]
+fn kept_object_casts_render_what_fresh_casts_render() {
+    let g = geometry();
+    let settings = RenderSettings::with_fov(40, 30, 0.7).unwrap();
+    let kept = Renderer::new(settings).unwrap();
+    let cams = [
+        Camera::look_at(
+            Vector::new(0.3, -0.25, 0.2),
+            Vector::new(0.0, 0.0, 0.05),
+            Vector::Z,
+        )
+        .unwrap(),
+        Camera::look_at(
+            Vector::new(-0.2, 0.1, 0.45),
+            Vector::new(0.0, 0.0, 0.04),
+            Vector::Z,
+        )
+        .unwrap(),
+    ];
+    let (mut in_front, mut behind) = (0, 0);
+    for (c, cam) in cams.iter().enumerate() {
+        let mut alone = Scene::new();
+        alone.add_cup(&g);
+        let cup = Renderer::new(settings)
+            .unwrap()
+            .render(&alone, cam)
+            .unwrap();
+        for k in 0..12 {
+            let t = k as f64 / 11.0;
+            let mut shapes = Scene::new();
+            shapes
+                .add_primitive(
+                    Pose::from_translation(Vector::new(
+                        0.06 - 0.12 * t,
+                        -0.05 + 0.1 * t,
+                        0.03 + 0.06 * t,
+                    )),
+                    Primitive::Capsule {
+                        radius: 0.01,
+                        half_length: 0.05,
+                    },
+                )
+                .unwrap()
+                .add_primitive(
+                    Pose::from_translation(Vector::new(0.0, 0.02 * t, 0.12 - 0.08 * t)),
+                    Primitive::Sphere { radius: 0.015 },
+                )
+                .unwrap();
+            let front = Renderer::new(settings)
+                .unwrap()
+                .render(&shapes, cam)
+                .unwrap();
+            let mut scene = shapes.clone();
+            scene.add_cup(&g);
+            let a = kept.render(&scene, cam).unwrap();
+            let b = Renderer::new(settings)
+                .unwrap()
+                .render(&scene, cam)
+                .unwrap();
+            assert_eq!(a.labels, b.labels, "camera {c} image {k}");
+            assert_eq!(
+                a.depth.iter().map(|d| d.to_bits()).collect::<Vec<_>>(),
+                b.depth.iter().map(|d| d.to_bits()).collect::<Vec<_>>(),
+                "camera {c} image {k}"
+            );
+            for i in 0..a.depth.len() {
+                let (dh, dc) = (front.depth[i], cup.depth[i]);
+                let (want, label) = if dh < dc {
+                    (dh, front.labels[i])
+                } else if dc < dh {
+                    (dc, PixelLabel::Cup)
+                } else {
+                    continue;
+                };
+                assert_eq!(
+                    a.depth[i].to_bits(),
+                    want.to_bits(),
+                    "camera {c} image {k} pixel {i}"
+                );
+                assert_eq!(a.labels[i], label, "camera {c} image {k} pixel {i}");
+                if dh.is_finite() && dc.is_finite() {
+                    if dh < dc {
+                        in_front += 1;
+                    } else {
+                        behind += 1;
+                    }
+                }
+            }
+        }
+    }
+    // both orders were seen many times
+    assert!(
+        in_front > 100 && behind > 100,
+        "{in_front} in front, {behind} behind"
+    );
+}
