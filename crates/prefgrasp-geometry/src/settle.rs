@@ -472,9 +472,14 @@ const CARRIED: usize = 6;
 /// pose certified clear by a separation `d` (or overlapping with a probe
 /// ball `ρ` deep) stays so under any motion that moves no point of it by
 /// `d` (or `ρ`) or more. The next settle bounds how far each of its scan
-/// poses moved from the remembered one (the bounding sphere's centre
-/// displacement plus its radius times the rotation's chord,
-/// `2 |q₁ ∓ q₀|`) and reuses every remembered answer still certified.
+/// poses moved from the remembered one — first in joint space, before
+/// placing the pose (the chain's link lengths times each configuration
+/// value's change, plus the base's translation and its rotation's chord
+/// `2 |q₁ ∓ q₀|` times the finger's reach), then, if that certifies
+/// nothing, from the placed shapes (each bounding sphere's centre
+/// displacement plus its radius times its rotation's chord) — and reuses
+/// every remembered answer still certified; a pose answered from memory
+/// keeps the remembered pose as its reference.
 /// The answers reused are the ones a fresh query would give, so a settle
 /// from a memory returns exactly what [`settle_warm`] from the same
 /// previous report returns, with fewer geometric queries.
