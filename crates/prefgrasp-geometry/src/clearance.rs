@@ -822,26 +822,15 @@ mod tests {
         }
         // some near the taller rim, where the two cups differ
         assert!(compared > 5, "{compared}");
-        let old = a.shape_until(
-            &placed(
-                [0.0, 0.0, Cup::default().height + 0.015],
-                [0.0, 0.0, 1.0],
-                Primitive::Sphere { radius: 0.008 },
-            ),
-            0.01,
-            f64::INFINITY,
-            DEFAULT_TOLERANCE,
+        // over the default cup's opening: clear of its rim, inside the
+        // taller cup's cavity
+        let above = placed(
+            [0.0, 0.0, Cup::default().height + 0.015],
+            [0.0, 0.0, 1.0],
+            Primitive::Sphere { radius: 0.008 },
         );
-        let new = c.shape_until(
-            &placed(
-                [0.0, 0.0, Cup::default().height + 0.015],
-                [0.0, 0.0, 1.0],
-                Primitive::Sphere { radius: 0.008 },
-            ),
-            0.01,
-            f64::INFINITY,
-            DEFAULT_TOLERANCE,
-        );
+        let old = a.shape_until(&above, 0.01, f64::INFINITY, DEFAULT_TOLERANCE);
+        let new = c.shape_until(&above, 0.01, f64::INFINITY, DEFAULT_TOLERANCE);
         assert_ne!(old.unwrap(), new.unwrap());
     }
 

@@ -879,17 +879,7 @@ impl HandModel {
         out: &mut LinkPoses,
     ) -> Result<()> {
         check_pose("base", base)?;
-        out.clamped.clear();
-        self.check_configuration(q, mode, &mut out.clamped)?;
-        if out.clamped.is_empty() {
-            self.joint_values_unchecked(q, scratch);
-        } else {
-            let mut qc = q.to_vec();
-            for c in &out.clamped {
-                qc[c.index] = c.applied;
-            }
-            self.joint_values_unchecked(&qc, scratch);
-        }
+        self.checked_joint_values(q, mode, scratch, &mut out.clamped)?;
         self.propagate(base, scratch, &mut out.poses);
         Ok(())
     }
@@ -937,17 +927,7 @@ impl HandModel {
                 link: format!("(the child of joint #{bad})"),
             });
         }
-        out.clamped.clear();
-        self.check_configuration(q, mode, &mut out.clamped)?;
-        if out.clamped.is_empty() {
-            self.joint_values_unchecked(q, scratch);
-        } else {
-            let mut qc = q.to_vec();
-            for c in &out.clamped {
-                qc[c.index] = c.applied;
-            }
-            self.joint_values_unchecked(&qc, scratch);
-        }
+        self.checked_joint_values(q, mode, scratch, &mut out.clamped)?;
         let poses = &mut out.poses;
         poses.clear();
         poses.resize(self.links.len(), Pose::IDENTITY);
@@ -956,6 +936,31 @@ impl HandModel {
             let j = &self.joints[ji];
             let motion = joint_motion(j, scratch[ji]);
             poses[j.child] = poses[j.parent] * j.origin * motion;
+        }
+        Ok(())
+    }
+
+    /// Checks `q` (recording the values clamped into `clamped`) and writes
+    /// every joint's value, the clamped ones applied, into `values`: the
+    /// first step of [`HandModel::fk_into`] and
+    /// [`HandModel::fk_links_into`].
+    fn checked_joint_values(
+        &self,
+        q: &[f64],
+        mode: LimitMode,
+        values: &mut Vec<f64>,
+        clamped: &mut Vec<ClampedJoint>,
+    ) -> Result<()> {
+        clamped.clear();
+        self.check_configuration(q, mode, clamped)?;
+        if clamped.is_empty() {
+            self.joint_values_unchecked(q, values);
+        } else {
+            let mut qc = q.to_vec();
+            for c in clamped.iter() {
+                qc[c.index] = c.applied;
+            }
+            self.joint_values_unchecked(&qc, values);
         }
         Ok(())
     }
