@@ -139,6 +139,10 @@ pub struct Assistant {
     settled: Vec<SettleMemory>,
     operator: operator::OperatorState,
     execution: ExecutionSettings,
+    parallel: bool,
+    /// Each strategy's stage duration in the last call: how the next
+    /// call shares the stages between threads.
+    stage_times: Vec<std::time::Duration>,
 }
 
 /// [`IntentModel`] with `Debug`, for storage in the assistant.
@@ -161,6 +165,7 @@ pub struct AssistantBuilder {
     execution: Option<ExecutionSettings>,
     task_models: Option<CupModels>,
     object: Option<GraspObject>,
+    parallel: Option<bool>,
 }
 
 impl AssistantBuilder {
@@ -246,6 +251,22 @@ impl AssistantBuilder {
     /// a control loop whose budget settling would break (docs/benchmarks.md).
     pub fn execution(mut self, execution: ExecutionSettings) -> Self {
         self.execution = Some(execution);
+        self
+    }
+
+    /// Runs the strategies' stages (each one's search and the settle of its
+    /// proposal) on the machine's cores (default: on where the machine has
+    /// more than one core). The calling thread runs the longest stage (by
+    /// the last call's durations) and helper threads the others: one fewer
+    /// helper than the machine has cores, made on the first parallel call
+    /// and shared by every assistant of the process (a rayon pool of the
+    /// library's own; rayon's global pool is not used). The results are the
+    /// same to the bit either way; only [`SolveReport::elapsed`] and the
+    /// call's duration change. Off, everything runs in the calling thread
+    /// (e.g. for a control loop pinned to one core). docs/benchmarks.md has
+    /// the cycle's latency both ways.
+    pub fn parallel(mut self, on: bool) -> Self {
+        self.parallel = Some(on);
         self
     }
 
@@ -386,6 +407,10 @@ impl AssistantBuilder {
             settled,
             operator,
             execution,
+            stage_times: Vec::new(),
+            parallel: self
+                .parallel
+                .unwrap_or_else(|| std::thread::available_parallelism().is_ok_and(|n| n.get() > 1)),
         })
     }
 }
@@ -397,6 +422,7 @@ impl std::fmt::Debug for Assistant {
             .field("strategies", &self.strategy_names())
             .field("features", &self.layer.names())
             .field("policy", &self.policy.name())
+            .field("parallel", &self.parallel)
             .finish_non_exhaustive()
     }
 }
@@ -430,6 +456,7 @@ impl Assistant {
             execution: None,
             task_models: None,
             object: None,
+            parallel: None,
         }
     }
 
@@ -459,6 +486,12 @@ impl Assistant {
     /// How proposals are executed and which grasp the features see.
     pub fn execution(&self) -> &ExecutionSettings {
         &self.execution
+    }
+
+    /// Whether the strategies' stages run on the machine's cores
+    /// ([`AssistantBuilder::parallel`]).
+    pub fn is_parallel(&self) -> bool {
+        self.parallel
     }
 
     /// A proposal as the robot executes it (settled cold on the cup, its
@@ -499,6 +532,9 @@ impl Assistant {
     /// the policy chooses. Task success is read at the same grasps. For a
     /// model of planned-grasp features ([`AssistantModel::features_on`])
     /// nothing is settled and everything is read at the planned grasps.
+    /// Each strategy's search and settle run side by side on the machine's
+    /// cores unless [`AssistantBuilder::parallel`] turned that off; the
+    /// decision is the same either way.
     ///
     /// # Errors
     /// A command that does not fit the human hand or is not finite, and the
@@ -518,8 +554,14 @@ impl Assistant {
         // The operator's palm forward axis, from the link poses the operator
         // already holds (no second FK).
         let forward: Vector = self.human.hand.palm_pose(&operator.poses).rotation * Vector::X;
-        let mut proposals = Vec::with_capacity(self.strategies.len());
-        for (s, warm) in self.strategies.iter().zip(&self.warm) {
+        // Each strategy's stage: its proposal (warm-started from its last
+        // grasp) and, for a model of executed-grasp features, the proposal
+        // as the robot executes it (DESIGN decision 9), settled from the
+        // same strategy's last settle. The stages share nothing mutable, so
+        // they run on the machine's cores when the assistant is parallel,
+        // with the same results to the bit as in turn.
+        let on = self.execution.features_on;
+        let stage = |k: usize| -> Result<(Proposal, Option<(ExecutedProposal, SettleMemory)>)> {
             let mut input = StrategyInput::new(
                 &operator.attributes,
                 &intent,
@@ -527,33 +569,75 @@ impl Assistant {
                 &self.bounds,
             )
             .forward_hint(forward);
-            if let Some(w) = warm {
+            if let Some(w) = &self.warm[k] {
                 input = input.warm_start(w);
             }
-            proposals.push(s.propose(&input)?);
-        }
-        // Every proposal as the robot executes it (DESIGN decision 9),
-        // each settle warm-started from the same strategy's last one;
-        // nothing settled for a model of planned-grasp features.
-        let on = self.execution.features_on;
-        let (executed, memories): (Vec<_>, Vec<_>) = match on {
-            FeatureGrasp::Planned => (Vec::new(), Vec::new()),
-            FeatureGrasp::Executed => proposals
-                .iter()
-                .zip(&self.settled)
-                .map(|(p, memory)| {
-                    ExecutedProposal::execute_remembering(
-                        p.clone(),
-                        &self.robot,
-                        self.layer.environment(),
-                        &self.execution,
-                        Some(memory),
-                    )
-                })
-                .collect::<std::result::Result<Vec<_>, _>>()?
-                .into_iter()
-                .unzip(),
+            let proposal = self.strategies[k].propose(&input)?;
+            let executed = match on {
+                FeatureGrasp::Planned => None,
+                FeatureGrasp::Executed => Some(ExecutedProposal::execute_remembering(
+                    proposal.clone(),
+                    &self.robot,
+                    self.layer.environment(),
+                    &self.execution,
+                    Some(&self.settled[k]),
+                )?),
+            };
+            Ok((proposal, executed))
         };
+        let n = self.strategies.len();
+        let timed = |k: usize| {
+            let t0 = std::time::Instant::now();
+            let r = stage(k);
+            (k, r, t0.elapsed())
+        };
+        let helpers = if self.parallel && n > 1 {
+            helper_pool()
+        } else {
+            None
+        };
+        let mut staged: Vec<_> = if let Some(pool) = helpers {
+            // The calling thread runs the first share (the longest stage)
+            // while the helper threads run the others.
+            let mut bins =
+                stage_bins(&self.stage_times, n, pool.current_num_threads() + 1).into_iter();
+            let first = bins.next().unwrap_or_default();
+            let rest: Vec<_> = bins
+                .map(|b| (b, std::sync::Mutex::new(Vec::new())))
+                .collect();
+            let mut out = pool.in_place_scope(|scope| {
+                for (bin, slot) in &rest {
+                    scope.spawn(|_| {
+                        let done: Vec<_> = bin.iter().map(|&k| timed(k)).collect();
+                        if let Ok(mut slot) = slot.lock() {
+                            *slot = done;
+                        }
+                    });
+                }
+                first.iter().map(|&k| timed(k)).collect::<Vec<_>>()
+            });
+            for (_, slot) in rest {
+                out.extend(slot.into_inner().unwrap_or_default());
+            }
+            out
+        } else {
+            (0..n).map(timed).collect()
+        };
+        staged.sort_by_key(|(k, _, _)| *k);
+        let durations: Vec<_> = staged.iter().map(|(_, _, t)| *t).collect();
+        let staged = staged.into_iter().map(|(_, r, _)| r);
+        // The first error in strategy order, as in turn.
+        let mut proposals = Vec::with_capacity(staged.len());
+        let mut executed = Vec::with_capacity(staged.len());
+        let mut memories = Vec::with_capacity(staged.len());
+        for s in staged {
+            let (p, e) = s?;
+            proposals.push(p);
+            if let Some((e, m)) = e {
+                executed.push(e);
+                memories.push(m);
+            }
+        }
         let grasps: Vec<ProposedGrasp<'_>> = match on {
             FeatureGrasp::Planned => proposals.iter().map(ProposedGrasp::from).collect(),
             FeatureGrasp::Executed => executed.iter().map(|e| e.feature_grasp(on)).collect(),
@@ -597,6 +681,7 @@ impl Assistant {
         for (w, m) in self.settled.iter_mut().zip(memories) {
             *w = m;
         }
+        self.stage_times = durations;
         let id = self.operator.remember(&features, &intent);
         Ok(Assistance {
             chosen,
@@ -609,5 +694,75 @@ impl Assistant {
             id,
             held_against,
         })
+    }
+}
+
+/// The strategies' stages shared between `threads` threads, longest first
+/// (by the last call's durations; in strategy order before the first call),
+/// each to the thread with the least work so far: the greedy
+/// longest-processing-time schedule, so the longest stage starts at once.
+fn stage_bins(last: &[std::time::Duration], n: usize, threads: usize) -> Vec<Vec<usize>> {
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by_key(|&k| std::cmp::Reverse(last.get(k).copied().unwrap_or_default()));
+    let mut bins: Vec<(std::time::Duration, Vec<usize>)> =
+        vec![(std::time::Duration::ZERO, Vec::new()); threads.clamp(1, n.max(1))];
+    for k in order {
+        if let Some(bin) = bins.iter_mut().min_by_key(|(load, b)| (*load, b.len())) {
+            bin.0 += last.get(k).copied().unwrap_or_default();
+            bin.1.push(k);
+        }
+    }
+    bins.into_iter()
+        .map(|(_, b)| b)
+        .filter(|b| !b.is_empty())
+        .collect()
+}
+
+/// The assistants' helper threads: one fewer than the machine's cores (the
+/// calling thread is the other), made on first use and shared by every
+/// assistant of the process; `None` on a machine of one core or if the
+/// threads cannot be made (then the stages run in turn).
+fn helper_pool() -> Option<&'static rayon::ThreadPool> {
+    static POOL: std::sync::OnceLock<Option<rayon::ThreadPool>> = std::sync::OnceLock::new();
+    POOL.get_or_init(|| {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        if cores < 2 {
+            return None;
+        }
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(cores - 1)
+            .thread_name(|i| format!("prefgrasp-assist-{i}"))
+            .build()
+            .ok()
+    })
+    .as_ref()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::stage_bins;
+    use std::time::Duration;
+
+    #[test]
+    fn stages_are_shared_longest_first_to_the_least_loaded_thread() {
+        let ms = |v: &[u64]| {
+            v.iter()
+                .map(|&m| Duration::from_millis(m))
+                .collect::<Vec<_>>()
+        };
+        // 3 ms alone; 2 + 1 ms beside it
+        assert_eq!(stage_bins(&ms(&[3, 1, 2]), 3, 2), vec![vec![0], vec![2, 1]]);
+        // 5 ms alone, 2 + 2 + 1 beside it
+        assert_eq!(
+            stage_bins(&ms(&[2, 5, 1, 2]), 4, 2),
+            vec![vec![1], vec![0, 3, 2]]
+        );
+        // before the first call: in strategy order, one each in turn
+        assert_eq!(stage_bins(&[], 3, 2), vec![vec![0, 2], vec![1]]);
+        // more threads than stages: one each; one thread: all
+        assert_eq!(stage_bins(&ms(&[1, 2]), 2, 8), vec![vec![1], vec![0]]);
+        assert_eq!(stage_bins(&ms(&[1, 2, 3]), 3, 1), vec![vec![2, 1, 0]]);
+        // a strategy added since the last call counts as free
+        assert_eq!(stage_bins(&ms(&[4, 1]), 3, 2), vec![vec![0], vec![1, 2]]);
     }
 }

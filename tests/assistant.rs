@@ -540,3 +540,103 @@ fn the_model_decides_which_grasps_are_ranked_and_settled() {
         "{err}"
     );
 }
+
+/// A strategy that always fails, naming itself in its error.
+struct Failing(&'static str);
+impl Strategy for Failing {
+    fn name(&self) -> &str {
+        self.0
+    }
+    fn propose(&self, _input: &StrategyInput<'_>) -> prefgrasp::control::Result<Proposal> {
+        Err(prefgrasp::control::ControlError::WrongLength {
+            what: self.0,
+            expected: 1,
+            got: 0,
+        })
+    }
+}
+
+/// An `Assistance` with its timings zeroed (the only part that may differ
+/// between two runs of the same decisions).
+fn untimed(mut a: prefgrasp::Assistance) -> String {
+    for p in &mut a.proposals {
+        p.report.elapsed = std::time::Duration::ZERO;
+    }
+    for e in &mut a.executed {
+        e.planned.report.elapsed = std::time::Duration::ZERO;
+    }
+    format!("{a:?}")
+}
+
+/// The strategies' stages on the machine's cores give the same decisions to
+/// the bit as in turn, cycle after cycle (each settle remembering its
+/// strategy's last one, the shares of the threads changing with the last
+/// call's durations), across a bad command in the middle and a reset; and
+/// the error of a failing stage is the first in strategy order.
+#[test]
+fn parallel_stages_decide_as_stages_in_turn() {
+    for which in BuiltinHand::ROBOTS {
+        let build = |parallel: bool| {
+            Assistant::builder(which.load().expect("hand"))
+                .parallel(parallel)
+                .build()
+                .expect("assistant")
+        };
+        let (mut par, mut seq) = (build(true), build(false));
+        assert!(par.is_parallel() && !seq.is_parallel());
+        // a smooth stream between sampled commands, so that the settles'
+        // memories and the warm starts are used
+        let ends = commands(4, 31);
+        let mut stream = Vec::new();
+        for w in ends.windows(2) {
+            for i in 0..6 {
+                let t = f64::from(i) / 6.0;
+                let (a, b) = (&w[0].configuration, &w[1].configuration);
+                let mut c = a.clone();
+                c.base.translation = a.base.translation.lerp(b.base.translation, t);
+                c.base.rotation = a.base.rotation.slerp(b.base.rotation, t);
+                for (j, (x, y)) in c.joints.iter_mut().zip(a.joints.iter().zip(&b.joints)) {
+                    *j = x + t * (y - x);
+                }
+                stream.push(Command::new(c));
+            }
+        }
+        for (i, c) in stream.iter().enumerate() {
+            if i == 7 {
+                let mut bad = c.clone();
+                bad.configuration.joints[0] = f64::NAN;
+                assert!(par.assist(&bad).is_err() && seq.assist(&bad).is_err());
+            }
+            if i == 12 {
+                par.reset();
+                seq.reset();
+            }
+            let (p, s) = (
+                par.assist(c).expect("parallel"),
+                seq.assist(c).expect("in turn"),
+            );
+            assert!(
+                !p.executed.is_empty(),
+                "the shipped model settles every proposal"
+            );
+            assert_eq!(untimed(p), untimed(s), "{} cycle {i}", which.id());
+        }
+    }
+    // the first failing strategy's error, whichever thread ran it
+    let hand = BuiltinHand::ThreeFinger.load().expect("hand");
+    let name = hand.name().to_owned();
+    let names = ["intent", "mimic", "hybrid", "first", "second"];
+    for parallel in [true, false] {
+        let mut a = Assistant::builder(hand.clone())
+            .model(untrained(&name, &names, 3))
+            .add_strategy(Box::new(Failing("first")))
+            .add_strategy(Box::new(Failing("second")))
+            .parallel(parallel)
+            .build()
+            .expect("assistant");
+        for c in commands(3, 5) {
+            let err = a.assist(&c).unwrap_err().to_string();
+            assert!(err.contains("first") && !err.contains("second"), "{err}");
+        }
+    }
+}
