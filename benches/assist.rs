@@ -237,5 +237,70 @@ fn adaptation(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, assist, adaptation);
+/// The control loop's assistant in a stream: the simulated operator of
+/// `teleop_stream` (seed 1, 5 s at 200 Hz, four grasps, a reset at each),
+/// the shipped model (features on the executed grasps: every proposal
+/// settled each cycle), a budget of 2 SQP runs, hysteresis; with the
+/// strategies' stages side by side (the default) and in turn. Each call
+/// is timed and p50 / p99 / max printed (wall clock: run on a quiet
+/// machine); criterion's figure is the mean call over the stream, cycling.
+fn stream(c: &mut Criterion) {
+    use prefgrasp::study::stream::TeleopStream;
+    use prefgrasp::{Hysteresis, HysteresisConfig, MostPreferred};
+
+    let human = builtin::human().expect("human");
+    let stream =
+        TeleopStream::simulated(&human, &CupTaskData::default(), 1, 5.0, 200.0).expect("stream");
+    let cycles: Vec<_> = stream.cycles().collect();
+    let budget = SqpSettings::default().max_runs(Some(2));
+    let mut g = c.benchmark_group("assist_stream");
+    for which in BuiltinHand::ROBOTS {
+        for (name, parallel) in [("parallel", true), ("in_turn", false)] {
+            let mut a = Assistant::builder(which.load().expect("hand"))
+                .search_settings(budget)
+                .policy(Box::new(
+                    Hysteresis::new(MostPreferred, HysteresisConfig::default()).expect("policy"),
+                ))
+                .parallel(parallel)
+                .build()
+                .expect("assistant");
+            let mut step = |i: usize| {
+                let cycle = &cycles[i % cycles.len()];
+                if cycle.first {
+                    a.reset();
+                }
+                black_box(
+                    a.assist(black_box(&Command::new(cycle.configuration.clone())))
+                        .expect("assist"),
+                );
+            };
+            let mut t: Vec<Duration> = Vec::with_capacity(2 * cycles.len());
+            for i in 0..2 * cycles.len() {
+                let t0 = Instant::now();
+                step(i);
+                t.push(t0.elapsed());
+            }
+            t.sort();
+            let q = |p: f64| t[((t.len() - 1) as f64 * p).round() as usize];
+            println!(
+                "assist stream {} {name} ({} calls): p50 {:?}  p99 {:?}  max {:?}",
+                which.id(),
+                t.len(),
+                q(0.5),
+                q(0.99),
+                q(1.0)
+            );
+            let mut i = 0;
+            g.bench_function(BenchmarkId::new(name, which.id()), |b| {
+                b.iter(|| {
+                    step(i);
+                    i += 1;
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, stream, assist, adaptation);
 criterion_main!(benches);

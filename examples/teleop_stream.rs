@@ -11,7 +11,8 @@
 //! approach (the open hand comes in from 12 cm back along the palm
 //! direction, turned by up to 0.3 rad), pre-shape (the fingers close to 60
 //! % of the grasp while the palm reaches it), grasp (the fingers close) —
-//! with a seeded tremor of about 1 mm and 0.01 rad on top. Between grasps
+//! with a seeded tremor of about 1 mm and 0.01 rad on top
+//! ([`TeleopStream`](prefgrasp::study::stream::TeleopStream)). Between grasps
 //! the operator lets go: both assistants are reset (warm starts and the
 //! hysteresis' held decision).
 //!
@@ -50,12 +51,11 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use prefgrasp::assistant::{shipped_model, train_simulated};
-use prefgrasp::control::prelude::{CupTaskData, HumanCommand, SeedableRng, SqpSettings};
-use prefgrasp::control::rand::RngExt;
-use prefgrasp::control::rand::rngs::StdRng;
+use prefgrasp::control::prelude::{CupTaskData, SqpSettings};
 use prefgrasp::features::FeatureGrasp;
+use prefgrasp::kinematics::builtin;
 use prefgrasp::kinematics::builtin::BuiltinHand;
-use prefgrasp::kinematics::{Hand, HandConfiguration, Pose, Rotation, Vector, builtin};
+use prefgrasp::study::stream::TeleopStream;
 use prefgrasp::{Assistant, Command, Hysteresis, HysteresisConfig, MostPreferred};
 use serde::Serialize;
 
@@ -125,122 +125,6 @@ fn parse_args() -> Result<Args, String> {
     Ok(args)
 }
 
-/// Minimum-jerk time scaling of `t` in [0, 1].
-fn min_jerk(t: f64) -> f64 {
-    let t = t.clamp(0.0, 1.0);
-    t * t * t * (10.0 - 15.0 * t + 6.0 * t * t)
-}
-
-/// One grasp to make: where the hand ends and where it starts.
-struct Grasp {
-    task: usize,
-    habit: &'static str,
-    start: Pose,
-    pre: Pose,
-    end: Pose,
-    open: Vec<f64>,
-    closed: Vec<f64>,
-}
-
-/// A sampled command of `task` with the given habit (rejection sampling).
-fn command_with_habit(
-    human: &Hand,
-    data: &CupTaskData,
-    task: usize,
-    habit: &str,
-    rng: &mut StdRng,
-) -> Result<HumanCommand, Box<dyn Error>> {
-    for _ in 0..200 {
-        let c = data.sample_command(human, task, rng)?;
-        if c.habit == habit {
-            return Ok(c);
-        }
-    }
-    Err(format!("no `{habit}` command in 200 draws").into())
-}
-
-fn plan(human: &Hand, c: &HumanCommand, rng: &mut StdRng) -> Grasp {
-    let end = c.configuration.base;
-    let dir = c.attributes.palm_direction();
-    let axis = Vector::new(
-        rng.random_range(-1.0..1.0),
-        rng.random_range(-1.0..1.0),
-        rng.random_range(-1.0..1.0),
-    )
-    .normalize_or(Vector::Z);
-    let turn = Rotation::from_axis_angle(axis, rng.random_range(-0.3..0.3));
-    let start = Pose::from_parts(end.translation - 0.12 * dir, turn * end.rotation);
-    let pre = Pose::from_parts(end.translation - 0.03 * dir, end.rotation);
-    let open = human.joints_from_closures([0.0; 3]);
-    Grasp {
-        task: c.task,
-        habit: c.habit,
-        start,
-        pre,
-        end,
-        open,
-        closed: c.configuration.joints.clone(),
-    }
-}
-
-/// The operator's hand at phase `s` in [0, 1] of a grasp, with tremor.
-fn sample(g: &Grasp, s: f64, tremor: &Tremor, t: f64) -> HandConfiguration {
-    let (pose, closure) = if s < 0.5 {
-        let u = min_jerk(s / 0.5);
-        (g.start.lerp(&g.pre, u), 0.3 * u)
-    } else if s < 0.75 {
-        let u = min_jerk((s - 0.5) / 0.25);
-        (g.pre.lerp(&g.end, u), 0.3 + 0.3 * u)
-    } else {
-        let u = min_jerk((s - 0.75) / 0.25);
-        (g.end, 0.6 + 0.4 * u)
-    };
-    let joints = g
-        .open
-        .iter()
-        .zip(&g.closed)
-        .map(|(a, b)| a + closure * (b - a))
-        .collect();
-    let (dp, dr) = tremor.at(t);
-    HandConfiguration {
-        base: Pose::from_parts(pose.translation + dp, dr * pose.rotation),
-        joints,
-    }
-}
-
-/// A smooth seeded tremor: three sinusoids per axis (4-11 Hz).
-struct Tremor {
-    waves: Vec<(f64, f64, f64)>,
-}
-
-impl Tremor {
-    fn new(rng: &mut StdRng) -> Self {
-        let waves = (0..18)
-            .map(|_| {
-                (
-                    rng.random_range(4.0..11.0),
-                    rng.random_range(0.0..std::f64::consts::TAU),
-                    rng.random_range(0.5..1.0),
-                )
-            })
-            .collect();
-        Self { waves }
-    }
-
-    fn at(&self, t: f64) -> (Vector, Rotation) {
-        let v = |i: usize| {
-            self.waves[3 * i..3 * i + 3]
-                .iter()
-                .map(|(f, p, a)| a * (std::f64::consts::TAU * f * t + p).sin())
-                .sum::<f64>()
-                / 2.0
-        };
-        let dp = Vector::new(v(0), v(1), v(2)) * 1e-3;
-        let w = Vector::new(v(3), v(4), v(5)) * 0.01;
-        (dp, Rotation::from_scaled_axis(w))
-    }
-}
-
 #[derive(Serialize)]
 struct Report {
     p50_us: f64,
@@ -291,21 +175,8 @@ fn main() -> Result<(), Box<dyn Error>> {
     let human = builtin::human()?;
     let robot = builtin::three_finger()?;
     let data = CupTaskData::default();
-    let mut rng = StdRng::seed_from_u64(args.seed);
-    use prefgrasp::control::cup::{HAND_OVER_TASK, MOVE_TASK, USE_TASK};
-    let move_habit = if rng.random::<bool>() { "top" } else { "side" };
-    let plan_of = [
-        (USE_TASK, "handle"),
-        (MOVE_TASK, move_habit),
-        (HAND_OVER_TASK, "rim"),
-        (USE_TASK, "body"),
-    ];
-    let mut grasps = Vec::new();
-    for (task, habit) in plan_of {
-        let c = command_with_habit(&human, &data, task, habit, &mut rng)?;
-        grasps.push(plan(&human, &c, &mut rng));
-    }
-    let tremor = Tremor::new(&mut rng);
+    let stream = TeleopStream::simulated(&human, &data, args.seed, args.seconds, args.hz)?;
+    let grasps = &stream.grasps;
 
     let config = HysteresisConfig::default();
     let budget = SqpSettings::default().max_runs((args.max_runs > 0).then_some(args.max_runs));
@@ -330,8 +201,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     let mut worst_gap = vec![0.0_f64; worse.len()];
     let mut other_choice = 0usize;
 
-    let cycles = (args.seconds * args.hz).round() as usize;
-    let per_grasp = cycles.div_ceil(grasps.len()).max(1);
+    let cycles = stream.len();
     let (mut t_plain, mut t_steady) = (Vec::with_capacity(cycles), Vec::with_capacity(cycles));
     let (mut sw_plain, mut sw_steady, mut held) = (0, 0, 0);
     let (mut last_plain, mut last_steady) = (None, None);
@@ -340,19 +210,17 @@ fn main() -> Result<(), Box<dyn Error>> {
     let mut per_phase: [Vec<f64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
     // Per strategy: SQP iterations, optimised starts, QP solves (summed).
     let mut solves = vec![(0usize, 0usize, 0usize); steady.strategy_names().len()];
-    for i in 0..cycles {
-        let gi = (i / per_grasp).min(grasps.len() - 1);
-        let g = &grasps[gi];
-        if i % per_grasp == 0 {
+    for cycle in stream.cycles() {
+        let gi = cycle.grasp;
+        if cycle.first {
             plain.reset();
             steady.reset();
             full.reset();
             last_plain = None;
             last_steady = None;
         }
-        let s = (i % per_grasp) as f64 / (per_grasp - 1).max(1) as f64;
-        let t = i as f64 / args.hz;
-        let command = Command::new(sample(g, s, &tremor, t));
+        let s = cycle.phase;
+        let command = Command::new(cycle.configuration);
 
         let t0 = Instant::now();
         let a = plain.assist(&command)?;

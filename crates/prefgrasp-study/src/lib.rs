@@ -11,6 +11,7 @@ pub mod plot;
 pub mod report;
 pub mod scenario;
 pub mod simulate;
+pub mod stream;
 pub mod sweep;
 pub mod trial;
 
