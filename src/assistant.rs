@@ -561,7 +561,10 @@ impl Assistant {
         // they run on the machine's cores when the assistant is parallel,
         // with the same results to the bit as in turn.
         let on = self.execution.features_on;
-        let stage = |k: usize| -> Result<(Proposal, Option<(ExecutedProposal, SettleMemory)>)> {
+        let memo = self.layer.memo(&operator, &self.robot);
+        let task = intent.most_likely();
+        let task_model = &self.layer.environment().task_model;
+        let stage = |k: usize| -> Result<Staged> {
             let mut input = StrategyInput::new(
                 &operator.attributes,
                 &intent,
@@ -583,7 +586,26 @@ impl Assistant {
                     Some(&self.settled[k]),
                 )?),
             };
-            Ok((proposal, executed))
+            // The features and the task success at the grasp the model
+            // ranks.
+            let grasp = match &executed {
+                None => ProposedGrasp::from(&proposal),
+                Some((e, _)) => e.feature_grasp(on),
+            };
+            let row = self
+                .layer
+                .compute_row(&operator, &self.robot, &memo, &grasp, k)?;
+            let success = task_model
+                .posterior(grasp.attributes.as_slice())?
+                .get(task)
+                .copied()
+                .unwrap_or(0.0);
+            Ok(Staged {
+                proposal,
+                executed,
+                row,
+                success,
+            })
         };
         let n = self.strategies.len();
         let timed = |k: usize| {
@@ -627,42 +649,41 @@ impl Assistant {
         let durations: Vec<_> = staged.iter().map(|(_, _, t)| *t).collect();
         let staged = staged.into_iter().map(|(_, r, _)| r);
         // The first error in strategy order, as in turn.
-        let mut proposals = Vec::with_capacity(staged.len());
-        let mut executed = Vec::with_capacity(staged.len());
-        let mut memories = Vec::with_capacity(staged.len());
+        let mut proposals = Vec::with_capacity(n);
+        let mut executed = Vec::with_capacity(n);
+        let mut memories = Vec::with_capacity(n);
+        let mut values = Vec::with_capacity(n * self.layer.len());
+        let mut successes = Vec::with_capacity(n);
         for s in staged {
-            let (p, e) = s?;
-            proposals.push(p);
-            if let Some((e, m)) = e {
+            let s = s?;
+            proposals.push(s.proposal);
+            if let Some((e, m)) = s.executed {
                 executed.push(e);
                 memories.push(m);
             }
+            values.extend(s.row);
+            successes.push(s.success);
         }
-        let grasps: Vec<ProposedGrasp<'_>> = match on {
-            FeatureGrasp::Planned => proposals.iter().map(ProposedGrasp::from).collect(),
-            FeatureGrasp::Executed => executed.iter().map(|e| e.feature_grasp(on)).collect(),
+        let features = FeatureMatrix {
+            features: self.layer.names(),
+            proposals: proposals.len(),
+            values,
         };
-        let features = self.layer.compute(&operator, &self.robot, &grasps)?;
         let mut ranking = self.model.model.rank(features.as_slice())?;
         // The operator's adaptation, if they ranked anything.
         self.operator
             .adjust(&self.model.model, &features, &intent, &mut ranking)?;
-        let task = intent.most_likely();
-        let task_model = &self.layer.environment().task_model;
-        let mut ranked = Vec::with_capacity(proposals.len());
-        for (k, (p, g)) in proposals.iter().zip(&grasps).enumerate() {
-            let success = task_model
-                .posterior(g.attributes.as_slice())?
-                .get(task)
-                .copied()
-                .unwrap_or(0.0);
-            ranked.push(RankedStrategy {
+        let ranked: Vec<RankedStrategy> = proposals
+            .iter()
+            .zip(successes)
+            .enumerate()
+            .map(|(k, (p, success))| RankedStrategy {
                 strategy: p.strategy.clone(),
                 score: ranking.outputs[k],
                 rank: ranking.ranks[k],
                 task_success: success,
-            });
-        }
+            })
+            .collect();
         let decision = self.policy.decide(&PolicyInput {
             ranking: &ranked,
             proposals: &proposals,
@@ -695,6 +716,16 @@ impl Assistant {
             held_against,
         })
     }
+}
+
+/// One strategy's stage of [`Assistant::assist`]: its proposal, the
+/// proposal executed (and the settle's memory) when the model ranks
+/// executed grasps, the features and the task success of the grasp ranked.
+struct Staged {
+    proposal: Proposal,
+    executed: Option<(ExecutedProposal, SettleMemory)>,
+    row: Vec<f64>,
+    success: f64,
 }
 
 /// The strategies' stages shared between `threads` threads, longest first

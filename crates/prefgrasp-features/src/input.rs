@@ -1,7 +1,7 @@
 //! What features are computed from: the operator's command, the robot
 //! hand and one proposed grasp, the object and the task models.
 
-use std::cell::OnceCell;
+use std::sync::OnceLock;
 
 use prefgrasp_control::prelude::{
     CupModels, GaussianTaskModel, MimicWeights, Proposal, TaskDistribution,
@@ -160,8 +160,10 @@ pub struct FeatureInput<'a> {
     pub environment: &'a Environment,
     /// A per-command memo of this feature: values computed from the command
     /// alone (e.g. the operator's rendered image), kept across the proposals
-    /// of one command.
-    pub memo: &'a OnceCell<Vec<f64>>,
+    /// of one command. Shared by the rows of a command, which may be
+    /// computed on different threads
+    /// ([`InterpretationLayer::compute_row`](crate::InterpretationLayer::compute_row)).
+    pub memo: &'a OnceLock<Vec<f64>>,
 }
 
 pub(crate) fn check_robot_grasp(

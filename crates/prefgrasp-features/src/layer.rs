@@ -2,7 +2,7 @@
 //! matrix in a fixed, named order (Sec. III, "an interpretation layer was
 //! designed to convert the raw input data to preference-related features").
 
-use std::cell::OnceCell;
+use std::sync::OnceLock;
 
 use prefgrasp_kinematics::HandMapping;
 use serde::{Deserialize, Serialize};
@@ -142,32 +142,10 @@ impl InterpretationLayer {
                 reason: "no proposals to compute features of".into(),
             });
         }
-        let mapping = HandMapping::between(&operator.hand.hand, &robot.hand);
-        let memos: Vec<OnceCell<Vec<f64>>> =
-            (0..self.features.len()).map(|_| OnceCell::new()).collect();
+        let memo = self.memo(operator, robot);
         let mut values = Vec::with_capacity(grasps.len() * self.features.len());
         for (k, grasp) in grasps.iter().enumerate() {
-            let poses = check_robot_grasp(robot, grasp, k)?;
-            for (feature, memo) in self.features.iter().zip(&memos) {
-                let input = FeatureInput {
-                    operator,
-                    robot,
-                    grasp: *grasp,
-                    robot_poses: &poses,
-                    mapping: &mapping,
-                    environment: &self.environment,
-                    memo,
-                };
-                let v = feature.compute(&input)?;
-                if !v.is_finite() {
-                    return Err(FeatureError::NonFinite {
-                        feature: feature.name().to_owned(),
-                        proposal: k,
-                        value: v,
-                    });
-                }
-                values.push(v);
-            }
+            values.extend(self.compute_row(operator, robot, &memo, grasp, k)?);
         }
         Ok(FeatureMatrix {
             features: self.names(),
@@ -175,6 +153,76 @@ impl InterpretationLayer {
             values,
         })
     }
+
+    /// What one command's rows share: the hand mapping and each feature's
+    /// memo, for [`InterpretationLayer::compute_row`].
+    pub fn memo(&self, operator: &Operator<'_>, robot: &PreparedHand) -> CommandMemo {
+        CommandMemo {
+            mapping: HandMapping::between(&operator.hand.hand, &robot.hand),
+            memos: (0..self.features.len()).map(|_| OnceLock::new()).collect(),
+        }
+    }
+
+    /// The features of proposal `k` of a command (row `k` of
+    /// [`InterpretationLayer::compute`], the same values to the bit): the
+    /// rows of one command may be computed on different threads, sharing
+    /// `memo` (made by [`InterpretationLayer::memo`] for this operator and
+    /// robot; a memo made for another command gives that command's
+    /// memoised values).
+    ///
+    /// # Errors
+    /// As [`InterpretationLayer::compute`]; [`FeatureError::Mismatch`] for a
+    /// memo of another layer.
+    pub fn compute_row(
+        &self,
+        operator: &Operator<'_>,
+        robot: &PreparedHand,
+        shared: &CommandMemo,
+        grasp: &ProposedGrasp<'_>,
+        k: usize,
+    ) -> Result<Vec<f64>> {
+        if shared.memos.len() != self.features.len() {
+            return Err(FeatureError::Mismatch {
+                reason: format!(
+                    "a memo of {} features for a layer of {}",
+                    shared.memos.len(),
+                    self.features.len()
+                ),
+            });
+        }
+        let poses = check_robot_grasp(robot, grasp, k)?;
+        let mut row = Vec::with_capacity(self.features.len());
+        for (feature, memo) in self.features.iter().zip(&shared.memos) {
+            let input = FeatureInput {
+                operator,
+                robot,
+                grasp: *grasp,
+                robot_poses: &poses,
+                mapping: &shared.mapping,
+                environment: &self.environment,
+                memo,
+            };
+            let v = feature.compute(&input)?;
+            if !v.is_finite() {
+                return Err(FeatureError::NonFinite {
+                    feature: feature.name().to_owned(),
+                    proposal: k,
+                    value: v,
+                });
+            }
+            row.push(v);
+        }
+        Ok(row)
+    }
+}
+
+/// What the rows of one command's feature matrix share
+/// ([`InterpretationLayer::memo`]): the finger and joint mapping from the
+/// operator's hand to the robot's and each feature's per-command memo.
+#[derive(Debug)]
+pub struct CommandMemo {
+    mapping: HandMapping,
+    memos: Vec<OnceLock<Vec<f64>>>,
 }
 
 /// O1-O5 with O5 at `image_side` x `image_side` pixels, in that order.

@@ -14,7 +14,7 @@ pub use features::{
     VisionDistance, VisionSettings,
 };
 pub use input::{Environment, FeatureInput, Operator, PreparedHand, ProposedGrasp};
-pub use layer::{FeatureMatrix, InterpretationLayer, standard_features};
+pub use layer::{CommandMemo, FeatureMatrix, InterpretationLayer, standard_features};
 pub use normaliser::FeatureNormaliser;
 
 /// The most used items of this crate.

@@ -69,7 +69,7 @@ fn one(
         .link_poses(grasp.1, LimitMode::Clamp)
         .expect("poses");
     let mapping = prefgrasp_kinematics::HandMapping::between(&operator.hand.hand, &robot.hand);
-    let memo = std::cell::OnceCell::new();
+    let memo = std::sync::OnceLock::new();
     let input = FeatureInput {
         operator,
         robot,
