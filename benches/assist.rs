@@ -241,9 +241,12 @@ fn adaptation(c: &mut Criterion) {
 /// `teleop_stream` (seed 1, 5 s at 200 Hz, four grasps, a reset at each),
 /// the shipped model (features on the executed grasps: every proposal
 /// settled each cycle), a budget of 2 SQP runs, hysteresis; with the
-/// strategies' stages side by side (the default) and in turn. Each call
-/// is timed and p50 / p99 / max printed (wall clock: run on a quiet
-/// machine); criterion's figure is the mean call over the stream, cycling.
+/// strategies' stages side by side (the default) and in turn. First both
+/// assistants go through the stream twice side by side, each call timed
+/// (the two calls of a cycle in alternating order, so that a change in the
+/// machine's speed falls on both), and p50 / p99 / max are printed (wall
+/// clock: run on a quiet machine); then criterion's figure, the mean call
+/// over the stream, cycling.
 fn stream(c: &mut Criterion) {
     use prefgrasp::study::stream::TeleopStream;
     use prefgrasp::{Hysteresis, HysteresisConfig, MostPreferred};
@@ -253,33 +256,43 @@ fn stream(c: &mut Criterion) {
         TeleopStream::simulated(&human, &CupTaskData::default(), 1, 5.0, 200.0).expect("stream");
     let cycles: Vec<_> = stream.cycles().collect();
     let budget = SqpSettings::default().max_runs(Some(2));
+    let modes = [("parallel", true), ("in_turn", false)];
     let mut g = c.benchmark_group("assist_stream");
     for which in BuiltinHand::ROBOTS {
-        for (name, parallel) in [("parallel", true), ("in_turn", false)] {
-            let mut a = Assistant::builder(which.load().expect("hand"))
-                .search_settings(budget)
-                .policy(Box::new(
-                    Hysteresis::new(MostPreferred, HysteresisConfig::default()).expect("policy"),
-                ))
-                .parallel(parallel)
-                .build()
-                .expect("assistant");
-            let mut step = |i: usize| {
-                let cycle = &cycles[i % cycles.len()];
-                if cycle.first {
-                    a.reset();
-                }
-                black_box(
-                    a.assist(black_box(&Command::new(cycle.configuration.clone())))
-                        .expect("assist"),
-                );
-            };
-            let mut t: Vec<Duration> = Vec::with_capacity(2 * cycles.len());
-            for i in 0..2 * cycles.len() {
-                let t0 = Instant::now();
-                step(i);
-                t.push(t0.elapsed());
+        let mut assistants: Vec<Assistant> = modes
+            .iter()
+            .map(|&(_, parallel)| {
+                Assistant::builder(which.load().expect("hand"))
+                    .search_settings(budget)
+                    .policy(Box::new(
+                        Hysteresis::new(MostPreferred, HysteresisConfig::default())
+                            .expect("policy"),
+                    ))
+                    .parallel(parallel)
+                    .build()
+                    .expect("assistant")
+            })
+            .collect();
+        let step = |a: &mut Assistant, i: usize| {
+            let cycle = &cycles[i % cycles.len()];
+            if cycle.first {
+                a.reset();
             }
+            black_box(
+                a.assist(black_box(&Command::new(cycle.configuration.clone())))
+                    .expect("assist"),
+            );
+        };
+        let mut t: Vec<Vec<Duration>> = vec![Vec::with_capacity(2 * cycles.len()); modes.len()];
+        for i in 0..2 * cycles.len() {
+            for j in 0..modes.len() {
+                let m = (i + j) % modes.len();
+                let t0 = Instant::now();
+                step(&mut assistants[m], i);
+                t[m].push(t0.elapsed());
+            }
+        }
+        for ((name, _), t) in modes.iter().zip(&mut t) {
             t.sort();
             let q = |p: f64| t[((t.len() - 1) as f64 * p).round() as usize];
             println!(
@@ -290,10 +303,13 @@ fn stream(c: &mut Criterion) {
                 q(0.99),
                 q(1.0)
             );
+        }
+        for ((name, _), a) in modes.iter().zip(&mut assistants) {
+            a.reset();
             let mut i = 0;
-            g.bench_function(BenchmarkId::new(name, which.id()), |b| {
+            g.bench_function(BenchmarkId::new(*name, which.id()), |b| {
                 b.iter(|| {
-                    step(i);
+                    step(a, i);
                     i += 1;
                 })
             });

@@ -123,8 +123,8 @@ fn main() -> Result<(), Box<dyn Error>> {
     // 7. The assistant for the bottle, and one held-out command.
     let mut assistant = Assistant::builder(robot.clone())
         .object(object.clone())
-        .task_models(models)
-        .model(model)
+        .task_models(models.clone())
+        .model(model.clone())
         .build()?;
     let command = &held_out[0];
     let out = assistant.assist(&Command::new(command.configuration.clone()))?;
@@ -184,24 +184,38 @@ fn main() -> Result<(), Box<dyn Error>> {
         .map(|v| v.parse())
         .transpose()?
         .unwrap_or(200);
-    let mut times = Vec::with_capacity(cycles);
+    // The same assistant with its strategies' stages in turn rather than
+    // side by side, called alternately on the same commands.
+    let mut in_turn = Assistant::builder(robot.clone())
+        .object(object.clone())
+        .task_models(models)
+        .model(model)
+        .parallel(false)
+        .build()?;
+    let mut times = [Vec::with_capacity(cycles), Vec::with_capacity(cycles)];
     for k in 0..cycles {
-        let c = &held_out[k % held_out.len()];
-        let start = std::time::Instant::now();
-        let a = assistant.assist(&Command::new(c.configuration.clone()))?;
-        times.push(start.elapsed().as_secs_f64() * 1e6);
-        std::hint::black_box(a);
+        let c = Command::new(held_out[k % held_out.len()].configuration.clone());
+        for j in 0..2 {
+            let m = (k + j) % 2;
+            let a = if m == 0 { &mut assistant } else { &mut in_turn };
+            let start = std::time::Instant::now();
+            let out = a.assist(&c)?;
+            times[m].push(start.elapsed().as_secs_f64() * 1e6);
+            std::hint::black_box(out);
+        }
     }
-    times.sort_by(f64::total_cmp);
-    if let (Some(p50), Some(p99), Some(max)) = (
-        times.get(times.len() / 2),
-        times.get(times.len() * 99 / 100),
-        times.last(),
-    ) {
-        println!(
-            "assist on the bottle, {cycles} cycles over {} held-out commands: p50 {p50:.0} us, p99 {p99:.0} us, max {max:.0} us",
-            held_out.len()
-        );
+    for (name, times) in ["side by side", "in turn"].into_iter().zip(&mut times) {
+        times.sort_by(f64::total_cmp);
+        if let (Some(p50), Some(p99), Some(max)) = (
+            times.get(times.len() / 2),
+            times.get(times.len() * 99 / 100),
+            times.last(),
+        ) {
+            println!(
+                "assist on the bottle (stages {name}), {cycles} cycles over {} held-out commands: p50 {p50:.0} us, p99 {p99:.0} us, max {max:.0} us",
+                held_out.len()
+            );
+        }
     }
 
     // 9. A picture: the operator's grasp and the three executed proposals.
