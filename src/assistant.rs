@@ -608,46 +608,52 @@ impl Assistant {
             })
         };
         let n = self.strategies.len();
-        let timed = |k: usize| {
-            let t0 = std::time::Instant::now();
-            let r = stage(k);
-            (k, r, t0.elapsed())
-        };
         let helpers = if self.parallel && n > 1 {
             helper_pool()
         } else {
             None
         };
-        let mut staged: Vec<_> = if let Some(pool) = helpers {
-            // The calling thread runs the first share (the longest stage)
-            // while the helper threads run the others.
-            let mut bins =
-                stage_bins(&self.stage_times, n, pool.current_num_threads() + 1).into_iter();
-            let first = bins.next().unwrap_or_default();
-            let rest: Vec<_> = bins
-                .map(|b| (b, std::sync::Mutex::new(Vec::new())))
-                .collect();
-            let mut out = pool.in_place_scope(|scope| {
-                for (bin, slot) in &rest {
-                    scope.spawn(|_| {
-                        let done: Vec<_> = bin.iter().map(|&k| timed(k)).collect();
-                        if let Ok(mut slot) = slot.lock() {
-                            *slot = done;
-                        }
-                    });
+        // Every stage is claimed in turn, longest first (by the last call's
+        // durations), by whichever thread is free: the calling thread and
+        // the helpers. A helper the system has not scheduled yet leaves its
+        // share to the calling thread.
+        let order = stage_order(&self.stage_times, n);
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let slots: Vec<std::sync::Mutex<Option<(Result<Staged>, std::time::Duration)>>> =
+            (0..n).map(|_| std::sync::Mutex::new(None)).collect();
+        let work = || {
+            loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(&k) = order.get(i) else { break };
+                let t0 = std::time::Instant::now();
+                let r = stage(k);
+                if let Ok(mut slot) = slots[k].lock() {
+                    *slot = Some((r, t0.elapsed()));
                 }
-                first.iter().map(|&k| timed(k)).collect::<Vec<_>>()
-            });
-            for (_, slot) in rest {
-                out.extend(slot.into_inner().unwrap_or_default());
             }
-            out
-        } else {
-            (0..n).map(timed).collect()
         };
-        staged.sort_by_key(|(k, _, _)| *k);
-        let durations: Vec<_> = staged.iter().map(|(_, _, t)| *t).collect();
-        let staged = staged.into_iter().map(|(_, r, _)| r);
+        match helpers {
+            Some(pool) => pool.in_place_scope(|scope| {
+                for _ in 0..pool.current_num_threads().min(n - 1) {
+                    scope.spawn(|_| work());
+                }
+                work();
+            }),
+            None => work(),
+        }
+        let mut durations = Vec::with_capacity(n);
+        let mut staged = Vec::with_capacity(n);
+        for slot in slots {
+            let (r, t) = slot
+                .into_inner()
+                .ok()
+                .flatten()
+                .ok_or_else(|| AssistError::Setup {
+                    reason: "a strategy's stage did not finish".into(),
+                })?;
+            durations.push(t);
+            staged.push(r);
+        }
         // The first error in strategy order, as in turn.
         let mut proposals = Vec::with_capacity(n);
         let mut executed = Vec::with_capacity(n);
@@ -728,25 +734,15 @@ struct Staged {
     success: f64,
 }
 
-/// The strategies' stages shared between `threads` threads, longest first
-/// (by the last call's durations; in strategy order before the first call),
-/// each to the thread with the least work so far: the greedy
-/// longest-processing-time schedule, so the longest stage starts at once.
-fn stage_bins(last: &[std::time::Duration], n: usize, threads: usize) -> Vec<Vec<usize>> {
+/// The order the strategies' stages are claimed in: longest first by the
+/// last call's durations (a strategy without one, e.g. before the first
+/// call, counts as free), ties in strategy order. Claimed in this order by
+/// whichever thread is free, it is the greedy longest-processing-time
+/// schedule: the longest stage starts at once.
+fn stage_order(last: &[std::time::Duration], n: usize) -> Vec<usize> {
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by_key(|&k| std::cmp::Reverse(last.get(k).copied().unwrap_or_default()));
-    let mut bins: Vec<(std::time::Duration, Vec<usize>)> =
-        vec![(std::time::Duration::ZERO, Vec::new()); threads.clamp(1, n.max(1))];
-    for k in order {
-        if let Some(bin) = bins.iter_mut().min_by_key(|(load, b)| (*load, b.len())) {
-            bin.0 += last.get(k).copied().unwrap_or_default();
-            bin.1.push(k);
-        }
-    }
-    bins.into_iter()
-        .map(|(_, b)| b)
-        .filter(|b| !b.is_empty())
-        .collect()
+    order
 }
 
 /// The assistants' helper threads: one fewer than the machine's cores (the
@@ -771,29 +767,21 @@ fn helper_pool() -> Option<&'static rayon::ThreadPool> {
 
 #[cfg(test)]
 mod tests {
-    use super::stage_bins;
+    use super::stage_order;
     use std::time::Duration;
 
     #[test]
-    fn stages_are_shared_longest_first_to_the_least_loaded_thread() {
+    fn stages_are_claimed_longest_first() {
         let ms = |v: &[u64]| {
             v.iter()
                 .map(|&m| Duration::from_millis(m))
                 .collect::<Vec<_>>()
         };
-        // 3 ms alone; 2 + 1 ms beside it
-        assert_eq!(stage_bins(&ms(&[3, 1, 2]), 3, 2), vec![vec![0], vec![2, 1]]);
-        // 5 ms alone, 2 + 2 + 1 beside it
-        assert_eq!(
-            stage_bins(&ms(&[2, 5, 1, 2]), 4, 2),
-            vec![vec![1], vec![0, 3, 2]]
-        );
-        // before the first call: in strategy order, one each in turn
-        assert_eq!(stage_bins(&[], 3, 2), vec![vec![0, 2], vec![1]]);
-        // more threads than stages: one each; one thread: all
-        assert_eq!(stage_bins(&ms(&[1, 2]), 2, 8), vec![vec![1], vec![0]]);
-        assert_eq!(stage_bins(&ms(&[1, 2, 3]), 3, 1), vec![vec![2, 1, 0]]);
+        assert_eq!(stage_order(&ms(&[3, 1, 2]), 3), vec![0, 2, 1]);
+        assert_eq!(stage_order(&ms(&[2, 5, 1, 2]), 4), vec![1, 0, 3, 2]);
+        // before the first call: strategy order
+        assert_eq!(stage_order(&[], 3), vec![0, 1, 2]);
         // a strategy added since the last call counts as free
-        assert_eq!(stage_bins(&ms(&[4, 1]), 3, 2), vec![vec![0], vec![1, 2]]);
+        assert_eq!(stage_order(&ms(&[1, 4]), 3), vec![1, 0, 2]);
     }
 }
