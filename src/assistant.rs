@@ -619,8 +619,7 @@ impl Assistant {
         // share to the calling thread.
         let order = stage_order(&self.stage_times, n);
         let next = std::sync::atomic::AtomicUsize::new(0);
-        let slots: Vec<std::sync::Mutex<Option<(Result<Staged>, std::time::Duration)>>> =
-            (0..n).map(|_| std::sync::Mutex::new(None)).collect();
+        let slots: Vec<StageSlot> = (0..n).map(|_| std::sync::Mutex::new(None)).collect();
         let work = || {
             loop {
                 let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -733,6 +732,9 @@ struct Staged {
     row: Vec<f64>,
     success: f64,
 }
+
+/// Where a thread leaves a stage's outcome and duration.
+type StageSlot = std::sync::Mutex<Option<(Result<Staged>, std::time::Duration)>>;
 
 /// The order the strategies' stages are claimed in: longest first by the
 /// last call's durations (a strategy without one, e.g. before the first
