@@ -102,7 +102,17 @@ pub(crate) struct CupOracleData {
     first_azimuth: f64,
     /// Half the angular width of a prism.
     alpha: f64,
+    /// Each prism's middle azimuth, in `prisms` order.
+    mids: Vec<f64>,
+    /// The annulus every prism lies in: `ρ ∈ [inner, outer]`, `z ∈ [0,
+    /// height]` (the inner chord's nearest point, `r_i cos α`, to the
+    /// outer corners' `R / cos α`).
+    annulus: (f64, f64, f64),
 }
+
+/// What [`sector_distance`] leaves for the round-off of the prisms'
+/// corners and of itself (m).
+const SECTOR_SLACK: f64 = 1e-9;
 
 /// The core and radius of a placed primitive (object frame).
 pub(crate) fn rounded(s: &PlacedShape) -> Rounded {
@@ -284,6 +294,8 @@ impl CupOracleData {
             .find(|&k| !cup.pieces[k].is_handle && cup.pieces[k].wedge.is_none())
             .unwrap_or(0);
         let (ro, ri) = (solid.radius / alpha.cos(), solid.inner_radius);
+        let mids = wedges.iter().map(|&(_, mid, _)| mid).collect();
+        let annulus = (ri * alpha.cos(), ro, solid.height);
         let prisms = wedges
             .iter()
             .map(|&(_, mid, a)| {
@@ -346,8 +358,44 @@ impl CupOracleData {
             handle,
             first_azimuth,
             alpha,
+            mids,
+            annulus,
         }
     }
+}
+
+/// The distance from the point at radius `rho`, azimuth `phi` and height
+/// `z` to the annular sector `ρ ∈ [r1, r2]`, azimuth within `half` of
+/// `mid` (`half < π / 2`), `z ∈ [0, h]` (m): exact for that set (a planar
+/// annular sector times an interval), so a lower bound on the distance to
+/// anything inside it, such as a wall prism (its corners lie on the
+/// sector's bounding half-planes, within its radii and heights; the hull
+/// of the corners, a convex set within the wedge of angle `2 half`, stays
+/// in the sector). It grows with the angle between `phi` and `mid` beyond
+/// `half` (the nearest point is then on the nearer edge's radial segment).
+fn sector_distance_polar(
+    rho: f64,
+    phi: f64,
+    z: f64,
+    mid: f64,
+    half: f64,
+    (r1, r2, h): (f64, f64, f64),
+) -> f64 {
+    let dz = (-z).max(z - h).max(0.0);
+    // the angle from the sector's middle, in [0, π]
+    let mut off = (phi - mid).abs();
+    while off > PI {
+        off = (off - 2.0 * PI).abs();
+    }
+    let planar = if off <= half {
+        (r1 - rho).max(rho - r2).max(0.0)
+    } else {
+        // the nearest point is on the nearer edge's radial segment
+        let c = (off - half).cos();
+        let t = (rho * c).clamp(r1, r2);
+        (rho * rho + t * t - 2.0 * rho * t * c).max(0.0).sqrt()
+    };
+    planar.hypot(dz)
 }
 
 impl CupOracle<'_> {
@@ -387,55 +435,58 @@ impl CupOracle<'_> {
         if sep.upper > 0.0 && on_material {
             return Ok(best.min(sep.lower.max(0.0)));
         }
-        // over the opening or overlapping the hull: the pieces, nearest
-        // first (the bottom, and the wall prisms whose angular sector the
-        // shape's bounding sphere reaches)
-        // (lower bound, index into `prisms`, or `usize::MAX` for the bottom)
-        let mut order: Vec<(f64, usize)> = Vec::with_capacity(16);
-        let lb = pieces[self.bottom_piece].lower_bound(s.centre, s.radius);
-        if lb < best {
-            order.push((lb, usize::MAX));
-        }
-        let mut consider = |i: usize| {
-            let (_, c, r) = self.prisms[i];
-            let lb = (s.centre - c).length() - s.radius - r;
-            if lb < best {
-                order.push((lb, i));
-            }
-        };
-        let rho = s.centre.x.hypot(s.centre.y);
-        let n = self.prisms.len();
-        if rho > s.radius {
-            let window = (s.radius / rho).asin() + self.alpha;
-            let az = s.centre.y.atan2(s.centre.x) - self.first_azimuth;
-            let step = 2.0 * self.alpha;
-            let mid = (az / step).round() as i64;
-            let reach = (window / step).ceil() as i64 + 1;
-            if 2 * reach + 1 >= n as i64 {
-                (0..n).for_each(&mut consider);
-            } else {
-                for i in mid - reach..=mid + reach {
-                    consider(i.rem_euclid(n as i64) as usize);
-                }
-            }
-        } else {
-            (0..n).for_each(&mut consider);
-        }
-        order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
-        for (lb, i) in order {
-            if lb >= best {
-                break;
-            }
-            let piece = if i == usize::MAX {
-                &self.bottom
-            } else {
-                &self.prisms[i].0
-            };
-            let d = separation(piece, &q, best.min(enough)).lower;
+        // over the opening or overlapping the hull: the bottom, then the
+        // wall prisms outward from the shape's azimuth, each side until a
+        // prism's sector is no nearer than the best separation so far (the
+        // sector bound grows with the angle from the shape on either side,
+        // so the rest of that side is no nearer either)
+        if pieces[self.bottom_piece].lower_bound(s.centre, s.radius) < best {
+            let d = separation(&self.bottom, &q, best.min(enough)).lower;
             if d <= 0.0 {
                 return Ok(0.0);
             }
             best = best.min(d);
+        }
+        let n = self.prisms.len();
+        if n == 0 {
+            return Ok(best);
+        }
+        let rho = s.centre.x.hypot(s.centre.y);
+        let phi = s.centre.y.atan2(s.centre.x);
+        let step = 2.0 * self.alpha;
+        let nearest = ((phi - self.first_azimuth) / step).round() as i64;
+        let mut open = [true, true];
+        for k in 0..=n / 2 {
+            for (side, sign) in [(0, 1_i64), (1, -1_i64)] {
+                // the nearest prism once; the opposite one once
+                if !open[side] || (k == 0 && side == 1) || (side == 1 && 2 * k == n) {
+                    continue;
+                }
+                let i = (nearest + sign * k as i64).rem_euclid(n as i64) as usize;
+                let lb = sector_distance_polar(
+                    rho,
+                    phi,
+                    s.centre.z,
+                    self.mids[i],
+                    self.alpha,
+                    self.annulus,
+                ) - SECTOR_SLACK
+                    - s.radius;
+                if lb >= best {
+                    if k > 0 {
+                        open[side] = false;
+                    }
+                    continue;
+                }
+                let d = separation(&self.prisms[i].0, &q, best.min(enough)).lower;
+                if d <= 0.0 {
+                    return Ok(0.0);
+                }
+                best = best.min(d);
+            }
+            if open == [false, false] {
+                break;
+            }
         }
         Ok(best)
     }
@@ -555,6 +606,24 @@ mod tests {
     use parry3d_f64::math::{Pose, Rotation};
     use proptest::prelude::*;
 
+    /// The sector bound of a point in Cartesian coordinates.
+    fn sector_distance(p: Vector, mid: f64, half: f64, annulus: (f64, f64, f64)) -> f64 {
+        sector_distance_polar(p.x.hypot(p.y), p.y.atan2(p.x), p.z, mid, half, annulus)
+    }
+
+    /// The wall prisms' outward walk assumes them evenly spaced all around.
+    #[test]
+    fn wall_prisms_are_evenly_spaced_all_around() {
+        let cup = CupGeometry::new(&Cup::default()).expect("cup");
+        let d = CupOracleData::of(&cup);
+        let n = d.prisms.len();
+        assert!(n >= 8, "{n} prisms");
+        assert!((n as f64 * 2.0 * d.alpha - 2.0 * PI).abs() < 1e-12);
+        for (i, m) in d.mids.iter().enumerate() {
+            assert!((m - (d.first_azimuth + 2.0 * d.alpha * i as f64)).abs() < 1e-12);
+        }
+    }
+
     /// Points on the surface of a placed cylinder, `n` per unit of each
     /// parameter: the sides, both caps (rings to the axis).
     fn cylinder_points(s: &PlacedShape, r: f64, h: f64, n: usize) -> Vec<Vector> {
@@ -632,6 +701,51 @@ mod tests {
             .map(|p| cup.solid.surface_point(*p).distance)
             .fold(f64::INFINITY, f64::min)
             .max(0.0)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(2000))]
+
+        /// The sector bound of a wall prism is never above the prism's own
+        /// distance (GJK to 1e-12, from points all around the cup: beside
+        /// the prism, across the axis, above, below, inside the wall), and
+        /// is that distance where the nearest point of the prism is its
+        /// outer corner edge or a radial face (the sector and the prism
+        /// share those).
+        #[test]
+        fn the_sector_bound_is_below_every_prism_distance(
+            x in -0.09..0.09f64, y in -0.09..0.09f64, z in -0.05..0.16f64,
+            pick in 0usize..1000,
+        ) {
+            let cup = CupGeometry::new(&Cup::default()).expect("cup");
+            let d = CupOracleData::of(&cup);
+            let i = pick % d.prisms.len();
+            let p = Vector::new(x, y, z);
+            let point = Rounded { core: Core::Segment(p, p), radius: 0.0 };
+            let exact = gjk::distance(&d.prisms[i].0, &point, 1e-12, 1e-12, f64::INFINITY);
+            let bound = sector_distance(p, d.mids[i], d.alpha, d.annulus);
+            prop_assert!(
+                bound - SECTOR_SLACK <= exact.upper,
+                "prism {i} at {p:?}: bound {bound} above the distance {}", exact.upper
+            );
+            // tight along the radial face's outward normal, off the sector
+            // (on the bisector of the edge's outside, at its mid height)
+            let (r1, r2, h) = d.annulus;
+            let edge = d.mids[i] + d.alpha;
+            let out = Vector::new(-edge.sin(), edge.cos(), 0.0);
+            let on = Vector::new(edge.cos(), edge.sin(), 0.0) * (0.5 * (r1 + r2))
+                + Vector::Z * (0.5 * h);
+            let q = on + out * (0.001 + 0.02 * (pick as f64 / 1000.0));
+            let qe = gjk::distance(
+                &d.prisms[i].0,
+                &Rounded { core: Core::Segment(q, q), radius: 0.0 },
+                1e-12,
+                1e-12,
+                f64::INFINITY,
+            );
+            let qb = sector_distance(q, d.mids[i], d.alpha, d.annulus);
+            prop_assert!((qb - qe.upper).abs() <= 1e-9, "{qb} vs {}", qe.upper);
+        }
     }
 
     proptest! {
