@@ -143,6 +143,8 @@ pub struct Assistant {
     /// Each strategy's stage duration in the last call: how the next
     /// call shares the stages between threads.
     stage_times: Vec<std::time::Duration>,
+    /// Whether the next calls run the stages side by side.
+    pacing: Pacing,
 }
 
 /// [`IntentModel`] with `Debug`, for storage in the assistant.
@@ -262,9 +264,14 @@ impl AssistantBuilder {
     /// and shared by every assistant of the process (a rayon pool of the
     /// library's own; rayon's global pool is not used). The results are the
     /// same to the bit either way; only [`SolveReport::elapsed`] and the
-    /// call's duration change. Off, everything runs in the calling thread
-    /// (e.g. for a control loop pinned to one core). docs/benchmarks.md has
-    /// the cycle's latency both ways.
+    /// call's duration change. Side by side pays only if the helpers run
+    /// when asked: after a call whose stages took at least 90 % of the time
+    /// they would have taken in turn (a machine whose cores are busy), the
+    /// next 8 calls run in turn, then side by side is tried again (the
+    /// pause doubling, to 1024 calls, while it keeps not paying). Off,
+    /// everything runs in the calling thread (e.g. for a control loop
+    /// pinned to one core). docs/benchmarks.md has the cycle's latency both
+    /// ways.
     pub fn parallel(mut self, on: bool) -> Self {
         self.parallel = Some(on);
         self
@@ -408,6 +415,7 @@ impl AssistantBuilder {
             operator,
             execution,
             stage_times: Vec::new(),
+            pacing: Pacing::default(),
             parallel: self
                 .parallel
                 .unwrap_or_else(|| std::thread::available_parallelism().is_ok_and(|n| n.get() > 1)),
@@ -608,11 +616,12 @@ impl Assistant {
             })
         };
         let n = self.strategies.len();
-        let helpers = if self.parallel && n > 1 {
+        let helpers = if self.parallel && n > 1 && self.pacing.side_by_side() {
             helper_pool()
         } else {
             None
         };
+        let phase = std::time::Instant::now();
         // Every stage is claimed in turn, longest first (by the last call's
         // durations), by whichever thread is free: the calling thread and
         // the helpers. A helper the system has not scheduled yet leaves its
@@ -640,6 +649,7 @@ impl Assistant {
             }),
             None => work(),
         }
+        let phase = phase.elapsed();
         let mut durations = Vec::with_capacity(n);
         let mut staged = Vec::with_capacity(n);
         for slot in slots {
@@ -707,6 +717,15 @@ impl Assistant {
         for (w, m) in self.settled.iter_mut().zip(memories) {
             *w = m;
         }
+        if helpers.is_some() {
+            // side by side paid if the stages took clearly less than they
+            // would have in turn
+            let in_turn: std::time::Duration = durations.iter().sum();
+            self.pacing
+                .record(phase.as_secs_f64() < 0.9 * in_turn.as_secs_f64());
+        } else {
+            self.pacing.record_in_turn();
+        }
         self.stage_times = durations;
         let id = self.operator.remember(&features, &intent);
         Ok(Assistance {
@@ -731,6 +750,53 @@ struct Staged {
     executed: Option<(ExecutedProposal, SettleMemory)>,
     row: Vec<f64>,
     success: f64,
+}
+
+/// When a parallel assistant runs its stages side by side: always, unless
+/// the last parallel call did not pay (its stages took at least 90 % of
+/// the time they would have taken in turn: the helper threads were not
+/// scheduled in time, e.g. on a machine whose cores are busy); then the
+/// next `backoff` calls run in turn, `backoff` doubling from 8 to 1024
+/// while side by side keeps not paying and back to 8 once it pays.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Pacing {
+    /// Calls left to run in turn.
+    in_turn_for: u32,
+    /// How many calls in turn the next failure costs.
+    backoff: u32,
+}
+
+impl Default for Pacing {
+    fn default() -> Self {
+        Self {
+            in_turn_for: 0,
+            backoff: Self::FIRST,
+        }
+    }
+}
+
+impl Pacing {
+    const FIRST: u32 = 8;
+    const MOST: u32 = 1024;
+
+    fn side_by_side(&self) -> bool {
+        self.in_turn_for == 0
+    }
+
+    /// After a call side by side.
+    fn record(&mut self, paid: bool) {
+        if paid {
+            self.backoff = Self::FIRST;
+        } else {
+            self.in_turn_for = self.backoff;
+            self.backoff = (2 * self.backoff).min(Self::MOST);
+        }
+    }
+
+    /// After a call in turn.
+    fn record_in_turn(&mut self) {
+        self.in_turn_for = self.in_turn_for.saturating_sub(1);
+    }
 }
 
 /// Where a thread leaves a stage's outcome and duration.
@@ -769,8 +835,42 @@ fn helper_pool() -> Option<&'static rayon::ThreadPool> {
 
 #[cfg(test)]
 mod tests {
-    use super::stage_order;
+    use super::{Pacing, stage_order};
     use std::time::Duration;
+
+    #[test]
+    fn pacing_backs_off_while_side_by_side_does_not_pay() {
+        let mut p = Pacing::default();
+        assert!(p.side_by_side());
+        p.record(true);
+        assert!(p.side_by_side());
+        // a call that did not pay: 8 calls in turn, then side by side again
+        p.record(false);
+        for _ in 0..8 {
+            assert!(!p.side_by_side());
+            p.record_in_turn();
+        }
+        assert!(p.side_by_side());
+        // again: 16, then 32 ... up to 1024
+        p.record(false);
+        let mut calls = 0;
+        while !p.side_by_side() {
+            p.record_in_turn();
+            calls += 1;
+        }
+        assert_eq!(calls, 16);
+        for _ in 0..20 {
+            p.record(false);
+            while !p.side_by_side() {
+                p.record_in_turn();
+            }
+        }
+        assert_eq!(p.backoff, 1024);
+        // one call that pays resets the back-off
+        p.record(true);
+        p.record(false);
+        assert_eq!(p.in_turn_for, 8);
+    }
 
     #[test]
     fn stages_are_claimed_longest_first() {
