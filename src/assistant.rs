@@ -140,8 +140,8 @@ pub struct Assistant {
     operator: operator::OperatorState,
     execution: ExecutionSettings,
     parallel: bool,
-    /// Each strategy's stage duration in the last call: how the next
-    /// call shares the stages between threads.
+    /// Each strategy's stage duration in the last call: the order the next
+    /// call's threads claim the stages in.
     stage_times: Vec<std::time::Duration>,
     /// Whether the next calls run the stages side by side.
     pacing: Pacing,
@@ -256,13 +256,14 @@ impl AssistantBuilder {
         self
     }
 
-    /// Runs the strategies' stages (each one's search and the settle of its
-    /// proposal) on the machine's cores (default: on where the machine has
-    /// more than one core). The calling thread runs the longest stage (by
-    /// the last call's durations) and helper threads the others: one fewer
-    /// helper than the machine has cores, made on the first parallel call
-    /// and shared by every assistant of the process (a rayon pool of the
-    /// library's own; rayon's global pool is not used). The results are the
+    /// Runs the strategies' stages (each one's search, the settle of its
+    /// proposal, its features and task success) on the machine's cores
+    /// (default: on where the machine has more than one core). The calling
+    /// thread and the helper threads claim the stages longest first (by the
+    /// last call's durations), whichever is free: one fewer helper than the
+    /// machine has cores, made on the first parallel call and shared by
+    /// every assistant of the process (a rayon pool of the library's own;
+    /// rayon's global pool is not used). The results are the
     /// same to the bit either way; only [`SolveReport::elapsed`] and the
     /// call's duration change. Side by side pays only if the helpers run
     /// when asked: after a call whose stages took at least 90 % of the time

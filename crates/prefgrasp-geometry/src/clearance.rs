@@ -93,9 +93,9 @@ pub(crate) struct CupOracleData {
     bottom: Rounded,
     /// Index of the bottom piece in the cup's pieces (for its bounds).
     bottom_piece: usize,
-    /// The wall prisms containing the material, in azimuth order, with the
-    /// centre and radius of a sphere containing each.
-    prisms: Vec<(Rounded, Vector, f64)>,
+    /// The wall prisms containing the material, in azimuth order (each
+    /// bounded by its annular sector, [`sector_distance_polar`]).
+    prisms: Vec<Rounded>,
     /// The handle's bars with the index of their cup pieces.
     handle: Vec<(Rounded, usize)>,
     /// The middle azimuth of the first prism.
@@ -310,14 +310,10 @@ impl CupOracleData {
                         }
                     }
                 }
-                let core = Core::Hull8(pts);
-                let centre = core.centre();
-                let radius = pts
-                    .iter()
-                    .map(|p| (*p - centre).length())
-                    .fold(0.0, f64::max)
-                    + 1e-12;
-                (Rounded { core, radius: 0.0 }, centre, radius)
+                Rounded {
+                    core: Core::Hull8(pts),
+                    radius: 0.0,
+                }
             })
             .collect();
         let handle = (0..cup.pieces.len())
@@ -478,7 +474,7 @@ impl CupOracle<'_> {
                     }
                     continue;
                 }
-                let d = separation(&self.prisms[i].0, &q, best.min(enough)).lower;
+                let d = separation(&self.prisms[i], &q, best.min(enough)).lower;
                 if d <= 0.0 {
                     return Ok(0.0);
                 }
@@ -722,7 +718,7 @@ mod tests {
             let i = pick % d.prisms.len();
             let p = Vector::new(x, y, z);
             let point = Rounded { core: Core::Segment(p, p), radius: 0.0 };
-            let exact = gjk::distance(&d.prisms[i].0, &point, 1e-12, 1e-12, f64::INFINITY);
+            let exact = gjk::distance(&d.prisms[i], &point, 1e-12, 1e-12, f64::INFINITY);
             let bound = sector_distance(p, d.mids[i], d.alpha, d.annulus);
             prop_assert!(
                 bound - SECTOR_SLACK <= exact.upper,
@@ -737,7 +733,7 @@ mod tests {
                 + Vector::Z * (0.5 * h);
             let q = on + out * (0.001 + 0.02 * (pick as f64 / 1000.0));
             let qe = gjk::distance(
-                &d.prisms[i].0,
+                &d.prisms[i],
                 &Rounded { core: Core::Segment(q, q), radius: 0.0 },
                 1e-12,
                 1e-12,
