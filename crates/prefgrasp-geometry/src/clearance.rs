@@ -30,15 +30,13 @@ use std::f64::consts::PI;
 
 use parry3d_f64::math::Vector;
 
-use parry3d_f64::math::Pose;
-use parry3d_f64::query;
+use parry3d_f64::partitioning::BvhNode;
 
 use crate::cup::CupGeometry;
 use crate::error::Result;
 use crate::gjk::{self, Core, Rounded};
 use crate::object::{MeshGeometry, ObjectRef};
 use crate::primitive::Primitive;
-use crate::queries::{parry_of, unsupported};
 use crate::shapes::PlacedShape;
 
 /// The default gap at which a separation counts as converged (m).
@@ -198,53 +196,144 @@ impl<'a> Clearance<'a> {
     pub(crate) fn shape_until(&self, s: &PlacedShape, cut: f64, enough: f64) -> Result<f64> {
         match (&self.cup, self.object) {
             (Some(c), _) => c.shape_until(s, cut, enough, self.tol),
-            (None, ObjectRef::Mesh(m)) => mesh_separation(m, s, cut, enough),
+            (None, ObjectRef::Mesh(m)) => mesh_separation(m, s, cut, enough, self.tol),
             (None, ObjectRef::Cup(c)) => CupOracle::new(c).shape_until(s, cut, enough, self.tol),
         }
     }
 }
 
-/// Separations from a mesh are exact below this (m), lower bounds of this
-/// above: parry3d's closest-point search costs with the triangles within
+/// Separations from a mesh are exact (to the tolerance) below this (m),
+/// lower bounds of this above: the triangles searched are those within
 /// the margin, and conservative advancement needs exactness only near
 /// contact.
 const MESH_EXACT_BELOW: f64 = 4e-3;
 
 /// The separation of `s` from a closed mesh: the cheap bound above `cut`
 /// (or at least `enough`), 0 when its centre is inside (a convex shape
-/// containing a point inside overlaps the solid), else parry3d's exact
-/// distance to the triangles (a convex shape with its centre outside
-/// overlaps the solid exactly when it crosses the surface).
-fn mesh_separation(mesh: &MeshGeometry, s: &PlacedShape, cut: f64, enough: f64) -> Result<f64> {
-    let lb = mesh.sdf_lower_bound(s.centre) - s.radius;
+/// containing a point inside overlaps the solid), else the smallest
+/// separation from the triangles ([`triangle_separation`]; a convex shape
+/// with its centre outside overlaps the solid exactly when it crosses the
+/// surface).
+fn mesh_separation(
+    mesh: &MeshGeometry,
+    s: &PlacedShape,
+    cut: f64,
+    enough: f64,
+    tol: f64,
+) -> Result<f64> {
+    let (lower, upper) = mesh.sdf_bounds(s.centre);
+    let lb = lower - s.radius;
     if lb > cut || lb >= enough {
         return Ok(lb);
     }
-    let c = mesh.sdf(s.centre);
-    if c - s.radius > cut || c - s.radius >= enough {
-        return Ok(c - s.radius);
-    }
-    if c < 0.0 {
+    if upper < 0.0 {
         return Ok(0.0);
     }
-    // the exact separation only below `cut` (and `enough`): triangles
-    // farther than that are pruned from the search, and a pair farther
-    // apart answers with the margin, a lower bound
+    // the centre's sign, exactly where the grid cannot tell it
+    let c = if lower >= 0.0 {
+        lower
+    } else {
+        let c = mesh.sdf(s.centre);
+        if c - s.radius > cut || c - s.radius >= enough {
+            return Ok(c - s.radius);
+        }
+        if c < 0.0 {
+            return Ok(0.0);
+        }
+        c
+    };
+    // exact only below `cut` (and `enough`): triangles farther than that
+    // are pruned from the search, and then the margin is a lower bound
     let margin = cut.min(enough).clamp(0.0, MESH_EXACT_BELOW);
-    let (hp, hpose) = parry_of(s);
-    let cp = query::closest_points(
-        &Pose::IDENTITY,
-        mesh.mesh().whole(),
-        &hpose,
-        hp.as_shape(),
-        margin,
-    )
-    .map_err(unsupported)?;
-    Ok(match cp {
-        query::ClosestPoints::Intersecting => 0.0,
-        query::ClosestPoints::WithinMargin(a, b) => (a - b).length(),
-        query::ClosestPoints::Disjoint => margin.max(lb),
+    Ok(match triangle_separation(mesh, &rounded(s), margin, tol) {
+        Some(d) => d.max(0.0),
+        None => margin.max(lb).max(c - s.radius),
     })
+}
+
+/// The smallest separation of `q` from the mesh's triangles, when some
+/// triangle is nearer than `margin`: a certified lower bound within `tol`
+/// (plus [`RELATIVE`] of it) of the exact distance, `<= 0` when `q` crosses
+/// a triangle. `None` when every triangle is at least `margin` away.
+///
+/// A best-first search of the mesh's bounding-volume tree (parry3d's):
+/// a node is bounded by the larger of the distance between its box and
+/// `q`'s box and the distance from its box to `q`'s bounding sphere; a
+/// triangle first by its plane (`q` wholly on one side of it is at least
+/// that far from it), then by this crate's certified GJK, stopped as soon
+/// as it cannot beat the best so far.
+pub(crate) fn triangle_separation(
+    mesh: &MeshGeometry,
+    q: &Rounded,
+    margin: f64,
+    tol: f64,
+) -> Option<f64> {
+    let (lo, hi) = rounded_aabb(q);
+    let centre = 0.5 * (lo + hi);
+    let radius = 0.5 * (hi - lo).length();
+    let faces = mesh.faces();
+    let (_, d) = mesh.mesh().whole().bvh().find_best(
+        margin,
+        |node: &BvhNode, _| {
+            let boxes = (node.mins() - hi).max(lo - node.maxs()).max(Vector::ZERO);
+            let sphere = (node.mins() - centre)
+                .max(centre - node.maxs())
+                .max(Vector::ZERO);
+            boxes.length().max(sphere.length() - radius)
+        },
+        |t, best| {
+            let face = faces.get(t as usize)?;
+            let n = face.normal;
+            let below = n.dot(q.core.support(-n)) - q.radius;
+            let above = n.dot(q.core.support(n)) + q.radius;
+            let plane = (below - face.offset).max(face.offset - above);
+            if plane >= best {
+                return None;
+            }
+            let triangle = Rounded {
+                core: Core::Triangle(face.corners),
+                radius: 0.0,
+            };
+            let sep = gjk::distance(q, &triangle, tol, RELATIVE, best);
+            if sep.upper <= 0.0 {
+                // crossing: below every box's bound, which ends the search
+                return Some(-1.0);
+            }
+            let d = sep.lower.max(plane);
+            (d < best).then_some(d)
+        },
+    )?;
+    Some(d)
+}
+
+/// The axis-aligned box of a rounded shape, `(min, max)`.
+fn rounded_aabb(q: &Rounded) -> (Vector, Vector) {
+    let (c, half) = match q.core {
+        Core::Point(p) => (p, Vector::ZERO),
+        Core::Segment(a, b) => (0.5 * (a + b), 0.5 * (b - a).abs()),
+        Core::Box { c, axes, half } => (
+            c,
+            axes[0].abs() * half.x + axes[1].abs() * half.y + axes[2].abs() * half.z,
+        ),
+        Core::Cylinder { c, u, r, h } => {
+            let side = (Vector::ONE - u * u).max(Vector::ZERO);
+            (
+                c,
+                u.abs() * h + Vector::new(side.x.sqrt(), side.y.sqrt(), side.z.sqrt()) * r,
+            )
+        }
+        Core::Triangle([a, b, c]) => {
+            let (lo, hi) = (a.min(b).min(c), a.max(b).max(c));
+            (0.5 * (lo + hi), 0.5 * (hi - lo))
+        }
+        Core::Hull8(ref pts) => {
+            let lo = pts.iter().copied().fold(pts[0], Vector::min);
+            let hi = pts.iter().copied().fold(pts[0], Vector::max);
+            (0.5 * (lo + hi), 0.5 * (hi - lo))
+        }
+    };
+    let r = Vector::splat(q.radius);
+    (c - half - r, c + half + r)
 }
 
 impl<'a> CupOracle<'a> {
@@ -504,7 +593,7 @@ fn core_balls(q: &Rounded) -> Option<(Vector, Vector, f64)> {
             let m = r.min(h);
             Some((c, u * (h - m), m))
         }
-        Core::Hull8(_) => None,
+        Core::Hull8(_) | Core::Triangle(_) => None,
     }
 }
 
@@ -560,12 +649,21 @@ impl Clearance<'_> {
             // a mesh's signed distance costs a point projection: the ball
             // at the centre only (the others' depths are bounded by the
             // centre's and their offsets, 1-Lipschitz, and cost as much)
-            if m.sdf_lower_bound(s.centre) >= s.radius {
+            let (lower, upper) = m.sdf_bounds(s.centre);
+            if lower >= s.radius {
                 return 0.0;
             }
             let Some((_, _, rho)) = core_balls(&rounded(s)) else {
                 return 0.0;
             };
+            // the grid's bounds where they decide (a smaller radius where
+            // the ball certainly reaches in: still certified)
+            if lower >= rho {
+                return 0.0;
+            }
+            if upper < rho {
+                return rho - upper;
+            }
             return (rho - m.sdf(s.centre)).max(0.0);
         }
         if object.sdf(s.centre) >= s.radius {
@@ -892,6 +990,67 @@ mod tests {
     /// The oracle's pieces are built once per cup and reused; a cup whose
     /// solid was changed after (its fields are public) gets pieces of its
     /// own, which answer as a cup built with that solid does.
+    /// How far above the truth parry3d's GJK distance may stop (m), as in
+    /// [`crate::gjk`]'s tests.
+    const PARRY_ERROR: f64 = 5e-5;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(300))]
+
+        /// A mesh object's clearance (the triangle search and the distance
+        /// grid's bounds) against parry3d's distance from the shape to the
+        /// triangles and the mesh's exact signed distance: 0 when the shape
+        /// crosses the surface or its centre is inside; else a lower bound
+        /// on the distance, within the tolerance (and 2 % of it) below it
+        /// up to the exact margin, at least the margin above it.
+        #[test]
+        fn mesh_clearance_matches_references(
+            x in -0.09..0.09f64, y in -0.09..0.09f64, z in -0.03..0.16f64,
+            ax in -1.0..1.0f64, ay in -1.0..1.0f64, az in -1.0..1.0f64,
+            r in 0.006..0.012f64, h in 0.01..0.03f64, kind in 0u8..4,
+        ) {
+            prop_assume!(ax.hypot(ay).hypot(az) > 0.1);
+            let mesh = mesh_cup();
+            let c = Clearance::new(mesh);
+            let tol = c.tolerance();
+            let s = placed([x, y, z], [ax, ay, az], primitive(kind, r, h));
+            let exact = c.shape(&s, f64::INFINITY).expect("clearance");
+            let bound = c.shape(&s, f64::NEG_INFINITY).expect("bound");
+            prop_assert!(exact >= 0.0);
+            prop_assert!(bound <= exact + tol + RELATIVE * exact, "{} vs {}", bound, exact);
+            let (shape, pose) = crate::queries::parry_of(&s);
+            let whole = mesh.mesh().whole();
+            let crossing = parry3d_f64::query::intersection_test(
+                &Pose::IDENTITY, whole, &pose, shape.as_shape(),
+            ).expect("supported").intersecting;
+            let inside = mesh.mesh().signed_distance(s.centre).expect("finite") < 0.0;
+            if crossing || inside {
+                prop_assert_eq!(exact, 0.0);
+            } else {
+                let d = parry3d_f64::query::distance(
+                    &Pose::IDENTITY, whole, &pose, shape.as_shape(),
+                ).expect("supported").distance;
+                prop_assert!(exact <= d + 1e-9, "{} vs parry {}", exact, d);
+                prop_assert!(bound <= d + 1e-9, "{} vs parry {}", bound, d);
+                let floor = d.min(MESH_EXACT_BELOW);
+                prop_assert!(
+                    exact >= floor - tol - RELATIVE * d - PARRY_ERROR,
+                    "{} vs parry {}", exact, d
+                );
+            }
+        }
+    }
+
+    /// The default cup tessellated at 24 azimuths, as a mesh object (built
+    /// once: its distance grid costs a closest-point search per vertex).
+    fn mesh_cup() -> &'static MeshGeometry {
+        static MESH: std::sync::OnceLock<MeshGeometry> = std::sync::OnceLock::new();
+        MESH.get_or_init(|| {
+            let cup = CupGeometry::new(&Cup::default()).expect("cup");
+            MeshGeometry::new(cup.solid.to_mesh(24).expect("tessellates")).expect("closed")
+        })
+    }
+
     #[test]
     fn oracle_pieces_are_kept_per_cup_and_rebuilt_for_a_changed_one() {
         let cup = CupGeometry::new(&Cup::default()).expect("cup");

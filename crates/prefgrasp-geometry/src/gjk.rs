@@ -42,6 +42,8 @@ pub(crate) enum Core {
     },
     /// The convex hull of eight points.
     Hull8([Vector; 8]),
+    /// A triangle (a mesh object's face).
+    Triangle([Vector; 3]),
 }
 
 /// A core and a radius around it (the points within `radius` of the core).
@@ -88,6 +90,16 @@ impl Core {
                 let along = if du >= 0.0 { h } else { -h };
                 c + u * along + side
             }
+            Core::Triangle([a, b, c]) => {
+                let (da, db, dc) = (a.dot(d), b.dot(d), c.dot(d));
+                if da >= db && da >= dc {
+                    a
+                } else if db >= dc {
+                    b
+                } else {
+                    c
+                }
+            }
             Core::Hull8(ref pts) => {
                 let mut best = pts[0];
                 let mut bd = best.dot(d);
@@ -110,6 +122,7 @@ impl Core {
             Core::Segment(a, b) => 0.5 * (a + b),
             Core::Box { c, .. } | Core::Cylinder { c, .. } => c,
             Core::Hull8(ref pts) => pts.iter().copied().sum::<Vector>() / 8.0,
+            Core::Triangle([a, b, c]) => (a + b + c) / 3.0,
         }
     }
 }
@@ -390,7 +403,7 @@ mod tests {
     use super::*;
     use parry3d_f64::math::{Pose, Rotation};
     use parry3d_f64::query;
-    use parry3d_f64::shape::{Ball, Capsule, ConvexPolyhedron, Cuboid, Cylinder, Shape};
+    use parry3d_f64::shape::{Ball, Capsule, ConvexPolyhedron, Cuboid, Cylinder, Shape, Triangle};
     use proptest::prelude::*;
 
     /// A shape as both a [`Rounded`] and a parry3d shape with its pose.
@@ -410,7 +423,8 @@ mod tests {
     }
 
     /// Kind 0 box, 1 cylinder, 2 capsule, 3 sphere, 4 prism (eight
-    /// points), 5 segment (a bare capsule core with a radius).
+    /// points), 5 segment (a bare capsule core with a radius), 6 triangle
+    /// (a mesh face).
     fn make(kind: u8, c: Vector, r: Rotation, a: f64, b: f64, e: f64) -> Pair {
         match kind {
             0 => {
@@ -461,6 +475,21 @@ mod tests {
                 parry: Box::new(Ball::new(a)),
                 pose: Pose::from_translation(c),
             },
+            6 => {
+                let local = [
+                    r * Vector::new(a, 0.0, 0.0),
+                    r * Vector::new(-b, e, 0.0),
+                    r * Vector::new(0.0, -e, 0.5 * b),
+                ];
+                Pair {
+                    ours: Rounded {
+                        core: Core::Triangle(local.map(|p| p + c)),
+                        radius: 0.0,
+                    },
+                    parry: Box::new(Triangle::new(local[0], local[1], local[2])),
+                    pose: Pose::from_translation(c),
+                }
+            }
             _ => {
                 // a wall prism like the cup's: an annular sector's corners
                 let half = 0.05 + 0.3 * a / 0.02;
@@ -513,7 +542,7 @@ mod tests {
 
     fn shape_strategy() -> impl Strategy<Value = (u8, [f64; 3], [f64; 4], [f64; 3])> {
         (
-            0u8..6,
+            0u8..7,
             [-0.03..0.03f64, -0.03..0.03f64, -0.03..0.03f64],
             [-1.0..1.0f64, -1.0..1.0f64, -1.0..1.0f64, -PI..PI],
             [0.003..0.02f64, 0.003..0.02f64, 0.003..0.02f64],

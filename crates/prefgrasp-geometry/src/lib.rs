@@ -2,6 +2,7 @@
 
 mod clearance;
 pub mod cup;
+mod distance_grid;
 pub mod error;
 pub mod export;
 mod gjk;

@@ -12,7 +12,7 @@
 //! |---|---|---|
 //! | signed distance of a point | exact, analytic | exact outside; inside, correctly signed (the smallest over the mesh's closed parts, [`MeshObject::signed_distance`]) |
 //! | contacts of a hand shape | parry3d `contact` on the cup's convex pieces (the wall's prisms stand at most [`CupGeometry::wall_error`] out) | parry3d `contact` on the triangle mesh: exact gaps; depths approximate across edges (see below) |
-//! | clearance (settling) | this crate's GJK on the cup's exact pieces | parry3d's closest points on the triangle mesh, exact below 4 mm (a lower bound of 4 mm above), 0 when the shape's centre is inside |
+//! | clearance (settling) | this crate's GJK on the cup's exact pieces | this crate's GJK on the triangles near the shape (a best-first search of parry3d's tree of them), exact to the tolerance below 4 mm (a lower bound of 4 mm above); the shape's centre in or out from a grid of signed distances (certified bounds, the exact value where they cannot tell), 0 when it is inside |
 //! | ray casts (rendering) | exact, analytic | exact, parry3d's triangle-mesh ray cast |
 //! | torque centre, characteristic length (grasp quality) | the body's axis at half height; the body's radius | the solid's centroid; the largest distance of a vertex from it |
 //!
@@ -42,6 +42,7 @@ use std::sync::Arc;
 use parry3d_f64::math::Vector;
 
 use crate::cup::{CupGeometry, CupPart, SurfacePoint};
+use crate::distance_grid::DistanceGrid;
 use crate::error::{GeometryError, Result};
 use crate::mesh::MeshObject;
 
@@ -52,10 +53,31 @@ pub struct MeshGeometry {
     mesh: Arc<MeshObject>,
     centroid: Vector,
     outer_radius: f64,
+    /// The triangles with their planes, in [`MeshObject::triangles`]
+    /// order (the clearance's search, [`crate::clearance`]).
+    faces: Arc<[Face]>,
+    /// The signed distance on a grid, for cheap certified bounds.
+    grid: Option<Arc<DistanceGrid>>,
+}
+
+/// A triangle of a mesh object with its plane: `normal · x = offset` (the
+/// unit normal by the winding; zero for a degenerate triangle).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Face {
+    /// The corners.
+    pub(crate) corners: [Vector; 3],
+    /// The unit normal (outward for the closed meshes accepted here).
+    pub(crate) normal: Vector,
+    /// `normal · corner` for any corner.
+    pub(crate) offset: f64,
 }
 
 impl MeshGeometry {
-    /// Prepares a closed mesh.
+    /// Prepares a closed mesh: its centroid, outer radius, the triangles'
+    /// planes, and a grid of its exact signed distances (at most 24 000
+    /// vertices, a closest-point search each: about 40 ms for a mesh of a
+    /// few thousand triangles) from which settling bounds the distance of
+    /// any point cheaply.
     ///
     /// # Errors
     /// [`GeometryError::MeshNotClosed`] for an open mesh.
@@ -71,16 +93,38 @@ impl MeshGeometry {
             .iter()
             .map(|v| (*v - centroid).length())
             .fold(0.0, f64::max);
+        let faces = mesh
+            .triangles()
+            .iter()
+            .map(|t| {
+                let corners = t.map(|i| mesh.vertices()[i as usize]);
+                let [a, b, c] = corners;
+                let normal = (b - a).cross(c - a).normalize_or_zero();
+                Face {
+                    corners,
+                    normal,
+                    offset: normal.dot(a),
+                }
+            })
+            .collect();
+        let grid = DistanceGrid::new(&mesh).map(Arc::new);
         Ok(Self {
             mesh: Arc::new(mesh),
             centroid,
             outer_radius,
+            faces,
+            grid,
         })
     }
 
     /// The mesh.
     pub fn mesh(&self) -> &MeshObject {
         &self.mesh
+    }
+
+    /// The triangles with their planes, in [`MeshObject::triangles`] order.
+    pub(crate) fn faces(&self) -> &[Face] {
+        &self.faces
     }
 
     /// The mesh, shared (for scenes that keep it).
@@ -114,6 +158,16 @@ impl MeshGeometry {
             best = best.min(outside.length().max((p - c).length() - r));
         }
         best
+    }
+
+    /// Certified `(lower, upper)` bounds on the signed distance of a finite
+    /// `p`: from the distance grid inside it (within a cell diagonal of
+    /// each other), else [`MeshGeometry::sdf_lower_bound`] and `+∞`.
+    pub(crate) fn sdf_bounds(&self, p: Vector) -> (f64, f64) {
+        self.grid
+            .as_ref()
+            .and_then(|g| g.bounds(p))
+            .unwrap_or_else(|| (self.sdf_lower_bound(p), f64::INFINITY))
     }
 
     /// The signed distance of a finite point (negative inside).
