@@ -38,6 +38,7 @@ use crate::gjk::{self, Core, Rounded};
 use crate::object::{MeshGeometry, ObjectRef};
 use crate::primitive::Primitive;
 use crate::shapes::PlacedShape;
+use crate::triangle;
 
 /// The default gap at which a separation counts as converged (m).
 pub(crate) const DEFAULT_TOLERANCE: f64 = 5e-6;
@@ -260,8 +261,10 @@ fn mesh_separation(
 /// a node is bounded by the larger of the distance between its box and
 /// `q`'s box and the distance from its box to `q`'s bounding sphere; a
 /// triangle first by its plane (`q` wholly on one side of it is at least
-/// that far from it), then by this crate's certified GJK, stopped as soon
-/// as it cannot beat the best so far.
+/// that far from it), then in closed form for capsules, spheres and
+/// cylinders on their side ([`triangle::separation`]), else by this
+/// crate's certified GJK, stopped as soon as it cannot beat the best so
+/// far.
 pub(crate) fn triangle_separation(
     mesh: &MeshGeometry,
     q: &Rounded,
@@ -289,6 +292,10 @@ pub(crate) fn triangle_separation(
             let plane = (below - face.offset).max(face.offset - above);
             if plane >= best {
                 return None;
+            }
+            if let Some(d) = triangle::separation(q, face.corners, tol, RELATIVE) {
+                let d = d.max(plane);
+                return (d < best).then_some(d);
             }
             let triangle = Rounded {
                 core: Core::Triangle(face.corners),

@@ -18,6 +18,7 @@ pub mod settle;
 pub mod shaded;
 pub mod shapes;
 pub mod tessellate;
+mod triangle;
 
 pub use error::{GeometryError, Result};
 
