@@ -38,7 +38,7 @@ use crate::gjk::{self, Core, Rounded};
 use crate::object::{MeshGeometry, ObjectRef};
 use crate::primitive::Primitive;
 use crate::shapes::PlacedShape;
-use crate::triangle;
+use crate::triangle::{self, ClosedForm};
 
 /// The default gap at which a separation counts as converged (m).
 pub(crate) const DEFAULT_TOLERANCE: f64 = 5e-6;
@@ -293,15 +293,19 @@ pub(crate) fn triangle_separation(
             if plane >= best {
                 return None;
             }
-            if let Some(d) = triangle::separation(q, face.corners, tol, RELATIVE) {
-                let d = d.max(plane);
-                return (d < best).then_some(d);
-            }
+            let start = match triangle::separation(q, face.corners, tol, RELATIVE) {
+                ClosedForm::Certified(d) => {
+                    let d = d.max(plane);
+                    return (d < best).then_some(d);
+                }
+                ClosedForm::Hint(v) => v,
+                ClosedForm::Unknown => q.core.centre() - face.corners[0],
+            };
             let triangle = Rounded {
                 core: Core::Triangle(face.corners),
                 radius: 0.0,
             };
-            let sep = gjk::distance(q, &triangle, tol, RELATIVE, best);
+            let sep = gjk::distance_from(q, &triangle, start, tol, RELATIVE, best);
             if sep.upper <= 0.0 {
                 // crossing: below every box's bound, which ends the search
                 return Some(-1.0);

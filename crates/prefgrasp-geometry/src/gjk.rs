@@ -313,6 +313,27 @@ pub(crate) fn distance(
     rel: f64,
     stop_above: f64,
 ) -> Separation {
+    distance_from(
+        a,
+        b,
+        a.core.centre() - b.core.centre(),
+        tol,
+        rel,
+        stop_above,
+    )
+}
+
+/// [`distance`], searching first along `start` (a guess of the direction
+/// from `b`'s nearest point to `a`'s: a good one certifies in an iteration
+/// or two).
+pub(crate) fn distance_from(
+    a: &Rounded,
+    b: &Rounded,
+    start: Vector,
+    tol: f64,
+    rel: f64,
+    stop_above: f64,
+) -> Separation {
     let radii = a.radius + b.radius;
     let mut s = [Vert {
         w: Vector::ZERO,
@@ -320,8 +341,8 @@ pub(crate) fn distance(
     }; 4];
     let mut lambda = [0.0; 4];
     let mut n = 0usize;
-    let mut v = a.core.centre() - b.core.centre();
-    if v.length_squared() == 0.0 {
+    let mut v = start;
+    if v.length_squared() == 0.0 || !v.is_finite() {
         v = Vector::X * 1e-12;
     }
     let mut lower = f64::NEG_INFINITY;

@@ -127,42 +127,64 @@ pub(crate) fn closest_segment_triangle(p: Vector, q: Vector, tri: [Vector; 3]) -
     best
 }
 
-/// A certified lower bound on the distance from `shape` to triangle `tri`
-/// in closed form, when it is within `tol` (plus `rel` of it) of the exact
-/// distance; `None` when the closed form cannot certify that (a box or
-/// hull, an overlap, or a cylinder nearest the triangle at a cap's edge),
-/// for GJK to answer.
+/// What the closed form says of a shape and a triangle ([`separation`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum ClosedForm {
+    /// A certified lower bound on the distance, within the tolerance of
+    /// it.
+    Certified(f64),
+    /// Not certified; the direction from the triangle's nearest point to
+    /// the shape's core, a start for GJK.
+    Hint(Vector),
+    /// Not a segment-cored shape, or its core crossing the triangle: no
+    /// hint.
+    Unknown,
+}
+
+/// The distance from `shape` to triangle `tri` in closed form, when it is
+/// certified to within `tol` (plus `rel` of it): capsules and spheres, and
+/// cylinders nearest the triangle on their side; else a hint for GJK.
 ///
 /// A capsule's distance is its core segment's less its radius, exactly. A
 /// cylinder lies in the capsule of its axis and radius, so that distance
 /// is a lower bound; the point of the cylinder's side toward the
 /// triangle's nearest point gives an upper bound, and the two meet
 /// wherever the nearest points are on the cylinder's side.
-pub(crate) fn separation(shape: &Rounded, tri: [Vector; 3], tol: f64, rel: f64) -> Option<f64> {
+pub(crate) fn separation(shape: &Rounded, tri: [Vector; 3], tol: f64, rel: f64) -> ClosedForm {
     let (p, q, r, axis) = match shape.core {
         Core::Segment(p, q) => (p, q, 0.0, None),
         Core::Cylinder { c, u, r, h } => (c - u * h, c + u * h, r, Some(u)),
         Core::Point(p) => (p, p, 0.0, None),
-        _ => return None,
+        _ => return ClosedForm::Unknown,
     };
     let (x, y) = closest_segment_triangle(p, q, tri);
-    let gap = (y - x).length();
+    let e = y - x;
+    let gap = e.length();
     let lower = gap - r - shape.radius;
     if gap <= r || lower <= 0.0 {
-        return None;
+        // the capsule overlaps: the cylinder may not, toward the core
+        return if gap > 0.0 {
+            ClosedForm::Hint(-e)
+        } else {
+            ClosedForm::Unknown
+        };
     }
     let Some(u) = axis else {
-        return Some(lower);
+        return ClosedForm::Certified(lower);
     };
     // the side's point toward `y`: `x` moved by `r` across the axis
-    let e = y - x;
     let across = e - u * e.dot(u);
     let l = across.length();
     if l <= 1e-12 * gap {
-        return None;
+        return ClosedForm::Hint(-e);
     }
-    let upper = (y - (x + across * (r / l))).length() - shape.radius;
-    (upper - lower <= tol + rel * upper.max(0.0)).then_some(lower)
+    let side = x + across * (r / l);
+    let upper = (y - side).length() - shape.radius;
+    if upper - lower <= tol + rel * upper.max(0.0) {
+        ClosedForm::Certified(lower)
+    } else {
+        ClosedForm::Hint(side - y)
+    }
 }
 
 #[cfg(test)]
@@ -248,7 +270,7 @@ mod tests {
             let t = Triangle::new(tri[0], tri[1], tri[2]);
             let reference = query::distance(&pose, &*parry, &Pose::IDENTITY, &t)
                 .expect("supported").distance;
-            if let Some(lower) = separation(&ours, tri, tol, rel) {
+            if let ClosedForm::Certified(lower) = separation(&ours, tri, tol, rel) {
                 prop_assert!(lower <= reference + 1e-9, "{lower} vs parry {reference}");
                 prop_assert!(
                     lower >= reference - tol - rel * reference - 5e-5,
@@ -283,7 +305,9 @@ mod tests {
             },
             radius: 0.0,
         };
-        let d = separation(&shape, tri, 5e-6, 0.02).expect("answered");
+        let ClosedForm::Certified(d) = separation(&shape, tri, 5e-6, 0.02) else {
+            panic!("not answered");
+        };
         assert!((d - 1e-3).abs() < 1e-12, "{d}");
         // standing on its cap over the face: the cap's edge is not the
         // side, so the closed form leaves it to GJK unless it is exact
@@ -296,6 +320,9 @@ mod tests {
             },
             radius: 0.0,
         };
-        assert_eq!(separation(&standing, tri, 5e-6, 0.02), None);
+        assert!(matches!(
+            separation(&standing, tri, 5e-6, 0.02),
+            ClosedForm::Hint(_)
+        ));
     }
 }
