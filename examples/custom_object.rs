@@ -2,7 +2,7 @@
 //! recorded grasps, a preference model trained on SIMULATED rankings of it,
 //! and one assisted command, with a picture.
 //!
-//! `cargo run --release --example custom_object` (about a second once
+//! `cargo run --release --example custom_object` (a few seconds once
 //! built). It ships a bottle (`examples/objects/bottle.obj`, 7 cm wide, 22
 //! cm tall, written by `MeshObject::lathe` from `mesh::bottle_profile`) and
 //! a grasp-sample file for two tasks, `pour` and `hand_over`
@@ -23,7 +23,7 @@ use std::path::{Path, PathBuf};
 
 use prefgrasp::assistant::TrainSettings;
 use prefgrasp::control::cup::HumanCommand;
-use prefgrasp::control::prelude::GaussianParams;
+use prefgrasp::control::prelude::{GaussianParams, SqpSettings};
 use prefgrasp::control::samples::GraspSamples;
 use prefgrasp::features::{Environment, ExecutionSettings, PreparedHand};
 use prefgrasp::geometry::{
@@ -33,7 +33,8 @@ use prefgrasp::geometry::{
 use prefgrasp::kinematics::{Hand, LimitMode, Vector, builtin};
 use prefgrasp::study::scenario::Scenario;
 use prefgrasp::study::simulate::SimulationConfig;
-use prefgrasp::{Assistant, AssistantModel, Command};
+use prefgrasp::study::stream::TeleopStream;
+use prefgrasp::{Assistant, AssistantModel, Command, Hysteresis, HysteresisConfig, MostPreferred};
 
 fn main() -> Result<(), Box<dyn Error>> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/objects");
@@ -175,29 +176,46 @@ fn main() -> Result<(), Box<dyn Error>> {
         g.settle.contacts.len()
     );
 
-    // 8. The cost of one decision on the bottle: `--cycles N` assists (200
-    // by default) through the held-out commands in turn, each a different
-    // task and grasp from the last (the worst case for warm starts).
+    // 8. The cost of one decision on the bottle in a control loop: a
+    // SIMULATED operator's stream of grasps ending in the first four
+    // held-out commands (approach, pre-shape, grasp; 200 Hz, a tremor,
+    // a reset between grasps), through the control-loop assistant of the
+    // cup's streaming bench (a budget of 2 SQP runs, hysteresis), with the
+    // strategies' stages side by side and in turn, called alternately on
+    // the same cycles. `--cycles N` (1000 by default: the 5 s stream).
     let cycles: usize = std::env::args()
         .skip_while(|a| a != "--cycles")
         .nth(1)
         .map(|v| v.parse())
         .transpose()?
-        .unwrap_or(200);
-    // The same assistant with its strategies' stages in turn rather than
-    // side by side, called alternately on the same commands.
-    let mut in_turn = Assistant::builder(robot.clone())
-        .object(object.clone())
-        .task_models(models)
-        .model(model)
-        .parallel(false)
-        .build()?;
+        .unwrap_or(1000);
+    let stream = TeleopStream::through(&human.hand, &held_out[..4], 1, 5.0, 200.0)?;
+    let mut loops = [true, false]
+        .into_iter()
+        .map(|parallel| {
+            Assistant::builder(robot.clone())
+                .object(object.clone())
+                .task_models(models.clone())
+                .model(model.clone())
+                .search_settings(SqpSettings::default().max_runs(Some(2)))
+                .policy(Box::new(Hysteresis::new(
+                    MostPreferred,
+                    HysteresisConfig::default(),
+                )?))
+                .parallel(parallel)
+                .build()
+        })
+        .collect::<Result<Vec<_>, _>>()?;
     let mut times = [Vec::with_capacity(cycles), Vec::with_capacity(cycles)];
     for k in 0..cycles {
-        let c = Command::new(held_out[k % held_out.len()].configuration.clone());
+        let cycle = stream.cycle(k % stream.len());
+        let c = Command::new(cycle.configuration);
         for j in 0..2 {
             let m = (k + j) % 2;
-            let a = if m == 0 { &mut assistant } else { &mut in_turn };
+            let a = &mut loops[m];
+            if cycle.first {
+                a.reset();
+            }
             let start = std::time::Instant::now();
             let out = a.assist(&c)?;
             times[m].push(start.elapsed().as_secs_f64() * 1e6);
@@ -212,8 +230,7 @@ fn main() -> Result<(), Box<dyn Error>> {
             times.last(),
         ) {
             println!(
-                "assist on the bottle (stages {name}), {cycles} cycles over {} held-out commands: p50 {p50:.0} us, p99 {p99:.0} us, max {max:.0} us",
-                held_out.len()
+                "assist on the bottle in a SIMULATED stream (stages {name}), {cycles} cycles: p50 {p50:.0} us, p99 {p99:.0} us, max {max:.0} us"
             );
         }
     }

@@ -231,6 +231,46 @@ impl TeleopStream {
         })
     }
 
+    /// A stream of grasps ending in `commands` in turn (any object's: a
+    /// lab's recorded operator grasps, say), each approached as in
+    /// [`TeleopStream::simulated`]; the approaches and then the tremor are
+    /// drawn from `seed`.
+    ///
+    /// # Errors
+    /// [`StudyError::InvalidConfig`] for no commands, or a rate or length
+    /// that is not positive and finite.
+    pub fn through(
+        human: &Hand,
+        commands: &[HumanCommand],
+        seed: u64,
+        seconds: f64,
+        hz: f64,
+    ) -> Result<Self> {
+        for (field, v) in [("seconds", seconds), ("hz", hz)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(crate::error::invalid(field, format!("{v} is not positive")));
+            }
+        }
+        if commands.is_empty() {
+            return Err(crate::error::invalid(
+                "commands",
+                "no command to end a grasp in",
+            ));
+        }
+        let mut rng = StdRng::seed_from_u64(seed);
+        let grasps = commands
+            .iter()
+            .map(|c| StreamGrasp::ending_in(human, c, &mut rng))
+            .collect();
+        let tremor = Tremor::new(&mut rng);
+        Ok(Self {
+            grasps,
+            tremor,
+            hz,
+            seconds,
+        })
+    }
+
     /// The number of cycles, `round(seconds * hz)`.
     pub fn len(&self) -> usize {
         (self.seconds * self.hz).round() as usize
@@ -312,6 +352,24 @@ mod tests {
                 .length();
             assert!(d < 1e-2, "{d}");
         }
+        // the same stream through the same commands' grasps: each ends in
+        // its command
+        let commands: Vec<HumanCommand> = (0..3)
+            .map(|i| {
+                data.sample_command(&human, i % 3, &mut StdRng::seed_from_u64(i as u64))
+                    .expect("command")
+            })
+            .collect();
+        let through = TeleopStream::through(&human, &commands, 2, 1.5, 200.0).expect("stream");
+        assert_eq!(through.grasps.len(), 3);
+        assert_eq!(through.len(), 300);
+        for (g, c) in through.grasps.iter().zip(&commands) {
+            assert_eq!(g.end, c.configuration.base);
+            assert_eq!(g.closed, c.configuration.joints);
+            assert_eq!(g.task, c.task);
+        }
+        assert!(TeleopStream::through(&human, &[], 2, 1.0, 200.0).is_err());
+        assert!(TeleopStream::through(&human, &commands, 2, -1.0, 200.0).is_err());
         assert!(TeleopStream::simulated(&human, &data, 1, 0.0, 200.0).is_err());
         assert!(TeleopStream::simulated(&human, &data, 1, 1.0, f64::NAN).is_err());
     }
