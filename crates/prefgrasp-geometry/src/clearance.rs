@@ -287,18 +287,28 @@ pub(crate) fn triangle_separation(
         |t, best| {
             let face = faces.get(t as usize)?;
             let n = face.normal;
-            let below = n.dot(q.core.support(-n)) - q.radius;
-            let above = n.dot(q.core.support(n)) + q.radius;
+            let (low, high) = (q.core.support(-n), q.core.support(n));
+            let below = n.dot(low) - q.radius;
+            let above = n.dot(high) + q.radius;
             let plane = (below - face.offset).max(face.offset - above);
             if plane >= best {
                 return None;
+            }
+            // the shape's point nearest the face's plane over the face: the
+            // plane's bound is the distance
+            if plane > 0.0 {
+                let nearest = if below > face.offset { low } else { high };
+                if triangle::projects_inside(nearest, face.corners, n) {
+                    return Some(plane);
+                }
             }
             let start = match triangle::separation(q, face.corners, tol, RELATIVE) {
                 ClosedForm::Certified(d) => {
                     let d = d.max(plane);
                     return (d < best).then_some(d);
                 }
-                ClosedForm::Hint(v) => v,
+                ClosedForm::Hint(lower, _) if lower.max(plane) >= best => return None,
+                ClosedForm::Hint(_, v) => v,
                 ClosedForm::Unknown => q.core.centre() - face.corners[0],
             };
             let triangle = Rounded {

@@ -57,6 +57,15 @@ pub(crate) fn closest_on_triangle(p: Vector, [a, b, c]: [Vector; 3]) -> Vector {
     a + ab * (vb / denom) + ac * (vc / denom)
 }
 
+/// Whether `p` projects along the unit normal `n` of triangle `tri` into
+/// the triangle (its boundary included).
+pub(crate) fn projects_inside(p: Vector, [a, b, c]: [Vector; 3], n: Vector) -> bool {
+    n != Vector::ZERO
+        && [(a, b), (b, c), (c, a)]
+            .iter()
+            .all(|&(u, v)| (v - u).cross(p - u).dot(n) >= 0.0)
+}
+
 /// The closest points `(on pq, on rs)` of segments `pq` and `rs`.
 pub(crate) fn closest_segments(p: Vector, q: Vector, r: Vector, s: Vector) -> (Vector, Vector) {
     let (d1, d2, w) = (q - p, s - r, p - r);
@@ -133,9 +142,10 @@ pub(crate) enum ClosedForm {
     /// A certified lower bound on the distance, within the tolerance of
     /// it.
     Certified(f64),
-    /// Not certified; the direction from the triangle's nearest point to
-    /// the shape's core, a start for GJK.
-    Hint(Vector),
+    /// Not certified: a certified lower bound on the distance (the
+    /// capsule's, for a cylinder), and the direction from the triangle's
+    /// nearest point to the shape's core, a start for GJK.
+    Hint(f64, Vector),
     /// Not a segment-cored shape, or its core crossing the triangle: no
     /// hint.
     Unknown,
@@ -164,7 +174,7 @@ pub(crate) fn separation(shape: &Rounded, tri: [Vector; 3], tol: f64, rel: f64) 
     if gap <= r || lower <= 0.0 {
         // the capsule overlaps: the cylinder may not, toward the core
         return if gap > 0.0 {
-            ClosedForm::Hint(-e)
+            ClosedForm::Hint(lower, -e)
         } else {
             ClosedForm::Unknown
         };
@@ -176,14 +186,14 @@ pub(crate) fn separation(shape: &Rounded, tri: [Vector; 3], tol: f64, rel: f64) 
     let across = e - u * e.dot(u);
     let l = across.length();
     if l <= 1e-12 * gap {
-        return ClosedForm::Hint(-e);
+        return ClosedForm::Hint(lower, -e);
     }
     let side = x + across * (r / l);
     let upper = (y - side).length() - shape.radius;
     if upper - lower <= tol + rel * upper.max(0.0) {
         ClosedForm::Certified(lower)
     } else {
-        ClosedForm::Hint(side - y)
+        ClosedForm::Hint(lower, side - y)
     }
 }
 
@@ -322,7 +332,7 @@ mod tests {
         };
         assert!(matches!(
             separation(&standing, tri, 5e-6, 0.02),
-            ClosedForm::Hint(_)
+            ClosedForm::Hint(..)
         ));
     }
 }
