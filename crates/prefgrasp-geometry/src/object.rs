@@ -75,7 +75,7 @@ pub(crate) struct Face {
 impl MeshGeometry {
     /// Prepares a closed mesh: its centroid, outer radius, the triangles'
     /// planes, and a grid of its exact signed distances (at most 24 000
-    /// vertices, a closest-point search each: about 40 ms for a mesh of a
+    /// vertices, a closest-point search each: about 55 ms for a mesh of a
     /// few thousand triangles) from which settling bounds the distance of
     /// any point cheaply.
     ///
