@@ -57,8 +57,9 @@ pub(crate) fn closest_on_triangle(p: Vector, [a, b, c]: [Vector; 3]) -> Vector {
     a + ab * (vb / denom) + ac * (vc / denom)
 }
 
-/// Whether `p` projects along the unit normal `n` of triangle `tri` into
-/// the triangle (its boundary included).
+/// Whether `p` projects along the normal `n` of triangle `tri` (any
+/// length, the winding's direction) into the triangle, its boundary
+/// included: the same side of every edge as the normal.
 pub(crate) fn projects_inside(p: Vector, [a, b, c]: [Vector; 3], n: Vector) -> bool {
     n != Vector::ZERO
         && [(a, b), (b, c), (c, a)]
@@ -111,11 +112,7 @@ pub(crate) fn closest_segment_triangle(p: Vector, q: Vector, tri: [Vector; 3]) -
         let denom = sp - sq;
         if denom != 0.0 {
             let x = p + (q - p) * (sp / denom);
-            // inside the triangle: the same side of every edge as the normal
-            let inside = [(a, b), (b, c), (c, a)]
-                .iter()
-                .all(|&(u, v)| (v - u).cross(x - u).dot(n) >= 0.0);
-            if inside && n != Vector::ZERO {
+            if projects_inside(x, tri, n) {
                 return (x, x);
             }
         }

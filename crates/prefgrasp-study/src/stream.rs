@@ -175,6 +175,16 @@ pub struct StreamCycle {
     pub configuration: HandConfiguration,
 }
 
+/// A stream's length and rate, each positive and finite.
+fn check_timing(seconds: f64, hz: f64) -> Result<()> {
+    for (field, v) in [("seconds", seconds), ("hz", hz)] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(crate::error::invalid(field, format!("{v} is not positive")));
+        }
+    }
+    Ok(())
+}
+
 /// An operator's stream: four grasps of the cup (Use by the handle, Move
 /// from the top or side, Hand Over by the rim, Use by the body) made in
 /// `seconds` at `hz` cycles a second, with one tremor throughout.
@@ -204,11 +214,7 @@ impl TeleopStream {
         seconds: f64,
         hz: f64,
     ) -> Result<Self> {
-        for (field, v) in [("seconds", seconds), ("hz", hz)] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(crate::error::invalid(field, format!("{v} is not positive")));
-            }
-        }
+        check_timing(seconds, hz)?;
         let mut rng = StdRng::seed_from_u64(seed);
         let move_habit = if rng.random::<bool>() { "top" } else { "side" };
         let plan = [
@@ -246,11 +252,7 @@ impl TeleopStream {
         seconds: f64,
         hz: f64,
     ) -> Result<Self> {
-        for (field, v) in [("seconds", seconds), ("hz", hz)] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(crate::error::invalid(field, format!("{v} is not positive")));
-            }
-        }
+        check_timing(seconds, hz)?;
         if commands.is_empty() {
             return Err(crate::error::invalid(
                 "commands",
