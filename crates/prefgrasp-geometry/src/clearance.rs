@@ -667,25 +667,34 @@ impl Clearance<'_> {
     pub(crate) fn overlap_radius(&self, s: &PlacedShape) -> f64 {
         let object = self.object;
         if let ObjectRef::Mesh(m) = object {
-            // a mesh's signed distance costs a point projection: the ball
-            // at the centre only (the others' depths are bounded by the
-            // centre's and their offsets, 1-Lipschitz, and cost as much)
-            let (lower, upper) = m.sdf_bounds(s.centre);
+            // the balls along the core as for the cup, each bounded by the
+            // mesh's distance grid first (its upper bound gives a smaller
+            // radius where the ball certainly reaches in: still
+            // certified), the exact signed distance only where the grid
+            // cannot tell
+            let (lower, _) = m.sdf_bounds(s.centre);
             if lower >= s.radius {
                 return 0.0;
             }
-            let Some((_, _, rho)) = core_balls(&rounded(s)) else {
+            let Some((c, e, rho)) = core_balls(&rounded(s)) else {
                 return 0.0;
             };
-            // the grid's bounds where they decide (a smaller radius where
-            // the ball certainly reaches in: still certified)
-            if lower >= rho {
-                return 0.0;
+            let probe = |x: Vector| {
+                let (lower, upper) = m.sdf_bounds(x);
+                if lower >= rho {
+                    0.0
+                } else if upper < rho {
+                    rho - upper
+                } else {
+                    (rho - m.sdf(x)).max(0.0)
+                }
+            };
+            if e == Vector::ZERO {
+                return probe(c);
             }
-            if upper < rho {
-                return rho - upper;
-            }
-            return (rho - m.sdf(s.centre)).max(0.0);
+            return (0..5)
+                .map(|k| probe(c + e * (0.5 * k as f64 - 1.0)))
+                .fold(0.0_f64, f64::max);
         }
         if object.sdf(s.centre) >= s.radius {
             return 0.0;
@@ -1060,6 +1069,80 @@ mod tests {
                 );
             }
         }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(300))]
+        /// A mesh's overlap radius is certified: the shape moved by less
+        /// than it in any direction still crosses the mesh's surface or
+        /// lies inside it (parry3d's intersection test and the mesh's
+        /// exact signed distance), and some shapes get one.
+        #[test]
+        fn mesh_overlap_radius_is_sound(
+            x in -0.07..0.07f64, y in -0.07..0.07f64, z in -0.02..0.13f64,
+            ax in -1.0..1.0f64, ay in -1.0..1.0f64, az in -1.0..1.0f64,
+            r in 0.004..0.012f64, h in 0.005..0.03f64, kind in 0u8..4,
+            dx in -1.0..1.0f64, dy in -1.0..1.0f64, dz in -1.0..1.0f64, share in 0.0..0.999f64,
+            outward in any::<bool>(),
+        ) {
+            prop_assume!(ax.hypot(ay).hypot(az) > 0.1 && dx.hypot(dy).hypot(dz) > 0.1);
+            let mesh = mesh_cup();
+            let c = Clearance::new(mesh);
+            let s = placed([x, y, z], [ax, ay, az], primitive(kind, r, h));
+            let o = c.overlap_radius(&s);
+            prop_assert!(o >= 0.0);
+            if o > 0.0 {
+                let mut moved = s;
+                // a random direction, or the way out: up the signed
+                // distance's gradient at the centre (central differences)
+                let sdf = |p: Vector| mesh.mesh().signed_distance(p).expect("finite");
+                let e = 1e-6;
+                let grad = Vector::new(
+                    sdf(s.centre + Vector::X * e) - sdf(s.centre - Vector::X * e),
+                    sdf(s.centre + Vector::Y * e) - sdf(s.centre - Vector::Y * e),
+                    sdf(s.centre + Vector::Z * e) - sdf(s.centre - Vector::Z * e),
+                );
+                let dir = if outward && grad.length() > 0.0 {
+                    grad.normalize()
+                } else {
+                    Vector::new(dx, dy, dz).normalize()
+                };
+                let off = dir * (share * o);
+                moved.pose.translation += off;
+                moved.centre += off;
+                let (shape, pose) = crate::queries::parry_of(&moved);
+                let crossing = parry3d_f64::query::intersection_test(
+                    &Pose::IDENTITY, mesh.mesh().whole(), &pose, shape.as_shape(),
+                ).expect("supported").intersecting;
+                let inside = mesh.mesh().signed_distance(moved.centre).expect("finite") < 0.0;
+                prop_assert!(crossing || inside, "moved {} of {}", share * o, o);
+            }
+        }
+    }
+
+    /// Shapes straddling the surface with their centres outside get an
+    /// overlap radius from the balls along their cores (the centre's
+    /// ball alone gives none).
+    #[test]
+    fn a_mesh_overlap_is_found_off_the_centre() {
+        let mesh = mesh_cup();
+        let c = Clearance::new(mesh);
+        // a radial capsule through the wall, away from the handle: its
+        // centre 6 mm outside the outer surface, its inner end 2 mm in
+        let solid = CupGeometry::new(&Cup::default()).expect("cup").solid;
+        let out = -solid.handle_direction;
+        let c0 = out * (solid.radius + 0.006) + Vector::new(0.0, 0.0, 0.05);
+        let s = placed(
+            [c0.x, c0.y, c0.z],
+            [out.x, out.y, out.z],
+            Primitive::Capsule {
+                radius: 0.002,
+                half_length: 0.008,
+            },
+        );
+        assert!(mesh.mesh().signed_distance(s.centre).expect("finite") > 0.003);
+        let o = c.overlap_radius(&s);
+        assert!(o > 0.001, "overlap radius {o}");
     }
 
     /// The default cup tessellated at 24 azimuths, as a mesh object (built
