@@ -329,7 +329,21 @@ fn mesh_contacts(
             continue;
         }
         let (hp, hpose) = parry_of(s);
-        let c = query::contact(&id, tri, &hpose, hp.as_shape(), margin).map_err(unsupported)?;
+        let c = match &hp {
+            // a capsule as its segment and radius: parry3d's GJK is exact
+            // on the segment (a polytope), and stops at a relative gap on
+            // the rounded capsule (0.8 % seen against a triangle's edge)
+            ParryPrimitive::Capsule(cap) => {
+                query::contact(&id, tri, &hpose, &cap.segment, margin + cap.radius)
+                    .map_err(unsupported)?
+                    .map(|mut c| {
+                        c.dist -= cap.radius;
+                        c.point2 -= c.normal1 * cap.radius;
+                        c
+                    })
+            }
+            _ => query::contact(&id, tri, &hpose, hp.as_shape(), margin).map_err(unsupported)?,
+        };
         let at = |distance, hand_point, cup_point, normal| HandCupContact {
             shape: si,
             link: s.link,
@@ -365,8 +379,20 @@ fn mesh_contacts(
                 break;
             }
             let (hp, hpose) = parry_of(&hand.shapes[si]);
-            let d = query::distance(&id, tri, &hpose, hp.as_shape()).map_err(unsupported)?;
-            min_distance = min_distance.min(d.distance);
+            let d = match &hp {
+                ParryPrimitive::Capsule(cap) => {
+                    query::distance(&id, tri, &hpose, &cap.segment)
+                        .map_err(unsupported)?
+                        .distance
+                        - cap.radius
+                }
+                _ => {
+                    query::distance(&id, tri, &hpose, hp.as_shape())
+                        .map_err(unsupported)?
+                        .distance
+                }
+            };
+            min_distance = min_distance.min(d);
         }
     }
     Ok((contacts, min_distance))

@@ -139,8 +139,9 @@ proptest! {
         prop_assert!((c.normal.length() - 1.0).abs() < 1e-9);
         if kind < 2 && truth > 1e-5 {
             // balls and capsules apart: against the exact gap, to 10 um
-            // (parry3d's GJK on the triangles stops at a relative gap:
-            // 2.2 um off at 4.5 mm is the worst case found)
+            // (capsules are queried by their segments, on which parry3d's
+            // GJK is exact; on the rounded capsule it stopped 19 um off at
+            // 2.3 mm, `a_capsule_below_an_edge_gets_the_exact_gap`)
             let half = if kind == 1 { b } else { 0.0 };
             let core = (
                 s.pose.transform_point(Vector::new(0.0, 0.0, -half)),
@@ -365,4 +366,52 @@ fn exact_gap(core: (Vector, Vector), radius: f64) -> f64 {
         if at(x1) <= at(x2) { hi = x2 } else { lo = x1 }
     }
     at(0.5 * (lo + hi)).min(at(0.0)).min(at(1.0)) - radius
+}
+
+/// A case the proptest above found (its failures cannot be kept in a file
+/// from an integration test): a capsule 2.3 mm below the prism's bottom
+/// edge, where parry3d's GJK on the rounded capsule stopped 19 µm above
+/// the exact gap. The mesh's contacts query the capsule's segment, on
+/// which GJK is exact.
+#[test]
+fn a_capsule_below_an_edge_gets_the_exact_gap() {
+    let axis = Vector::new(0.76581480725644, -0.3236695166149867, 0.8178964247923345);
+    let rot = parry3d_f64::math::Rotation::from_scaled_axis(axis.normalize() * -2.7027672094777797);
+    let (radius, half) = (0.00883489366301191, 0.006288154607680974);
+    let az = -2.4746706766478703_f64;
+    let dir = Vector::new(az.cos(), az.sin(), 0.0);
+    let base = Vector::new(0.0, 0.0, -0.00481278932662437);
+    let at = |r: f64| {
+        PlacedShape::new(
+            Pose::from_parts(base + dir * r, rot),
+            primitive(1, radius, half),
+            None,
+        )
+    };
+    // where the convex reference's gap is 2.35 mm, as the proptest placed it
+    let (mut lo, mut hi) = (0.0, 0.3);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if reference_distance(&at(mid)) < 0.0023466344524524447 {
+            lo = mid
+        } else {
+            hi = mid
+        }
+    }
+    let s = at(0.5 * (lo + hi));
+    let report = hand_cup_contacts(&object(), &one_shape(s), 0.01).expect("contacts");
+    let c = report.contacts[0];
+    let core = (
+        s.pose.transform_point(Vector::new(0.0, 0.0, -half)),
+        s.pose.transform_point(Vector::new(0.0, 0.0, half)),
+    );
+    let exact = exact_gap(core, radius);
+    assert!(exact > 1e-3 && exact < 5e-3, "gap {exact}");
+    assert!(
+        (c.distance - exact).abs() < 1e-7,
+        "mesh {} exact {exact}",
+        c.distance
+    );
+    assert!(((c.hand_point - c.cup_point).length() - c.distance).abs() < 1e-9);
+    assert!((report.min_distance - exact).abs() < 1e-7);
 }
