@@ -624,7 +624,7 @@ impl MeshObject {
 
     /// The unit normal of triangle `t` by its winding (outward for a closed
     /// mesh); `None` for an index out of range.
-    fn winding_normal(&self, t: u32) -> Option<Vector> {
+    pub(crate) fn winding_normal(&self, t: u32) -> Option<Vector> {
         self.triangles
             .get(t as usize)
             .map(|t| {

@@ -96,14 +96,14 @@ impl MeshGeometry {
         let faces = mesh
             .triangles()
             .iter()
-            .map(|t| {
+            .zip(0u32..)
+            .map(|(t, k)| {
                 let corners = t.map(|i| mesh.vertices()[i as usize]);
-                let [a, b, c] = corners;
-                let normal = (b - a).cross(c - a).normalize_or_zero();
+                let normal = mesh.winding_normal(k).unwrap_or(Vector::ZERO);
                 Face {
                     corners,
                     normal,
-                    offset: normal.dot(a),
+                    offset: normal.dot(corners[0]),
                 }
             })
             .collect();
