@@ -618,6 +618,20 @@ fn core_balls(q: &Rounded) -> Option<(Vector, Vector, f64)> {
     }
 }
 
+/// The deepest reach of the balls inside `q` along its core (five where
+/// it has a length, [`core_balls`]) into an object, 0 when none reaches
+/// in: `reach(x, ρ)` is how far the ball of centre `x` and radius `ρ`
+/// reaches in (`ρ` less the signed distance of `x`, or a smaller bound).
+fn ball_overlap(q: &Rounded, reach: impl Fn(Vector, f64) -> f64) -> f64 {
+    match core_balls(q) {
+        None => 0.0,
+        Some((c, e, rho)) if e == Vector::ZERO => reach(c, rho).max(0.0),
+        Some((c, e, rho)) => (0..5)
+            .map(|k| reach(c + e * (0.5 * k as f64 - 1.0), rho))
+            .fold(0.0_f64, f64::max),
+    }
+}
+
 impl Clearance<'_> {
     /// The smallest [`Clearance::shape`] over `idx` of `shapes`; stops at
     /// the first overlap (0).
@@ -676,39 +690,22 @@ impl Clearance<'_> {
             if lower >= s.radius {
                 return 0.0;
             }
-            let Some((c, e, rho)) = core_balls(&rounded(s)) else {
-                return 0.0;
-            };
-            let probe = |x: Vector| {
+            return ball_overlap(&rounded(s), |x, rho| {
                 let (lower, upper) = m.sdf_bounds(x);
                 if lower >= rho {
                     0.0
                 } else if upper < rho {
                     rho - upper
                 } else {
-                    (rho - m.sdf(x)).max(0.0)
+                    rho - m.sdf(x)
                 }
-            };
-            if e == Vector::ZERO {
-                return probe(c);
-            }
-            return (0..5)
-                .map(|k| probe(c + e * (0.5 * k as f64 - 1.0)))
-                .fold(0.0_f64, f64::max);
+            });
         }
         if object.sdf(s.centre) >= s.radius {
             return 0.0;
         }
-        let probe = |x: Vector, rho: f64| rho - object.sdf(x);
         let q = rounded(s);
-        // the balls along the core, five where it has a length
-        let balls = match core_balls(&q) {
-            None => 0.0,
-            Some((c, e, rho)) if e == Vector::ZERO => probe(c, rho).max(0.0),
-            Some((c, e, rho)) => (0..5)
-                .map(|k| probe(c + e * (0.5 * k as f64 - 1.0), rho))
-                .fold(0.0_f64, f64::max),
-        };
+        let balls = ball_overlap(&q, |x, rho| rho - object.sdf(x));
         if balls > 0.0 {
             return balls;
         }

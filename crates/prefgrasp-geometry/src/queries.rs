@@ -298,6 +298,18 @@ fn cup_contacts(
     Ok((contacts, min_distance))
 }
 
+/// What a mesh's contact queries ask parry3d about a hand shape, and the
+/// radius to take off its answer: a capsule as its segment and radius
+/// (parry3d's GJK is exact on the segment, a polytope, and stops at a
+/// relative gap on the rounded capsule: 0.8 % seen against a triangle's
+/// edge), any other shape as itself.
+fn mesh_query_shape(hp: &ParryPrimitive) -> (&dyn parry3d_f64::shape::Shape, f64) {
+    match hp {
+        ParryPrimitive::Capsule(cap) => (&cap.segment, cap.radius),
+        _ => (hp.as_shape(), 0.0),
+    }
+}
+
 /// [`cup_contacts`] on a mesh.
 fn mesh_contacts(
     mesh: &MeshGeometry,
@@ -329,21 +341,16 @@ fn mesh_contacts(
             continue;
         }
         let (hp, hpose) = parry_of(s);
-        let c = match &hp {
-            // a capsule as its segment and radius: parry3d's GJK is exact
-            // on the segment (a polytope), and stops at a relative gap on
-            // the rounded capsule (0.8 % seen against a triangle's edge)
-            ParryPrimitive::Capsule(cap) => {
-                query::contact(&id, tri, &hpose, &cap.segment, margin + cap.radius)
-                    .map_err(unsupported)?
-                    .map(|mut c| {
-                        c.dist -= cap.radius;
-                        c.point2 -= c.normal1 * cap.radius;
-                        c
-                    })
-            }
-            _ => query::contact(&id, tri, &hpose, hp.as_shape(), margin).map_err(unsupported)?,
-        };
+        let (core, r) = mesh_query_shape(&hp);
+        let c = query::contact(&id, tri, &hpose, core, margin + r)
+            .map_err(unsupported)?
+            .map(|mut c| {
+                if r > 0.0 {
+                    c.dist -= r;
+                    c.point2 -= c.normal1 * r;
+                }
+                c
+            });
         let at = |distance, hand_point, cup_point, normal| HandCupContact {
             shape: si,
             link: s.link,
@@ -379,20 +386,11 @@ fn mesh_contacts(
                 break;
             }
             let (hp, hpose) = parry_of(&hand.shapes[si]);
-            let d = match &hp {
-                ParryPrimitive::Capsule(cap) => {
-                    query::distance(&id, tri, &hpose, &cap.segment)
-                        .map_err(unsupported)?
-                        .distance
-                        - cap.radius
-                }
-                _ => {
-                    query::distance(&id, tri, &hpose, hp.as_shape())
-                        .map_err(unsupported)?
-                        .distance
-                }
-            };
-            min_distance = min_distance.min(d);
+            let (core, r) = mesh_query_shape(&hp);
+            let d = query::distance(&id, tri, &hpose, core)
+                .map_err(unsupported)?
+                .distance;
+            min_distance = min_distance.min(if r > 0.0 { d - r } else { d });
         }
     }
     Ok((contacts, min_distance))
