@@ -25,15 +25,17 @@ use prefgrasp::assistant::TrainSettings;
 use prefgrasp::control::cup::HumanCommand;
 use prefgrasp::control::prelude::{GaussianParams, SqpSettings};
 use prefgrasp::control::samples::GraspSamples;
+use prefgrasp::control::strategy::strategy_colour;
 use prefgrasp::features::{Environment, ExecutionSettings, PreparedHand};
-use prefgrasp::geometry::{
-    CameraPreset, FigureScene, GraspObject, LabelledScene, LinkColours, MeshObject, MeshSettings,
-    Picture, PosedHand, Rgb, ShadedRenderer, ShadedSettings, strategy_colour,
-};
+use prefgrasp::geometry::{GraspObject, MeshObject, MeshSettings, PosedHand};
 use prefgrasp::kinematics::{Hand, LimitMode, Vector, builtin};
 use prefgrasp::study::scenario::Scenario;
 use prefgrasp::study::simulate::SimulationConfig;
 use prefgrasp::study::stream::TeleopStream;
+use prefgrasp::viz::{
+    CameraPreset, FigureScene, LabelledScene, LinkColours, Picture, Rgb, ShadedRenderer,
+    ShadedSettings,
+};
 use prefgrasp::{Assistant, AssistantModel, Command, Hysteresis, HysteresisConfig, MostPreferred};
 
 fn main() -> Result<(), Box<dyn Error>> {
@@ -287,7 +289,7 @@ fn picture(panels: &[Panel], object: &GraspObject) -> Result<Picture, Box<dyn Er
         let mut scene = FigureScene::new();
         scene.add_hand(
             posed,
-            &LinkColours::by_finger(hand, strategy_colour(strategy)),
+            &LinkColours::by_finger(hand, Rgb::from(strategy_colour(strategy))),
         )?;
         scene.add_object(object, OBJECT_COLOUR);
         scene.add_contacts(contacts)?;
@@ -298,7 +300,7 @@ fn picture(panels: &[Panel], object: &GraspObject) -> Result<Picture, Box<dyn Er
         .zip(&scenes)
         .map(|((strategy, line, ..), scene)| LabelledScene {
             scene,
-            colour: strategy_colour(strategy),
+            colour: Rgb::from(strategy_colour(strategy)),
             title: strategy,
             subtitle: line,
         })

@@ -20,7 +20,8 @@ use std::time::Instant;
 
 use prefgrasp::control::prelude::{CupModels, CupTaskData, IntentModel, StrategyInput};
 use prefgrasp::features::{Environment, ExecutedProposal, ExecutionSettings, PreparedHand};
-use prefgrasp::geometry::{PosedHand, hand_cup_contacts, object_grasp_quality};
+use prefgrasp::geometry::{PosedHand, hand_cup_contacts};
+use prefgrasp::grasp::object_grasp_quality;
 use prefgrasp::kinematics::{LimitMode, WorkspaceBox, builtin};
 use serde::Serialize;
 
@@ -168,7 +169,7 @@ fn main() -> Result<(), Box<dyn Error>> {
                 let contacts: Vec<_> = report
                     .contacts
                     .iter()
-                    .map(|c| prefgrasp::geometry::ContactPoint {
+                    .map(|c| prefgrasp::grasp::ContactPoint {
                         point: c.cup_point,
                         normal: c.normal,
                     })

@@ -5,13 +5,14 @@ use std::path::PathBuf;
 
 use prefgrasp::control::prelude::{CupTaskData, SeedableRng, USE_TASK};
 use prefgrasp::control::rand::rngs::StdRng;
+use prefgrasp::control::strategy::strategy_colour;
 use prefgrasp::features::PreparedHand;
-use prefgrasp::geometry::{
-    CameraPreset, Cup, CupGeometry, ExportMaterial, ExportSettings, FigureScene, HandShapes,
-    LabelledScene, LinkColours, Picture, PosedHand, Rgb, SceneExport, ShadedRenderer,
-    ShadedSettings, hand_cup_contacts, strategy_colour,
-};
+use prefgrasp::geometry::{Cup, CupGeometry, HandShapes, PosedHand, hand_cup_contacts};
 use prefgrasp::kinematics::{Hand, HandConfiguration, LimitMode, Vector, builtin};
+use prefgrasp::viz::{
+    CameraPreset, ExportMaterial, ExportSettings, FigureScene, LabelledScene, LinkColours, Picture,
+    Rgb, SceneExport, ShadedRenderer, ShadedSettings,
+};
 use prefgrasp::{Assistant, Command};
 
 fn main() -> Result<(), Box<dyn Error>> {
@@ -150,7 +151,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     let mut scene = SceneExport::new(ExportSettings::default())?;
     for p in &panels {
         let poses = p.hand.link_poses(&p.configuration, LimitMode::Clamp)?;
-        let colour = strategy_colour(&p.strategy);
+        let colour = Rgb::from(strategy_colour(&p.strategy));
         scene.add_hand(
             &p.strategy,
             &p.hand,
@@ -193,7 +194,7 @@ fn grasps_picture(panels: &[Panel], cup: &CupGeometry) -> Result<Picture, Box<dy
         let mut scene = FigureScene::new();
         scene.add_hand(
             &posed,
-            &LinkColours::by_finger(&p.hand, strategy_colour(&p.strategy)),
+            &LinkColours::by_finger(&p.hand, Rgb::from(strategy_colour(&p.strategy))),
         )?;
         scene.add_cup(cup, CUP_COLOUR);
         scene.add_contacts(&p.contacts)?;
@@ -204,7 +205,7 @@ fn grasps_picture(panels: &[Panel], cup: &CupGeometry) -> Result<Picture, Box<dy
         .zip(&scenes)
         .map(|(p, scene)| LabelledScene {
             scene,
-            colour: strategy_colour(&p.strategy),
+            colour: Rgb::from(strategy_colour(&p.strategy)),
             title: &p.lines[0],
             subtitle: &p.lines[1],
         })

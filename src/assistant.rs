@@ -38,7 +38,8 @@ use crate::features::{
     Environment, ExecutedProposal, ExecutionSettings, FeatureGrasp, FeatureMatrix,
     InterpretationLayer, Operator, PreparedHand, ProposedGrasp,
 };
-use crate::geometry::{CupGeometry, GraspObject, SettleMemory};
+use crate::geometry::{CupGeometry, GraspObject};
+use crate::grasp::SettleMemory;
 use crate::kinematics::{
     AttributeBounds, GraspAttributes, Hand, HandConfiguration, Vector, WorkspaceBox, builtin,
 };

@@ -12,7 +12,9 @@
 //! | module | crate | owns |
 //! |---|---|---|
 //! | [`kinematics`] | `prefgrasp-kinematics` | URDF hands, forward kinematics, grasp attributes, mappings |
-//! | [`geometry`] | `prefgrasp-geometry` | the cup, hand shapes, contacts, rendering |
+//! | [`geometry`] | `prefgrasp-geometry` | the object (cup or mesh), hand shapes, contacts, clearance, depth rendering |
+//! | [`grasp`] | `prefgrasp-grasp` | executing a grasp on the object, grasp quality |
+//! | [`viz`] | `prefgrasp-viz` | shaded pictures and glTF scene files of grasps |
 //! | [`control`] | `prefgrasp-control` | task models, KL divergences, strategies, solver |
 //! | [`features`] | `prefgrasp-features` | the preference features O1-O5 |
 //! | [`model`] | `prefgrasp-model` | preference network, SMU training, metrics |
@@ -67,10 +69,12 @@ pub use assistant::{
 pub use prefgrasp_control as control;
 pub use prefgrasp_features as features;
 pub use prefgrasp_geometry as geometry;
+pub use prefgrasp_grasp as grasp;
 pub use prefgrasp_kinematics as kinematics;
 pub use prefgrasp_model as model;
 pub use prefgrasp_study as study;
 pub use prefgrasp_transfer as transfer;
+pub use prefgrasp_viz as viz;
 
 /// The most used items of every crate, in one import.
 pub mod prelude {
@@ -87,8 +91,10 @@ pub mod prelude {
     };
     pub use prefgrasp_features::prelude::*;
     pub use prefgrasp_geometry::prelude::*;
+    pub use prefgrasp_grasp::prelude::*;
     pub use prefgrasp_kinematics::prelude::*;
     pub use prefgrasp_model::prelude::*;
     pub use prefgrasp_study::prelude::{SourceKind, TrialRecord, TrialSet, TrialSource};
     pub use prefgrasp_transfer::prelude::*;
+    pub use prefgrasp_viz::prelude::*;
 }

@@ -7,9 +7,12 @@ pub enum AssistError {
     /// A kinematics error (the command, the hands).
     #[error(transparent)]
     Kinematics(#[from] crate::kinematics::Error),
-    /// A geometry error (shapes, contacts, settling, quality).
+    /// A geometry error (shapes, contacts, clearance, rendering).
     #[error(transparent)]
     Geometry(#[from] crate::geometry::GeometryError),
+    /// A grasp execution error (settling, quality).
+    #[error(transparent)]
+    Grasp(#[from] crate::grasp::GraspError),
     /// A control error (intent, strategies).
     #[error(transparent)]
     Control(#[from] crate::control::ControlError),

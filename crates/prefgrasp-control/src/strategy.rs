@@ -556,3 +556,29 @@ pub fn local_solve(
     });
     crate::solver::minimise(&obj, bounds, region.as_ref(), &[start], settings)
 }
+
+/// The colour (sRGB `[r, g, b]`) that stands for a strategy in figures and
+/// scene files: the palm colour of its hand. The built-in strategies
+/// (`intent`, `mimic`, `hybrid`) and the operator (`operator`, `human`)
+/// have their own; other names get one of four further colours by a hash
+/// of the name, the same for the same name.
+pub fn strategy_colour(name: &str) -> [u8; 3] {
+    match name {
+        "operator" | "human" => [222, 170, 135],
+        "intent" => [70, 90, 170],
+        "mimic" => [175, 60, 55],
+        "hybrid" => [120, 80, 150],
+        other => {
+            const MORE: [[u8; 3]; 4] = [
+                [60, 130, 120],
+                [150, 120, 60],
+                [100, 100, 100],
+                [160, 90, 130],
+            ];
+            let h = other
+                .bytes()
+                .fold(0u32, |h, b| h.wrapping_mul(31).wrapping_add(b as u32));
+            MORE[h as usize % MORE.len()]
+        }
+    }
+}

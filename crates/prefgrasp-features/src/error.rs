@@ -2,6 +2,7 @@
 
 use prefgrasp_control::ControlError;
 use prefgrasp_geometry::GeometryError;
+use prefgrasp_grasp::GraspError;
 use prefgrasp_kinematics::Error as KinematicsError;
 
 /// Everything that can go wrong computing features.
@@ -14,6 +15,9 @@ pub enum FeatureError {
     /// A geometry error (shapes, contacts, rendering).
     #[error(transparent)]
     Geometry(#[from] GeometryError),
+    /// A grasp execution error (settling, quality).
+    #[error(transparent)]
+    Grasp(#[from] GraspError),
     /// A control error (task model, intent).
     #[error(transparent)]
     Control(#[from] ControlError),

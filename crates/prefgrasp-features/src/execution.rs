@@ -10,7 +10,7 @@
 //! planned-grasp features.
 
 use prefgrasp_control::prelude::Proposal;
-use prefgrasp_geometry::{
+use prefgrasp_grasp::{
     GraspQuality, QualitySettings, SettleMemory, SettleReport, SettleSettings,
     object_grasp_quality, settle_remembering,
 };
@@ -75,7 +75,7 @@ impl ExecutionSettings {
     /// Checks the settings.
     ///
     /// # Errors
-    /// The geometry crate's [`prefgrasp_geometry::GeometryError::InvalidSetting`].
+    /// The grasp crate's [`prefgrasp_grasp::GraspError::InvalidSetting`].
     pub fn validate(&self) -> Result<()> {
         self.settle.validate()?;
         self.quality.validate()?;
@@ -106,7 +106,7 @@ impl ExecutedProposal {
     /// the executed grasp's quality.
     ///
     /// # Errors
-    /// The geometry errors of [`settle()`](prefgrasp_geometry::settle()) and [`object_grasp_quality`], and the
+    /// The geometry errors of [`settle()`](prefgrasp_grasp::settle()) and [`object_grasp_quality`], and the
     /// kinematics errors of the executed attributes.
     pub fn execute(
         planned: Proposal,
@@ -119,7 +119,7 @@ impl ExecutedProposal {
 
     /// [`ExecutedProposal::execute`] warm-started from the settle of a
     /// nearby plan, e.g. the same strategy's in the previous control cycle
-    /// ([`prefgrasp_geometry::settle_warm`]; `None` settles cold).
+    /// ([`prefgrasp_grasp::settle_warm`]; `None` settles cold).
     ///
     /// # Errors
     /// As [`ExecutedProposal::execute`].

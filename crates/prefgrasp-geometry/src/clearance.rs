@@ -1,5 +1,6 @@
-//! Fast clearance of hand primitives to the cup: what [`crate::settle`]
-//! asks hundreds of times per grasp, answered without contact manifolds.
+//! Fast clearance of hand primitives to the object: what settling a grasp
+//! (the `prefgrasp-grasp` crate) asks hundreds of times per grasp,
+//! answered without contact manifolds.
 //!
 //! A clearance is a *certified lower bound* on the distance between a hand
 //! primitive and the exact cup (the solid of [`crate::cup::CupSolid`]),
@@ -32,7 +33,7 @@ use parry3d_f64::math::Vector;
 
 use parry3d_f64::partitioning::BvhNode;
 
-use crate::cup::CupGeometry;
+use crate::cup::{CupGeometry, CupOracleData};
 use crate::error::Result;
 use crate::gjk::{self, Core, Rounded};
 use crate::object::{MeshGeometry, ObjectRef};
@@ -51,8 +52,12 @@ const RELATIVE: f64 = 0.02;
 /// the material (m): the GJK witness is an estimate.
 const WITNESS_MARGIN: f64 = 5e-4;
 
-/// Clearance queries against one object.
-pub(crate) struct Clearance<'a> {
+/// Clearance queries against one object: certified lower bounds on the
+/// separation of hand shapes from it (see the [module docs](self)).
+///
+/// Built once per object and query run ([`Clearance::new`]); a cup's
+/// convex pieces are built by the first oracle on that cup and shared.
+pub struct Clearance<'a> {
     object: ObjectRef<'a>,
     /// The cup's pieces, for a cup.
     cup: Option<CupOracle<'a>>,
@@ -72,41 +77,6 @@ impl std::ops::Deref for CupOracle<'_> {
     fn deref(&self) -> &CupOracleData {
         &self.data
     }
-}
-
-/// What a cup's oracle pieces are built from: its solid, and each piece's
-/// handle flag and wedge.
-type OracleKey = (crate::cup::CupSolid, Vec<(bool, Option<(f64, f64)>)>);
-
-/// What the cup's oracle is made of, kept in its [`CupGeometry`] (the
-/// first settle on a cup builds it, the next ones reuse it while the cup's
-/// solid and pieces are the ones it was built from).
-#[derive(Debug)]
-pub(crate) struct CupOracleData {
-    /// What it was built from: the solid, and each piece's handle flag and
-    /// wedge.
-    key: OracleKey,
-    /// The body's convex hull (the solid outer cylinder).
-    hull: Rounded,
-    /// The bottom disc.
-    bottom: Rounded,
-    /// Index of the bottom piece in the cup's pieces (for its bounds).
-    bottom_piece: usize,
-    /// The wall prisms containing the material, in azimuth order (each
-    /// bounded by its annular sector, [`sector_distance_polar`]).
-    prisms: Vec<Rounded>,
-    /// The handle's bars with the index of their cup pieces.
-    handle: Vec<(Rounded, usize)>,
-    /// The middle azimuth of the first prism.
-    first_azimuth: f64,
-    /// Half the angular width of a prism.
-    alpha: f64,
-    /// Each prism's middle azimuth, in `prisms` order.
-    mids: Vec<f64>,
-    /// The annulus every prism lies in: `ρ ∈ [inner, outer]`, `z ∈ [0,
-    /// height]` (the inner chord's nearest point, `r_i cos α`, to the
-    /// outer corners' `R / cos α`).
-    annulus: (f64, f64, f64),
 }
 
 /// What [`sector_distance`] leaves for the round-off of the prisms'
@@ -156,7 +126,8 @@ pub(crate) fn rounded(s: &PlacedShape) -> Rounded {
 }
 
 impl<'a> Clearance<'a> {
-    pub(crate) fn new(object: impl Into<ObjectRef<'a>>) -> Self {
+    /// The oracle of `object` with the default tolerance (5 µm).
+    pub fn new(object: impl Into<ObjectRef<'a>>) -> Self {
         let object = object.into();
         Self {
             object,
@@ -169,8 +140,7 @@ impl<'a> Clearance<'a> {
     }
 
     /// The same oracle with another convergence gap (m, positive).
-    #[cfg_attr(not(test), allow(dead_code))]
-    pub(crate) fn with_tolerance(mut self, tol: f64) -> Self {
+    pub fn with_tolerance(mut self, tol: f64) -> Self {
         self.tol = tol;
         self
     }
@@ -178,23 +148,21 @@ impl<'a> Clearance<'a> {
     /// The convergence gap of the separations (m): a separation returned is
     /// below the true one by at most this (plus 2 % of it when it is
     /// large).
-    #[cfg_attr(not(test), allow(dead_code))]
-    pub(crate) fn tolerance(&self) -> f64 {
+    pub fn tolerance(&self) -> f64 {
         self.tol
     }
 
     /// A lower bound on the separation of `s` from the object; the
     /// separation to within the tolerance (0 when overlapping or within
     /// the tolerance) whenever the cheap bound is at most `cut`.
-    #[cfg_attr(not(test), allow(dead_code))]
-    pub(crate) fn shape(&self, s: &PlacedShape, cut: f64) -> Result<f64> {
+    pub fn shape(&self, s: &PlacedShape, cut: f64) -> Result<f64> {
         self.shape_until(s, cut, f64::INFINITY)
     }
 
     /// [`Clearance::shape`], but any lower bound of at least `enough` may be
     /// returned as soon as it is found (for callers that only ask whether
     /// the clearance exceeds `enough`).
-    pub(crate) fn shape_until(&self, s: &PlacedShape, cut: f64, enough: f64) -> Result<f64> {
+    pub fn shape_until(&self, s: &PlacedShape, cut: f64, enough: f64) -> Result<f64> {
         match (&self.cup, self.object) {
             (Some(c), _) => c.shape_until(s, cut, enough, self.tol),
             (None, ObjectRef::Mesh(m)) => mesh_separation(m, s, cut, enough, self.tol),
@@ -359,113 +327,9 @@ fn rounded_aabb(q: &Rounded) -> (Vector, Vector) {
 
 impl<'a> CupOracle<'a> {
     fn new(cup: &'a CupGeometry) -> Self {
-        let data = match cup.oracle.get() {
-            Some(d) if d.fits(cup) => std::sync::Arc::clone(d),
-            Some(_) => std::sync::Arc::new(CupOracleData::of(cup)),
-            None => {
-                let d = std::sync::Arc::new(CupOracleData::of(cup));
-                // another thread's, if it was first: the same pieces
-                let _ = cup.oracle.set(std::sync::Arc::clone(&d));
-                d
-            }
-        };
-        Self { cup, data }
-    }
-}
-
-impl CupOracleData {
-    fn key(cup: &CupGeometry) -> OracleKey {
-        (
-            cup.solid,
-            cup.pieces.iter().map(|p| (p.is_handle, p.wedge)).collect(),
-        )
-    }
-
-    /// Whether it was built from `cup`'s solid and pieces.
-    fn fits(&self, cup: &CupGeometry) -> bool {
-        self.key.0 == cup.solid
-            && self.key.1.len() == cup.pieces.len()
-            && self
-                .key
-                .1
-                .iter()
-                .zip(&cup.pieces)
-                .all(|(&(h, w), p)| h == p.is_handle && w == p.wedge)
-    }
-
-    fn of(cup: &CupGeometry) -> Self {
-        let solid = &cup.solid;
-        let h = 0.5 * solid.height;
-        let wedges: Vec<(usize, f64, f64)> = (0..cup.pieces.len())
-            .filter_map(|k| cup.pieces[k].wedge.map(|(m, a)| (k, m, a)))
-            .collect();
-        let (first_azimuth, alpha) = wedges.first().map(|&(_, m, a)| (m, a)).unwrap_or((0.0, PI));
-        let bottom_piece = (0..cup.pieces.len())
-            .find(|&k| !cup.pieces[k].is_handle && cup.pieces[k].wedge.is_none())
-            .unwrap_or(0);
-        let (ro, ri) = (solid.radius / alpha.cos(), solid.inner_radius);
-        let mids = wedges.iter().map(|&(_, mid, _)| mid).collect();
-        let annulus = (ri * alpha.cos(), ro, solid.height);
-        let prisms = wedges
-            .iter()
-            .map(|&(_, mid, a)| {
-                let mut pts = [Vector::ZERO; 8];
-                let mut i = 0;
-                for ang in [mid - a, mid + a] {
-                    let e = Vector::new(ang.cos(), ang.sin(), 0.0);
-                    for rad in [ri, ro] {
-                        for z in [0.0, solid.height] {
-                            pts[i] = e * rad + Vector::Z * z;
-                            i += 1;
-                        }
-                    }
-                }
-                Rounded {
-                    core: Core::Hull8(pts),
-                    radius: 0.0,
-                }
-            })
-            .collect();
-        let handle = (0..cup.pieces.len())
-            .filter(|&k| cup.pieces[k].is_handle)
-            .zip(solid.handle)
-            .map(|(k, (a, b))| {
-                (
-                    Rounded {
-                        core: Core::Segment(a, b),
-                        radius: solid.handle_radius,
-                    },
-                    k,
-                )
-            })
-            .collect();
         Self {
-            key: Self::key(cup),
-            hull: Rounded {
-                core: Core::Cylinder {
-                    c: Vector::new(0.0, 0.0, h),
-                    u: Vector::Z,
-                    r: solid.radius,
-                    h,
-                },
-                radius: 0.0,
-            },
-            bottom: Rounded {
-                core: Core::Cylinder {
-                    c: Vector::new(0.0, 0.0, 0.5 * solid.floor),
-                    u: Vector::Z,
-                    r: solid.radius,
-                    h: 0.5 * solid.floor,
-                },
-                radius: 0.0,
-            },
-            bottom_piece,
-            prisms,
-            handle,
-            first_azimuth,
-            alpha,
-            mids,
-            annulus,
+            cup,
+            data: cup.oracle_data(),
         }
     }
 }
@@ -635,7 +499,7 @@ fn ball_overlap(q: &Rounded, reach: impl Fn(Vector, f64) -> f64) -> f64 {
 impl Clearance<'_> {
     /// The smallest [`Clearance::shape`] over `idx` of `shapes`; stops at
     /// the first overlap (0).
-    pub(crate) fn group(&self, shapes: &[PlacedShape], idx: &[usize], cut: f64) -> Result<f64> {
+    pub fn group(&self, shapes: &[PlacedShape], idx: &[usize], cut: f64) -> Result<f64> {
         self.group_until(shapes, idx, cut, f64::INFINITY)
     }
 
@@ -661,7 +525,7 @@ impl Clearance<'_> {
     /// any certified bound of at least `enough` above it: what a caller
     /// needs to know that the shapes stay clear under any motion of less
     /// than the bound (separations are 1-Lipschitz in translation).
-    pub(crate) fn bound(&self, shapes: &[PlacedShape], idx: &[usize], enough: f64) -> Result<f64> {
+    pub fn bound(&self, shapes: &[PlacedShape], idx: &[usize], enough: f64) -> Result<f64> {
         self.group_until(shapes, idx, enough, enough)
     }
 
@@ -678,7 +542,7 @@ impl Clearance<'_> {
     /// cup, [`crate::cup::CupSolid::signed_distance`] gives the depth below
     /// the nearer part, at most the true depth: the radius is
     /// conservative.
-    pub(crate) fn overlap_radius(&self, s: &PlacedShape) -> f64 {
+    pub fn overlap_radius(&self, s: &PlacedShape) -> f64 {
         let object = self.object;
         if let ObjectRef::Mesh(m) = object {
             // the balls along the core as for the cup, each bounded by the

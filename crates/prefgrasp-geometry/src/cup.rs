@@ -39,6 +39,7 @@ use parry3d_f64::shape::{Capsule, ConvexPolyhedron, Cylinder, SharedShape};
 use super::Cup;
 use super::primitive::{closest_on_segment, ray_capsule};
 use crate::error::{GeometryError, Result};
+use crate::gjk::{Core, Rounded};
 
 /// The part of the cup a surface point lies on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -412,7 +413,7 @@ pub struct CupGeometry {
     /// is within this distance of the exact solid.
     pub wall_error: f64,
     /// The clearance oracle's pieces, built by the first settle on this cup.
-    pub(crate) oracle: std::sync::OnceLock<std::sync::Arc<crate::clearance::CupOracleData>>,
+    oracle: std::sync::OnceLock<std::sync::Arc<CupOracleData>>,
 }
 
 impl CupGeometry {
@@ -526,5 +527,154 @@ impl CupGeometry {
             });
         }
         Ok(self.solid.surface_point(p))
+    }
+
+    /// The clearance oracle's pieces of this cup: built by the first call
+    /// (the first settle on this cup), then shared while the cup's solid
+    /// and pieces are the ones they were built from (a changed cup gets
+    /// fresh pieces, not kept).
+    pub(crate) fn oracle_data(&self) -> std::sync::Arc<CupOracleData> {
+        match self.oracle.get() {
+            Some(d) if d.fits(self) => std::sync::Arc::clone(d),
+            Some(_) => std::sync::Arc::new(CupOracleData::of(self)),
+            None => {
+                let d = std::sync::Arc::new(CupOracleData::of(self));
+                // another thread's, if it was first: the same pieces
+                let _ = self.oracle.set(std::sync::Arc::clone(&d));
+                d
+            }
+        }
+    }
+}
+
+/// What a cup's oracle pieces are built from: its solid, and each piece's
+/// handle flag and wedge.
+type OracleKey = (CupSolid, Vec<(bool, Option<(f64, f64)>)>);
+
+/// What the cup's oracle is made of, kept in its [`CupGeometry`] and read by the clearance (the
+/// first settle on a cup builds it, the next ones reuse it while the cup's
+/// solid and pieces are the ones it was built from).
+#[derive(Debug)]
+pub(crate) struct CupOracleData {
+    /// What it was built from: the solid, and each piece's handle flag and
+    /// wedge.
+    pub(crate) key: OracleKey,
+    /// The body's convex hull (the solid outer cylinder).
+    pub(crate) hull: Rounded,
+    /// The bottom disc.
+    pub(crate) bottom: Rounded,
+    /// Index of the bottom piece in the cup's pieces (for its bounds).
+    pub(crate) bottom_piece: usize,
+    /// The wall prisms containing the material, in azimuth order (each
+    /// bounded by its annular sector, [`sector_distance_polar`]).
+    pub(crate) prisms: Vec<Rounded>,
+    /// The handle's bars with the index of their cup pieces.
+    pub(crate) handle: Vec<(Rounded, usize)>,
+    /// The middle azimuth of the first prism.
+    pub(crate) first_azimuth: f64,
+    /// Half the angular width of a prism.
+    pub(crate) alpha: f64,
+    /// Each prism's middle azimuth, in `prisms` order.
+    pub(crate) mids: Vec<f64>,
+    /// The annulus every prism lies in: `ρ ∈ [inner, outer]`, `z ∈ [0,
+    /// height]` (the inner chord's nearest point, `r_i cos α`, to the
+    /// outer corners' `R / cos α`).
+    pub(crate) annulus: (f64, f64, f64),
+}
+
+impl CupOracleData {
+    fn key(cup: &CupGeometry) -> OracleKey {
+        (
+            cup.solid,
+            cup.pieces.iter().map(|p| (p.is_handle, p.wedge)).collect(),
+        )
+    }
+
+    /// Whether it was built from `cup`'s solid and pieces.
+    pub(crate) fn fits(&self, cup: &CupGeometry) -> bool {
+        self.key.0 == cup.solid
+            && self.key.1.len() == cup.pieces.len()
+            && self
+                .key
+                .1
+                .iter()
+                .zip(&cup.pieces)
+                .all(|(&(h, w), p)| h == p.is_handle && w == p.wedge)
+    }
+
+    pub(crate) fn of(cup: &CupGeometry) -> Self {
+        let solid = &cup.solid;
+        let h = 0.5 * solid.height;
+        let wedges: Vec<(usize, f64, f64)> = (0..cup.pieces.len())
+            .filter_map(|k| cup.pieces[k].wedge.map(|(m, a)| (k, m, a)))
+            .collect();
+        let (first_azimuth, alpha) = wedges.first().map(|&(_, m, a)| (m, a)).unwrap_or((0.0, PI));
+        let bottom_piece = (0..cup.pieces.len())
+            .find(|&k| !cup.pieces[k].is_handle && cup.pieces[k].wedge.is_none())
+            .unwrap_or(0);
+        let (ro, ri) = (solid.radius / alpha.cos(), solid.inner_radius);
+        let mids = wedges.iter().map(|&(_, mid, _)| mid).collect();
+        let annulus = (ri * alpha.cos(), ro, solid.height);
+        let prisms = wedges
+            .iter()
+            .map(|&(_, mid, a)| {
+                let mut pts = [Vector::ZERO; 8];
+                let mut i = 0;
+                for ang in [mid - a, mid + a] {
+                    let e = Vector::new(ang.cos(), ang.sin(), 0.0);
+                    for rad in [ri, ro] {
+                        for z in [0.0, solid.height] {
+                            pts[i] = e * rad + Vector::Z * z;
+                            i += 1;
+                        }
+                    }
+                }
+                Rounded {
+                    core: Core::Hull8(pts),
+                    radius: 0.0,
+                }
+            })
+            .collect();
+        let handle = (0..cup.pieces.len())
+            .filter(|&k| cup.pieces[k].is_handle)
+            .zip(solid.handle)
+            .map(|(k, (a, b))| {
+                (
+                    Rounded {
+                        core: Core::Segment(a, b),
+                        radius: solid.handle_radius,
+                    },
+                    k,
+                )
+            })
+            .collect();
+        Self {
+            key: Self::key(cup),
+            hull: Rounded {
+                core: Core::Cylinder {
+                    c: Vector::new(0.0, 0.0, h),
+                    u: Vector::Z,
+                    r: solid.radius,
+                    h,
+                },
+                radius: 0.0,
+            },
+            bottom: Rounded {
+                core: Core::Cylinder {
+                    c: Vector::new(0.0, 0.0, 0.5 * solid.floor),
+                    u: Vector::Z,
+                    r: solid.radius,
+                    h: 0.5 * solid.floor,
+                },
+                radius: 0.0,
+            },
+            bottom_piece,
+            prisms,
+            handle,
+            first_azimuth,
+            alpha,
+            mids,
+            annulus,
+        }
     }
 }

@@ -1,8 +1,7 @@
 //! The error type of the geometry crate.
 
 /// Everything that can go wrong building the object, placing a hand's
-/// shapes, querying contacts, settling a grasp, measuring its quality or
-/// rendering.
+/// shapes, querying contacts and clearances, or depth rendering.
 ///
 /// Variants name what was wrong and where (the field, the shape, the
 /// finger), so a caller can fix the call without a debugger.
@@ -21,7 +20,7 @@ pub enum GeometryError {
         /// What is wrong.
         reason: String,
     },
-    /// A setting (renderer, queries, settling, quality) is invalid.
+    /// A setting (renderer, queries, clearance) is invalid.
     #[error("setting `{field}`: {reason}")]
     InvalidSetting {
         /// The field (`render.width`, `opening.grid`, `settle.tolerance`, ...).
@@ -78,38 +77,6 @@ pub enum GeometryError {
     NoShapes {
         /// The hand's name.
         hand: String,
-    },
-    /// The palm cannot retreat out of the object within the allowed
-    /// distance.
-    #[error("the palm is still {depth} m inside the object after retreating {retreat} m")]
-    PalmCannotClear {
-        /// The retreat tried (m).
-        retreat: f64,
-        /// The penetration left (m).
-        depth: f64,
-    },
-    /// A finger is inside the object when open and at every pose between
-    /// open and its plan: it cannot open out of it.
-    #[error("finger `{finger}` is {depth} m inside the object when open and cannot open out of it")]
-    FingerStartsInside {
-        /// The finger's name.
-        finger: String,
-        /// Its penetration depth when open (m).
-        depth: f64,
-    },
-    /// A PNG could not be encoded.
-    #[error("PNG encoding failed: {message}")]
-    Png {
-        /// The encoder's message.
-        message: String,
-    },
-    /// A file (picture, scene) could not be written.
-    #[error("cannot write `{path}`: {message}")]
-    Io {
-        /// The file.
-        path: String,
-        /// The system's message.
-        message: String,
     },
     /// parry3d does not support a shape-pair query (not expected for the
     /// primitives of this crate).

@@ -1,52 +1,34 @@
 #![doc = include_str!("../README.md")]
 
-mod clearance;
+pub mod clearance;
 pub mod cup;
 mod distance_grid;
 pub mod error;
-pub mod export;
 mod gjk;
-mod hull;
 pub mod mesh;
 pub mod object;
-pub mod picture;
 pub mod primitive;
-pub mod quality;
 pub mod queries;
 pub mod render;
-pub mod settle;
-pub mod shaded;
 pub mod shapes;
 pub mod tessellate;
 mod triangle;
 
+pub use clearance::Clearance;
 pub use error::{GeometryError, Result};
 
 pub use cup::{CupGeometry, CupPart, CupSolid, SurfacePoint};
-pub use export::{ExportMaterial, ExportSettings, SceneExport, TriangleMesh};
 pub use mesh::{MeshObject, MeshSettings};
 pub use object::{GraspObject, MeshGeometry, ObjectRef};
-pub use picture::{Picture, Rgb};
 pub use primitive::Primitive;
-pub use quality::{
-    ContactPoint, GraspQuality, QualitySettings, contact_wrenches, cup_grasp_quality,
-    grasp_quality, object_grasp_quality,
-};
 pub use queries::{
     ContactReport, FingertipDistance, GraspGeometry, HandCupContact, HandleRelation,
     OpeningCoverage, OpeningSettings, QuerySettings, analyse_grasp, fingertip_distances,
     hand_cup_contacts, handle_relation, opening_coverage,
 };
 pub use render::{
-    Camera, DepthImage, Intrinsics, PixelLabel, RenderSettings, Renderer, Scene, render_image,
-};
-pub use settle::{
-    Approach, FingerContact, FingerSettle, SettleMemory, SettleReport, SettleSettings,
-    SettledGrasp, settle, settle_remembering, settle_warm,
-};
-pub use shaded::{
-    CameraPreset, FINGER_COLOURS, FigureScene, LabelledScene, LinkColours, ShadedImage,
-    ShadedRenderer, ShadedSettings, strategy_colour,
+    Camera, DepthImage, Intrinsics, PixelLabel, RenderSettings, Renderer, Scene, SurfaceHits,
+    render_image,
 };
 pub use shapes::{HandShapes, LinkShape, PlacedShape, PosedHand, ShapeSettings};
 
@@ -190,8 +172,7 @@ pub fn check_pose(what: &'static str, p: &Pose) -> Result<()> {
 /// The most used items of this crate.
 pub mod prelude {
     pub use crate::{
-        Camera, Cup, CupGeometry, GraspQuality, HandShapes, PosedHand, QualitySettings,
-        QuerySettings, RenderSettings, Renderer, Scene, SettleReport, SettleSettings,
-        ShapeSettings, analyse_grasp, cup_grasp_quality, settle,
+        Camera, Cup, CupGeometry, GraspObject, HandShapes, PosedHand, QuerySettings,
+        RenderSettings, Renderer, Scene, ShapeSettings, analyse_grasp,
     };
 }

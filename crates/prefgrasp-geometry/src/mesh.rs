@@ -72,7 +72,9 @@
 //! triangles.
 
 use std::collections::HashMap;
+#[cfg(feature = "mesh-files")]
 use std::io::Cursor;
+#[cfg(feature = "mesh-files")]
 use std::path::Path;
 
 use parry3d_f64::math::Vector;
@@ -184,6 +186,7 @@ impl MeshObject {
     /// [`GeometryError::NonFiniteVertex`] with the file's vertex number
     /// (0-based) and line; [`GeometryError::EmptyMesh`] for a file without
     /// faces; the errors of [`MeshObject::from_triangles`].
+    #[cfg(feature = "mesh-files")]
     pub fn from_obj(bytes: &[u8], settings: &MeshSettings) -> Result<Self> {
         settings.validate()?;
         let text = std::str::from_utf8(bytes).map_err(|e| {
@@ -239,6 +242,7 @@ impl MeshObject {
     /// parse (a truncated binary file says how many bytes its header
     /// announces); [`GeometryError::EmptyMesh`] for a file without facets;
     /// the errors of [`MeshObject::from_triangles`].
+    #[cfg(feature = "mesh-files")]
     pub fn from_stl(bytes: &[u8], settings: &MeshSettings) -> Result<Self> {
         settings.validate()?;
         if bytes.iter().all(u8::is_ascii_whitespace) {
@@ -291,6 +295,7 @@ impl MeshObject {
     /// [`GeometryError::UnknownMeshFormat`] for another extension (or
     /// none), [`GeometryError::MeshRead`] if the file cannot be read, and
     /// the errors of [`MeshObject::from_obj`] or [`MeshObject::from_stl`].
+    #[cfg(feature = "mesh-files")]
     pub fn load(path: impl AsRef<Path>, settings: &MeshSettings) -> Result<Self> {
         let path = path.as_ref();
         let extension = path
@@ -755,6 +760,7 @@ fn components(vertex_count: usize, triangles: &[[u32; 3]]) -> Vec<Vec<usize>> {
     out
 }
 
+#[cfg(feature = "mesh-files")]
 fn too_many(format: &'static str) -> GeometryError {
     GeometryError::MeshParse {
         format,
@@ -762,6 +768,7 @@ fn too_many(format: &'static str) -> GeometryError {
     }
 }
 
+#[cfg(feature = "mesh-files")]
 /// Finds the first `v` line of an OBJ text with a NaN or infinite
 /// coordinate (tobj parses them as numbers), to name its vertex and line.
 fn check_obj_vertices(text: &str) -> Result<()> {

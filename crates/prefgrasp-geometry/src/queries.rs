@@ -158,14 +158,17 @@ pub fn hand_cup_contacts<'a>(
     contacts_within(object.into(), hand, margin, true, None)
 }
 
-/// [`hand_cup_contacts`]; without `clearance`, a hand with no contact
+/// [`hand_cup_contacts`] for settling: without `clearance`, a hand with no contact
 /// within the margin gets `min_distance = ∞` instead of its clearance (the
 /// pass over every shape that measures it is skipped: settling only needs
 /// the contacts and the penetration). With the object's clearance oracle,
 /// a cup's shapes it certifies beyond the margin skip the contact queries
 /// (settling's final query: the palm and the fingers that touch nothing;
 /// the same report).
-pub(crate) fn contacts_within(
+///
+/// # Errors
+/// As [`hand_cup_contacts`].
+pub fn contacts_within(
     object: ObjectRef<'_>,
     hand: &PosedHand,
     margin: f64,

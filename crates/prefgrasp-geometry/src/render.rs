@@ -447,6 +447,33 @@ impl Scene {
         Ok(())
     }
 
+    /// Adds a placed shape (object frame) with a pixel label; `what` names
+    /// it in errors.
+    ///
+    /// # Errors
+    /// [`GeometryError::InvalidPose`], [`GeometryError::InvalidShape`];
+    /// nothing is added then.
+    pub fn add_shape(
+        &mut self,
+        s: &PlacedShape,
+        label: PixelLabel,
+        what: &'static str,
+    ) -> Result<&mut Self> {
+        self.push(s, label, what)?;
+        Ok(self)
+    }
+
+    /// Moves every item of `other` to the end of this scene, in order.
+    pub fn append(&mut self, other: Scene) {
+        self.items.extend(other.items);
+    }
+
+    /// The bounding sphere (centre, radius; object frame) of each item, in
+    /// the order they were added.
+    pub fn spheres(&self) -> Vec<(Vector, f64)> {
+        self.items.iter().map(|i| (i.centre, i.radius)).collect()
+    }
+
     /// The number of solids.
     pub fn len(&self) -> usize {
         self.items.len()
@@ -581,6 +608,21 @@ impl ObjectCasts {
     }
 }
 
+/// What [`Renderer::surface_hits`] found at each pixel (row-major, the
+/// renderer's width times height).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SurfaceHits {
+    /// Depth of the first hit along the pixel's ray, as the depth image's
+    /// (`f64::INFINITY` for none).
+    pub depth: Vec<f64>,
+    /// The scene item hit (in the order the items were added), `None` for
+    /// none.
+    pub item: Vec<Option<usize>>,
+    /// The outward unit surface normal at the hit, in the camera frame
+    /// (zero for none).
+    pub normal: Vec<Vector>,
+}
+
 impl Renderer {
     /// A renderer for the given settings.
     ///
@@ -659,6 +701,41 @@ impl Renderer {
             height: self.settings.height,
             depth,
             labels,
+        })
+    }
+
+    /// Casts every pixel's ray against `scene` seen from `camera` and
+    /// reports, per pixel (row-major), what a shading renderer needs: the
+    /// depth of the first hit along the ray (`f64::INFINITY` for none), the
+    /// index of the scene item hit in the order it was added (`None` for
+    /// none) and the outward surface normal there, in the camera frame.
+    ///
+    /// # Errors
+    /// As [`Renderer::render`].
+    pub fn surface_hits(&self, scene: &Scene, camera: &Camera) -> Result<SurfaceHits> {
+        let prepared = prepare(scene, camera)?;
+        let (depth, hits) = self.cast(&prepared);
+        let mut item = vec![None; depth.len()];
+        let mut normal = vec![Vector::ZERO; depth.len()];
+        for i in 0..depth.len() {
+            let Some(p) = prepared.get(hits[i] as usize) else {
+                continue;
+            };
+            let dl = p.rot * self.dirs[i];
+            let local = p.origin + dl * depth[i];
+            let n_local = match &p.solid {
+                Solid::Primitive(prim) => prim.normal_local(local),
+                Solid::Cup(cup) => cup.surface_point(local).normal,
+                Solid::Mesh(m) => m.normal_near(local),
+            };
+            // camera-from-solid rotation: the transpose of solid-from-camera
+            normal[i] = Mat3::transpose(&p.rot) * n_local;
+            item[i] = Some(p.index);
+        }
+        Ok(SurfaceHits {
+            depth,
+            item,
+            normal,
         })
     }
 

@@ -1,15 +1,13 @@
-//! The cup as a mesh against the parametric cup (issue 19): contacts,
-//! settled grasps and renders agree within the tessellation's error
+//! The cup as a mesh against the parametric cup (issue 19): contacts and
+//! renders agree (settled grasps: `prefgrasp-grasp`'s `tests/mesh_objects.rs`) within the tessellation's error
 //! ([`CupSolid::tessellation_error`]) and the parametric cup's own prism
 //! error ([`CupGeometry::wall_error`]).
 
 use prefgrasp_geometry::*;
-use prefgrasp_kinematics::builtin;
-use prefgrasp_kinematics::{GraspAttributes, Hand, HandConfiguration, LimitMode, Pose, Vector};
+use prefgrasp_kinematics::{Pose, Vector};
 use proptest::prelude::*;
 
 const SEGMENTS: usize = 128;
-const TOL: f64 = 1e-4;
 /// parry3d's GJK gap on the same pair: up to 13 um measured on a convex
 /// polyhedron, the cup's wall prisms (`tests/object.rs`).
 const GJK: f64 = 2e-5;
@@ -90,86 +88,6 @@ proptest! {
         );
         prop_assert_eq!(m.max_penetration, 0.0);
     }
-}
-
-fn plan(hand: &Hand, dir: Vector, centre: Vector, closure: f64) -> HandConfiguration {
-    let a = GraspAttributes::new(dir, centre, [closure; 3]).expect("valid attributes");
-    hand.configuration_from_attributes(&a, Vector::Z, LimitMode::Strict)
-        .expect("reachable")
-}
-
-#[test]
-fn grasps_settled_on_the_mesh_are_settled_on_the_cup() {
-    let (c, m) = (cup(), cup_mesh());
-    let bound = TOL + slack();
-    let (mut grasps, mut same_fingers) = (0, 0);
-    let mut worst_retreat: f64 = 0.0;
-    for hand in [
-        builtin::three_finger().unwrap(),
-        builtin::two_finger().unwrap(),
-    ] {
-        let sh = HandShapes::new(&hand, &ShapeSettings::default()).unwrap();
-        for (az, z, closure) in [
-            (-1.2, 0.05, 0.75),
-            (2.0, 0.04, 0.6),
-            (3.1, 0.06, 0.9),
-            (-2.4, 0.05, 0.5),
-            (0.9, 0.07, 0.8),
-            (-0.6, 0.03, 0.7),
-        ] {
-            let dir = Vector::new(-f64::cos(az), -f64::sin(az), 0.0);
-            let centre = Vector::new(f64::cos(az), f64::sin(az), 0.0) * 0.05 + Vector::Z * z;
-            let planned = plan(&hand, dir, centre, closure);
-            let on_cup = settle(&hand, &sh, &c, &planned, &SettleSettings::default()).unwrap();
-            let on_mesh = settle(&hand, &sh, m, &planned, &SettleSettings::default()).unwrap();
-            // the mesh's grasp, judged by the parametric cup
-            let posed =
-                PosedHand::from_configuration(&hand, &sh, &on_mesh.configuration, LimitMode::Clamp)
-                    .unwrap();
-            let judged = hand_cup_contacts(&c, &posed, 0.01).unwrap();
-            assert!(
-                judged.max_penetration <= bound,
-                "az {az}: {} mm into the cup",
-                judged.max_penetration * 1e3
-            );
-            for r in &on_mesh.report.fingers {
-                if let Some(k) = r.contact {
-                    let gap = judged
-                        .contacts
-                        .iter()
-                        .filter(|x| x.link == Some(k.link))
-                        .map(|x| x.distance)
-                        .fold(f64::INFINITY, f64::min);
-                    assert!(gap.abs() <= bound, "az {az}: link {} at {gap}", k.link);
-                }
-            }
-            grasps += 1;
-            let touching = |s: &SettledGrasp| -> Vec<bool> {
-                s.report
-                    .fingers
-                    .iter()
-                    .map(|f| f.contact.is_some())
-                    .collect()
-            };
-            if touching(&on_cup) == touching(&on_mesh) {
-                same_fingers += 1;
-            }
-            worst_retreat =
-                worst_retreat.max((on_cup.report.palm_retreat - on_mesh.report.palm_retreat).abs());
-        }
-    }
-    // the same fingers touch in (almost) every grasp, and the palm stops
-    // within the tolerance and the objects' errors of where it stops on
-    // the cup (the scan resolves the retreat to a quarter of the tolerance)
-    println!(
-        "{grasps} grasps: the same fingers touch in {same_fingers}; retreats differ by at most {:.1} um",
-        worst_retreat * 1e6
-    );
-    assert!(same_fingers + 1 >= grasps, "{same_fingers} of {grasps}");
-    assert!(
-        worst_retreat <= TOL + slack(),
-        "retreats differ by {worst_retreat}"
-    );
 }
 
 #[test]

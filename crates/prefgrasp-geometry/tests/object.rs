@@ -1,16 +1,14 @@
-//! Mesh objects as grasp objects (issue 19): contacts, settling, quality
-//! and rendering on a closed mesh, against parry3d's convex-polyhedron
+//! Mesh objects as grasp objects (issue 19): contacts, clearance and
+//! rendering on a closed mesh (settling and quality: `prefgrasp-grasp`), against parry3d's convex-polyhedron
 //! queries on the same solid (an independent reference: GJK / EPA on one
 //! convex shape, not the triangle-mesh code path).
 
 use parry3d_f64::query;
 use parry3d_f64::shape::ConvexPolyhedron;
 use prefgrasp_geometry::*;
-use prefgrasp_kinematics::builtin;
-use prefgrasp_kinematics::{GraspAttributes, Hand, HandConfiguration, LimitMode, Pose, Vector};
+use prefgrasp_kinematics::{Pose, Vector};
 use proptest::prelude::*;
 
-const TOL: f64 = 1e-4;
 const SIDES: usize = 24;
 const RADIUS: f64 = 0.035;
 const HEIGHT: f64 = 0.12;
@@ -252,60 +250,6 @@ fn the_torque_reference_is_the_centroid_and_the_outer_radius() {
     assert!((l - RADIUS.hypot(0.5 * HEIGHT)).abs() < 1e-12);
     assert_eq!(o.kind(), "mesh");
     assert!(o.as_cup().is_none());
-}
-
-fn plan(hand: &Hand, dir: Vector, centre: Vector, closure: f64) -> HandConfiguration {
-    let a = GraspAttributes::new(dir, centre, [closure; 3]).expect("valid attributes");
-    hand.configuration_from_attributes(&a, Vector::Z, LimitMode::Strict)
-        .expect("reachable")
-}
-
-#[test]
-fn side_grasps_settle_on_the_mesh_surface() {
-    let o = object();
-    let mut touching = 0;
-    for hand in [
-        builtin::three_finger().unwrap(),
-        builtin::two_finger().unwrap(),
-    ] {
-        let sh = HandShapes::new(&hand, &ShapeSettings::default()).unwrap();
-        for (az, closure) in [(-1.2, 0.75), (2.0, 0.6), (3.1, 0.9), (0.4, 0.5)] {
-            let dir = Vector::new(-f64::cos(az), -f64::sin(az), 0.0);
-            // palm 5 mm off the side, fingers wrapped into the solid
-            let centre = Vector::new(f64::cos(az), f64::sin(az), 0.0) * (RADIUS + 0.005)
-                + Vector::new(0.0, 0.0, 0.06);
-            let planned = plan(&hand, dir, centre, closure);
-            let s = settle(&hand, &sh, &o, &planned, &SettleSettings::default()).unwrap();
-            let posed =
-                PosedHand::from_configuration(&hand, &sh, &s.configuration, LimitMode::Clamp)
-                    .unwrap();
-            // the reference: each shape against the convex prism
-            let depth = posed
-                .shapes
-                .iter()
-                .map(|s| -reference_distance(s))
-                .fold(0.0_f64, f64::max);
-            assert!(depth <= 2.0 * TOL, "az {az}: reference depth {depth}");
-            for (f, r) in hand.fingers.iter().zip(&s.report.fingers) {
-                if let Some(c) = r.contact {
-                    touching += 1;
-                    let near = posed
-                        .shapes
-                        .iter()
-                        .filter(|s| s.link == Some(c.link))
-                        .map(reference_distance)
-                        .fold(f64::INFINITY, f64::min);
-                    assert!(near.abs() <= TOL + 1e-9, "{}: link at {near}", f.name);
-                } else {
-                    assert!((r.closure - r.planned_closure).abs() < 1e-9);
-                }
-            }
-            let q =
-                object_grasp_quality(&o, &s.report.contacts, &QualitySettings::default()).unwrap();
-            assert!(q.epsilon >= 0.0);
-        }
-    }
-    assert!(touching > 4, "only {touching} finger contacts");
 }
 
 #[test]

@@ -360,6 +360,36 @@ impl Hand {
     pub fn palm_frame(&self) -> Pose {
         self.palm_frame
     }
+    /// For each joint of the model, the finger whose closure moves it:
+    /// directly (a driven joint of the finger) or through `<mimic>` (a
+    /// follower of a driven joint, chains of followers included); `None`
+    /// for joints no finger moves (the palm's, or free joints).
+    pub fn joint_owners(&self) -> Vec<Option<usize>> {
+        let joints = self.model.joints();
+        let mut owner = vec![None; joints.len()];
+        for (fi, f) in self.fingers.iter().enumerate() {
+            for j in &f.joints {
+                owner[j.joint] = Some(fi);
+            }
+        }
+        // mimic chains (followers of followers): a few passes suffice
+        for _ in 0..joints.len() {
+            let mut changed = false;
+            for (k, j) in joints.iter().enumerate() {
+                if owner[k].is_none()
+                    && let Some(m) = j.mimic
+                    && let Some(o) = owner[m.leader]
+                {
+                    owner[k] = Some(o);
+                    changed = true;
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        owner
+    }
 
     /// The configuration with every closure at 0 (open hand) and the rest
     /// values of the description.

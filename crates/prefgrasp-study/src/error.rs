@@ -50,9 +50,15 @@ pub enum StudyError {
     /// An error of the kinematics crate (hand models).
     #[error(transparent)]
     Kinematics(#[from] prefgrasp_kinematics::Error),
-    /// An error of the geometry crate (shapes, contacts, settling).
+    /// An error of the geometry crate (shapes, contacts, rendering).
     #[error(transparent)]
     Geometry(#[from] prefgrasp_geometry::GeometryError),
+    /// An error of the grasp crate (settling, quality).
+    #[error(transparent)]
+    Grasp(#[from] prefgrasp_grasp::GraspError),
+    /// An error of the pictures crate (Fig. 7's rendered grasps).
+    #[error(transparent)]
+    Viz(#[from] prefgrasp_viz::VizError),
     /// An error of the control crate (task models, strategies).
     #[error(transparent)]
     Control(#[from] prefgrasp_control::ControlError),

@@ -4,7 +4,7 @@
 //! majority rank beside each, and the operator's command on the left.
 //!
 //! Each proposal is drawn as the hand executes it: the planned grasp
-//! settled on the cup ([`prefgrasp_geometry::settle()`]), its contacts
+//! settled on the cup ([`prefgrasp_grasp::settle()`]), its contacts
 //! marked. The pictures are shaded renders ([`ShadedRenderer`]) from the
 //! paper's three-quarter view, with one camera for every panel so that
 //! sizes compare.
@@ -20,11 +20,13 @@
 use std::path::{Path, PathBuf};
 
 use prefgrasp_control::cup::CupTaskData;
-use prefgrasp_geometry::{
-    CameraPreset, Cup, CupGeometry, FigureScene, HandShapes, LinkColours, Picture, PosedHand, Rgb,
-    SettleSettings, ShadedRenderer, ShadedSettings, ShapeSettings, settle, strategy_colour,
-};
+use prefgrasp_control::strategy::strategy_colour;
+use prefgrasp_geometry::{Cup, CupGeometry, HandShapes, PosedHand, ShapeSettings};
+use prefgrasp_grasp::{SettleSettings, settle};
 use prefgrasp_kinematics::{GraspAttributes, Hand, HandConfiguration, LimitMode, Vector, builtin};
+use prefgrasp_viz::{
+    CameraPreset, FigureScene, LinkColours, Picture, Rgb, ShadedRenderer, ShadedSettings,
+};
 
 use crate::error::{Result, StudyError};
 use crate::experiment::RankingFlow;
@@ -142,7 +144,7 @@ pub fn write_fig7_png(
             let mut s = FigureScene::new();
             s.add_hand(
                 &posed,
-                &LinkColours::by_finger(&d.hand, strategy_colour(&d.strategy)),
+                &LinkColours::by_finger(&d.hand, Rgb::from(strategy_colour(&d.strategy))),
             )?;
             s.add_cup(&cup, CUP_COLOUR);
             s.add_contacts(&d.contacts)?;
@@ -159,7 +161,7 @@ pub fn write_fig7_png(
             let mut s = FigureScene::new();
             s.add_hand(
                 &posed,
-                &LinkColours::by_finger(&human, strategy_colour("operator")),
+                &LinkColours::by_finger(&human, Rgb::from(strategy_colour("operator"))),
             )?;
             s.add_cup(&cup, CUP_COLOUR);
             spheres.extend(s.spheres());
@@ -239,7 +241,7 @@ pub fn write_fig7_png(
             let majority = step.majority.get(i).copied().unwrap_or(0);
             let agrees = majority == step.predicted[i];
             let ly = top + h as i64 + 4;
-            pic.fill_rect(x + 4, ly, 14, 14, strategy_colour(&strategy));
+            pic.fill_rect(x + 4, ly, 14, 14, Rgb::from(strategy_colour(&strategy)));
             let end = pic.draw_text(
                 x + 24,
                 ly,

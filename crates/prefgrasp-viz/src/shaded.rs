@@ -32,19 +32,17 @@
 //! outline where they are visible (no surface in front of them by more
 //! than 3 mm), and as rings where a finger or the cup hides them.
 
-use parry3d_f64::math::{Mat3, Vector};
+use parry3d_f64::math::Vector;
 use prefgrasp_kinematics::Hand;
 use serde::{Deserialize, Serialize};
 
-use crate::cup::CupGeometry;
-use crate::error::{GeometryError, Result};
-use crate::object::ObjectRef;
+use crate::error::{Result, VizError};
 use crate::picture::{Picture, Rgb};
-use crate::primitive::Primitive;
-use crate::render::{
-    Camera, Intrinsics, PixelLabel, RenderSettings, Renderer, Scene, Solid, prepare,
-};
-use crate::shapes::{PlacedShape, PosedHand};
+use prefgrasp_geometry::CupGeometry;
+use prefgrasp_geometry::ObjectRef;
+use prefgrasp_geometry::Primitive;
+use prefgrasp_geometry::render::{Camera, Intrinsics, PixelLabel, RenderSettings, Renderer, Scene};
+use prefgrasp_geometry::{PlacedShape, PosedHand};
 
 /// Settings of the shaded renderer.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -116,12 +114,11 @@ impl ShadedSettings {
     /// Checks every field.
     ///
     /// # Errors
-    /// [`GeometryError::InvalidSetting`] naming the field (`render.width`,
+    /// [`VizError::InvalidSetting`] naming the field (`render.width`,
     /// `render.fov_y`, `shaded.light`, ...).
     pub fn validate(&self) -> Result<()> {
         Intrinsics::from_fov(self.width, self.height, self.fov_y)?;
-        let bad =
-            |field: &'static str, reason: String| GeometryError::InvalidSetting { field, reason };
+        let bad = |field: &'static str, reason: String| VizError::InvalidSetting { field, reason };
         let l = Vector::from_array(self.light);
         if !(l.is_finite() && l.length() > 1e-12) {
             return Err(bad(
@@ -161,7 +158,11 @@ impl ShadedSettings {
     /// # Errors
     /// As [`RenderSettings::with_fov`].
     pub fn render_settings(&self) -> Result<RenderSettings> {
-        RenderSettings::with_fov(self.width, self.height, self.fov_y)
+        Ok(RenderSettings::with_fov(
+            self.width,
+            self.height,
+            self.fov_y,
+        )?)
     }
 }
 
@@ -193,11 +194,11 @@ impl CameraPreset {
     /// `fov_y` and `aspect` = width / height, with a 5 % margin.
     ///
     /// # Errors
-    /// [`GeometryError::InvalidPose`] (`camera`) for a non-finite centre,
+    /// [`VizError::InvalidPose`] (`camera`) for a non-finite centre,
     /// a non-positive radius, or a field of view or aspect that is not
     /// finite and positive.
     pub fn camera(self, centre: Vector, radius: f64, fov_y: f64, aspect: f64) -> Result<Camera> {
-        let bad = |reason| GeometryError::InvalidPose {
+        let bad = |reason| VizError::InvalidPose {
             what: "camera",
             reason,
         };
@@ -215,13 +216,13 @@ impl CameraPreset {
         let half_x = ((0.5 * fov_y).tan() * aspect).atan();
         let half = (0.5 * fov_y).min(half_x);
         let distance = 1.05 * radius / half.sin();
-        match self {
+        Ok(match self {
             CameraPreset::ThreeQuarter => {
                 Camera::orbit(centre, distance, (-45f64).to_radians(), 30f64.to_radians())
             }
             CameraPreset::Top => Camera::look_at(centre + Vector::Z * distance, centre, Vector::Y),
             CameraPreset::Side => Camera::orbit(centre, distance, -0.5 * std::f64::consts::PI, 0.0),
-        }
+        }?)
     }
 }
 
@@ -233,7 +234,7 @@ impl CameraPreset {
     /// 5 % margin), the spheres' image-plane extent centred.
     ///
     /// # Errors
-    /// [`GeometryError::InvalidPose`] (`camera`) for no sphere, a
+    /// [`VizError::InvalidPose`] (`camera`) for no sphere, a
     /// non-finite centre, a negative or non-finite radius, or a field of
     /// view or aspect that is not finite and positive.
     pub fn frame_spheres(
@@ -242,7 +243,7 @@ impl CameraPreset {
         fov_y: f64,
         aspect: f64,
     ) -> Result<Camera> {
-        let bad = |reason| GeometryError::InvalidPose {
+        let bad = |reason| VizError::InvalidPose {
             what: "camera",
             reason,
         };
@@ -313,31 +314,6 @@ pub const FINGER_COLOURS: [Rgb; 6] = [
     Rgb::new(213, 94, 0),
 ];
 
-/// The colour that stands for a strategy in figures and scene files: the
-/// palm colour of its hand. The built-in strategies (`intent`, `mimic`,
-/// `hybrid`) and the operator (`operator`, `human`) have their own; other
-/// names get one of four further colours by a hash of the name.
-pub fn strategy_colour(name: &str) -> Rgb {
-    match name {
-        "operator" | "human" => Rgb::new(222, 170, 135),
-        "intent" => Rgb::new(70, 90, 170),
-        "mimic" => Rgb::new(175, 60, 55),
-        "hybrid" => Rgb::new(120, 80, 150),
-        other => {
-            const MORE: [Rgb; 4] = [
-                Rgb::new(60, 130, 120),
-                Rgb::new(150, 120, 60),
-                Rgb::new(100, 100, 100),
-                Rgb::new(160, 90, 130),
-            ];
-            let h = other
-                .bytes()
-                .fold(0u32, |h, b| h.wrapping_mul(31).wrapping_add(b as u32));
-            MORE[h as usize % MORE.len()]
-        }
-    }
-}
-
 impl LinkColours {
     /// Every link in one colour.
     pub fn uniform(colour: Rgb) -> Self {
@@ -351,7 +327,7 @@ impl LinkColours {
     /// colour of [`FINGER_COLOURS`] (by finger order), its links lighter
     /// from proximal to distal so that phalanges stand apart.
     pub fn by_finger(hand: &Hand, palm: Rgb) -> Self {
-        let owner = crate::settle::joint_owners(hand);
+        let owner = hand.joint_owners();
         let model = &hand.model;
         let links = (0..model.links().len())
             .map(|i| {
@@ -401,18 +377,18 @@ impl FigureScene {
     /// part for the edges).
     ///
     /// # Errors
-    /// [`GeometryError::InvalidPose`] (`hand shape`) for a NaN, infinite or
-    /// non-unit shape pose; [`GeometryError::InvalidShape`] for an invalid
+    /// [`VizError::InvalidPose`] (`hand shape`) for a NaN, infinite or
+    /// non-unit shape pose; [`VizError::Geometry`] for an invalid
     /// primitive. Nothing is added then.
     pub fn add_hand(&mut self, hand: &PosedHand, colours: &LinkColours) -> Result<&mut Self> {
         let mut scratch = Scene::new();
         for s in &hand.shapes {
-            scratch.push(s, PixelLabel::Hand, "hand shape")?;
+            scratch.add_shape(s, PixelLabel::Hand, "hand shape")?;
         }
+        self.scene.append(scratch);
         let base = self.next_part;
         let mut max_link = 0;
-        for (item, s) in scratch.items.into_iter().zip(&hand.shapes) {
-            self.scene.items.push(item);
+        for s in &hand.shapes {
             self.colours.push(colours.of(s.link));
             let link = s.link.map_or(0, |l| l as u32 + 1);
             max_link = max_link.max(link);
@@ -444,14 +420,14 @@ impl FigureScene {
     /// Adds a primitive at `pose` (object-from-primitive) in `colour`.
     ///
     /// # Errors
-    /// [`GeometryError::InvalidPose`], [`GeometryError::InvalidShape`].
+    /// [`VizError::Geometry`] for an invalid pose or primitive.
     pub fn add_primitive(
         &mut self,
         pose: parry3d_f64::math::Pose,
         primitive: Primitive,
         colour: Rgb,
     ) -> Result<&mut Self> {
-        self.scene.push(
+        self.scene.add_shape(
             &PlacedShape::new(pose, primitive, None),
             PixelLabel::Other,
             "shape",
@@ -463,14 +439,14 @@ impl FigureScene {
     }
 
     /// Adds contact points (object frame) to mark, e.g. the contacts of a
-    /// settled grasp ([`crate::SettleReport::contacts`]).
+    /// settled grasp (`prefgrasp_grasp::SettleReport::contacts`).
     ///
     /// # Errors
-    /// [`GeometryError::NonFinitePoint`] (`contact point`) for a NaN or
+    /// [`VizError::NonFinitePoint`] (`contact point`) for a NaN or
     /// infinite coordinate; nothing is added then.
     pub fn add_contacts(&mut self, points: &[Vector]) -> Result<&mut Self> {
         if points.iter().any(|p| !p.is_finite()) {
-            return Err(GeometryError::NonFinitePoint {
+            return Err(VizError::NonFinitePoint {
                 what: "contact point",
             });
         }
@@ -495,32 +471,28 @@ impl FigureScene {
 
     /// The bounding sphere (centre, radius; object frame) of every solid.
     pub fn spheres(&self) -> Vec<(Vector, f64)> {
-        self.scene
-            .items
-            .iter()
-            .map(|i| (i.centre, i.radius))
-            .collect()
+        self.scene.spheres()
     }
 
     /// A sphere (centre, radius; object frame) containing every solid's
     /// bounding sphere; `None` for an empty scene.
     pub fn bounding_sphere(&self) -> Option<(Vector, f64)> {
-        let items = &self.scene.items;
+        let items = self.scene.spheres();
         if items.is_empty() {
             return None;
         }
         let lo = items
             .iter()
-            .map(|i| i.centre - Vector::splat(i.radius))
+            .map(|&(c, r)| c - Vector::splat(r))
             .fold(Vector::INFINITY, Vector::min);
         let hi = items
             .iter()
-            .map(|i| i.centre + Vector::splat(i.radius))
+            .map(|&(c, r)| c + Vector::splat(r))
             .fold(Vector::NEG_INFINITY, Vector::max);
         let c = 0.5 * (lo + hi);
         let r = items
             .iter()
-            .map(|i| (i.centre - c).length() + i.radius)
+            .map(|&(ci, ri)| (ci - c).length() + ri)
             .fold(0.0, f64::max);
         Some((c, r))
     }
@@ -563,7 +535,7 @@ impl ShadedRenderer {
     /// A renderer for the given settings.
     ///
     /// # Errors
-    /// As [`ShadedSettings::validate`]: [`GeometryError::InvalidSetting`]
+    /// As [`ShadedSettings::validate`]: [`VizError::InvalidSetting`]
     /// naming the field, e.g. `render.width` for a zero-size image.
     pub fn new(settings: ShadedSettings) -> Result<Self> {
         settings.validate()?;
@@ -584,7 +556,7 @@ impl ShadedRenderer {
     /// ([`CameraPreset::frame_spheres`] on the solids' bounding spheres).
     ///
     /// # Errors
-    /// [`GeometryError::InvalidPose`] (`camera`) for an empty scene (nothing
+    /// [`VizError::InvalidPose`] (`camera`) for an empty scene (nothing
     /// to frame).
     pub fn frame(&self, preset: CameraPreset, scene: &FigureScene) -> Result<Camera> {
         let s = &self.settings;
@@ -598,8 +570,8 @@ impl ShadedRenderer {
     /// caption. The figure of the quickstart and `custom_object` examples.
     ///
     /// # Errors
-    /// [`GeometryError::InvalidSetting`] for no panels or no views;
-    /// [`GeometryError::InvalidPose`] (`camera`) when the scenes hold
+    /// [`VizError::InvalidSetting`] for no panels or no views;
+    /// [`VizError::InvalidPose`] (`camera`) when the scenes hold
     /// nothing to frame; the errors of [`ShadedRenderer::render`].
     pub fn panel_grid(
         &self,
@@ -608,7 +580,7 @@ impl ShadedRenderer {
         caption: &str,
     ) -> Result<Picture> {
         if panels.is_empty() || views.is_empty() {
-            return Err(GeometryError::InvalidSetting {
+            return Err(VizError::InvalidSetting {
                 field: "panel_grid",
                 reason: format!(
                     "{} panels and {} views: at least one of each",
@@ -645,37 +617,26 @@ impl ShadedRenderer {
     /// Renders `scene` seen from `camera`.
     ///
     /// # Errors
-    /// [`GeometryError::InvalidPose`] (`camera`) for a NaN, infinite or
-    /// non-unit camera pose; [`GeometryError::CameraInsideObject`] when the
+    /// [`VizError::InvalidPose`] (`camera`) for a NaN, infinite or
+    /// non-unit camera pose; [`VizError::Geometry`] (camera inside) when the
     /// camera is inside (or on) a solid of the scene.
     pub fn render(&self, scene: &FigureScene, camera: &Camera) -> Result<ShadedImage> {
         let s = &self.settings;
-        let prepared = prepare(&scene.scene, camera)?;
-        let (depth, hits) = self.caster.cast(&prepared);
+        let hits = self.caster.surface_hits(&scene.scene, camera)?;
+        let depth = hits.depth;
         let (w, h) = (s.width, s.height);
         let mut picture = Picture::new(w, h, s.background)?;
         // the part of each pixel (u32::MAX: background)
         let mut part = vec![u32::MAX; w * h];
         let mut shade = vec![s.background; w * h];
         for i in 0..w * h {
-            let Some(p) = prepared.get(hits[i] as usize) else {
+            let Some(index) = hits.item[i] else {
                 continue;
             };
-            let d = self.caster.dirs[i];
-            let t = depth[i];
-            let dl = p.rot * d;
-            let local = p.origin + dl * t;
-            let n_local = match &p.solid {
-                Solid::Primitive(prim) => prim.normal_local(local),
-                Solid::Cup(cup) => cup.surface_point(local).normal,
-                Solid::Mesh(m) => m.normal_near(local),
-            };
-            // camera-from-solid rotation: the transpose of solid-from-camera
-            let n = Mat3::transpose(&p.rot) * n_local;
-            let lambert = n.dot(self.light).max(0.0);
+            let lambert = hits.normal[i].dot(self.light).max(0.0);
             let f = s.ambient + (1.0 - s.ambient) * lambert;
-            shade[i] = scene.colours[p.index].scaled(f);
-            part[i] = scene.parts[p.index];
+            shade[i] = scene.colours[index].scaled(f);
+            part[i] = scene.parts[index];
         }
         let mut edges = vec![false; w * h];
         if s.edges {
@@ -865,20 +826,22 @@ mod tests {
             Camera::look_at(Vector::new(0.0, 0.01, 0.0), Vector::Y, Vector::Z).expect("camera");
         assert!(matches!(
             r.render(&scene, &inside),
-            Err(GeometryError::CameraInsideObject { .. })
+            Err(VizError::Geometry(
+                prefgrasp_geometry::GeometryError::CameraInsideObject { .. }
+            ))
         ));
         let mut nan =
             Camera::look_at(Vector::new(0.0, -1.0, 0.0), Vector::ZERO, Vector::Z).expect("camera");
         nan.pose.translation.x = f64::NAN;
         assert!(matches!(
             r.render(&scene, &nan),
-            Err(GeometryError::InvalidPose { what: "camera", .. })
+            Err(VizError::InvalidPose { what: "camera", .. })
         ));
         let mut s = FigureScene::new();
         let bad = Pose::from_translation(Vector::new(f64::NAN, 0.0, 0.0));
         assert!(matches!(
             s.add_primitive(bad, Primitive::Sphere { radius: 0.1 }, Rgb::BLACK),
-            Err(GeometryError::InvalidPose { .. })
+            Err(VizError::InvalidPose { .. })
         ));
         assert!(s.add_contacts(&[Vector::new(0.0, f64::NAN, 0.0)]).is_err());
         assert!(s.is_empty() && s.contacts().is_empty());

@@ -1,6 +1,7 @@
 //! Settling planned grasps on the cup (issue 13).
 
 use prefgrasp_geometry::*;
+use prefgrasp_grasp::*;
 use prefgrasp_kinematics::builtin;
 use prefgrasp_kinematics::{GraspAttributes, Hand, HandConfiguration, LimitMode, Pose, Vector};
 
@@ -251,7 +252,7 @@ fn a_finger_inside_at_every_closure_cannot_open_out() {
         ..SettleSettings::default()
     };
     match settle(&hand, &sh, &cup, &planned, &short) {
-        Err(GeometryError::FingerStartsInside { finger, depth }) => {
+        Err(GraspError::FingerStartsInside { finger, depth }) => {
             assert!(!finger.is_empty());
             assert!(depth > 0.01, "{depth}");
         }
@@ -278,25 +279,25 @@ fn bad_input_is_rejected() {
     nan.base.translation.x = f64::NAN;
     assert!(matches!(
         settle(&hand, &sh, &cup, &nan, &s),
-        Err(GeometryError::InvalidPose { .. })
+        Err(GraspError::Geometry(GeometryError::InvalidPose { .. }))
     ));
     let mut skew = good.clone();
     skew.base = Pose::from_parts(good.base.translation, good.base.rotation * 2.0);
     assert!(matches!(
         settle(&hand, &sh, &cup, &skew, &s),
-        Err(GeometryError::InvalidPose { .. })
+        Err(GraspError::Geometry(GeometryError::InvalidPose { .. }))
     ));
     let mut nan_joint = good.clone();
     nan_joint.joints[1] = f64::NAN;
     assert!(matches!(
         settle(&hand, &sh, &cup, &nan_joint, &s),
-        Err(GeometryError::Kinematics(_))
+        Err(GraspError::Kinematics(_))
     ));
     let mut short = good.clone();
     short.joints.pop();
     assert!(matches!(
         settle(&hand, &sh, &cup, &short, &s),
-        Err(GeometryError::Kinematics(_))
+        Err(GraspError::Kinematics(_))
     ));
     let empty = HandShapes::from_model(&hand.model, &[], &ShapeSettings::default())
         .map(|mut e| {
@@ -306,7 +307,7 @@ fn bad_input_is_rejected() {
         .unwrap();
     assert!(matches!(
         settle(&hand, &empty, &cup, &good, &s),
-        Err(GeometryError::NoShapes { .. })
+        Err(GraspError::NoShapes { .. })
     ));
     for (field, bad) in [
         (
@@ -340,7 +341,7 @@ fn bad_input_is_rejected() {
         ),
     ] {
         match settle(&hand, &sh, &cup, &good, &bad) {
-            Err(GeometryError::InvalidSetting { field: f, .. }) => assert_eq!(f, field),
+            Err(GraspError::InvalidSetting { field: f, .. }) => assert_eq!(f, field),
             other => panic!("{field}: {other:?}"),
         }
     }
@@ -359,6 +360,6 @@ fn bad_input_is_rejected() {
     };
     assert!(matches!(
         settle(&hand, &sh, &cup, &deep, &short_retreat),
-        Err(GeometryError::PalmCannotClear { .. })
+        Err(GraspError::PalmCannotClear { .. })
     ));
 }

@@ -3,7 +3,7 @@
 
 use std::f64::consts::TAU;
 
-use prefgrasp_geometry::*;
+use prefgrasp_grasp::*;
 use prefgrasp_kinematics::Vector;
 use proptest::prelude::*;
 
@@ -165,7 +165,7 @@ fn bad_input_is_rejected() {
         ),
     ] {
         match grasp_quality(&c, Vector::ZERO, 1.0, &settings) {
-            Err(GeometryError::InvalidSetting { field: f, .. }) => assert_eq!(f, field),
+            Err(GraspError::InvalidSetting { field: f, .. }) => assert_eq!(f, field),
             other => panic!("{field}: {other:?}"),
         }
     }

@@ -14,13 +14,19 @@
 
 use std::path::Path;
 
-use crate::error::{GeometryError, Result};
+use crate::error::{Result, VizError};
 
 /// An sRGB colour, 8 bits per channel (serialised as `[r, g, b]`).
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
 )]
 pub struct Rgb(pub [u8; 3]);
+
+impl From<[u8; 3]> for Rgb {
+    fn from(rgb: [u8; 3]) -> Self {
+        Self(rgb)
+    }
+}
 
 impl Rgb {
     /// White.
@@ -72,14 +78,17 @@ impl Picture {
     /// A `width` x `height` picture filled with `colour`.
     ///
     /// # Errors
-    /// [`GeometryError::InvalidSetting`] (`picture.width` / `picture.height`)
-    /// for a zero side or one above [`crate::render::MAX_IMAGE_SIDE`].
+    /// [`VizError::InvalidSetting`] (`picture.width` / `picture.height`)
+    /// for a zero side or one above [`prefgrasp_geometry::render::MAX_IMAGE_SIDE`].
     pub fn new(width: usize, height: usize, colour: Rgb) -> Result<Self> {
         for (field, v) in [("picture.width", width), ("picture.height", height)] {
-            if v == 0 || v > crate::render::MAX_IMAGE_SIDE {
-                return Err(GeometryError::InvalidSetting {
+            if v == 0 || v > prefgrasp_geometry::render::MAX_IMAGE_SIDE {
+                return Err(VizError::InvalidSetting {
                     field,
-                    reason: format!("{v} must be in 1..={}", crate::render::MAX_IMAGE_SIDE),
+                    reason: format!(
+                        "{v} must be in 1..={}",
+                        prefgrasp_geometry::render::MAX_IMAGE_SIDE
+                    ),
                 });
             }
         }
@@ -250,7 +259,7 @@ impl Picture {
     /// The picture encoded as an 8-bit RGB PNG.
     ///
     /// # Errors
-    /// [`GeometryError::Png`] if the encoder fails (not expected for a
+    /// [`VizError::Png`] if the encoder fails (not expected for a
     /// valid picture).
     pub fn to_png(&self) -> Result<Vec<u8>> {
         let mut out = Vec::new();
@@ -261,14 +270,14 @@ impl Picture {
             // figures are flat colour regions: the fast deflate compresses
             // them nearly as well at a fraction of the time
             enc.set_compression(png::Compression::Fast);
-            let mut w = enc.write_header().map_err(|e| GeometryError::Png {
+            let mut w = enc.write_header().map_err(|e| VizError::Png {
                 message: e.to_string(),
             })?;
             let data: Vec<u8> = self.pixels.iter().flat_map(|p| p.0).collect();
-            w.write_image_data(&data).map_err(|e| GeometryError::Png {
+            w.write_image_data(&data).map_err(|e| VizError::Png {
                 message: e.to_string(),
             })?;
-            w.finish().map_err(|e| GeometryError::Png {
+            w.finish().map_err(|e| VizError::Png {
                 message: e.to_string(),
             })?;
         }
@@ -278,11 +287,11 @@ impl Picture {
     /// Writes the picture to `path` as a PNG.
     ///
     /// # Errors
-    /// [`GeometryError::Png`] from the encoder, [`GeometryError::Io`]
+    /// [`VizError::Png`] from the encoder, [`VizError::Io`]
     /// naming the path when the file cannot be written.
     pub fn write_png(&self, path: impl AsRef<Path>) -> Result<()> {
         let bytes = self.to_png()?;
-        std::fs::write(path.as_ref(), bytes).map_err(|e| GeometryError::Io {
+        std::fs::write(path.as_ref(), bytes).map_err(|e| VizError::Io {
             path: path.as_ref().display().to_string(),
             message: e.to_string(),
         })

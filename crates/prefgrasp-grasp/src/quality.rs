@@ -30,10 +30,10 @@
 use prefgrasp_kinematics::Vector;
 use serde::{Deserialize, Serialize};
 
-use crate::cup::CupGeometry;
-use crate::error::{GeometryError, Result};
+use crate::error::{GraspError, Result};
 use crate::hull::{D, affine_rank, nearest_facet_offset};
-use crate::object::ObjectRef;
+use prefgrasp_geometry::CupGeometry;
+use prefgrasp_geometry::ObjectRef;
 
 /// Settings of the grasp quality.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -59,17 +59,17 @@ impl QualitySettings {
     /// Checks the settings.
     ///
     /// # Errors
-    /// [`GeometryError::InvalidSetting`] naming `quality.friction` or
+    /// [`GraspError::InvalidSetting`] naming `quality.friction` or
     /// `quality.pyramid_sides`.
     pub fn validate(&self) -> Result<()> {
         if !(self.friction.is_finite() && self.friction >= 0.0) {
-            return Err(GeometryError::InvalidSetting {
+            return Err(GraspError::InvalidSetting {
                 field: "quality.friction",
                 reason: format!("{} must be finite and non-negative", self.friction),
             });
         }
         if !(3..=64).contains(&self.pyramid_sides) {
-            return Err(GeometryError::InvalidSetting {
+            return Err(GraspError::InvalidSetting {
                 field: "quality.pyramid_sides",
                 reason: format!("{} must be in 3..=64", self.pyramid_sides),
             });
@@ -135,12 +135,12 @@ pub fn contact_wrenches(
 ) -> Result<Vec<[f64; 6]>> {
     settings.validate()?;
     if !centre.is_finite() {
-        return Err(GeometryError::NonFinitePoint {
+        return Err(GraspError::NonFinitePoint {
             what: "quality torque centre",
         });
     }
     if !(length.is_finite() && length > 0.0) {
-        return Err(GeometryError::InvalidSetting {
+        return Err(GraspError::InvalidSetting {
             field: "quality.length",
             reason: format!("{length} must be finite and positive"),
         });
@@ -148,13 +148,13 @@ pub fn contact_wrenches(
     let mut out: Vec<[f64; 6]> = Vec::with_capacity(contacts.len() * settings.pyramid_sides);
     for c in contacts {
         if !c.point.is_finite() {
-            return Err(GeometryError::NonFinitePoint {
+            return Err(GraspError::NonFinitePoint {
                 what: "contact point",
             });
         }
         let len = c.normal.length();
         if !(len.is_finite() && (len - 1.0).abs() < 1e-6) {
-            return Err(GeometryError::NonFinitePoint {
+            return Err(GraspError::NonFinitePoint {
                 what: "contact normal (must be finite and unit)",
             });
         }
@@ -192,8 +192,8 @@ const HULL_EPS: f64 = 1e-9;
 /// docs for the model).
 ///
 /// # Errors
-/// [`GeometryError::InvalidSetting`] for invalid settings or a
-/// non-positive `length`; [`GeometryError::NonFinitePoint`] for a
+/// [`GraspError::InvalidSetting`] for invalid settings or a
+/// non-positive `length`; [`GraspError::NonFinitePoint`] for a
 /// non-finite point or centre, or a normal that is not unit.
 pub fn grasp_quality(
     contacts: &[ContactPoint],

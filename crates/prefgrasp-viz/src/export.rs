@@ -34,14 +34,14 @@ use prefgrasp_kinematics::model::LinkPoses;
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
-use crate::check_pose;
-use crate::cup::CupGeometry;
-use crate::error::{GeometryError, Result};
-use crate::mesh::MeshObject;
-use crate::object::ObjectRef;
+use crate::error::{Result, VizError};
 use crate::picture::Rgb;
-use crate::primitive::Primitive;
-use crate::shapes::HandShapes;
+use prefgrasp_geometry::CupGeometry;
+use prefgrasp_geometry::HandShapes;
+use prefgrasp_geometry::MeshObject;
+use prefgrasp_geometry::ObjectRef;
+use prefgrasp_geometry::Primitive;
+use prefgrasp_geometry::check_pose;
 
 /// Tessellation settings of the export.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -67,16 +67,16 @@ impl ExportSettings {
     /// Checks the settings.
     ///
     /// # Errors
-    /// [`GeometryError::InvalidSetting`] (`export.segments`, `export.rings`).
+    /// [`VizError::InvalidSetting`] (`export.segments`, `export.rings`).
     pub fn validate(&self) -> Result<()> {
         if !(3..=1024).contains(&self.segments) {
-            return Err(GeometryError::InvalidSetting {
+            return Err(VizError::InvalidSetting {
                 field: "export.segments",
                 reason: format!("{} must be in 3..=1024", self.segments),
             });
         }
         if !(2..=1024).contains(&self.rings) || !self.rings.is_multiple_of(2) {
-            return Err(GeometryError::InvalidSetting {
+            return Err(VizError::InvalidSetting {
                 field: "export.rings",
                 reason: format!("{} must be even and in 2..=1024", self.rings),
             });
@@ -121,7 +121,7 @@ impl ExportMaterial {
     fn validate(&self) -> Result<()> {
         let ok = |v: f32| v.is_finite() && (0.0..=1.0).contains(&v);
         if !(self.base_colour.iter().all(|&c| ok(c)) && ok(self.metallic) && ok(self.roughness)) {
-            return Err(GeometryError::InvalidSetting {
+            return Err(VizError::InvalidSetting {
                 field: "export.material",
                 reason: format!(
                     "material `{}`: colour, metallic and roughness must be in [0, 1]",
@@ -433,10 +433,10 @@ impl SceneExport {
     /// shapes in `material`.
     ///
     /// # Errors
-    /// [`GeometryError::LinkPoseCount`] when `poses` has not one pose per
-    /// link of `hand`; [`GeometryError::InvalidPose`] (`link`) for a NaN,
-    /// infinite or non-unit link pose; [`GeometryError::NoShapes`] when
-    /// `shapes` belong to another hand; [`GeometryError::InvalidSetting`]
+    /// [`VizError::LinkPoseCount`] when `poses` has not one pose per
+    /// link of `hand`; [`VizError::InvalidPose`] (`link`) for a NaN,
+    /// infinite or non-unit link pose; [`VizError::NoShapes`] when
+    /// `shapes` belong to another hand; [`VizError::InvalidSetting`]
     /// for a material outside `[0, 1]`. Nothing is added then.
     pub fn add_hand(
         &mut self,
@@ -448,7 +448,7 @@ impl SceneExport {
     ) -> Result<&mut Self> {
         let links = hand.model.links();
         if poses.poses.len() != links.len() {
-            return Err(GeometryError::LinkPoseCount {
+            return Err(VizError::LinkPoseCount {
                 expected: links.len(),
                 got: poses.poses.len(),
             });
@@ -457,7 +457,7 @@ impl SceneExport {
             check_pose("link", p)?;
         }
         if shapes.shapes.iter().any(|s| s.link >= links.len()) {
-            return Err(GeometryError::NoShapes {
+            return Err(VizError::NoShapes {
                 hand: format!("{} (the shapes belong to another hand)", hand.name()),
             });
         }
@@ -502,7 +502,7 @@ impl SceneExport {
     /// Adds the cup as a node `cup` at the object-frame origin.
     ///
     /// # Errors
-    /// [`GeometryError::InvalidSetting`] for a material outside `[0, 1]`.
+    /// [`VizError::InvalidSetting`] for a material outside `[0, 1]`.
     pub fn add_cup(&mut self, cup: &CupGeometry, material: ExportMaterial) -> Result<&mut Self> {
         let mat = self.material(material)?;
         self.meshes.push(MeshEntry {
@@ -559,11 +559,11 @@ impl SceneExport {
     /// The scene as a glTF 2.0 binary (`.glb`).
     ///
     /// # Errors
-    /// [`GeometryError::InvalidSetting`] (`export`) for an empty scene or
+    /// [`VizError::InvalidSetting`] (`export`) for an empty scene or
     /// one whose buffer would exceed 4 GiB.
     pub fn to_glb(&self) -> Result<Vec<u8>> {
         if self.roots.is_empty() {
-            return Err(GeometryError::InvalidSetting {
+            return Err(VizError::InvalidSetting {
                 field: "export",
                 reason: "the scene is empty: add a hand or the cup".into(),
             });
@@ -643,7 +643,7 @@ impl SceneExport {
             }));
         }
         if bin.len() > u32::MAX as usize - 1024 {
-            return Err(GeometryError::InvalidSetting {
+            return Err(VizError::InvalidSetting {
                 field: "export",
                 reason: format!("{} bytes of geometry exceed a .glb's 4 GiB", bin.len()),
             });
@@ -702,7 +702,7 @@ impl SceneExport {
             "bufferViews": views,
             "buffers": [{"byteLength": bin.len()}],
         });
-        let mut text = serde_json::to_vec(&doc).map_err(|e| GeometryError::InvalidSetting {
+        let mut text = serde_json::to_vec(&doc).map_err(|e| VizError::InvalidSetting {
             field: "export",
             reason: format!("JSON: {e}"),
         })?;
@@ -731,11 +731,11 @@ impl SceneExport {
     /// Writes the scene to `path` as a `.glb`.
     ///
     /// # Errors
-    /// As [`SceneExport::to_glb`]; [`GeometryError::Io`] naming the path
+    /// As [`SceneExport::to_glb`]; [`VizError::Io`] naming the path
     /// when the file cannot be written.
     pub fn write_glb(&self, path: impl AsRef<Path>) -> Result<()> {
         let bytes = self.to_glb()?;
-        std::fs::write(path.as_ref(), bytes).map_err(|e| GeometryError::Io {
+        std::fs::write(path.as_ref(), bytes).map_err(|e| VizError::Io {
             path: path.as_ref().display().to_string(),
             message: e.to_string(),
         })

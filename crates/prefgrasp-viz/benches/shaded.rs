@@ -3,7 +3,9 @@
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use prefgrasp_geometry::*;
+use prefgrasp_grasp::{SettleSettings, settle};
 use prefgrasp_kinematics::{GraspAttributes, LimitMode, Vector, builtin};
+use prefgrasp_viz::*;
 
 fn bench(c: &mut Criterion) {
     let hand = builtin::three_finger().expect("hand");

@@ -7,6 +7,7 @@
 //! settle_reference` rewrites `tests/data/settle_reference.json`.
 
 use prefgrasp_geometry::*;
+use prefgrasp_grasp::*;
 use prefgrasp_kinematics::builtin;
 use prefgrasp_kinematics::{GraspAttributes, Hand, HandConfiguration, LimitMode, Rotation, Vector};
 use serde::{Deserialize, Serialize};

@@ -1,8 +1,10 @@
 //! Shaded pictures and the glTF scene file of real hands on the cup (issue 18).
 
 use prefgrasp_geometry::*;
+use prefgrasp_grasp::{SettleSettings, settle};
 use prefgrasp_kinematics::builtin;
 use prefgrasp_kinematics::{GraspAttributes, Hand, HandConfiguration, LimitMode, Vector};
+use prefgrasp_viz::*;
 
 fn side_plan(hand: &Hand, closure: f64) -> HandConfiguration {
     // the palm 1 cm off the cup's side at azimuth -1.2 rad, facing it,
@@ -219,7 +221,7 @@ fn the_glb_reads_back_with_one_node_per_link_and_exact_bounds() {
     }
 }
 
-const ROOT: &str = prefgrasp_geometry::export::ROOT_NODE;
+const ROOT: &str = prefgrasp_viz::export::ROOT_NODE;
 
 #[test]
 fn nan_poses_are_named_errors_in_pictures_and_scene_files() {
@@ -236,10 +238,10 @@ fn nan_poses_are_named_errors_in_pictures_and_scene_files() {
     assert!(
         matches!(
             e,
-            GeometryError::InvalidPose {
+            VizError::Geometry(GeometryError::InvalidPose {
                 what: "hand shape",
                 ..
-            }
+            })
         ),
         "{e}"
     );
@@ -257,7 +259,10 @@ fn nan_poses_are_named_errors_in_pictures_and_scene_files() {
         )
         .expect_err("infinite link pose");
     assert!(
-        matches!(e, GeometryError::InvalidPose { what: "link", .. }),
+        matches!(
+            e,
+            VizError::Geometry(GeometryError::InvalidPose { what: "link", .. })
+        ),
         "{e}"
     );
     assert_eq!(export.node_count(), 1, "only the root");
@@ -337,11 +342,11 @@ fn a_panel_grid_is_its_renders_side_by_side() {
     // errors, not panics
     assert!(matches!(
         r.panel_grid(&[], &views, ""),
-        Err(GeometryError::InvalidSetting { .. })
+        Err(VizError::InvalidSetting { .. })
     ));
     assert!(matches!(
         r.panel_grid(&panels, &[], ""),
-        Err(GeometryError::InvalidSetting { .. })
+        Err(VizError::InvalidSetting { .. })
     ));
     let empty = FigureScene::new();
     let nothing = [LabelledScene {

@@ -36,7 +36,7 @@
 //!    closes to first contact as above. If no pose on its path is clear, the
 //!    palm retreats further along its normal (to a quarter of the
 //!    tolerance) until every finger
-//!    has one; [`GeometryError::FingerStartsInside`] if none has within
+//!    has one; [`GraspError::FingerStartsInside`] if none has within
 //!    [`SettleSettings::max_retreat`]. Fingers do not collide with each
 //!    other (not modelled).
 //!
@@ -62,12 +62,12 @@ use prefgrasp_kinematics::model::JointKind;
 use prefgrasp_kinematics::{Hand, HandConfiguration, LimitMode, Vector};
 use serde::{Deserialize, Serialize};
 
-use crate::clearance::Clearance;
-use crate::error::{GeometryError, Result};
-use crate::object::ObjectRef;
+use crate::error::{GraspError, Result};
 use crate::quality::ContactPoint;
-use crate::queries::{contacts_within, hand_cup_contacts};
-use crate::shapes::{HandShapes, PlacedShape, PosedHand};
+use prefgrasp_geometry::Clearance;
+use prefgrasp_geometry::ObjectRef;
+use prefgrasp_geometry::queries::{contacts_within, hand_cup_contacts};
+use prefgrasp_geometry::{HandShapes, PlacedShape, PosedHand};
 
 /// What the approach keeps clear of the object.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -130,28 +130,28 @@ impl SettleSettings {
     /// Checks the settings.
     ///
     /// # Errors
-    /// [`GeometryError::InvalidSetting`] naming the field.
+    /// [`GraspError::InvalidSetting`] naming the field.
     pub fn validate(&self) -> Result<()> {
         if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
-            return Err(GeometryError::InvalidSetting {
+            return Err(GraspError::InvalidSetting {
                 field: "settle.tolerance",
                 reason: format!("{} must be finite and positive", self.tolerance),
             });
         }
         if !(self.max_retreat.is_finite() && self.max_retreat >= 0.0) {
-            return Err(GeometryError::InvalidSetting {
+            return Err(GraspError::InvalidSetting {
                 field: "settle.max_retreat",
                 reason: format!("{} must be finite and non-negative", self.max_retreat),
             });
         }
         if self.max_steps == 0 {
-            return Err(GeometryError::InvalidSetting {
+            return Err(GraspError::InvalidSetting {
                 field: "settle.max_steps",
                 reason: "must be at least 1".into(),
             });
         }
         if self.open_samples == 0 {
-            return Err(GeometryError::InvalidSetting {
+            return Err(GraspError::InvalidSetting {
                 field: "settle.open_samples",
                 reason: "must be at least 1".into(),
             });
@@ -243,35 +243,6 @@ struct Parts {
     /// ([`prefgrasp_kinematics::HandModel::joints_placing`]).
     finger_joints: Vec<Vec<usize>>,
     palm_shapes: Vec<usize>,
-}
-
-/// For each joint, the finger whose closure moves it (directly or through
-/// `<mimic>`).
-pub(crate) fn joint_owners(hand: &Hand) -> Vec<Option<usize>> {
-    let joints = hand.model.joints();
-    let mut owner = vec![None; joints.len()];
-    for (fi, f) in hand.fingers.iter().enumerate() {
-        for j in &f.joints {
-            owner[j.joint] = Some(fi);
-        }
-    }
-    // mimic chains (followers of followers): a few passes suffice
-    for _ in 0..joints.len() {
-        let mut changed = false;
-        for (k, j) in joints.iter().enumerate() {
-            if owner[k].is_none()
-                && let Some(m) = j.mimic
-                && let Some(o) = owner[m.leader]
-            {
-                owner[k] = Some(o);
-                changed = true;
-            }
-        }
-        if !changed {
-            break;
-        }
-    }
-    owner
 }
 
 fn parts(hand: &Hand, shapes: &HandShapes, owner: &[Option<usize>]) -> Parts {
@@ -388,7 +359,7 @@ fn place_subset(
         .map(|&i| {
             let s = &shapes.shapes[i];
             let link = poses.poses[s.link];
-            crate::check_pose("link", &link)?;
+            prefgrasp_geometry::check_pose("link", &link)?;
             Ok(PlacedShape::new(link * s.origin, s.primitive, Some(s.link)))
         })
         .collect()
@@ -663,13 +634,13 @@ fn displacement(old: &[PlacedShape], new: &[PlacedShape]) -> f64 {
 /// docs for the execution model).
 ///
 /// # Errors
-/// [`GeometryError::InvalidSetting`] for invalid settings;
-/// [`GeometryError::InvalidPose`] for a non-finite or non-unit base pose;
+/// [`GraspError::InvalidSetting`] for invalid settings;
+/// [`GraspError::InvalidPose`] for a non-finite or non-unit base pose;
 /// the kinematics errors of a configuration of the wrong length or with
-/// non-finite joints; [`GeometryError::NoShapes`] for a hand without
+/// non-finite joints; [`GraspError::NoShapes`] for a hand without
 /// collision shapes or shapes of another hand;
-/// [`GeometryError::PalmCannotClear`] when the retreat needed exceeds
-/// [`SettleSettings::max_retreat`]; [`GeometryError::FingerStartsInside`]
+/// [`GraspError::PalmCannotClear`] when the retreat needed exceeds
+/// [`SettleSettings::max_retreat`]; [`GraspError::FingerStartsInside`]
 /// for a finger inside the object when open that cannot open out of it
 /// (inside at every pose tried between open and the plan).
 pub fn settle<'a>(
@@ -754,10 +725,10 @@ fn settle_from(
         .and_then(|m| m.scan.as_ref())
         .filter(|m| m.open_samples == settings.open_samples && m.slots.len() == hand.fingers.len());
     settings.validate()?;
-    crate::check_pose("planned base", &planned.base)?;
+    prefgrasp_geometry::check_pose("planned base", &planned.base)?;
     hand.check_configuration(planned)?;
     if shapes.shapes.is_empty() {
-        return Err(GeometryError::NoShapes {
+        return Err(GraspError::NoShapes {
             hand: hand.name().to_owned(),
         });
     }
@@ -766,12 +737,12 @@ fn settle_from(
         .iter()
         .any(|s| s.link >= hand.model.links().len())
     {
-        return Err(GeometryError::NoShapes {
+        return Err(GraspError::NoShapes {
             hand: format!("{} (the shapes belong to another hand)", hand.name()),
         });
     }
     let tol = settings.tolerance;
-    let owner = joint_owners(hand);
+    let owner = hand.joint_owners();
     let parts = parts(hand, shapes, &owner);
     let oracle = Clearance::new(cup);
     let fk = FkBuffers::new();
@@ -809,7 +780,7 @@ fn settle_from(
     let (open_placed, _) = place(hand, shapes, &at(0.0))?;
     let clear_at = |r: f64| -> Result<f64> {
         let placed = translated(&open_placed, -normal * r);
-        oracle.group(&placed, &approach_idx, EXACT_BELOW)
+        Ok(oracle.group(&placed, &approach_idx, EXACT_BELOW)?)
     };
     let mut retreat = 0.0;
     if clear_at(0.0)? <= 0.0 {
@@ -825,7 +796,7 @@ fn settle_from(
                     0.0,
                 )?
                 .max_penetration;
-                return Err(GeometryError::PalmCannotClear { retreat: hi, depth });
+                return Err(GraspError::PalmCannotClear { retreat: hi, depth });
             }
             lo = hi;
             hi = (2.0 * hi).min(settings.max_retreat);
@@ -1092,7 +1063,7 @@ fn settle_from(
                                 0.0,
                             )?
                             .max_penetration;
-                            return Err(GeometryError::FingerStartsInside {
+                            return Err(GraspError::FingerStartsInside {
                                 finger: hand.fingers[fi].name.clone(),
                                 depth,
                             });
@@ -1181,7 +1152,7 @@ fn settle_from(
                 &parts.finger_joints[fi],
                 &fk,
             )?;
-            oracle.group(&placed, &local[..placed.len()], EXACT_BELOW)
+            Ok(oracle.group(&placed, &local[..placed.len()], EXACT_BELOW)?)
         };
         let mut s = starts[fi];
         let mut steps = 0usize;
@@ -1365,7 +1336,7 @@ fn settle_from(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::primitive::Primitive;
+    use prefgrasp_geometry::Primitive;
     use prefgrasp_kinematics::{Pose, Rotation};
     use proptest::prelude::*;
 
@@ -1457,8 +1428,8 @@ mod tests {
                 prefgrasp_kinematics::builtin::two_finger()
             }
             .unwrap();
-            let shapes = HandShapes::new(&hand, &crate::shapes::ShapeSettings::default()).unwrap();
-            let owner = joint_owners(&hand);
+            let shapes = HandShapes::new(&hand, &prefgrasp_geometry::ShapeSettings::default()).unwrap();
+            let owner = hand.joint_owners();
             let parts = parts(&hand, &shapes, &owner);
             let m = hand.model.dof_limits().len();
             let scale = if small { 1e-2 } else { 1.0 };

@@ -5,8 +5,10 @@ use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use prefgrasp_geometry::{
-    Cup, CupGeometry, GraspObject, HandShapes, PosedHand, QualitySettings, SettleSettings,
-    ShapeSettings, cup_grasp_quality, hand_cup_contacts, settle, settle_remembering, settle_warm,
+    Cup, CupGeometry, GraspObject, HandShapes, PosedHand, ShapeSettings, hand_cup_contacts,
+};
+use prefgrasp_grasp::{
+    QualitySettings, SettleSettings, cup_grasp_quality, settle, settle_remembering, settle_warm,
 };
 use prefgrasp_kinematics::builtin::BuiltinHand;
 use prefgrasp_kinematics::{GraspAttributes, Hand, HandConfiguration, LimitMode, Vector};
