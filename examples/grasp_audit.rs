@@ -19,18 +19,22 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use prefgrasp::control::prelude::{CupModels, CupTaskData, IntentModel, StrategyInput};
-use prefgrasp::features::{Environment, ExecutedProposal, ExecutionSettings, PreparedHand};
+use prefgrasp::features::{
+    Environment, ExecutedProposal, ExecutionMethod, ExecutionSettings, PreparedHand,
+};
 use prefgrasp::geometry::{PosedHand, hand_cup_contacts};
-use prefgrasp::grasp::object_grasp_quality;
+use prefgrasp::grasp::{GraspApproach, object_grasp_quality};
 use prefgrasp::kinematics::{LimitMode, WorkspaceBox, builtin};
 use serde::Serialize;
 
-const USAGE: &str = "usage: grasp_audit [--commands N] [--seed S] [--json FILE]";
+const USAGE: &str = "usage: grasp_audit [--commands N] [--seed S] [--json FILE] [--method grasp|settle] [--approach open_out|preshape|open]";
 
 struct Args {
     commands: usize,
     seed: u64,
     json: Option<PathBuf>,
+    method: ExecutionMethod,
+    approach: GraspApproach,
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -38,6 +42,8 @@ fn parse_args() -> Result<Args, String> {
         commands: 20,
         seed: 1,
         json: None,
+        method: ExecutionMethod::Grasp,
+        approach: GraspApproach::OpenOut,
     };
     let mut it = std::env::args().skip(1);
     while let Some(a) = it.next() {
@@ -59,6 +65,25 @@ fn parse_args() -> Result<Args, String> {
                     .map_err(|_| format!("--seed: `{v}` is not a whole number\n{USAGE}"))?;
             }
             "--json" => args.json = Some(PathBuf::from(value("--json")?)),
+            "--method" => {
+                args.method = match value("--method")?.as_str() {
+                    "grasp" => ExecutionMethod::Grasp,
+                    "settle" => ExecutionMethod::Settle,
+                    v => return Err(format!("--method: `{v}` is not grasp or settle\n{USAGE}")),
+                }
+            }
+            "--approach" => {
+                args.approach = match value("--approach")?.as_str() {
+                    "open_out" => GraspApproach::OpenOut,
+                    "preshape" => GraspApproach::Preshape,
+                    "open" => GraspApproach::Open,
+                    v => {
+                        return Err(format!(
+                            "--approach: `{v}` is not open_out or preshape\n{USAGE}"
+                        ));
+                    }
+                }
+            }
             "-h" | "--help" => return Err(USAGE.to_owned()),
             other => return Err(format!("unknown argument `{other}`\n{USAGE}")),
         }
@@ -121,6 +146,15 @@ struct Row {
     mean_closure_given_up: f64,
     mean_palm_retreat_mm: f64,
     fingers_in_contact_mean: f64,
+    /// Mean number of fingers touching the object (the same as
+    /// `fingers_in_contact_mean`, the name).
+    fingers_touching_mean: f64,
+    /// Share of grasps where every finger touches.
+    all_fingers_touching_share: f64,
+    /// Share of grasps where at least two fingers touch.
+    two_fingers_touching_share: f64,
+    /// Per finger (the hand's order), the share of grasps it touches in.
+    finger_touching_share: Vec<f64>,
     /// Median time of one execution (settle + quality), µs.
     execute_median_us: f64,
     /// Largest time of one execution, µs.
@@ -138,7 +172,11 @@ fn main() -> Result<(), Box<dyn Error>> {
     };
     let models = CupModels::builtin()?;
     let environment = Environment::builtin()?;
-    let settings = ExecutionSettings::default();
+    let mut settings = ExecutionSettings {
+        method: args.method,
+        ..ExecutionSettings::default()
+    };
+    settings.grasp.approach = args.approach;
     let human = builtin::human()?;
     let commands = CupTaskData::default().commands(&human, args.commands, args.seed)?;
     let mut rows = Vec::new();
@@ -151,6 +189,9 @@ fn main() -> Result<(), Box<dyn Error>> {
         let mut given_up = vec![0.0; strategies.len()];
         let mut retreat = vec![0.0; strategies.len()];
         let mut in_contact = vec![0.0; strategies.len()];
+        let mut all_touch = vec![0.0; strategies.len()];
+        let mut two_touch = vec![0.0; strategies.len()];
+        let mut finger_touch = vec![vec![0.0; robot.hand.fingers.len()]; strategies.len()];
         let mut took: Vec<Vec<f64>> = vec![Vec::new(); strategies.len()];
         for c in &commands {
             let intent = models.intent.infer(&c.attributes)?;
@@ -191,7 +232,13 @@ fn main() -> Result<(), Box<dyn Error>> {
                 });
                 given_up[k] += e.settle.mean_closure_given_up();
                 retreat[k] += e.settle.palm_retreat;
-                in_contact[k] += e.settle.fingers_in_contact() as f64;
+                let touching = e.settle.fingers_in_contact();
+                in_contact[k] += touching as f64;
+                all_touch[k] += f64::from(u8::from(touching == e.settle.fingers.len()));
+                two_touch[k] += f64::from(u8::from(touching >= 2));
+                for (t, f) in finger_touch[k].iter_mut().zip(&e.settle.fingers) {
+                    *t += f64::from(u8::from(f.contact.is_some()));
+                }
             }
         }
         let n = commands.len() as f64;
@@ -203,6 +250,10 @@ fn main() -> Result<(), Box<dyn Error>> {
                 mean_closure_given_up: given_up[k] / n,
                 mean_palm_retreat_mm: 1e3 * retreat[k] / n,
                 fingers_in_contact_mean: in_contact[k] / n,
+                fingers_touching_mean: in_contact[k] / n,
+                all_fingers_touching_share: all_touch[k] / n,
+                two_fingers_touching_share: two_touch[k] / n,
+                finger_touching_share: finger_touch[k].iter().map(|t| t / n).collect(),
                 execute_median_us: median(took[k].clone()),
                 execute_max_us: took[k].iter().copied().fold(0.0, f64::max),
                 planned: summarise(&planned[k]),

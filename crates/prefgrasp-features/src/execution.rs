@@ -1,18 +1,25 @@
 //! The stage between the strategies and the features: every proposal is
-//! settled on the object (the grasp the robot actually reaches) and its
+//! executed on the object (the grasp the robot actually reaches) and its
 //! quality measured (DESIGN decision 9).
 //!
 //! A strategy plans a grasp in attribute space; nothing in the programs of
-//! eq. 9, 11 and 14 keeps the hand out of the cup. [`ExecutedProposal`]
-//! keeps the plan, the executed configuration and attributes, the settle
-//! report and the grasp quality; the features are computed on the executed
-//! grasp unless [`FeatureGrasp::Planned`] asks for the paper's literal
-//! planned-grasp features.
+//! eq. 9, 11 and 14 keeps the hand out of the cup or puts its fingers on
+//! it. [`ExecutedProposal`] keeps the plan, the executed configuration and
+//! attributes, the execution's report, the squeeze target and the grasp
+//! quality; the features are computed on the executed grasp unless
+//! [`FeatureGrasp::Planned`] asks for the paper's literal planned-grasp
+//! features.
+//!
+//! The execution is [`ExecutionMethod::Grasp`] by default (third wave,
+//! issue 30: approach to contact, close every finger to contact, squeeze;
+//! [`prefgrasp_grasp::execute_grasp`]); the second wave's
+//! [`ExecutionMethod::Settle`] (back the palm off, stop each finger at its
+//! planned closure) stays for comparison.
 
 use prefgrasp_control::prelude::Proposal;
 use prefgrasp_grasp::{
-    GraspQuality, QualitySettings, SettleMemory, SettleReport, SettleSettings,
-    object_grasp_quality, settle_remembering,
+    GraspQuality, GraspSettings, QualitySettings, SettleMemory, SettleReport, SettleSettings,
+    execute_grasp, object_grasp_quality, settle_remembering,
 };
 use prefgrasp_kinematics::{GraspAttributes, HandConfiguration, LimitMode};
 use serde::{Deserialize, Serialize};
@@ -42,11 +49,48 @@ impl FeatureGrasp {
     }
 }
 
+/// How a plan is executed on the object.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ExecutionMethod {
+    /// Approach to contact, close every finger to contact, squeeze
+    /// ([`prefgrasp_grasp::execute_grasp`]; issue 30).
+    #[default]
+    Grasp,
+    /// The second wave's settling: the palm backs off until clear, each
+    /// finger stops at its planned closure ([`prefgrasp_grasp::settle()`]).
+    Settle,
+}
+
+impl ExecutionMethod {
+    /// `"grasp"` or `"settle"` (as in files and messages).
+    pub fn name(self) -> &'static str {
+        match self {
+            ExecutionMethod::Grasp => "grasp",
+            ExecutionMethod::Settle => "settle",
+        }
+    }
+
+    /// What a settings file written before the method existed meant:
+    /// settling (so an older model file keeps computing its features as it
+    /// was trained).
+    fn before_it_existed() -> Self {
+        ExecutionMethod::Settle
+    }
+}
+
 /// How proposals are executed and which grasp features see.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ExecutionSettings {
-    /// Settling.
+    /// How plans are executed (absent in a file written before issue 30:
+    /// [`ExecutionMethod::Settle`], what such a file meant).
+    #[serde(default = "ExecutionMethod::before_it_existed")]
+    pub method: ExecutionMethod,
+    /// The grasping execution ([`ExecutionMethod::Grasp`]).
+    #[serde(default = "quiet_grasp")]
+    pub grasp: GraspSettings,
+    /// Settling ([`ExecutionMethod::Settle`]).
     pub settle: SettleSettings,
     /// Grasp quality.
     pub quality: QualitySettings,
@@ -54,13 +98,24 @@ pub struct ExecutionSettings {
     pub features_on: FeatureGrasp,
 }
 
+/// [`GraspSettings::default`] without measuring the plan's penetration.
+fn quiet_grasp() -> GraspSettings {
+    GraspSettings {
+        measure_plan: false,
+        ..GraspSettings::default()
+    }
+}
+
 impl Default for ExecutionSettings {
+    /// The grasping execution, [`GraspSettings::default`] and
     /// [`SettleSettings::default`] without measuring the plan's penetration
-    /// (a diagnostic about as costly as settling; turn
-    /// `settle.measure_plan` on to report it), [`QualitySettings::default`],
-    /// features on the executed grasp.
+    /// (a diagnostic about as costly as the execution; turn
+    /// `grasp.measure_plan` or `settle.measure_plan` on to report it),
+    /// [`QualitySettings::default`], features on the executed grasp.
     fn default() -> Self {
         Self {
+            method: ExecutionMethod::Grasp,
+            grasp: quiet_grasp(),
             settle: SettleSettings {
                 measure_plan: false,
                 ..SettleSettings::default()
@@ -77,6 +132,7 @@ impl ExecutionSettings {
     /// # Errors
     /// The grasp crate's [`prefgrasp_grasp::GraspError::InvalidSetting`].
     pub fn validate(&self) -> Result<()> {
+        self.grasp.validate()?;
         self.settle.validate()?;
         self.quality.validate()?;
         Ok(())
@@ -95,19 +151,26 @@ pub struct ExecutedProposal {
     pub attributes: GraspAttributes,
     /// The configuration the hand reaches.
     pub configuration: HandConfiguration,
-    /// What settling did.
+    /// The joint-space target past contact a position-controlled hand is
+    /// commanded to hold the object with (one value per joint of the
+    /// configuration; [`ExecutionMethod::Settle`] and files written before
+    /// issue 30: the configuration's joints, no squeeze).
+    #[serde(default)]
+    pub squeeze_target: Vec<f64>,
+    /// What the execution did (palm retreat, per-finger contact, depth).
     pub settle: SettleReport,
     /// Force closure and ε of the executed contacts.
     pub quality: GraspQuality,
 }
 
 impl ExecutedProposal {
-    /// Settles a proposal of `robot` on the environment's object and measures
-    /// the executed grasp's quality.
+    /// Executes a proposal of `robot` on the environment's object and
+    /// measures the executed grasp's quality.
     ///
     /// # Errors
-    /// The geometry errors of [`settle()`](prefgrasp_grasp::settle()) and [`object_grasp_quality`], and the
-    /// kinematics errors of the executed attributes.
+    /// The errors of [`execute_grasp`] or [`settle()`](prefgrasp_grasp::settle())
+    /// and [`object_grasp_quality`], and the kinematics errors of the
+    /// executed attributes.
     pub fn execute(
         planned: Proposal,
         robot: &PreparedHand,
@@ -119,7 +182,8 @@ impl ExecutedProposal {
 
     /// [`ExecutedProposal::execute`] warm-started from the settle of a
     /// nearby plan, e.g. the same strategy's in the previous control cycle
-    /// ([`prefgrasp_grasp::settle_warm`]; `None` settles cold).
+    /// ([`prefgrasp_grasp::settle_warm`]; `None` settles cold; the grasping
+    /// execution keeps no memory and ignores it).
     ///
     /// # Errors
     /// As [`ExecutedProposal::execute`].
@@ -138,7 +202,8 @@ impl ExecutedProposal {
     /// strategy's previous settle ([`settle_remembering`]: the same
     /// result as from its report, with the open-out scan's certified
     /// answers reused), returning the memory for the next cycle. `memory`
-    /// is not changed.
+    /// is not changed. The grasping execution keeps no memory: it ignores
+    /// `memory` and returns an empty one.
     ///
     /// # Errors
     /// As [`ExecutedProposal::execute`].
@@ -149,25 +214,47 @@ impl ExecutedProposal {
         settings: &ExecutionSettings,
         memory: Option<&SettleMemory>,
     ) -> Result<(Self, SettleMemory)> {
-        let (s, memory) = settle_remembering(
-            &robot.hand,
-            &robot.shapes,
-            &environment.object,
-            &planned.configuration,
-            &settings.settle,
-            memory,
-        )?;
+        let (configuration, squeeze_target, report, memory) = match settings.method {
+            ExecutionMethod::Settle => {
+                let (s, memory) = settle_remembering(
+                    &robot.hand,
+                    &robot.shapes,
+                    &environment.object,
+                    &planned.configuration,
+                    &settings.settle,
+                    memory,
+                )?;
+                let squeeze = s.configuration.joints.clone();
+                (s.configuration, squeeze, s.report, memory)
+            }
+            ExecutionMethod::Grasp => {
+                let g = execute_grasp(
+                    &robot.hand,
+                    &robot.shapes,
+                    &environment.object,
+                    &planned.configuration,
+                    &settings.grasp,
+                )?;
+                (
+                    g.configuration,
+                    g.squeeze_target,
+                    g.report,
+                    SettleMemory::new(),
+                )
+            }
+        };
         let quality =
-            object_grasp_quality(&environment.object, &s.report.contacts, &settings.quality)?;
+            object_grasp_quality(&environment.object, &report.contacts, &settings.quality)?;
         let attributes = robot
             .hand
-            .attributes_with(&s.configuration, LimitMode::Clamp)?;
+            .attributes_with(&configuration, LimitMode::Clamp)?;
         Ok((
             Self {
                 planned,
                 attributes,
-                configuration: s.configuration,
-                settle: s.report,
+                configuration,
+                squeeze_target,
+                settle: report,
                 quality,
             },
             memory,

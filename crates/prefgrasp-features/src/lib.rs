@@ -8,7 +8,7 @@ pub mod layer;
 pub mod normaliser;
 
 pub use error::{FeatureError, Result};
-pub use execution::{ExecutedProposal, ExecutionSettings, FeatureGrasp};
+pub use execution::{ExecutedProposal, ExecutionMethod, ExecutionSettings, FeatureGrasp};
 pub use features::{
     Feature, FingertipDistance, IntentError, JointDistance, KinematicDistance, TipFrame,
     VisionDistance, VisionSettings,
@@ -19,7 +19,9 @@ pub use normaliser::FeatureNormaliser;
 
 /// The most used items of this crate.
 pub mod prelude {
-    pub use crate::execution::{ExecutedProposal, ExecutionSettings, FeatureGrasp};
+    pub use crate::execution::{
+        ExecutedProposal, ExecutionMethod, ExecutionSettings, FeatureGrasp,
+    };
     pub use crate::features::{
         Feature, FingertipDistance, IntentError, JointDistance, KinematicDistance, VisionDistance,
     };

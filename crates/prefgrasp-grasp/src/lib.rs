@@ -1,11 +1,14 @@
 #![doc = include_str!("../README.md")]
 
 pub mod error;
+pub mod execute;
 mod hull;
+mod placement;
 pub mod quality;
 pub mod settle;
 
 pub use error::{GraspError, Result};
+pub use execute::{ExecutedGrasp, GraspApproach, GraspExecution, GraspSettings, execute_grasp};
 
 pub use quality::{
     ContactPoint, GraspQuality, QualitySettings, contact_wrenches, cup_grasp_quality,

@@ -833,16 +833,15 @@ mod tests {
         let mut nan =
             Camera::look_at(Vector::new(0.0, -1.0, 0.0), Vector::ZERO, Vector::Z).expect("camera");
         nan.pose.translation.x = f64::NAN;
-        assert!(matches!(
-            r.render(&scene, &nan),
-            Err(VizError::InvalidPose { what: "camera", .. })
-        ));
+        // the depth pass (the geometry crate's renderer) names the camera
+        let e = r.render(&scene, &nan).expect_err("a NaN camera");
+        assert!(e.to_string().contains("camera"), "{e}");
         let mut s = FigureScene::new();
         let bad = Pose::from_translation(Vector::new(f64::NAN, 0.0, 0.0));
-        assert!(matches!(
-            s.add_primitive(bad, Primitive::Sphere { radius: 0.1 }, Rgb::BLACK),
-            Err(VizError::InvalidPose { .. })
-        ));
+        let e = s
+            .add_primitive(bad, Primitive::Sphere { radius: 0.1 }, Rgb::BLACK)
+            .expect_err("a NaN pose");
+        assert!(e.to_string().to_lowercase().contains("pose"), "{e}");
         assert!(s.add_contacts(&[Vector::new(0.0, f64::NAN, 0.0)]).is_err());
         assert!(s.is_empty() && s.contacts().is_empty());
         assert!(r.frame(CameraPreset::Top, &s).is_err());
