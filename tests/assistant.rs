@@ -351,8 +351,9 @@ fn assist_executes_every_proposal_on_the_cup_surface() {
                     across.length() <= 1e-9,
                     "the palm moved {across:?} across its normal"
                 );
+                // (the retreat is negative when the palm advanced)
                 assert!(
-                    (d.length() - e.settle.palm_retreat).abs() <= 1e-9,
+                    (d.length() - e.settle.palm_retreat.abs()).abs() <= 1e-9,
                     "the palm moved {} m, retreat {} m",
                     d.length(),
                     e.settle.palm_retreat
@@ -374,7 +375,12 @@ fn assist_executes_every_proposal_on_the_cup_surface() {
                     }
                 }
                 for f in &e.settle.fingers {
-                    assert!(f.closure <= f.planned_closure + 1e-9);
+                    // a finger closes until it touches or reaches its limit
+                    assert!(
+                        f.contact.is_some() || f.progress >= 1.0 - 1e-9,
+                        "a finger stopped in air at progress {}",
+                        f.progress
+                    );
                     touching += usize::from(f.contact.is_some());
                 }
                 assert!(e.quality.epsilon >= 0.0);

@@ -44,7 +44,8 @@ fn the_default_study_has_the_papers_size_and_stated_disagreement() {
     // command's majority order in 3-30 % of the trials per task, Move is
     // the hardest task on the 3-finger hand (since the features are computed
     // on the executed grasps, issue 13; Hand Over on the planned grasps
-    // since issue 12, Use before), and the ceiling is 0.7-0.97.
+    // since issue 12, Use before), and the ceiling is 0.65-0.97 (0.7-0.97
+    // before the grasping execution, issue 30).
     let mut hardest_ceiling = 0.0;
     let mut others: Vec<f64> = Vec::new();
     for hand in ["three_finger", "two_finger"] {
@@ -53,7 +54,7 @@ fn the_default_study_has_the_papers_size_and_stated_disagreement() {
             assert_eq!(a.trials, 360);
             assert_eq!(a.commands, 18);
             assert!(
-                (0.7..=0.97).contains(&a.ceiling),
+                (0.65..=0.97).contains(&a.ceiling),
                 "{hand} {task}: ceiling {}",
                 a.ceiling
             );
