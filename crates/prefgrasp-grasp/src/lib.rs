@@ -1,11 +1,19 @@
 #![doc = include_str!("../README.md")]
 
 pub mod error;
+pub mod hold;
 mod hull;
+pub mod mass;
 pub mod quality;
 pub mod settle;
 
 pub use error::{GraspError, Result};
+
+pub use hold::{
+    DirectionResistance, HOLD_DIRECTIONS, LIFT_DIRECTION, ResistanceSettings, ResistanceStatus,
+    WrenchResistance, object_wrench_resistance, wrench_resistance,
+};
+pub use mass::{CERAMIC_DENSITY, GRAVITY, ObjectMass};
 
 pub use quality::{
     ContactPoint, GraspQuality, QualitySettings, contact_wrenches, cup_grasp_quality,
@@ -19,6 +27,7 @@ pub use settle::{
 /// The most used items of this crate.
 pub mod prelude {
     pub use crate::{
-        GraspQuality, QualitySettings, SettleReport, SettleSettings, cup_grasp_quality, settle,
+        GraspQuality, ObjectMass, QualitySettings, ResistanceSettings, SettleReport,
+        SettleSettings, cup_grasp_quality, object_wrench_resistance, settle,
     };
 }

@@ -1,0 +1,414 @@
+//! Whether the contacts can hold the object's weight: the **wrench
+//! resistance** of a grasp, analytically.
+//!
+//! # The problem
+//!
+//! For each of the six directions `d` of [`HOLD_DIRECTIONS`] (±x, ±y, ±z of
+//! the object frame), the largest scale `s` for which contact forces exist
+//! that balance `s` times the object's weight pulling along `d` at its centre
+//! of mass `c`:
+//!
+//! ```text
+//! maximise  s
+//! s.t.      Σ_i [f_i; (p_i - c) × f_i] + s [m g d; 0] = 0
+//!           ‖f_i,t‖ <= μ f_i,n              (the exact Coulomb cone)
+//!           0 <= f_i,n <= f_max
+//! ```
+//!
+//! `f_i = f_i,n n_i + f_i,t` is the force contact `i` applies at its point
+//! `p_i`, `n_i` the inward normal (the finger pushes into the object; the
+//! negated [`ContactPoint::normal`]). The cones are **second-order cones**,
+//! solved as such by clarabel's interior-point method (not linearised into
+//! pyramids as ε is); the torque rows are divided by the object's radius
+//! ([`ObjectRef::torque_reference`]) for conditioning, which does not change
+//! the solution. `s = 0` with no force is always feasible, so the optimum is
+//! `>= 0`; it is finite because every force is bounded.
+//!
+//! **`holds`** is `s >= 1` in all six directions: the contacts can resist
+//! the weight however the object is turned. `lift` is `s >= 1` against `-z`
+//! alone: the weight as when the hand lifts the object from the table.
+//!
+//! # The model's limits
+//!
+//! Hard point contacts (no torsional friction, as ε), the contacts given and
+//! no others (a grasp whose object would slide onto another link does not
+//! count that link), quasi-static: the question is whether forces *exist*
+//! that hold the weight, not whether the hand's joints would produce them.
+//! The physics test ([`crate::physics`]) answers the second question; the
+//! two can disagree and the audit reports both.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SecondOrderConeT, SolverStatus,
+    SupportedConeT, ZeroConeT,
+};
+use prefgrasp_geometry::ObjectRef;
+use prefgrasp_kinematics::Vector;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{GraspError, Result};
+use crate::mass::ObjectMass;
+use crate::quality::ContactPoint;
+
+/// The six directions the weight pulls in, object frame: `+x, -x, +y, -y,
+/// +z, -z` (the last is the weight of an upright object being lifted).
+pub const HOLD_DIRECTIONS: [Vector; 6] = [
+    Vector::X,
+    Vector::NEG_X,
+    Vector::Y,
+    Vector::NEG_Y,
+    Vector::Z,
+    Vector::NEG_Z,
+];
+
+/// The index of `-z` in [`HOLD_DIRECTIONS`] (lifting).
+pub const LIFT_DIRECTION: usize = 5;
+
+/// Settings of the wrench resistance.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ResistanceSettings {
+    /// Coulomb friction coefficient `μ` (finite, `>= 0`; 0.5 as
+    /// [`crate::QualitySettings`]).
+    pub friction: f64,
+    /// The largest normal force of one contact (N, finite, positive): 10 N,
+    /// a plausible fingertip force of a small robot hand (about what a
+    /// 0.5 N m finger joint pushes at 5 cm).
+    pub max_normal_force: f64,
+}
+
+impl Default for ResistanceSettings {
+    /// `μ = 0.5`, 10 N per contact.
+    fn default() -> Self {
+        Self {
+            friction: 0.5,
+            max_normal_force: 10.0,
+        }
+    }
+}
+
+impl ResistanceSettings {
+    /// Checks the settings.
+    ///
+    /// # Errors
+    /// [`GraspError::InvalidSetting`] naming `resistance.friction` or
+    /// `resistance.max_normal_force`.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.friction.is_finite() && self.friction >= 0.0) {
+            return Err(GraspError::InvalidSetting {
+                field: "resistance.friction",
+                reason: format!("{} must be finite and non-negative", self.friction),
+            });
+        }
+        if !(self.max_normal_force.is_finite() && self.max_normal_force > 0.0) {
+            return Err(GraspError::InvalidSetting {
+                field: "resistance.max_normal_force",
+                reason: format!("{} N must be finite and positive", self.max_normal_force),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// How one direction's problem ended.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub enum ResistanceStatus {
+    /// Solved (to clarabel's full or reduced accuracy): `scale` is the
+    /// optimum.
+    Solved,
+    /// There are no contacts: nothing resists (`scale` 0).
+    NoContacts,
+    /// The solver did not finish (numerical trouble, iteration limit, or a
+    /// certificate of infeasibility, which this problem cannot have): the
+    /// scale is reported as 0 and the grasp does not hold.
+    Failed {
+        /// clarabel's status.
+        status: String,
+    },
+}
+
+/// The resistance against one direction of the weight.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DirectionResistance {
+    /// The unit direction the weight pulls in (object frame).
+    pub direction: Vector,
+    /// The largest scale `s` of the weight resisted (`>= 0`; 0 unless
+    /// solved).
+    pub scale: f64,
+    /// How the problem ended.
+    pub status: ResistanceStatus,
+    /// The contact forces at that scale (object frame, N, on the object at
+    /// each contact point; empty unless solved).
+    pub forces: Vec<Vector>,
+    /// The largest violation of the problem's constraints by `forces` and
+    /// `scale` (N; the equality's torque rows in N as well, divided by the
+    /// radius): clarabel's interior point is feasible to its tolerance.
+    pub violation: f64,
+}
+
+/// The wrench resistance of a grasp.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WrenchResistance {
+    /// One entry per direction of [`HOLD_DIRECTIONS`], in that order.
+    pub directions: Vec<DirectionResistance>,
+    /// The smallest scale over the six.
+    pub min_scale: f64,
+    /// Whether every direction is resisted at least once the weight
+    /// (`min_scale >= 1`, every direction solved).
+    pub holds: bool,
+    /// The weight the scales are relative to (N).
+    pub weight: f64,
+}
+
+impl WrenchResistance {
+    /// The scale against `-z`: the weight of the lifted object.
+    pub fn lift_scale(&self) -> f64 {
+        self.directions.get(LIFT_DIRECTION).map_or(0.0, |d| d.scale)
+    }
+
+    /// Whether the lifted object's weight (`-z`) is resisted.
+    pub fn lifts(&self) -> bool {
+        self.directions
+            .get(LIFT_DIRECTION)
+            .is_some_and(|d| d.status == ResistanceStatus::Solved && d.scale >= 1.0)
+    }
+}
+
+/// The inward normal and a tangent basis of a checked contact.
+fn contact_frame(c: &ContactPoint) -> Result<[Vector; 3]> {
+    if !c.point.is_finite() {
+        return Err(GraspError::NonFinitePoint {
+            what: "contact point",
+        });
+    }
+    let len = c.normal.length();
+    if !(len.is_finite() && (len - 1.0).abs() < 1e-6) {
+        return Err(GraspError::NonFinitePoint {
+            what: "contact normal (must be finite and unit)",
+        });
+    }
+    let n = -c.normal / len;
+    let a = if n.x.abs() < 0.9 {
+        Vector::X
+    } else {
+        Vector::Y
+    };
+    let t1 = n.cross(a).normalize();
+    Ok([n, t1, n.cross(t1)])
+}
+
+/// The wrench resistance of `contacts` holding an object of mass
+/// properties `mass`, torques about its centre of mass (see the module docs).
+/// `length` divides the torque rows (any positive length of the object's
+/// size; the result does not depend on it beyond rounding).
+///
+/// # Errors
+/// [`GraspError::InvalidSetting`] for invalid settings, mass or length;
+/// [`GraspError::NonFinitePoint`] for a non-finite contact point or a
+/// normal that is not unit. A solver that fails is not an error: that
+/// direction reports [`ResistanceStatus::Failed`].
+pub fn wrench_resistance(
+    contacts: &[ContactPoint],
+    mass: &ObjectMass,
+    length: f64,
+    settings: &ResistanceSettings,
+) -> Result<WrenchResistance> {
+    settings.validate()?;
+    mass.validate()?;
+    if !(length.is_finite() && length > 0.0) {
+        return Err(GraspError::InvalidSetting {
+            field: "resistance.length",
+            reason: format!("{length} must be finite and positive"),
+        });
+    }
+    let frames = contacts
+        .iter()
+        .map(contact_frame)
+        .collect::<Result<Vec<_>>>()?;
+    let weight = mass.weight();
+    let directions: Vec<DirectionResistance> = HOLD_DIRECTIONS
+        .iter()
+        .map(|&d| {
+            if contacts.is_empty() {
+                DirectionResistance {
+                    direction: d,
+                    scale: 0.0,
+                    status: ResistanceStatus::NoContacts,
+                    forces: Vec::new(),
+                    violation: 0.0,
+                }
+            } else {
+                solve_direction(contacts, &frames, mass, length, settings, d)
+            }
+        })
+        .collect();
+    let min_scale = directions
+        .iter()
+        .map(|d| d.scale)
+        .fold(f64::INFINITY, f64::min);
+    let holds = directions
+        .iter()
+        .all(|d| d.status == ResistanceStatus::Solved && d.scale >= 1.0);
+    Ok(WrenchResistance {
+        directions,
+        min_scale,
+        holds,
+        weight,
+    })
+}
+
+/// [`wrench_resistance`] on an object: the torque rows divided by its
+/// radius ([`ObjectRef::torque_reference`]).
+///
+/// # Errors
+/// As [`wrench_resistance`].
+pub fn object_wrench_resistance<'a>(
+    object: impl Into<ObjectRef<'a>>,
+    contacts: &[ContactPoint],
+    mass: &ObjectMass,
+    settings: &ResistanceSettings,
+) -> Result<WrenchResistance> {
+    let (_, length) = object.into().torque_reference();
+    wrench_resistance(contacts, mass, length, settings)
+}
+
+/// Builds the direction's cone program in clarabel's form `A x + s = b`,
+/// `s ∈ K`, minimising `-scale`, and solves it.
+fn solve_direction(
+    contacts: &[ContactPoint],
+    frames: &[[Vector; 3]],
+    mass: &ObjectMass,
+    length: f64,
+    settings: &ResistanceSettings,
+    d: Vector,
+) -> DirectionResistance {
+    let n = contacts.len();
+    let vars = 3 * n + 1;
+    let mu = settings.friction;
+    let fmax = settings.max_normal_force;
+    let c = mass.centre_of_mass;
+    let w = mass.weight() * d;
+    // rows: 6 equalities, n upper bounds, n lower bounds, n cones of 3
+    let (eq, up, lo, cone) = (0, 6, 6 + n, 6 + 2 * n);
+    let rows = 6 + 5 * n;
+    let mut cols: Vec<Vec<(usize, f64)>> = vec![Vec::new(); vars];
+    for (i, (ct, fr)) in contacts.iter().zip(frames).enumerate() {
+        let arm = ct.point - c;
+        for (k, axis) in fr.iter().enumerate() {
+            let col = &mut cols[3 * i + k];
+            let t = arm.cross(*axis) / length;
+            for (r, v) in [axis.x, axis.y, axis.z, t.x, t.y, t.z]
+                .into_iter()
+                .enumerate()
+            {
+                if v != 0.0 {
+                    col.push((eq + r, v));
+                }
+            }
+        }
+        cols[3 * i].push((up + i, 1.0));
+        cols[3 * i].push((lo + i, -1.0));
+        // (μ f_n, f_t1, f_t2) in the second-order cone
+        if mu > 0.0 {
+            cols[3 * i].push((cone + 3 * i, -mu));
+        }
+        cols[3 * i + 1].push((cone + 3 * i + 1, -1.0));
+        cols[3 * i + 2].push((cone + 3 * i + 2, -1.0));
+    }
+    for (r, v) in [w.x, w.y, w.z].into_iter().enumerate() {
+        if v != 0.0 {
+            cols[3 * n].push((eq + r, v));
+        }
+    }
+    let mut colptr = vec![0];
+    let (mut rowval, mut nzval) = (Vec::new(), Vec::new());
+    for col in &cols {
+        for &(r, v) in col {
+            rowval.push(r);
+            nzval.push(v);
+        }
+        colptr.push(rowval.len());
+    }
+    let a = CscMatrix::new(rows, vars, colptr, rowval, nzval);
+    let p = CscMatrix::new(vars, vars, vec![0; vars + 1], Vec::new(), Vec::new());
+    let mut q = vec![0.0; vars];
+    q[3 * n] = -1.0;
+    let mut b = vec![0.0; rows];
+    b[up..up + n].fill(fmax);
+    let mut cones: Vec<SupportedConeT<f64>> = vec![ZeroConeT(6), NonnegativeConeT(2 * n)];
+    cones.extend((0..n).map(|_| SecondOrderConeT(3)));
+    let solver_settings = DefaultSettings {
+        verbose: false,
+        max_iter: 200,
+        ..DefaultSettings::default()
+    };
+    let failed = |status: String| DirectionResistance {
+        direction: d,
+        scale: 0.0,
+        status: ResistanceStatus::Failed { status },
+        forces: Vec::new(),
+        violation: 0.0,
+    };
+    let mut solver = match DefaultSolver::new(&p, &q, &a, &b, &cones, solver_settings) {
+        Ok(s) => s,
+        Err(e) => return failed(e.to_string()),
+    };
+    solver.solve();
+    let sol = &solver.solution;
+    if !matches!(
+        sol.status,
+        SolverStatus::Solved | SolverStatus::AlmostSolved
+    ) || sol.x.len() != vars
+        || sol.x.iter().any(|v| !v.is_finite())
+    {
+        return failed(format!("{:?}", sol.status));
+    }
+    let x = &sol.x;
+    let forces: Vec<Vector> = frames
+        .iter()
+        .enumerate()
+        .map(|(i, [nrm, t1, t2])| x[3 * i] * *nrm + x[3 * i + 1] * *t1 + x[3 * i + 2] * *t2)
+        .collect();
+    let scale = x[3 * n].max(0.0);
+    let violation = constraint_violation(contacts, frames, &forces, c, length, w, scale, settings);
+    DirectionResistance {
+        direction: d,
+        scale,
+        status: ResistanceStatus::Solved,
+        forces,
+        violation,
+    }
+}
+
+/// The largest violation of the direction's constraints by `forces` at
+/// `scale`: the equality's residual (force rows in N, torque rows divided
+/// by `length`), the cones' and the bounds'.
+#[allow(clippy::too_many_arguments)]
+fn constraint_violation(
+    contacts: &[ContactPoint],
+    frames: &[[Vector; 3]],
+    forces: &[Vector],
+    centre: Vector,
+    length: f64,
+    w: Vector,
+    scale: f64,
+    settings: &ResistanceSettings,
+) -> f64 {
+    let mut force = scale * w;
+    let mut torque = Vector::ZERO;
+    let mut worst: f64 = 0.0;
+    for ((c, fr), f) in contacts.iter().zip(frames).zip(forces) {
+        force += *f;
+        torque += (c.point - centre).cross(*f) / length;
+        let fnorm = f.dot(fr[0]);
+        let ft = (*f - fnorm * fr[0]).length();
+        worst = worst
+            .max(ft - settings.friction * fnorm)
+            .max(-fnorm)
+            .max(fnorm - settings.max_normal_force);
+    }
+    worst
+        .max(force.abs().max_element())
+        .max(torque.abs().max_element())
+}

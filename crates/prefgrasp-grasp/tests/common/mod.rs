@@ -1,0 +1,39 @@
+//! Helpers shared by the holding tests.
+
+use prefgrasp_geometry::{MeshObject, MeshSettings};
+use prefgrasp_kinematics::Vector;
+
+/// A closed box mesh of half extents `h`, centred at `c`.
+#[allow(dead_code)]
+pub fn box_mesh(h: Vector, c: Vector) -> MeshObject {
+    let v: Vec<Vector> = (0..8)
+        .map(|i| {
+            c + Vector::new(
+                if i & 1 == 0 { -h.x } else { h.x },
+                if i & 2 == 0 { -h.y } else { h.y },
+                if i & 4 == 0 { -h.z } else { h.z },
+            )
+        })
+        .collect();
+    let quads = [
+        [0, 2, 6, 4],
+        [1, 3, 7, 5],
+        [0, 1, 5, 4],
+        [2, 3, 7, 6],
+        [0, 1, 3, 2],
+        [4, 5, 7, 6],
+    ];
+    let mut t = Vec::new();
+    for q in quads {
+        for tri in [[q[0], q[1], q[2]], [q[0], q[2], q[3]]] {
+            let [a, b, cc] = tri.map(|i| v[i as usize]);
+            let out = (a + b + cc) / 3.0 - c;
+            if (b - a).cross(cc - a).dot(out) > 0.0 {
+                t.push(tri);
+            } else {
+                t.push([tri[0], tri[2], tri[1]]);
+            }
+        }
+    }
+    MeshObject::from_triangles(v, t, &MeshSettings::default()).expect("a box")
+}
