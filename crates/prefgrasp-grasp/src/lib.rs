@@ -4,6 +4,7 @@ pub mod error;
 pub mod hold;
 mod hull;
 pub mod mass;
+pub mod physics;
 pub mod quality;
 pub mod settle;
 
@@ -14,6 +15,10 @@ pub use hold::{
     WrenchResistance, object_wrench_resistance, wrench_resistance,
 };
 pub use mass::{CERAMIC_DENSITY, GRAVITY, ObjectMass};
+pub use physics::{
+    DirectionHold, HoldSimulation, PhysicsHold, PhysicsObject, PhysicsSettings, SqueezeReport,
+    physics_hold,
+};
 
 pub use quality::{
     ContactPoint, GraspQuality, QualitySettings, contact_wrenches, cup_grasp_quality,
@@ -27,7 +32,8 @@ pub use settle::{
 /// The most used items of this crate.
 pub mod prelude {
     pub use crate::{
-        GraspQuality, ObjectMass, QualitySettings, ResistanceSettings, SettleReport,
-        SettleSettings, cup_grasp_quality, object_wrench_resistance, settle,
+        GraspQuality, ObjectMass, PhysicsObject, PhysicsSettings, QualitySettings,
+        ResistanceSettings, SettleReport, SettleSettings, cup_grasp_quality,
+        object_wrench_resistance, physics_hold, settle,
     };
 }
