@@ -605,6 +605,18 @@ impl HoldSimulation {
         )
     }
 
+    /// The pose of link `link` (an index into [`HandModel::links`]) in the
+    /// object frame, as simulated now; `None` for an index out of range.
+    pub fn link_pose(&self, link: usize) -> Option<Pose> {
+        let (h, _) = self.link_of_body.iter().find(|(_, l)| *l == link)?;
+        Some(*self.world.bodies.get(*h)?.position())
+    }
+
+    /// The object's pose (object frame at the start), as simulated now.
+    pub fn object_pose(&self) -> Pose {
+        *self.world.bodies[self.object].position()
+    }
+
     /// Phase 1: the motors drive the hand to the squeeze target without
     /// gravity for the squeeze time.
     pub fn squeeze(&mut self) -> SqueezeReport {

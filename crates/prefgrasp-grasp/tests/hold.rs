@@ -417,6 +417,7 @@ fn settled_grasps_of_the_built_in_hands_give_feasible_forces() {
     let cup = CupGeometry::new(&Cup::default()).expect("cup");
     let m = ObjectMass::of_cup(&cup, CERAMIC_DENSITY).expect("mass");
     let s = ResistanceSettings::default();
+    let mut tested = 0;
     for hand in [
         builtin::three_finger().expect("hand"),
         builtin::two_finger().expect("hand"),
@@ -438,6 +439,7 @@ fn settled_grasps_of_the_built_in_hands_give_feasible_forces() {
                 continue;
             };
             let c = &settled.report.contacts;
+            tested += usize::from(!c.is_empty());
             let r = object_wrench_resistance(&cup, c, &m, &s).expect("valid");
             assert_feasible(c, &m, &s, &r);
             let q = cup_grasp_quality(&cup, c, &QualitySettings::default()).expect("quality");
@@ -449,4 +451,5 @@ fn settled_grasps_of_the_built_in_hands_give_feasible_forces() {
             }
         }
     }
+    assert!(tested >= 4, "only {tested} settled grasps touched the cup");
 }

@@ -286,6 +286,76 @@ fn a_hook_through_the_handle_holds_the_cup_against_its_weight_only() {
 }
 
 #[test]
+fn in_free_air_the_motors_take_a_built_in_hand_to_its_squeeze_target() {
+    // the joints' frames, signs and mimic couplings: away from the object
+    // the squeezed hand's links lie where forward kinematics puts the
+    // target, and away from the start
+    let (_, object, _) = hung_mug();
+    for hand in [
+        prefgrasp_kinematics::builtin::three_finger().expect("hand"),
+        prefgrasp_kinematics::builtin::two_finger().expect("hand"),
+    ] {
+        let shapes = HandShapes::new(&hand, &ShapeSettings::default()).expect("shapes");
+        let base = Pose::from_translation(Vector::new(1.0, 0.0, 0.0));
+        let limits = hand.model.dof_limits();
+        let start: Vec<f64> = limits
+            .iter()
+            .map(|l| l.clamp(l.lower + 0.2 * (l.upper - l.lower)))
+            .collect();
+        let target: Vec<f64> = limits
+            .iter()
+            .map(|l| l.clamp(l.lower + 0.7 * (l.upper - l.lower)))
+            .collect();
+        let executed = HandConfiguration {
+            base,
+            joints: start.clone(),
+        };
+        let mut sim = HoldSimulation::new(
+            &hand.model,
+            &shapes,
+            &object,
+            &executed,
+            &target,
+            &PhysicsSettings::default(),
+        )
+        .expect("valid scene");
+        let before: Vec<Pose> = (0..hand.model.links().len())
+            .map(|l| sim.link_pose(l).expect("a link"))
+            .collect();
+        let squeeze = sim.squeeze();
+        assert!(squeeze.links_touching.is_empty());
+        let want = hand
+            .model
+            .fk_in_world(&base, &target, prefgrasp_kinematics::LimitMode::Clamp)
+            .expect("fk");
+        let from = hand
+            .model
+            .fk_in_world(&base, &start, prefgrasp_kinematics::LimitMode::Clamp)
+            .expect("fk");
+        let mut moved = 0.0f64;
+        for (l, start_pose) in before.iter().enumerate() {
+            let got = sim.link_pose(l).expect("a link");
+            assert!(
+                (start_pose.translation - from.poses[l].translation).length() < 1e-9,
+                "link {l} starts off its executed pose"
+            );
+            let err = (got.translation - want.poses[l].translation).length();
+            assert!(
+                err < 1e-3,
+                "{}: link {l} is {err} m from its target pose",
+                hand.model.name()
+            );
+            moved = moved.max((got.translation - start_pose.translation).length());
+        }
+        assert!(
+            moved > 0.01,
+            "{}: the fingers did not move ({moved} m)",
+            hand.model.name()
+        );
+    }
+}
+
+#[test]
 fn bad_settings_and_inputs_are_rejected() {
     let scene = paddles();
     let executed = HandConfiguration {
