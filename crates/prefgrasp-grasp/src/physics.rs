@@ -2,8 +2,11 @@
 //! six-direction **hold test** in rapier3d-f64 (the f64 build, on the same
 //! parry3d-f64 as the rest of the workspace).
 //!
-//! An offline audit (a grasp takes tenths of a second to a second of CPU,
-//! `docs/benchmarks.md`), not a per-cycle computation.
+//! An offline audit, not a per-cycle computation: measured with
+//! `cargo run --release -p prefgrasp-grasp --example physics_timing`, a
+//! grasp of the cup by a built-in hand takes about 0.03-0.1 s when every
+//! direction fails early and 0.6-1.2 s at full length (0.5 s squeeze plus
+//! 6 × 2 s, 2 990 steps), the 3-link paddles holding a box 0.11 s.
 //!
 //! # The scene (object frame; the world is the object's frame at the start)
 //!

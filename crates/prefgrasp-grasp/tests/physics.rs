@@ -345,6 +345,15 @@ fn in_free_air_the_motors_take_a_built_in_hand_to_its_squeeze_target() {
                 "{}: link {l} is {err} m from its target pose",
                 hand.model.name()
             );
+            // the rotation as well: a distal joint turns its link about the
+            // link's own origin
+            let turn = got.rotation.inverse() * want.poses[l].rotation;
+            let angle = 2.0 * turn.xyz().length().atan2(turn.w.abs());
+            assert!(
+                angle < 0.01,
+                "{}: link {l} is turned {angle} rad from its target pose",
+                hand.model.name()
+            );
             moved = moved.max((got.translation - start_pose.translation).length());
         }
         assert!(
