@@ -162,6 +162,18 @@ pub struct WrenchResistance {
 }
 
 impl WrenchResistance {
+    /// Whether every direction is resisted at least once the weight (the
+    /// `holds` field).
+    pub fn holds(&self) -> bool {
+        self.holds
+    }
+
+    /// Whether the lifted object's weight (`-z`) is resisted: the same as
+    /// [`WrenchResistance::lifts`], named as `PhysicsHold::lift`.
+    pub fn lift(&self) -> bool {
+        self.lifts()
+    }
+
     /// The scale against `-z`: the weight of the lifted object.
     pub fn lift_scale(&self) -> f64 {
         self.directions.get(LIFT_DIRECTION).map_or(0.0, |d| d.scale)

@@ -326,6 +326,26 @@ pub struct PhysicsHold {
     pub lift: bool,
 }
 
+impl PhysicsHold {
+    /// Every direction held (the `holds` field).
+    pub fn holds(&self) -> bool {
+        self.holds
+    }
+
+    /// `-z` held: the object lifted (the `lift` field).
+    pub fn lift(&self) -> bool {
+        self.lift
+    }
+
+    /// The share of the six directions held (0 to 1).
+    pub fn held_share(&self) -> f64 {
+        if self.directions.is_empty() {
+            return 0.0;
+        }
+        self.directions.iter().filter(|d| d.held).count() as f64 / self.directions.len() as f64
+    }
+}
+
 /// The hand and the object in one rapier world, the phases of the test one
 /// method each ([`HoldSimulation::squeeze`], [`HoldSimulation::test`]).
 pub struct HoldSimulation {

@@ -144,8 +144,9 @@ fn a_box_squeezed_between_two_paddles_holds_every_way() {
     let s = PhysicsSettings::default();
     let h = run(&scene, [0.02, 0.02], [0.03, 0.03], &s);
     eprintln!("paddles: {}; squeeze {:?}", summary(&h), h.squeeze);
-    assert!(h.holds, "{}", summary(&h));
-    assert!(h.lift);
+    assert!(h.holds(), "{}", summary(&h));
+    assert!(h.lift());
+    assert_eq!(h.held_share(), 1.0);
     let left = scene.model.link_index("left").expect("left");
     let right = scene.model.link_index("right").expect("right");
     assert_eq!(h.squeeze.links_touching, vec![left, right]);
@@ -247,6 +248,7 @@ fn a_hook_through_the_handle_holds_the_cup_against_its_weight_only() {
     eprintln!("hook: {}", summary(&h));
     assert!(h.lift, "{}", summary(&h));
     assert!(!h.holds);
+    assert!((h.held_share() - 1.0 / 6.0).abs() < 1e-12);
     for (k, d) in h.directions.iter().enumerate() {
         if k != LIFT_DIRECTION {
             assert!(
@@ -281,8 +283,8 @@ fn a_hook_through_the_handle_holds_the_cup_against_its_weight_only() {
         "hook, analytic scales: {:?}",
         r.directions.iter().map(|d| d.scale).collect::<Vec<_>>()
     );
-    assert!(r.lifts(), "the analytic test drops the hung cup");
-    assert!(!r.holds);
+    assert!(r.lift(), "the analytic test drops the hung cup");
+    assert!(!r.holds());
 }
 
 #[test]
