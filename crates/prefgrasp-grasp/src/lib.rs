@@ -17,7 +17,7 @@ pub use hold::{
 pub use mass::{CERAMIC_DENSITY, GRAVITY, ObjectMass};
 pub use physics::{
     DirectionHold, HoldSimulation, PhysicsHold, PhysicsObject, PhysicsSettings, SqueezeReport,
-    physics_hold,
+    physics_hold, physics_hold_object,
 };
 
 pub use quality::{

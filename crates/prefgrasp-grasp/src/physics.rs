@@ -762,3 +762,24 @@ pub fn physics_hold(
 ) -> Result<PhysicsHold> {
     Ok(HoldSimulation::new(model, shapes, object, executed, squeeze, settings)?.run())
 }
+
+/// [`physics_hold`] on an object as the rest of the crate takes it: the
+/// cup's exact pieces or the mesh's V-HACD decomposition built for this
+/// call ([`PhysicsObject::new`]) with `mass`. For many grasps of one mesh
+/// object build the [`PhysicsObject`] once and call [`physics_hold`]: the
+/// decomposition costs far more than the cup's pieces.
+///
+/// # Errors
+/// As [`PhysicsObject::new`] and [`HoldSimulation::new`].
+pub fn physics_hold_object<'a>(
+    model: &HandModel,
+    shapes: &HandShapes,
+    object: impl Into<ObjectRef<'a>>,
+    mass: &ObjectMass,
+    executed: &HandConfiguration,
+    squeeze: &[f64],
+    settings: &PhysicsSettings,
+) -> Result<PhysicsHold> {
+    let object = PhysicsObject::new(object, *mass)?;
+    physics_hold(model, shapes, &object, executed, squeeze, settings)
+}

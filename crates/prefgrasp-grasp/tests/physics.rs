@@ -157,6 +157,25 @@ fn a_box_squeezed_between_two_paddles_holds_every_way() {
     // the same inputs, the same verdict to the bit
     let again = run(&scene, [0.02, 0.02], [0.03, 0.03], &s);
     assert_eq!(h, again);
+    // and through the object-taking entry point (the box mesh decomposed
+    // again: the same pieces, the same verdict)
+    let mesh = MeshGeometry::new(box_mesh(Vector::new(0.025, 0.02, 0.03), Vector::ZERO))
+        .expect("closed box");
+    let executed = HandConfiguration {
+        base: Pose::IDENTITY,
+        joints: vec![0.02, 0.02],
+    };
+    let via_object = physics_hold_object(
+        &scene.model,
+        &scene.shapes,
+        &mesh,
+        scene.object.mass(),
+        &executed,
+        &[0.03, 0.03],
+        &s,
+    )
+    .expect("valid scene");
+    assert_eq!(h, via_object);
 }
 
 #[test]
