@@ -2,13 +2,26 @@
 
 pub mod error;
 pub mod execute;
+pub mod hold;
 mod hull;
+pub mod mass;
+pub mod physics;
 mod placement;
 pub mod quality;
 pub mod settle;
 
 pub use error::{GraspError, Result};
 pub use execute::{ExecutedGrasp, GraspApproach, GraspExecution, GraspSettings, execute_grasp};
+
+pub use hold::{
+    DirectionResistance, HOLD_DIRECTIONS, LIFT_DIRECTION, ResistanceSettings, ResistanceStatus,
+    WrenchResistance, object_wrench_resistance, wrench_resistance,
+};
+pub use mass::{CERAMIC_DENSITY, GRAVITY, ObjectMass};
+pub use physics::{
+    DirectionHold, HoldSimulation, PhysicsHold, PhysicsObject, PhysicsSettings, SqueezeReport,
+    physics_hold, physics_hold_object,
+};
 
 pub use quality::{
     ContactPoint, GraspQuality, QualitySettings, contact_wrenches, cup_grasp_quality,
@@ -22,6 +35,8 @@ pub use settle::{
 /// The most used items of this crate.
 pub mod prelude {
     pub use crate::{
-        GraspQuality, QualitySettings, SettleReport, SettleSettings, cup_grasp_quality, settle,
+        ExecutedGrasp, GraspQuality, GraspSettings, ObjectMass, PhysicsObject, PhysicsSettings, QualitySettings,
+        ResistanceSettings, SettleReport, SettleSettings, cup_grasp_quality,
+        execute_grasp, object_wrench_resistance, physics_hold, settle,
     };
 }
