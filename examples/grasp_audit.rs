@@ -2,7 +2,19 @@
 //!
 //! ```text
 //! cargo run --release --example grasp_audit -- [--commands N] [--seed S] [--json FILE]
+//!     [--method grasp|settle] [--approach open_out|preshape|open] [--physics] [--object FILE]
 //! ```
+//!
+//! Holding (issue 30): `holds_share` is the analytic verdict (the executed
+//! contacts resist the object's weight along each of ±x, ±y, ±z, forces in
+//! the exact Coulomb cones, μ = 0.5, at most 10 N per contact); with
+//! `--physics` each executed grasp is also squeezed and pulled in the
+//! rapier3d-f64 six-direction hold test (`physics_holds_share`, and
+//! `physics_lift_share` for −z alone; about 0.05-1 s of CPU per grasp), and
+//! `agreement` is the share of grasps where the two verdicts agree. With
+//! `--object FILE` (OBJ or STL, metres, standing on the xy plane) the
+//! grasps are executed on that mesh instead of the cup (the cup's commands
+//! and task models plan them).
 //!
 //! For `N` simulated operator commands per task (default 20, seed `S`,
 //! default 1) on both robot hands, every strategy's proposal is settled on
@@ -22,12 +34,16 @@ use prefgrasp::control::prelude::{CupModels, CupTaskData, IntentModel, StrategyI
 use prefgrasp::features::{
     Environment, ExecutedProposal, ExecutionMethod, ExecutionSettings, PreparedHand,
 };
+use prefgrasp::geometry::{GraspObject, MeshObject, MeshSettings};
 use prefgrasp::geometry::{PosedHand, hand_cup_contacts};
-use prefgrasp::grasp::{GraspApproach, object_grasp_quality};
+use prefgrasp::grasp::{
+    CERAMIC_DENSITY, GraspApproach, ObjectMass, PhysicsObject, PhysicsSettings, ResistanceSettings,
+    object_grasp_quality, object_wrench_resistance, physics_hold,
+};
 use prefgrasp::kinematics::{LimitMode, WorkspaceBox, builtin};
 use serde::Serialize;
 
-const USAGE: &str = "usage: grasp_audit [--commands N] [--seed S] [--json FILE] [--method grasp|settle] [--approach open_out|preshape|open]";
+const USAGE: &str = "usage: grasp_audit [--commands N] [--seed S] [--json FILE] [--method grasp|settle] [--approach open_out|preshape|open] [--physics] [--object FILE]";
 
 struct Args {
     commands: usize,
@@ -35,6 +51,8 @@ struct Args {
     json: Option<PathBuf>,
     method: ExecutionMethod,
     approach: GraspApproach,
+    physics: bool,
+    object: Option<PathBuf>,
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -44,6 +62,8 @@ fn parse_args() -> Result<Args, String> {
         json: None,
         method: ExecutionMethod::Grasp,
         approach: GraspApproach::OpenOut,
+        physics: false,
+        object: None,
     };
     let mut it = std::env::args().skip(1);
     while let Some(a) = it.next() {
@@ -65,6 +85,8 @@ fn parse_args() -> Result<Args, String> {
                     .map_err(|_| format!("--seed: `{v}` is not a whole number\n{USAGE}"))?;
             }
             "--json" => args.json = Some(PathBuf::from(value("--json")?)),
+            "--physics" => args.physics = true,
+            "--object" => args.object = Some(PathBuf::from(value("--object")?)),
             "--method" => {
                 args.method = match value("--method")?.as_str() {
                     "grasp" => ExecutionMethod::Grasp,
@@ -155,6 +177,25 @@ struct Row {
     two_fingers_touching_share: f64,
     /// Per finger (the hand's order), the share of grasps it touches in.
     finger_touching_share: Vec<f64>,
+    /// Share of grasps whose contacts resist the weight in all six
+    /// directions (analytic).
+    holds_share: f64,
+    /// Share of grasps whose contacts resist the weight along −z (lift).
+    lift_share: f64,
+    /// Share of grasps held in all six directions in the physics test
+    /// (`--physics`; absent without it).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    physics_holds_share: Option<f64>,
+    /// Share held against −z alone in the physics test.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    physics_lift_share: Option<f64>,
+    /// Share of grasps where the analytic and the physics verdict (all six)
+    /// agree.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    agreement: Option<f64>,
+    /// Median CPU time of one physics hold test, ms.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    physics_median_ms: Option<f64>,
     /// Median time of one execution (settle + quality), µs.
     execute_median_us: f64,
     /// Largest time of one execution, µs.
@@ -171,7 +212,19 @@ fn main() -> Result<(), Box<dyn Error>> {
         }
     };
     let models = CupModels::builtin()?;
-    let environment = Environment::builtin()?;
+    let mut environment = Environment::builtin()?;
+    if let Some(path) = &args.object {
+        let mesh = MeshObject::load(path, &MeshSettings::default())?;
+        environment.object = GraspObject::mesh(mesh)?;
+    }
+    let mass = ObjectMass::of_object(&environment.object, CERAMIC_DENSITY)?;
+    let physics_object = if args.physics {
+        Some(PhysicsObject::new(&environment.object, mass)?)
+    } else {
+        None
+    };
+    let resistance = ResistanceSettings::default();
+    let physics_settings = PhysicsSettings::default();
     let mut settings = ExecutionSettings {
         method: args.method,
         ..ExecutionSettings::default()
@@ -192,6 +245,12 @@ fn main() -> Result<(), Box<dyn Error>> {
         let mut all_touch = vec![0.0; strategies.len()];
         let mut two_touch = vec![0.0; strategies.len()];
         let mut finger_touch = vec![vec![0.0; robot.hand.fingers.len()]; strategies.len()];
+        let mut holds = vec![0.0; strategies.len()];
+        let mut lifts = vec![0.0; strategies.len()];
+        let mut sim_holds = vec![0.0; strategies.len()];
+        let mut sim_lifts = vec![0.0; strategies.len()];
+        let mut agree = vec![0.0; strategies.len()];
+        let mut sim_ms: Vec<Vec<f64>> = vec![Vec::new(); strategies.len()];
         let mut took: Vec<Vec<f64>> = vec![Vec::new(); strategies.len()];
         for c in &commands {
             let intent = models.intent.infer(&c.attributes)?;
@@ -239,6 +298,29 @@ fn main() -> Result<(), Box<dyn Error>> {
                 for (t, f) in finger_touch[k].iter_mut().zip(&e.settle.fingers) {
                     *t += f64::from(u8::from(f.contact.is_some()));
                 }
+                let analytic = object_wrench_resistance(
+                    &environment.object,
+                    &e.settle.contacts,
+                    &mass,
+                    &resistance,
+                )?;
+                holds[k] += f64::from(u8::from(analytic.holds()));
+                lifts[k] += f64::from(u8::from(analytic.lift()));
+                if let Some(object) = &physics_object {
+                    let t1 = Instant::now();
+                    let h = physics_hold(
+                        &robot.hand.model,
+                        &robot.shapes,
+                        object,
+                        &e.configuration,
+                        &e.squeeze_target,
+                        &physics_settings,
+                    )?;
+                    sim_ms[k].push(1e3 * t1.elapsed().as_secs_f64());
+                    sim_holds[k] += f64::from(u8::from(h.holds()));
+                    sim_lifts[k] += f64::from(u8::from(h.lift()));
+                    agree[k] += f64::from(u8::from(h.holds() == analytic.holds()));
+                }
             }
         }
         let n = commands.len() as f64;
@@ -254,6 +336,12 @@ fn main() -> Result<(), Box<dyn Error>> {
                 all_fingers_touching_share: all_touch[k] / n,
                 two_fingers_touching_share: two_touch[k] / n,
                 finger_touching_share: finger_touch[k].iter().map(|t| t / n).collect(),
+                holds_share: holds[k] / n,
+                lift_share: lifts[k] / n,
+                physics_holds_share: args.physics.then(|| sim_holds[k] / n),
+                physics_lift_share: args.physics.then(|| sim_lifts[k] / n),
+                agreement: args.physics.then(|| agree[k] / n),
+                physics_median_ms: args.physics.then(|| median(sim_ms[k].clone())),
                 execute_median_us: median(took[k].clone()),
                 execute_max_us: took[k].iter().copied().fold(0.0, f64::max),
                 planned: summarise(&planned[k]),
@@ -301,6 +389,54 @@ fn main() -> Result<(), Box<dyn Error>> {
             r.fingers_in_contact_mean,
             r.execute_median_us,
             r.execute_max_us,
+        );
+    }
+    println!();
+    println!(
+        "holding ({}): touching fingers, every finger / at least two touching, force closure, weight resisted in all six directions (analytic: SOCP, 10 N per contact{})",
+        if args.physics {
+            "analytic and rapier3d-f64"
+        } else {
+            "analytic; --physics adds the simulation"
+        },
+        if args.physics {
+            "; physics: the hold test"
+        } else {
+            ""
+        }
+    );
+    println!(
+        "{:<24} {:<7} {:>6} {:>6} {:>6} {:>6} {:>7} {:>6} {:>8} {:>8} {:>6} {:>8}",
+        "hand",
+        "strategy",
+        "touch",
+        "all",
+        ">=2",
+        "FC",
+        "holds",
+        "lift",
+        "sim hold",
+        "sim lift",
+        "agree",
+        "sim ms"
+    );
+    let opt = |v: Option<f64>| v.map_or("-".to_owned(), |x| format!("{x:.2}"));
+    for r in &rows {
+        println!(
+            "{:<24} {:<7} {:>6.2} {:>6.2} {:>6.2} {:>6.2} {:>7.2} {:>6.2} {:>8} {:>8} {:>6} {:>8}",
+            r.hand,
+            r.strategy,
+            r.fingers_touching_mean,
+            r.all_fingers_touching_share,
+            r.two_fingers_touching_share,
+            r.executed.force_closure_share,
+            r.holds_share,
+            r.lift_share,
+            opt(r.physics_holds_share),
+            opt(r.physics_lift_share),
+            opt(r.agreement),
+            r.physics_median_ms
+                .map_or("-".to_owned(), |x| format!("{x:.0}")),
         );
     }
     if let Some(path) = &args.json {

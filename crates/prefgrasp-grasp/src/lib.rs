@@ -35,8 +35,8 @@ pub use settle::{
 /// The most used items of this crate.
 pub mod prelude {
     pub use crate::{
-        ExecutedGrasp, GraspQuality, GraspSettings, ObjectMass, PhysicsObject, PhysicsSettings, QualitySettings,
-        ResistanceSettings, SettleReport, SettleSettings, cup_grasp_quality,
+        ExecutedGrasp, GraspQuality, GraspSettings, ObjectMass, PhysicsObject, PhysicsSettings,
+        QualitySettings, ResistanceSettings, SettleReport, SettleSettings, cup_grasp_quality,
         execute_grasp, object_wrench_resistance, physics_hold, settle,
     };
 }
