@@ -22,7 +22,7 @@
 //! - overlapping shapes (or shapes within the tolerance) get `0` (no
 //!   penetration depth: the callers only need to know that they overlap).
 //!
-//! Separations come from this crate's GJK ([`crate::gjk`]), which stops
+//! Separations come from this crate's GJK (`crate::gjk`), which stops
 //! when its duality gap is below the tolerance and returns the certified
 //! lower bound of its last support plane: no margin is needed to stay
 //! below the true distance.
@@ -539,7 +539,7 @@ impl Clearance<'_> {
     /// reaches in, the shape's point deepest toward the object (its
     /// support opposite the outward normal at the surface point nearest
     /// its centre) is tried as a ball of radius 0. Inside the
-    /// cup, [`crate::cup::CupSolid::signed_distance`] gives the depth below
+    /// cup, `crate::cup::CupSolid::signed_distance` gives the depth below
     /// the nearer part, at most the true depth: the radius is
     /// conservative.
     pub fn overlap_radius(&self, s: &PlacedShape) -> f64 {

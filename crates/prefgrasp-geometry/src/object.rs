@@ -1,9 +1,9 @@
 //! The object a hand grasps: the built-in parametric cup or a closed mesh.
 //!
 //! [`GraspObject`] is what the contact queries ([`crate::hand_cup_contacts`]),
-//! settling ([`crate::settle()`]), grasp quality ([`crate::object_grasp_quality`])
+//! settling (`crate::settle()`), grasp quality (`crate::object_grasp_quality`)
 //! and both renderers ([`crate::Scene::add_object`],
-//! [`crate::FigureScene::add_object`]) take. Every one of them also takes a
+//! `crate::FigureScene::add_object`) take. Every one of them also takes a
 //! [`CupGeometry`] directly (through [`ObjectRef`]), as before.
 //!
 //! # What each object answers, and how exactly
@@ -47,7 +47,7 @@ use crate::error::{GeometryError, Result};
 use crate::mesh::MeshObject;
 
 /// A closed mesh prepared for grasping: the mesh, its centroid and outer
-/// radius (the torque reference of [`crate::object_grasp_quality`]).
+/// radius (the torque reference of `crate::object_grasp_quality`).
 #[derive(Debug, Clone)]
 pub struct MeshGeometry {
     mesh: Arc<MeshObject>,

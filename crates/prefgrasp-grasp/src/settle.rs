@@ -43,7 +43,7 @@
 //! The result keeps every finger's contact (link, point, normal), the
 //! closure reached and planned, the palm's retreat, and the executed
 //! hand's largest penetration (0 up to round-off; against the decomposed
-//! wall of [`crate::hand_cup_contacts`], at most [`crate::CupGeometry::wall_error`],
+//! wall of [`prefgrasp_geometry::hand_cup_contacts`], at most [`prefgrasp_geometry::CupGeometry::wall_error`],
 //! under 0.05 mm for the default cup).
 
 //!
@@ -486,7 +486,7 @@ fn displacement(old: &[PlacedShape], new: &[PlacedShape]) -> f64 {
 ///
 /// # Errors
 /// [`GraspError::InvalidSetting`] for invalid settings;
-/// [`GraspError::InvalidPose`] for a non-finite or non-unit base pose;
+/// the geometry crate's pose error ([`GraspError::Geometry`]) for a non-finite or non-unit base pose;
 /// the kinematics errors of a configuration of the wrong length or with
 /// non-finite joints; [`GraspError::NoShapes`] for a hand without
 /// collision shapes or shapes of another hand;

@@ -67,8 +67,8 @@ fn contacts_of(
 
 fn hands() -> [Hand; 2] {
     [
-        builtin::three_finger().unwrap(),
-        builtin::two_finger().unwrap(),
+        builtin::three_finger().expect("hand"),
+        builtin::two_finger().expect("hand"),
     ]
 }
 
@@ -80,7 +80,8 @@ fn every_finger_closes_until_it_touches_or_reaches_its_limit() {
         let sh = shapes(&hand);
         let limits = hand.model.dof_limits();
         for planned in side_plans(&hand) {
-            let g = execute_grasp(&hand, &sh, &cup, &planned, &GraspSettings::default()).unwrap();
+            let g = execute_grasp(&hand, &sh, &cup, &planned, &GraspSettings::default())
+                .expect("executes");
             let after = contacts_of(&hand, &sh, &cup, &g.configuration);
             // no link deeper than half the tolerance (the bound is 0.5 mm)
             assert!(
@@ -159,7 +160,7 @@ fn a_plan_standing_off_advances_and_a_plan_inside_backs_out() {
             max_advance: 0.2,
             ..GraspSettings::default()
         };
-        let g = execute_grasp(&hand, &sh, &cup, &far, &reach).unwrap();
+        let g = execute_grasp(&hand, &sh, &cup, &far, &reach).expect("executes");
         assert!(
             g.report.palm_retreat < -0.005,
             "advanced only {}",
@@ -174,7 +175,7 @@ fn a_plan_standing_off_advances_and_a_plan_inside_backs_out() {
             max_advance: 0.002,
             ..GraspSettings::default()
         };
-        let g = execute_grasp(&hand, &sh, &cup, &far, &capped).unwrap();
+        let g = execute_grasp(&hand, &sh, &cup, &far, &capped).expect("executes");
         assert!(
             (g.report.palm_retreat + 0.002).abs() < 1e-9,
             "{}",
@@ -193,7 +194,7 @@ fn a_plan_standing_off_advances_and_a_plan_inside_backs_out() {
                 approach,
                 ..GraspSettings::default()
             };
-            let g = execute_grasp(&hand, &sh, &cup, &inside, &s).unwrap();
+            let g = execute_grasp(&hand, &sh, &cup, &inside, &s).expect("executes");
             assert!(
                 g.report.palm_retreat > 0.005,
                 "{approach:?}: {}",
@@ -212,12 +213,13 @@ fn breakaway_lets_the_distal_joints_close_on() {
     for hand in hands() {
         let sh = shapes(&hand);
         for planned in side_plans(&hand) {
-            let on = execute_grasp(&hand, &sh, &cup, &planned, &GraspSettings::default()).unwrap();
+            let on = execute_grasp(&hand, &sh, &cup, &planned, &GraspSettings::default())
+                .expect("executes");
             let off = GraspSettings {
                 breakaway: false,
                 ..GraspSettings::default()
             };
-            let off = execute_grasp(&hand, &sh, &cup, &planned, &off).unwrap();
+            let off = execute_grasp(&hand, &sh, &cup, &planned, &off).expect("executes");
             // the same approach
             assert!((on.report.palm_retreat - off.report.palm_retreat).abs() < 1e-12);
             for (f, (a, b)) in hand
@@ -253,7 +255,7 @@ fn the_squeeze_target_lies_past_contact_within_the_limits() {
         let limits = hand.model.dof_limits();
         let settings = GraspSettings::default();
         for planned in side_plans(&hand) {
-            let g = execute_grasp(&hand, &sh, &cup, &planned, &settings).unwrap();
+            let g = execute_grasp(&hand, &sh, &cup, &planned, &settings).expect("executes");
             assert_eq!(g.squeeze_target.len(), g.configuration.joints.len());
             for (f, r) in hand.fingers.iter().zip(&g.report.fingers) {
                 for j in &f.joints {
@@ -280,8 +282,10 @@ fn the_grasping_execution_touches_more_than_settling() {
     for hand in hands() {
         let sh = shapes(&hand);
         for planned in side_plans(&hand) {
-            let g = execute_grasp(&hand, &sh, &cup, &planned, &GraspSettings::default()).unwrap();
-            let s = settle(&hand, &sh, &cup, &planned, &SettleSettings::default()).unwrap();
+            let g = execute_grasp(&hand, &sh, &cup, &planned, &GraspSettings::default())
+                .expect("executes");
+            let s =
+                settle(&hand, &sh, &cup, &planned, &SettleSettings::default()).expect("executes");
             grasped += g.report.fingers_in_contact();
             settled += s.report.fingers_in_contact();
         }
@@ -295,7 +299,7 @@ fn the_grasping_execution_touches_more_than_settling() {
 #[test]
 fn bad_input_is_rejected() {
     let cup = cup();
-    let hand = builtin::three_finger().unwrap();
+    let hand = builtin::three_finger().expect("hand");
     let sh = shapes(&hand);
     let planned = side_plans(&hand).remove(0);
     for bad in [
@@ -339,6 +343,6 @@ fn bad_input_is_rejected() {
     far_base.base.translation = Vector::new(f64::NAN, 0.0, 0.0);
     assert!(execute_grasp(&hand, &sh, &cup, &far_base, &GraspSettings::default()).is_err());
     // shapes of another hand: an answer or an error, never a panic
-    let other = shapes(&builtin::two_finger().unwrap());
+    let other = shapes(&builtin::two_finger().expect("hand"));
     let _ = execute_grasp(&hand, &other, &cup, &planned, &GraspSettings::default());
 }

@@ -14,7 +14,7 @@
 //!   [`ExportSettings::segments`] facets around and
 //!   [`ExportSettings::rings`] rings from pole to pole). Meshes are not
 //!   loaded: links whose collisions are meshes are exported as the capsules
-//!   that stand in for them ([`crate::shapes`]).
+//!   that stand in for them ([`prefgrasp_geometry::shapes`]).
 //! - A node `cup` with the cup tessellated: the body as a surface of
 //!   revolution of its cross-section (outer side, rim, inner side, floor,
 //!   bottom) and the handle's three bars as capsules.

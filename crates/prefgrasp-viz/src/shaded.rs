@@ -1,11 +1,11 @@
 //! Shaded pictures of posed hands and the cup for figures: the same exact
-//! ray casts as the depth renderer ([`crate::render`]), with a colour per
+//! ray casts as the depth renderer ([`prefgrasp_geometry::render`]), with a colour per
 //! hand link, Lambert shading from the analytic surface normals, dark
 //! silhouette and crease edges, and markers on the contacts of the
 //! executed grasp.
 //!
 //! This is for people to look at, not the O5 feature image (which stays
-//! [`crate::Renderer`]'s depth image).
+//! [`prefgrasp_geometry::Renderer`]'s depth image).
 //!
 //! # Shading
 //!
@@ -515,7 +515,7 @@ pub struct ShadedImage {
 pub struct LabelledScene<'a> {
     /// What the column shows.
     pub scene: &'a FigureScene,
-    /// The swatch beside the title (e.g. [`strategy_colour`]).
+    /// The swatch beside the title (e.g. `prefgrasp_control::strategy::strategy_colour`).
     pub colour: Rgb,
     /// The first line above the column.
     pub title: &'a str,
