@@ -8,7 +8,8 @@ use prefgrasp_geometry::{
     Cup, CupGeometry, GraspObject, HandShapes, PosedHand, ShapeSettings, hand_cup_contacts,
 };
 use prefgrasp_grasp::{
-    QualitySettings, SettleSettings, cup_grasp_quality, settle, settle_remembering, settle_warm,
+    GraspSettings, QualitySettings, SettleSettings, cup_grasp_quality, execute_grasp, settle,
+    settle_remembering, settle_warm,
 };
 use prefgrasp_kinematics::builtin::BuiltinHand;
 use prefgrasp_kinematics::{GraspAttributes, Hand, HandConfiguration, LimitMode, Vector};
@@ -167,5 +168,52 @@ fn bench_mesh(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench, bench_mesh);
+/// The grasping execution (issue 30) on the same plans: the execution
+/// alone, and with the executed contacts' quality (ε) as the features
+/// stage computes it.
+fn bench_execute(c: &mut Criterion) {
+    let cup = CupGeometry::new(&Cup::default()).expect("default cup");
+    let settings = GraspSettings {
+        measure_plan: false,
+        ..GraspSettings::default()
+    };
+    let quality = QualitySettings::default();
+    let mut group = c.benchmark_group("execute");
+    for which in [BuiltinHand::ThreeFinger, BuiltinHand::TwoFinger] {
+        let hand = which.load().expect("built-in hand");
+        let shapes = HandShapes::new(&hand, &ShapeSettings::default()).expect("shapes");
+        for (name, planned) in [
+            ("side_wrapped", side(&hand, -1.6, 0.01, 0.75)),
+            ("side_apart", side(&hand, 2.0, 0.06, 0.3)),
+        ] {
+            group.bench_with_input(
+                BenchmarkId::new(format!("{name}_execute"), hand.name()),
+                &planned,
+                |b, planned| {
+                    b.iter(|| {
+                        execute_grasp(&hand, &shapes, &cup, black_box(planned), &settings)
+                            .expect("executes")
+                    })
+                },
+            );
+            let g = execute_grasp(&hand, &shapes, &cup, &planned, &settings).expect("executes");
+            group.bench_with_input(
+                BenchmarkId::new(
+                    format!("{name}_quality_of_{}_contacts", g.report.contacts.len()),
+                    hand.name(),
+                ),
+                &g,
+                |b, g| {
+                    b.iter(|| {
+                        cup_grasp_quality(&cup, black_box(&g.report.contacts), &quality)
+                            .expect("quality")
+                    })
+                },
+            );
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench, bench_mesh, bench_execute);
 criterion_main!(benches);
