@@ -336,6 +336,104 @@ impl RankingDataset {
         split.sort();
         split
     }
+    /// The distinct groups (under `by`) of the examples `indices`, each with
+    /// its members in index order; groups in key order.
+    fn groups_of(&self, indices: &[usize], by: GroupBy) -> Vec<Vec<usize>> {
+        let mut members: BTreeMap<(u32, u32), Vec<usize>> = BTreeMap::new();
+        for &i in indices {
+            if let Some(g) = self.groups.get(i) {
+                members.entry(by.key(g)).or_default().push(i);
+            }
+        }
+        members.into_values().collect()
+    }
+
+    /// `k` seeded folds of the examples `indices` that keep every group
+    /// (under `by`) in one fold: the groups are shuffled with `seed` and
+    /// dealt in turn, so fold sizes differ by at most one group. Each fold's
+    /// indices are sorted. The inner folds of [`crate::select`].
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidConfig`] (`folds`) if `k < 2` or the examples
+    /// have fewer than `k` groups; [`ModelError::IndexOutOfRange`].
+    pub fn group_folds(
+        &self,
+        indices: &[usize],
+        by: GroupBy,
+        k: usize,
+        seed: u64,
+    ) -> Result<Vec<Vec<usize>>> {
+        self.check_indices(indices)?;
+        let mut groups = self.groups_of(indices, by);
+        if k < 2 || groups.len() < k {
+            return Err(invalid(
+                "folds",
+                format!(
+                    "{k} folds need k >= 2 and at least k groups (the examples have {})",
+                    groups.len()
+                ),
+            ));
+        }
+        groups.shuffle(&mut StdRng::seed_from_u64(seed));
+        let mut folds = vec![Vec::new(); k];
+        for (j, g) in groups.into_iter().enumerate() {
+            folds[j % k].extend(g);
+        }
+        folds.iter_mut().for_each(|f| f.sort_unstable());
+        Ok(folds)
+    }
+
+    /// Divides the examples `indices` into a training and a validation part
+    /// of whole groups (under `by`): `round(share * groups)` seeded groups
+    /// (at least 1, and at least 1 left to train on) are the validation
+    /// part. Returns `(train, validation)`, each sorted. SMU's validation
+    /// split wherever generalisation to new commands is measured
+    /// ([`crate::ModelFamily::fit_grouped`]).
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidConfig`] (`validation_share`) for a share
+    /// outside `(0, 1)` or fewer than 2 groups;
+    /// [`ModelError::IndexOutOfRange`].
+    pub fn split_groups(
+        &self,
+        indices: &[usize],
+        by: GroupBy,
+        share: f64,
+        seed: u64,
+    ) -> Result<(Vec<usize>, Vec<usize>)> {
+        self.check_indices(indices)?;
+        if !(share.is_finite() && share > 0.0 && share < 1.0) {
+            return Err(invalid(
+                "validation_share",
+                format!("{share} is not in (0, 1)"),
+            ));
+        }
+        let mut groups = self.groups_of(indices, by);
+        let n = groups.len();
+        if n < 2 {
+            return Err(invalid(
+                "validation_share",
+                format!("a group split needs at least 2 groups, the examples have {n}"),
+            ));
+        }
+        groups.shuffle(&mut StdRng::seed_from_u64(seed));
+        let held = ((share * n as f64).round() as usize).clamp(1, n - 1);
+        let mut validation: Vec<usize> = groups[..held].concat();
+        let mut train: Vec<usize> = groups[held..].concat();
+        train.sort_unstable();
+        validation.sort_unstable();
+        Ok((train, validation))
+    }
+
+    fn check_indices(&self, indices: &[usize]) -> Result<()> {
+        match indices.iter().find(|&&i| i >= self.len()) {
+            Some(&index) => Err(ModelError::IndexOutOfRange {
+                index,
+                len: self.len(),
+            }),
+            None => Ok(()),
+        }
+    }
 }
 
 /// What a group split keeps together.

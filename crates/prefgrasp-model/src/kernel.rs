@@ -545,6 +545,19 @@ impl Kernel for Iteration<'_> {
                         &mut b.e,
                     );
                 }
+                Loss::Pairwise => {
+                    let first = start * LANES;
+                    let stop = (end * LANES).min(b.n);
+                    total += pairwise(
+                        y,
+                        g,
+                        &b.order[first * k..stop * k],
+                        k,
+                        b.n,
+                        &mut b.s,
+                        &mut b.e,
+                    );
+                }
             }
             if grad.is_none() {
                 start = end;
@@ -587,7 +600,7 @@ impl Kernel for Iteration<'_> {
         }
         match loss {
             Loss::SquaredError => lane_sum(&lanes) / b.n as f64,
-            Loss::PlackettLuce => total / b.n as f64,
+            Loss::PlackettLuce | Loss::Pairwise => total / b.n as f64,
         }
     }
 }
@@ -629,6 +642,36 @@ fn plackett_luce(
         for q in 0..k {
             c += 1.0 / s[q];
             gb[ord[q]][lane] = -(e[q] * c - 1.0) * inv_n;
+        }
+    }
+    loss
+}
+
+/// The pairwise logistic loss (unscaled sum) of the examples `order`
+/// covers, laid out as in [`plackett_luce`]; `dL/dY` into `g` (scaled by
+/// `1 / n`). The per-example arithmetic is `train::pairwise_one`'s.
+#[inline(always)]
+fn pairwise(
+    y: &[Row],
+    g: &mut [Row],
+    order: &[usize],
+    k: usize,
+    n: usize,
+    s: &mut [f64],
+    gs: &mut [f64],
+) -> f64 {
+    let inv_n = 1.0 / n as f64;
+    let mut loss = 0.0;
+    for (i, ord) in order.chunks_exact(k).enumerate() {
+        let (blk, lane) = (i / LANES, i % LANES);
+        let yb = &y[blk * k..(blk + 1) * k];
+        for (sp, &strategy) in s.iter_mut().zip(ord) {
+            *sp = -yb[strategy][lane];
+        }
+        loss += crate::train::pairwise_one(s, gs);
+        let gb = &mut g[blk * k..(blk + 1) * k];
+        for (gp, &strategy) in gs.iter().zip(ord) {
+            gb[strategy][lane] = -gp * inv_n;
         }
     }
     loss

@@ -4,14 +4,17 @@ pub mod adapt;
 pub mod baseline;
 pub mod dataset;
 pub mod error;
+pub mod family;
 mod fastmath;
 pub mod history;
 mod kernel;
+pub mod linear;
 pub mod metrics;
 pub mod model;
 pub mod network;
 pub mod normaliser;
 pub mod optim;
+pub mod select;
 pub mod smu;
 pub mod synthetic;
 pub mod train;
@@ -20,23 +23,27 @@ pub use adapt::{AdaptConfig, Observation, OperatorAdapter, QueryRule};
 pub use baseline::BaselineConfig;
 pub use dataset::{Example, GroupBy, GroupKey, RankingDataset, Split, SplitFractions};
 pub use error::{ModelError, Result};
+pub use family::{FittedModel, ModelFamily};
 pub use history::{
     Choice, Curve, EpochRecord, History, Method, Progress, Rollback, SnapshotRecord, StageUpdate,
     TrainingOutcome,
 };
+pub use linear::{LinearConfig, LinearUtility};
 pub use metrics::{Metrics, Stability, predicted_ranks};
 pub use model::{DEFAULT_HIDDEN, FORMAT_VERSION, PreferenceModel, Ranking};
 pub use network::{Architecture, Layer, LayerMut, Network};
 pub use normaliser::Normaliser;
 pub use optim::Optimizer;
+pub use select::{CandidateScore, SelectConfig, Selection, select};
 pub use smu::{KlReference, SmuConfig, SmuMetric, weight_distribution, weight_kl};
 pub use train::{IterationKernel, Loss, TrainConfig, Trainer};
 
 /// The most used items, for `use prefgrasp_model::prelude::*;`.
 pub mod prelude {
     pub use crate::{
-        BaselineConfig, Curve, GroupBy, GroupKey, History, Loss, Metrics, ModelError, Normaliser,
-        Optimizer, PreferenceModel, Ranking, RankingDataset, SmuConfig, SmuMetric, Split,
-        SplitFractions, Stability, TrainConfig, TrainingOutcome,
+        BaselineConfig, Curve, GroupBy, GroupKey, History, LinearConfig, LinearUtility, Loss,
+        Metrics, ModelError, ModelFamily, Normaliser, Optimizer, PreferenceModel, Ranking,
+        RankingDataset, SelectConfig, Selection, SmuConfig, SmuMetric, Split, SplitFractions,
+        Stability, TrainConfig, TrainingOutcome,
     };
 }

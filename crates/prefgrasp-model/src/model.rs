@@ -230,6 +230,53 @@ impl PreferenceModel {
         Ok(batch.evaluate(&self.network, &mut ws))
     }
 
+    /// The same model with its outputs mapped onto the rank scale: `a y +
+    /// c` with `a > 0` and `c` the least-squares fit of the true ranks of
+    /// the examples `indices` of `data` on the outputs (folded into the
+    /// output layer). The predicted orders do not change; the outputs of a
+    /// model trained by a likelihood (scores of any scale) then estimate
+    /// ranks, as the squared error's do.
+    ///
+    /// # Errors
+    /// [`ModelError::ShapeMismatch`], [`ModelError::EmptySet`] for no
+    /// examples, [`ModelError::IndexOutOfRange`].
+    pub fn rescaled_to_ranks(&self, data: &RankingDataset, indices: &[usize]) -> Result<Self> {
+        self.check_data(data)?;
+        if indices.is_empty() {
+            return Err(ModelError::EmptySet {
+                part: "rank-scale fitting",
+            });
+        }
+        let y = self.outputs_batch(&data.subset(indices)?)?;
+        let mut ys = Vec::with_capacity(y.nrows() * self.strategies);
+        let mut rs = Vec::with_capacity(ys.capacity());
+        for (row, &i) in indices.iter().enumerate() {
+            let rank = data.rank(i).ok_or(ModelError::IndexOutOfRange {
+                index: i,
+                len: data.len(),
+            })?;
+            for (j, &r) in rank.iter().enumerate() {
+                ys.push(y[(row, j)]);
+                rs.push(r as f64);
+            }
+        }
+        let (a, c) = crate::linear::rank_scale(&ys, &rs, 1.0);
+        let mut out = self.clone();
+        let last = out.network.layer_count() - 1;
+        if let Some(layer) = out.network.layer_mut(last) {
+            let mut w = layer.weights;
+            for o in 0..w.nrows() {
+                for i in 0..w.ncols() {
+                    w[(o, i)] *= a;
+                }
+            }
+            for b in layer.bias.iter_mut() {
+                *b = a * *b + c;
+            }
+        }
+        Ok(out)
+    }
+
     pub(crate) fn check_data(&self, data: &RankingDataset) -> Result<()> {
         if data.strategies() != self.strategies {
             return Err(ModelError::ShapeMismatch {

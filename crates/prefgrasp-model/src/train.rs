@@ -26,6 +26,11 @@ pub enum Loss {
     /// squared error): `L = 1/n sum_tau sum_p [log sum_{q >= p} exp(s_{pi_q})
     /// - s_{pi_p}]`, `pi` the true order.
     PlackettLuce,
+    /// Pairwise logistic (RankNet / Bradley-Terry) negative log-likelihood
+    /// of every pair of the true order with scores `s_k = -y_k`: `L = 1/n
+    /// sum_tau sum_{p < q} ln(1 + exp(s_{pi_q} - s_{pi_p}))`, the strategy
+    /// at place `p` preferred to the one at place `q > p`.
+    Pairwise,
 }
 
 impl Loss {
@@ -34,8 +39,68 @@ impl Loss {
         match self {
             Loss::SquaredError => squared_error(y, batch, g),
             Loss::PlackettLuce => plackett_luce(y, batch, g),
+            Loss::Pairwise => pairwise(y, batch, g),
         }
     }
+
+    /// A short name for reports: `"SE"`, `"PL"`, `"pairwise"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Loss::SquaredError => "SE",
+            Loss::PlackettLuce => "PL",
+            Loss::Pairwise => "pairwise",
+        }
+    }
+
+    /// Whether the outputs are trained on the rank scale (only the squared
+    /// error's are; the likelihoods' outputs are scores of any scale).
+    pub fn on_rank_scale(self) -> bool {
+        self == Loss::SquaredError
+    }
+}
+
+/// `ln(1 + e^x)` without overflow.
+fn softplus(x: f64) -> f64 {
+    x.max(0.0) + fastmath::ln(1.0 + fastmath::exp(-x.abs()))
+}
+
+/// The pairwise logistic loss of one example whose scores, in the places of
+/// the true order, are `s` (`s[p]` the score of the strategy at place `p`);
+/// `dL/ds` into `grad` (same places, unscaled). Shared by the faer and the
+/// blocked kernels.
+pub(crate) fn pairwise_one(s: &[f64], grad: &mut [f64]) -> f64 {
+    grad.iter_mut().for_each(|g| *g = 0.0);
+    let mut loss = 0.0;
+    for p in 0..s.len() {
+        for q in p + 1..s.len() {
+            let x = s[q] - s[p];
+            loss += softplus(x);
+            // d softplus(x) / dx = sigmoid(x)
+            let sig = fastmath::sigmoid(x);
+            grad[q] += sig;
+            grad[p] -= sig;
+        }
+    }
+    loss
+}
+
+fn pairwise(y: &Mat<f64>, batch: &Batch, g: &mut Mat<f64>) -> f64 {
+    let (n, k) = (batch.n, batch.k);
+    let inv_n = 1.0 / n as f64;
+    let mut s = vec![0.0; k];
+    let mut gs = vec![0.0; k];
+    let mut loss = 0.0;
+    for i in 0..n {
+        let order = &batch.order[i * k..(i + 1) * k];
+        for (sp, &strategy) in s.iter_mut().zip(order) {
+            *sp = -y[(i, strategy)];
+        }
+        loss += pairwise_one(&s, &mut gs);
+        for (gp, &strategy) in gs.iter().zip(order) {
+            g[(i, strategy)] = -gp * inv_n;
+        }
+    }
+    loss * inv_n
 }
 
 fn squared_error(y: &Mat<f64>, batch: &Batch, g: &mut Mat<f64>) -> f64 {
@@ -445,7 +510,7 @@ mod tests {
     /// losses.
     #[test]
     fn gradients_match_finite_differences() {
-        for loss in [Loss::SquaredError, Loss::PlackettLuce] {
+        for loss in [Loss::SquaredError, Loss::PlackettLuce, Loss::Pairwise] {
             for hidden in [vec![], vec![4], vec![4, 3]] {
                 let model = PreferenceModel::new(3, 2, &hidden, 11)
                     .unwrap()
@@ -516,7 +581,7 @@ mod tests {
         ];
         let mut worst: f64 = 0.0;
         for &(n, k, m, hidden) in cases {
-            for loss in [Loss::SquaredError, Loss::PlackettLuce] {
+            for loss in [Loss::SquaredError, Loss::PlackettLuce, Loss::Pairwise] {
                 let d = random_data(n, k, m, n as u64);
                 let model = PreferenceModel::new(k, m, hidden, 3).unwrap();
                 let cfg = TrainConfig::default().loss(loss);

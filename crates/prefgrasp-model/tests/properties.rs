@@ -74,4 +74,66 @@ proptest! {
         all.sort_unstable();
         prop_assert_eq!(all, (0..n).collect::<Vec<_>>());
     }
+
+    /// The command-grouped splits on random data: random commands (within
+    /// random tasks) and subjects, a random subset of the examples. No
+    /// command is on both sides of a training / validation split or in two
+    /// folds, nothing outside the subset appears, and every example of the
+    /// subset is placed exactly once.
+    #[test]
+    fn grouped_splits_keep_every_command_on_one_side(
+        seed in 0u64..10_000,
+        n in 4usize..240,
+        commands in 2u32..30,
+        tasks in 1u32..4,
+        keep in 0.3f64..1.0,
+        share in 0.05f64..0.95,
+        k in 2usize..7,
+    ) {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+        let mut data = RankingDataset::new(3, 2).unwrap();
+        for _ in 0..n {
+            let f: Vec<f64> = (0..6).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let mut r = vec![1u32, 2, 3];
+            r.rotate_left(rng.random_range(0..3));
+            let g = GroupKey::new(rng.random_range(0..20), rng.random_range(0..commands), rng.random_range(0..tasks));
+            data.push(&f, &r, g).unwrap();
+        }
+        let subset: Vec<usize> = (0..n).filter(|_| rng.random::<f64>() < keep).collect();
+        let command = |i: usize| GroupBy::Command.group_of(&data.groups()[i]);
+        let groups: std::collections::BTreeSet<_> = subset.iter().map(|&i| command(i)).collect();
+        match data.split_groups(&subset, GroupBy::Command, share, seed) {
+            Ok((train, val)) => {
+                prop_assert!(groups.len() >= 2);
+                let a: std::collections::BTreeSet<_> = train.iter().map(|&i| command(i)).collect();
+                let b: std::collections::BTreeSet<_> = val.iter().map(|&i| command(i)).collect();
+                prop_assert!(a.is_disjoint(&b), "a command on both sides");
+                prop_assert!(!train.is_empty() && !val.is_empty());
+                let mut all: Vec<usize> = train.iter().chain(&val).copied().collect();
+                all.sort_unstable();
+                prop_assert_eq!(&all, &subset);
+            }
+            Err(_) => prop_assert!(groups.len() < 2),
+        }
+        match data.group_folds(&subset, GroupBy::Command, k, seed) {
+            Ok(folds) => {
+                prop_assert_eq!(folds.len(), k);
+                let sets: Vec<std::collections::BTreeSet<_>> = folds
+                    .iter()
+                    .map(|f| f.iter().map(|&i| command(i)).collect())
+                    .collect();
+                for x in 0..k {
+                    prop_assert!(!folds[x].is_empty());
+                    for y in x + 1..k {
+                        prop_assert!(sets[x].is_disjoint(&sets[y]), "a command in two folds");
+                    }
+                }
+                let mut all: Vec<usize> = folds.concat();
+                all.sort_unstable();
+                prop_assert_eq!(&all, &subset);
+            }
+            Err(_) => prop_assert!(groups.len() < k),
+        }
+    }
 }

@@ -1,0 +1,312 @@
+//! Choosing a model family and its regularisation by validation over whole
+//! commands (issue 34): [`select`].
+//!
+//! The examples given are cut into `k` folds of whole groups (by default
+//! commands, [`GroupBy::Command`]; [`RankingDataset::group_folds`]). Every
+//! candidate ([`ModelFamily`] with its settings) is fitted on `k - 1` folds
+//! (SMU's own validation part made of whole commands of those folds,
+//! [`ModelFamily::fit_grouped`]) and scored on the fold left out; its score
+//! is the exact-order accuracy pooled over the `k` folds (correct
+//! predictions over all examples, each scored once). The highest score
+//! wins; a tie (to `1e-12`) goes to the candidate listed first, so list the
+//! simpler candidates first. Nothing outside the examples given is looked
+//! at: under an outer command hold-out, pass only the outer training
+//! commands and the selection never sees the outer test commands.
+//!
+//! Deterministic for a seed: the folds, every fit and so the choice.
+
+use serde::{Deserialize, Serialize};
+
+use crate::dataset::{GroupBy, RankingDataset};
+use crate::error::{Result, invalid};
+use crate::family::{FittedModel, ModelFamily};
+use crate::train::Loss;
+
+/// Settings of [`select`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SelectConfig {
+    /// The candidates, simplest first (ties go to the earlier one).
+    pub candidates: Vec<ModelFamily>,
+    /// Inner folds (default 5).
+    pub folds: usize,
+    /// What a fold keeps whole (default [`GroupBy::Command`]).
+    pub by: GroupBy,
+    /// Share of the training groups SMU validates on in each fit (default
+    /// 0.15 / 0.85, the paper's validation share of the non-test data).
+    pub validation_share: f64,
+    /// Seed of the folds and of every fit.
+    pub seed: u64,
+}
+
+impl Default for SelectConfig {
+    /// [`SelectConfig::default_candidates`], 5 folds of whole commands.
+    fn default() -> Self {
+        Self {
+            candidates: Self::default_candidates(),
+            folds: 5,
+            by: GroupBy::Command,
+            validation_share: 0.15 / 0.85,
+            seed: 0,
+        }
+    }
+}
+
+impl SelectConfig {
+    /// The linear Plackett-Luce utility at L2 1, 0.1, 0.01 and 0.001
+    /// (strongest first), then the paper's network trained by SMUWT with
+    /// the Plackett-Luce loss, with the pairwise logistic loss and with the
+    /// paper's squared error (its early stopping is SMU's own, on whole
+    /// commands).
+    pub fn default_candidates() -> Vec<ModelFamily> {
+        vec![
+            ModelFamily::linear(1.0),
+            ModelFamily::linear(0.1),
+            ModelFamily::linear(0.01),
+            ModelFamily::linear(0.001),
+            ModelFamily::network(Loss::PlackettLuce),
+            ModelFamily::network(Loss::Pairwise),
+            ModelFamily::paper(),
+        ]
+    }
+
+    /// Sets [`SelectConfig::candidates`].
+    pub fn candidates(mut self, candidates: Vec<ModelFamily>) -> Self {
+        self.candidates = candidates;
+        self
+    }
+
+    /// Sets [`SelectConfig::folds`].
+    pub fn folds(mut self, folds: usize) -> Self {
+        self.folds = folds;
+        self
+    }
+
+    /// Sets [`SelectConfig::seed`].
+    pub fn seed(mut self, seed: u64) -> Self {
+        self.seed = seed;
+        self
+    }
+
+    /// Checks every field and candidate.
+    ///
+    /// # Errors
+    /// [`crate::ModelError::InvalidConfig`] naming the field.
+    pub fn validate(&self) -> Result<()> {
+        if self.candidates.is_empty() {
+            return Err(invalid("candidates", "at least one candidate is needed"));
+        }
+        if self.folds < 2 {
+            return Err(invalid("folds", "at least 2 folds"));
+        }
+        let v = self.validation_share;
+        if !(v.is_finite() && v > 0.0 && v < 1.0) {
+            return Err(invalid("validation_share", format!("{v} is not in (0, 1)")));
+        }
+        self.candidates.iter().try_for_each(ModelFamily::validate)
+    }
+}
+
+/// One candidate's inner-fold score.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CandidateScore {
+    /// The candidate.
+    pub family: ModelFamily,
+    /// Its name ([`ModelFamily::name`]).
+    pub name: String,
+    /// Exact-order accuracy on each fold left out.
+    pub fold_accuracy: Vec<f64>,
+    /// Correct predictions over all examples (each scored once).
+    pub accuracy: f64,
+}
+
+/// The outcome of [`select`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Selection {
+    /// Index of the chosen candidate in [`Selection::scores`].
+    pub chosen: usize,
+    /// Every candidate's score, in the order given.
+    pub scores: Vec<CandidateScore>,
+    /// The settings.
+    pub config: SelectConfig,
+}
+
+impl Selection {
+    /// The chosen family.
+    pub fn family(&self) -> &ModelFamily {
+        &self.scores[self.chosen].family
+    }
+
+    /// What was chosen and why, in one sentence.
+    pub fn reason(&self) -> String {
+        let best = &self.scores[self.chosen];
+        let others: Vec<String> = self
+            .scores
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| *i != self.chosen)
+            .map(|(_, s)| format!("{} {:.3}", s.name, s.accuracy))
+            .collect();
+        format!(
+            "{} had the highest exact-order accuracy on {} inner folds of whole {} ({:.3}; {})",
+            best.name,
+            self.config.folds,
+            match self.config.by {
+                GroupBy::Subject => "subjects",
+                GroupBy::Command => "commands",
+                GroupBy::Task => "tasks",
+            },
+            best.accuracy,
+            others.join(", ")
+        )
+    }
+
+    /// Fits the chosen family on the examples `indices` (all the selection
+    /// saw), SMU validating on whole groups as in the inner folds.
+    ///
+    /// # Errors
+    /// As [`ModelFamily::fit_grouped`].
+    pub fn fit(&self, data: &RankingDataset, indices: &[usize]) -> Result<FittedModel> {
+        self.family().fit_grouped(
+            data,
+            indices,
+            self.config.by,
+            self.config.validation_share,
+            self.config.seed,
+        )
+    }
+}
+
+/// Chooses a family by `k`-fold validation over whole groups of the
+/// examples `indices` of `data` (module docs).
+///
+/// # Errors
+/// [`crate::ModelError::InvalidConfig`] for the settings or too few groups
+/// for the folds, and the fits' errors.
+pub fn select(data: &RankingDataset, indices: &[usize], cfg: &SelectConfig) -> Result<Selection> {
+    cfg.validate()?;
+    let folds = data.group_folds(indices, cfg.by, cfg.folds, cfg.seed)?;
+    let total: usize = folds.iter().map(Vec::len).sum();
+    let mut scores = Vec::with_capacity(cfg.candidates.len());
+    for family in &cfg.candidates {
+        let mut fold_accuracy = Vec::with_capacity(folds.len());
+        let mut correct = 0.0;
+        for (f, test) in folds.iter().enumerate() {
+            let train: Vec<usize> = folds
+                .iter()
+                .enumerate()
+                .filter(|(g, _)| *g != f)
+                .flat_map(|(_, v)| v.iter().copied())
+                .collect();
+            let seed = cfg.seed.wrapping_add(f as u64);
+            let fitted = family.fit_grouped(data, &train, cfg.by, cfg.validation_share, seed)?;
+            let acc = fitted.model.evaluate(&data.subset(test)?)?.accuracy;
+            correct += acc * test.len() as f64;
+            fold_accuracy.push(acc);
+        }
+        scores.push(CandidateScore {
+            name: family.name(),
+            family: family.clone(),
+            fold_accuracy,
+            accuracy: correct / total.max(1) as f64,
+        });
+    }
+    let mut chosen = 0;
+    for (i, s) in scores.iter().enumerate() {
+        if s.accuracy > scores[chosen].accuracy + 1e-12 {
+            chosen = i;
+        }
+    }
+    Ok(Selection {
+        chosen,
+        scores,
+        config: cfg.clone(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::SmuConfig;
+    use crate::dataset::GroupKey;
+    use crate::synthetic::LinearUtilityProblem;
+
+    /// A linear-utility problem whose examples come in commands: 24
+    /// commands of 8 raters each, the features shared by a command's raters.
+    fn commands(seed: u64) -> RankingDataset {
+        let base = LinearUtilityProblem::default()
+            .examples(24 * 8)
+            .noise(0.6)
+            .generate(seed)
+            .unwrap();
+        let mut d = RankingDataset::new(3, 5).unwrap();
+        for i in 0..base.len() {
+            let c = i / 8;
+            let f = base.example_features(c * 8).unwrap();
+            let r = base.rank(i).unwrap();
+            d.push(f, r, GroupKey::new((i % 8) as u32, c as u32, 0))
+                .unwrap();
+        }
+        d
+    }
+
+    fn quick() -> SelectConfig {
+        SelectConfig::default()
+            .candidates(vec![
+                ModelFamily::linear(1.0),
+                ModelFamily::linear(0.01),
+                ModelFamily::Network {
+                    hidden: vec![4],
+                    smu: SmuConfig::default().stages(3).iterations_per_stage(50),
+                },
+            ])
+            .folds(4)
+            .seed(9)
+    }
+
+    /// The same data and seed: the same folds, scores and choice, bit for
+    /// bit; and the choice is the best score.
+    #[test]
+    fn selection_is_deterministic() {
+        let d = commands(1);
+        let idx: Vec<usize> = (0..d.len()).collect();
+        let a = select(&d, &idx, &quick()).unwrap();
+        let b = select(&d, &idx, &quick()).unwrap();
+        assert_eq!(a, b);
+        let best = a.scores.iter().map(|s| s.accuracy).fold(0.0, f64::max);
+        assert_eq!(a.scores[a.chosen].accuracy, best);
+        assert_eq!(a.scores.len(), 3);
+        assert!(a.scores.iter().all(|s| s.fold_accuracy.len() == 4));
+        assert!(a.reason().contains(&a.scores[a.chosen].name));
+        let fitted = a.fit(&d, &idx).unwrap();
+        assert_eq!(fitted.model.strategies(), 3);
+        // another seed deals other folds
+        let c = select(&d, &idx, &quick().seed(10)).unwrap();
+        assert_ne!(a.scores[0].fold_accuracy, c.scores[0].fold_accuracy);
+    }
+
+    /// The selection only looks at the examples given: changing the ranks
+    /// of examples outside them changes nothing.
+    #[test]
+    fn selection_never_sees_other_examples() {
+        let d = commands(2);
+        let inside: Vec<usize> = (0..d.len()).filter(|i| i / 8 < 16).collect();
+        let mut other = RankingDataset::new(3, 5).unwrap();
+        for i in 0..d.len() {
+            let r = if i / 8 < 16 {
+                d.rank(i).unwrap().to_vec()
+            } else {
+                vec![3, 2, 1]
+            };
+            other
+                .push(d.example_features(i).unwrap(), &r, d.group(i).unwrap())
+                .unwrap();
+        }
+        let cfg = quick();
+        assert_eq!(
+            select(&d, &inside, &cfg).unwrap(),
+            select(&other, &inside, &cfg).unwrap()
+        );
+        assert!(select(&d, &inside, &cfg.clone().folds(17)).is_err());
+        assert!(select(&d, &inside, &cfg.candidates(Vec::new())).is_err());
+    }
+}
