@@ -5,6 +5,8 @@
 //!                                                  [--trials FILE] [--config FILE]
 //! cargo run --release --example reproduce_paper -- --sweep [--quick] [--seeds N] [--out DIR]
 //!                                                  [--family NAME]...
+//! cargo run --release --example reproduce_paper -- --holdout [--quick] [--seeds N] [--draws N]
+//!                                                  [--out DIR] [--family NAME]...
 //! ```
 //!
 //! - `--quick`: a small run for CI and smoke tests (the full simulated
@@ -21,6 +23,16 @@
 //!   the paper; writes `sweep.md`, `sweep.json` and `sweep.svg` (default
 //!   out `target/reproduce_paper/sweep`). `--family NAME` (repeatable)
 //!   limits it to some families or presets.
+//! - `--holdout`: the command hold-out alone (issue 34) on `paper-default`
+//!   (or the `--family` presets): every model row (SMUWT-SE, SMUWT-PL,
+//!   linear-PL, the selected model), the memorising baseline and the
+//!   ceiling over `--draws N` command draws (default 5) crossed with the
+//!   seeds; writes `holdout_models.md` and `holdout_models.json` (default
+//!   out `target/reproduce_paper/holdout`).
+//!
+//! The default run also writes `linear_transfer.md`: the transfer methods
+//! on the linear Plackett-Luce utility on the same splits as Table II
+//! (Table II itself is the paper's protocol, unchanged).
 
 use std::error::Error;
 use std::path::PathBuf;
@@ -41,11 +53,13 @@ struct Args {
     trials: Option<PathBuf>,
     config: Option<PathBuf>,
     sweep: bool,
+    holdout: bool,
+    draws: Option<u64>,
     families: Vec<String>,
     out_given: bool,
 }
 
-const USAGE: &str = "usage: reproduce_paper [--quick] [--seeds N] [--out DIR] [--trials FILE] [--config FILE]\n       reproduce_paper --sweep [--quick] [--seeds N] [--out DIR] [--family NAME]...";
+const USAGE: &str = "usage: reproduce_paper [--quick] [--seeds N] [--out DIR] [--trials FILE] [--config FILE]\n       reproduce_paper --sweep [--quick] [--seeds N] [--out DIR] [--family NAME]...\n       reproduce_paper --holdout [--quick] [--seeds N] [--draws N] [--out DIR] [--family NAME]...";
 
 fn parse_args() -> Result<Args, String> {
     let mut args = Args {
@@ -55,6 +69,8 @@ fn parse_args() -> Result<Args, String> {
         trials: None,
         config: None,
         sweep: false,
+        holdout: false,
+        draws: None,
         families: Vec::new(),
         out_given: false,
     };
@@ -81,6 +97,17 @@ fn parse_args() -> Result<Args, String> {
                 args.out_given = true;
             }
             "--sweep" => args.sweep = true,
+            "--holdout" => args.holdout = true,
+            "--draws" => {
+                let v = value("--draws")?;
+                let n: u64 = v
+                    .parse()
+                    .map_err(|_| format!("--draws: `{v}` is not a whole number\n{USAGE}"))?;
+                if n == 0 {
+                    return Err(format!("--draws: at least 1 draw is needed\n{USAGE}"));
+                }
+                args.draws = Some(n);
+            }
             "--family" => args.families.push(value("--family")?),
             "--trials" => args.trials = Some(PathBuf::from(value("--trials")?)),
             "--config" => args.config = Some(PathBuf::from(value("--config")?)),
@@ -126,6 +153,9 @@ fn main() -> Result<(), Failure> {
     };
     if args.sweep {
         return sweep(&args);
+    }
+    if args.holdout {
+        return holdout_models(&args);
     }
     let start = Instant::now();
     let mut cfg = match &args.config {
@@ -196,7 +226,23 @@ fn main() -> Result<(), Failure> {
             r.accuracy.mean
         );
     }
-    let written = results.write_all(&args.out)?;
+    let mut written = results.write_all(&args.out)?;
+    // The transfer methods on the linear utility, beside Table II.
+    let linear = prefgrasp::study::linear_transfer(&trials, &cfg.experiment, 0.01)?;
+    let text = format!(
+        "# The transfer methods on the linear Plackett-Luce utility ({})\n\n\
+         The same random splits as Table II; TrPW / TrNW rectify the shared feature weights w, \
+         TrEW enhances their spread around their mean; refined = refitted on the refining half \
+         with L2 0.01 toward the transferred utility. Mean ± std over {} seeds.\n\n{}",
+        results.provenance(),
+        cfg.experiment.seeds.len(),
+        prefgrasp::study::experiment::linear_transfer_markdown(&linear, &cfg.experiment)
+    );
+    let path = args.out.join("linear_transfer.md");
+    std::fs::write(&path, &text)?;
+    written.push(path);
+    println!("Linear utility, transfer (mean ± std over seeds):");
+    println!("{}", text.lines().skip(4).collect::<Vec<_>>().join("\n"));
     println!();
     for p in &written {
         println!("  wrote {}", p.display());
@@ -289,7 +335,7 @@ fn sweep(args: &Args) -> Result<(), Failure> {
         let table = holdout::table_under_holdout(
             &sim.simulation.trials,
             &cfg.experiment,
-            cfg.folds,
+            cfg.holdout.folds,
             &|p| {
                 pb.set_length(p.total as u64);
                 pb.set_position(p.done as u64);
@@ -300,9 +346,9 @@ fn sweep(args: &Args) -> Result<(), Failure> {
         let text = format!(
             "# Table II under the command hold-out (paper-default, SIMULATED)\n\n\
              Every row's test trials are whole held-out commands ({} folds per task); \
-             mean ± std over {} (seed, fold) runs.\n\n{}\n",
-            cfg.folds,
-            cfg.experiment.seeds.len() * cfg.folds,
+             every validation part is made of whole commands; mean ± std over {} (seed, fold) runs.\n\n{}\n",
+            cfg.holdout.folds,
+            cfg.experiment.seeds.len() * cfg.holdout.folds,
             table.table_text()
         );
         std::fs::write(&path, text)?;
@@ -312,6 +358,99 @@ fn sweep(args: &Args) -> Result<(), Failure> {
             t0.elapsed().as_secs_f64()
         );
     }
+    Ok(())
+}
+
+/// `--holdout`: the command hold-out of every model row over command draws
+/// crossed with the seeds.
+fn holdout_models(args: &Args) -> Result<(), Failure> {
+    use prefgrasp::study::HoldoutConfig;
+    if args.trials.is_some() || args.config.is_some() {
+        return Err("--holdout simulates its own studies: no --trials or --config".into());
+    }
+    let start = Instant::now();
+    let sweep = SweepConfig::new(args.quick, args.seeds);
+    let families = if args.families.is_empty() {
+        vec![ScenarioFamily::paper_default()]
+    } else {
+        ScenarioFamily::resolve(&args.families)?
+    };
+    let hold = HoldoutConfig {
+        draws: args.draws.unwrap_or(5),
+        crossed: true,
+        ..HoldoutConfig::default()
+    };
+    let out = if args.out_given {
+        args.out.clone()
+    } else {
+        args.out.join("holdout")
+    };
+    std::fs::create_dir_all(&out)?;
+    let mut md = String::from("# Command hold-out of every model (SIMULATED evaluators)\n\n");
+    let mut all = Vec::new();
+    for f in &families {
+        let t0 = Instant::now();
+        let pb = bar(0, &f.name);
+        let runs = holdout::command_holdout_draws(
+            f,
+            None,
+            &sweep.experiment,
+            &hold,
+            &|_| Ok(None),
+            &|p| {
+                pb.set_length(p.total as u64);
+                pb.set_position(p.done as u64);
+            },
+        )?;
+        pb.finish();
+        let tasks = prefgrasp::study::experiment::task_columns(
+            &runs.iter().map(|r| r.task.clone()).collect::<Vec<_>>(),
+        );
+        let table = holdout::holdout_markdown(&runs, &tasks);
+        let per = |m: &str| holdout::per_run(&runs, m);
+        let d: Vec<f64> = per("selected")
+            .iter()
+            .zip(per("memorising baseline"))
+            .map(|(a, b)| a - b)
+            .collect();
+        let g: Vec<f64> = per("ceiling")
+            .iter()
+            .zip(per("selected"))
+            .map(|(a, b)| a - b)
+            .collect();
+        let (d, g) = (prefgrasp::study::Stat::of(d), prefgrasp::study::Stat::of(g));
+        md.push_str(&format!(
+            "## {}\n\n{} folds of whole commands per task, validation on whole commands; \
+             mean ± std over {}; per task the spread is over the same runs.\n\n{}\n\
+             selected - memorising baseline (3-task average, per run): {:.3} ± {:.3}; \
+             ceiling - selected: {:.3} ± {:.3}. {:.1} s wall.\n\n",
+            f.name,
+            hold.folds,
+            hold.spread_source(sweep.experiment.seeds.len()),
+            table,
+            d.mean,
+            d.std,
+            g.mean,
+            g.std,
+            t0.elapsed().as_secs_f64()
+        ));
+        println!("{}: {table}", f.name);
+        println!(
+            "selected - memorising {:.3} ± {:.3}; ceiling - selected {:.3} ± {:.3}",
+            d.mean, d.std, g.mean, g.std
+        );
+        all.push((f.name.clone(), runs));
+    }
+    let md_path = out.join("holdout_models.md");
+    std::fs::write(&md_path, md)?;
+    let json_path = out.join("holdout_models.json");
+    std::fs::write(&json_path, serde_json::to_string_pretty(&all)?)?;
+    println!(
+        "  wrote {} and {} ({:.1} s wall)",
+        md_path.display(),
+        json_path.display(),
+        start.elapsed().as_secs_f64()
+    );
     Ok(())
 }
 

@@ -126,6 +126,16 @@ pub struct TrainSettings {
     /// The grasp the trials' features were computed on (recorded in the
     /// model; default: executed, as the simulated study computes them).
     pub features_on: FeatureGrasp,
+    /// Whether to choose the model family and its regularisation by
+    /// validation over whole commands ([`crate::model::select`] with
+    /// [`crate::model::SelectConfig::default`], seeded with `seed`)
+    /// instead of the paper's protocol (`hidden` and `smu`). Default false:
+    /// the paper's. With it the split is by whole commands (the test
+    /// metrics are on commands the model never saw), the selection and the
+    /// fit see the training commands only and the calibration the
+    /// validation commands; [`AssistantModel::train_selected`] takes the
+    /// selection's settings.
+    pub select: bool,
 }
 
 impl Default for TrainSettings {
@@ -140,6 +150,7 @@ impl Default for TrainSettings {
             },
             seed: 1,
             features_on: FeatureGrasp::Executed,
+            select: false,
         }
     }
 }
@@ -165,14 +176,12 @@ impl AssistantModel {
         provenance: impl Into<String>,
     ) -> Result<(Self, crate::model::Metrics)> {
         use crate::model::{Normaliser, PreferenceModel};
-        let data = trials.to_dataset(keep).map_err(|e| AssistError::Setup {
-            reason: e.to_string(),
-        })?;
-        if data.is_empty() {
-            return Err(AssistError::Setup {
-                reason: "no trials selected to train on".into(),
-            });
+        if settings.select {
+            let cfg = crate::model::SelectConfig::default().seed(settings.seed);
+            return Self::train_selected(trials, hand_name, keep, settings, &cfg, provenance)
+                .map(|(m, metrics, _)| (m, metrics));
         }
+        let data = selected_trials(trials, keep)?;
         let split = data.split(settings.fractions, settings.seed);
         let normaliser = Normaliser::fit(&data.subset(&split.train)?)?;
         let initial = PreferenceModel::new(
@@ -202,6 +211,88 @@ impl AssistantModel {
             test,
         ))
     }
+}
+
+impl AssistantModel {
+    /// Trains an assistant model whose family and regularisation are chosen
+    /// by validation over whole commands: the trials are split by command
+    /// (`settings.fractions`, `settings.seed`); [`crate::model::select`]
+    /// with `select` chooses on the training commands; the chosen family is
+    /// fitted on them (SMU, where it applies, validating on whole training
+    /// commands); the confidence is calibrated on the validation commands
+    /// and the metrics are on the test commands, neither of which the
+    /// selection or the fit saw. The provenance gets the choice and its
+    /// reason appended. Returns the model, its test metrics and the
+    /// selection (every candidate's inner-fold score).
+    ///
+    /// # Errors
+    /// As [`AssistantModel::train`], and the selection's errors (too few
+    /// commands for its folds).
+    pub fn train_selected(
+        trials: &crate::study::TrialSet,
+        hand_name: &str,
+        keep: impl FnMut(&crate::study::TrialRecord) -> bool,
+        settings: &TrainSettings,
+        select: &crate::model::SelectConfig,
+        provenance: impl Into<String>,
+    ) -> Result<(Self, crate::model::Metrics, crate::model::Selection)> {
+        use crate::model::GroupBy;
+        let data = selected_trials(trials, keep)?;
+        let split = data.split_by_group(GroupBy::Command, settings.fractions, settings.seed);
+        for (part, v) in [
+            ("training", &split.train),
+            ("validation", &split.validation),
+        ] {
+            if v.is_empty() {
+                return Err(AssistError::Setup {
+                    reason: format!("too few commands for a {part} part of whole commands"),
+                });
+            }
+        }
+        let selection = crate::model::select(&data, &split.train, select)?;
+        let fitted = selection.fit(&data, &split.train)?;
+        let calibration = Calibration::fit(&fitted.model, &data.subset(&split.validation)?)?;
+        let test = if split.test.is_empty() {
+            fitted.model.evaluate(&data.subset(&split.validation)?)?
+        } else {
+            fitted.model.evaluate(&data.subset(&split.test)?)?
+        };
+        let provenance = format!(
+            "{}; selected {}: {}",
+            provenance.into(),
+            selection.family().describe(),
+            selection.reason()
+        );
+        Ok((
+            Self {
+                format_version: ASSISTANT_MODEL_VERSION,
+                hand: hand_name.to_owned(),
+                strategies: trials.strategies.clone(),
+                features: trials.features.clone(),
+                features_on: settings.features_on,
+                model: fitted.model,
+                calibration,
+                provenance,
+            },
+            test,
+            selection,
+        ))
+    }
+}
+
+fn selected_trials(
+    trials: &crate::study::TrialSet,
+    keep: impl FnMut(&crate::study::TrialRecord) -> bool,
+) -> Result<crate::model::RankingDataset> {
+    let data = trials.to_dataset(keep).map_err(|e| AssistError::Setup {
+        reason: e.to_string(),
+    })?;
+    if data.is_empty() {
+        return Err(AssistError::Setup {
+            reason: "no trials selected to train on".into(),
+        });
+    }
+    Ok(data)
 }
 
 /// A model for a built-in robot hand trained as the shipped ones are (the

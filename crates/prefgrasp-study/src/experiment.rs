@@ -739,6 +739,199 @@ fn ranking_flow(
     Ok(best.map(|b| b.1))
 }
 
+/// The linear utility's transfer on one task and seed (issue 34), on the
+/// paper's random splits of that seed (the same trials as the network's
+/// Table II rows).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LinearTransferRun {
+    /// The task.
+    pub task: String,
+    /// The seed.
+    pub seed: u64,
+    /// 3-finger accuracy of the linear utility (fitted on the training and
+    /// validation trials) on the source test trials.
+    pub source: f64,
+    /// The ceiling of those trials.
+    pub source_ceiling: f64,
+    /// Per transfer method: its name, the 2-finger accuracy right after
+    /// transfer, and after refitting on the refining half (L2 toward the
+    /// transferred utility).
+    pub methods: Vec<(String, f64, f64)>,
+    /// From scratch on all non-test target trials.
+    pub scratch_all: f64,
+    /// From scratch on the refining half.
+    pub scratch_half: f64,
+    /// The ceiling of the target test trials.
+    pub target_ceiling: f64,
+}
+
+/// The transfer methods on the linear Plackett-Luce utility
+/// ([`prefgrasp_transfer::transfer_linear`]) for every task and seed of
+/// `cfg`, on the splits the paper's protocol draws for those seeds: the
+/// source utility fitted with L2 `l2` on the source training and
+/// validation trials, each method's utility scored on the target test
+/// trials right after transfer and after refitting on the refining half
+/// (penalised toward the transferred utility), and two utilities from
+/// scratch. No network is trained; Table II is not changed.
+///
+/// # Errors
+/// As [`run_experiments`], and the model crate's errors.
+pub fn linear_transfer(
+    trials: &TrialSet,
+    cfg: &ExperimentConfig,
+    l2: f64,
+) -> Result<Vec<LinearTransferRun>> {
+    use prefgrasp_model::{LinearConfig, LinearUtility};
+    cfg.validate()?;
+    let lc = LinearConfig::default().l2(l2);
+    lc.validate()?;
+    let both = |s: &prefgrasp_model::Split| -> Vec<usize> {
+        let mut v: Vec<usize> = s.train.iter().chain(&s.validation).copied().collect();
+        v.sort_unstable();
+        v
+    };
+    let score = |u: &LinearUtility, d: &RankingDataset, test: &[usize]| -> Result<f64> {
+        Ok(u.to_model_scaled(1.0, 0.0)?
+            .evaluate(&d.subset(test)?)?
+            .accuracy)
+    };
+    let mut out = Vec::new();
+    for task in task_columns(&trials.tasks()) {
+        let source = trials.to_dataset(|t| t.hand == cfg.source_hand && t.task == task)?;
+        let target = trials.to_dataset(|t| t.hand == cfg.target_hand && t.task == task)?;
+        if source.is_empty() || target.is_empty() {
+            return Err(StudyError::Unusable {
+                reason: format!("task `{task}` lacks trials of one of the hands"),
+            });
+        }
+        for &seed in &cfg.seeds {
+            let split = source.split(cfg.fractions, seed);
+            let u = LinearUtility::fit(&source, &both(&split), &lc)?;
+            let mut rc = cfg.refine.clone();
+            rc.seed = seed;
+            let ts = rc.target_split(target.len())?;
+            let mut methods = Vec::new();
+            for m in &cfg.transfer {
+                let start = prefgrasp_transfer::transfer_linear(m, &u)?;
+                let after = score(&start, &target, &ts.refine.test)?;
+                let refined = start.refit(&target, &both(&ts.refine), &lc)?;
+                methods.push((m.name(), after, score(&refined, &target, &ts.refine.test)?));
+            }
+            let all = LinearUtility::fit(&target, &both(&ts.full), &lc)?;
+            let half = LinearUtility::fit(&target, &both(&ts.refine), &lc)?;
+            out.push(LinearTransferRun {
+                task: task.clone(),
+                seed,
+                source: score(&u, &source, &split.test)?,
+                source_ceiling: ceiling_on(&source, &split.test),
+                methods,
+                scratch_all: score(&all, &target, &ts.full.test)?,
+                scratch_half: score(&half, &target, &ts.full.test)?,
+                target_ceiling: ceiling_on(&target, &ts.full.test),
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// [`linear_transfer`]'s runs as a Table II in Markdown (mean ± std over
+/// the seeds per task, and of the per-seed averages).
+pub fn linear_transfer_markdown(runs: &[LinearTransferRun], cfg: &ExperimentConfig) -> String {
+    use std::fmt::Write as _;
+    let tasks: Vec<String> = {
+        let mut t: Vec<String> = Vec::new();
+        for r in runs {
+            if !t.contains(&r.task) {
+                t.push(r.task.clone());
+            }
+        }
+        t
+    };
+    let mut rows: Vec<(String, Box<dyn Fn(&LinearTransferRun) -> Option<f64>>)> = vec![
+        (
+            format!("{} linear-PL", hand_title(&cfg.source_hand)),
+            Box::new(|r| Some(r.source)),
+        ),
+        (
+            format!(
+                "{} ceiling (same test trials)",
+                hand_title(&cfg.source_hand)
+            ),
+            Box::new(|r| Some(r.source_ceiling)),
+        ),
+    ];
+    let target = hand_title(&cfg.target_hand);
+    for (i, m) in cfg.transfer.iter().enumerate() {
+        let name = m.name();
+        let label = if name == "Direct" {
+            "Directly Transfer".to_owned()
+        } else {
+            name.clone()
+        };
+        rows.push((
+            format!("{target} ({label})"),
+            Box::new(move |r| r.methods.get(i).map(|m| m.1)),
+        ));
+    }
+    for (i, m) in cfg.transfer.iter().enumerate() {
+        rows.push((
+            format!("{target} (Refined after {})", m.name()),
+            Box::new(move |r| r.methods.get(i).map(|m| m.2)),
+        ));
+    }
+    rows.push((
+        format!("{target} from scratch, all data"),
+        Box::new(|r| Some(r.scratch_all)),
+    ));
+    rows.push((
+        format!("{target} from scratch, refining data (50 %)"),
+        Box::new(|r| Some(r.scratch_half)),
+    ));
+    rows.push((
+        format!("{target} ceiling (same test trials)"),
+        Box::new(|r| Some(r.target_ceiling)),
+    ));
+    let mut s = String::from("| |");
+    for t in &tasks {
+        let _ = write!(s, " {} |", crate::report::task_title(t));
+    }
+    s.push_str(
+        " Average |
+|---|",
+    );
+    for _ in &tasks {
+        s.push_str("---|");
+    }
+    s.push_str(
+        "---|
+",
+    );
+    let mut seeds: Vec<u64> = runs.iter().map(|r| r.seed).collect();
+    seeds.sort_unstable();
+    seeds.dedup();
+    for (label, f) in &rows {
+        let _ = write!(s, "| {label} |");
+        for t in &tasks {
+            let st = Stat::of(runs.iter().filter(|r| r.task == *t).filter_map(f).collect());
+            let _ = write!(s, " {:.3} ± {:.3} |", st.mean, st.std);
+        }
+        let avg: Vec<f64> = seeds
+            .iter()
+            .map(|sd| {
+                let v: Vec<f64> = runs
+                    .iter()
+                    .filter(|r| r.seed == *sd)
+                    .filter_map(f)
+                    .collect();
+                v.iter().sum::<f64>() / v.len().max(1) as f64
+            })
+            .collect();
+        let st = Stat::of(avg);
+        let _ = writeln!(s, " {:.3} ± {:.3} |", st.mean, st.std);
+    }
+    s
+}
+
 /// Mean and sample standard deviation of values (std 0 for one value).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Stat {

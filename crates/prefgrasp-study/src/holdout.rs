@@ -1,29 +1,45 @@
-//! Generalisation to new commands: the learned model under a **command
-//! hold-out** beside the paper's random trial split (issue 14).
+//! Generalisation to new commands: the learned models under a **command
+//! hold-out** beside the paper's random trial split (issues 14 and 34).
 //!
 //! The paper splits *trials* at random, so every test command also appears
 //! in training (ranked by other evaluators): a model that memorised each
 //! command's majority order would reach the ceiling. Here the source hand's
 //! data of each task is cut into `k` folds of whole commands (`k = 6`: 3 of
 //! the 18 commands of a task per fold, commands dealt in a seeded order);
-//! each fold in turn is the test set, the rest is training and validation
-//! (the validation share of the paper's split, at random). For every fold
-//! this measures
+//! each fold in turn is the test set, the rest is training and validation.
+//! **The validation part is made of whole commands too** (issue 34: a
+//! validation part of random trials of the training commands rewards
+//! fitting commands already seen): [`RankingDataset::split_groups`] with the
+//! validation share of the paper's split. For every fold this measures
 //!
-//! - the learned model (SMUWT, the experiment's settings) on the held-out
-//!   trials;
+//! - the paper's model: SMUWT with the squared error to the ranks
+//!   (`SMUWT-SE`, the experiment's settings);
+//! - the same network and trainer with the Plackett-Luce loss (`SMUWT-PL`);
+//! - the linear Plackett-Luce utility at a fixed L2
+//!   ([`HoldoutConfig::linear_l2`], `linear-PL`);
+//! - the **selected** model: [`prefgrasp_model::select`] over the
+//!   candidates of [`HoldoutConfig::select`] by inner folds of whole
+//!   commands of the fold's training commands only (it never sees the
+//!   fold's test commands), then fitted on all of them;
 //! - the **ceiling** of the held-out trials (per-command majority order on
 //!   them, [`crate::ceiling::ceiling_on`]);
 //! - a **memorising baseline**: each held-out trial is predicted by the
 //!   majority order of the training command nearest to its command in
 //!   feature space (features standardised on the training trials).
 //!
-//! Per task and seed the folds are pooled (correct predictions over all
-//! held-out trials), so each command is tested exactly once per seed.
+//! Per task, command draw and fold seed the folds are pooled (correct
+//! predictions over all held-out trials), so each command is tested
+//! exactly once per fold seed. The 18 commands of a task are one **draw**
+//! of the simulation's command seed; [`command_holdout_draws`] repeats the
+//! hold-out on several draws so that a verdict does not rest on one set of
+//! 18 commands, and every spread says whether it is over draws, fold seeds
+//! or both ([`HoldoutRun::command_seed`], [`HoldoutRun::seed`]).
 
 use std::collections::{BTreeMap, BTreeSet};
 
-use prefgrasp_model::{Normaliser, PreferenceModel, RankingDataset, SmuMetric, Split};
+use prefgrasp_model::{
+    GroupBy, Loss, ModelFamily, RankingDataset, SelectConfig, SmuMetric, Split, select,
+};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
@@ -31,27 +47,182 @@ use serde::{Deserialize, Serialize};
 
 use crate::ceiling::ceiling_on;
 use crate::error::{Result, StudyError, invalid};
-use crate::experiment::{ExperimentConfig, ExperimentProgress, parallel_map, task_columns};
+use crate::experiment::{ExperimentConfig, ExperimentProgress, Stat, parallel_map, task_columns};
+use crate::families::ScenarioFamily;
 use crate::trial::TrialSet;
 
 /// The number of folds of the issue's protocol (3 of 18 commands per fold).
 pub const DEFAULT_FOLDS: usize = 6;
 
-/// One task and seed under the command hold-out, pooled over the folds.
+/// The names of the hold-out's model rows, in row order.
+pub const MODEL_ROWS: [&str; 4] = ["SMUWT-SE", "SMUWT-PL", "linear-PL", "selected"];
+
+/// Settings of the command hold-out beyond the experiment's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct HoldoutConfig {
+    /// Folds of whole commands per task (default 6).
+    pub folds: usize,
+    /// Command draws: draw `d` simulates the family with command seed
+    /// `command_seed + d` (draw 0 is the family's own trial set). Default 5.
+    pub draws: u64,
+    /// Whether every draw runs with every fold seed (the experiment's
+    /// seeds; `draws x seeds` runs) or draw `d` with the `d`-th seed only
+    /// (`max(draws, seeds)` runs, seeds and draws cycled). Default false.
+    pub crossed: bool,
+    /// L2 of the `linear-PL` row (default 0.01).
+    pub linear_l2: f64,
+    /// The selection: candidates (network candidates take the experiment's
+    /// hidden widths, stages and iterations), inner folds; its seed is
+    /// replaced by each fold's.
+    pub select: SelectConfig,
+}
+
+impl Default for HoldoutConfig {
+    fn default() -> Self {
+        Self {
+            folds: DEFAULT_FOLDS,
+            draws: 5,
+            crossed: false,
+            linear_l2: 0.01,
+            select: SelectConfig::default(),
+        }
+    }
+}
+
+impl HoldoutConfig {
+    /// Checks the settings.
+    ///
+    /// # Errors
+    /// [`StudyError::InvalidConfig`] naming the field.
+    pub fn validate(&self) -> Result<()> {
+        if self.folds < 2 {
+            return Err(invalid("holdout.folds", "at least 2 folds"));
+        }
+        if self.draws == 0 {
+            return Err(invalid("holdout.draws", "at least one command draw"));
+        }
+        if !(self.linear_l2.is_finite() && self.linear_l2 > 0.0) {
+            return Err(invalid("holdout.linear_l2", "must be positive"));
+        }
+        self.select.validate()?;
+        Ok(())
+    }
+
+    /// The (draw, fold seed) runs for the experiment's `seeds`.
+    pub fn runs(&self, seeds: &[u64]) -> Vec<(u64, u64)> {
+        if self.crossed {
+            (0..self.draws)
+                .flat_map(|d| seeds.iter().map(move |&s| (d, s)))
+                .collect()
+        } else {
+            let n = (self.draws as usize).max(seeds.len());
+            (0..n)
+                .map(|i| (i as u64 % self.draws, seeds[i % seeds.len().max(1)]))
+                .collect()
+        }
+    }
+
+    /// Where the spread over these runs comes from, for a table's caption.
+    pub fn spread_source(&self, seeds: usize) -> String {
+        if self.crossed {
+            format!(
+                "{} command draws x {seeds} fold seeds ({} runs: the spread mixes draws and fold seeds)",
+                self.draws,
+                self.draws as usize * seeds
+            )
+        } else {
+            format!(
+                "{} runs, draw d with fold seed d (the spread mixes draws and fold seeds, one run each)",
+                (self.draws as usize).max(seeds)
+            )
+        }
+    }
+
+    /// The selection's candidates with the experiment's network settings.
+    pub fn candidates(&self, cfg: &ExperimentConfig) -> Vec<ModelFamily> {
+        self.select
+            .candidates
+            .iter()
+            .map(|c| match c {
+                ModelFamily::Network { smu, .. } => cfg.family(smu.train.loss),
+                other => other.clone(),
+            })
+            .collect()
+    }
+}
+
+impl ExperimentConfig {
+    /// The paper's network and SMUWT with this config's hidden widths,
+    /// stages and iterations, trained with `loss`.
+    pub fn family(&self, loss: Loss) -> ModelFamily {
+        ModelFamily::Network {
+            hidden: self.hidden.clone(),
+            smu: self.smu(SmuMetric::WeightTendency, 0).loss(loss),
+        }
+    }
+
+    /// The validation share of the non-test data in the paper's split
+    /// (0.15 / 0.85).
+    pub fn validation_share(&self) -> f64 {
+        let f = self.fractions;
+        (f.validation / (f.train + f.validation).max(1e-12)).clamp(1e-6, 1.0 - 1e-6)
+    }
+}
+
+/// One model row's accuracy in a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModelAccuracy {
+    /// The row ([`MODEL_ROWS`]).
+    pub model: String,
+    /// Exact-order accuracy on the held-out trials.
+    pub accuracy: f64,
+}
+
+/// One task, command draw and fold seed under the command hold-out,
+/// pooled over the folds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct HoldoutRun {
     /// The task.
     pub task: String,
-    /// The seed.
+    /// The fold seed (folds, validation part, initial weights).
     pub seed: u64,
+    /// The command draw (0 = the trial set's own commands).
+    #[serde(default)]
+    pub draw: u64,
+    /// The simulation's command seed of the draw (`None` for a given trial
+    /// set).
+    #[serde(default)]
+    pub command_seed: Option<u64>,
     /// Held-out trials (all of the task's trials, each tested once).
     pub trials: usize,
-    /// Exact-order accuracy of the learned model (SMUWT).
+    /// Exact-order accuracy of the paper's learned model (SMUWT-SE).
     pub learned: f64,
     /// Exact-order accuracy of the memorising baseline.
     pub memorise: f64,
     /// The ceiling (per-command majority order of the held-out trials).
     pub ceiling: f64,
+    /// Every model row ([`MODEL_ROWS`]), SMUWT-SE included.
+    #[serde(default)]
+    pub models: Vec<ModelAccuracy>,
+    /// How many folds chose each candidate (the selected row).
+    #[serde(default)]
+    pub chosen: BTreeMap<String, usize>,
+}
+
+impl HoldoutRun {
+    /// The accuracy of a model row, if measured.
+    pub fn accuracy(&self, model: &str) -> Option<f64> {
+        match model {
+            "memorising baseline" => Some(self.memorise),
+            "ceiling" => Some(self.ceiling),
+            _ => self
+                .models
+                .iter()
+                .find(|m| m.model == model)
+                .map(|m| m.accuracy),
+        }
+    }
 }
 
 /// The `k` folds of whole commands of `data`: each a sorted list of
@@ -166,52 +337,92 @@ pub fn memorise_correct(data: &RankingDataset, train: &[usize], test: &[usize]) 
     correct
 }
 
-/// One fold's counts: (held-out trials, learned correct, memorise correct,
-/// ceiling agreements).
-type FoldCounts = (usize, f64, usize, f64);
+/// One fold's counts: held-out trials, correct predictions of each model
+/// row, of the memorising baseline, ceiling agreements, and the chosen
+/// candidate.
+struct FoldCounts {
+    n: usize,
+    models: [f64; 4],
+    memorise: usize,
+    ceiling: f64,
+    chosen: String,
+}
 
-fn run_fold(
+/// The training and (whole-command) validation part of the trials of
+/// `data` outside `test`.
+fn grouped_split(
     cfg: &ExperimentConfig,
     data: &RankingDataset,
     test: &[usize],
     seed: u64,
-) -> Result<FoldCounts> {
+) -> Result<Split> {
     let held: BTreeSet<usize> = test.iter().copied().collect();
-    let mut rest: Vec<usize> = (0..data.len()).filter(|i| !held.contains(i)).collect();
-    rest.shuffle(&mut StdRng::seed_from_u64(seed));
-    let f = cfg.fractions;
-    let share = f.validation / (f.train + f.validation).max(1e-12);
-    let n_val =
-        ((share * rest.len() as f64).round() as usize).clamp(1, rest.len().saturating_sub(1));
-    let mut split = Split {
-        train: rest[n_val..].to_vec(),
-        validation: rest[..n_val].to_vec(),
-        test: test.to_vec(),
+    let rest: Vec<usize> = (0..data.len()).filter(|i| !held.contains(i)).collect();
+    let (train, validation) =
+        data.split_groups(&rest, GroupBy::Command, cfg.validation_share(), seed)?;
+    let mut test = test.to_vec();
+    test.sort_unstable();
+    Ok(Split {
+        train,
+        validation,
+        test,
+    })
+}
+
+fn run_fold(
+    cfg: &ExperimentConfig,
+    hold: &HoldoutConfig,
+    data: &RankingDataset,
+    test: &[usize],
+    seed: u64,
+) -> Result<FoldCounts> {
+    let split = grouped_split(cfg, data, test, seed)?;
+    let test_set = data.subset(test)?;
+    let n = test.len() as f64;
+    let score = |family: &ModelFamily| -> Result<f64> {
+        let fitted = family.fit(data, &split, seed)?;
+        Ok(fitted.model.evaluate(&test_set)?.accuracy * n)
     };
-    split.train.sort_unstable();
-    split.validation.sort_unstable();
-    split.test.sort_unstable();
-    let train = data.subset(&split.train)?;
-    let initial = PreferenceModel::new(data.strategies(), data.features(), &cfg.hidden, seed)?
-        .with_normaliser(Some(Normaliser::fit(&train)?))?;
-    let out = cfg
-        .smu(SmuMetric::WeightTendency, seed)
-        .fit(&initial, data, &split)?;
-    let learned = out.model.evaluate(&data.subset(test)?)?.accuracy * test.len() as f64;
-    let seen: Vec<usize> = split
+    let se = score(&cfg.family(Loss::SquaredError))?;
+    let pl = score(&cfg.family(Loss::PlackettLuce))?;
+    let linear = score(&ModelFamily::linear(hold.linear_l2))?;
+    // The selection sees the training commands only.
+    let mut seen: Vec<usize> = split
         .train
         .iter()
         .chain(&split.validation)
         .copied()
         .collect();
+    seen.sort_unstable();
+    let sc = SelectConfig {
+        candidates: hold.candidates(cfg),
+        seed,
+        validation_share: cfg.validation_share(),
+        ..hold.select.clone()
+    };
+    let selection = select(data, &seen, &sc)?;
+    let selected = selection
+        .fit(data, &seen)?
+        .model
+        .evaluate(&test_set)?
+        .accuracy
+        * n;
     let memorise = memorise_correct(data, &seen, test);
-    let ceiling = ceiling_on(data, test) * test.len() as f64;
-    Ok((test.len(), learned, memorise, ceiling))
+    let ceiling = ceiling_on(data, test) * n;
+    Ok(FoldCounts {
+        n: test.len(),
+        models: [se, pl, linear, selected],
+        memorise,
+        ceiling,
+        chosen: selection.family().name(),
+    })
 }
 
-/// The learned model, the memorising baseline and the ceiling under a
-/// `k`-fold command hold-out on the source hand, for every task and seed
-/// of `cfg` (folds run in parallel on [`ExperimentConfig::threads`]).
+/// Every model row, the memorising baseline and the ceiling under a
+/// `k`-fold command hold-out ([`HoldoutConfig::folds`]) on the source hand,
+/// for every task and fold seed of `cfg` (the seeds of `seeds`, or all of
+/// `cfg.seeds`), on one trial set labelled draw `draw` (folds run in
+/// parallel on [`ExperimentConfig::threads`]).
 ///
 /// # Errors
 /// [`StudyError::InvalidConfig`] for the config or too few commands,
@@ -220,15 +431,19 @@ fn run_fold(
 pub fn command_holdout(
     trials: &TrialSet,
     cfg: &ExperimentConfig,
-    k: usize,
+    hold: &HoldoutConfig,
+    draw: (u64, Option<u64>),
+    seeds: Option<&[u64]>,
     on_progress: &(dyn Fn(ExperimentProgress) + Sync),
 ) -> Result<Vec<HoldoutRun>> {
     cfg.validate()?;
+    hold.validate()?;
     if !trials.hands().contains(&cfg.source_hand) {
         return Err(StudyError::Unusable {
             reason: format!("no trials of hand `{}`", cfg.source_hand),
         });
     }
+    let seeds = seeds.unwrap_or(&cfg.seeds);
     let tasks = task_columns(&trials.tasks());
     let mut data = Vec::new();
     for task in &tasks {
@@ -236,45 +451,199 @@ pub fn command_holdout(
     }
     let mut jobs = Vec::new();
     for (t, d) in data.iter().enumerate() {
-        for &seed in &cfg.seeds {
-            for fold in command_folds(d, k, seed)? {
+        for &seed in seeds {
+            for fold in command_folds(d, hold.folds, seed)? {
                 jobs.push((t, seed, fold));
             }
         }
     }
     let counts = parallel_map(&jobs, cfg.threads, on_progress, |(t, seed, fold)| {
-        run_fold(cfg, &data[*t], fold, *seed)
+        run_fold(cfg, hold, &data[*t], fold, *seed)
     })?;
-    let mut pooled: BTreeMap<(usize, u64), FoldCounts> = BTreeMap::new();
+    let mut pooled: BTreeMap<(usize, u64), (usize, [f64; 4], usize, f64, BTreeMap<String, usize>)> =
+        BTreeMap::new();
     for ((t, seed, _), c) in jobs.iter().zip(counts) {
-        let e = pooled.entry((*t, *seed)).or_insert((0, 0.0, 0, 0.0));
-        e.0 += c.0;
-        e.1 += c.1;
-        e.2 += c.2;
-        e.3 += c.3;
+        let e = pooled
+            .entry((*t, *seed))
+            .or_insert_with(|| (0, [0.0; 4], 0, 0.0, BTreeMap::new()));
+        e.0 += c.n;
+        for (a, b) in e.1.iter_mut().zip(c.models) {
+            *a += b;
+        }
+        e.2 += c.memorise;
+        e.3 += c.ceiling;
+        *e.4.entry(c.chosen).or_default() += 1;
     }
     Ok(pooled
         .into_iter()
-        .map(|((t, seed), (n, learned, memorise, ceiling))| {
+        .map(|((t, seed), (n, models, memorise, ceiling, chosen))| {
             let n_f = n.max(1) as f64;
             HoldoutRun {
                 task: tasks[t].clone(),
                 seed,
+                draw: draw.0,
+                command_seed: draw.1,
                 trials: n,
-                learned: learned / n_f,
+                learned: models[0] / n_f,
                 memorise: memorise as f64 / n_f,
                 ceiling: ceiling / n_f,
+                models: MODEL_ROWS
+                    .iter()
+                    .zip(models)
+                    .map(|(name, c)| ModelAccuracy {
+                        model: (*name).to_owned(),
+                        accuracy: c / n_f,
+                    })
+                    .collect(),
+                chosen,
             }
         })
         .collect())
+}
+
+/// The command hold-out of `family` over [`HoldoutConfig::draws`] command
+/// draws: draw `d` is the family simulated with command seed
+/// `family.simulation.command_seed + d` (`draw_0`, if given, is the
+/// family's own simulation, reused), each with the fold seeds
+/// [`HoldoutConfig::runs`] gives it. `scenario_of(command_seed)` may hand
+/// back an already generated scenario of that draw (the sweep shares them
+/// between families); `None` generates it.
+///
+/// # Errors
+/// As [`command_holdout`] and the simulation's errors.
+pub fn command_holdout_draws(
+    family: &ScenarioFamily,
+    draw_0: Option<&TrialSet>,
+    cfg: &ExperimentConfig,
+    hold: &HoldoutConfig,
+    scenario_of: &dyn Fn(&ScenarioFamily) -> Result<Option<crate::scenario::Scenario>>,
+    on_progress: &(dyn Fn(ExperimentProgress) + Sync),
+) -> Result<Vec<HoldoutRun>> {
+    hold.validate()?;
+    let runs = hold.runs(&cfg.seeds);
+    let per_draw = |d: u64| -> Vec<u64> { runs.iter().filter(|r| r.0 == d).map(|r| r.1).collect() };
+    let total_jobs = runs.len() * hold.folds * 3;
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let mut out = Vec::new();
+    for d in 0..hold.draws {
+        let seeds = per_draw(d);
+        if seeds.is_empty() {
+            continue;
+        }
+        let mut f = family.clone();
+        f.simulation.command_seed = family.simulation.command_seed.wrapping_add(d);
+        let owned;
+        let trials = match (d, draw_0) {
+            (0, Some(t)) => t,
+            _ => {
+                let sim = match scenario_of(&f)? {
+                    Some(scenario) => f.rank(scenario)?,
+                    None => f.simulate()?,
+                };
+                owned = sim.simulation.trials;
+                &owned
+            }
+        };
+        let base = done.load(std::sync::atomic::Ordering::SeqCst);
+        let runs = command_holdout(
+            trials,
+            cfg,
+            hold,
+            (d, Some(f.simulation.command_seed)),
+            Some(&seeds),
+            &|p| {
+                on_progress(ExperimentProgress {
+                    done: base + p.done,
+                    total: total_jobs.max(base + p.total),
+                })
+            },
+        )?;
+        done.fetch_add(
+            seeds.len() * hold.folds * 3,
+            std::sync::atomic::Ordering::SeqCst,
+        );
+        out.extend(runs);
+    }
+    Ok(out)
+}
+
+/// Per-run values of a model row: one value per (draw, fold seed), the
+/// average over the tasks, in (draw, seed) order.
+pub fn per_run(runs: &[HoldoutRun], model: &str) -> Vec<f64> {
+    let mut by: BTreeMap<(u64, u64), Vec<f64>> = BTreeMap::new();
+    for r in runs {
+        if let Some(a) = r.accuracy(model) {
+            by.entry((r.draw, r.seed)).or_default().push(a);
+        }
+    }
+    by.into_values()
+        .map(|v| v.iter().sum::<f64>() / v.len().max(1) as f64)
+        .collect()
+}
+
+/// The hold-out's Table II in Markdown: one row per model ([`MODEL_ROWS`],
+/// the memorising baseline, the ceiling), one column per task and the
+/// average, mean ± std over the (draw, fold seed) runs; then how often the
+/// selection chose each candidate.
+pub fn holdout_markdown(runs: &[HoldoutRun], tasks: &[String]) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let _ = write!(s, "| model |");
+    for t in tasks {
+        let _ = write!(s, " {} |", crate::report::task_title(t));
+    }
+    let _ = writeln!(s, " average |");
+    let _ = write!(s, "|---|");
+    for _ in tasks {
+        let _ = write!(s, "---|");
+    }
+    let _ = writeln!(s, "---|");
+    let rows: Vec<&str> = MODEL_ROWS
+        .iter()
+        .copied()
+        .chain(["memorising baseline", "ceiling"])
+        .collect();
+    for row in rows {
+        let _ = write!(s, "| {row} |");
+        for t in tasks {
+            let v: Vec<f64> = runs
+                .iter()
+                .filter(|r| r.task == *t)
+                .filter_map(|r| r.accuracy(row))
+                .collect();
+            let st = Stat::of(v);
+            let _ = write!(s, " {:.3} ± {:.3} |", st.mean, st.std);
+        }
+        let st = Stat::of(per_run(runs, row));
+        let _ = writeln!(s, " {:.3} ± {:.3} |", st.mean, st.std);
+    }
+    let mut chosen: BTreeMap<&str, usize> = BTreeMap::new();
+    for r in runs {
+        for (k, v) in &r.chosen {
+            *chosen.entry(k).or_default() += v;
+        }
+    }
+    let total: usize = chosen.values().sum();
+    let list: Vec<String> = chosen
+        .iter()
+        .map(|(k, v)| format!("{k} {v} of {total}"))
+        .collect();
+    let _ = writeln!(
+        s,
+        "
+The selection chose (outer folds): {}.",
+        list.join(", ")
+    );
+    s
 }
 
 /// Every Table II row under the command hold-out: the paper's whole
 /// protocol ([`crate::experiment`]) once per task, seed and fold, with the
 /// fold's commands held out on **both** hands (the source test set and the
 /// target test set are the trials of those commands; the rest is divided
-/// as the paper's split divides it: validation at random on the source
-/// hand, the refining half and the from-scratch data on the target hand).
+/// as the paper's split divides it, except that every validation part is
+/// made of whole commands: on the source hand, and within the refining
+/// half and the from-scratch data on the target hand).
 /// The rows' statistics are over the `seeds x k` (seed, fold) runs, not
 /// pooled per seed; the ceilings are those of each fold's test trials.
 ///
@@ -311,22 +680,9 @@ pub fn table_under_holdout(
                     d.group(i)
                         .is_some_and(|g| held.contains(&(g.task, g.command)))
                 };
-                // Source: the fold is the test set, validation at random.
-                let mut rest: Vec<usize> = (0..source.len())
-                    .filter(|&i| !is_held(&source, i))
-                    .collect();
-                rest.shuffle(&mut StdRng::seed_from_u64(seed));
-                let f = cfg.fractions;
-                let share = f.validation / (f.train + f.validation).max(1e-12);
-                let n_val = ((share * rest.len() as f64).round() as usize)
-                    .clamp(1, rest.len().saturating_sub(1));
-                let mut s = Split {
-                    train: rest[n_val..].to_vec(),
-                    validation: rest[..n_val].to_vec(),
-                    test: fold.clone(),
-                };
-                s.train.sort_unstable();
-                s.validation.sort_unstable();
+                // Source: the fold is the test set, validation on whole
+                // commands of the rest.
+                let s = grouped_split(cfg, &source, &fold, seed)?;
                 // Target: the same commands held out; refining half and
                 // full split as `RefineConfig::target_split` divides them.
                 let test: Vec<usize> = (0..target.len()).filter(|&i| is_held(&target, i)).collect();
@@ -337,22 +693,21 @@ pub fn table_under_holdout(
                 let rc = &cfg.refine;
                 let n_refine =
                     ((rc.fraction * target.len() as f64).round() as usize).min(pool.len());
+                // Validation on whole commands of each part, as on the source.
                 let divide = |part: &[usize]| -> Result<Split> {
-                    let n_val = ((rc.validation_share * part.len() as f64).round() as usize).max(1);
-                    if part.len() < n_val + 1 {
-                        return Err(invalid(
-                            "folds",
-                            "too few target trials to train and validate on",
-                        ));
-                    }
-                    let mut s = Split {
-                        train: part[n_val..].to_vec(),
-                        validation: part[..n_val].to_vec(),
+                    let (train, validation) = target
+                        .split_groups(part, GroupBy::Command, rc.validation_share, seed)
+                        .map_err(|e| {
+                            invalid(
+                                "folds",
+                                format!("too few target commands to validate on: {e}"),
+                            )
+                        })?;
+                    Ok(Split {
+                        train,
+                        validation,
                         test: test.clone(),
-                    };
-                    s.train.sort_unstable();
-                    s.validation.sort_unstable();
-                    Ok(s)
+                    })
                 };
                 let ts = TargetSplit {
                     refine: divide(&pool[..n_refine])?,

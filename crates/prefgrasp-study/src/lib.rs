@@ -19,10 +19,11 @@ pub use adaptation::{AdaptationCurve, AdaptationSettings, CurvePoint, adaptation
 pub use ceiling::{Agreement, Majority, ceiling_on};
 pub use error::{Result, StudyError};
 pub use experiment::{
-    ExperimentConfig, ExperimentOutput, ExperimentProgress, RankingFlow, Stat, TaskRun,
-    run_experiments,
+    ExperimentConfig, ExperimentOutput, ExperimentProgress, LinearTransferRun, RankingFlow, Stat,
+    TaskRun, linear_transfer, run_experiments,
 };
 pub use families::ScenarioFamily;
+pub use holdout::{HoldoutConfig, HoldoutRun};
 pub use report::{StudyResults, TableRow};
 pub use simulate::{
     LayerTrace, NoiseModel, Simulation, SimulationConfig, SimulationLayer, TaskPopulation,

@@ -4,26 +4,32 @@
 //!
 //! For each family ([`crate::families`]) the study is simulated once, the
 //! paper's protocol ([`crate::experiment::run_experiments`]) runs on every
-//! seed, and the learned model is also measured under the command hold-out
-//! ([`crate::holdout`]). The claims are the seven rows of the table
-//! "Comparison with the paper's Table II" in `docs/results.md`, the first
-//! one under both splits ([`CLAIMS`]).
+//! seed, and the learned models are also measured under the command
+//! hold-out ([`crate::holdout`]) over several command draws. The claims are
+//! the seven rows of the table "Comparison with the paper's Table II" in
+//! `docs/results.md`, the first one under both splits and, under the
+//! command hold-out, for the paper's SMUWT and for the model
+//! [`prefgrasp_model::select`] chooses ([`CLAIMS`]).
 //!
 //! # The verdict rule
 //!
-//! Every claim is judged from per-seed numbers (each the average over the
-//! tasks of one seed) by one comparison, written once in [`compare`]: a
-//! per-seed difference `d`, oriented so that positive is the claim's
-//! direction, is **better** if `mean(d) - std(d) > margin`, **worse** if
-//! `mean(d) + std(d) < -margin`, otherwise a **tie** (std: sample standard
-//! deviation over the seeds; margin [`ACCURACY_MARGIN`] = 0.01 for
-//! accuracies, 0 for stability figures). Then, per claim ([`judge`]):
+//! Every claim is judged from per-run numbers (each the average over the
+//! tasks of one run: a seed of the random split, a (command draw, fold
+//! seed) pair of the hold-out) by one comparison, written once in
+//! [`compare`]: a per-run difference `d`, oriented so that positive is the
+//! claim's direction, is **better** if `mean(d) - std(d) > margin`,
+//! **worse** if `mean(d) + std(d) < -margin`, otherwise a **tie** (std:
+//! sample standard deviation over the runs; margin [`ACCURACY_MARGIN`] =
+//! 0.01 for accuracies, 0 for stability figures). Then, per claim
+//! ([`judge`]):
 //!
 //! 1. *learns* (both splits): the gap `ceiling - SMUWT` (3-finger) is
 //!    **holds** if `mean + std <= ` [`CEILING_GAP`] (0.05), **does not hold**
 //!    if `mean - std > 0.05`; under the command hold-out, holding also needs
 //!    SMUWT better than the memorising baseline, and the memorising
-//!    baseline better than SMUWT is *does not hold*.
+//!    baseline better than SMUWT is *does not hold*. The same rule judges
+//!    the selected model (`learns_new_commands_selected`), with the
+//!    selected model in SMUWT's place.
 //! 2. *stable*: baseline minus SMUWT of the degradation `D` and of the
 //!    variance: both better and SMUWT better than the more stable of SMUPA
 //!    and SMUPE in `D` → holds; any worse → does not hold.
@@ -51,7 +57,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Result, StudyError, invalid};
 use crate::experiment::{ExperimentConfig, ExperimentOutput, ExperimentProgress, Stat, TaskRun};
 use crate::families::ScenarioFamily;
-use crate::holdout::{DEFAULT_FOLDS, HoldoutRun, command_holdout};
+use crate::holdout::{HoldoutConfig, HoldoutRun, command_holdout_draws, per_run};
 use crate::report::StudyResults;
 
 /// The margin of an accuracy comparison in [`compare`].
@@ -61,7 +67,7 @@ pub const CEILING_GAP: f64 = 0.05;
 
 /// The claims (id, the paper's words), in column order: the seven rows of
 /// `docs/results.md`'s comparison table, *learns* under both splits.
-pub const CLAIMS: [(&str, &str); 8] = [
+pub const CLAIMS: [(&str, &str); 9] = [
     (
         "learns",
         "the 3-finger model learns the preferences (random trial split)",
@@ -69,6 +75,10 @@ pub const CLAIMS: [(&str, &str); 8] = [
     (
         "learns_new_commands",
         "the 3-finger model learns the preferences (command hold-out)",
+    ),
+    (
+        "learns_new_commands_selected",
+        "the selected 3-finger model learns the preferences (command hold-out)",
     ),
     (
         "stable",
@@ -161,12 +171,16 @@ pub struct ClaimInputs {
     pub smuwt: Vec<f64>,
     /// 3-finger ceiling of the same test trials.
     pub source_ceiling: Vec<f64>,
-    /// 3-finger SMUWT under the command hold-out.
+    /// 3-finger SMUWT under the command hold-out, one value per (draw,
+    /// fold seed) run.
     pub holdout_smuwt: Vec<f64>,
-    /// The memorising baseline under the command hold-out.
+    /// The memorising baseline under the command hold-out, per run.
     pub holdout_memorise: Vec<f64>,
-    /// The ceiling of the held-out trials.
+    /// The ceiling of the held-out trials, per run.
     pub holdout_ceiling: Vec<f64>,
+    /// The selected model under the command hold-out, per run.
+    #[serde(default)]
+    pub holdout_selected: Vec<f64>,
     /// Degradation `D` of the baseline, SMUPA, SMUPE, SMUWT.
     pub degradation: [Vec<f64>; 4],
     /// Variance from epoch 2 of the baseline, SMUPA, SMUPE, SMUWT.
@@ -198,6 +212,9 @@ pub struct ClaimCell {
     pub numbers: Vec<Quantity>,
     /// The ceiling of the test trials the claim is scored on.
     pub ceiling: Option<Stat>,
+    /// Why the verdict is what it is, in words (the hold-out claims).
+    #[serde(default)]
+    pub why: String,
 }
 
 const TRANSFER: [&str; 4] = ["Direct", "TrPW", "TrNW", "TrEW"];
@@ -237,6 +254,7 @@ pub fn judge(family: &str, x: &ClaimInputs) -> Vec<ClaimCell> {
         verdict,
         numbers,
         ceiling: ceiling.map(|c| Stat::of(c.to_vec())),
+        why: String::new(),
     };
     let gap_verdict = |gap: &Stat| {
         if gap.mean + gap.std <= CEILING_GAP {
@@ -257,27 +275,68 @@ pub fn judge(family: &str, x: &ClaimInputs) -> Vec<ClaimCell> {
         vec![q("SMUWT", &x.smuwt), qd("ceiling - SMUWT", gap)],
         Some(&x.source_ceiling),
     ));
-    // 1'. learns, command hold-out.
-    let gap = diff(&x.holdout_ceiling, &x.holdout_smuwt);
-    let vs_memo = diff(&x.holdout_smuwt, &x.holdout_memorise);
-    let memo = compare(&vs_memo, ACCURACY_MARGIN);
-    let v = match (gap_verdict(&gap), memo) {
-        (_, Side::Worse) | (Verdict::DoesNotHold, _) => Verdict::DoesNotHold,
-        (Verdict::Holds, Side::Better) => Verdict::Holds,
-        _ => Verdict::NotShown,
-    };
-    out.push(cell(
-        "learns_new_commands",
-        "command",
-        v,
-        vec![
-            q("SMUWT", &x.holdout_smuwt),
-            q("memorising baseline", &x.holdout_memorise),
-            qd("ceiling - SMUWT", gap),
-            qd("SMUWT - memorising", vs_memo),
-        ],
-        Some(&x.holdout_ceiling),
-    ));
+    // 1'. learns, command hold-out: SMUWT, then the selected model.
+    for (claim, name, model) in [
+        ("learns_new_commands", "SMUWT", &x.holdout_smuwt),
+        (
+            "learns_new_commands_selected",
+            "selected",
+            &x.holdout_selected,
+        ),
+    ] {
+        let gap = diff(&x.holdout_ceiling, model);
+        let vs_memo = diff(model, &x.holdout_memorise);
+        let memo = compare(&vs_memo, ACCURACY_MARGIN);
+        let g = gap_verdict(&gap);
+        let v = match (g, memo) {
+            (_, Side::Worse) | (Verdict::DoesNotHold, _) => Verdict::DoesNotHold,
+            (Verdict::Holds, Side::Better) => Verdict::Holds,
+            _ => Verdict::NotShown,
+        };
+        let mut why = Vec::new();
+        match g {
+            Verdict::Holds => why.push(format!(
+                "within {CEILING_GAP} of the ceiling (gap {:.3} ± {:.3})",
+                gap.mean, gap.std
+            )),
+            Verdict::DoesNotHold => why.push(format!(
+                "too far from the ceiling (gap {:.3} ± {:.3} > {CEILING_GAP})",
+                gap.mean, gap.std
+            )),
+            Verdict::NotShown => why.push(format!(
+                "the gap to the ceiling {:.3} ± {:.3} straddles {CEILING_GAP}",
+                gap.mean, gap.std
+            )),
+        }
+        why.push(match memo {
+            Side::Better => format!(
+                "better than memorising ({:+.3} ± {:.3})",
+                vs_memo.mean, vs_memo.std
+            ),
+            Side::Worse => format!(
+                "worse than memorising ({:+.3} ± {:.3})",
+                vs_memo.mean, vs_memo.std
+            ),
+            Side::Tie => format!(
+                "not clearly better than memorising ({:+.3} ± {:.3})",
+                vs_memo.mean, vs_memo.std
+            ),
+        });
+        let mut c = cell(
+            claim,
+            "command",
+            v,
+            vec![
+                q(name, model),
+                q("memorising baseline", &x.holdout_memorise),
+                qd(&format!("ceiling - {name}"), gap),
+                qd(&format!("{name} - memorising"), vs_memo),
+            ],
+            Some(&x.holdout_ceiling),
+        );
+        c.why = why.join("; ");
+        out.push(c);
+    }
     // 2. stable.
     let [d_base, d_pa, d_pe, d_wt] = &x.degradation;
     let [v_base, _, _, v_wt] = &x.variance;
@@ -455,21 +514,13 @@ pub fn claim_inputs(
             })
         })
     };
-    let ho = |f: fn(&HoldoutRun) -> f64| {
-        seeds
-            .iter()
-            .map(|s| {
-                let v: Vec<f64> = holdout.iter().filter(|h| h.seed == *s).map(f).collect();
-                v.iter().sum::<f64>() / v.len().max(1) as f64
-            })
-            .collect()
-    };
     Ok(ClaimInputs {
         smuwt: src("SMUWT", |s| s.test.accuracy),
         source_ceiling: per_seed(runs, seeds, |r| Some(r.source_ceiling)),
-        holdout_smuwt: ho(|h| h.learned),
-        holdout_memorise: ho(|h| h.memorise),
-        holdout_ceiling: ho(|h| h.ceiling),
+        holdout_smuwt: per_run(holdout, "SMUWT-SE"),
+        holdout_memorise: per_run(holdout, "memorising baseline"),
+        holdout_ceiling: per_run(holdout, "ceiling"),
+        holdout_selected: per_run(holdout, "selected"),
         degradation: SOURCE.map(|m| src(m, |s| s.stability.degradation)),
         variance: SOURCE.map(|m| src(m, |s| s.stability.variance)),
         after_transfer: TRANSFER.map(|m| tr(m, false)),
@@ -487,8 +538,9 @@ pub struct SweepConfig {
     pub families: Vec<ScenarioFamily>,
     /// The experiments run on each.
     pub experiment: ExperimentConfig,
-    /// Folds of the command hold-out.
-    pub folds: usize,
+    /// The command hold-out (folds, command draws, the selection).
+    #[serde(default)]
+    pub holdout: HoldoutConfig,
     /// Whether this is a quick run (recorded in the outputs).
     pub quick: bool,
 }
@@ -496,7 +548,9 @@ pub struct SweepConfig {
 impl SweepConfig {
     /// Every preset ([`ScenarioFamily::all`]), the default experiments
     /// ([`ExperimentConfig::quick`] when `quick`) over seeds `0..seeds`
-    /// (default 5, or 1 when quick), 6 folds.
+    /// (default 5, or 1 when quick), the default hold-out
+    /// ([`HoldoutConfig::default`]: 6 folds, 5 command draws each with one
+    /// fold seed; 2 draws when quick).
     pub fn new(quick: bool, seeds: Option<u64>) -> Self {
         let mut experiment = if quick {
             ExperimentConfig::quick()
@@ -509,7 +563,10 @@ impl SweepConfig {
         Self {
             families: ScenarioFamily::all(),
             experiment,
-            folds: DEFAULT_FOLDS,
+            holdout: HoldoutConfig {
+                draws: if quick { 2 } else { 5 },
+                ..HoldoutConfig::default()
+            },
             quick,
         }
     }
@@ -524,19 +581,18 @@ impl SweepConfig {
         }
         for f in &self.families {
             f.validate()?;
-            if f.simulation.commands_per_task < self.folds {
+            let folds = self.holdout.folds;
+            if f.simulation.commands_per_task < folds {
                 return Err(invalid(
-                    "folds",
+                    "holdout.folds",
                     format!(
-                        "{} folds need at least {} commands per task ({} has {})",
-                        self.folds, self.folds, f.name, f.simulation.commands_per_task
+                        "{folds} folds need at least {folds} commands per task ({} has {})",
+                        f.name, f.simulation.commands_per_task
                     ),
                 ));
             }
         }
-        if self.folds < 2 {
-            return Err(invalid("folds", "at least 2 folds"));
-        }
+        self.holdout.validate()?;
         self.experiment.validate()
     }
 }
@@ -602,13 +658,40 @@ pub fn run_sweep(
     let mut families = Vec::new();
     let mut cells = Vec::new();
     let seeds = &cfg.experiment.seeds;
+    // Scenarios (commands, proposals, features) by what makes them: the
+    // families share them, only the rankings differ.
+    let scenarios: std::sync::Mutex<Vec<(String, crate::scenario::Scenario)>> =
+        std::sync::Mutex::new(Vec::new());
+    let scenario_of = |f: &ScenarioFamily| -> Result<Option<crate::scenario::Scenario>> {
+        let s = &f.simulation;
+        let key = serde_json::to_string(&(
+            s.command_seed,
+            s.commands_per_task,
+            s.image_side,
+            &s.execution,
+        ))
+        .unwrap_or_default();
+        if let Ok(cache) = scenarios.lock()
+            && let Some((_, sc)) = cache.iter().find(|(k, _)| *k == key)
+        {
+            return Ok(Some(sc.clone()));
+        }
+        let sim = f.simulate()?;
+        if let Ok(mut cache) = scenarios.lock() {
+            cache.push((key, sim.simulation.scenario.clone()));
+        }
+        Ok(Some(sim.simulation.scenario))
+    };
     for (fi, family) in cfg.families.iter().enumerate() {
         let t0 = Instant::now();
-        let sim = family.simulate()?;
+        let sim = match scenario_of(family)? {
+            Some(sc) => family.rank(sc)?,
+            None => family.simulate()?,
+        };
         let trials = &sim.simulation.trials;
         let tasks = trials.tasks().len();
         let runs = tasks * seeds.len();
-        let total = runs + runs * cfg.folds;
+        let total = runs + tasks * cfg.holdout.runs(seeds).len() * cfg.holdout.folds;
         on_progress(SweepProgress {
             family: fi,
             done: 0,
@@ -621,10 +704,12 @@ pub fn run_sweep(
                 total,
             })
         })?;
-        let holdout = command_holdout(
-            trials,
+        let holdout = command_holdout_draws(
+            family,
+            Some(trials),
             &cfg.experiment,
-            cfg.folds,
+            &cfg.holdout,
+            &scenario_of,
             &|p: ExperimentProgress| {
                 on_progress(SweepProgress {
                     family: fi,
@@ -687,7 +772,7 @@ impl SweepResults {
             s,
             "# Sweep over the scenario families of the SIMULATED study\n\n\
              **Every number here comes from SIMULATED evaluators, not from people.** \
-             {} families x {} claims, {} seed(s){}, command hold-out with {} folds; {:.1} s wall.\n",
+             {} families x {} claims, {} seed(s){}, command hold-out with {} folds over {}; {:.1} s wall.\n",
             self.families.len(),
             self.claims.len(),
             seeds,
@@ -696,7 +781,10 @@ impl SweepResults {
             } else {
                 ""
             },
-            self.config.folds,
+            self.config.holdout.folds,
+            self.config
+                .holdout
+                .spread_source(self.config.experiment.seeds.len()),
             self.seconds
         );
         let _ = writeln!(s, "Claims:\n");
@@ -705,10 +793,13 @@ impl SweepResults {
         }
         let _ = writeln!(
             s,
-            "\nVerdict rule (`prefgrasp_study::sweep`, written once): a per-seed difference d in the \
-             claim's direction is better if mean - std > margin (0.01 for accuracies, 0 for stability), \
-             worse if mean + std < -margin, else a tie; `learns` holds if ceiling - SMUWT has \
-             mean + std <= 0.05 (and, under the command hold-out, SMUWT beats the memorising baseline).\n"
+            "\nVerdict rule (`prefgrasp_study::sweep`, written once): a per-run difference d in the \
+             claim's direction (runs: seeds of the random split; (command draw, fold seed) pairs of \
+             the hold-out) is better if mean - std > margin (0.01 for accuracies, 0 for stability), \
+             worse if mean + std < -margin, else a tie; `learns` holds if ceiling - model has \
+             mean + std <= 0.05 (and, under the command hold-out, the model beats the memorising \
+             baseline; `learns_new_commands` judges SMUWT, `learns_new_commands_selected` the \
+             selected model).\n"
         );
         let _ = write!(s, "| family |");
         for (id, _) in &self.claims {
@@ -749,12 +840,17 @@ impl SweepResults {
                     .iter()
                     .map(|q| format!("{} {}", q.name, pm(&q.stat)))
                     .collect();
+                let verdict = if c.why.is_empty() {
+                    c.verdict.name().to_owned()
+                } else {
+                    format!("{}: {}", c.verdict.name(), c.why)
+                };
                 let _ = writeln!(
                     s,
                     "| {} ({}) | {} | {} | {} |",
                     c.claim,
                     c.split,
-                    c.verdict.name(),
+                    verdict,
                     nums.join("; "),
                     c.ceiling.as_ref().map_or("-".into(), pm)
                 );

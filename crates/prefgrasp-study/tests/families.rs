@@ -193,6 +193,7 @@ fn clear_inputs() -> ClaimInputs {
         holdout_smuwt: v(0.80, 0.81),
         holdout_memorise: v(0.60, 0.62),
         holdout_ceiling: v(0.82, 0.83),
+        holdout_selected: v(0.81, 0.815),
         degradation: [v(0.5, 0.6), v(0.1, 0.1), v(0.1, 0.12), v(0.02, 0.03)],
         variance: [
             v(0.004, 0.003),
@@ -219,7 +220,7 @@ fn verdicts(x: &ClaimInputs) -> BTreeMap<String, Verdict> {
 fn the_verdict_rule_on_constructed_inputs() {
     let x = clear_inputs();
     let v = verdicts(&x);
-    assert_eq!(v.len(), 8);
+    assert_eq!(v.len(), 9);
     assert!(v.values().all(|v| *v == Verdict::Holds), "{v:?}");
 
     // Far from the ceiling: learns does not hold; within one std: not shown.
@@ -234,6 +235,28 @@ fn the_verdict_rule_on_constructed_inputs() {
     let mut y = x.clone();
     y.holdout_memorise = vec![0.82, 0.83];
     assert_eq!(verdicts(&y)["learns_new_commands"], Verdict::DoesNotHold);
+    assert_eq!(
+        verdicts(&y)["learns_new_commands_selected"],
+        Verdict::DoesNotHold
+    );
+    // The selected model is judged by the same rule on its own numbers:
+    // SMUWT far from the ceiling, the selected model near it.
+    let mut y = x.clone();
+    y.holdout_smuwt = vec![0.70, 0.71];
+    let cells = judge("constructed", &y);
+    let get = |id: &str| cells.iter().find(|c| c.claim == id).expect("claim");
+    assert_eq!(get("learns_new_commands").verdict, Verdict::DoesNotHold);
+    assert_eq!(get("learns_new_commands_selected").verdict, Verdict::Holds);
+    assert!(
+        get("learns_new_commands")
+            .why
+            .contains("too far from the ceiling")
+    );
+    assert!(
+        get("learns_new_commands_selected")
+            .why
+            .contains("better than memorising")
+    );
 
     // Transfer methods equal to direct transfer: not shown; below: does not hold.
     let mut y = x.clone();
@@ -297,7 +320,7 @@ fn quick_sweep_end_to_end() {
     assert_eq!(json["source"], "SIMULATED");
     let cells = json["cells"].as_array().expect("cells");
     let claims = json["claims"].as_array().expect("claims").len();
-    assert_eq!(claims, 8);
+    assert_eq!(claims, 9);
     assert_eq!(cells.len(), families * claims);
     let mut seen = std::collections::BTreeSet::new();
     for c in cells {

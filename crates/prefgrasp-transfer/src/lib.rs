@@ -1,10 +1,12 @@
 #![doc = include_str!("../README.md")]
 
 pub mod error;
+pub mod linear;
 pub mod methods;
 pub mod refine;
 
 pub use error::{Result, TransferError};
+pub use linear::transfer_linear;
 pub use methods::{
     Direct, EnhanceVariant, EnhancedWeights, LayerSelection, NegativeWeights, PositiveWeights,
     Transfer, TransferMethod, TransferSettings, check_same_shape, map_layers, transfer_onto,
