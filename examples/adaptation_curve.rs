@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! cargo run --release --example adaptation_curve -- [--seeds N] [--first-seed S] [--evaluators E] [--spread X]
-//!     [--prior SD] [--context-prior SD] [--noise SD] [--out DIR] [--quick]
+//!     [--prior SD] [--context-prior SD] [--noise SD] [--out DIR] [--quick] [--selected]
 //! ```
 //!
 //! Runs `prefgrasp::study::adaptation::adaptation_curve` with the shipped
@@ -17,23 +17,31 @@
 //! evaluators, 6 commands per task (a smoke run, not a measurement).
 //! `--first-seed S` runs seeds `S..S+N` (the adapter's defaults were tuned
 //! on seeds 101-102, not on the reported 1-5); `--prior`, `--context-prior`
-//! and `--noise` set the adapter's `AdaptConfig`.
+//! and `--noise` set the adapter's `AdaptConfig`. `--selected`: the
+//! population model is trained here, chosen by inner folds of whole
+//! commands (`prefgrasp::assistant::train_simulated_selected`, issue 34),
+//! instead of the shipped one (the `from_scratch` row then takes the
+//! selected model's architecture: none hidden for the linear utility).
 
 use std::error::Error;
 use std::path::PathBuf;
 
-use prefgrasp::assistant::shipped_model;
+use prefgrasp::assistant::{shipped_model, train_simulated_selected};
+use prefgrasp::features::FeatureGrasp;
 use prefgrasp::kinematics::builtin;
+use prefgrasp::kinematics::builtin::BuiltinHand;
+use prefgrasp::model::SelectConfig;
 use prefgrasp::study::adaptation::{AdaptationSettings, adaptation_curve};
 use prefgrasp::study::plot::write_adaptation_plot;
 
 const USAGE: &str = "usage: adaptation_curve [--seeds N] [--first-seed S] [--evaluators E] [--spread X] \
-     [--prior SD] [--context-prior SD] [--noise SD] [--out DIR] [--quick]";
+     [--prior SD] [--context-prior SD] [--noise SD] [--out DIR] [--quick] [--selected]";
 
 fn main() -> Result<(), Box<dyn Error>> {
     let mut settings = AdaptationSettings::default();
     let mut out = PathBuf::from("docs/results");
     let mut first_seed = 1;
+    let mut selected = false;
     let mut it = std::env::args().skip(1);
     while let Some(a) = it.next() {
         let mut value = |name: &str| {
@@ -58,6 +66,7 @@ fn main() -> Result<(), Box<dyn Error>> {
             "--evaluators" => settings.evaluators = value("--evaluators")?.parse()?,
             "--spread" => settings.spread_scale = value("--spread")?.parse()?,
             "--out" => out = PathBuf::from(value("--out")?),
+            "--selected" => selected = true,
             "--quick" => {
                 settings.seeds = vec![1, 2];
                 settings.evaluators = 8;
@@ -72,7 +81,22 @@ fn main() -> Result<(), Box<dyn Error>> {
             other => return Err(format!("unknown argument `{other}`\n{USAGE}").into()),
         }
     }
-    let population = shipped_model(builtin::three_finger()?.name())?;
+    let population = if selected {
+        let (model, test, selection) = train_simulated_selected(
+            BuiltinHand::ThreeFinger,
+            FeatureGrasp::Executed,
+            &SelectConfig::default(),
+        )?;
+        println!(
+            "population model: selected {} ({}); exact-order accuracy {:.3} on held-out commands\n",
+            selection.family().describe(),
+            selection.reason(),
+            test.accuracy
+        );
+        model
+    } else {
+        shipped_model(builtin::three_finger()?.name())?
+    };
     let start = std::time::Instant::now();
     let curve = adaptation_curve(&population.model, &settings, |seed| {
         eprintln!("seed {seed} ...");

@@ -26,8 +26,8 @@
 //! - `--holdout`: the command hold-out alone (issue 34) on `paper-default`
 //!   (or the `--family` presets): every model row (SMUWT-SE, SMUWT-PL,
 //!   linear-PL, the selected model), the memorising baseline and the
-//!   ceiling over `--draws N` command draws (default 5) crossed with the
-//!   seeds; writes `holdout_models.md` and `holdout_models.json` (default
+//!   ceiling over `--draws N` command draws (default 5; 2 with `--quick`)
+//!   crossed with the seeds (default 5; 1 with `--quick`); writes `holdout_models.md` and `holdout_models.json` (default
 //!   out `target/reproduce_paper/holdout`).
 //!
 //! The default run also writes `linear_transfer.md`: the transfer methods
@@ -375,10 +375,11 @@ fn holdout_models(args: &Args) -> Result<(), Failure> {
     } else {
         ScenarioFamily::resolve(&args.families)?
     };
+    // Every draw with every seed; --quick: HoldoutConfig::quick's selection.
     let hold = HoldoutConfig {
-        draws: args.draws.unwrap_or(5),
+        draws: args.draws.unwrap_or(sweep.holdout.draws),
         crossed: true,
-        ..HoldoutConfig::default()
+        ..sweep.holdout.clone()
     };
     let out = if args.out_given {
         args.out.clone()

@@ -1,33 +1,65 @@
 //! Trains the preference models shipped in `models/` for the built-in robot hands, on the SIMULATED study.
 //!
-//! `cargo run --release --example train_shipped_models` regenerates
-//! `models/three_finger.json` and `models/two_finger.json` (or writes them to
-//! the folder given as the first argument). Each model is a preference
-//! network trained by SMUWT on all tasks of that hand's simulated trials
-//! (features on the executed grasps), with a feature normaliser fitted on
-//! its training split and a confidence calibrated on its validation split
-//! ([`prefgrasp::assistant::train_simulated`]).
+//! `cargo run --release --example train_shipped_models [-- DIR] [--paper]`
+//! regenerates `models/three_finger.json` and `models/two_finger.json` (or
+//! writes them to the folder `DIR`). Each model is trained on all tasks of
+//! that hand's simulated trials (features on the executed grasps), its
+//! family and regularisation chosen by inner folds of whole commands
+//! ([`prefgrasp::model::select`] with its default candidates, issue 34),
+//! the split 70/15/15 by whole commands; the normaliser is fitted on the
+//! training commands and the confidence calibrated on the validation
+//! commands ([`prefgrasp::assistant::train_simulated_selected`]). Prints
+//! what was chosen and why. `--paper`: the paper's protocol instead (SMUWT
+//! on a random 70/15/15 split of trials,
+//! [`prefgrasp::assistant::train_simulated`]).
 
 use std::error::Error;
 use std::path::PathBuf;
 
-use prefgrasp::assistant::train_simulated;
+use prefgrasp::assistant::{train_simulated, train_simulated_selected};
 use prefgrasp::features::FeatureGrasp;
 use prefgrasp::kinematics::builtin::BuiltinHand;
+use prefgrasp::model::SelectConfig;
 use prefgrasp::study::simulate::SimulationConfig;
 
 fn main() -> Result<(), Box<dyn Error>> {
-    let out = std::env::args()
-        .nth(1)
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from("models"));
+    let mut out = PathBuf::from("models");
+    let mut paper = false;
+    for a in std::env::args().skip(1) {
+        match a.as_str() {
+            "--paper" => paper = true,
+            "-h" | "--help" => {
+                println!("usage: train_shipped_models [DIR] [--paper]");
+                return Ok(());
+            }
+            other if other.starts_with("--") => {
+                return Err(format!(
+                    "unknown argument `{other}`\nusage: train_shipped_models [DIR] [--paper]"
+                )
+                .into());
+            }
+            dir => out = PathBuf::from(dir),
+        }
+    }
     std::fs::create_dir_all(&out)?;
     println!(
         "simulating the study ({})",
         SimulationConfig::default().describe()
     );
     for which in BuiltinHand::ROBOTS {
-        let (model, test) = train_simulated(which, FeatureGrasp::Executed)?;
+        let (model, test) = if paper {
+            train_simulated(which, FeatureGrasp::Executed)?
+        } else {
+            let (model, test, selection) =
+                train_simulated_selected(which, FeatureGrasp::Executed, &SelectConfig::default())?;
+            println!(
+                "{}: selected {} ({})",
+                which.id(),
+                selection.family().describe(),
+                selection.reason()
+            );
+            (model, test)
+        };
         let path = out.join(format!("{}.json", which.id()));
         std::fs::write(&path, model.to_json()?)?;
         println!(

@@ -22,7 +22,7 @@ pub use calibration::{Calibration, score_margin};
 pub use error::{AssistError, Result};
 pub use model_file::{
     ASSISTANT_MODEL_VERSION, AssistantModel, SHIPPED_THREE_FINGER, SHIPPED_TWO_FINGER,
-    TrainSettings, shipped_model, train_simulated,
+    TrainSettings, shipped_model, train_simulated, train_simulated_selected,
 };
 pub use operator::{OPERATOR_PROFILE_VERSION, OperatorProfile, RECENT_COMMANDS};
 pub use policy::{

@@ -295,14 +295,15 @@ fn selected_trials(
     Ok(data)
 }
 
-/// A model for a built-in robot hand trained as the shipped ones are (the
+/// A model for a built-in robot hand trained by the paper's protocol (the
 /// default SIMULATED study, [`TrainSettings::default`]: SMUWT on all tasks
-/// of that hand's trials), with the study's features on the `features_on`
-/// grasps: [`FeatureGrasp::Executed`] reproduces the shipped model,
-/// [`FeatureGrasp::Planned`] gives the model of the paper's planned-grasp
-/// features a control loop uses (its assistant settles nothing per cycle).
-/// About 1.5 s in a release build. Returns the model and its metrics on
-/// the held-out test split.
+/// of that hand's trials, a random 70/15/15 split of trials), with the
+/// study's features on the `features_on` grasps: [`FeatureGrasp::Planned`]
+/// gives the model of the paper's planned-grasp features a control loop
+/// uses (its assistant settles nothing per cycle). About 1.5 s in a release
+/// build. Returns the model and its metrics on the held-out test split.
+/// The shipped models are chosen by [`train_simulated_selected`] instead
+/// (issue 34).
 ///
 /// # Errors
 /// The study's and the training's errors (none for the built-in hands).
@@ -310,8 +311,59 @@ pub fn train_simulated(
     which: builtin::BuiltinHand,
     features_on: FeatureGrasp,
 ) -> Result<(AssistantModel, crate::model::Metrics)> {
+    let settings = TrainSettings {
+        features_on,
+        ..TrainSettings::default()
+    };
+    simulated(which, &settings, None).map(|(m, metrics, _)| (m, metrics))
+}
+
+/// A model for a built-in robot hand as the shipped ones are trained
+/// (issue 34): on the default SIMULATED study's trials of that hand, the
+/// family and its regularisation chosen by [`crate::model::select`] with
+/// `select` (seeded with [`TrainSettings::default`]'s seed) by inner folds
+/// of whole training commands, the split 70/15/15 by whole commands
+/// ([`AssistantModel::train_selected`]): the returned test metrics are on
+/// commands neither the selection nor the fit saw. The selection says what
+/// it chose and why ([`crate::model::Selection::reason`], also in the
+/// model's provenance). Takes the selection's fits: tens of seconds in a
+/// release build with [`crate::model::SelectConfig::default`].
+///
+/// # Errors
+/// The study's, the selection's and the training's errors.
+pub fn train_simulated_selected(
+    which: builtin::BuiltinHand,
+    features_on: FeatureGrasp,
+    select: &crate::model::SelectConfig,
+) -> Result<(
+    AssistantModel,
+    crate::model::Metrics,
+    crate::model::Selection,
+)> {
+    let settings = TrainSettings {
+        features_on,
+        select: true,
+        ..TrainSettings::default()
+    };
+    let (m, metrics, selection) = simulated(which, &settings, Some(select))?;
+    let selection = selection.ok_or_else(|| AssistError::Setup {
+        reason: "the selection did not run".into(),
+    })?;
+    Ok((m, metrics, selection))
+}
+
+fn simulated(
+    which: builtin::BuiltinHand,
+    settings: &TrainSettings,
+    select: Option<&crate::model::SelectConfig>,
+) -> Result<(
+    AssistantModel,
+    crate::model::Metrics,
+    Option<crate::model::Selection>,
+)> {
     use crate::features::ExecutionSettings;
     use crate::study::simulate::SimulationConfig;
+    let features_on = settings.features_on;
     let config = SimulationConfig {
         execution: ExecutionSettings {
             features_on,
@@ -325,25 +377,34 @@ pub fn train_simulated(
             reason: e.to_string(),
         })?
         .trials;
-    let settings = TrainSettings {
-        features_on,
-        ..TrainSettings::default()
-    };
     let hand = which.load()?;
-    let provenance = format!(
-        "SMUWT (20 stages x 200 iterations) on the {} SIMULATED trials of all tasks, 70/15/15 split seed {}; {}. \
-         Regenerate: cargo run --release --example train_shipped_models",
-        which.id(),
-        settings.seed,
-        config.describe()
-    );
-    AssistantModel::train(
-        &trials,
-        hand.name(),
-        |t| t.hand == which.id(),
-        &settings,
-        provenance,
-    )
+    let keep = |t: &crate::study::TrialRecord| t.hand == which.id();
+    match select {
+        None => {
+            let provenance = format!(
+                "SMUWT (20 stages x 200 iterations) on the {} SIMULATED trials of all tasks, 70/15/15 split seed {}; {}. \
+                 Regenerate: cargo run --release --example train_shipped_models -- --paper",
+                which.id(),
+                settings.seed,
+                config.describe()
+            );
+            AssistantModel::train(&trials, hand.name(), keep, settings, provenance)
+                .map(|(m, metrics)| (m, metrics, None))
+        }
+        Some(sc) => {
+            let provenance = format!(
+                "chosen by inner folds of whole commands on the {} SIMULATED trials of all tasks, \
+                 70/15/15 split of whole commands seed {}; {}. \
+                 Regenerate: cargo run --release --example train_shipped_models",
+                which.id(),
+                settings.seed,
+                config.describe()
+            );
+            let sc = sc.clone().seed(settings.seed);
+            AssistantModel::train_selected(&trials, hand.name(), keep, settings, &sc, provenance)
+                .map(|(m, metrics, s)| (m, metrics, Some(s)))
+        }
+    }
 }
 
 /// The model shipped for a built-in robot hand, by hand name.

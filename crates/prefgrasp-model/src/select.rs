@@ -284,6 +284,55 @@ mod tests {
         assert_ne!(a.scores[0].fold_accuracy, c.scores[0].fold_accuracy);
     }
 
+    /// The [`crate::OperatorAdapter`] works on top of whatever the selection
+    /// chose (here the linear family, the only candidate): the population
+    /// is fitted on one utility, the operator ranks by another (feature 0's
+    /// weight flipped); after 30 of the operator's rankings the adapted
+    /// model agrees with the operator on commands it never ranked clearly
+    /// more often than the population model does.
+    #[test]
+    fn the_adapter_adapts_the_selected_model() {
+        use crate::{AdaptConfig, OperatorAdapter};
+        let d = commands(3);
+        let idx: Vec<usize> = (0..d.len()).collect();
+        let cfg = SelectConfig::default()
+            .candidates(vec![ModelFamily::linear(0.01)])
+            .folds(3)
+            .seed(4);
+        let population = select(&d, &idx, &cfg).unwrap().fit(&d, &idx).unwrap().model;
+        let operator = LinearUtilityProblem::default().weights(vec![-1.0, -0.8, 0.6, -0.4, 0.3]);
+        let fresh = LinearUtilityProblem::default()
+            .examples(230)
+            .generate(77)
+            .unwrap();
+        let rank_of = |i: usize| {
+            LinearUtilityProblem::rank_of(&operator.utilities(fresh.example_features(i).unwrap()))
+        };
+        let mut adapter =
+            OperatorAdapter::for_model(&population, 0, AdaptConfig::default()).unwrap();
+        for i in 0..30 {
+            adapter
+                .observe(
+                    &population,
+                    fresh.example_features(i).unwrap(),
+                    &[],
+                    &rank_of(i),
+                )
+                .unwrap();
+        }
+        let (mut before, mut after) = (0, 0);
+        for i in 30..fresh.len() {
+            let f = fresh.example_features(i).unwrap();
+            let want = rank_of(i);
+            before += usize::from(population.rank(f).unwrap().ranks == want);
+            after += usize::from(adapter.rank(&population, f, &[]).unwrap().ranks == want);
+        }
+        assert!(
+            after >= before + 20,
+            "population {before}, adapted {after} of 200"
+        );
+    }
+
     /// The selection only looks at the examples given: changing the ranks
     /// of examples outside them changes nothing.
     #[test]

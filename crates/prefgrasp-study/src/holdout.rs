@@ -91,6 +91,27 @@ impl Default for HoldoutConfig {
 }
 
 impl HoldoutConfig {
+    /// A small hold-out for smoke runs and CI, not a measurement: 2 command
+    /// draws, and a selection over three candidates (the linear utility at
+    /// L2 1 and 0.01, the network with the Plackett-Luce loss) by 3 inner
+    /// folds of whole commands.
+    pub fn quick() -> Self {
+        let d = Self::default();
+        Self {
+            draws: 2,
+            select: SelectConfig {
+                candidates: vec![
+                    ModelFamily::linear(1.0),
+                    ModelFamily::linear(0.01),
+                    ModelFamily::network(Loss::PlackettLuce),
+                ],
+                folds: 3,
+                ..d.select.clone()
+            },
+            ..d
+        }
+    }
+
     /// Checks the settings.
     ///
     /// # Errors

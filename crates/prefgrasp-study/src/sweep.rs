@@ -550,7 +550,7 @@ impl SweepConfig {
     /// ([`ExperimentConfig::quick`] when `quick`) over seeds `0..seeds`
     /// (default 5, or 1 when quick), the default hold-out
     /// ([`HoldoutConfig::default`]: 6 folds, 5 command draws each with one
-    /// fold seed; 2 draws when quick).
+    /// fold seed; [`HoldoutConfig::quick`] when quick).
     pub fn new(quick: bool, seeds: Option<u64>) -> Self {
         let mut experiment = if quick {
             ExperimentConfig::quick()
@@ -563,9 +563,10 @@ impl SweepConfig {
         Self {
             families: ScenarioFamily::all(),
             experiment,
-            holdout: HoldoutConfig {
-                draws: if quick { 2 } else { 5 },
-                ..HoldoutConfig::default()
+            holdout: if quick {
+                HoldoutConfig::quick()
+            } else {
+                HoldoutConfig::default()
             },
             quick,
         }

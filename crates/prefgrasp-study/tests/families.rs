@@ -193,7 +193,7 @@ fn clear_inputs() -> ClaimInputs {
         holdout_smuwt: v(0.80, 0.81),
         holdout_memorise: v(0.60, 0.62),
         holdout_ceiling: v(0.82, 0.83),
-        holdout_selected: v(0.81, 0.815),
+        holdout_selected: v(0.80, 0.81),
         degradation: [v(0.5, 0.6), v(0.1, 0.1), v(0.1, 0.12), v(0.02, 0.03)],
         variance: [
             v(0.004, 0.003),
