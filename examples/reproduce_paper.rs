@@ -7,6 +7,8 @@
 //!                                                  [--family NAME]...
 //! cargo run --release --example reproduce_paper -- --holdout [--quick] [--seeds N] [--draws N]
 //!                                                  [--out DIR] [--family NAME]...
+//! cargo run --release --example reproduce_paper -- --linear-transfer [--quick] [--seeds N] [--out DIR]
+//!                                                  [--trials FILE] [--config FILE]
 //! ```
 //!
 //! - `--quick`: a small run for CI and smoke tests (the full simulated
@@ -32,7 +34,8 @@
 //!
 //! The default run also writes `linear_transfer.md`: the transfer methods
 //! on the linear Plackett-Luce utility on the same splits as Table II
-//! (Table II itself is the paper's protocol, unchanged).
+//! (Table II itself is the paper's protocol, unchanged); `--linear-transfer`
+//! writes only that (no network is trained).
 
 use std::error::Error;
 use std::path::PathBuf;
@@ -54,12 +57,13 @@ struct Args {
     config: Option<PathBuf>,
     sweep: bool,
     holdout: bool,
+    linear_transfer: bool,
     draws: Option<u64>,
     families: Vec<String>,
     out_given: bool,
 }
 
-const USAGE: &str = "usage: reproduce_paper [--quick] [--seeds N] [--out DIR] [--trials FILE] [--config FILE]\n       reproduce_paper --sweep [--quick] [--seeds N] [--out DIR] [--family NAME]...\n       reproduce_paper --holdout [--quick] [--seeds N] [--draws N] [--out DIR] [--family NAME]...";
+const USAGE: &str = "usage: reproduce_paper [--quick] [--seeds N] [--out DIR] [--trials FILE] [--config FILE]\n       reproduce_paper --sweep [--quick] [--seeds N] [--out DIR] [--family NAME]...\n       reproduce_paper --holdout [--quick] [--seeds N] [--draws N] [--out DIR] [--family NAME]...\n       reproduce_paper --linear-transfer [--quick] [--seeds N] [--out DIR] [--trials FILE] [--config FILE]";
 
 fn parse_args() -> Result<Args, String> {
     let mut args = Args {
@@ -70,6 +74,7 @@ fn parse_args() -> Result<Args, String> {
         config: None,
         sweep: false,
         holdout: false,
+        linear_transfer: false,
         draws: None,
         families: Vec::new(),
         out_given: false,
@@ -98,6 +103,7 @@ fn parse_args() -> Result<Args, String> {
             }
             "--sweep" => args.sweep = true,
             "--holdout" => args.holdout = true,
+            "--linear-transfer" => args.linear_transfer = true,
             "--draws" => {
                 let v = value("--draws")?;
                 let n: u64 = v
@@ -199,6 +205,16 @@ fn main() -> Result<(), Failure> {
         }
     };
 
+    if args.linear_transfer {
+        let (text, path) = linear_transfer_table(&trials, &cfg, &args.out, "the trials above")?;
+        println!(
+            "{text}\n  wrote {} ({:.1} s)",
+            path.display(),
+            start.elapsed().as_secs_f64()
+        );
+        return Ok(());
+    }
+
     let pb = bar(0, "task x seed protocols");
     let results = run_study(&trials, simulation, &cfg.experiment, &|p| {
         pb.set_length(p.total as u64);
@@ -228,18 +244,7 @@ fn main() -> Result<(), Failure> {
     }
     let mut written = results.write_all(&args.out)?;
     // The transfer methods on the linear utility, beside Table II.
-    let linear = prefgrasp::study::linear_transfer(&trials, &cfg.experiment, 0.01)?;
-    let text = format!(
-        "# The transfer methods on the linear Plackett-Luce utility ({})\n\n\
-         The same random splits as Table II; TrPW / TrNW rectify the shared feature weights w, \
-         TrEW enhances their spread around their mean; refined = refitted on the refining half \
-         with L2 0.01 toward the transferred utility. Mean ± std over {} seeds.\n\n{}",
-        results.provenance(),
-        cfg.experiment.seeds.len(),
-        prefgrasp::study::experiment::linear_transfer_markdown(&linear, &cfg.experiment)
-    );
-    let path = args.out.join("linear_transfer.md");
-    std::fs::write(&path, &text)?;
+    let (text, path) = linear_transfer_table(&trials, &cfg, &args.out, &results.provenance())?;
     written.push(path);
     println!("Linear utility, transfer (mean ± std over seeds):");
     println!("{}", text.lines().skip(4).collect::<Vec<_>>().join("\n"));
@@ -253,6 +258,29 @@ fn main() -> Result<(), Failure> {
         start.elapsed().as_secs_f64()
     );
     Ok(())
+}
+
+/// The transfer methods on the linear Plackett-Luce utility on the random
+/// splits of Table II, written to `out/linear_transfer.md`.
+fn linear_transfer_table(
+    trials: &TrialSet,
+    cfg: &StudyConfig,
+    out: &std::path::Path,
+    provenance: &str,
+) -> Result<(String, PathBuf), Failure> {
+    let linear = prefgrasp::study::linear_transfer(trials, &cfg.experiment, 0.01)?;
+    let text = format!(
+        "# The transfer methods on the linear Plackett-Luce utility ({provenance})\n\n\
+         The same random splits as Table II; TrPW / TrNW rectify the shared feature weights w, \
+         TrEW enhances their spread around their mean; refined = refitted on the refining half \
+         with L2 0.01 toward the transferred utility. Mean ± std over {} seeds.\n\n{}",
+        cfg.experiment.seeds.len(),
+        prefgrasp::study::experiment::linear_transfer_markdown(&linear, &cfg.experiment)
+    );
+    std::fs::create_dir_all(out)?;
+    let path = out.join("linear_transfer.md");
+    std::fs::write(&path, &text)?;
+    Ok((text, path))
 }
 
 /// `--sweep`: every scenario family, one progress bar each.
