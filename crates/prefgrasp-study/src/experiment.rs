@@ -847,7 +847,8 @@ pub fn linear_transfer_markdown(runs: &[LinearTransferRun], cfg: &ExperimentConf
         }
         t
     };
-    let mut rows: Vec<(String, Box<dyn Fn(&LinearTransferRun) -> Option<f64>>)> = vec![
+    type Row = Box<dyn Fn(&LinearTransferRun) -> Option<f64>>;
+    let mut rows: Vec<(String, Row)> = vec![
         (
             format!("{} linear-PL", hand_title(&cfg.source_hand)),
             Box::new(|r| Some(r.source)),

@@ -390,6 +390,10 @@ fn grouped_split(
     })
 }
 
+/// A run's pooled counts: held-out trials, each model row's correct
+/// predictions, the memorising baseline's, ceiling agreements, choices.
+type Pooled = (usize, [f64; 4], usize, f64, BTreeMap<String, usize>);
+
 fn run_fold(
     cfg: &ExperimentConfig,
     hold: &HoldoutConfig,
@@ -481,8 +485,7 @@ pub fn command_holdout(
     let counts = parallel_map(&jobs, cfg.threads, on_progress, |(t, seed, fold)| {
         run_fold(cfg, hold, &data[*t], fold, *seed)
     })?;
-    let mut pooled: BTreeMap<(usize, u64), (usize, [f64; 4], usize, f64, BTreeMap<String, usize>)> =
-        BTreeMap::new();
+    let mut pooled: BTreeMap<(usize, u64), Pooled> = BTreeMap::new();
     for ((t, seed, _), c) in jobs.iter().zip(counts) {
         let e = pooled
             .entry((*t, *seed))
