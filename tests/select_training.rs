@@ -1,0 +1,76 @@
+//! `AssistantModel::train_selected` (issue 34): the family chosen by inner
+//! folds of whole commands, said in the provenance, deterministic, and
+//! scored on commands neither the selection nor the fit saw.
+
+use prefgrasp::AssistantModel;
+use prefgrasp::assistant::TrainSettings;
+use prefgrasp::kinematics::builtin::BuiltinHand;
+use prefgrasp::model::{ModelFamily, SelectConfig};
+use prefgrasp::study::simulate::SimulationConfig;
+
+#[test]
+fn training_by_selection_says_what_it_chose() {
+    let sim = SimulationConfig::default()
+        .simulate()
+        .expect("simulated study");
+    let which = BuiltinHand::ThreeFinger;
+    let hand = which.load().expect("hand");
+    // Cheap candidates: the fit and the choice are what is tested here.
+    let cfg = SelectConfig::default()
+        .candidates(vec![ModelFamily::linear(10.0), ModelFamily::linear(0.01)])
+        .folds(3)
+        .seed(1);
+    let settings = TrainSettings {
+        select: true,
+        ..TrainSettings::default()
+    };
+    let train = || {
+        AssistantModel::train_selected(
+            &sim.trials,
+            hand.name(),
+            |t| t.hand == which.id(),
+            &settings,
+            &cfg,
+            "test",
+        )
+        .expect("training")
+    };
+    let (model, test, selection) = train();
+    // The choice is the best inner-fold score, and the provenance says it.
+    let best = selection
+        .scores
+        .iter()
+        .map(|s| s.accuracy)
+        .fold(f64::MIN, f64::max);
+    assert_eq!(selection.scores[selection.chosen].accuracy, best);
+    assert!(selection.scores.iter().all(|s| s.fold_accuracy.len() == 3));
+    assert!(
+        model.provenance.contains(&selection.family().describe()),
+        "{}",
+        model.provenance
+    );
+    assert!(model.provenance.contains("inner folds of whole commands"));
+    // A linear utility: no hidden layer.
+    assert!(model.model.network().architecture().hidden.is_empty());
+    assert!(
+        test.accuracy > 0.5,
+        "accuracy on unseen commands {}",
+        test.accuracy
+    );
+    // Deterministic: the same model, bit for bit.
+    let (again, _, _) = train();
+    assert_eq!(
+        again.to_json().expect("json"),
+        model.to_json().expect("json")
+    );
+    // Too few commands for a validation part of whole commands is an error.
+    let none = AssistantModel::train_selected(
+        &sim.trials,
+        hand.name(),
+        |t| t.hand == which.id() && t.command == 0,
+        &settings,
+        &cfg,
+        "test",
+    );
+    assert!(none.is_err());
+}
