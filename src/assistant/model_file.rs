@@ -126,6 +126,16 @@ pub struct TrainSettings {
     /// The grasp the trials' features were computed on (recorded in the
     /// model; default: executed, as the simulated study computes them).
     pub features_on: FeatureGrasp,
+    /// Whether to choose the model family and its regularisation by
+    /// validation over whole commands ([`crate::model::select`] with
+    /// [`crate::model::SelectConfig::default`], seeded with `seed`)
+    /// instead of the paper's protocol (`hidden` and `smu`). Default false:
+    /// the paper's. With it the split is by whole commands (the test
+    /// metrics are on commands the model never saw), the selection and the
+    /// fit see the training commands only and the calibration the
+    /// validation commands; [`AssistantModel::train_selected`] takes the
+    /// selection's settings.
+    pub select: bool,
 }
 
 impl Default for TrainSettings {
@@ -140,6 +150,7 @@ impl Default for TrainSettings {
             },
             seed: 1,
             features_on: FeatureGrasp::Executed,
+            select: false,
         }
     }
 }
@@ -165,14 +176,12 @@ impl AssistantModel {
         provenance: impl Into<String>,
     ) -> Result<(Self, crate::model::Metrics)> {
         use crate::model::{Normaliser, PreferenceModel};
-        let data = trials.to_dataset(keep).map_err(|e| AssistError::Setup {
-            reason: e.to_string(),
-        })?;
-        if data.is_empty() {
-            return Err(AssistError::Setup {
-                reason: "no trials selected to train on".into(),
-            });
+        if settings.select {
+            let cfg = crate::model::SelectConfig::default().seed(settings.seed);
+            return Self::train_selected(trials, hand_name, keep, settings, &cfg, provenance)
+                .map(|(m, metrics, _)| (m, metrics));
         }
+        let data = selected_trials(trials, keep)?;
         let split = data.split(settings.fractions, settings.seed);
         let normaliser = Normaliser::fit(&data.subset(&split.train)?)?;
         let initial = PreferenceModel::new(
@@ -204,14 +213,97 @@ impl AssistantModel {
     }
 }
 
-/// A model for a built-in robot hand trained as the shipped ones are (the
+impl AssistantModel {
+    /// Trains an assistant model whose family and regularisation are chosen
+    /// by validation over whole commands: the trials are split by command
+    /// (`settings.fractions`, `settings.seed`); [`crate::model::select`]
+    /// with `select` chooses on the training commands; the chosen family is
+    /// fitted on them (SMU, where it applies, validating on whole training
+    /// commands); the confidence is calibrated on the validation commands
+    /// and the metrics are on the test commands, neither of which the
+    /// selection or the fit saw. The provenance gets the choice and its
+    /// reason appended. Returns the model, its test metrics and the
+    /// selection (every candidate's inner-fold score).
+    ///
+    /// # Errors
+    /// As [`AssistantModel::train`], and the selection's errors (too few
+    /// commands for its folds).
+    pub fn train_selected(
+        trials: &crate::study::TrialSet,
+        hand_name: &str,
+        keep: impl FnMut(&crate::study::TrialRecord) -> bool,
+        settings: &TrainSettings,
+        select: &crate::model::SelectConfig,
+        provenance: impl Into<String>,
+    ) -> Result<(Self, crate::model::Metrics, crate::model::Selection)> {
+        use crate::model::GroupBy;
+        let data = selected_trials(trials, keep)?;
+        let split = data.split_by_group(GroupBy::Command, settings.fractions, settings.seed);
+        for (part, v) in [
+            ("training", &split.train),
+            ("validation", &split.validation),
+        ] {
+            if v.is_empty() {
+                return Err(AssistError::Setup {
+                    reason: format!("too few commands for a {part} part of whole commands"),
+                });
+            }
+        }
+        let selection = crate::model::select(&data, &split.train, select)?;
+        let fitted = selection.fit(&data, &split.train)?;
+        let calibration = Calibration::fit(&fitted.model, &data.subset(&split.validation)?)?;
+        let test = if split.test.is_empty() {
+            fitted.model.evaluate(&data.subset(&split.validation)?)?
+        } else {
+            fitted.model.evaluate(&data.subset(&split.test)?)?
+        };
+        let provenance = format!(
+            "{}; selected {}: {}",
+            provenance.into(),
+            selection.family().describe(),
+            selection.reason()
+        );
+        Ok((
+            Self {
+                format_version: ASSISTANT_MODEL_VERSION,
+                hand: hand_name.to_owned(),
+                strategies: trials.strategies.clone(),
+                features: trials.features.clone(),
+                features_on: settings.features_on,
+                model: fitted.model,
+                calibration,
+                provenance,
+            },
+            test,
+            selection,
+        ))
+    }
+}
+
+fn selected_trials(
+    trials: &crate::study::TrialSet,
+    keep: impl FnMut(&crate::study::TrialRecord) -> bool,
+) -> Result<crate::model::RankingDataset> {
+    let data = trials.to_dataset(keep).map_err(|e| AssistError::Setup {
+        reason: e.to_string(),
+    })?;
+    if data.is_empty() {
+        return Err(AssistError::Setup {
+            reason: "no trials selected to train on".into(),
+        });
+    }
+    Ok(data)
+}
+
+/// A model for a built-in robot hand trained by the paper's protocol (the
 /// default SIMULATED study, [`TrainSettings::default`]: SMUWT on all tasks
-/// of that hand's trials), with the study's features on the `features_on`
-/// grasps: [`FeatureGrasp::Executed`] reproduces the shipped model,
-/// [`FeatureGrasp::Planned`] gives the model of the paper's planned-grasp
-/// features a control loop uses (its assistant settles nothing per cycle).
-/// About 1.5 s in a release build. Returns the model and its metrics on
-/// the held-out test split.
+/// of that hand's trials, a random 70/15/15 split of trials), with the
+/// study's features on the `features_on` grasps: [`FeatureGrasp::Planned`]
+/// gives the model of the paper's planned-grasp features a control loop
+/// uses (its assistant settles nothing per cycle). About 1.5 s in a release
+/// build. Returns the model and its metrics on the held-out test split.
+/// The shipped models are chosen by [`train_simulated_selected`] instead
+/// (issue 34).
 ///
 /// # Errors
 /// The study's and the training's errors (none for the built-in hands).
@@ -219,8 +311,59 @@ pub fn train_simulated(
     which: builtin::BuiltinHand,
     features_on: FeatureGrasp,
 ) -> Result<(AssistantModel, crate::model::Metrics)> {
+    let settings = TrainSettings {
+        features_on,
+        ..TrainSettings::default()
+    };
+    simulated(which, &settings, None).map(|(m, metrics, _)| (m, metrics))
+}
+
+/// A model for a built-in robot hand as the shipped ones are trained
+/// (issue 34): on the default SIMULATED study's trials of that hand, the
+/// family and its regularisation chosen by [`crate::model::select`] with
+/// `select` (seeded with [`TrainSettings::default`]'s seed) by inner folds
+/// of whole training commands, the split 70/15/15 by whole commands
+/// ([`AssistantModel::train_selected`]): the returned test metrics are on
+/// commands neither the selection nor the fit saw. The selection says what
+/// it chose and why ([`crate::model::Selection::reason`], also in the
+/// model's provenance). Takes the selection's fits: tens of seconds in a
+/// release build with [`crate::model::SelectConfig::default`].
+///
+/// # Errors
+/// The study's, the selection's and the training's errors.
+pub fn train_simulated_selected(
+    which: builtin::BuiltinHand,
+    features_on: FeatureGrasp,
+    select: &crate::model::SelectConfig,
+) -> Result<(
+    AssistantModel,
+    crate::model::Metrics,
+    crate::model::Selection,
+)> {
+    let settings = TrainSettings {
+        features_on,
+        select: true,
+        ..TrainSettings::default()
+    };
+    let (m, metrics, selection) = simulated(which, &settings, Some(select))?;
+    let selection = selection.ok_or_else(|| AssistError::Setup {
+        reason: "the selection did not run".into(),
+    })?;
+    Ok((m, metrics, selection))
+}
+
+fn simulated(
+    which: builtin::BuiltinHand,
+    settings: &TrainSettings,
+    select: Option<&crate::model::SelectConfig>,
+) -> Result<(
+    AssistantModel,
+    crate::model::Metrics,
+    Option<crate::model::Selection>,
+)> {
     use crate::features::ExecutionSettings;
     use crate::study::simulate::SimulationConfig;
+    let features_on = settings.features_on;
     let config = SimulationConfig {
         execution: ExecutionSettings {
             features_on,
@@ -234,25 +377,34 @@ pub fn train_simulated(
             reason: e.to_string(),
         })?
         .trials;
-    let settings = TrainSettings {
-        features_on,
-        ..TrainSettings::default()
-    };
     let hand = which.load()?;
-    let provenance = format!(
-        "SMUWT (20 stages x 200 iterations) on the {} SIMULATED trials of all tasks, 70/15/15 split seed {}; {}. \
-         Regenerate: cargo run --release --example train_shipped_models",
-        which.id(),
-        settings.seed,
-        config.describe()
-    );
-    AssistantModel::train(
-        &trials,
-        hand.name(),
-        |t| t.hand == which.id(),
-        &settings,
-        provenance,
-    )
+    let keep = |t: &crate::study::TrialRecord| t.hand == which.id();
+    match select {
+        None => {
+            let provenance = format!(
+                "SMUWT (20 stages x 200 iterations) on the {} SIMULATED trials of all tasks, 70/15/15 split seed {}; {}. \
+                 Regenerate: cargo run --release --example train_shipped_models -- --paper",
+                which.id(),
+                settings.seed,
+                config.describe()
+            );
+            AssistantModel::train(&trials, hand.name(), keep, settings, provenance)
+                .map(|(m, metrics)| (m, metrics, None))
+        }
+        Some(sc) => {
+            let provenance = format!(
+                "chosen by inner folds of whole commands on the {} SIMULATED trials of all tasks, \
+                 70/15/15 split of whole commands seed {}; {}. \
+                 Regenerate: cargo run --release --example train_shipped_models",
+                which.id(),
+                settings.seed,
+                config.describe()
+            );
+            let sc = sc.clone().seed(settings.seed);
+            AssistantModel::train_selected(&trials, hand.name(), keep, settings, &sc, provenance)
+                .map(|(m, metrics, s)| (m, metrics, Some(s)))
+        }
+    }
 }
 
 /// The model shipped for a built-in robot hand, by hand name.
