@@ -75,7 +75,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     let held_out: Vec<HumanCommand> = held_out.into_iter().map(|(_, c)| c).collect();
 
     // 4. The three built-in strategies on the 3-finger hand, every proposal
-    // settled on the bottle, O1-O5 on the executed grasps.
+    // executed on the bottle, O1-O5 on the executed grasps.
     let robot = builtin::three_finger()?;
     let strategies = models.strategies();
     let scenario = Scenario::generate_on(
@@ -172,7 +172,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     }
     let g = out.executed_grasp().ok_or("executed grasps are ranked")?;
     println!(
-        "chosen: {} (confidence {:.2}), settled on the bottle with {} contacts",
+        "chosen: {} (confidence {:.2}), executed on the bottle with {} contacts",
         g.strategy(),
         out.confidence,
         g.settle.contacts.len()
@@ -309,6 +309,6 @@ fn picture(panels: &[Panel], object: &GraspObject) -> Result<Picture, Box<dyn Er
         &labelled,
         &[CameraPreset::ThreeQuarter, CameraPreset::Top],
         "SIMULATED study. Top: three-quarter view; bottom: from above. Proposals as executed \
-         (settled on the bottle mesh); magenta: contacts.",
+         (executed on the bottle mesh); magenta: contacts.",
     )?)
 }

@@ -93,7 +93,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     );
     let a = g.attributes;
     println!(
-        "  executed (settled on the cup):\n  palm direction {:?}\n  palm centre    {:?} m\n  closures       {:?}\n  joints         {:?}",
+        "  executed (approached, closed to contact on the cup):\n  palm direction {:?}\n  palm centre    {:?} m\n  closures       {:?}\n  joints         {:?}",
         a.palm_direction()
             .to_array()
             .map(|v| (v * 1000.0).round() / 1000.0),
@@ -214,6 +214,6 @@ fn grasps_picture(panels: &[Panel], cup: &CupGeometry) -> Result<Picture, Box<dy
         &labelled,
         &[CameraPreset::ThreeQuarter, CameraPreset::Top],
         "Top row: the paper's three-quarter view; bottom row: from above. Proposals as executed \
-         (settled on the cup); magenta: their contacts (a ring where hidden).",
+         (approached and closed to contact on the cup); magenta: their contacts (a ring where hidden).",
     )?)
 }

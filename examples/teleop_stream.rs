@@ -272,7 +272,7 @@ fn main() -> Result<(), Box<dyn Error>> {
             FeatureGrasp::Planned =>
                 " (a model of planned-grasp features trained at start-up on the simulated study; nothing settled per cycle; `--features-on executed` settles every proposal, as the default assistant does)",
             FeatureGrasp::Executed =>
-                " (every proposal settled on the cup each cycle, the shipped model)",
+                " (every proposal executed on the cup each cycle, the shipped model)",
         }
     );
     println!("\n| grasp | task | habit | switches plain | switches hysteresis |");

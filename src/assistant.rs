@@ -5,7 +5,7 @@
 //! [`Calibration`] in `calibration`; [`AssistantModel`] files, their training
 //! and the shipped models in `model_file`; one operator's adaptation
 //! (feedback, queries, [`OperatorProfile`] files) in `operator`; the error
-//! type in `error`. Every proposal is executed (settled on the object, DESIGN
+//! type in `error`. Every proposal is executed (approached and closed to contact on the object, DESIGN
 //! decision 9) inside [`Assistant::assist`], and the features, the ranking
 //! and the task success are computed on the executed grasps — unless the
 //! model ranks the paper's planned-grasp features
@@ -52,7 +52,7 @@ pub struct Assistance {
     /// Every strategy's proposal as planned (attributes, joint
     /// configuration, solve report), in strategy order.
     pub proposals: Vec<Proposal>,
-    /// Every proposal as the robot executes it (settled on the object: the
+    /// Every proposal as the robot executes it (executed on the object: the
     /// executed configuration and attributes, the settle report with every
     /// finger's contact, the grasp quality), in strategy order. Empty for
     /// an assistant whose model ranks planned-grasp features (nothing is
@@ -84,7 +84,7 @@ impl Assistance {
         &self.proposals[self.chosen]
     }
 
-    /// The grasp to execute: the chosen proposal settled on the object (the
+    /// The grasp to execute: the chosen proposal executed on the object (the
     /// configuration the hand reaches, its contacts and quality); `None`
     /// when the assistant ranks planned-grasp features and settles nothing.
     pub fn executed_grasp(&self) -> Option<&ExecutedProposal> {
@@ -119,7 +119,7 @@ impl Command {
 }
 
 /// Preference-aware assistance for one robot hand: strategies propose
-/// grasps, each is settled on the object (the grasp the robot executes), the
+/// grasps, each is executed on the object (the grasp the robot executes), the
 /// interpretation layer turns them into features, the preference model
 /// ranks them, the policy chooses.
 ///
