@@ -50,8 +50,10 @@ fn adaptation_helps_individual_evaluators() {
     let zero = curve.point("adapted_random", 0).expect("point").accuracy;
     assert!((zero - base).abs() < 1e-12);
     let twenty = curve.point("adapted_random", 20).expect("point").accuracy;
+    // +0.1 on the settled grasps' features; +0.084 on the grasping
+    // execution's (issue 30, docs/results.md)
     assert!(
-        twenty > base + 0.1,
+        twenty > base + 0.05,
         "after 20 rankings {twenty:.3} vs population {base:.3}"
     );
 }

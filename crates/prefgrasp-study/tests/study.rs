@@ -41,7 +41,7 @@ fn the_default_study_has_the_papers_size_and_stated_disagreement() {
         assert_eq!(n, 1080, "{hand}");
     }
     // The stated rates (docs/results.md): evaluators disagree with their
-    // command's majority order in 3-30 % of the trials per task, Move is
+    // command's majority order in 3-35 % of the trials per task (3-30 % before issue 30), Move is
     // the hardest task on the 3-finger hand (since the features are computed
     // on the executed grasps, issue 13; Hand Over on the planned grasps
     // since issue 12, Use before), and the ceiling is 0.65-0.97 (0.7-0.97
@@ -59,7 +59,7 @@ fn the_default_study_has_the_papers_size_and_stated_disagreement() {
                 a.ceiling
             );
             assert!(
-                (0.03..=0.3).contains(&a.disagreement),
+                (0.03..=0.35).contains(&a.disagreement),
                 "{hand} {task}: {}",
                 a.disagreement
             );
