@@ -5,7 +5,7 @@
 //! writes them to the folder `DIR`). Each model is trained on all tasks of
 //! that hand's simulated trials (features on the executed grasps), its
 //! family and regularisation chosen by inner folds of whole commands
-//! ([`prefgrasp::model::select`] with its default candidates, issue 34),
+//! ([`prefgrasp::model::select()`] with its default candidates, issue 34),
 //! the split 70/15/15 by whole commands; the normaliser is fitted on the
 //! training commands and the confidence calibrated on the validation
 //! commands ([`prefgrasp::assistant::train_simulated_selected`]). Prints

@@ -127,7 +127,7 @@ pub struct TrainSettings {
     /// model; default: executed, as the simulated study computes them).
     pub features_on: FeatureGrasp,
     /// Whether to choose the model family and its regularisation by
-    /// validation over whole commands ([`crate::model::select`] with
+    /// validation over whole commands ([`crate::model::select()`] with
     /// [`crate::model::SelectConfig::default`], seeded with `seed`)
     /// instead of the paper's protocol (`hidden` and `smu`). Default false:
     /// the paper's. With it the split is by whole commands (the test
@@ -216,7 +216,7 @@ impl AssistantModel {
 impl AssistantModel {
     /// Trains an assistant model whose family and regularisation are chosen
     /// by validation over whole commands: the trials are split by command
-    /// (`settings.fractions`, `settings.seed`); [`crate::model::select`]
+    /// (`settings.fractions`, `settings.seed`); [`crate::model::select()`]
     /// with `select` chooses on the training commands; the chosen family is
     /// fitted on them (SMU, where it applies, validating on whole training
     /// commands); the confidence is calibrated on the validation commands
@@ -320,7 +320,7 @@ pub fn train_simulated(
 
 /// A model for a built-in robot hand as the shipped ones are trained
 /// (issue 34): on the default SIMULATED study's trials of that hand, the
-/// family and its regularisation chosen by [`crate::model::select`] with
+/// family and its regularisation chosen by [`crate::model::select()`] with
 /// `select` (seeded with [`TrainSettings::default`]'s seed) by inner folds
 /// of whole training commands, the split 70/15/15 by whole commands
 /// ([`AssistantModel::train_selected`]): the returned test metrics are on

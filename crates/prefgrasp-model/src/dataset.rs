@@ -351,7 +351,7 @@ impl RankingDataset {
     /// `k` seeded folds of the examples `indices` that keep every group
     /// (under `by`) in one fold: the groups are shuffled with `seed` and
     /// dealt in turn, so fold sizes differ by at most one group. Each fold's
-    /// indices are sorted. The inner folds of [`crate::select`].
+    /// indices are sorted. The inner folds of [`crate::select()`].
     ///
     /// # Errors
     /// [`ModelError::InvalidConfig`] (`folds`) if `k < 2` or the examples

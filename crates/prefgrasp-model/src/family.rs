@@ -1,6 +1,6 @@
 //! Model families behind one enum (issue 34): the paper's network trained
 //! by stagewise model updating with any [`Loss`], and the linear
-//! Plackett-Luce utility ([`crate::linear`]). [`crate::select`] chooses
+//! Plackett-Luce utility ([`crate::linear`]). [`crate::select()`] chooses
 //! between them by validation over whole commands.
 //!
 //! Every family fits to a [`PreferenceModel`], so whatever is chosen is

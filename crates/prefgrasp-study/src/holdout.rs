@@ -17,7 +17,7 @@
 //! - the same network and trainer with the Plackett-Luce loss (`SMUWT-PL`);
 //! - the linear Plackett-Luce utility at a fixed L2
 //!   ([`HoldoutConfig::linear_l2`], `linear-PL`);
-//! - the **selected** model: [`prefgrasp_model::select`] over the
+//! - the **selected** model: [`prefgrasp_model::select()`] over the
 //!   candidates of [`HoldoutConfig::select`] by inner folds of whole
 //!   commands of the fold's training commands only (it never sees the
 //!   fold's test commands), then fitted on all of them;

@@ -9,7 +9,7 @@
 //! the seven rows of the table "Comparison with the paper's Table II" in
 //! `docs/results.md`, the first one under both splits and, under the
 //! command hold-out, for the paper's SMUWT and for the model
-//! [`prefgrasp_model::select`] chooses ([`CLAIMS`]).
+//! [`prefgrasp_model::select()`] chooses ([`CLAIMS`]).
 //!
 //! # The verdict rule
 //!
