@@ -4,7 +4,7 @@
 //! majority rank beside each, and the operator's command on the left.
 //!
 //! Each proposal is drawn as the hand executes it: the planned grasp
-//! settled on the cup ([`prefgrasp_grasp::settle()`]), its contacts
+//! executed on the cup ([`prefgrasp_grasp::execute_grasp`]: approached and closed to contact), its contacts
 //! marked. The pictures are shaded renders ([`ShadedRenderer`]) from the
 //! paper's three-quarter view, with one camera for every panel so that
 //! sizes compare.
@@ -22,7 +22,7 @@ use std::path::{Path, PathBuf};
 use prefgrasp_control::cup::CupTaskData;
 use prefgrasp_control::strategy::strategy_colour;
 use prefgrasp_geometry::{Cup, CupGeometry, HandShapes, PosedHand, ShapeSettings};
-use prefgrasp_grasp::{SettleSettings, settle};
+use prefgrasp_grasp::{GraspSettings, execute_grasp};
 use prefgrasp_kinematics::{GraspAttributes, Hand, HandConfiguration, LimitMode, Vector, builtin};
 use prefgrasp_viz::{
     CameraPreset, FigureScene, LinkColours, Picture, Rgb, ShadedRenderer, ShadedSettings,
@@ -92,7 +92,7 @@ pub fn write_fig7_png(
     };
     let hint = command.as_ref().map_or(Vector::Z, |c| c.forward);
     let cup = CupGeometry::new(&Cup::default())?;
-    // every hand's proposals, settled, once per hand
+    // every hand's proposals, executed, once per hand
     let mut drawn: Vec<(String, Vec<Drawn>)> = Vec::new();
     for step in &flow.steps {
         if drawn.iter().any(|d| d.0 == step.hand) {
@@ -112,7 +112,7 @@ pub fn write_fig7_png(
                 planned.joints.clone_from(&p.joints);
             }
             let (configuration, contacts) =
-                match settle(&hand, &shapes, &cup, &planned, &SettleSettings::default()) {
+                match execute_grasp(&hand, &shapes, &cup, &planned, &GraspSettings::default()) {
                     Ok(s) => (
                         s.configuration,
                         s.report.contacts.iter().map(|c| c.point).collect(),
@@ -276,7 +276,7 @@ pub fn write_fig7_png(
     pic.draw_text(
         10,
         (height - footer_h) as i64,
-        "Each grasp as executed (settled on the cup); magenta: its contacts (a ring where hidden).",
+        "Each grasp as executed (approached and closed to contact on the cup); magenta: its contacts (a ring where hidden).",
         2,
         GREY,
     );
