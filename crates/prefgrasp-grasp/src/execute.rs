@@ -717,13 +717,81 @@ impl<'a> GraspExecution<'a> {
         Ok(())
     }
 
+    /// The contacts of `config` within the tolerance, by the final contact
+    /// query (the one the report gives).
+    fn measure(&self, config: &HandConfiguration) -> Result<prefgrasp_geometry::ContactReport> {
+        let poses = self
+            .hand
+            .link_poses(config, prefgrasp_kinematics::LimitMode::Clamp)?;
+        let posed = PosedHand::new(self.hand, self.shapes, &poses)?;
+        Ok(contacts_within(
+            self.object,
+            &posed,
+            self.settings.tolerance,
+            false,
+            Some(&self.oracle),
+        )?)
+    }
+
+    /// The last word on penetration is the final contact query's: where it
+    /// finds a link deeper than half the tolerance although the clearance
+    /// oracle certified every step clear (seen once in 80 000 soak calls: a
+    /// proximal link along the rim, 0.71 mm), the palm backs off further
+    /// along its normal, the fingers as they are, to the smallest extra
+    /// retreat (doubling from the tolerance, then bisection to a quarter of
+    /// it) at which the query finds none deeper. Returns the query's report
+    /// at the configuration kept.
+    fn back_off_to_the_measured_bound(&mut self) -> Result<prefgrasp_geometry::ContactReport> {
+        let tol = self.settings.tolerance;
+        let base = self.retreat;
+        let ok = |this: &Self, extra: f64| -> Result<(bool, prefgrasp_geometry::ContactReport)> {
+            let r = this.measure(&this.at_retreat(base + extra))?;
+            Ok((r.max_penetration <= 0.5 * tol, r))
+        };
+        let (mut bad, mut good) = (0.0_f64, tol);
+        let mut found = None;
+        while base + good <= self.settings.max_back_off {
+            let (fine, r) = ok(self, good)?;
+            if fine {
+                found = Some(r);
+                break;
+            }
+            bad = good;
+            good *= 2.0;
+        }
+        let Some(mut report) = found else {
+            let depth = self.measure(&self.current)?.max_penetration;
+            return Err(GraspError::PalmCannotClear {
+                retreat: self.settings.max_back_off,
+                depth,
+            });
+        };
+        while good - bad > 0.25 * tol {
+            let mid = 0.5 * (bad + good);
+            let (fine, r) = ok(self, mid)?;
+            if fine {
+                good = mid;
+                report = r;
+            } else {
+                bad = mid;
+            }
+        }
+        self.retreat = base + good;
+        self.current = self.at_retreat(self.retreat);
+        Ok(report)
+    }
+
     /// The squeeze target and the report of the configuration reached.
     ///
     /// # Errors
     /// The errors of the contact queries.
-    pub fn finish(self) -> Result<ExecutedGrasp> {
+    pub fn finish(mut self) -> Result<ExecutedGrasp> {
         let hand = self.hand;
         let tol = self.settings.tolerance;
+        let mut report = self.measure(&self.current)?;
+        if report.max_penetration > 0.5 * tol {
+            report = self.back_off_to_the_measured_bound()?;
+        }
         let mut squeeze = self.current.joints.clone();
         let limits = hand.model.dof_limits();
         for (fi, f) in hand.fingers.iter().enumerate() {
@@ -737,11 +805,6 @@ impl<'a> GraspExecution<'a> {
                     .clamp(lim.lower, lim.upper);
             }
         }
-        let posed = {
-            let poses = hand.link_poses(&self.current, prefgrasp_kinematics::LimitMode::Clamp)?;
-            PosedHand::new(hand, self.shapes, &poses)?
-        };
-        let report = contacts_within(self.object, &posed, tol, false, Some(&self.oracle))?;
         let planned_penetration = if self.settings.measure_plan {
             let poses = hand.link_poses(&self.planned, prefgrasp_kinematics::LimitMode::Clamp)?;
             let planned_posed = PosedHand::new(hand, self.shapes, &poses)?;
