@@ -63,7 +63,9 @@ use prefgrasp_kinematics::{Hand, HandConfiguration, Vector};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{GraspError, Result};
-use crate::placement::{FkBuffers, Parts, joint_values, parts, place, place_subset, translated};
+use crate::placement::{
+    FkBuffers, Parts, check_plan, joint_values, parts, place, place_subset, translated,
+};
 use crate::quality::ContactPoint;
 use crate::settle::{FingerContact, FingerSettle, SettleReport};
 
@@ -258,22 +260,7 @@ impl<'a> GraspExecution<'a> {
         settings: &GraspSettings,
     ) -> Result<Self> {
         settings.validate()?;
-        prefgrasp_geometry::check_pose("planned base", &planned.base)?;
-        hand.check_configuration(planned)?;
-        if shapes.shapes.is_empty() {
-            return Err(GraspError::NoShapes {
-                hand: hand.name().to_owned(),
-            });
-        }
-        if shapes
-            .shapes
-            .iter()
-            .any(|s| s.link >= hand.model.links().len())
-        {
-            return Err(GraspError::NoShapes {
-                hand: format!("{} (the shapes belong to another hand)", hand.name()),
-            });
-        }
+        check_plan(hand, shapes, planned)?;
         let owner = hand.joint_owners();
         let parts = parts(hand, shapes, &owner);
         let poses = hand.link_poses(planned, prefgrasp_kinematics::LimitMode::Clamp)?;

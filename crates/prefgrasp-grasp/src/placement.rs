@@ -4,7 +4,7 @@
 use prefgrasp_geometry::{HandShapes, PlacedShape, PosedHand};
 use prefgrasp_kinematics::{Hand, HandConfiguration, LimitMode, Vector};
 
-use crate::error::Result;
+use crate::error::{GraspError, Result};
 
 /// Which shapes each finger moves, and which belong to the palm.
 pub(crate) struct Parts {
@@ -156,4 +156,30 @@ pub(crate) fn translated(shapes: &[PlacedShape], off: Vector) -> Vec<PlacedShape
             s
         })
         .collect()
+}
+
+/// The checks every execution makes of its inputs: a finite, unit base
+/// pose, a configuration of `hand`, and collision shapes of that hand.
+pub(crate) fn check_plan(
+    hand: &Hand,
+    shapes: &HandShapes,
+    planned: &HandConfiguration,
+) -> Result<()> {
+    prefgrasp_geometry::check_pose("planned base", &planned.base)?;
+    hand.check_configuration(planned)?;
+    if shapes.shapes.is_empty() {
+        return Err(GraspError::NoShapes {
+            hand: hand.name().to_owned(),
+        });
+    }
+    if shapes
+        .shapes
+        .iter()
+        .any(|s| s.link >= hand.model.links().len())
+    {
+        return Err(GraspError::NoShapes {
+            hand: format!("{} (the shapes belong to another hand)", hand.name()),
+        });
+    }
+    Ok(())
 }

@@ -64,7 +64,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{GraspError, Result};
 use crate::placement::{
-    FkBuffers, joint_values, parts, place, place_subset, pose_hand, subset, translated,
+    FkBuffers, check_plan, joint_values, parts, place, place_subset, pose_hand, subset, translated,
 };
 use crate::quality::ContactPoint;
 use prefgrasp_geometry::Clearance;
@@ -576,22 +576,7 @@ fn settle_from(
         .and_then(|m| m.scan.as_ref())
         .filter(|m| m.open_samples == settings.open_samples && m.slots.len() == hand.fingers.len());
     settings.validate()?;
-    prefgrasp_geometry::check_pose("planned base", &planned.base)?;
-    hand.check_configuration(planned)?;
-    if shapes.shapes.is_empty() {
-        return Err(GraspError::NoShapes {
-            hand: hand.name().to_owned(),
-        });
-    }
-    if shapes
-        .shapes
-        .iter()
-        .any(|s| s.link >= hand.model.links().len())
-    {
-        return Err(GraspError::NoShapes {
-            hand: format!("{} (the shapes belong to another hand)", hand.name()),
-        });
-    }
+    check_plan(hand, shapes, planned)?;
     let tol = settings.tolerance;
     let owner = hand.joint_owners();
     let parts = parts(hand, shapes, &owner);
