@@ -80,17 +80,18 @@ pub(crate) fn affine_rank(points: &[[f64; D]], tol: f64) -> usize {
 
 /// The unit normal of the hyperplane through `D` points (a vector orthogonal
 /// to the `D - 1` differences), by Gram-Schmidt on the differences and then
-/// on the unit vectors. `None` if the points are affinely dependent.
+/// on the unit vector that keeps the largest residual. `None` if the points
+/// are affinely dependent.
 fn plane_normal(points: &[[f64; D]], vertices: &[usize; D]) -> Option<[f64; D]> {
     let o = &points[vertices[0]];
-    let mut basis: Vec<[f64; D]> = Vec::with_capacity(D - 1);
+    let mut store = [[0.0; D]; D - 1];
     let mut scale = 0.0_f64;
-    for &v in &vertices[1..] {
+    for (m, &v) in vertices[1..].iter().enumerate() {
         let mut d = sub(&points[v], o);
         let len0 = dot(&d, &d).sqrt();
         scale = scale.max(len0);
         for _ in 0..2 {
-            for b in &basis {
+            for b in &store[..m] {
                 let f = dot(&d, b);
                 for k in 0..D {
                     d[k] -= f * b[k];
@@ -104,27 +105,27 @@ fn plane_normal(points: &[[f64; D]], vertices: &[usize; D]) -> Option<[f64; D]> 
         for x in &mut d {
             *x /= len;
         }
-        basis.push(d);
+        store[m] = d;
     }
-    // the unit vector with the largest residual gives the normal
-    let mut best: Option<([f64; D], f64)> = None;
-    for axis in 0..D {
-        let mut e = [0.0; D];
-        e[axis] = 1.0;
-        for _ in 0..2 {
-            for b in &basis {
-                let f = dot(&e, b);
-                for k in 0..D {
-                    e[k] -= f * b[k];
-                }
+    let basis = &store;
+    // the unit vector with the largest residual gives the normal: with an
+    // orthonormal basis, the residual of axis k has squared length
+    // 1 - sum_b b_k^2, so only that axis is projected
+    let axis = (0..D)
+        .map(|k| (k, basis.iter().map(|b| b[k] * b[k]).sum::<f64>()))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(k, _)| k)?;
+    let mut n = [0.0; D];
+    n[axis] = 1.0;
+    for _ in 0..2 {
+        for b in basis {
+            let f = dot(&n, b);
+            for k in 0..D {
+                n[k] -= f * b[k];
             }
         }
-        let len = dot(&e, &e).sqrt();
-        if best.as_ref().is_none_or(|(_, l)| len > *l) {
-            best = Some((e, len));
-        }
     }
-    let (mut n, len) = best?;
+    let len = dot(&n, &n).sqrt();
     if len.is_nan() || len <= 1e-9 {
         return None;
     }
