@@ -15,9 +15,10 @@
 //!
 //! 1. **Open out** ([`GraspApproach::OpenOut`], the default). A finger
 //!    whose preshape reaches into the object at the planned palm pose opens
-//!    toward open, to the most closed of [`GraspSettings::open_samples`]
-//!    poses between the preshape and open that is clear, so that a finger
-//!    merely curled into the object does not hold the palm off it. With
+//!    toward open, to the most closed clear one of
+//!    [`GraspSettings::open_samples`] poses between the preshape and open
+//!    (found by bisection on the samples), so that a finger merely curled
+//!    into the object does not hold the palm off it. With
 //!    [`GraspApproach::Preshape`] the preshape is kept as planned
 //!    (GraspIt!'s literal approach).
 //! 2. **Approach to contact** ([`GraspExecution::approach`]). If the hand
@@ -28,13 +29,18 @@
 //!    [`GraspSettings::max_advance`] beyond the plan. The advance is
 //!    conservative: a translation by `t` moves every point by exactly `t`,
 //!    so from a certified clearance `d` a step of `d + tol / 2` overlaps by
-//!    at most `tol / 2`, and the first contact is then bisected.
+//!    at most `tol / 2`; the first contact is then bracketed between the
+//!    last clearance's reach (certified clear) and the overlapping step,
+//!    and bisected.
 //! 3. **Close to contact** ([`GraspExecution::close`]). Each finger's
 //!    driven joints move from the approach preshape along the straight line
 //!    in joint space to the finger's closed limit (for the description's
 //!    linear closure coupling, exactly the coupling), by conservative
-//!    advancement with a speed bound through the chain (as in
-//!    [`crate::settle()`]), and stop when a link of the finger touches. With
+//!    advancement with a speed bound through the chain for each shape (as
+//!    in [`crate::settle()`]; a step is the smallest over the shapes of
+//!    clearance over speed, so a slow link near the object does not limit
+//!    the step by a fast one's speed), and stop when a link of the finger
+//!    touches. With
 //!    [`GraspSettings::breakaway`] (the default, the Barrett hand's
 //!    clutch), a contact stops only the driven joints that place the
 //!    touching link (its chain); the driven joints distal to it keep closing
@@ -64,7 +70,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{GraspError, Result};
 use crate::placement::{
-    FkBuffers, Parts, check_plan, joint_values, parts, place, place_subset, translated,
+    FkBuffers, Gap, Parts, advance_to_contact, check_plan, joint_values, parts, place,
+    place_subset, translated,
 };
 use crate::quality::ContactPoint;
 use crate::settle::{FingerContact, FingerSettle, SettleReport};
@@ -338,6 +345,48 @@ impl<'a> GraspExecution<'a> {
         Ok(self.oracle.group(&placed, &local, EXACT_BELOW)?)
     }
 
+    /// The gap of shapes `idx` of `config` moving at most `speeds[k]` (m per
+    /// unit of the sweep's parameter) each: the smallest clearance, and the
+    /// clear reach `min_k d_k / speeds[k]` (a shape far away but fast can
+    /// bound the step less than a slow one near the object). A shape's
+    /// clearance is computed exactly only where it could give the smallest
+    /// reach or touch; elsewhere a certified lower bound serves.
+    fn sweep_gap(
+        &self,
+        config: &HandConfiguration,
+        idx: &[usize],
+        joints: &[usize],
+        speeds: &[f64],
+    ) -> Result<Gap> {
+        let placed = place_subset(self.hand, self.shapes, config, idx, joints, &self.fk)?;
+        let touch = self.settings.tolerance;
+        let mut gap = Gap {
+            min: f64::INFINITY,
+            reach: f64::INFINITY,
+        };
+        for (p, &v) in placed.iter().zip(speeds) {
+            // a bound above `enough` neither touches nor shortens the reach
+            let enough = if v > 0.0 {
+                (gap.reach * v).max(touch)
+            } else {
+                touch
+            };
+            let cut = enough.min(EXACT_BELOW);
+            let d = self.oracle.shape_until(p, cut, enough)?;
+            if d <= 0.0 {
+                return Ok(Gap {
+                    min: 0.0,
+                    reach: 0.0,
+                });
+            }
+            gap.min = gap.min.min(d);
+            if v > 0.0 {
+                gap.reach = gap.reach.min(d / v);
+            }
+        }
+        Ok(gap)
+    }
+
     /// Finger `fi`'s open pose: each driven joint at its limit on the
     /// opening side (the lower limit of a joint that closes upward), which
     /// may lie off the description's closure coupling (the Barrett and the
@@ -374,9 +423,12 @@ impl<'a> GraspExecution<'a> {
     /// Opens each finger whose preshape reaches into the object at the
     /// planned palm pose toward its open pose (each driven joint at its
     /// opening limit, as [`GraspApproach::Open`]), along the straight line in
-    /// joint space, to the most closed clear one of
-    /// [`GraspSettings::open_samples`] poses (the open pose itself when none
-    /// is clear: the approach then backs the palm off).
+    /// joint space, to a clear one of the [`GraspSettings::open_samples`]
+    /// poses `k / n` of the way next to one that reaches in, found by
+    /// bisection on `k` (`log2 n` queries; the most closed clear pose when
+    /// the clear poses are those nearer open than some pose, as for a
+    /// finger that leaves the object once on its way open). The open pose
+    /// itself when it is not clear: the approach then backs the palm off.
     ///
     /// # Errors
     /// The kinematics and geometry errors of placing the hand.
@@ -400,15 +452,21 @@ impl<'a> GraspExecution<'a> {
                 }
                 cfg
             };
-            let mut chosen = at(self, 1.0);
-            for k in 1..n {
-                let c = at(self, k as f64 / n as f64);
-                if self.clearance_of(&c, &idx, &joints)? > 0.0 {
-                    chosen = c;
-                    break;
+            // bisection on the samples k / n: the preshape (k = 0) reaches
+            // in, and when the open pose (k = n) is clear, the clear sample
+            // next to a reaching one is found in log2(n) queries
+            let (mut reaching, mut clear) = (0_usize, n);
+            if self.clearance_of(&at(self, 1.0), &idx, &joints)? > 0.0 {
+                while clear - reaching > 1 {
+                    let mid = (reaching + clear) / 2;
+                    if self.clearance_of(&at(self, mid as f64 / n as f64), &idx, &joints)? > 0.0 {
+                        clear = mid;
+                    } else {
+                        reaching = mid;
+                    }
                 }
             }
-            self.current = chosen;
+            self.current = at(self, clear as f64 / n as f64);
             self.preshape[fi] = self.hand.fingers[fi].closure(&self.current.joints);
         }
         Ok(())
@@ -433,36 +491,21 @@ impl<'a> GraspExecution<'a> {
         };
         let d0 = clear(0.0)?;
         let r = if d0 > 0.0 {
-            // advance: conservative steps of d + h toward the object
-            let floor = -self.settings.max_advance;
-            let (mut r, mut d) = (0.0_f64, d0);
+            // advance: conservative steps of d + h toward the object (a
+            // translation by t moves every point by exactly t: speed 1 in
+            // the advance t = -r)
             let mut steps = 0;
-            loop {
-                if d <= h || r <= floor || steps >= self.settings.max_steps {
-                    break;
-                }
-                steps += 1;
-                let next = (r - (d + h)).max(floor);
-                let dn = clear(next)?;
-                if dn > 0.0 {
-                    (r, d) = (next, dn);
-                    continue;
-                }
-                // overlapping at next: bisect between r (clear) and next
-                let (mut clear_r, mut over_r) = (r, next);
-                while clear_r - over_r > 0.25 * tol && steps < self.settings.max_steps {
-                    steps += 1;
-                    let mid = 0.5 * (clear_r + over_r);
-                    if clear(mid)? > 0.0 {
-                        clear_r = mid;
-                    } else {
-                        over_r = mid;
-                    }
-                }
-                r = clear_r;
-                break;
-            }
-            r
+            let reached = advance_to_contact(
+                |t| clear(-t).map(|d| Gap { min: d, reach: d }),
+                0.0,
+                Gap { min: d0, reach: d0 },
+                self.settings.max_advance,
+                1.0,
+                h,
+                &mut steps,
+                self.settings.max_steps,
+            )?;
+            -reached.s
         } else {
             // back off: doubling steps until clear, then bisect
             let max = self.settings.max_back_off;
@@ -489,10 +532,15 @@ impl<'a> GraspExecution<'a> {
                     depth,
                 });
             };
+            // bisection; a clear midpoint's clearance d also clears the
+            // retreats down to mid - d (1-Lipschitz in a translation): the
+            // clear end moves there, or to the bracket's middle if that is
+            // nearer (also clear), so the bracket at least halves
             while clear_r - over_r > 0.25 * tol {
                 let mid = 0.5 * (clear_r + over_r);
-                if clear(mid)? > 0.0 {
-                    clear_r = mid;
+                let d = clear(mid)?;
+                if d > 0.0 {
+                    clear_r = (mid - d * (1.0 - 1e-9)).max(0.5 * (over_r + mid));
                 } else {
                     over_r = mid;
                 }
@@ -595,6 +643,7 @@ impl<'a> GraspExecution<'a> {
                 .link_poses(&start, prefgrasp_kinematics::LimitMode::Clamp)?;
             let placed = self.shapes.place(&poses)?;
             let mut speed = 0.0_f64;
+            let mut speeds = Vec::with_capacity(sweep.len());
             for &si in &sweep {
                 let s = &placed[si];
                 let chain = self.hand.model.chain_to(self.shapes.shapes[si].link);
@@ -620,6 +669,7 @@ impl<'a> GraspExecution<'a> {
                     }
                 }
                 speed = speed.max(bound);
+                speeds.push(bound);
             }
             let joints = self.hand.model.joints_placing(
                 &sweep
@@ -628,46 +678,23 @@ impl<'a> GraspExecution<'a> {
                     .collect::<Vec<_>>(),
             );
             let mut steps = self.steps[fi];
-            let clearance_at = |s: f64| self.clearance_of(&config_at(s), &sweep, &joints);
-            let mut s = 0.0_f64;
-            let mut d = clearance_at(s)?;
-            let mut touching = false;
-            if speed > 0.0 {
-                loop {
-                    if d <= h {
-                        touching = true;
-                        break;
-                    }
-                    if s >= 1.0 || steps >= self.settings.max_steps {
-                        break;
-                    }
-                    steps += 1;
-                    let next = (s + (d + h) / speed).min(1.0);
-                    let dn = clearance_at(next)?;
-                    if dn > 0.0 {
-                        (s, d) = (next, dn);
-                        continue;
-                    }
-                    // bracketed: clear at s, overlapping at next
-                    let (mut lo, mut hi, mut d_lo) = (s, next, d);
-                    while d_lo > h && hi - lo > 1e-12 && steps < self.settings.max_steps {
-                        steps += 1;
-                        let mid = 0.5 * (lo + hi);
-                        let dm = clearance_at(mid)?;
-                        if dm > 0.0 {
-                            (lo, d_lo) = (mid, dm);
-                        } else {
-                            hi = mid;
-                        }
-                    }
-                    s = lo;
-                    touching = d_lo <= h;
-                    break;
-                }
+            let gap_at = |s: f64| self.sweep_gap(&config_at(s), &sweep, &joints, &speeds);
+            let g = gap_at(0.0)?;
+            let (s, touching) = if speed > 0.0 {
+                let reached = advance_to_contact(
+                    gap_at,
+                    0.0,
+                    g,
+                    1.0,
+                    speed,
+                    h,
+                    &mut steps,
+                    self.settings.max_steps,
+                )?;
+                (reached.s, reached.touching)
             } else {
-                s = 1.0;
-                touching = d <= h;
-            }
+                (1.0, g.min <= h)
+            };
             self.steps[fi] = steps;
             self.current = config_at(s);
             if !touching {

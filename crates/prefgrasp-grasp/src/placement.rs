@@ -183,3 +183,201 @@ pub(crate) fn check_plan(
     }
     Ok(())
 }
+
+/// Where [`advance_to_contact`] stopped.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Advanced {
+    /// The path parameter reached (a certified clear point).
+    pub(crate) s: f64,
+    /// Whether a shape touches there (within `h`).
+    pub(crate) touching: bool,
+}
+
+/// The clearance of moving shapes at one point of a path.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Gap {
+    /// The smallest certified clearance (`<= 0`: overlapping).
+    pub(crate) min: f64,
+    /// How far along the path parameter the shapes certainly stay clear:
+    /// at least `min / speed` for the largest speed, more where each
+    /// shape's own clearance is divided by its own speed bound.
+    pub(crate) reach: f64,
+}
+
+/// Conservative advancement along a path parameter `s` from `s0` toward
+/// `end` (`s0 <= end`), where `gap(s)` certifies the moving shapes'
+/// clearance and clear reach ([`Gap`]) and `speed` bounds how fast any point
+/// of them moves per unit of `s`; `g0 = gap(s0)`.
+///
+/// Steps of `reach + h / speed` from a gap, so that a step passes over no
+/// contact deeper than `h`. A step that ends overlapping brackets the
+/// first contact in `[s + reach, next]`: the lower end is certified clear
+/// (no query), and the bracket is bisected, each clear midpoint's reach
+/// raising the lower end the same way, until it is at most `h / speed`
+/// wide; every point of the path before the lower end is then clear and
+/// the lower end is within `h` of a contact. Stops touching at a clear
+/// point whose clearance is at most `h`; not touching at `end` or when
+/// `steps` reaches `max_steps` (`steps` counts the queries).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn advance_to_contact(
+    mut gap: impl FnMut(f64) -> Result<Gap>,
+    s0: f64,
+    g0: Gap,
+    end: f64,
+    speed: f64,
+    h: f64,
+    steps: &mut usize,
+    max_steps: usize,
+) -> Result<Advanced> {
+    // a certified reach, kept strictly short of the contact it bounds
+    let short = |r: f64| r * (1.0 - 1e-9);
+    let (mut s, mut g) = (s0, g0);
+    loop {
+        if g.min <= h {
+            return Ok(Advanced { s, touching: true });
+        }
+        if s >= end || *steps >= max_steps {
+            return Ok(Advanced { s, touching: false });
+        }
+        *steps += 1;
+        let next = (s + g.reach + h / speed).min(end);
+        let gn = gap(next)?;
+        if gn.min > 0.0 {
+            (s, g) = (next, gn);
+            continue;
+        }
+        let (mut lo, mut hi) = ((s + short(g.reach)).min(next), next);
+        while speed * (hi - lo) > h && *steps < max_steps {
+            *steps += 1;
+            let mid = 0.5 * (lo + hi);
+            let gm = gap(mid)?;
+            if gm.min > 0.0 {
+                lo = (mid + short(gm.reach)).min(hi);
+            } else {
+                hi = mid;
+            }
+        }
+        return Ok(Advanced {
+            s: lo,
+            touching: speed * (hi - lo) <= h,
+        });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The gap of one shape moving at unit speed.
+    fn one(d: f64) -> Gap {
+        Gap { min: d, reach: d }
+    }
+
+    /// A point moving at unit speed toward a wall at `wall` (clearance
+    /// `wall - s`, exact).
+    fn wall_at(wall: f64) -> impl FnMut(f64) -> Result<Gap> {
+        move |s| Ok(one(wall - s))
+    }
+
+    const H: f64 = 5e-5;
+
+    #[test]
+    fn a_head_on_wall_is_reached_in_one_step_and_never_passed() {
+        let mut steps = 0;
+        let a = advance_to_contact(wall_at(0.03), 0.0, one(0.03), 1.0, 1.0, H, &mut steps, 200)
+            .unwrap();
+        assert!(a.touching);
+        assert!(a.s <= 0.03 && 0.03 - a.s <= H, "stopped at {}", a.s);
+        assert!(steps <= 2, "{steps} queries");
+    }
+
+    #[test]
+    fn a_slow_approach_stops_within_h_of_the_contact() {
+        // the bound overestimates the speed fourfold: the clearance falls
+        // at a quarter of the bound, so the steps are short but certified;
+        // the contact is at s = 0.08, inside the path
+        let wall = 0.02;
+        let gap = move |s: f64| Ok(one(wall - 0.25 * s));
+        let mut steps = 0;
+        let a = advance_to_contact(gap, 0.0, one(wall), 1.0, 1.0, H, &mut steps, 10_000).unwrap();
+        assert!(a.touching, "stopped at {} after {steps} queries", a.s);
+        assert!(
+            a.s <= wall / 0.25 && wall - 0.25 * a.s <= H,
+            "stopped at {}",
+            a.s
+        );
+    }
+
+    #[test]
+    fn a_thin_obstacle_between_steps_is_not_passed_over_by_more_than_h() {
+        // clearance from a slab [0.01, 0.0101] the path crosses: a step
+        // from far away must not jump over it
+        let slab = |s: f64| -> Result<Gap> {
+            Ok(one(if s < 0.01 {
+                0.01 - s
+            } else if s <= 0.0101 {
+                0.0
+            } else {
+                s - 0.0101
+            }))
+        };
+        let mut steps = 0;
+        let a = advance_to_contact(slab, 0.0, one(0.01), 1.0, 1.0, H, &mut steps, 200).unwrap();
+        assert!(a.touching);
+        assert!(a.s < 0.01 && 0.01 - a.s <= H, "stopped at {}", a.s);
+    }
+
+    #[test]
+    fn per_shape_reach_takes_longer_steps_and_still_stops_before_either_contact() {
+        // a slow shape (speed 0.1) 1 mm from its wall, a fast one (speed
+        // 1) 5 cm from its: contacts at s = 0.01 and s = 0.05
+        let two = |per_shape: bool| {
+            move |s: f64| -> Result<Gap> {
+                let (slow, fast) = (1e-3 - 0.1 * s, 0.05 - s);
+                let min = slow.min(fast);
+                let reach = if per_shape {
+                    (slow / 0.1).min(fast / 1.0)
+                } else {
+                    min / 1.0
+                };
+                Ok(Gap { min, reach })
+            }
+        };
+        let run = |per_shape: bool| {
+            let mut steps = 0;
+            let gap = two(per_shape);
+            let g0 = gap(0.0).unwrap();
+            let a = advance_to_contact(gap, 0.0, g0, 1.0, 1.0, H, &mut steps, 10_000).unwrap();
+            (a, steps)
+        };
+        let (a, per_shape_steps) = run(true);
+        let (b, min_steps) = run(false);
+        for x in [a, b] {
+            assert!(x.touching);
+            assert!(x.s <= 0.01 && 1e-3 - 0.1 * x.s <= H, "stopped at {}", x.s);
+        }
+        assert!(
+            per_shape_steps < min_steps,
+            "{per_shape_steps} vs {min_steps} queries"
+        );
+    }
+
+    #[test]
+    fn the_end_and_the_step_budget_stop_without_touching() {
+        let mut steps = 0;
+        let a =
+            advance_to_contact(wall_at(5.0), 0.0, one(5.0), 1.0, 1.0, H, &mut steps, 200).unwrap();
+        assert_eq!(
+            a,
+            Advanced {
+                s: 1.0,
+                touching: false
+            }
+        );
+        let mut steps = 0;
+        let slow = |s: f64| Ok(one(1.0 - 1e-3 * s));
+        let a = advance_to_contact(slow, 0.0, one(1.0), 1e9, 1.0, H, &mut steps, 3).unwrap();
+        assert!(!a.touching);
+        assert_eq!(steps, 3);
+    }
+}
