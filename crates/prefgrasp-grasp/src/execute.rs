@@ -507,14 +507,21 @@ impl<'a> GraspExecution<'a> {
             )?;
             -reached.s
         } else {
-            // back off: doubling steps until clear, then bisect
+            // back off: doubling steps until clear, then bisect; a clear
+            // retreat with clearance d clears the retreats down to r - d
+            // (1-Lipschitz in a translation), so the clear end leaps there.
+            // (Leaping the overlapping end by the shapes' certified overlap
+            // radius cut the queries by a sixth but cost more than it saved.)
             let max = self.settings.max_back_off;
+            let short = |x: f64| x * (1.0 - 1e-9);
             let (mut over_r, mut step) = (0.0_f64, tol);
             let mut clear_r = None;
             while over_r < max {
                 let next = (over_r + step).min(max);
-                if clear(next)? > 0.0 {
-                    clear_r = Some(next);
+                let d = clear(next)?;
+                if d > 0.0 {
+                    let reach = next - short(d);
+                    clear_r = Some(if reach > over_r { reach } else { next });
                     break;
                 }
                 over_r = next;
@@ -532,15 +539,12 @@ impl<'a> GraspExecution<'a> {
                     depth,
                 });
             };
-            // bisection; a clear midpoint's clearance d also clears the
-            // retreats down to mid - d (1-Lipschitz in a translation): the
-            // clear end moves there, or to the bracket's middle if that is
-            // nearer (also clear), so the bracket at least halves
             while clear_r - over_r > 0.25 * tol {
                 let mid = 0.5 * (clear_r + over_r);
                 let d = clear(mid)?;
                 if d > 0.0 {
-                    clear_r = (mid - d * (1.0 - 1e-9)).max(0.5 * (over_r + mid));
+                    let reach = mid - short(d);
+                    clear_r = if reach > over_r { reach } else { mid };
                 } else {
                     over_r = mid;
                 }
