@@ -23,9 +23,13 @@
 //! hysteresis assistant, which is the one a robot would run; the plain one's
 //! is printed beside it), the number of times the executed strategy changes
 //! from one cycle to the next within a grasp, and the cycles the hysteresis
-//! assistant held a decision against the model's top choice. `--json`
-//! writes `p50_us`, `p99_us`, `max_us`, `switches_plain`,
-//! `switches_hysteresis`, `cycles` (and a few more fields).
+//! assistant held a decision against the model's top choice. With
+//! `--features-on executed`, a third assistant, the hysteresis one with the
+//! second wave's execution ([`ExecutionMethod::Settle`], warm-started from
+//! the previous cycle's settle), runs on the same commands for its latency
+//! side by side. `--json` writes `p50_us`, `p99_us`, `max_us`,
+//! `settle_p50_us`, `switches_plain`, `switches_hysteresis`, `cycles` (and
+//! a few more fields).
 //!
 //! The assistants rank planned-grasp features by default (`--features-on
 //! planned`): a model trained on them at start-up (the shipped models'
@@ -52,7 +56,7 @@ use std::time::Instant;
 
 use prefgrasp::assistant::{shipped_model, train_simulated};
 use prefgrasp::control::prelude::{CupTaskData, SqpSettings};
-use prefgrasp::features::FeatureGrasp;
+use prefgrasp::features::{ExecutionMethod, ExecutionSettings, FeatureGrasp};
 use prefgrasp::kinematics::builtin;
 use prefgrasp::kinematics::builtin::BuiltinHand;
 use prefgrasp::study::stream::TeleopStream;
@@ -137,6 +141,11 @@ struct Report {
     plain_p50_us: f64,
     plain_p99_us: f64,
     plain_max_us: f64,
+    /// The hysteresis assistant with the second wave's execution (settle)
+    /// on the same commands (`executed` features only; 0 otherwise).
+    settle_p50_us: f64,
+    settle_p99_us: f64,
+    settle_max_us: f64,
     grasps: usize,
     seed: u64,
     hz: f64,
@@ -195,6 +204,24 @@ fn main() -> Result<(), Box<dyn Error>> {
         .model(model.clone())
         .policy(Box::new(Hysteresis::new(MostPreferred, config)?))
         .build()?;
+    // The second wave's execution (settle, warm-started from the previous
+    // cycle's) on the same commands and model, for its latency side by side
+    // (executed-grasp features only: with planned ones nothing is executed).
+    let mut settling = match args.features_on {
+        FeatureGrasp::Executed => Some(
+            Assistant::builder(robot.clone())
+                .search_settings(budget)
+                .model(model.clone())
+                .policy(Box::new(Hysteresis::new(MostPreferred, config)?))
+                .execution(ExecutionSettings {
+                    method: ExecutionMethod::Settle,
+                    ..ExecutionSettings::default()
+                })
+                .build()?,
+        ),
+        FeatureGrasp::Planned => None,
+    };
+    let mut t_settle = Vec::with_capacity(stream.len());
     // The full search on the same commands: what the budget gives up.
     let mut full = Assistant::builder(robot).model(model).build()?;
     let mut worse = vec![0usize; full.strategy_names().len()];
@@ -216,6 +243,9 @@ fn main() -> Result<(), Box<dyn Error>> {
             plain.reset();
             steady.reset();
             full.reset();
+            if let Some(a) = settling.as_mut() {
+                a.reset();
+            }
             last_plain = None;
             last_steady = None;
         }
@@ -240,6 +270,11 @@ fn main() -> Result<(), Box<dyn Error>> {
             per_grasp_switches[gi].1 += 1;
         }
         held += usize::from(b.held_against.is_some());
+        if let Some(a) = settling.as_mut() {
+            let t0 = Instant::now();
+            a.assist(&command)?;
+            t_settle.push(t0.elapsed().as_secs_f64() * 1e6);
+        }
         let f = full.assist(&command)?;
         other_choice += usize::from(f.chosen != a.chosen);
         for (k, (rb, rf)) in a.reports().zip(f.reports()).enumerate() {
@@ -260,6 +295,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     }
     t_plain.sort_by(f64::total_cmp);
     t_steady.sort_by(f64::total_cmp);
+    t_settle.sort_by(f64::total_cmp);
 
     println!(
         "teleop_stream: {cycles} cycles ({} s at {} Hz, seed {}), 3-finger hand, {} grasps, features on the {} grasps{}",
@@ -295,7 +331,14 @@ fn main() -> Result<(), Box<dyn Error>> {
     );
     println!("\n| assist latency | p50 | p99 | max |");
     println!("|---|---|---|---|");
-    for (name, t) in [("hysteresis", &t_steady), ("plain", &t_plain)] {
+    for (name, t) in [
+        ("hysteresis", &t_steady),
+        ("plain", &t_plain),
+        ("hysteresis, settle execution (before issue 30)", &t_settle),
+    ] {
+        if t.is_empty() {
+            continue;
+        }
         println!(
             "| {name} | {:.0} µs | {:.0} µs | {:.0} µs |",
             percentile(t, 0.5),
@@ -352,6 +395,9 @@ fn main() -> Result<(), Box<dyn Error>> {
         plain_p50_us: percentile(&t_plain, 0.5),
         plain_p99_us: percentile(&t_plain, 0.99),
         plain_max_us: percentile(&t_plain, 1.0),
+        settle_p50_us: percentile(&t_settle, 0.5),
+        settle_p99_us: percentile(&t_settle, 0.99),
+        settle_max_us: percentile(&t_settle, 1.0),
         grasps: grasps.len(),
         seed: args.seed,
         hz: args.hz,
