@@ -18,8 +18,8 @@
 
 use prefgrasp_control::prelude::Proposal;
 use prefgrasp_grasp::{
-    GraspQuality, GraspSettings, QualitySettings, SettleMemory, SettleReport, SettleSettings,
-    execute_grasp, object_grasp_quality, settle_remembering,
+    GraspExecution, GraspQuality, GraspSettings, QualitySettings, SettleMemory, SettleReport,
+    SettleSettings, object_grasp_quality, settle_remembering,
 };
 use prefgrasp_kinematics::{GraspAttributes, HandConfiguration, LimitMode};
 use serde::{Deserialize, Serialize};
@@ -168,7 +168,7 @@ impl ExecutedProposal {
     /// measures the executed grasp's quality.
     ///
     /// # Errors
-    /// The errors of [`execute_grasp`] or [`settle()`](prefgrasp_grasp::settle())
+    /// The errors of [`prefgrasp_grasp::execute_grasp`] or [`settle()`](prefgrasp_grasp::settle())
     /// and [`object_grasp_quality`], and the kinematics errors of the
     /// executed attributes.
     pub fn execute(
@@ -183,7 +183,7 @@ impl ExecutedProposal {
     /// [`ExecutedProposal::execute`] warm-started from the settle of a
     /// nearby plan, e.g. the same strategy's in the previous control cycle
     /// ([`prefgrasp_grasp::settle_warm`]; `None` settles cold; the grasping
-    /// execution keeps no memory and ignores it).
+    /// execution starts its back-off search at the previous retreat).
     ///
     /// # Errors
     /// As [`ExecutedProposal::execute`].
@@ -202,8 +202,10 @@ impl ExecutedProposal {
     /// strategy's previous settle ([`settle_remembering`]: the same
     /// result as from its report, with the open-out scan's certified
     /// answers reused), returning the memory for the next cycle. `memory`
-    /// is not changed. The grasping execution keeps no memory: it ignores
-    /// `memory` and returns an empty one.
+    /// is not changed. The grasping execution takes the memory's palm
+    /// retreat as the start of its back-off search
+    /// ([`GraspExecution::retreat_hint`]: the same tolerance of contact,
+    /// fewer queries, not the same point to the bit) and returns its own.
     ///
     /// # Errors
     /// As [`ExecutedProposal::execute`].
@@ -228,19 +230,17 @@ impl ExecutedProposal {
                 (s.configuration, squeeze, s.report, memory)
             }
             ExecutionMethod::Grasp => {
-                let g = execute_grasp(
+                let g = GraspExecution::new(
                     &robot.hand,
                     &robot.shapes,
-                    &environment.object,
+                    (&environment.object).into(),
                     &planned.configuration,
                     &settings.grasp,
-                )?;
-                (
-                    g.configuration,
-                    g.squeeze_target,
-                    g.report,
-                    SettleMemory::new(),
-                )
+                )?
+                .retreat_hint(memory.and_then(SettleMemory::palm_retreat))
+                .run()?;
+                let memory = SettleMemory::from(&g.report);
+                (g.configuration, g.squeeze_target, g.report, memory)
             }
         };
         let quality =

@@ -242,6 +242,8 @@ pub struct GraspExecution<'a> {
     touched: Vec<bool>,
     steps: Vec<usize>,
     fk: FkBuffers,
+    /// Where the back-off starts its search ([`GraspExecution::retreat_hint`]).
+    retreat_hint: Option<f64>,
 }
 
 impl std::fmt::Debug for GraspExecution<'_> {
@@ -295,7 +297,23 @@ impl<'a> GraspExecution<'a> {
             touched: vec![false; n],
             steps: vec![0; n],
             fk: FkBuffers::new(),
+            retreat_hint: None,
         })
+    }
+
+    /// Starts the approach's back-off search (a plan whose hand intersects
+    /// the object) at `retreat` (m, e.g. the same strategy's retreat in the
+    /// previous control cycle) instead of at the plan: the boundary between
+    /// overlapping and clear retreats is bracketed around it by steps
+    /// doubling from the tolerance, then bisected as from the plan. The
+    /// palm ends within the same tolerance of contact as without the hint,
+    /// with fewer queries when the boundary moved little, though not at the
+    /// same point to the bit (and where the clear retreats are not one
+    /// interval, at the boundary next to the hint). A hint that is not
+    /// positive, or not below [`GraspSettings::max_back_off`], is ignored.
+    pub fn retreat_hint(mut self, retreat: Option<f64>) -> Self {
+        self.retreat_hint = retreat.filter(|r| r.is_finite());
+        self
     }
 
     /// Runs every phase in turn.
@@ -516,7 +534,40 @@ impl<'a> GraspExecution<'a> {
             let short = |x: f64| x * (1.0 - 1e-9);
             let (mut over_r, mut step) = (0.0_f64, tol);
             let mut clear_r = None;
-            while over_r < max {
+            // a hint (the previous cycle's retreat): bracket the boundary
+            // around it, stepping away from it by doubling steps
+            if let Some(hint) = self.retreat_hint.filter(|&r| r > 0.0 && r < max) {
+                let d = clear(hint)?;
+                if d > 0.0 {
+                    let mut c = if hint - short(d) > 0.0 {
+                        hint - short(d)
+                    } else {
+                        hint
+                    };
+                    loop {
+                        let probe = c - step;
+                        if probe <= 0.0 {
+                            break;
+                        }
+                        let dp = clear(probe)?;
+                        if dp <= 0.0 {
+                            over_r = probe;
+                            break;
+                        }
+                        c = if probe - short(dp) > over_r {
+                            probe - short(dp)
+                        } else {
+                            probe
+                        };
+                        step *= 2.0;
+                    }
+                    clear_r = Some(c);
+                } else {
+                    over_r = hint;
+                }
+                step = tol;
+            }
+            while clear_r.is_none() && over_r < max {
                 let next = (over_r + step).min(max);
                 let d = clear(next)?;
                 if d > 0.0 {

@@ -346,3 +346,47 @@ fn bad_input_is_rejected() {
     let other = shapes(&builtin::two_finger().expect("hand"));
     let _ = execute_grasp(&hand, &other, &cup, &planned, &GraspSettings::default());
 }
+
+/// The back-off from a retreat hint ends as the search from the plan does:
+/// clear, touching within the tolerance, at the same boundary when the clear
+/// retreats form one interval, whatever the hint (at the boundary, short of
+/// it, past it, or useless).
+#[test]
+fn a_retreat_hint_ends_at_the_boundary_the_cold_search_finds() {
+    let cup = cup();
+    let settings = GraspSettings {
+        approach: GraspApproach::Preshape,
+        ..GraspSettings::default()
+    };
+    let mut backed_off = 0;
+    for hand in hands() {
+        let sh = shapes(&hand);
+        for planned in side_plans(&hand) {
+            let cold = execute_grasp(&hand, &sh, &cup, &planned, &settings).expect("cold");
+            let r = cold.report.palm_retreat;
+            if r <= 0.0 {
+                continue;
+            }
+            backed_off += 1;
+            for hint in [r, r - 4e-3, r + 7e-3, 0.5 * r, 3.0 * r, -1.0, 1e3] {
+                let warm = GraspExecution::new(&hand, &sh, (&cup).into(), &planned, &settings)
+                    .expect("valid")
+                    .retreat_hint(Some(hint))
+                    .run()
+                    .expect("warm");
+                let rw = warm.report.palm_retreat;
+                assert!(
+                    (rw - r).abs() <= 0.5 * TOL,
+                    "hint {hint:.4}: retreat {rw:.6} vs cold {r:.6}"
+                );
+                let c = contacts_of(&hand, &sh, &cup, &warm.configuration);
+                assert!(
+                    c.max_penetration <= 0.5 * TOL,
+                    "hint {hint:.4}: {:.2e} deep",
+                    c.max_penetration
+                );
+            }
+        }
+    }
+    assert!(backed_off >= 5, "only {backed_off} plans backed off");
+}
