@@ -52,7 +52,8 @@ fn hand(name: &str) -> Res<Hand> {
     Ok(which.load()?)
 }
 
-fn command(v: &Value) -> Res<Command> {
+/// The command and the 4x4 rows its pose was built from (what Python reads).
+fn command(v: &Value) -> Res<(Command, [f64; 16])> {
     if let Some(task) = v.get("task").and_then(Value::as_str) {
         let t = match task {
             "use" => USE_TASK,
@@ -65,11 +66,15 @@ fn command(v: &Value) -> Res<Command> {
         let sample =
             CupTaskData::default().sample_command(&human, t, &mut StdRng::seed_from_u64(seed))?;
         // Through the 4x4 matrix the answer prints, as Python reads it.
-        let base = pose::pose_from_rows(&pose::pose_rows(&sample.configuration.base))?;
-        return Ok(Command::new(HandConfiguration {
-            base,
-            joints: sample.configuration.joints,
-        }));
+        let rows = pose::pose_rows(&sample.configuration.base);
+        let base = pose::pose_from_rows(&rows)?;
+        return Ok((
+            Command::new(HandConfiguration {
+                base,
+                joints: sample.configuration.joints,
+            }),
+            rows,
+        ));
     }
     Err("a command is {task, seed}".into())
 }
@@ -86,7 +91,7 @@ fn assist(req: &Value) -> Res<Value> {
     let mut a = assistant(req)?;
     let mut out = Vec::new();
     for c in req["commands"].as_array().ok_or("commands: not an array")? {
-        let command = command(c)?;
+        let (command, rows) = command(c)?;
         let r = a.assist(&command)?;
         let chosen = r
             .executed_grasp()
@@ -102,7 +107,7 @@ fn assist(req: &Value) -> Res<Value> {
             })
             .unwrap_or_default();
         out.push(json!({
-            "wrist_pose": pose::pose_rows(&command.configuration.base).to_vec(),
+            "wrist_pose": rows.to_vec(),
             "joints": command.configuration.joints,
             "strategies": r.ranking.iter().map(|x| x.strategy.clone()).collect::<Vec<_>>(),
             "ranks": r.ranking.iter().map(|x| x.rank).collect::<Vec<_>>(),
@@ -171,7 +176,7 @@ fn train(req: &Value) -> Res<Value> {
 
 fn bench(req: &Value) -> Res<Value> {
     let mut a = assistant(req)?;
-    let command = command(req)?;
+    let (command, _) = command(req)?;
     let calls = req["calls"].as_u64().unwrap_or(200) as usize;
     for _ in 0..10 {
         a.assist(&command)?;

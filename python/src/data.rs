@@ -7,10 +7,12 @@ use std::path::PathBuf;
 use prefgrasp::AssistantModel;
 use prefgrasp::assistant::{Calibration, TrainSettings, shipped_model};
 use prefgrasp::features::FeatureGrasp;
+use prefgrasp::kinematics::builtin::BuiltinHand;
 use prefgrasp::model::Metrics;
 use prefgrasp::study::{ExperimentConfig, SimulationConfig, StudyConfig, TrialSet, run_study};
 use prefgrasp::transfer::{EnhanceVariant, RefineConfig, Transfer, TransferMethod};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 use crate::errors::{Result, detached, detached_rs, io_error, value_error};
 
@@ -188,11 +190,15 @@ fn features_on(name: &str) -> Result<FeatureGrasp> {
 #[pymethods]
 impl PyAssistantModel {
     /// The model shipped for a built-in robot hand (`"three_finger"` or
-    /// `"two_finger"`).
+    /// `"two_finger"`, or the hand's name).
     #[staticmethod]
     fn shipped(hand: &str) -> Result<Self> {
+        let name = match BuiltinHand::ROBOTS.into_iter().find(|b| b.id() == hand) {
+            Some(b) => b.load()?.name().to_owned(),
+            None => hand.to_owned(),
+        };
         Ok(Self {
-            inner: shipped_model(hand)?,
+            inner: shipped_model(&name)?,
             test_metrics: None,
         })
     }
@@ -308,8 +314,15 @@ impl PyAssistantModel {
 
     /// The held-out test metrics (a dict) when trained here, else `None`.
     #[getter]
-    fn test_metrics(&self) -> Option<Vec<(&'static str, f64)>> {
-        self.test_metrics.as_ref().map(metrics_dict)
+    fn test_metrics<'py>(&self, py: Python<'py>) -> Result<Option<Bound<'py, PyDict>>> {
+        let Some(m) = &self.test_metrics else {
+            return Ok(None);
+        };
+        let d = PyDict::new(py);
+        for (k, v) in metrics_dict(m) {
+            d.set_item(k, v)?;
+        }
+        Ok(Some(d))
     }
 
     fn __eq__(&self, other: &Self) -> bool {

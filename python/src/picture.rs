@@ -17,7 +17,7 @@ use prefgrasp::viz::{
 use pyo3::prelude::*;
 
 use crate::assist::PyAssistance;
-use crate::errors::{Error, Result, detached, value_error};
+use crate::errors::{Result, detached, value_error};
 
 const CUP_COLOUR: Rgb = Rgb::new(236, 234, 224);
 
@@ -165,6 +165,6 @@ pub fn render_grasps<'py>(
         Ok((pic.width(), pic.height(), pixels))
     })?;
     let a = Array3::from_shape_vec((h, w, 3), pixels)
-        .map_err(|e| Error::from(value_error(format!("picture: {e}"))))?;
+        .map_err(|e| value_error(format!("picture: {e}")))?;
     Ok(PyArray3::from_owned_array(py, a))
 }

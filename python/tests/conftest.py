@@ -51,8 +51,9 @@ def reference(reference_bin):
 
 @pytest.fixture(scope="session")
 def small_trials() -> prefgrasp.TrialSet:
-    """A small SIMULATED study (3 commands per task, 6 evaluators)."""
-    return prefgrasp.simulate_trials(commands_per_task=3, evaluators=6)
+    """A small SIMULATED study (3 commands per task, 7 evaluators: 21
+    trials per task and hand, the experiments' minimum is 20)."""
+    return prefgrasp.simulate_trials(commands_per_task=3, evaluators=7)
 
 
 @pytest.fixture(scope="session")

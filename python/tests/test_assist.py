@@ -42,10 +42,11 @@ def test_assist_matches_rust_to_the_bit(reference, hand):
 
 
 def test_command_and_arrays_give_the_same_assistance(three):
-    c = prefgrasp.sample_command("move", seed=3)
+    s = prefgrasp.sample_command("move", seed=3)
+    c = prefgrasp.Command(s.wrist_pose, s.joints)
     a, b = prefgrasp.Assistant(three), prefgrasp.Assistant(three)
     x = a.assist(c)
-    y = b.assist(c.wrist_pose, c.joints)
+    y = b.assist(s.wrist_pose, s.joints)
     assert x.scores.tolist() == y.scores.tolist()
     assert np.array_equal(x.joints, y.joints)
 

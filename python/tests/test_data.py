@@ -24,7 +24,7 @@ def test_trial_files_round_trip(small_trials, tmp_path):
 
 
 def test_trial_file_errors(tmp_path):
-    with pytest.raises(prefgrasp.StudyError, match="cannot read"):
+    with pytest.raises(prefgrasp.StudyError, match="No such file"):
         prefgrasp.TrialSet.load(tmp_path / "missing.json")
     bad = tmp_path / "bad.json"
     bad.write_text("{not json")
@@ -60,7 +60,7 @@ def test_training_is_seeded_and_reports_metrics(small_trials):
 
 def test_model_files_and_shipped_models(tmp_path):
     m = prefgrasp.AssistantModel.shipped("three_finger")
-    assert m.hand == "three_finger" and m.test_metrics is None
+    assert m.hand == prefgrasp.Hand.builtin("three_finger").name and m.test_metrics is None
     p = tmp_path / "m.json"
     m.save(p)
     assert prefgrasp.AssistantModel.load(p) == m

@@ -101,7 +101,7 @@ def test_fk_bad_arrays_name_the_argument_and_shape():
         hand.fk(np.zeros((n, 1)))
     bad = np.zeros(n)
     bad[1] = np.nan
-    with pytest.raises(ValueError, match=r"q: expected finite values .* element 1 is NaN"):
+    with pytest.raises(ValueError, match=r"q: expected finite values .* element 1 .*is NaN"):
         hand.fk(bad)
     with pytest.raises(ValueError, match=r"q: expected a float array .* dtype"):
         hand.fk(np.zeros(n, dtype=complex))
