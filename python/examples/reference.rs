@@ -16,8 +16,9 @@
 //!   limits (splitmix64 from `seed`) and every link's pose for each.
 //! - `train`: `{trials: PATH, hand, seed}`: the model JSON of
 //!   `AssistantModel::train` with `TrainSettings { seed, ..default }`.
-//! - `bench`: `{hand, task, seed, calls}`: the median of `calls` timed
-//!   `assist` calls on one command (ns), after 10 untimed ones.
+//! - `bench`: `{hand, task, seed, calls}`: the median, 10th percentile and
+//!   minimum of `calls` timed `assist` calls on one command (ns), after 10
+//!   untimed ones.
 //!
 //! Floats print in the shortest form that reads back to the same bits, and
 //! every float comes from the Rust side (Python parses them exactly; the
@@ -189,7 +190,12 @@ fn bench(req: &Value) -> Res<Value> {
         std::hint::black_box(r);
     }
     ns.sort_unstable();
-    Ok(json!({ "median_ns": ns[ns.len() / 2], "calls": calls }))
+    Ok(json!({
+        "median_ns": ns[ns.len() / 2],
+        "p10_ns": ns[ns.len() / 10],
+        "min_ns": ns[0],
+        "calls": calls,
+    }))
 }
 
 fn main() -> Res<()> {

@@ -500,3 +500,29 @@ impl PyAssistance {
         )
     }
 }
+
+/// A measurement hook for the binding's overhead (python/examples/
+/// bench_overhead.py): times `calls` Rust `Assistant::assist` calls on
+/// `command` inside this process, on this assistant, without going through
+/// Python between them; returns each call's nanoseconds. Not part of the
+/// API.
+#[pyfunction]
+pub fn _time_assist(
+    py: Python<'_>,
+    assistant: &mut PyAssistant,
+    command: &PyCommand,
+    calls: usize,
+) -> Result<Vec<u64>> {
+    let a = &mut assistant.inner;
+    let c = &command.inner;
+    detached_rs(py, move || -> prefgrasp::assistant::Result<Vec<u64>> {
+        let mut ns = Vec::with_capacity(calls);
+        for _ in 0..calls {
+            let t = std::time::Instant::now();
+            let r = a.assist(c)?;
+            ns.push(u64::try_from(t.elapsed().as_nanos()).unwrap_or(u64::MAX));
+            std::hint::black_box(r);
+        }
+        Ok(ns)
+    })
+}

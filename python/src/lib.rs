@@ -29,6 +29,7 @@ fn prefgrasp_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<data::PyTrialSet>()?;
     m.add_class::<data::PyAssistantModel>()?;
     m.add_function(wrap_pyfunction!(assist::sample_command, m)?)?;
+    m.add_function(wrap_pyfunction!(assist::_time_assist, m)?)?;
     m.add_function(wrap_pyfunction!(data::transfer, m)?)?;
     m.add_function(wrap_pyfunction!(data::refine, m)?)?;
     m.add_function(wrap_pyfunction!(data::reproduce_paper_json, m)?)?;
