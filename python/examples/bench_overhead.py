@@ -8,7 +8,7 @@ the less disturbed by other processes on a busy machine).
     target/py-venv/bin/python python/examples/bench_overhead.py [CALLS] [ROUNDS]   (default 100 calls, 15 rounds)
 
 Needs the reference example built with the wheel profile:
-    cargo build --profile wheel -p prefgrasp-py --example reference
+    (cd python && cargo build --profile wheel --example reference)
 """
 
 import json
@@ -24,7 +24,7 @@ import prefgrasp
 REPO = pathlib.Path(__file__).resolve().parents[2]
 calls = int(sys.argv[1]) if len(sys.argv) > 1 else 100
 rounds = int(sys.argv[2]) if len(sys.argv) > 2 else 15
-binary = pathlib.Path(os.environ.get("PREFGRASP_REFERENCE", REPO / "target/wheel/examples/reference"))
+binary = pathlib.Path(os.environ.get("PREFGRASP_REFERENCE", REPO / "python/target/wheel/examples/reference"))
 cases = [("three_finger", "use", 7), ("two_finger", "move", 3)]
 
 

@@ -4,7 +4,7 @@
 //!
 //! ```text
 //! echo '{"assist": {"hand": "three_finger", "commands": [{"task": "use", "seed": 7}]}}' \
-//!   | cargo run --profile wheel -p prefgrasp-py --example reference
+//!   | cargo run --profile wheel --manifest-path python/Cargo.toml --example reference
 //! ```
 //!
 //! Requests (one key):

@@ -25,10 +25,10 @@ def reference_bin() -> pathlib.Path:
         return pathlib.Path(given)
     subprocess.run(
         ["cargo", "build", "--quiet", "--profile", "wheel", "-p", "prefgrasp-py", "--example", "reference"],
-        cwd=REPO,
+        cwd=REPO / "python",
         check=True,
     )
-    target = pathlib.Path(os.environ.get("CARGO_TARGET_DIR", REPO / "target"))
+    target = pathlib.Path(os.environ.get("CARGO_TARGET_DIR", REPO / "python" / "target"))
     return target / "wheel" / "examples" / "reference"
 
 
