@@ -202,3 +202,6 @@ def reproduce_paper_json(
 def render_grasps(
     result: Assistance, path: Optional[_Path] = None, *, width: int = 480, height: int = 360
 ) -> npt.NDArray[np.uint8]: ...
+def _time_assist(assistant: Assistant, command: Command, calls: int) -> List[int]:
+    """Measurement hook (python/examples/bench_overhead.py), not part of the API."""
+    ...
