@@ -33,8 +33,7 @@ use prefgrasp::study::scenario::Scenario;
 use prefgrasp::study::simulate::SimulationConfig;
 use prefgrasp::study::stream::TeleopStream;
 use prefgrasp::viz::{
-    CameraPreset, FigureScene, LabelledScene, LinkColours, Picture, Rgb, ShadedRenderer,
-    ShadedSettings,
+    CameraPreset, FigureScene, LabelledScene, Picture, Rgb, ShadedRenderer, ShadedSettings,
 };
 use prefgrasp::{Assistant, AssistantModel, Command, Hysteresis, HysteresisConfig, MostPreferred};
 
@@ -286,14 +285,14 @@ fn picture(panels: &[Panel], object: &GraspObject) -> Result<Picture, Box<dyn Er
     let renderer = ShadedRenderer::new(ShadedSettings::with_size(420, 420))?;
     let mut scenes = Vec::new();
     for (strategy, _, posed, hand, contacts) in panels {
-        let mut scene = FigureScene::new();
-        scene.add_hand(
+        scenes.push(FigureScene::of_grasp(
             posed,
-            &LinkColours::by_finger(hand, Rgb::from(strategy_colour(strategy))),
-        )?;
-        scene.add_object(object, OBJECT_COLOUR);
-        scene.add_contacts(contacts)?;
-        scenes.push(scene);
+            hand,
+            Rgb::from(strategy_colour(strategy)),
+            object,
+            OBJECT_COLOUR,
+            contacts,
+        )?);
     }
     let labelled: Vec<LabelledScene<'_>> = panels
         .iter()

@@ -10,8 +10,8 @@ use prefgrasp::features::PreparedHand;
 use prefgrasp::geometry::{Cup, CupGeometry, HandShapes, PosedHand, hand_cup_contacts};
 use prefgrasp::kinematics::{Hand, HandConfiguration, LimitMode, Vector, builtin};
 use prefgrasp::viz::{
-    CameraPreset, ExportMaterial, ExportSettings, FigureScene, LabelledScene, LinkColours, Picture,
-    Rgb, SceneExport, ShadedRenderer, ShadedSettings,
+    CameraPreset, ExportMaterial, ExportSettings, FigureScene, LabelledScene, Picture, Rgb,
+    SceneExport, ShadedRenderer, ShadedSettings,
 };
 use prefgrasp::{Assistant, Command};
 
@@ -191,14 +191,14 @@ fn grasps_picture(panels: &[Panel], cup: &CupGeometry) -> Result<Picture, Box<dy
     for p in panels {
         let posed =
             PosedHand::from_configuration(&p.hand, &p.shapes, &p.configuration, LimitMode::Clamp)?;
-        let mut scene = FigureScene::new();
-        scene.add_hand(
+        scenes.push(FigureScene::of_grasp(
             &posed,
-            &LinkColours::by_finger(&p.hand, Rgb::from(strategy_colour(&p.strategy))),
-        )?;
-        scene.add_cup(cup, CUP_COLOUR);
-        scene.add_contacts(&p.contacts)?;
-        scenes.push(scene);
+            &p.hand,
+            Rgb::from(strategy_colour(&p.strategy)),
+            cup,
+            CUP_COLOUR,
+            &p.contacts,
+        )?);
     }
     let labelled: Vec<LabelledScene<'_>> = panels
         .iter()

@@ -11,8 +11,8 @@ use prefgrasp::features::PreparedHand;
 use prefgrasp::geometry::{Cup, CupGeometry, PosedHand};
 use prefgrasp::kinematics::{HandConfiguration, LimitMode, Vector};
 use prefgrasp::viz::{
-    CameraPreset, ExportMaterial, ExportSettings, FigureScene, LabelledScene, LinkColours, Picture,
-    Rgb, SceneExport, ShadedRenderer, ShadedSettings,
+    CameraPreset, ExportMaterial, ExportSettings, FigureScene, LabelledScene, Picture, Rgb,
+    SceneExport, ShadedRenderer, ShadedSettings,
 };
 use pyo3::prelude::*;
 
@@ -73,14 +73,14 @@ fn picture(panels: &[Panel], cup: &CupGeometry, width: usize, height: usize) -> 
             &p.configuration,
             LimitMode::Clamp,
         )?;
-        let mut scene = FigureScene::new();
-        scene.add_hand(
+        scenes.push(FigureScene::of_grasp(
             &posed,
-            &LinkColours::by_finger(&p.hand.hand, Rgb::from(strategy_colour(&p.strategy))),
-        )?;
-        scene.add_cup(cup, CUP_COLOUR);
-        scene.add_contacts(&p.contacts)?;
-        scenes.push(scene);
+            &p.hand.hand,
+            Rgb::from(strategy_colour(&p.strategy)),
+            cup,
+            CUP_COLOUR,
+            &p.contacts,
+        )?);
     }
     let labelled: Vec<LabelledScene<'_>> = panels
         .iter()

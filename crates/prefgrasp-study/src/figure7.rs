@@ -141,13 +141,14 @@ pub fn write_fig7_png(
                 &d.configuration,
                 LimitMode::Clamp,
             )?;
-            let mut s = FigureScene::new();
-            s.add_hand(
+            let s = FigureScene::of_grasp(
                 &posed,
-                &LinkColours::by_finger(&d.hand, Rgb::from(strategy_colour(&d.strategy))),
+                &d.hand,
+                Rgb::from(strategy_colour(&d.strategy)),
+                &cup,
+                CUP_COLOUR,
+                &d.contacts,
             )?;
-            s.add_cup(&cup, CUP_COLOUR);
-            s.add_contacts(&d.contacts)?;
             spheres.extend(s.spheres());
             v.push(s);
         }

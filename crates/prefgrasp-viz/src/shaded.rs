@@ -373,6 +373,27 @@ impl FigureScene {
         Self::default()
     }
 
+    /// A grasp's scene: the posed hand coloured by finger in shades of
+    /// `colour` ([`LinkColours::by_finger`]), the object in `object_colour`
+    /// and the contact points (what every grasp picture draws).
+    ///
+    /// # Errors
+    /// As [`FigureScene::add_hand`] and [`FigureScene::add_contacts`].
+    pub fn of_grasp<'a>(
+        posed: &PosedHand,
+        hand: &Hand,
+        colour: Rgb,
+        object: impl Into<ObjectRef<'a>>,
+        object_colour: Rgb,
+        contacts: &[Vector],
+    ) -> Result<Self> {
+        let mut scene = Self::new();
+        scene.add_hand(posed, &LinkColours::by_finger(hand, colour))?;
+        scene.add_object(object, object_colour);
+        scene.add_contacts(contacts)?;
+        Ok(scene)
+    }
+
     /// Adds the shapes of a posed hand, coloured by link (each link is one
     /// part for the edges).
     ///
