@@ -5,6 +5,11 @@ Python call the same way with time.perf_counter_ns, alternating rounds of
 each; the figures are the medians over the rounds (the 10th percentile is
 the less disturbed by other processes on a busy machine).
 
+Both sides time the call up to its returned result: the Rust loops drop
+the `Assistance` after reading the clock, so the Python loops do too
+(`del r` after the clock). Dropping the result is the same Rust code on
+both sides; `drop_median` times it apart (Python `del` of an `Assistance`).
+
     target/py-venv/bin/python python/examples/bench_overhead.py [CALLS] [ROUNDS]   (default 100 calls, 15 rounds)
 
 Needs the reference example built with the wheel profile:
@@ -44,8 +49,9 @@ def python_median(hand, task, seed):
     ns = []
     for _ in range(calls):
         t = time.perf_counter_ns()
-        a.assist(pose, joints)
+        r = a.assist(pose, joints)
         ns.append(time.perf_counter_ns() - t)
+        del r
     ns.sort()
     return statistics.median(ns), ns[len(ns) // 10]
 
@@ -65,11 +71,54 @@ def in_process(hand, task, seed):
         rust.extend(prefgrasp._prefgrasp._time_assist(a, c, calls))
         for _ in range(calls):
             t = time.perf_counter_ns()
-            a.assist(pose, joints)
+            r = a.assist(pose, joints)
             py.append(time.perf_counter_ns() - t)
+            del r
     rust.sort()
     py.sort()
     return (statistics.median(rust), rust[len(rust) // 10]), (statistics.median(py), py[len(py) // 10])
+
+
+def paired_calls(hand, task, seed, n):
+    """The same process and assistant, call by call: each Rust call
+    (`_time_assist(..., 1)`, timed inside Rust) is followed by one Python
+    call, so both see the same load and cache state; returns the medians of
+    each and the median of the n per-pair differences (Python - Rust)."""
+    a = prefgrasp.Assistant(prefgrasp.Hand.builtin(hand), parallel=False)
+    s = prefgrasp.sample_command(task, seed=seed)
+    c = prefgrasp.Command(s.wrist_pose, s.joints)
+    pose, joints = s.wrist_pose, s.joints
+    for _ in range(10):
+        a.assist(c)
+    rust, py, diff = [], [], []
+    time_assist = prefgrasp._prefgrasp._time_assist
+    for _ in range(n):
+        r_ns = time_assist(a, c, 1)[0]
+        t = time.perf_counter_ns()
+        r = a.assist(pose, joints)
+        p_ns = time.perf_counter_ns() - t
+        del r
+        rust.append(r_ns)
+        py.append(p_ns)
+        diff.append(p_ns - r_ns)
+    diff.sort()
+    q = len(diff) // 4
+    return statistics.median(rust), statistics.median(py), statistics.median(diff), diff[q], diff[3 * q]
+
+
+def drop_median(hand, task, seed):
+    """What neither side's timing includes: freeing the returned
+    `Assistance` (the Rust value's drop, plus the Python object's)."""
+    a = prefgrasp.Assistant(prefgrasp.Hand.builtin(hand), parallel=False)
+    c = prefgrasp.sample_command(task, seed=seed)
+    pose, joints = c.wrist_pose, c.joints
+    ns = []
+    for _ in range(calls):
+        r = a.assist(pose, joints)
+        t = time.perf_counter_ns()
+        del r
+        ns.append(time.perf_counter_ns() - t)
+    return statistics.median(ns)
 
 
 def conversion_median(task, seed):
@@ -105,5 +154,11 @@ for hand, task, seed in cases:
         f"{'':<23} same process: rust median {rm / 1e3:.1f} us, python median {pm / 1e3:.1f} us, "
         f"overhead {(pm - rm) / 1e3:+.1f} us (p10: {r10 / 1e3:.1f} vs {p10 / 1e3:.1f} us, {(p10 - r10) / 1e3:+.1f} us)"
     )
+    rm, pm, dm, d25, d75 = paired_calls(hand, task, seed, calls * rounds)
+    print(
+        f"{'':<23} paired calls ({calls * rounds}): rust median {rm / 1e3:.1f} us, python median {pm / 1e3:.1f} us, "
+        f"per-pair difference median {dm / 1e3:+.1f} us (quartiles {d25 / 1e3:+.1f} to {d75 / 1e3:+.1f})"
+    )
     print(f"{'':<23} argument conversion alone (Command(pose, joints)): {conversion_median(task, seed) / 1e3:.2f} us")
+    print(f"{'':<23} dropping the result (del Assistance, timed by neither side): {drop_median(hand, task, seed) / 1e3:.2f} us")
 print(f"load average after: {os.getloadavg()}")
