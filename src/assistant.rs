@@ -31,12 +31,11 @@ pub use policy::{
 };
 
 use crate::control::prelude::{
-    CupModels, IntentModel, Proposal, SolveReport, SqpSettings, Strategy, StrategyInput,
-    TaskDistribution,
+    CupModels, IntentModel, Proposal, SolveReport, SqpSettings, Strategy, TaskDistribution,
 };
 use crate::features::{
-    Environment, ExecutedProposal, ExecutionSettings, FeatureGrasp, FeatureMatrix,
-    InterpretationLayer, Operator, PreparedHand, ProposedGrasp,
+    CommandStage, Environment, ExecutedProposal, ExecutionSettings, FeatureMatrix,
+    InterpretationLayer, Operator, PreparedHand, StageOutcome,
 };
 use crate::geometry::{CupGeometry, GraspObject};
 use crate::grasp::SettleMemory;
@@ -570,52 +569,24 @@ impl Assistant {
         // same strategy's last settle. The stages share nothing mutable, so
         // they run on the machine's cores when the assistant is parallel,
         // with the same results to the bit as in turn.
-        let on = self.execution.features_on;
-        let memo = self.layer.memo(&operator, &self.robot);
-        let task = intent.most_likely();
-        let task_model = &self.layer.environment().task_model;
-        let stage = |k: usize| -> Result<Staged> {
-            let mut input = StrategyInput::new(
-                &operator.attributes,
-                &intent,
-                &self.robot.hand,
-                &self.bounds,
-            )
-            .forward_hint(forward);
-            if let Some(w) = &self.warm[k] {
-                input = input.warm_start(w);
-            }
-            let proposal = self.strategies[k].propose(&input)?;
-            let executed = match on {
-                FeatureGrasp::Planned => None,
-                FeatureGrasp::Executed => Some(ExecutedProposal::execute_remembering(
-                    proposal.clone(),
-                    &self.robot,
-                    self.layer.environment(),
-                    &self.execution,
+        let stages = CommandStage::new(
+            &operator,
+            &intent,
+            &self.robot,
+            &self.bounds,
+            &self.layer,
+            &self.execution,
+            forward,
+        );
+        let stage = |k: usize| -> Result<StageOutcome> {
+            stages
+                .run(
+                    self.strategies[k].as_ref(),
+                    k,
+                    self.warm[k].as_ref(),
                     Some(&self.settled[k]),
-                )?),
-            };
-            // The features and the task success at the grasp the model
-            // ranks.
-            let grasp = match &executed {
-                None => ProposedGrasp::from(&proposal),
-                Some((e, _)) => e.feature_grasp(on),
-            };
-            let row = self
-                .layer
-                .compute_row(&operator, &self.robot, &memo, &grasp, k)?;
-            let success = task_model
-                .posterior(grasp.attributes.as_slice())?
-                .get(task)
-                .copied()
-                .unwrap_or(0.0);
-            Ok(Staged {
-                proposal,
-                executed,
-                row,
-                success,
-            })
+                )
+                .map_err(AssistError::from_stage)
         };
         let n = self.strategies.len();
         let helpers = if self.parallel && n > 1 && self.pacing.side_by_side() {
@@ -744,16 +715,6 @@ impl Assistant {
     }
 }
 
-/// One strategy's stage of [`Assistant::assist`]: its proposal, the
-/// proposal executed (and the settle's memory) when the model ranks
-/// executed grasps, the features and the task success of the grasp ranked.
-struct Staged {
-    proposal: Proposal,
-    executed: Option<(ExecutedProposal, SettleMemory)>,
-    row: Vec<f64>,
-    success: f64,
-}
-
 /// When a parallel assistant runs its stages side by side: always, unless
 /// the last parallel call did not pay (its stages took at least 90 % of
 /// the time they would have taken in turn: the helper threads were not
@@ -802,7 +763,7 @@ impl Pacing {
 }
 
 /// Where a thread leaves a stage's outcome and duration.
-type StageSlot = std::sync::Mutex<Option<(Result<Staged>, std::time::Duration)>>;
+type StageSlot = std::sync::Mutex<Option<(Result<StageOutcome>, std::time::Duration)>>;
 
 /// The order the strategies' stages are claimed in: longest first by the
 /// last call's durations (a strategy without one, e.g. before the first

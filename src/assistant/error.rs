@@ -62,3 +62,17 @@ pub enum AssistError {
 
 /// The result type of the facade.
 pub type Result<T> = std::result::Result<T, AssistError>;
+
+impl AssistError {
+    /// A strategy stage's error ([`crate::features::CommandStage::run`]) in
+    /// the family it comes from: a strategy's or the task model's
+    /// [`crate::control::ControlError`] as [`AssistError::Control`] (as
+    /// when the assistant called the strategies itself), the rest as
+    /// [`AssistError::Features`].
+    pub(crate) fn from_stage(e: crate::features::FeatureError) -> Self {
+        match e {
+            crate::features::FeatureError::Control(c) => Self::Control(c),
+            other => Self::Features(other),
+        }
+    }
+}

@@ -6,6 +6,7 @@ pub mod features;
 pub mod input;
 pub mod layer;
 pub mod normaliser;
+pub mod stage;
 
 pub use error::{FeatureError, Result};
 pub use execution::{ExecutedProposal, ExecutionMethod, ExecutionSettings, FeatureGrasp};
@@ -16,6 +17,7 @@ pub use features::{
 pub use input::{Environment, FeatureInput, Operator, PreparedHand, ProposedGrasp};
 pub use layer::{CommandMemo, FeatureMatrix, InterpretationLayer, standard_features};
 pub use normaliser::FeatureNormaliser;
+pub use stage::{CommandStage, ExecuteWhen, StageOutcome};
 
 /// The most used items of this crate.
 pub mod prelude {
@@ -28,4 +30,5 @@ pub mod prelude {
     pub use crate::input::{Environment, Operator, PreparedHand, ProposedGrasp};
     pub use crate::layer::{FeatureMatrix, InterpretationLayer};
     pub use crate::normaliser::FeatureNormaliser;
+    pub use crate::stage::{CommandStage, ExecuteWhen, StageOutcome};
 }

@@ -14,10 +14,9 @@ use prefgrasp_control::cup::{
     CupModels, CupTaskData, HAND_OVER_TASK, HumanCommand, MOVE_TASK, USE_TASK,
 };
 use prefgrasp_control::intent::IntentModel;
-use prefgrasp_control::strategy::StrategyInput;
 use prefgrasp_features::{
-    Environment, ExecutedProposal, ExecutionSettings, InterpretationLayer, Operator, PreparedHand,
-    ProposedGrasp,
+    CommandStage, Environment, ExecuteWhen, ExecutionSettings, InterpretationLayer, Operator,
+    PreparedHand,
 };
 use prefgrasp_kinematics::{Hand, WorkspaceBox, builtin};
 use serde::{Deserialize, Serialize};
@@ -253,33 +252,31 @@ impl Scenario {
             let bounds = robot.hand.attribute_bounds(&WorkspaceBox::default())?;
             for (ci, (c, intent)) in raw.iter().zip(&intents).enumerate() {
                 let operator = Operator::new(human, &c.configuration, intent)?;
-                let input = StrategyInput::new(&operator.attributes, intent, &robot.hand, &bounds)
-                    .forward_hint(c.forward);
-                let props = strategies
-                    .iter()
-                    .map(|s| s.propose(&input))
-                    .collect::<std::result::Result<Vec<_>, _>>()?;
-                if strategy_names.is_empty() {
-                    strategy_names = props.iter().map(|p| p.strategy.clone()).collect();
-                }
-                // every proposal settled on the object (DESIGN decision 9)
-                let executed = props
-                    .into_iter()
-                    .map(|p| ExecutedProposal::execute(p, &robot, layer.environment(), execution))
-                    .collect::<std::result::Result<Vec<_>, _>>()?;
-                let grasps: Vec<ProposedGrasp<'_>> = executed
-                    .iter()
-                    .map(|e| e.feature_grasp(execution.features_on))
-                    .collect();
-                let matrix = layer.compute(&operator, &robot, &grasps)?;
-                let proposals_k = executed
+                // every strategy's stage, cold: its proposal, executed on
+                // the object (DESIGN decision 9; the trials record the
+                // executed grasp whichever grasp the features see)
+                let stages = CommandStage::new(
+                    &operator, intent, &robot, &bounds, &layer, execution, c.forward,
+                )
+                .execute(ExecuteWhen::Always);
+                let outcomes = strategies
                     .iter()
                     .enumerate()
-                    .map(|(k, e)| Proposal {
-                        attributes: *e.planned.attributes.as_array(),
-                        joints: e.planned.configuration.joints.clone(),
-                        features: matrix.row(k).map(<[f64]>::to_vec).unwrap_or_default(),
-                        executed: Some(ExecutedGrasp::from(e)),
+                    .map(|(k, s)| stages.run(s.as_ref(), k, None, None))
+                    .collect::<std::result::Result<Vec<_>, _>>()?;
+                if strategy_names.is_empty() {
+                    strategy_names = outcomes
+                        .iter()
+                        .map(|o| o.proposal.strategy.clone())
+                        .collect();
+                }
+                let proposals_k = outcomes
+                    .into_iter()
+                    .map(|o| Proposal {
+                        attributes: *o.proposal.attributes.as_array(),
+                        joints: o.proposal.configuration.joints,
+                        features: o.row,
+                        executed: o.executed.as_ref().map(|(e, _)| ExecutedGrasp::from(e)),
                     })
                     .collect();
                 proposals.push(HandProposals {
