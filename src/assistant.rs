@@ -595,47 +595,9 @@ impl Assistant {
             None
         };
         let phase = std::time::Instant::now();
-        // Every stage is claimed in turn, longest first (by the last call's
-        // durations), by whichever thread is free: the calling thread and
-        // the helpers. A helper the system has not scheduled yet leaves its
-        // share to the calling thread.
         let order = stage_order(&self.stage_times, n);
-        let next = std::sync::atomic::AtomicUsize::new(0);
-        let slots: Vec<StageSlot> = (0..n).map(|_| std::sync::Mutex::new(None)).collect();
-        let work = || {
-            loop {
-                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                let Some(&k) = order.get(i) else { break };
-                let t0 = std::time::Instant::now();
-                let r = stage(k);
-                if let Ok(mut slot) = slots[k].lock() {
-                    *slot = Some((r, t0.elapsed()));
-                }
-            }
-        };
-        match helpers {
-            Some(pool) => pool.in_place_scope(|scope| {
-                for _ in 0..pool.current_num_threads().min(n - 1) {
-                    scope.spawn(|_| work());
-                }
-                work();
-            }),
-            None => work(),
-        }
+        let (staged, durations) = run_stages(&order, helpers, stage)?;
         let phase = phase.elapsed();
-        let mut durations = Vec::with_capacity(n);
-        let mut staged = Vec::with_capacity(n);
-        for slot in slots {
-            let (r, t) = slot
-                .into_inner()
-                .ok()
-                .flatten()
-                .ok_or_else(|| AssistError::Setup {
-                    reason: "a strategy's stage did not finish".into(),
-                })?;
-            durations.push(t);
-            staged.push(r);
-        }
         // The first error in strategy order, as in turn.
         let mut proposals = Vec::with_capacity(n);
         let mut executed = Vec::with_capacity(n);
@@ -763,7 +725,57 @@ impl Pacing {
 }
 
 /// Where a thread leaves a stage's outcome and duration.
-type StageSlot = std::sync::Mutex<Option<(Result<StageOutcome>, std::time::Duration)>>;
+type StageSlot<T> = std::sync::Mutex<Option<(T, std::time::Duration)>>;
+
+/// Runs `stage(k)` for every `k` of `order` and returns the outcomes and
+/// their durations in strategy order (`k`). Every stage is claimed in turn,
+/// in `order` (longest first, by the last call's durations), by whichever
+/// thread is free: the calling thread and, when given, `helpers`' threads.
+/// A helper the system has not scheduled yet leaves its share to the
+/// calling thread. The outcomes do not depend on who ran what.
+fn run_stages<T: Send>(
+    order: &[usize],
+    helpers: Option<&rayon::ThreadPool>,
+    stage: impl Fn(usize) -> T + Sync,
+) -> Result<(Vec<T>, Vec<std::time::Duration>)> {
+    let n = order.len();
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let slots: Vec<StageSlot<T>> = (0..n).map(|_| std::sync::Mutex::new(None)).collect();
+    let work = || {
+        loop {
+            let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            let Some(&k) = order.get(i) else { break };
+            let t0 = std::time::Instant::now();
+            let r = stage(k);
+            if let Some(Ok(mut slot)) = slots.get(k).map(|s| s.lock()) {
+                *slot = Some((r, t0.elapsed()));
+            }
+        }
+    };
+    match helpers {
+        Some(pool) => pool.in_place_scope(|scope| {
+            for _ in 0..pool.current_num_threads().min(n.saturating_sub(1)) {
+                scope.spawn(|_| work());
+            }
+            work();
+        }),
+        None => work(),
+    }
+    let mut outcomes = Vec::with_capacity(n);
+    let mut durations = Vec::with_capacity(n);
+    for slot in slots {
+        let (r, t) = slot
+            .into_inner()
+            .ok()
+            .flatten()
+            .ok_or_else(|| AssistError::Setup {
+                reason: "a strategy's stage did not finish".into(),
+            })?;
+        outcomes.push(r);
+        durations.push(t);
+    }
+    Ok((outcomes, durations))
+}
 
 /// The order the strategies' stages are claimed in: longest first by the
 /// last call's durations (a strategy without one, e.g. before the first
@@ -798,7 +810,7 @@ fn helper_pool() -> Option<&'static rayon::ThreadPool> {
 
 #[cfg(test)]
 mod tests {
-    use super::{Pacing, stage_order};
+    use super::{Pacing, run_stages, stage_order};
     use std::time::Duration;
 
     #[test]
@@ -848,5 +860,27 @@ mod tests {
         assert_eq!(stage_order(&[], 3), vec![0, 1, 2]);
         // a strategy added since the last call counts as free
         assert_eq!(stage_order(&ms(&[1, 4]), 3), vec![1, 0, 2]);
+    }
+
+    /// The outcomes come back in strategy order, whatever the claiming
+    /// order and whether helpers ran some of them; each stage runs once.
+    #[test]
+    fn stages_come_back_in_strategy_order() {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .expect("pool");
+        let runs = std::sync::atomic::AtomicUsize::new(0);
+        let stage = |k: usize| {
+            runs.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            k * 10
+        };
+        for helpers in [None, Some(&pool)] {
+            runs.store(0, std::sync::atomic::Ordering::Relaxed);
+            let (out, durations) = run_stages(&[2, 0, 3, 1], helpers, stage).expect("stages");
+            assert_eq!(out, vec![0, 10, 20, 30]);
+            assert_eq!(durations.len(), 4);
+            assert_eq!(runs.load(std::sync::atomic::Ordering::Relaxed), 4);
+        }
     }
 }

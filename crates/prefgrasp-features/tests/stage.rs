@@ -56,17 +56,11 @@ fn a_stage_is_propose_execute_features_and_task_success() {
     let execution = ExecutionSettings::default();
     let forward = Vector::new(0.0, 1.0, 0.0);
     let stages = CommandStage::new(
-        &op,
-        &intent,
-        &s.robot,
-        &bounds,
-        &s.layer,
-        &execution,
-        forward,
+        &op, &intent, &s.robot, &bounds, &s.layer, &execution, forward,
     );
     let strategies = s.models.strategies();
-    let input = StrategyInput::new(&op.attributes, &intent, &s.robot.hand, &bounds)
-        .forward_hint(forward);
+    let input =
+        StrategyInput::new(&op.attributes, &intent, &s.robot.hand, &bounds).forward_hint(forward);
     let mut executed = Vec::new();
     let mut outcomes = Vec::new();
     for (k, strategy) in strategies.iter().enumerate() {
@@ -128,7 +122,9 @@ fn planned_features_execute_only_when_asked() {
             Vector::new(0.0, 1.0, 0.0),
         )
     };
-    let ranked = make().run(strategies[1].as_ref(), 1, None, None).expect("stage");
+    let ranked = make()
+        .run(strategies[1].as_ref(), 1, None, None)
+        .expect("stage");
     let always = make()
         .execute(ExecuteWhen::Always)
         .run(strategies[1].as_ref(), 1, None, None)
