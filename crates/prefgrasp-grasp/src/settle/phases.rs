@@ -814,3 +814,110 @@ impl<'s, 'a> Scan<'s, 'a> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use prefgrasp_geometry::{Cup, CupGeometry, ShapeSettings};
+    use prefgrasp_kinematics::{GraspAttributes, LimitMode, builtin};
+
+    const TOL: f64 = 1e-4;
+
+    /// A side grasp of the default cup at azimuth `az`, the palm centre
+    /// `off` from the body's axis, closures `c`.
+    fn side_plan(hand: &Hand, az: f64, off: f64, c: f64) -> HandConfiguration {
+        let out = Vector::new(az.cos(), az.sin(), 0.0);
+        let a = GraspAttributes::new(-out, out * off + Vector::Z * 0.05, [c; 3]).expect("attrs");
+        hand.configuration_from_attributes(&a, Vector::Z, LimitMode::Strict)
+            .expect("reachable")
+    }
+
+    fn with<R>(plan_off: f64, f: impl FnOnce(&Settle<'_>) -> R) -> R {
+        let hand = builtin::three_finger().expect("hand");
+        let shapes = HandShapes::new(&hand, &ShapeSettings::default()).expect("shapes");
+        let cup = CupGeometry::new(&Cup::default()).expect("cup");
+        let planned = side_plan(&hand, 0.7, plan_off, 0.8);
+        let settings = SettleSettings::default();
+        let s = Settle::new(&hand, &shapes, (&cup).into(), &planned, &settings).expect("settle");
+        f(&s)
+    }
+
+    /// Phase 1 alone: a palm planned inside the body backs off to the
+    /// boundary (clear there, touching within the tolerance); a palm
+    /// planned well clear stays.
+    #[test]
+    fn the_approach_backs_the_palm_off_to_the_boundary() {
+        with(0.02, |s| {
+            let r = s.approach().expect("approach");
+            assert!(r > 0.0, "a palm inside the body must back off");
+            let palm = &s.parts.palm_shapes;
+            let at = |r: f64| translated(&s.open_placed, -s.normal * r);
+            let d = s.oracle.group(&at(r), palm, EXACT_BELOW).expect("d");
+            assert!(d > 0.0 && d <= TOL, "clearance {d} at the retreat {r}");
+            let nearer = s.oracle.group(&at(r - TOL), palm, EXACT_BELOW).expect("d");
+            assert!(nearer < d, "{nearer} at {} vs {d}", r - TOL);
+        });
+        with(0.2, |s| assert_eq!(s.approach().expect("approach"), 0.0));
+    }
+
+    /// Phase 2 alone: at the retreat it returns every finger's start pose
+    /// is clear, and at the start just past it (a closed-er scan pose) a
+    /// finger that did not start open is not.
+    #[test]
+    fn the_open_out_scan_starts_every_finger_clear() {
+        with(0.05, |s| {
+            let scan = Scan::new(s, None);
+            let r0 = s.approach().expect("approach");
+            let (r, starts) = scan.open_out(r0, None).expect("open out");
+            assert!(r >= r0);
+            assert_eq!(starts.len(), s.hand.fingers.len());
+            for (fi, &t) in starts.iter().enumerate() {
+                assert!((0.0..=1.0).contains(&t));
+                let c = scan.finger_at(&s.at(r), fi, t);
+                let placed = place(s.hand, s.shapes, &c).expect("placed").0;
+                let d = s
+                    .oracle
+                    .group(&placed, &s.parts.finger_shapes[fi], EXACT_BELOW)
+                    .expect("d");
+                assert!(d > 0.0, "finger {fi} starts overlapping ({d}) at t {t}");
+            }
+            let memory = scan.into_memory(r);
+            assert_eq!(memory.palm_retreat(), Some(r));
+        });
+    }
+
+    /// Phase 3 alone: each finger closes no further than planned, and a
+    /// finger reported touching rests within the tolerance of the object,
+    /// clear of it.
+    #[test]
+    fn closing_stops_each_finger_at_first_contact() {
+        with(0.05, |s| {
+            let r0 = s.approach().expect("approach");
+            let scan = Scan::new(s, None);
+            let (r, starts) = scan.open_out(r0, None).expect("open out");
+            let (executed, fingers, touching) = s.close(r, &starts).expect("close");
+            assert!(!touching.is_empty(), "a side grasp at 5 cm touches");
+            let placed = place(s.hand, s.shapes, &executed).expect("placed").0;
+            for (fi, f) in fingers.iter().enumerate() {
+                assert!(f.closure <= f.planned_closure + 1e-9);
+                assert!(f.progress >= starts[fi] && f.progress <= 1.0);
+                let d = s
+                    .oracle
+                    .group(&placed, &s.parts.finger_shapes[fi], EXACT_BELOW)
+                    .expect("d");
+                if touching.iter().any(|(t, _)| *t == fi) {
+                    assert!(d > 0.0 && d <= TOL, "finger {fi}: clearance {d}");
+                } else {
+                    assert!(d > 0.0, "finger {fi} overlaps ({d})");
+                    assert_eq!(f.progress, 1.0, "an untouched finger closes to its plan");
+                }
+            }
+            let mut fingers = fingers;
+            let (depth, contacts) = s
+                .contacts(&executed, &mut fingers, touching)
+                .expect("contacts");
+            assert!(depth <= TOL, "penetration {depth}");
+            assert!(!contacts.is_empty());
+        });
+    }
+}
