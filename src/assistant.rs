@@ -286,34 +286,15 @@ impl AssistantBuilder {
     /// shipped one; [`AssistError::Features`] for invalid execution settings;
     /// the errors of building the defaults.
     pub fn build(self) -> Result<Assistant> {
-        if let Some(e) = &self.execution {
-            e.validate()?;
-        }
+        self.check_settings()?;
+        let custom_object = self.object.is_some() || self.task_models.is_some();
         let need_models =
             self.strategies.is_none() || self.intent_model.is_none() || self.layer.is_none();
-        if self.object.is_some() && self.layer.is_some() {
-            return Err(AssistError::Setup {
-                reason: "the object applies to the default layer; \
-                         give the layer's environment the object instead"
-                    .into(),
-            });
-        }
-        let custom_object = self.object.is_some() || self.task_models.is_some();
         let cup_models = match (need_models, self.task_models) {
             (_, Some(m)) => Some(m),
             (true, None) => Some(CupModels::builtin()?),
             (false, None) => None,
         };
-        if let Some(s) = &self.search {
-            if self.strategies.is_some() {
-                return Err(AssistError::Setup {
-                    reason: "search settings apply to the default strategies; \
-                             set them on the strategies given"
-                        .into(),
-                });
-            }
-            s.validate()?;
-        }
         let mut strategies = match (self.strategies, &cup_models) {
             (Some(s), _) => s,
             (None, Some(m)) => m.strategies_with(self.search.unwrap_or_default()),
@@ -323,11 +304,7 @@ impl AssistantBuilder {
         let intent_model: Box<dyn IntentModelDyn> = match (self.intent_model, &cup_models) {
             (Some(m), _) => m,
             (None, Some(m)) => Box::new(m.intent.clone()),
-            (None, None) => {
-                return Err(AssistError::Setup {
-                    reason: "no intent model".into(),
-                });
-            }
+            (None, None) => return Err(setup("no intent model")),
         };
         let layer = match (self.layer, &cup_models) {
             (Some(l), _) => l,
@@ -338,66 +315,25 @@ impl AssistantBuilder {
                 };
                 InterpretationLayer::standard(Environment::new(m, object), self.image_side)?
             }
-            (None, None) => {
-                return Err(AssistError::Setup {
-                    reason: "no interpretation layer".into(),
-                });
-            }
+            (None, None) => return Err(setup("no interpretation layer")),
         };
         let model = match self.model {
             Some(m) => m,
             None if custom_object => {
-                return Err(AssistError::Setup {
-                    reason: "the shipped models were trained on the built-in cup and its \
-                             tasks; give a model trained for this object and these task \
-                             models (examples/custom_object.rs trains one)"
-                        .into(),
-                });
+                return Err(setup(
+                    "the shipped models were trained on the built-in cup and its \
+                     tasks; give a model trained for this object and these task \
+                     models (examples/custom_object.rs trains one)",
+                ));
             }
             None => shipped_model(self.robot.name())?,
         };
-        let names: Vec<String> = strategies.iter().map(|s| s.name().to_owned()).collect();
-        if names != model.strategies {
-            return Err(AssistError::Setup {
-                reason: format!(
-                    "the model ranks strategies {:?}, the assistant has {names:?}",
-                    model.strategies
-                ),
-            });
-        }
-        if layer.names() != model.features {
-            return Err(AssistError::Setup {
-                reason: format!(
-                    "the model was trained on features {:?}, the layer computes {:?}",
-                    model.features,
-                    layer.names()
-                ),
-            });
-        }
-        let execution = match self.execution {
-            None => ExecutionSettings {
-                features_on: model.features_on,
-                ..ExecutionSettings::default()
-            },
-            Some(e) if e.features_on != model.features_on => {
-                return Err(AssistError::Setup {
-                    reason: format!(
-                        "the model was trained on features of the {} grasps, the execution \
-                         settings compute them on the {} grasps",
-                        model.features_on.name(),
-                        e.features_on.name()
-                    ),
-                });
-            }
-            Some(e) => e,
-        };
+        let execution = fit_model(&model, &strategies, &layer, self.execution)?;
         let bounds = self.robot.attribute_bounds(&self.workspace)?;
         let human = PreparedHand::new(match self.human {
             Some(h) => h,
             None => builtin::human()?,
         })?;
-        let warm = vec![None; strategies.len()];
-        let settled = vec![SettleMemory::new(); strategies.len()];
         let operator = operator::OperatorState::new(
             &model.model,
             layer.environment().task_model.tasks().len(),
@@ -407,12 +343,12 @@ impl AssistantBuilder {
             robot: PreparedHand::new(self.robot)?,
             bounds,
             intent_model,
+            warm: vec![None; strategies.len()],
+            settled: vec![SettleMemory::new(); strategies.len()],
             strategies,
             layer,
             model,
             policy: self.policy,
-            warm,
-            settled,
             operator,
             execution,
             stage_times: Vec::new(),
@@ -421,6 +357,81 @@ impl AssistantBuilder {
                 .parallel
                 .unwrap_or_else(|| std::thread::available_parallelism().is_ok_and(|n| n.get() > 1)),
         })
+    }
+
+    /// The settings that do not fit together or are invalid on their own.
+    fn check_settings(&self) -> Result<()> {
+        if let Some(e) = &self.execution {
+            e.validate()?;
+        }
+        if self.object.is_some() && self.layer.is_some() {
+            return Err(setup(
+                "the object applies to the default layer; \
+                 give the layer's environment the object instead",
+            ));
+        }
+        if let Some(s) = &self.search {
+            if self.strategies.is_some() {
+                return Err(setup(
+                    "search settings apply to the default strategies; \
+                     set them on the strategies given",
+                ));
+            }
+            s.validate()?;
+        }
+        Ok(())
+    }
+}
+
+/// An [`AssistError::Setup`] with `reason`.
+fn setup(reason: &str) -> AssistError {
+    AssistError::Setup {
+        reason: reason.into(),
+    }
+}
+
+/// Checks that `model` ranks these strategies on this layer's features and
+/// returns the execution settings: `execution`, which must compute the
+/// features on the grasps the model was trained on, or by default the
+/// default settings on those grasps.
+fn fit_model(
+    model: &AssistantModel,
+    strategies: &[Box<dyn Strategy + Send + Sync>],
+    layer: &InterpretationLayer,
+    execution: Option<ExecutionSettings>,
+) -> Result<ExecutionSettings> {
+    let names: Vec<String> = strategies.iter().map(|s| s.name().to_owned()).collect();
+    if names != model.strategies {
+        return Err(AssistError::Setup {
+            reason: format!(
+                "the model ranks strategies {:?}, the assistant has {names:?}",
+                model.strategies
+            ),
+        });
+    }
+    if layer.names() != model.features {
+        return Err(AssistError::Setup {
+            reason: format!(
+                "the model was trained on features {:?}, the layer computes {:?}",
+                model.features,
+                layer.names()
+            ),
+        });
+    }
+    match execution {
+        None => Ok(ExecutionSettings {
+            features_on: model.features_on,
+            ..ExecutionSettings::default()
+        }),
+        Some(e) if e.features_on != model.features_on => Err(AssistError::Setup {
+            reason: format!(
+                "the model was trained on features of the {} grasps, the execution \
+                 settings compute them on the {} grasps",
+                model.features_on.name(),
+                e.features_on.name()
+            ),
+        }),
+        Some(e) => Ok(e),
     }
 }
 
