@@ -14,6 +14,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::{ControlError, Result};
+pub use crate::gaussian::Population;
 use crate::gaussian::{Attr, DIM, GaussianTaskModel, TaskSamples, spd_logdet_inverse};
 
 /// Univariate KL divergence `KL(N(μ_r, σ_r²) || N(μ_h, σ_h²))` (eq. 12):
@@ -84,55 +85,6 @@ pub fn kl_multivariate(mu_r: &[f64], cov_r: &[f64], mu_h: &[f64], cov_h: &[f64])
         }
     }
     Ok(0.5 * (tr + maha - k as f64 + ld_h - ld_r))
-}
-
-/// A Gaussian summary of an attribute population.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Population {
-    /// Sample mean.
-    pub mean: Attr,
-    /// Unbiased sample covariance plus the ridge, row-major.
-    pub covariance: Vec<f64>,
-}
-
-impl Population {
-    /// Summarises samples (at least 2) with a ridge on the covariance.
-    ///
-    /// # Errors
-    /// [`ControlError::TooFewSamples`].
-    pub fn from_samples(samples: &[Attr], ridge: f64) -> Result<Self> {
-        if samples.len() < 2 {
-            return Err(ControlError::TooFewSamples {
-                task: "population".into(),
-                count: samples.len(),
-                required: 2,
-            });
-        }
-        let n = samples.len() as f64;
-        let mut mean = [0.0; DIM];
-        for x in samples {
-            for i in 0..DIM {
-                mean[i] += x[i] / n;
-            }
-        }
-        let mut covariance = vec![0.0; DIM * DIM];
-        for x in samples {
-            for i in 0..DIM {
-                for j in 0..DIM {
-                    covariance[i * DIM + j] += (x[i] - mean[i]) * (x[j] - mean[j]) / (n - 1.0);
-                }
-            }
-        }
-        for i in 0..DIM {
-            covariance[i * DIM + i] += ridge;
-        }
-        Ok(Self { mean, covariance })
-    }
-
-    /// The standard deviation of attribute `a`.
-    pub fn std(&self, a: usize) -> f64 {
-        self.covariance[a * DIM + a].sqrt()
-    }
 }
 
 /// Settings of [`MimicWeights::from_populations`].

@@ -3,9 +3,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::metrics::{Metrics, Stability};
+use crate::metrics::{Metrics, SmuMetric, Stability};
 use crate::model::PreferenceModel;
-use crate::smu::SmuMetric;
 
 /// Which trainer produced a history.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]

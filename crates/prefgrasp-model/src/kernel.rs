@@ -33,8 +33,8 @@
 //! sets may differ in the last bits (as faer's own kernels do).
 
 use crate::fastmath::sigmoid_fused;
+use crate::loss::Loss;
 use crate::model::Batch;
-use crate::train::Loss;
 
 /// Examples per block: one AVX-512 register, two AVX2 registers.
 pub(crate) const LANES: usize = 8;
@@ -607,7 +607,7 @@ impl Kernel for Iteration<'_> {
 
 /// Plackett-Luce loss (unscaled sum) of the examples `order` covers, the
 /// first of them at lane 0 of `y`'s first block; `dL/dY` into `g` (scaled by
-/// `1 / n`). The same arithmetic as `train::plackett_luce`.
+/// `1 / n`). The same arithmetic as `loss::plackett_luce`.
 #[inline(always)]
 fn plackett_luce(
     y: &[Row],
@@ -649,7 +649,7 @@ fn plackett_luce(
 
 /// The pairwise logistic loss (unscaled sum) of the examples `order`
 /// covers, laid out as in [`plackett_luce`]; `dL/dY` into `g` (scaled by
-/// `1 / n`). The per-example arithmetic is `train::pairwise_one`'s.
+/// `1 / n`). The per-example arithmetic is `loss::pairwise_one`'s.
 #[inline(always)]
 fn pairwise(
     y: &[Row],
@@ -668,7 +668,7 @@ fn pairwise(
         for (sp, &strategy) in s.iter_mut().zip(ord) {
             *sp = -yb[strategy][lane];
         }
-        loss += crate::train::pairwise_one(s, gs);
+        loss += crate::loss::pairwise_one(s, gs);
         let gb = &mut g[blk * k..(blk + 1) * k];
         for (gp, &strategy) in gs.iter().zip(ord) {
             gb[strategy][lane] = -gp * inv_n;

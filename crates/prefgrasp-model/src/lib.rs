@@ -9,6 +9,7 @@ mod fastmath;
 pub mod history;
 mod kernel;
 pub mod linear;
+mod loss;
 pub mod metrics;
 pub mod model;
 pub mod network;

@@ -32,7 +32,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::dataset::RankingDataset;
 use crate::error::{ModelError, Result, invalid};
-use crate::model::PreferenceModel;
+use crate::model::{PreferenceModel, rank_scale};
 use crate::network::{Architecture, Network};
 use crate::normaliser::Normaliser;
 
@@ -579,25 +579,6 @@ impl LinearUtility {
             normaliser,
         })
     }
-}
-
-/// The least-squares `(a, c)` of `r ~ c - a u` when `sign = -1` (the utility
-/// is higher for a better, lower rank) or `r ~ c + a y` when `sign = +1` (a
-/// network output); `a` is floored at a tiny positive value so that the map
-/// never reverses the order.
-pub(crate) fn rank_scale(u: &[f64], r: &[f64], sign: f64) -> (f64, f64) {
-    let n = u.len().max(1) as f64;
-    let mu = u.iter().sum::<f64>() / n;
-    let mr = r.iter().sum::<f64>() / n;
-    let (mut suu, mut sur) = (0.0, 0.0);
-    for (a, b) in u.iter().zip(r) {
-        suu += (a - mu) * (a - mu);
-        sur += (a - mu) * (b - mr);
-    }
-    let beta = if suu > 1e-300 { sur / suu } else { 0.0 };
-    let a = (sign * beta).max(1e-6);
-    // r ~ c + sign a u  =>  c = mr - sign a mu
-    (a, mr - sign * a * mu)
 }
 
 #[cfg(test)]

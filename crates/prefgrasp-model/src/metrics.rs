@@ -235,6 +235,39 @@ impl Stability {
     }
 }
 
+/// How SMU evaluates its candidate pool.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[non_exhaustive]
+pub enum SmuMetric {
+    /// SMUPA: highest validation exact-order accuracy (eq. 1); ties go to
+    /// the lower RMS rank error, then to the later snapshot.
+    Accuracy,
+    /// SMUPE: lowest validation RMS rank error (eq. 2); ties go to the later
+    /// snapshot.
+    RankError,
+    /// SMUWT: weight tendency (eq. 3) with threshold and validation step.
+    #[default]
+    WeightTendency,
+}
+
+impl SmuMetric {
+    /// `"SMUPA"`, `"SMUPE"` or `"SMUWT"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            SmuMetric::Accuracy => "SMUPA",
+            SmuMetric::RankError => "SMUPE",
+            SmuMetric::WeightTendency => "SMUWT",
+        }
+    }
+
+    /// All three.
+    pub const ALL: [SmuMetric; 3] = [
+        SmuMetric::Accuracy,
+        SmuMetric::RankError,
+        SmuMetric::WeightTendency,
+    ];
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -260,7 +260,7 @@ impl PreferenceModel {
                 rs.push(r as f64);
             }
         }
-        let (a, c) = crate::linear::rank_scale(&ys, &rs, 1.0);
+        let (a, c) = rank_scale(&ys, &rs, 1.0);
         let mut out = self.clone();
         let last = out.network.layer_count() - 1;
         if let Some(layer) = out.network.layer_mut(last) {
@@ -564,6 +564,25 @@ impl Batch {
         }
         acc.finish()
     }
+}
+
+/// The least-squares `(a, c)` of `r ~ c - a u` when `sign = -1` (the utility
+/// is higher for a better, lower rank) or `r ~ c + a y` when `sign = +1` (a
+/// network output); `a` is floored at a tiny positive value so that the map
+/// never reverses the order.
+pub(crate) fn rank_scale(u: &[f64], r: &[f64], sign: f64) -> (f64, f64) {
+    let n = u.len().max(1) as f64;
+    let mu = u.iter().sum::<f64>() / n;
+    let mr = r.iter().sum::<f64>() / n;
+    let (mut suu, mut sur) = (0.0, 0.0);
+    for (a, b) in u.iter().zip(r) {
+        suu += (a - mu) * (a - mu);
+        sur += (a - mu) * (b - mr);
+    }
+    let beta = if suu > 1e-300 { sur / suu } else { 0.0 };
+    let a = (sign * beta).max(1e-6);
+    // r ~ c + sign a u  =>  c = mr - sign a mu
+    (a, mr - sign * a * mu)
 }
 
 #[cfg(test)]

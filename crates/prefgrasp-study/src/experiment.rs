@@ -37,7 +37,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::ceiling::ceiling_on;
 use crate::error::{Result, StudyError, invalid};
-use crate::report::hand_title;
+use crate::scenario::hand_title;
 use crate::scenario::{THREE_FINGER, TWO_FINGER};
 use crate::trial::TrialSet;
 
@@ -894,7 +894,7 @@ pub fn linear_transfer_markdown(runs: &[LinearTransferRun], cfg: &ExperimentConf
     ));
     let mut s = String::from("| |");
     for t in &tasks {
-        let _ = write!(s, " {} |", crate::report::task_title(t));
+        let _ = write!(s, " {} |", crate::scenario::task_title(t));
     }
     s.push_str(
         " Average |

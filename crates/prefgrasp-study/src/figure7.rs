@@ -30,8 +30,8 @@ use prefgrasp_viz::{
 
 use crate::error::{Result, StudyError};
 use crate::experiment::RankingFlow;
-use crate::report::{hand_title, task_title};
 use crate::scenario::{builtin_robot_hands, task_index};
+use crate::scenario::{hand_title, task_title};
 use crate::simulate::SimulationConfig;
 
 const CUP_COLOUR: Rgb = Rgb::new(236, 234, 224);

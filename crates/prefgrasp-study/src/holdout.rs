@@ -614,7 +614,7 @@ pub fn holdout_markdown(runs: &[HoldoutRun], tasks: &[String]) -> String {
     let mut s = String::new();
     let _ = write!(s, "| model |");
     for t in tasks {
-        let _ = write!(s, " {} |", crate::report::task_title(t));
+        let _ = write!(s, " {} |", crate::scenario::task_title(t));
     }
     let _ = writeln!(s, " average |");
     let _ = write!(s, "|---|");

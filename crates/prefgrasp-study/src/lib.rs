@@ -7,6 +7,7 @@ pub mod experiment;
 pub mod families;
 pub mod figure7;
 pub mod holdout;
+mod output;
 pub mod plot;
 pub mod report;
 pub mod scenario;

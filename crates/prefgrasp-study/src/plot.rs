@@ -20,7 +20,8 @@ use std::path::{Path, PathBuf};
 use plotters::prelude::*;
 
 use crate::error::{Result, StudyError};
-use crate::report::{MeanCurve, StudyResults, hand_title, task_title};
+use crate::report::{MeanCurve, StudyResults};
+use crate::scenario::{hand_title, task_title};
 
 const PALETTE: [RGBColor; 6] = [
     RGBColor(31, 119, 180),

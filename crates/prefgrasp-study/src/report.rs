@@ -3,7 +3,6 @@
 //! The SVG plots are in [`crate::plot`].
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
@@ -13,24 +12,7 @@ use crate::experiment::{ExperimentConfig, ExperimentOutput, RankingFlow, Stat, T
 use crate::simulate::SimulationConfig;
 use crate::trial::{SourceKind, TrialSet, TrialSource};
 
-/// The display name of a task (`"hand_over"` -> `"Hand Over"`).
-pub fn task_title(task: &str) -> String {
-    match task {
-        "hand_over" => "Hand Over".into(),
-        "move" => "Move".into(),
-        "use" => "Use".into(),
-        other => other.to_owned(),
-    }
-}
-
-/// The display name of a hand (`"three_finger"` -> `"3-Finger"`).
-pub fn hand_title(hand: &str) -> String {
-    match hand {
-        "three_finger" => "3-Finger".into(),
-        "two_finger" => "2-Finger".into(),
-        other => other.to_owned(),
-    }
-}
+pub use crate::scenario::{hand_title, task_title};
 
 /// One table cell of one run: accuracy, least-preferred accuracy, ceiling.
 type Cell = (f64, Option<f64>, f64);
@@ -564,43 +546,6 @@ impl StudyResults {
             column: 0,
             message: e.to_string(),
         })
-    }
-
-    /// Writes `report.md`, `results.json`, `simulation.json` (simulated
-    /// trials) and the SVG plots into `dir` (created if needed); returns the
-    /// paths written.
-    ///
-    /// # Errors
-    /// [`StudyError::Io`], [`StudyError::Plot`].
-    pub fn write_all(&self, dir: impl AsRef<Path>) -> Result<Vec<PathBuf>> {
-        let dir = dir.as_ref();
-        let io = |p: &Path, e: std::io::Error| StudyError::Io {
-            path: p.display().to_string(),
-            message: e.to_string(),
-        };
-        std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
-        let mut written = crate::plot::write_plots(self, dir)?;
-        let names: Vec<String> = written
-            .iter()
-            .filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
-            .collect();
-        let mut write = |name: &str, text: String| -> Result<()> {
-            let p = dir.join(name);
-            std::fs::write(&p, text).map_err(|e| io(&p, e))?;
-            written.push(p);
-            Ok(())
-        };
-        write("report.md", self.report_markdown(&names))?;
-        write("results.json", self.to_json()?)?;
-        if let Some(sim) = &self.simulation {
-            let text = serde_json::to_string_pretty(sim).map_err(|e| StudyError::Json {
-                line: 0,
-                column: 0,
-                message: e.to_string(),
-            })?;
-            write("simulation.json", text)?;
-        }
-        Ok(written)
     }
 }
 

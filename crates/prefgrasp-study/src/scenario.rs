@@ -31,6 +31,25 @@ pub const TASK_NAMES: [&str; 3] = ["use", "move", "hand_over"];
 /// The paper's display names of the tasks, by control-crate task index.
 pub const TASK_TITLES: [&str; 3] = ["Use", "Move", "Hand Over"];
 
+/// The display name of a task (`"hand_over"` -> `"Hand Over"`).
+pub fn task_title(task: &str) -> String {
+    match task {
+        "hand_over" => "Hand Over".into(),
+        "move" => "Move".into(),
+        "use" => "Use".into(),
+        other => other.to_owned(),
+    }
+}
+
+/// The display name of a hand (`"three_finger"` -> `"3-Finger"`).
+pub fn hand_title(hand: &str) -> String {
+    match hand {
+        "three_finger" => "3-Finger".into(),
+        "two_finger" => "2-Finger".into(),
+        other => other.to_owned(),
+    }
+}
+
 /// The hand name of the built-in 3-finger robot hand in trial files.
 pub const THREE_FINGER: &str = "three_finger";
 /// The hand name of the built-in 2-finger robot hand in trial files.

@@ -49,7 +49,6 @@
 //! family.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
@@ -859,30 +858,6 @@ impl SweepResults {
             let _ = writeln!(s);
         }
         s
-    }
-
-    /// Writes `sweep.md`, `sweep.json` and `sweep.svg` (the heat map) into
-    /// `dir` (created if missing); returns the paths.
-    ///
-    /// # Errors
-    /// [`StudyError::Io`], [`StudyError::Plot`].
-    pub fn write_all(&self, dir: &Path) -> Result<Vec<PathBuf>> {
-        let io = |p: &Path, e: std::io::Error| StudyError::Io {
-            path: p.display().to_string(),
-            message: e.to_string(),
-        };
-        std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
-        let md = dir.join("sweep.md");
-        std::fs::write(&md, self.markdown()).map_err(|e| io(&md, e))?;
-        let json = dir.join("sweep.json");
-        let text = serde_json::to_string_pretty(self).map_err(|e| StudyError::Io {
-            path: json.display().to_string(),
-            message: e.to_string(),
-        })?;
-        std::fs::write(&json, text).map_err(|e| io(&json, e))?;
-        let svg = dir.join("sweep.svg");
-        crate::plot::write_sweep_heatmap(self, &svg)?;
-        Ok(vec![md, json, svg])
     }
 }
 
