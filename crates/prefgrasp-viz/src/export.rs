@@ -28,11 +28,18 @@
 
 use std::path::Path;
 
+use gltf::binary::Glb;
+use gltf::json;
+use gltf::json::accessor::{ComponentType, GenericComponentType, Type};
+use gltf::json::buffer::Target;
+use gltf::json::mesh::{Mode, Semantic};
+use gltf::json::scene::UnitQuaternion;
+use gltf::json::validation::Checked::Valid;
 use parry3d_f64::math::{Pose, Rotation, Vector};
 use prefgrasp_kinematics::Hand;
 use prefgrasp_kinematics::model::LinkPoses;
 use serde::{Deserialize, Serialize};
-use serde_json::{Value, json};
+use std::borrow::Cow;
 
 use crate::error::{Result, VizError};
 use crate::picture::Rgb;
@@ -400,6 +407,12 @@ impl std::fmt::Debug for SceneExport {
     }
 }
 
+/// The glTF index of an entry of the scene (fewer than `u32::MAX`
+/// entries: [`SceneExport::to_glb`] checks the size first).
+fn index<T>(i: &usize) -> json::Index<T> {
+    json::Index::new(*i as u32)
+}
+
 /// The name of the root node of every exported scene.
 pub const ROOT_NODE: &str = "prefgrasp";
 
@@ -556,7 +569,8 @@ impl SceneExport {
         self.nodes.len() + 1
     }
 
-    /// The scene as a glTF 2.0 binary (`.glb`).
+    /// The scene as a glTF 2.0 binary (`.glb`): the document built from
+    /// `gltf-json`'s typed structures, framed by `gltf`'s [`Glb`].
     ///
     /// # Errors
     /// [`VizError::InvalidSetting`] (`export`) for an empty scene or
@@ -568,22 +582,56 @@ impl SceneExport {
                 reason: "the scene is empty: add a hand or the cup".into(),
             });
         }
-        let mut bin: Vec<u8> = Vec::new();
-        let mut views: Vec<Value> = Vec::new();
-        let mut accessors: Vec<Value> = Vec::new();
-        let mut meshes: Vec<Value> = Vec::new();
+        let too_big = |bytes: usize| VizError::InvalidSetting {
+            field: "export",
+            reason: format!("{bytes} bytes of geometry exceed a .glb's 4 GiB"),
+        };
+        // The buffer's size first: every index below fits in a u32 then
+        // (`Root::push` would panic past u32::MAX entries).
+        let bytes: usize = self
+            .meshes
+            .iter()
+            .map(|m| 2 * 12 * m.mesh.positions.len() + 12 * m.mesh.triangles.len())
+            .sum();
+        if bytes > u32::MAX as usize - 1024 {
+            return Err(too_big(bytes));
+        }
+        let mut root = json::Root {
+            asset: json::Asset {
+                generator: Some(concat!("prefgrasp-geometry ", env!("CARGO_PKG_VERSION")).into()),
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let buffer = json::Index::new(0);
+        let mut bin: Vec<u8> = Vec::with_capacity(bytes);
+        for material in &self.materials {
+            root.push(json::Material {
+                name: Some(material.name.clone()),
+                pbr_metallic_roughness: json::material::PbrMetallicRoughness {
+                    base_color_factor: json::material::PbrBaseColorFactor(material.base_colour),
+                    metallic_factor: json::material::StrengthFactor(material.metallic),
+                    roughness_factor: json::material::StrengthFactor(material.roughness),
+                    ..Default::default()
+                },
+                ..Default::default()
+            });
+        }
         for m in &self.meshes {
             let mesh = &m.mesh;
-            let mut view = |bytes: &[u8], target: u32| {
+            let mut view = |root: &mut json::Root, data: &[u8], target: Target| {
                 let offset = bin.len();
-                bin.extend_from_slice(bytes);
-                views.push(json!({
-                    "buffer": 0,
-                    "byteOffset": offset,
-                    "byteLength": bytes.len(),
-                    "target": target,
-                }));
-                views.len() - 1
+                bin.extend_from_slice(data);
+                root.push(json::buffer::View {
+                    buffer,
+                    byte_length: data.len().into(),
+                    byte_offset: Some(offset.into()),
+                    byte_stride: None,
+                    name: None,
+                    target: Some(Valid(target)),
+                    extensions: None,
+                    extras: Default::default(),
+                })
             };
             let pos: Vec<[f32; 3]> = mesh
                 .positions
@@ -611,121 +659,127 @@ impl SceneExport {
                     .flat_map(|p| p.iter().flat_map(|c| c.to_le_bytes()))
                     .collect()
             };
-            let pv = view(&f32_bytes(&pos), 34962);
-            let nv = view(&f32_bytes(&nor), 34962);
             let idx: Vec<u8> = mesh
                 .triangles
                 .iter()
                 .flat_map(|t| t.iter().flat_map(|i| i.to_le_bytes()))
                 .collect();
-            let iv = view(&idx, 34963);
+            let pv = view(&mut root, &f32_bytes(&pos), Target::ArrayBuffer);
+            let nv = view(&mut root, &f32_bytes(&nor), Target::ArrayBuffer);
+            let iv = view(&mut root, &idx, Target::ElementArrayBuffer);
+            let accessor = |view, count: usize, kind, component, bounds: Option<_>| {
+                let (min, max) = match bounds {
+                    Some((lo, hi)) => (Some(json::Value::from(lo)), Some(json::Value::from(hi))),
+                    None => (None, None),
+                };
+                json::Accessor {
+                    buffer_view: Some(view),
+                    byte_offset: None,
+                    count: count.into(),
+                    component_type: Valid(GenericComponentType(component)),
+                    extensions: None,
+                    extras: Default::default(),
+                    type_: Valid(kind),
+                    min,
+                    max,
+                    name: None,
+                    normalized: false,
+                    sparse: None,
+                }
+            };
             let n = pos.len();
-            accessors.push(json!({
-                "bufferView": pv, "componentType": 5126, "count": n, "type": "VEC3",
-                "min": lo, "max": hi,
-            }));
-            accessors.push(json!({
-                "bufferView": nv, "componentType": 5126, "count": n, "type": "VEC3",
-            }));
-            accessors.push(json!({
-                "bufferView": iv, "componentType": 5125,
-                "count": mesh.triangles.len() * 3, "type": "SCALAR",
-            }));
-            let a = accessors.len();
-            meshes.push(json!({
-                "name": m.name,
-                "primitives": [{
-                    "attributes": {"POSITION": a - 3, "NORMAL": a - 2},
-                    "indices": a - 1,
-                    "material": m.material,
-                    "mode": 4,
+            let positions = root.push(accessor(
+                pv,
+                n,
+                Type::Vec3,
+                ComponentType::F32,
+                Some((lo.to_vec(), hi.to_vec())),
+            ));
+            let normals = root.push(accessor(nv, n, Type::Vec3, ComponentType::F32, None));
+            let indices = root.push(accessor(
+                iv,
+                mesh.triangles.len() * 3,
+                Type::Scalar,
+                ComponentType::U32,
+                None,
+            ));
+            root.push(json::Mesh {
+                extensions: None,
+                extras: Default::default(),
+                name: Some(m.name.clone()),
+                primitives: vec![json::mesh::Primitive {
+                    attributes: [
+                        (Valid(Semantic::Positions), positions),
+                        (Valid(Semantic::Normals), normals),
+                    ]
+                    .into(),
+                    extensions: None,
+                    extras: Default::default(),
+                    indices: Some(indices),
+                    material: Some(index(&m.material)),
+                    mode: Valid(Mode::Triangles),
+                    targets: None,
                 }],
-            }));
-        }
-        if bin.len() > u32::MAX as usize - 1024 {
-            return Err(VizError::InvalidSetting {
-                field: "export",
-                reason: format!("{} bytes of geometry exceed a .glb's 4 GiB", bin.len()),
+                weights: None,
             });
         }
-        let mut nodes: Vec<Value> = self
-            .nodes
-            .iter()
-            .map(|n| {
-                let mut v = json!({ "name": n.name });
-                if let Some(p) = n.pose {
-                    let t = p.translation;
-                    let q = p.rotation.normalize();
-                    v["translation"] = json!([t.x as f32, t.y as f32, t.z as f32]);
-                    let qf = [q.x as f32, q.y as f32, q.z as f32, q.w as f32];
-                    let len = qf.iter().map(|c| c * c).sum::<f32>().sqrt();
-                    v["rotation"] = json!(qf.map(|c| c / len));
-                }
-                if let Some(m) = n.mesh {
-                    v["mesh"] = json!(m);
-                }
-                if !n.children.is_empty() {
-                    v["children"] = json!(n.children);
-                }
-                v
-            })
-            .collect();
+        for n in &self.nodes {
+            let mut node = json::Node {
+                name: Some(n.name.clone()),
+                mesh: n.mesh.as_ref().map(index),
+                children: (!n.children.is_empty()).then(|| n.children.iter().map(index).collect()),
+                ..Default::default()
+            };
+            if let Some(p) = n.pose {
+                let t = p.translation;
+                let q = p.rotation.normalize();
+                node.translation = Some([t.x as f32, t.y as f32, t.z as f32]);
+                let qf = [q.x as f32, q.y as f32, q.z as f32, q.w as f32];
+                let len = qf.iter().map(|c| c * c).sum::<f32>().sqrt();
+                node.rotation = Some(UnitQuaternion(qf.map(|c| c / len)));
+            }
+            root.push(node);
+        }
         let h = std::f32::consts::FRAC_1_SQRT_2;
-        nodes.push(json!({
-            "name": ROOT_NODE,
-            "rotation": [-h, 0.0, 0.0, h],
-            "children": self.roots,
-        }));
-        let root = nodes.len() - 1;
-        let materials: Vec<Value> = self
-            .materials
-            .iter()
-            .map(|m| {
-                json!({
-                    "name": m.name,
-                    "pbrMetallicRoughness": {
-                        "baseColorFactor": m.base_colour,
-                        "metallicFactor": m.metallic,
-                        "roughnessFactor": m.roughness,
-                    },
-                })
-            })
-            .collect();
-        let doc = json!({
-            "asset": {"version": "2.0", "generator": concat!("prefgrasp-geometry ", env!("CARGO_PKG_VERSION"))},
-            "scene": 0,
-            "scenes": [{"name": "grasps", "nodes": [root]}],
-            "nodes": nodes,
-            "meshes": meshes,
-            "materials": materials,
-            "accessors": accessors,
-            "bufferViews": views,
-            "buffers": [{"byteLength": bin.len()}],
+        let top = root.push(json::Node {
+            name: Some(ROOT_NODE.into()),
+            rotation: Some(UnitQuaternion([-h, 0.0, 0.0, h])),
+            children: Some(self.roots.iter().map(index).collect()),
+            ..Default::default()
         });
-        let mut text = serde_json::to_vec(&doc).map_err(|e| VizError::InvalidSetting {
+        let scene = root.push(json::Scene {
+            extensions: None,
+            extras: Default::default(),
+            name: Some("grasps".into()),
+            nodes: vec![top],
+        });
+        root.scene = Some(scene);
+        root.push(json::Buffer {
+            byte_length: bin.len().into(),
+            name: None,
+            uri: None,
+            extensions: None,
+            extras: Default::default(),
+        });
+        let text = root.to_vec().map_err(|e| VizError::InvalidSetting {
             field: "export",
             reason: format!("JSON: {e}"),
         })?;
-        while !text.len().is_multiple_of(4) {
-            text.push(b' ');
+        Glb {
+            header: gltf::binary::Header {
+                magic: *b"glTF",
+                version: 2,
+                // `to_vec` writes the length it computes.
+                length: 0,
+            },
+            json: Cow::Owned(text),
+            bin: Some(Cow::Owned(bin)),
         }
-        let bin_len = bin.len();
-        while !bin.len().is_multiple_of(4) {
-            bin.push(0);
-        }
-        let total = 12 + 8 + text.len() + 8 + bin.len();
-        let mut out = Vec::with_capacity(total);
-        out.extend_from_slice(b"glTF");
-        out.extend_from_slice(&2u32.to_le_bytes());
-        out.extend_from_slice(&(total as u32).to_le_bytes());
-        out.extend_from_slice(&(text.len() as u32).to_le_bytes());
-        out.extend_from_slice(b"JSON");
-        out.extend_from_slice(&text);
-        out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-        out.extend_from_slice(b"BIN\0");
-        out.extend_from_slice(&bin);
-        debug_assert!(bin_len <= bin.len());
-        Ok(out)
+        .to_vec()
+        .map_err(|e| VizError::InvalidSetting {
+            field: "export",
+            reason: format!("GLB: {e}"),
+        })
     }
 
     /// Writes the scene to `path` as a `.glb`.
@@ -782,6 +836,125 @@ mod tests {
                 assert!(p.signed_distance_local(*v).abs() < 1e-12, "{p:?}: {v:?}");
             }
         }
+    }
+
+    /// The `.glb` holds each mesh as it was built (positions and normals
+    /// as `f32`, the triangles' indices, exact bounds) and each material's
+    /// colour: what the typed writer must keep from the hand-built one.
+    #[test]
+    fn the_glb_holds_the_meshes_and_materials_as_built() {
+        let cup = CupGeometry::new(&prefgrasp_geometry::Cup::default()).expect("cup");
+        let bottle = prefgrasp_geometry::MeshGeometry::new(
+            prefgrasp_geometry::tessellate::bottle().expect("bottle"),
+        )
+        .expect("mesh");
+        let mut scene = SceneExport::new(ExportSettings::default()).expect("scene");
+        scene
+            .add_cup(
+                &cup,
+                ExportMaterial::from_rgb("cup", Rgb::new(230, 230, 220)),
+            )
+            .expect("cup");
+        scene
+            .add_object(
+                &bottle,
+                ExportMaterial::from_rgb("bottle", Rgb::new(40, 90, 200)),
+            )
+            .expect("bottle");
+        let bytes = scene.to_glb().expect("glb");
+        assert_eq!(&bytes[..4], b"glTF");
+        assert_eq!(bytes.len() % 4, 0);
+        let u32_at =
+            |o: usize| u32::from_le_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]]);
+        assert_eq!(u32_at(8) as usize, bytes.len());
+        let gltf = gltf::Gltf::from_slice(&bytes).expect("a glb");
+        let blob = gltf.blob.as_ref().expect("binary chunk");
+        let read = |a: &gltf::Accessor| -> Vec<u8> {
+            let v = a.view().expect("view");
+            blob[v.offset()..v.offset() + v.length()].to_vec()
+        };
+        let floats = |b: Vec<u8>| -> Vec<f32> {
+            b.chunks_exact(4)
+                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                .collect()
+        };
+        let meshes: Vec<_> = gltf.meshes().collect();
+        assert_eq!(meshes.len(), scene.meshes.len());
+        // the cup: 5 section edges of 2 rows of 65 (64 facets), 3 bars of
+        // 18 rows (16 rings, the two pole rows) of 33 (32 facets)
+        assert_eq!(
+            scene.meshes[0].mesh.positions.len(),
+            5 * 2 * 65 + 3 * 18 * 33
+        );
+        // the bottle: three vertices per triangle
+        assert_eq!(
+            scene.meshes[1].mesh.positions.len(),
+            3 * bottle.mesh().triangles().len()
+        );
+        for (g, built) in meshes.iter().zip(&scene.meshes) {
+            assert_eq!(g.name(), Some(built.name.as_str()));
+            let p = g.primitives().next().expect("primitive");
+            assert_eq!(p.mode(), gltf::mesh::Mode::Triangles);
+            let pos = p.get(&gltf::Semantic::Positions).expect("positions");
+            let nor = p.get(&gltf::Semantic::Normals).expect("normals");
+            let idx = p.indices().expect("indices");
+            let m = &built.mesh;
+            assert_eq!(
+                (pos.count(), nor.count()),
+                (m.positions.len(), m.normals.len())
+            );
+            assert_eq!(idx.count(), 3 * m.triangles.len());
+            let want: Vec<f32> = m
+                .positions
+                .iter()
+                .flat_map(|v| [v.x as f32, v.y as f32, v.z as f32])
+                .collect();
+            let got = floats(read(&pos));
+            assert_eq!(got, want);
+            for (k, c) in ["min", "max"].iter().enumerate() {
+                let bound = if k == 0 { pos.min() } else { pos.max() }.expect("bounds");
+                let bound: Vec<f32> = bound
+                    .as_array()
+                    .expect("array")
+                    .iter()
+                    .map(|v| v.as_f64().expect("number") as f32)
+                    .collect();
+                for (axis, &b) in bound.iter().enumerate() {
+                    let column = got.iter().skip(axis).step_by(3).copied();
+                    let exact = if k == 0 {
+                        column.fold(f32::INFINITY, f32::min)
+                    } else {
+                        column.fold(f32::NEG_INFINITY, f32::max)
+                    };
+                    assert_eq!(b, exact, "{c} {axis}");
+                }
+            }
+            let normals = floats(read(&nor));
+            for n in normals.chunks_exact(3) {
+                let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+                assert!((len - 1.0).abs() < 1e-6, "{n:?}");
+            }
+            let indices: Vec<u32> = read(&idx)
+                .chunks_exact(4)
+                .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                .collect();
+            assert_eq!(indices, m.triangles.concat());
+            let material = p.material();
+            let ours = &scene.materials[built.material];
+            assert_eq!(material.name(), Some(ours.name.as_str()));
+            let pbr = material.pbr_metallic_roughness();
+            assert_eq!(pbr.base_color_factor(), ours.base_colour);
+            assert_eq!(pbr.metallic_factor(), ours.metallic);
+            assert_eq!(pbr.roughness_factor(), ours.roughness);
+        }
+        // the root turns z up into y up
+        let root = gltf
+            .nodes()
+            .find(|n| n.name() == Some(ROOT_NODE))
+            .expect("root");
+        let h = std::f32::consts::FRAC_1_SQRT_2;
+        assert_eq!(root.transform().decomposed().1, [-h, 0.0, 0.0, h]);
+        assert_eq!(root.children().count(), 2);
     }
 
     #[test]
