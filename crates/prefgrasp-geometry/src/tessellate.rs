@@ -1,5 +1,6 @@
 //! Meshes of solids of revolution ([`MeshObject::lathe`]), capsules
-//! ([`MeshObject::capsule`]), unions of closed meshes
+//! ([`MeshObject::capsule`]), boxes ([`MeshObject::cuboid`]), the shape
+//! primitives ([`Primitive::to_mesh`]), unions of closed meshes
 //! ([`MeshObject::union`]), the cup as a mesh ([`CupSolid::to_mesh`], with
 //! a proven error bound [`CupSolid::tessellation_error`]) and the shipped
 //! bottle ([`bottle`], `examples/objects/bottle.obj`).
@@ -39,6 +40,7 @@ use parry3d_f64::math::{Rotation, Vector};
 use crate::cup::CupSolid;
 use crate::error::{GeometryError, Result};
 use crate::mesh::{MeshObject, MeshSettings, first_use_order};
+use crate::primitive::Primitive;
 
 fn invalid(field: &'static str, reason: String) -> GeometryError {
     GeometryError::InvalidSetting { field, reason }
@@ -231,6 +233,50 @@ impl MeshObject {
         )
     }
 
+    /// The closed mesh of the box `|x| <= h.x, |y| <= h.y, |z| <= h.z`:
+    /// its 8 corners and 12 triangles, two per face, wound outward.
+    ///
+    /// # Errors
+    /// [`GeometryError::InvalidShape`] for a non-finite or non-positive
+    /// half extent.
+    pub fn cuboid(half_extents: Vector) -> Result<Self> {
+        for (axis, h) in half_extents.to_array().into_iter().enumerate() {
+            if !(h.is_finite() && h > 0.0) {
+                return Err(GeometryError::InvalidShape {
+                    what: "box mesh".into(),
+                    field: ["half_extents.x", "half_extents.y", "half_extents.z"][axis],
+                    value: h,
+                });
+            }
+        }
+        // corner i has the sign of bit 0 on x, bit 1 on y, bit 2 on z
+        let vertices = (0..8)
+            .map(|i: u32| {
+                let sign = |bit: u32| if i & (1 << bit) == 0 { -1.0 } else { 1.0 };
+                Vector::new(
+                    sign(0) * half_extents.x,
+                    sign(1) * half_extents.y,
+                    sign(2) * half_extents.z,
+                )
+            })
+            .collect();
+        let triangles = vec![
+            [0, 2, 3],
+            [0, 3, 1], // -z
+            [4, 5, 7],
+            [4, 7, 6], // +z
+            [0, 1, 5],
+            [0, 5, 4], // -y
+            [2, 6, 7],
+            [2, 7, 3], // +y
+            [0, 4, 6],
+            [0, 6, 2], // -x
+            [1, 3, 7],
+            [1, 7, 5], // +x
+        ];
+        Self::from_triangles(vertices, triangles, &MeshSettings::default())
+    }
+
     /// The union of closed meshes as one mesh of several components, their
     /// vertices kept apart (no welding across meshes, so parts that touch
     /// or pass into each other stay separate components); see the
@@ -286,6 +332,54 @@ pub fn capsule_tessellation_error(radius: f64, segments: usize) -> f64 {
     let n = segments as f64;
     let q = segments.div_ceil(4) as f64;
     radius * (1.0 - (PI / n).cos()) + radius * (1.0 - (PI / (4.0 * q)).cos())
+}
+
+impl Primitive {
+    /// The closed mesh of the primitive in its own frame, every vertex on
+    /// its surface: a box as [`MeshObject::cuboid`], a cylinder as the
+    /// [`MeshObject::lathe`] of its rectangle section with `segments`
+    /// azimuths, a capsule or a sphere as [`MeshObject::capsule`].
+    ///
+    /// # Errors
+    /// Those of [`MeshObject::cuboid`], [`MeshObject::lathe`] and
+    /// [`MeshObject::capsule`] (a non-positive size, fewer than 3
+    /// segments).
+    pub fn to_mesh(&self, segments: usize) -> Result<MeshObject> {
+        match *self {
+            Primitive::Box { half_extents } => MeshObject::cuboid(half_extents),
+            Primitive::Cylinder {
+                radius,
+                half_length,
+            } => {
+                for (field, value) in [("radius", radius), ("half_length", half_length)] {
+                    if !(value.is_finite() && value > 0.0) {
+                        return Err(GeometryError::InvalidShape {
+                            what: "cylinder mesh".into(),
+                            field,
+                            value,
+                        });
+                    }
+                }
+                let profile = [
+                    [0.0, -half_length],
+                    [radius, -half_length],
+                    [radius, half_length],
+                    [0.0, half_length],
+                ];
+                MeshObject::lathe(&profile, segments, &MeshSettings::default())
+            }
+            Primitive::Capsule {
+                radius,
+                half_length,
+            } => {
+                let end = Vector::new(0.0, 0.0, half_length);
+                MeshObject::capsule(-end, end, radius, segments)
+            }
+            Primitive::Sphere { radius } => {
+                MeshObject::capsule(Vector::ZERO, Vector::ZERO, radius, segments)
+            }
+        }
+    }
 }
 
 impl CupSolid {

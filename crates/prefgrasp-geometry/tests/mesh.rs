@@ -930,3 +930,76 @@ fn capsule_mesh_is_inscribed_and_convex() {
         Err(GeometryError::NonFinitePoint { .. })
     ));
 }
+
+/// `Primitive::to_mesh` (the tessellation the glTF export uses, issue 29):
+/// closed, every vertex on the primitive's surface, and the hand-worked
+/// volumes of the box (exact) and the cylinder (the inscribed `n`-gon
+/// prism, `n/2 r² sin(2π/n)` times the length).
+#[test]
+fn primitives_tessellate_closed_on_their_surface() {
+    use prefgrasp_geometry::Primitive;
+    let (hx, hy, hz) = (0.01, 0.02, 0.03);
+    let cuboid = Primitive::Box {
+        half_extents: v(hx, hy, hz),
+    };
+    let (r, hl, n) = (0.01, 0.02, 32);
+    let cylinder = Primitive::Cylinder {
+        radius: r,
+        half_length: hl,
+    };
+    let capsule = Primitive::Capsule {
+        radius: r,
+        half_length: hl,
+    };
+    let sphere = Primitive::Sphere { radius: r };
+    for p in [cuboid, cylinder, capsule, sphere] {
+        let m = p.to_mesh(n).expect("mesh");
+        assert!(m.is_closed(), "{p:?}");
+        for q in m.vertices() {
+            assert!(p.signed_distance_local(*q).abs() < 1e-12, "{p:?}: {q:?}");
+        }
+    }
+    let box_mesh = cuboid.to_mesh(n).expect("box");
+    assert_eq!(
+        (box_mesh.vertices().len(), box_mesh.triangles().len()),
+        (8, 12)
+    );
+    assert_abs_diff_eq!(
+        box_mesh.volume().expect("volume"),
+        8.0 * hx * hy * hz,
+        epsilon = 1e-15
+    );
+    let prism = n as f64 / 2.0 * r * r * (std::f64::consts::TAU / n as f64).sin() * 2.0 * hl;
+    assert_abs_diff_eq!(
+        cylinder
+            .to_mesh(n)
+            .expect("cylinder")
+            .volume()
+            .expect("volume"),
+        prism,
+        epsilon = 1e-15
+    );
+    // inscribed: the capsule's and the sphere's meshes hold less than the
+    // solids, but within a few percent at 32 facets
+    for (p, full) in [
+        (
+            capsule,
+            std::f64::consts::PI * r * r * (2.0 * hl + 4.0 / 3.0 * r),
+        ),
+        (sphere, 4.0 / 3.0 * std::f64::consts::PI * r * r * r),
+    ] {
+        let got = p.to_mesh(n).expect("mesh").volume().expect("volume");
+        assert!(got < full && got > 0.97 * full, "{p:?}: {got} of {full}");
+    }
+    let bad = Primitive::Box {
+        half_extents: v(hx, -1.0, hz),
+    };
+    let e = bad.to_mesh(n).expect_err("negative half extent");
+    assert!(e.to_string().contains("half_extents.y"), "{e}");
+    let bad = Primitive::Cylinder {
+        radius: 0.0,
+        half_length: hl,
+    };
+    assert!(bad.to_mesh(n).is_err());
+    assert!(cylinder.to_mesh(2).is_err());
+}

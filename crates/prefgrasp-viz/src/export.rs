@@ -9,19 +9,20 @@
 //!   strategy: `mimic`), at the identity; under that, **one node per link
 //!   of the hand, named after the link** (the URDF link name) and placed at
 //!   the link's pose in the object frame. A link with collision shapes
-//!   carries a mesh: its primitives tessellated in the link frame (boxes
-//!   exactly, cylinders, capsules and spheres with
-//!   [`ExportSettings::segments`] facets around and
-//!   [`ExportSettings::rings`] rings from pole to pole). Meshes are not
-//!   loaded: links whose collisions are meshes are exported as the capsules
-//!   that stand in for them ([`prefgrasp_geometry::shapes`]).
-//! - A node `cup` with the cup tessellated: the body as a surface of
-//!   revolution of its cross-section (outer side, rim, inner side, floor,
-//!   bottom) and the handle's three bars as capsules.
+//!   carries a mesh: its primitives tessellated in the link frame by
+//!   [`Primitive::to_mesh`] (boxes exactly; cylinders, capsules and
+//!   spheres with [`ExportSettings::segments`] facets around). Meshes are
+//!   not loaded: links whose collisions are meshes are exported as the
+//!   capsules that stand in for them ([`prefgrasp_geometry::shapes`]).
+//! - A node `cup` with the cup tessellated by [`CupSolid::to_mesh`](prefgrasp_geometry::CupSolid::to_mesh): the
+//!   body as the surface of revolution of its cross-section and the
+//!   handle's three bars as capsules.
+//! - A node `object` for a mesh object, its triangles as they are.
 //! - One material per hand (per strategy) and one for the cup:
 //!   metallic-roughness with a base colour.
 //!
-//! Every mesh has positions, unit normals and `u32` triangle indices
+//! Every mesh has positions, unit normals (smooth across edges sharper
+//! than [`CREASE_DEGREES`], flat otherwise) and `u32` triangle indices
 //! (counter-clockwise seen from outside), one binary buffer, and exact
 //! position bounds; the Khronos glTF validator reports no error on it
 //! (checked by `.ci/run`).
@@ -35,7 +36,7 @@ use gltf::json::buffer::Target;
 use gltf::json::mesh::{Mode, Semantic};
 use gltf::json::scene::UnitQuaternion;
 use gltf::json::validation::Checked::Valid;
-use parry3d_f64::math::{Pose, Rotation, Vector};
+use parry3d_f64::math::{Pose, Vector};
 use prefgrasp_kinematics::Hand;
 use prefgrasp_kinematics::model::LinkPoses;
 use serde::{Deserialize, Serialize};
@@ -44,6 +45,7 @@ use std::borrow::Cow;
 use crate::error::{Result, VizError};
 use crate::picture::Rgb;
 use prefgrasp_geometry::CupGeometry;
+
 use prefgrasp_geometry::HandShapes;
 use prefgrasp_geometry::MeshObject;
 use prefgrasp_geometry::ObjectRef;
@@ -54,19 +56,16 @@ use prefgrasp_geometry::check_pose;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ExportSettings {
-    /// Facets around round shapes (at least 3).
+    /// Facets around round shapes (at least 3); a capsule's or a sphere's
+    /// quarter circles have `ceil(segments / 4)` steps
+    /// ([`MeshObject::capsule`]).
     pub segments: usize,
-    /// Rings from pole to pole of spheres and capsules (even, at least 2).
-    pub rings: usize,
 }
 
 impl Default for ExportSettings {
-    /// 32 facets around, 16 rings.
+    /// 32 facets around (8 steps on a quarter circle).
     fn default() -> Self {
-        Self {
-            segments: 32,
-            rings: 16,
-        }
+        Self { segments: 32 }
     }
 }
 
@@ -74,18 +73,12 @@ impl ExportSettings {
     /// Checks the settings.
     ///
     /// # Errors
-    /// [`VizError::InvalidSetting`] (`export.segments`, `export.rings`).
+    /// [`VizError::InvalidSetting`] (`export.segments`).
     pub fn validate(&self) -> Result<()> {
         if !(3..=1024).contains(&self.segments) {
             return Err(VizError::InvalidSetting {
                 field: "export.segments",
                 reason: format!("{} must be in 3..=1024", self.segments),
-            });
-        }
-        if !(2..=1024).contains(&self.rings) || !self.rings.is_multiple_of(2) {
-            return Err(VizError::InvalidSetting {
-                field: "export.rings",
-                reason: format!("{} must be even and in 2..=1024", self.rings),
             });
         }
         Ok(())
@@ -152,43 +145,59 @@ pub struct TriangleMesh {
 }
 
 impl TriangleMesh {
-    /// Appends a grid of rows of `(position, normal)`: quads between
-    /// consecutive rows, each split into two triangles; triangles of zero
-    /// area (at poles and axis points) are left out and the others wound
-    /// counter-clockwise around the vertices' normals.
-    fn grid(&mut self, rows: &[Vec<(Vector, Vector)>]) {
-        let base = self.positions.len() as u32;
-        let cols = rows.first().map_or(0, Vec::len);
-        for row in rows {
-            for &(p, n) in row {
-                self.positions.push(p);
-                self.normals.push(n);
+    /// The triangles of a closed mesh with a normal at each corner: the
+    /// mean of the unit normals of the triangles around the corner's vertex
+    /// that turn less than [`CREASE_DEGREES`] from the corner's own
+    /// triangle, each weighted by its angle at the vertex (so that how a
+    /// surface is cut into triangles does not tilt the normal: a
+    /// cylinder's side normals are radial). Round surfaces come out smooth,
+    /// box edges and the cup's rim sharp. Corners of one vertex with the
+    /// same normal share one vertex of the result.
+    pub fn smooth(mesh: &MeshObject) -> Self {
+        let v = mesh.vertices();
+        let faces: Vec<Vector> = mesh
+            .triangles()
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| v[i as usize]);
+                (b - a).cross(c - a).normalize_or_zero()
+            })
+            .collect();
+        // (triangle, its angle there) around each vertex
+        let mut around: Vec<Vec<(usize, f64)>> = vec![Vec::new(); v.len()];
+        for (f, t) in mesh.triangles().iter().enumerate() {
+            for j in 0..3 {
+                let p = v[t[j] as usize];
+                let (a, b) = (
+                    v[t[(j + 1) % 3] as usize] - p,
+                    v[t[(j + 2) % 3] as usize] - p,
+                );
+                around[t[j] as usize].push((f, a.angle_between(b)));
             }
         }
-        let at = |r: usize, c: usize| base + (r * cols + c) as u32;
-        for r in 0..rows.len().saturating_sub(1) {
-            for c in 0..cols.saturating_sub(1) {
-                let q = [at(r, c), at(r + 1, c), at(r + 1, c + 1), at(r, c + 1)];
-                self.triangle([q[0], q[1], q[2]]);
-                self.triangle([q[0], q[2], q[3]]);
-            }
+        let crease = CREASE_DEGREES.to_radians().cos();
+        let mut m = Self::default();
+        let mut made: std::collections::HashMap<(u32, [u64; 3]), u32> =
+            std::collections::HashMap::new();
+        for (f, t) in mesh.triangles().iter().enumerate() {
+            let own = faces[f];
+            let corner = t.map(|i| {
+                let n: Vector = around[i as usize]
+                    .iter()
+                    .filter(|&&(g, _)| faces[g].dot(own) >= crease)
+                    .map(|&(g, angle)| faces[g] * angle)
+                    .sum();
+                let n = n.normalize_or(own);
+                let key = (i, n.to_array().map(f64::to_bits));
+                *made.entry(key).or_insert_with(|| {
+                    m.positions.push(v[i as usize]);
+                    m.normals.push(n);
+                    (m.positions.len() - 1) as u32
+                })
+            });
+            m.triangles.push(corner);
         }
-    }
-
-    fn triangle(&mut self, mut t: [u32; 3]) {
-        let p = t.map(|i| self.positions[i as usize]);
-        let g = (p[1] - p[0]).cross(p[2] - p[0]);
-        let scale = (p[1] - p[0])
-            .length_squared()
-            .max((p[2] - p[0]).length_squared());
-        if g.length_squared() <= 1e-18 * scale * scale || scale == 0.0 {
-            return;
-        }
-        let n: Vector = t.iter().map(|&i| self.normals[i as usize]).sum();
-        if g.dot(n) < 0.0 {
-            t.swap(1, 2);
-        }
-        self.triangles.push(t);
+        m
     }
 
     /// Appends another mesh moved by `pose`.
@@ -206,110 +215,16 @@ impl TriangleMesh {
             .extend(other.triangles.iter().map(|t| t.map(|i| i + base)));
     }
 
-    /// The tessellation of a primitive in its own frame.
-    pub fn primitive(p: &Primitive, settings: &ExportSettings) -> Self {
-        let mut m = Self::default();
-        let seg = settings.segments;
-        let around = |k: usize| {
-            let a = 2.0 * std::f64::consts::PI * k as f64 / seg as f64;
-            (a.cos(), a.sin())
-        };
-        match *p {
-            Primitive::Box { half_extents: h } => {
-                for axis in 0..3 {
-                    for sign in [-1.0, 1.0] {
-                        let mut n = Vector::ZERO;
-                        n[axis] = sign;
-                        let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
-                        let corner = |a: f64, b: f64| {
-                            let mut q = n * h[axis];
-                            q[u] = a * h[u];
-                            q[v] = b * h[v];
-                            (q, n)
-                        };
-                        m.grid(&[
-                            vec![corner(-1.0, -1.0), corner(1.0, -1.0)],
-                            vec![corner(-1.0, 1.0), corner(1.0, 1.0)],
-                        ]);
-                    }
-                }
-            }
-            Primitive::Cylinder {
-                radius,
-                half_length,
-            } => {
-                let ring = |z: f64| -> Vec<(Vector, Vector)> {
-                    (0..=seg)
-                        .map(|k| {
-                            let (c, s) = around(k);
-                            (
-                                Vector::new(radius * c, radius * s, z),
-                                Vector::new(c, s, 0.0),
-                            )
-                        })
-                        .collect()
-                };
-                m.grid(&[ring(-half_length), ring(half_length)]);
-                for sign in [-1.0, 1.0] {
-                    let n = Vector::Z * sign;
-                    let z = sign * half_length;
-                    let rim: Vec<(Vector, Vector)> = (0..=seg)
-                        .map(|k| {
-                            let (c, s) = around(k);
-                            (Vector::new(radius * c, radius * s, z), n)
-                        })
-                        .collect();
-                    let centre = vec![(Vector::new(0.0, 0.0, z), n); seg + 1];
-                    m.grid(&[centre, rim]);
-                }
-            }
-            Primitive::Sphere { radius } => {
-                m.rounded(radius, 0.0, settings);
-            }
-            Primitive::Capsule {
-                radius,
-                half_length,
-            } => {
-                m.rounded(radius, half_length, settings);
-            }
-        }
-        m
+    /// A primitive in its own frame: [`Primitive::to_mesh`] with
+    /// [`ExportSettings::segments`], shaded by [`TriangleMesh::smooth`].
+    ///
+    /// # Errors
+    /// [`VizError::Geometry`] for a primitive [`Primitive::to_mesh`]
+    /// rejects (a non-positive or non-finite size).
+    pub fn primitive(p: &Primitive, settings: &ExportSettings) -> Result<Self> {
+        Ok(Self::smooth(&p.to_mesh(settings.segments)?))
     }
 
-    /// A capsule along z (a sphere for `half_length` 0).
-    fn rounded(&mut self, radius: f64, half_length: f64, settings: &ExportSettings) {
-        let (seg, rings) = (settings.segments, settings.rings);
-        let mut rows = Vec::with_capacity(rings + 2);
-        let row = |polar: f64, offset: f64| {
-            let (sp, cp) = polar.sin_cos();
-            (0..=seg)
-                .map(|k| {
-                    let a = 2.0 * std::f64::consts::PI * k as f64 / seg as f64;
-                    let n = Vector::new(sp * a.cos(), sp * a.sin(), cp);
-                    (n * radius + Vector::Z * offset, n)
-                })
-                .collect::<Vec<_>>()
-        };
-        let half = rings / 2;
-        for k in 0..=half {
-            rows.push(row(
-                std::f64::consts::PI * k as f64 / rings as f64,
-                half_length,
-            ));
-        }
-        for k in half..=rings {
-            if k == half && half_length == 0.0 {
-                continue;
-            }
-            rows.push(row(
-                std::f64::consts::PI * k as f64 / rings as f64,
-                -half_length,
-            ));
-        }
-        self.grid(&rows);
-    }
-
-    /// The tessellation of the cup (object frame).
     /// A mesh object as it is: its triangles, each with its own three
     /// vertices and the face normal (flat shading, sharp edges kept).
     pub fn mesh(mesh: &MeshObject) -> Self {
@@ -326,53 +241,21 @@ impl TriangleMesh {
         m
     }
 
-    /// The cup, tessellated with [`ExportSettings::segments`].
-    pub fn cup(cup: &CupGeometry, settings: &ExportSettings) -> Self {
-        let s = &cup.solid;
-        let seg = settings.segments.max(8) * 2;
-        let mut m = Self::default();
-        let (r, ri, h, f) = (s.radius, s.inner_radius, s.height, s.floor);
-        // the cross-section's edges in (r, z) with their outward normals
-        let section: [([f64; 2], [f64; 2], [f64; 2]); 5] = [
-            ([r, 0.0], [r, h], [1.0, 0.0]),
-            ([r, h], [ri, h], [0.0, 1.0]),
-            ([ri, h], [ri, f], [-1.0, 0.0]),
-            ([ri, f], [0.0, f], [0.0, 1.0]),
-            ([0.0, 0.0], [r, 0.0], [0.0, -1.0]),
-        ];
-        let az0 = cup.cup.handle_azimuth;
-        for (a, b, n) in section {
-            let ring = |q: [f64; 2]| -> Vec<(Vector, Vector)> {
-                (0..=seg)
-                    .map(|k| {
-                        let az = az0 + 2.0 * std::f64::consts::PI * k as f64 / seg as f64;
-                        let e = Vector::new(az.cos(), az.sin(), 0.0);
-                        (e * q[0] + Vector::Z * q[1], e * n[0] + Vector::Z * n[1])
-                    })
-                    .collect()
-            };
-            m.grid(&[ring(a), ring(b)]);
-        }
-        for (a, b) in s.handle {
-            let axis = b - a;
-            let len = axis.length();
-            let rot = if len > 0.0 {
-                Rotation::from_rotation_arc(Vector::Z, axis / len)
-            } else {
-                Rotation::IDENTITY
-            };
-            let bar = Self::primitive(
-                &Primitive::Capsule {
-                    radius: s.handle_radius,
-                    half_length: 0.5 * len,
-                },
-                settings,
-            );
-            m.append(&bar, &Pose::from_parts(0.5 * (a + b), rot));
-        }
-        m
+    /// The cup (object frame): [`CupSolid::to_mesh`](prefgrasp_geometry::CupSolid::to_mesh) with
+    /// [`ExportSettings::segments`], shaded by [`TriangleMesh::smooth`].
+    ///
+    /// # Errors
+    /// [`VizError::Geometry`] from [`CupSolid::to_mesh`](prefgrasp_geometry::CupSolid::to_mesh) (none expected
+    /// for valid settings).
+    pub fn cup(cup: &CupGeometry, settings: &ExportSettings) -> Result<Self> {
+        Ok(Self::smooth(&cup.solid.to_mesh(settings.segments)?))
     }
 }
+
+/// Edges whose two triangles turn more than this (degrees) are shaded
+/// sharp by [`TriangleMesh::smooth`]: a 90° box edge or cup rim is, the
+/// 11.25° steps of 32 facets are not.
+pub const CREASE_DEGREES: f64 = 30.0;
 
 struct MeshEntry {
     name: String,
@@ -450,7 +333,8 @@ impl SceneExport {
     /// link of `hand`; [`VizError::InvalidPose`] (`link`) for a NaN,
     /// infinite or non-unit link pose; [`VizError::NoShapes`] when
     /// `shapes` belong to another hand; [`VizError::InvalidSetting`]
-    /// for a material outside `[0, 1]`. Nothing is added then.
+    /// for a material outside `[0, 1]`; [`VizError::Geometry`] for a shape
+    /// [`Primitive::to_mesh`] rejects. Nothing is added then.
     pub fn add_hand(
         &mut self,
         name: &str,
@@ -474,16 +358,21 @@ impl SceneExport {
                 hand: format!("{} (the shapes belong to another hand)", hand.name()),
             });
         }
-        let mat = self.material(material)?;
-        let mut children = Vec::with_capacity(links.len());
-        for (i, link) in links.iter().enumerate() {
+        // every link's mesh first, so that nothing is added on an error
+        let mut link_meshes = Vec::with_capacity(links.len());
+        for i in 0..links.len() {
             let mut mesh = TriangleMesh::default();
             for s in shapes.shapes.iter().filter(|s| s.link == i) {
                 mesh.append(
-                    &TriangleMesh::primitive(&s.primitive, &self.settings),
+                    &TriangleMesh::primitive(&s.primitive, &self.settings)?,
                     &s.origin,
                 );
             }
+            link_meshes.push(mesh);
+        }
+        let mat = self.material(material)?;
+        let mut children = Vec::with_capacity(links.len());
+        for ((i, link), mesh) in links.iter().enumerate().zip(link_meshes) {
             let mesh = if mesh.triangles.is_empty() {
                 None
             } else {
@@ -515,12 +404,14 @@ impl SceneExport {
     /// Adds the cup as a node `cup` at the object-frame origin.
     ///
     /// # Errors
-    /// [`VizError::InvalidSetting`] for a material outside `[0, 1]`.
+    /// [`VizError::InvalidSetting`] for a material outside `[0, 1]`;
+    /// [`VizError::Geometry`] from [`CupSolid::to_mesh`](prefgrasp_geometry::CupSolid::to_mesh).
     pub fn add_cup(&mut self, cup: &CupGeometry, material: ExportMaterial) -> Result<&mut Self> {
+        let mesh = TriangleMesh::cup(cup, &self.settings)?;
         let mat = self.material(material)?;
         self.meshes.push(MeshEntry {
             name: "cup".into(),
-            mesh: TriangleMesh::cup(cup, &self.settings),
+            mesh,
             material: mat,
         });
         self.nodes.push(NodeEntry {
@@ -830,7 +721,7 @@ mod tests {
                 half_extents: Vector::new(0.01, 0.02, 0.03),
             },
         ] {
-            let m = TriangleMesh::primitive(&p, &s);
+            let m = TriangleMesh::primitive(&p, &s).expect("mesh");
             closed_and_outward(&m, Vector::ZERO);
             for v in &m.positions {
                 assert!(p.signed_distance_local(*v).abs() < 1e-12, "{p:?}: {v:?}");
@@ -880,11 +771,12 @@ mod tests {
         };
         let meshes: Vec<_> = gltf.meshes().collect();
         assert_eq!(meshes.len(), scene.meshes.len());
-        // the cup: 5 section edges of 2 rows of 65 (64 facets), 3 bars of
-        // 18 rows (16 rings, the two pole rows) of 33 (32 facets)
+        // the cup: the body's 4 rings of 32 azimuths, each on a 90° edge
+        // (two normals), and its 2 poles; 3 bars of 16 rings (8 steps a
+        // quarter circle) of 32, smooth, and 2 poles each
         assert_eq!(
             scene.meshes[0].mesh.positions.len(),
-            5 * 2 * 65 + 3 * 18 * 33
+            2 * 4 * 32 + 2 + 3 * (16 * 32 + 2)
         );
         // the bottle: three vertices per triangle
         assert_eq!(
@@ -957,20 +849,48 @@ mod tests {
         assert_eq!(root.children().count(), 2);
     }
 
+    /// A box keeps its edges sharp (3 vertices a corner, each with its
+    /// face's normal); a cylinder's side is smooth (its normals radial).
+    #[test]
+    fn smooth_normals_keep_creases() {
+        let s = ExportSettings::default();
+        let b = TriangleMesh::primitive(
+            &Primitive::Box {
+                half_extents: Vector::new(0.01, 0.02, 0.03),
+            },
+            &s,
+        )
+        .expect("box");
+        assert_eq!((b.positions.len(), b.triangles.len()), (24, 12));
+        for n in &b.normals {
+            let a = n.abs();
+            assert_eq!(a.x + a.y + a.z, 1.0, "{n:?}");
+        }
+        let (r, hl) = (0.01, 0.02);
+        let c = TriangleMesh::primitive(
+            &Primitive::Cylinder {
+                radius: r,
+                half_length: hl,
+            },
+            &s,
+        )
+        .expect("cylinder");
+        // the side's 2 rings and the caps' 2 rings of 32, and the 2 poles
+        assert_eq!(c.positions.len(), 4 * 32 + 2);
+        for (p, n) in c.positions.iter().zip(&c.normals) {
+            if n.z.abs() < 0.5 {
+                let radial = Vector::new(p.x, p.y, 0.0) / r;
+                assert!((*n - radial).length() < 1e-9, "{p:?} {n:?}");
+            } else {
+                assert_eq!(n.z.abs(), 1.0, "{p:?} {n:?}");
+            }
+        }
+    }
+
     #[test]
     fn bad_settings_are_named() {
-        let e = SceneExport::new(ExportSettings {
-            segments: 2,
-            rings: 4,
-        })
-        .expect_err("segments");
+        let e = SceneExport::new(ExportSettings { segments: 2 }).expect_err("segments");
         assert!(e.to_string().contains("export.segments"), "{e}");
-        let e = SceneExport::new(ExportSettings {
-            segments: 8,
-            rings: 5,
-        })
-        .expect_err("rings");
-        assert!(e.to_string().contains("export.rings"), "{e}");
         let empty = SceneExport::new(ExportSettings::default()).expect("scene");
         assert!(empty.to_glb().is_err());
     }
