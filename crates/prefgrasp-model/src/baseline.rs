@@ -10,8 +10,7 @@ use crate::dataset::{RankingDataset, SplitFractions};
 use crate::error::{ModelError, Result, invalid};
 use crate::history::{EpochRecord, History, Method, Progress, TrainingOutcome};
 use crate::model::PreferenceModel;
-use crate::optim::Optimizer;
-use crate::train::{EvalSet, Loss, TrainConfig, Trainer};
+use crate::train::{EvalSet, TrainConfig, Trainer};
 
 /// Settings of the baseline trainer. `Default` matches the SMU protocol:
 /// 20 epochs of 200 iterations, 70 / 15 / 15.
@@ -45,43 +44,16 @@ impl Default for BaselineConfig {
     }
 }
 
-impl BaselineConfig {
-    /// Sets [`BaselineConfig::epochs`].
-    pub fn epochs(mut self, epochs: usize) -> Self {
-        self.epochs = epochs;
-        self
-    }
-    /// Sets [`BaselineConfig::iterations_per_epoch`].
-    pub fn iterations_per_epoch(mut self, iterations: usize) -> Self {
-        self.iterations_per_epoch = iterations;
-        self
-    }
-    /// Sets [`BaselineConfig::fractions`].
-    pub fn fractions(mut self, fractions: SplitFractions) -> Self {
-        self.fractions = fractions;
-        self
-    }
-    /// Sets [`BaselineConfig::train`].
-    pub fn train(mut self, train: TrainConfig) -> Self {
-        self.train = train;
-        self
-    }
-    /// Sets the loss of [`BaselineConfig::train`].
-    pub fn loss(mut self, loss: Loss) -> Self {
-        self.train.loss = loss;
-        self
-    }
-    /// Sets the optimiser of [`BaselineConfig::train`].
-    pub fn optimizer(mut self, optimizer: Optimizer) -> Self {
-        self.train.optimizer = optimizer;
-        self
-    }
-    /// Sets [`BaselineConfig::seed`].
-    pub fn seed(mut self, seed: u64) -> Self {
-        self.seed = seed;
-        self
-    }
+setters!(BaselineConfig {
+    epochs: usize,
+    iterations_per_epoch: usize,
+    fractions: SplitFractions,
+    train: TrainConfig,
+    seed: u64,
+});
+setters!(BaselineConfig: train);
 
+impl BaselineConfig {
     /// Checks every field.
     ///
     /// # Errors

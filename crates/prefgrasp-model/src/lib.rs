@@ -1,5 +1,8 @@
 #![doc = include_str!("../README.md")]
 
+#[macro_use]
+mod setters;
+
 pub mod adapt;
 pub mod baseline;
 pub mod dataset;

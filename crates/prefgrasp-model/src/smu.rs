@@ -31,8 +31,7 @@ use crate::history::{
 };
 use crate::model::PreferenceModel;
 use crate::network::Network;
-use crate::optim::Optimizer;
-use crate::train::{EvalSet, Loss, TrainConfig, Trainer};
+use crate::train::{EvalSet, TrainConfig, Trainer};
 
 /// How SMU evaluates its candidate pool.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -152,83 +151,24 @@ impl Default for SmuConfig {
     }
 }
 
-impl SmuConfig {
-    /// Sets [`SmuConfig::metric`].
-    pub fn metric(mut self, metric: SmuMetric) -> Self {
-        self.metric = metric;
-        self
-    }
-    /// Sets [`SmuConfig::stages`].
-    pub fn stages(mut self, stages: usize) -> Self {
-        self.stages = stages;
-        self
-    }
-    /// Sets [`SmuConfig::iterations_per_stage`].
-    pub fn iterations_per_stage(mut self, iterations: usize) -> Self {
-        self.iterations_per_stage = iterations;
-        self
-    }
-    /// Sets [`SmuConfig::snapshot_every`].
-    pub fn snapshot_every(mut self, n: usize) -> Self {
-        self.snapshot_every = n;
-        self
-    }
-    /// Sets [`SmuConfig::epsilon`].
-    pub fn epsilon(mut self, epsilon: f64) -> Self {
-        self.epsilon = epsilon;
-        self
-    }
-    /// Sets [`SmuConfig::kl_threshold`].
-    pub fn kl_threshold(mut self, threshold: f64) -> Self {
-        self.kl_threshold = threshold;
-        self
-    }
-    /// Sets [`SmuConfig::kl_floor`].
-    pub fn kl_floor(mut self, floor: f64) -> Self {
-        self.kl_floor = floor;
-        self
-    }
-    /// Sets [`SmuConfig::kl_reference`].
-    pub fn kl_reference(mut self, reference: KlReference) -> Self {
-        self.kl_reference = reference;
-        self
-    }
-    /// Sets [`SmuConfig::kl_in_first_stage`].
-    pub fn kl_in_first_stage(mut self, on: bool) -> Self {
-        self.kl_in_first_stage = on;
-        self
-    }
-    /// Sets [`SmuConfig::validation_step`].
-    pub fn validation_step(mut self, on: Option<bool>) -> Self {
-        self.validation_step = on;
-        self
-    }
-    /// Sets [`SmuConfig::reset_optimizer`].
-    pub fn reset_optimizer(mut self, on: bool) -> Self {
-        self.reset_optimizer = on;
-        self
-    }
-    /// Sets [`SmuConfig::train`].
-    pub fn train(mut self, train: TrainConfig) -> Self {
-        self.train = train;
-        self
-    }
-    /// Sets the loss of [`SmuConfig::train`].
-    pub fn loss(mut self, loss: Loss) -> Self {
-        self.train.loss = loss;
-        self
-    }
-    /// Sets the optimiser of [`SmuConfig::train`].
-    pub fn optimizer(mut self, optimizer: Optimizer) -> Self {
-        self.train.optimizer = optimizer;
-        self
-    }
-    /// Sets [`SmuConfig::seed`].
-    pub fn seed(mut self, seed: u64) -> Self {
-        self.seed = seed;
-        self
-    }
+setters!(SmuConfig {
+    metric: SmuMetric,
+    stages: usize,
+    iterations_per_stage: usize,
+    snapshot_every: usize,
+    epsilon: f64,
+    kl_threshold: f64,
+    kl_floor: f64,
+    kl_reference: KlReference,
+    kl_in_first_stage: bool,
+    validation_step: Option<bool>,
+    reset_optimizer: bool,
+    train: TrainConfig,
+    seed: u64,
+});
+setters!(SmuConfig: train);
 
+impl SmuConfig {
     /// Checks every field.
     ///
     /// # Errors
@@ -509,6 +449,7 @@ pub fn weight_kl(reference: &Network, current: &Network, floor: f64) -> Result<f
 mod tests {
     use super::*;
     use crate::network::Architecture;
+    use crate::optim::Optimizer;
     use approx::assert_abs_diff_eq;
 
     #[test]
