@@ -31,7 +31,7 @@ use prefgrasp_model::{
     SmuMetric, SplitFractions, Stability,
 };
 use prefgrasp_transfer::{
-    EnhanceVariant, RefineConfig, Transfer, TransferMethod, transfer_and_refine,
+    EnhanceVariant, RefineConfig, Transfer, TransferMethod, refine_on, transfer_and_refine,
 };
 use serde::{Deserialize, Serialize};
 
@@ -397,22 +397,9 @@ fn run_task_with(
             Some((_, ts)) => {
                 // `transfer_and_refine` on the given target split.
                 let start = method.transfer(&learned)?;
-                let test = data.target.subset(&ts.refine.test)?;
-                let after_transfer = start.evaluate(&test)?;
-                let outcome = rc.smu.fit(&start, &data.target, &ts.refine)?;
-                let epochs = outcome
-                    .history
-                    .epochs
-                    .iter()
-                    .filter_map(|e| e.test)
-                    .collect();
-                prefgrasp_transfer::RefineReport {
-                    method: method.name(),
-                    after_transfer,
-                    epochs,
-                    outcome,
-                    split: ts.clone(),
-                }
+                let mut report = refine_on(&start, &data.target, ts.clone(), &rc)?;
+                report.method = method.name();
+                report
             }
         };
         let curve = report.accuracy_curve();

@@ -11,7 +11,7 @@ pub use methods::{
     Direct, EnhanceVariant, EnhancedWeights, LayerSelection, NegativeWeights, PositiveWeights,
     Transfer, TransferMethod, TransferSettings, check_same_shape, map_layers, transfer_onto,
 };
-pub use refine::{RefineConfig, RefineReport, TargetSplit, refine, transfer_and_refine};
+pub use refine::{RefineConfig, RefineReport, TargetSplit, refine, refine_on, transfer_and_refine};
 
 /// The most used items of this crate.
 pub mod prelude {

@@ -207,6 +207,24 @@ pub fn refine(
     config: &RefineConfig,
 ) -> Result<RefineReport> {
     let split = config.target_split(target.len())?;
+    refine_on(model, target, split, config)
+}
+
+/// Refines `model` on a given division of `target` (the study's command
+/// hold-out gives its own): [`RefineConfig::smu`] fitted on `split.refine`,
+/// with test metrics on `split.refine.test` before and after each epoch.
+/// [`refine`] is this on [`RefineConfig::target_split`].
+///
+/// # Errors
+/// As [`transfer_and_refine`] (indices of `split` past `target` among
+/// them).
+pub fn refine_on(
+    model: &PreferenceModel,
+    target: &RankingDataset,
+    split: TargetSplit,
+    config: &RefineConfig,
+) -> Result<RefineReport> {
+    config.validate()?;
     let test = target.subset(&split.refine.test)?;
     let after_transfer = model.evaluate(&test)?;
     let outcome = config.smu.fit(model, target, &split.refine)?;

@@ -351,3 +351,41 @@ fn refine_reports_accuracy_before_and_after_each_epoch() {
         "deterministic"
     );
 }
+
+/// `refine_on` (what the study's command hold-out calls with its own
+/// division, issue 29) is `refine` on the division `refine` draws: the
+/// same model to the bit and the same metrics; on another division it
+/// trains and tests on that one.
+#[test]
+fn refine_on_the_drawn_split_is_refine() {
+    let data = LinearUtilityProblem::default()
+        .examples(200)
+        .noise(0.2)
+        .generate(4)
+        .expect("data");
+    let m = model(2);
+    let cfg = RefineConfig::default().smu(SmuConfig::default().stages(2).iterations_per_stage(40));
+    let r = refine(&m, &data, &cfg).expect("refine");
+    let split = cfg.target_split(data.len()).expect("split");
+    let on = prefgrasp_transfer::refine_on(&m, &data, split, &cfg).expect("refine_on");
+    assert_eq!(
+        on.outcome.model.network().parameters(),
+        r.outcome.model.network().parameters()
+    );
+    assert_eq!(on.after_transfer, r.after_transfer);
+    assert_eq!(on.epochs, r.epochs);
+    assert_eq!(on.split, r.split);
+    let other = cfg
+        .clone()
+        .seed(11)
+        .target_split(data.len())
+        .expect("split");
+    assert_ne!(other, r.split);
+    let on = prefgrasp_transfer::refine_on(&m, &data, other.clone(), &cfg).expect("refine_on");
+    assert_eq!(on.split, other);
+    assert_eq!(on.after_transfer.examples, other.refine.test.len());
+    assert_ne!(
+        on.outcome.model.network().parameters(),
+        r.outcome.model.network().parameters()
+    );
+}
