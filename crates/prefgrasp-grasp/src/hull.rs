@@ -33,6 +33,20 @@ fn sub(a: &[f64; D], b: &[f64; D]) -> [f64; D] {
     out
 }
 
+/// Takes from `d` its components along the orthonormal `basis`, in
+/// order, and then once more (Gram-Schmidt with one reorthogonalisation:
+/// the second pass removes what rounding left of the first).
+fn orthogonalise(d: &mut [f64; D], basis: &[[f64; D]]) {
+    for _ in 0..2 {
+        for b in basis {
+            let f = dot(d, b);
+            for k in 0..D {
+                d[k] -= f * b[k];
+            }
+        }
+    }
+}
+
 /// Row-reduces `rows` (each of length D) in place with partial pivoting and
 /// returns the rank found above `tol` (relative to the largest entry).
 fn rank(rows: &mut [[f64; D]], tol: f64) -> usize {
@@ -90,14 +104,7 @@ fn plane_normal(points: &[[f64; D]], vertices: &[usize; D]) -> Option<[f64; D]> 
         let mut d = sub(&points[v], o);
         let len0 = dot(&d, &d).sqrt();
         scale = scale.max(len0);
-        for _ in 0..2 {
-            for b in &store[..m] {
-                let f = dot(&d, b);
-                for k in 0..D {
-                    d[k] -= f * b[k];
-                }
-            }
-        }
+        orthogonalise(&mut d, &store[..m]);
         let len = dot(&d, &d).sqrt();
         if len.is_nan() || len <= 1e-12 * scale.max(1e-300) {
             return None;
@@ -117,14 +124,7 @@ fn plane_normal(points: &[[f64; D]], vertices: &[usize; D]) -> Option<[f64; D]> 
         .map(|(k, _)| k)?;
     let mut n = [0.0; D];
     n[axis] = 1.0;
-    for _ in 0..2 {
-        for b in basis {
-            let f = dot(&n, b);
-            for k in 0..D {
-                n[k] -= f * b[k];
-            }
-        }
-    }
+    orthogonalise(&mut n, basis);
     let len = dot(&n, &n).sqrt();
     if len.is_nan() || len <= 1e-9 {
         return None;
@@ -202,14 +202,7 @@ fn quickhull(points: &[[f64; D]], eps: f64, nearest_first: bool) -> Option<(Vec<
                 continue;
             }
             let mut d = sub(p, o);
-            for _ in 0..2 {
-                for b in &basis {
-                    let f = dot(&d, b);
-                    for k in 0..D {
-                        d[k] -= f * b[k];
-                    }
-                }
-            }
+            orthogonalise(&mut d, &basis);
             let len = dot(&d, &d).sqrt();
             if best.as_ref().is_none_or(|(_, l, _)| len > *l) {
                 best = Some((i, len, d));
