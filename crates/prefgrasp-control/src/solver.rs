@@ -278,6 +278,31 @@ pub struct SolveReport {
     pub elapsed: Duration,
 }
 
+/// The tasks' posterior `P_b(x)` (eq. 8) and, with `jacobian`, its
+/// Jacobian, passed to `f` (the Jacobian empty without): in stack buffers
+/// for up to `P` tasks (`J` with the Jacobian), the usual few, and on the
+/// heap for more.
+fn with_posterior<const P: usize, const J: usize, R>(
+    model: &GaussianTaskModel,
+    x: &Attr,
+    jacobian: bool,
+    f: impl FnOnce(&[f64], &[Attr]) -> R,
+) -> R {
+    let nb = model.task_count();
+    let nj = if jacobian { nb } else { 0 };
+    let (mut ps, mut js) = ([0.0; P], [[0.0; DIM]; J]);
+    let (mut ph, mut jh);
+    let (p, j): (&mut [f64], &mut [Attr]) = if nb <= P && nj <= J {
+        (&mut ps[..nb], &mut js[..nj])
+    } else {
+        ph = vec![0.0; nb];
+        jh = vec![[0.0; DIM]; nj];
+        (&mut ph, &mut jh)
+    };
+    model.eval(x, p, if jacobian { Some(&mut *j) } else { None });
+    f(p, j)
+}
+
 /// The objective of eq. 9 (no mimic term) or eq. 14.
 pub(crate) struct Objective<'a> {
     pub model: &'a GaussianTaskModel,
@@ -295,21 +320,13 @@ struct Eval {
 
 impl Objective<'_> {
     pub fn value(&self, x: &Attr) -> f64 {
-        let mut p = [0.0; 16];
-        let nb = self.model.task_count();
-        let mut heap;
-        let p: &mut [f64] = if nb <= 16 {
-            &mut p[..nb]
-        } else {
-            heap = vec![0.0; nb];
-            &mut heap
-        };
-        self.model.eval(x, p, None);
-        let mut f = 0.5
-            * p.iter()
+        let mut f = with_posterior::<16, 0, _>(self.model, x, false, |p, _| {
+            0.5 * p
+                .iter()
                 .zip(self.target)
                 .map(|(a, t)| (a - t) * (a - t))
-                .sum::<f64>();
+                .sum::<f64>()
+        });
         if let Some((w, h)) = &self.mimic {
             for a in 0..DIM {
                 f += w[a] * (x[a] - h[a]).powi(2);
@@ -333,55 +350,37 @@ impl Objective<'_> {
         {
             return false;
         }
-        let nb = self.model.task_count();
-        let (mut ps, mut js) = ([0.0; 8], [[0.0; DIM]; 8]);
-        let (mut ph, mut jh);
-        let (p, j): (&mut [f64], &mut [Attr]) = if nb <= 8 {
-            (&mut ps[..nb], &mut js[..nb])
-        } else {
-            ph = vec![0.0; nb];
-            jh = vec![[0.0; DIM]; nb];
-            (&mut ph, &mut jh)
-        };
-        self.model.eval(x, p, Some(j));
-        let miss = p
-            .iter()
-            .zip(self.target)
-            .map(|(a, t)| (a - t).abs())
-            .fold(0.0, f64::max);
-        let slope = j
-            .iter()
-            .flat_map(|row| row.iter().zip(scale).map(|(v, s)| (v * s).abs()))
-            .fold(0.0, f64::max);
-        miss >= 1e-3 && slope < 1e-9
+        with_posterior::<8, 8, _>(self.model, x, true, |p, j| {
+            let miss = p
+                .iter()
+                .zip(self.target)
+                .map(|(a, t)| (a - t).abs())
+                .fold(0.0, f64::max);
+            let slope = j
+                .iter()
+                .flat_map(|row| row.iter().zip(scale).map(|(v, s)| (v * s).abs()))
+                .fold(0.0, f64::max);
+            miss >= 1e-3 && slope < 1e-9
+        })
     }
 
     fn eval(&self, x: &Attr) -> Eval {
-        let nb = self.model.task_count();
-        // Stack buffers for the usual few tasks.
-        let (mut ps, mut js) = ([0.0; 8], [[0.0; DIM]; 8]);
-        let (mut ph, mut jh);
-        let (p, j): (&mut [f64], &mut [Attr]) = if nb <= 8 {
-            (&mut ps[..nb], &mut js[..nb])
-        } else {
-            ph = vec![0.0; nb];
-            jh = vec![[0.0; DIM]; nb];
-            (&mut ph, &mut jh)
-        };
-        self.model.eval(x, p, Some(j));
-        let mut f = 0.0;
-        let mut g = [0.0; DIM];
-        let mut b = [[0.0; DIM]; DIM];
-        for k in 0..nb {
-            let r = p[k] - self.target[k];
-            f += 0.5 * r * r;
-            for a in 0..DIM {
-                g[a] += j[k][a] * r;
-                for c in 0..DIM {
-                    b[a][c] += j[k][a] * j[k][c];
+        let (mut f, mut g, mut b) = with_posterior::<8, 8, _>(self.model, x, true, |p, j| {
+            let mut f = 0.0;
+            let mut g = [0.0; DIM];
+            let mut b = [[0.0; DIM]; DIM];
+            for k in 0..p.len() {
+                let r = p[k] - self.target[k];
+                f += 0.5 * r * r;
+                for a in 0..DIM {
+                    g[a] += j[k][a] * r;
+                    for c in 0..DIM {
+                        b[a][c] += j[k][a] * j[k][c];
+                    }
                 }
             }
-        }
+            (f, g, b)
+        });
         if let Some((w, h)) = &self.mimic {
             for a in 0..DIM {
                 let d = x[a] - h[a];
@@ -1170,6 +1169,61 @@ mod tests {
         // A support row that cuts the box (beta >= 0: 0 stays feasible).
         let g = with_row.then(|| ([0; DIM].map(|_| next()), 0.3 * next().abs()));
         Qp { h, q, lo, hi, c, g }
+    }
+
+    /// `with_posterior` gives what the model's own posterior and Jacobian
+    /// are, to the bit, in its stack buffers (up to 8 or 16 tasks) and on
+    /// the heap (forced with no stack room, and past the room), and the
+    /// objective built on it is eq. 9's `½ Σ_b (P_b - T_b)²` (issue 29).
+    #[test]
+    fn posterior_buffers_on_stack_and_heap_agree() {
+        for n in [2, 8, 9, 17] {
+            let names: Vec<String> = (0..n).map(|i| format!("t{i}")).collect();
+            let mut cov = [[0.0; DIM]; DIM];
+            for (i, row) in cov.iter_mut().enumerate() {
+                row[i] = 0.5 + 0.05 * i as f64;
+            }
+            let means: Vec<Attr> = (0..n)
+                .map(|b| {
+                    let mut m = [0.0; DIM];
+                    m[0] = 0.3 * b as f64;
+                    m[4] = -0.1 * b as f64;
+                    m
+                })
+                .collect();
+            let model = GaussianTaskModel::from_parts(
+                crate::task::TaskSet::new(names).expect("tasks"),
+                means,
+                vec![cov; n],
+                vec![1.0; n],
+            )
+            .expect("model");
+            let mut x = [0.1; DIM];
+            x[0] = 0.7;
+            let (p_ref, j_ref) = model.posterior_jacobian(&x).expect("posterior");
+            let copy = |p: &[f64], j: &[Attr]| (p.to_vec(), j.to_vec());
+            let stack = with_posterior::<8, 8, _>(&model, &x, true, copy);
+            let heap = with_posterior::<0, 0, _>(&model, &x, true, copy);
+            assert_eq!(stack, (p_ref.clone(), j_ref.clone()), "{n} tasks");
+            assert_eq!(heap, (p_ref.clone(), j_ref), "{n} tasks");
+            let p_only = with_posterior::<16, 0, _>(&model, &x, false, copy);
+            assert_eq!(p_only, (p_ref.clone(), Vec::new()), "{n} tasks");
+            let target: Vec<f64> = (0..n).map(|b| if b == 1 { 1.0 } else { 0.0 }).collect();
+            let obj = Objective {
+                model: &model,
+                target: &target,
+                mimic: None,
+            };
+            let by_hand = 0.5
+                * p_ref
+                    .iter()
+                    .zip(&target)
+                    .map(|(a, t)| (a - t) * (a - t))
+                    .sum::<f64>();
+            assert_eq!(obj.value(&x), by_hand, "{n} tasks");
+            // eval sums ½ r² task by task: the same value up to rounding
+            assert!((obj.eval(&x).f - by_hand).abs() <= 1e-15, "{n} tasks");
+        }
     }
 
     #[test]
