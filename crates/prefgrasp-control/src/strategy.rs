@@ -151,9 +151,49 @@ fn check_input(input: &StrategyInput<'_>, model: Option<&GaussianTaskModel>) -> 
     Ok(())
 }
 
-/// The support setting's check and threshold.
-fn threshold(quantile: Option<f64>) -> Result<Option<f64>> {
+/// The input's check against the task model, then the support setting's
+/// check and threshold: how C1 and C3 start.
+fn checked_threshold(
+    input: &StrategyInput<'_>,
+    model: &GaussianTaskModel,
+    quantile: Option<f64>,
+) -> Result<Option<f64>> {
+    check_input(input, Some(model))?;
     support_threshold(quantile)
+}
+
+/// What the global search of C1 and C3 ([`crate::search`]) shares: the
+/// support threshold, the settings and the strategy's candidate cache.
+struct SearchStart<'s> {
+    threshold: Option<f64>,
+    settings: &'s SqpSettings,
+    cache: &'s CandidateCache,
+}
+
+impl SearchStart<'_> {
+    /// Searches `obj` from the input's command and warm start (and the
+    /// continuation `chains`), and builds the proposal named `name`.
+    fn run(
+        &self,
+        name: &str,
+        input: &StrategyInput<'_>,
+        obj: &Objective<'_>,
+        chains: Vec<Chain<'_>>,
+        t0: Instant,
+    ) -> Result<Proposal> {
+        let (x, report) = Search {
+            obj,
+            bounds: input.bounds,
+            threshold: self.threshold,
+            human: *input.human.as_array(),
+            warm: input.warm_start.map(|w| *w.as_array()),
+            chains,
+            settings: self.settings,
+            cache: Some(self.cache),
+        }
+        .run()?;
+        finish(name, x, input, report, t0)
+    }
 }
 
 /// Intent-based strategy C1 (eq. 9): the robot grasp whose task posterior
@@ -208,25 +248,18 @@ impl Strategy for IntentStrategy {
     fn propose(&self, input: &StrategyInput<'_>) -> Result<Proposal> {
         let t0 = Instant::now();
         self.settings.validate()?;
-        check_input(input, Some(&self.model))?;
-        let threshold = threshold(self.support_quantile)?;
+        let threshold = checked_threshold(input, &self.model, self.support_quantile)?;
         let obj = Objective {
             model: &self.model,
             target: input.intent.probabilities(),
             mimic: None,
         };
-        let (x, report) = Search {
-            obj: &obj,
-            bounds: input.bounds,
+        let search = SearchStart {
             threshold,
-            human: *input.human.as_array(),
-            warm: input.warm_start.map(|w| *w.as_array()),
-            chains: Vec::new(),
             settings: &self.settings,
-            cache: Some(&self.cache),
-        }
-        .run()?;
-        finish(self.name(), x, input, report, t0)
+            cache: &self.cache,
+        };
+        search.run(self.name(), input, &obj, Vec::new(), t0)
     }
 }
 
@@ -398,8 +431,7 @@ impl Strategy for HybridStrategy {
                 ),
             });
         }
-        check_input(input, Some(&self.model))?;
-        let threshold = threshold(self.support_quantile)?;
+        let threshold = checked_threshold(input, &self.model, self.support_quantile)?;
         let coefficients = self.coefficients();
         let h = *input.human.as_array();
         let target = input.intent.probabilities();
@@ -430,18 +462,12 @@ impl Strategy for HybridStrategy {
         } else {
             Vec::new()
         };
-        let (x, report) = Search {
-            obj: &obj,
-            bounds: input.bounds,
+        let search = SearchStart {
             threshold,
-            human: h,
-            warm: input.warm_start.map(|w| *w.as_array()),
-            chains,
             settings: &self.settings,
-            cache: Some(&self.cache),
-        }
-        .run()?;
-        finish(self.name(), x, input, report, t0)
+            cache: &self.cache,
+        };
+        search.run(self.name(), input, &obj, chains, t0)
     }
 }
 
