@@ -23,6 +23,9 @@
 //! instead of the shipped one (the `from_scratch` row then takes the
 //! selected model's architecture: none hidden for the linear utility).
 
+#[path = "common/args.rs"]
+mod cli;
+
 use std::error::Error;
 use std::path::PathBuf;
 
@@ -42,30 +45,26 @@ fn main() -> Result<(), Box<dyn Error>> {
     let mut out = PathBuf::from("docs/results");
     let mut first_seed = 1;
     let mut selected = false;
-    let mut it = std::env::args().skip(1);
-    while let Some(a) = it.next() {
-        let mut value = |name: &str| {
-            it.next()
-                .ok_or_else(|| format!("{name} needs a value\n{USAGE}"))
-        };
+    let mut cl = cli::CommandLine::new(USAGE);
+    while let Some(a) = cl.next_flag() {
         match a.as_str() {
             "--seeds" => {
-                let n: u64 = value("--seeds")?.parse()?;
+                let n: u64 = cl.value("--seeds")?.parse()?;
                 settings.seeds = (first_seed..first_seed + n).collect();
             }
             "--first-seed" => {
-                first_seed = value("--first-seed")?.parse()?;
+                first_seed = cl.value("--first-seed")?.parse()?;
                 let n = settings.seeds.len() as u64;
                 settings.seeds = (first_seed..first_seed + n).collect();
             }
-            "--prior" => settings.adapt.prior_sd = value("--prior")?.parse()?,
+            "--prior" => settings.adapt.prior_sd = cl.value("--prior")?.parse()?,
             "--context-prior" => {
-                settings.adapt.context_prior_sd = value("--context-prior")?.parse()?;
+                settings.adapt.context_prior_sd = cl.value("--context-prior")?.parse()?;
             }
-            "--noise" => settings.adapt.noise_sd = value("--noise")?.parse()?,
-            "--evaluators" => settings.evaluators = value("--evaluators")?.parse()?,
-            "--spread" => settings.spread_scale = value("--spread")?.parse()?,
-            "--out" => out = PathBuf::from(value("--out")?),
+            "--noise" => settings.adapt.noise_sd = cl.value("--noise")?.parse()?,
+            "--evaluators" => settings.evaluators = cl.value("--evaluators")?.parse()?,
+            "--spread" => settings.spread_scale = cl.value("--spread")?.parse()?,
+            "--out" => out = PathBuf::from(cl.value("--out")?),
             "--selected" => selected = true,
             "--quick" => {
                 settings.seeds = vec![1, 2];
@@ -78,7 +77,7 @@ fn main() -> Result<(), Box<dyn Error>> {
                 println!("{USAGE}");
                 return Ok(());
             }
-            other => return Err(format!("unknown argument `{other}`\n{USAGE}").into()),
+            other => return Err(cl.unknown("argument", other).into()),
         }
     }
     let population = if selected {

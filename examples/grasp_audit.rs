@@ -26,6 +26,9 @@
 //! this process alone; a criterion bench is in `prefgrasp-geometry`).
 //! `--json` writes one object per hand and strategy.
 
+#[path = "common/args.rs"]
+mod cli;
+
 use std::error::Error;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -65,37 +68,28 @@ fn parse_args() -> Result<Args, String> {
         physics: false,
         object: None,
     };
-    let mut it = std::env::args().skip(1);
-    while let Some(a) = it.next() {
-        let mut value = |name: &str| {
-            it.next()
-                .ok_or_else(|| format!("{name} needs a value\n{USAGE}"))
-        };
+    let mut cl = cli::CommandLine::new(USAGE);
+    while let Some(a) = cl.next_flag() {
         match a.as_str() {
             "--commands" => {
-                let v = value("--commands")?;
+                let v = cl.value("--commands")?;
                 args.commands = v.parse().ok().filter(|&n| n > 0).ok_or_else(|| {
                     format!("--commands: `{v}` is not a positive number\n{USAGE}")
                 })?;
             }
-            "--seed" => {
-                let v = value("--seed")?;
-                args.seed = v
-                    .parse()
-                    .map_err(|_| format!("--seed: `{v}` is not a whole number\n{USAGE}"))?;
-            }
-            "--json" => args.json = Some(PathBuf::from(value("--json")?)),
+            "--seed" => args.seed = cl.whole("--seed")?,
+            "--json" => args.json = Some(PathBuf::from(cl.value("--json")?)),
             "--physics" => args.physics = true,
-            "--object" => args.object = Some(PathBuf::from(value("--object")?)),
+            "--object" => args.object = Some(PathBuf::from(cl.value("--object")?)),
             "--method" => {
-                args.method = match value("--method")?.as_str() {
+                args.method = match cl.value("--method")?.as_str() {
                     "grasp" => ExecutionMethod::Grasp,
                     "settle" => ExecutionMethod::Settle,
                     v => return Err(format!("--method: `{v}` is not grasp or settle\n{USAGE}")),
                 }
             }
             "--approach" => {
-                args.approach = match value("--approach")?.as_str() {
+                args.approach = match cl.value("--approach")?.as_str() {
                     "open_out" => GraspApproach::OpenOut,
                     "preshape" => GraspApproach::Preshape,
                     "open" => GraspApproach::Open,
@@ -107,7 +101,7 @@ fn parse_args() -> Result<Args, String> {
                 }
             }
             "-h" | "--help" => return Err(USAGE.to_owned()),
-            other => return Err(format!("unknown argument `{other}`\n{USAGE}")),
+            other => return Err(cl.unknown("argument", other)),
         }
     }
     Ok(args)
@@ -204,13 +198,7 @@ struct Row {
 }
 
 fn main() -> Result<(), Box<dyn Error>> {
-    let args = match parse_args() {
-        Ok(a) => a,
-        Err(msg) => {
-            eprintln!("{msg}");
-            std::process::exit(2);
-        }
-    };
+    let args = cli::or_exit(parse_args());
     let models = CupModels::builtin()?;
     let mut environment = Environment::builtin()?;
     if let Some(path) = &args.object {

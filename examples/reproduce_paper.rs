@@ -37,6 +37,9 @@
 //! (Table II itself is the paper's protocol, unchanged); `--linear-transfer`
 //! writes only that (no network is trained).
 
+#[path = "common/args.rs"]
+mod cli;
+
 use std::error::Error;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -79,46 +82,36 @@ fn parse_args() -> Result<Args, String> {
         families: Vec::new(),
         out_given: false,
     };
-    let mut it = std::env::args().skip(1);
-    while let Some(a) = it.next() {
-        let mut value = |name: &str| {
-            it.next()
-                .ok_or_else(|| format!("{name} needs a value\n{USAGE}"))
-        };
+    let mut cl = cli::CommandLine::new(USAGE);
+    while let Some(a) = cl.next_flag() {
         match a.as_str() {
             "--quick" => args.quick = true,
             "--seeds" => {
-                let v = value("--seeds")?;
-                let n: u64 = v
-                    .parse()
-                    .map_err(|_| format!("--seeds: `{v}` is not a whole number\n{USAGE}"))?;
+                let n: u64 = cl.whole("--seeds")?;
                 if n == 0 {
                     return Err(format!("--seeds: at least 1 seed is needed\n{USAGE}"));
                 }
                 args.seeds = Some(n);
             }
             "--out" => {
-                args.out = PathBuf::from(value("--out")?);
+                args.out = PathBuf::from(cl.value("--out")?);
                 args.out_given = true;
             }
             "--sweep" => args.sweep = true,
             "--holdout" => args.holdout = true,
             "--linear-transfer" => args.linear_transfer = true,
             "--draws" => {
-                let v = value("--draws")?;
-                let n: u64 = v
-                    .parse()
-                    .map_err(|_| format!("--draws: `{v}` is not a whole number\n{USAGE}"))?;
+                let n: u64 = cl.whole("--draws")?;
                 if n == 0 {
                     return Err(format!("--draws: at least 1 draw is needed\n{USAGE}"));
                 }
                 args.draws = Some(n);
             }
-            "--family" => args.families.push(value("--family")?),
-            "--trials" => args.trials = Some(PathBuf::from(value("--trials")?)),
-            "--config" => args.config = Some(PathBuf::from(value("--config")?)),
+            "--family" => args.families.push(cl.value("--family")?),
+            "--trials" => args.trials = Some(PathBuf::from(cl.value("--trials")?)),
+            "--config" => args.config = Some(PathBuf::from(cl.value("--config")?)),
             "-h" | "--help" => return Err(USAGE.to_owned()),
-            other => return Err(format!("unknown option `{other}`\n{USAGE}")),
+            other => return Err(cl.unknown("option", other)),
         }
     }
     Ok(args)
@@ -150,13 +143,7 @@ impl<E: Into<Box<dyn Error>>> From<E> for Failure {
 }
 
 fn main() -> Result<(), Failure> {
-    let args = match parse_args() {
-        Ok(a) => a,
-        Err(msg) => {
-            eprintln!("{msg}");
-            std::process::exit(2);
-        }
-    };
+    let args = cli::or_exit(parse_args());
     if args.sweep {
         return sweep(&args);
     }

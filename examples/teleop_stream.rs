@@ -50,6 +50,9 @@
 //! the full search's (by more than `1e-6 (1 + f)`), per strategy, and the
 //! cycles whose executed strategy differs.
 
+#[path = "common/args.rs"]
+mod cli;
+
 use std::error::Error;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -83,12 +86,8 @@ fn parse_args() -> Result<Args, String> {
         features_on: FeatureGrasp::Planned,
         json: None,
     };
-    let mut it = std::env::args().skip(1);
-    while let Some(a) = it.next() {
-        let mut value = |name: &str| {
-            it.next()
-                .ok_or_else(|| format!("{name} needs a value\n{USAGE}"))
-        };
+    let mut cl = cli::CommandLine::new(USAGE);
+    while let Some(a) = cl.next_flag() {
         let positive = |name: &str, v: String| {
             v.parse::<f64>()
                 .ok()
@@ -96,22 +95,12 @@ fn parse_args() -> Result<Args, String> {
                 .ok_or_else(|| format!("{name}: `{v}` is not a positive number\n{USAGE}"))
         };
         match a.as_str() {
-            "--seed" => {
-                let v = value("--seed")?;
-                args.seed = v
-                    .parse()
-                    .map_err(|_| format!("--seed: `{v}` is not a whole number\n{USAGE}"))?;
-            }
-            "--seconds" => args.seconds = positive("--seconds", value("--seconds")?)?,
-            "--hz" => args.hz = positive("--hz", value("--hz")?)?,
-            "--max-runs" => {
-                let v = value("--max-runs")?;
-                args.max_runs = v
-                    .parse()
-                    .map_err(|_| format!("--max-runs: `{v}` is not a whole number\n{USAGE}"))?;
-            }
+            "--seed" => args.seed = cl.whole("--seed")?,
+            "--seconds" => args.seconds = positive("--seconds", cl.value("--seconds")?)?,
+            "--hz" => args.hz = positive("--hz", cl.value("--hz")?)?,
+            "--max-runs" => args.max_runs = cl.whole("--max-runs")?,
             "--features-on" => {
-                args.features_on = match value("--features-on")?.as_str() {
+                args.features_on = match cl.value("--features-on")?.as_str() {
                     "planned" => FeatureGrasp::Planned,
                     "executed" => FeatureGrasp::Executed,
                     v => {
@@ -121,9 +110,9 @@ fn parse_args() -> Result<Args, String> {
                     }
                 }
             }
-            "--json" => args.json = Some(PathBuf::from(value("--json")?)),
+            "--json" => args.json = Some(PathBuf::from(cl.value("--json")?)),
             "-h" | "--help" => return Err(USAGE.to_owned()),
-            other => return Err(format!("unknown argument `{other}`\n{USAGE}")),
+            other => return Err(cl.unknown("argument", other)),
         }
     }
     Ok(args)
@@ -174,13 +163,7 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
 }
 
 fn main() -> Result<(), Box<dyn Error>> {
-    let args = match parse_args() {
-        Ok(a) => a,
-        Err(e) => {
-            eprintln!("{e}");
-            std::process::exit(2);
-        }
-    };
+    let args = cli::or_exit(parse_args());
     let human = builtin::human()?;
     let robot = builtin::three_finger()?;
     let data = CupTaskData::default();
