@@ -14,18 +14,21 @@
 //!   spheres with [`ExportSettings::segments`] facets around). Meshes are
 //!   not loaded: links whose collisions are meshes are exported as the
 //!   capsules that stand in for them ([`prefgrasp_geometry::shapes`]).
-//! - A node `cup` with the cup tessellated by [`CupSolid::to_mesh`](prefgrasp_geometry::CupSolid::to_mesh): the
-//!   body as the surface of revolution of its cross-section and the
-//!   handle's three bars as capsules.
+//! - A node `cup` with the cup tessellated by
+//!   [`CupSolid::to_mesh`](prefgrasp_geometry::CupSolid::to_mesh): the body
+//!   as the surface of revolution of its cross-section and the handle's
+//!   three bars as capsules.
 //! - A node `object` for a mesh object, its triangles as they are.
 //! - One material per hand (per strategy) and one for the cup:
 //!   metallic-roughness with a base colour.
 //!
-//! Every mesh has positions, unit normals (smooth across edges sharper
-//! than [`CREASE_DEGREES`], flat otherwise) and `u32` triangle indices
+//! Every mesh has positions, unit normals and `u32` triangle indices
 //! (counter-clockwise seen from outside), one binary buffer, and exact
 //! position bounds; the Khronos glTF validator reports no error on it
-//! (checked by `.ci/run`).
+//! (checked by `.ci/run`). The hands' and the cup's normals are smooth
+//! across edges whose triangles turn less than [`CREASE_DEGREES`] and
+//! sharp at the others ([`TriangleMesh::smooth`]); a mesh object's are its
+//! faces' ([`TriangleMesh::mesh`]).
 
 use std::path::Path;
 
