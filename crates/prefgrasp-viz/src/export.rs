@@ -9,34 +9,46 @@
 //!   strategy: `mimic`), at the identity; under that, **one node per link
 //!   of the hand, named after the link** (the URDF link name) and placed at
 //!   the link's pose in the object frame. A link with collision shapes
-//!   carries a mesh: its primitives tessellated in the link frame (boxes
-//!   exactly, cylinders, capsules and spheres with
-//!   [`ExportSettings::segments`] facets around and
-//!   [`ExportSettings::rings`] rings from pole to pole). Meshes are not
-//!   loaded: links whose collisions are meshes are exported as the capsules
-//!   that stand in for them ([`prefgrasp_geometry::shapes`]).
-//! - A node `cup` with the cup tessellated: the body as a surface of
-//!   revolution of its cross-section (outer side, rim, inner side, floor,
-//!   bottom) and the handle's three bars as capsules.
+//!   carries a mesh: its primitives tessellated in the link frame by
+//!   [`Primitive::to_mesh`] (boxes exactly; cylinders, capsules and
+//!   spheres with [`ExportSettings::segments`] facets around). Meshes are
+//!   not loaded: links whose collisions are meshes are exported as the
+//!   capsules that stand in for them ([`prefgrasp_geometry::shapes`]).
+//! - A node `cup` with the cup tessellated by
+//!   [`CupSolid::to_mesh`](prefgrasp_geometry::CupSolid::to_mesh): the body
+//!   as the surface of revolution of its cross-section and the handle's
+//!   three bars as capsules.
+//! - A node `object` for a mesh object, its triangles as they are.
 //! - One material per hand (per strategy) and one for the cup:
 //!   metallic-roughness with a base colour.
 //!
 //! Every mesh has positions, unit normals and `u32` triangle indices
 //! (counter-clockwise seen from outside), one binary buffer, and exact
 //! position bounds; the Khronos glTF validator reports no error on it
-//! (checked by `.ci/run`).
+//! (checked by `.ci/run`). The hands' and the cup's normals are smooth
+//! across edges whose triangles turn less than [`CREASE_DEGREES`] and
+//! sharp at the others ([`TriangleMesh::smooth`]); a mesh object's are its
+//! faces' ([`TriangleMesh::mesh`]).
 
 use std::path::Path;
 
-use parry3d_f64::math::{Pose, Rotation, Vector};
+use gltf::binary::Glb;
+use gltf::json;
+use gltf::json::accessor::{ComponentType, GenericComponentType, Type};
+use gltf::json::buffer::Target;
+use gltf::json::mesh::{Mode, Semantic};
+use gltf::json::scene::UnitQuaternion;
+use gltf::json::validation::Checked::Valid;
+use parry3d_f64::math::{Pose, Vector};
 use prefgrasp_kinematics::Hand;
 use prefgrasp_kinematics::model::LinkPoses;
 use serde::{Deserialize, Serialize};
-use serde_json::{Value, json};
+use std::borrow::Cow;
 
 use crate::error::{Result, VizError};
 use crate::picture::Rgb;
 use prefgrasp_geometry::CupGeometry;
+
 use prefgrasp_geometry::HandShapes;
 use prefgrasp_geometry::MeshObject;
 use prefgrasp_geometry::ObjectRef;
@@ -47,19 +59,16 @@ use prefgrasp_geometry::check_pose;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ExportSettings {
-    /// Facets around round shapes (at least 3).
+    /// Facets around round shapes (at least 3); a capsule's or a sphere's
+    /// quarter circles have `ceil(segments / 4)` steps
+    /// ([`MeshObject::capsule`]).
     pub segments: usize,
-    /// Rings from pole to pole of spheres and capsules (even, at least 2).
-    pub rings: usize,
 }
 
 impl Default for ExportSettings {
-    /// 32 facets around, 16 rings.
+    /// 32 facets around (8 steps on a quarter circle).
     fn default() -> Self {
-        Self {
-            segments: 32,
-            rings: 16,
-        }
+        Self { segments: 32 }
     }
 }
 
@@ -67,18 +76,12 @@ impl ExportSettings {
     /// Checks the settings.
     ///
     /// # Errors
-    /// [`VizError::InvalidSetting`] (`export.segments`, `export.rings`).
+    /// [`VizError::InvalidSetting`] (`export.segments`).
     pub fn validate(&self) -> Result<()> {
         if !(3..=1024).contains(&self.segments) {
             return Err(VizError::InvalidSetting {
                 field: "export.segments",
                 reason: format!("{} must be in 3..=1024", self.segments),
-            });
-        }
-        if !(2..=1024).contains(&self.rings) || !self.rings.is_multiple_of(2) {
-            return Err(VizError::InvalidSetting {
-                field: "export.rings",
-                reason: format!("{} must be even and in 2..=1024", self.rings),
             });
         }
         Ok(())
@@ -145,43 +148,59 @@ pub struct TriangleMesh {
 }
 
 impl TriangleMesh {
-    /// Appends a grid of rows of `(position, normal)`: quads between
-    /// consecutive rows, each split into two triangles; triangles of zero
-    /// area (at poles and axis points) are left out and the others wound
-    /// counter-clockwise around the vertices' normals.
-    fn grid(&mut self, rows: &[Vec<(Vector, Vector)>]) {
-        let base = self.positions.len() as u32;
-        let cols = rows.first().map_or(0, Vec::len);
-        for row in rows {
-            for &(p, n) in row {
-                self.positions.push(p);
-                self.normals.push(n);
+    /// The triangles of a closed mesh with a normal at each corner: the
+    /// mean of the unit normals of the triangles around the corner's vertex
+    /// that turn less than [`CREASE_DEGREES`] from the corner's own
+    /// triangle, each weighted by its angle at the vertex (so that how a
+    /// surface is cut into triangles does not tilt the normal: a
+    /// cylinder's side normals are radial). Round surfaces come out smooth,
+    /// box edges and the cup's rim sharp. Corners of one vertex with the
+    /// same normal share one vertex of the result.
+    pub fn smooth(mesh: &MeshObject) -> Self {
+        let v = mesh.vertices();
+        let faces: Vec<Vector> = mesh
+            .triangles()
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| v[i as usize]);
+                (b - a).cross(c - a).normalize_or_zero()
+            })
+            .collect();
+        // (triangle, its angle there) around each vertex
+        let mut around: Vec<Vec<(usize, f64)>> = vec![Vec::new(); v.len()];
+        for (f, t) in mesh.triangles().iter().enumerate() {
+            for j in 0..3 {
+                let p = v[t[j] as usize];
+                let (a, b) = (
+                    v[t[(j + 1) % 3] as usize] - p,
+                    v[t[(j + 2) % 3] as usize] - p,
+                );
+                around[t[j] as usize].push((f, a.angle_between(b)));
             }
         }
-        let at = |r: usize, c: usize| base + (r * cols + c) as u32;
-        for r in 0..rows.len().saturating_sub(1) {
-            for c in 0..cols.saturating_sub(1) {
-                let q = [at(r, c), at(r + 1, c), at(r + 1, c + 1), at(r, c + 1)];
-                self.triangle([q[0], q[1], q[2]]);
-                self.triangle([q[0], q[2], q[3]]);
-            }
+        let crease = CREASE_DEGREES.to_radians().cos();
+        let mut m = Self::default();
+        let mut made: std::collections::HashMap<(u32, [u64; 3]), u32> =
+            std::collections::HashMap::new();
+        for (f, t) in mesh.triangles().iter().enumerate() {
+            let own = faces[f];
+            let corner = t.map(|i| {
+                let n: Vector = around[i as usize]
+                    .iter()
+                    .filter(|&&(g, _)| faces[g].dot(own) >= crease)
+                    .map(|&(g, angle)| faces[g] * angle)
+                    .sum();
+                let n = n.normalize_or(own);
+                let key = (i, n.to_array().map(f64::to_bits));
+                *made.entry(key).or_insert_with(|| {
+                    m.positions.push(v[i as usize]);
+                    m.normals.push(n);
+                    (m.positions.len() - 1) as u32
+                })
+            });
+            m.triangles.push(corner);
         }
-    }
-
-    fn triangle(&mut self, mut t: [u32; 3]) {
-        let p = t.map(|i| self.positions[i as usize]);
-        let g = (p[1] - p[0]).cross(p[2] - p[0]);
-        let scale = (p[1] - p[0])
-            .length_squared()
-            .max((p[2] - p[0]).length_squared());
-        if g.length_squared() <= 1e-18 * scale * scale || scale == 0.0 {
-            return;
-        }
-        let n: Vector = t.iter().map(|&i| self.normals[i as usize]).sum();
-        if g.dot(n) < 0.0 {
-            t.swap(1, 2);
-        }
-        self.triangles.push(t);
+        m
     }
 
     /// Appends another mesh moved by `pose`.
@@ -199,110 +218,16 @@ impl TriangleMesh {
             .extend(other.triangles.iter().map(|t| t.map(|i| i + base)));
     }
 
-    /// The tessellation of a primitive in its own frame.
-    pub fn primitive(p: &Primitive, settings: &ExportSettings) -> Self {
-        let mut m = Self::default();
-        let seg = settings.segments;
-        let around = |k: usize| {
-            let a = 2.0 * std::f64::consts::PI * k as f64 / seg as f64;
-            (a.cos(), a.sin())
-        };
-        match *p {
-            Primitive::Box { half_extents: h } => {
-                for axis in 0..3 {
-                    for sign in [-1.0, 1.0] {
-                        let mut n = Vector::ZERO;
-                        n[axis] = sign;
-                        let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
-                        let corner = |a: f64, b: f64| {
-                            let mut q = n * h[axis];
-                            q[u] = a * h[u];
-                            q[v] = b * h[v];
-                            (q, n)
-                        };
-                        m.grid(&[
-                            vec![corner(-1.0, -1.0), corner(1.0, -1.0)],
-                            vec![corner(-1.0, 1.0), corner(1.0, 1.0)],
-                        ]);
-                    }
-                }
-            }
-            Primitive::Cylinder {
-                radius,
-                half_length,
-            } => {
-                let ring = |z: f64| -> Vec<(Vector, Vector)> {
-                    (0..=seg)
-                        .map(|k| {
-                            let (c, s) = around(k);
-                            (
-                                Vector::new(radius * c, radius * s, z),
-                                Vector::new(c, s, 0.0),
-                            )
-                        })
-                        .collect()
-                };
-                m.grid(&[ring(-half_length), ring(half_length)]);
-                for sign in [-1.0, 1.0] {
-                    let n = Vector::Z * sign;
-                    let z = sign * half_length;
-                    let rim: Vec<(Vector, Vector)> = (0..=seg)
-                        .map(|k| {
-                            let (c, s) = around(k);
-                            (Vector::new(radius * c, radius * s, z), n)
-                        })
-                        .collect();
-                    let centre = vec![(Vector::new(0.0, 0.0, z), n); seg + 1];
-                    m.grid(&[centre, rim]);
-                }
-            }
-            Primitive::Sphere { radius } => {
-                m.rounded(radius, 0.0, settings);
-            }
-            Primitive::Capsule {
-                radius,
-                half_length,
-            } => {
-                m.rounded(radius, half_length, settings);
-            }
-        }
-        m
+    /// A primitive in its own frame: [`Primitive::to_mesh`] with
+    /// [`ExportSettings::segments`], shaded by [`TriangleMesh::smooth`].
+    ///
+    /// # Errors
+    /// [`VizError::Geometry`] for a primitive [`Primitive::to_mesh`]
+    /// rejects (a non-positive or non-finite size).
+    pub fn primitive(p: &Primitive, settings: &ExportSettings) -> Result<Self> {
+        Ok(Self::smooth(&p.to_mesh(settings.segments)?))
     }
 
-    /// A capsule along z (a sphere for `half_length` 0).
-    fn rounded(&mut self, radius: f64, half_length: f64, settings: &ExportSettings) {
-        let (seg, rings) = (settings.segments, settings.rings);
-        let mut rows = Vec::with_capacity(rings + 2);
-        let row = |polar: f64, offset: f64| {
-            let (sp, cp) = polar.sin_cos();
-            (0..=seg)
-                .map(|k| {
-                    let a = 2.0 * std::f64::consts::PI * k as f64 / seg as f64;
-                    let n = Vector::new(sp * a.cos(), sp * a.sin(), cp);
-                    (n * radius + Vector::Z * offset, n)
-                })
-                .collect::<Vec<_>>()
-        };
-        let half = rings / 2;
-        for k in 0..=half {
-            rows.push(row(
-                std::f64::consts::PI * k as f64 / rings as f64,
-                half_length,
-            ));
-        }
-        for k in half..=rings {
-            if k == half && half_length == 0.0 {
-                continue;
-            }
-            rows.push(row(
-                std::f64::consts::PI * k as f64 / rings as f64,
-                -half_length,
-            ));
-        }
-        self.grid(&rows);
-    }
-
-    /// The tessellation of the cup (object frame).
     /// A mesh object as it is: its triangles, each with its own three
     /// vertices and the face normal (flat shading, sharp edges kept).
     pub fn mesh(mesh: &MeshObject) -> Self {
@@ -319,53 +244,21 @@ impl TriangleMesh {
         m
     }
 
-    /// The cup, tessellated with [`ExportSettings::segments`].
-    pub fn cup(cup: &CupGeometry, settings: &ExportSettings) -> Self {
-        let s = &cup.solid;
-        let seg = settings.segments.max(8) * 2;
-        let mut m = Self::default();
-        let (r, ri, h, f) = (s.radius, s.inner_radius, s.height, s.floor);
-        // the cross-section's edges in (r, z) with their outward normals
-        let section: [([f64; 2], [f64; 2], [f64; 2]); 5] = [
-            ([r, 0.0], [r, h], [1.0, 0.0]),
-            ([r, h], [ri, h], [0.0, 1.0]),
-            ([ri, h], [ri, f], [-1.0, 0.0]),
-            ([ri, f], [0.0, f], [0.0, 1.0]),
-            ([0.0, 0.0], [r, 0.0], [0.0, -1.0]),
-        ];
-        let az0 = cup.cup.handle_azimuth;
-        for (a, b, n) in section {
-            let ring = |q: [f64; 2]| -> Vec<(Vector, Vector)> {
-                (0..=seg)
-                    .map(|k| {
-                        let az = az0 + 2.0 * std::f64::consts::PI * k as f64 / seg as f64;
-                        let e = Vector::new(az.cos(), az.sin(), 0.0);
-                        (e * q[0] + Vector::Z * q[1], e * n[0] + Vector::Z * n[1])
-                    })
-                    .collect()
-            };
-            m.grid(&[ring(a), ring(b)]);
-        }
-        for (a, b) in s.handle {
-            let axis = b - a;
-            let len = axis.length();
-            let rot = if len > 0.0 {
-                Rotation::from_rotation_arc(Vector::Z, axis / len)
-            } else {
-                Rotation::IDENTITY
-            };
-            let bar = Self::primitive(
-                &Primitive::Capsule {
-                    radius: s.handle_radius,
-                    half_length: 0.5 * len,
-                },
-                settings,
-            );
-            m.append(&bar, &Pose::from_parts(0.5 * (a + b), rot));
-        }
-        m
+    /// The cup (object frame): [`CupSolid::to_mesh`](prefgrasp_geometry::CupSolid::to_mesh) with
+    /// [`ExportSettings::segments`], shaded by [`TriangleMesh::smooth`].
+    ///
+    /// # Errors
+    /// [`VizError::Geometry`] from [`CupSolid::to_mesh`](prefgrasp_geometry::CupSolid::to_mesh) (none expected
+    /// for valid settings).
+    pub fn cup(cup: &CupGeometry, settings: &ExportSettings) -> Result<Self> {
+        Ok(Self::smooth(&cup.solid.to_mesh(settings.segments)?))
     }
 }
+
+/// Edges whose two triangles turn more than this (degrees) are shaded
+/// sharp by [`TriangleMesh::smooth`]: a 90° box edge or cup rim is, the
+/// 11.25° steps of 32 facets are not.
+pub const CREASE_DEGREES: f64 = 30.0;
 
 struct MeshEntry {
     name: String,
@@ -398,6 +291,12 @@ impl std::fmt::Debug for SceneExport {
             .field("nodes", &self.nodes.len())
             .finish()
     }
+}
+
+/// The glTF index of an entry of the scene (fewer than `u32::MAX`
+/// entries: [`SceneExport::to_glb`] checks the size first).
+fn index<T>(i: &usize) -> json::Index<T> {
+    json::Index::new(*i as u32)
 }
 
 /// The name of the root node of every exported scene.
@@ -437,7 +336,8 @@ impl SceneExport {
     /// link of `hand`; [`VizError::InvalidPose`] (`link`) for a NaN,
     /// infinite or non-unit link pose; [`VizError::NoShapes`] when
     /// `shapes` belong to another hand; [`VizError::InvalidSetting`]
-    /// for a material outside `[0, 1]`. Nothing is added then.
+    /// for a material outside `[0, 1]`; [`VizError::Geometry`] for a shape
+    /// [`Primitive::to_mesh`] rejects. Nothing is added then.
     pub fn add_hand(
         &mut self,
         name: &str,
@@ -461,16 +361,21 @@ impl SceneExport {
                 hand: format!("{} (the shapes belong to another hand)", hand.name()),
             });
         }
-        let mat = self.material(material)?;
-        let mut children = Vec::with_capacity(links.len());
-        for (i, link) in links.iter().enumerate() {
+        // every link's mesh first, so that nothing is added on an error
+        let mut link_meshes = Vec::with_capacity(links.len());
+        for i in 0..links.len() {
             let mut mesh = TriangleMesh::default();
             for s in shapes.shapes.iter().filter(|s| s.link == i) {
                 mesh.append(
-                    &TriangleMesh::primitive(&s.primitive, &self.settings),
+                    &TriangleMesh::primitive(&s.primitive, &self.settings)?,
                     &s.origin,
                 );
             }
+            link_meshes.push(mesh);
+        }
+        let mat = self.material(material)?;
+        let mut children = Vec::with_capacity(links.len());
+        for ((i, link), mesh) in links.iter().enumerate().zip(link_meshes) {
             let mesh = if mesh.triangles.is_empty() {
                 None
             } else {
@@ -502,12 +407,14 @@ impl SceneExport {
     /// Adds the cup as a node `cup` at the object-frame origin.
     ///
     /// # Errors
-    /// [`VizError::InvalidSetting`] for a material outside `[0, 1]`.
+    /// [`VizError::InvalidSetting`] for a material outside `[0, 1]`;
+    /// [`VizError::Geometry`] from [`CupSolid::to_mesh`](prefgrasp_geometry::CupSolid::to_mesh).
     pub fn add_cup(&mut self, cup: &CupGeometry, material: ExportMaterial) -> Result<&mut Self> {
+        let mesh = TriangleMesh::cup(cup, &self.settings)?;
         let mat = self.material(material)?;
         self.meshes.push(MeshEntry {
             name: "cup".into(),
-            mesh: TriangleMesh::cup(cup, &self.settings),
+            mesh,
             material: mat,
         });
         self.nodes.push(NodeEntry {
@@ -556,7 +463,8 @@ impl SceneExport {
         self.nodes.len() + 1
     }
 
-    /// The scene as a glTF 2.0 binary (`.glb`).
+    /// The scene as a glTF 2.0 binary (`.glb`): the document built from
+    /// `gltf-json`'s typed structures, framed by `gltf`'s [`Glb`].
     ///
     /// # Errors
     /// [`VizError::InvalidSetting`] (`export`) for an empty scene or
@@ -568,22 +476,56 @@ impl SceneExport {
                 reason: "the scene is empty: add a hand or the cup".into(),
             });
         }
-        let mut bin: Vec<u8> = Vec::new();
-        let mut views: Vec<Value> = Vec::new();
-        let mut accessors: Vec<Value> = Vec::new();
-        let mut meshes: Vec<Value> = Vec::new();
+        let too_big = |bytes: usize| VizError::InvalidSetting {
+            field: "export",
+            reason: format!("{bytes} bytes of geometry exceed a .glb's 4 GiB"),
+        };
+        // The buffer's size first: every index below fits in a u32 then
+        // (`Root::push` would panic past u32::MAX entries).
+        let bytes: usize = self
+            .meshes
+            .iter()
+            .map(|m| 2 * 12 * m.mesh.positions.len() + 12 * m.mesh.triangles.len())
+            .sum();
+        if bytes > u32::MAX as usize - 1024 {
+            return Err(too_big(bytes));
+        }
+        let mut root = json::Root {
+            asset: json::Asset {
+                generator: Some(concat!("prefgrasp-geometry ", env!("CARGO_PKG_VERSION")).into()),
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let buffer = json::Index::new(0);
+        let mut bin: Vec<u8> = Vec::with_capacity(bytes);
+        for material in &self.materials {
+            root.push(json::Material {
+                name: Some(material.name.clone()),
+                pbr_metallic_roughness: json::material::PbrMetallicRoughness {
+                    base_color_factor: json::material::PbrBaseColorFactor(material.base_colour),
+                    metallic_factor: json::material::StrengthFactor(material.metallic),
+                    roughness_factor: json::material::StrengthFactor(material.roughness),
+                    ..Default::default()
+                },
+                ..Default::default()
+            });
+        }
         for m in &self.meshes {
             let mesh = &m.mesh;
-            let mut view = |bytes: &[u8], target: u32| {
+            let mut view = |root: &mut json::Root, data: &[u8], target: Target| {
                 let offset = bin.len();
-                bin.extend_from_slice(bytes);
-                views.push(json!({
-                    "buffer": 0,
-                    "byteOffset": offset,
-                    "byteLength": bytes.len(),
-                    "target": target,
-                }));
-                views.len() - 1
+                bin.extend_from_slice(data);
+                root.push(json::buffer::View {
+                    buffer,
+                    byte_length: data.len().into(),
+                    byte_offset: Some(offset.into()),
+                    byte_stride: None,
+                    name: None,
+                    target: Some(Valid(target)),
+                    extensions: None,
+                    extras: Default::default(),
+                })
             };
             let pos: Vec<[f32; 3]> = mesh
                 .positions
@@ -611,121 +553,127 @@ impl SceneExport {
                     .flat_map(|p| p.iter().flat_map(|c| c.to_le_bytes()))
                     .collect()
             };
-            let pv = view(&f32_bytes(&pos), 34962);
-            let nv = view(&f32_bytes(&nor), 34962);
             let idx: Vec<u8> = mesh
                 .triangles
                 .iter()
                 .flat_map(|t| t.iter().flat_map(|i| i.to_le_bytes()))
                 .collect();
-            let iv = view(&idx, 34963);
+            let pv = view(&mut root, &f32_bytes(&pos), Target::ArrayBuffer);
+            let nv = view(&mut root, &f32_bytes(&nor), Target::ArrayBuffer);
+            let iv = view(&mut root, &idx, Target::ElementArrayBuffer);
+            let accessor = |view, count: usize, kind, component, bounds: Option<_>| {
+                let (min, max) = match bounds {
+                    Some((lo, hi)) => (Some(json::Value::from(lo)), Some(json::Value::from(hi))),
+                    None => (None, None),
+                };
+                json::Accessor {
+                    buffer_view: Some(view),
+                    byte_offset: None,
+                    count: count.into(),
+                    component_type: Valid(GenericComponentType(component)),
+                    extensions: None,
+                    extras: Default::default(),
+                    type_: Valid(kind),
+                    min,
+                    max,
+                    name: None,
+                    normalized: false,
+                    sparse: None,
+                }
+            };
             let n = pos.len();
-            accessors.push(json!({
-                "bufferView": pv, "componentType": 5126, "count": n, "type": "VEC3",
-                "min": lo, "max": hi,
-            }));
-            accessors.push(json!({
-                "bufferView": nv, "componentType": 5126, "count": n, "type": "VEC3",
-            }));
-            accessors.push(json!({
-                "bufferView": iv, "componentType": 5125,
-                "count": mesh.triangles.len() * 3, "type": "SCALAR",
-            }));
-            let a = accessors.len();
-            meshes.push(json!({
-                "name": m.name,
-                "primitives": [{
-                    "attributes": {"POSITION": a - 3, "NORMAL": a - 2},
-                    "indices": a - 1,
-                    "material": m.material,
-                    "mode": 4,
+            let positions = root.push(accessor(
+                pv,
+                n,
+                Type::Vec3,
+                ComponentType::F32,
+                Some((lo.to_vec(), hi.to_vec())),
+            ));
+            let normals = root.push(accessor(nv, n, Type::Vec3, ComponentType::F32, None));
+            let indices = root.push(accessor(
+                iv,
+                mesh.triangles.len() * 3,
+                Type::Scalar,
+                ComponentType::U32,
+                None,
+            ));
+            root.push(json::Mesh {
+                extensions: None,
+                extras: Default::default(),
+                name: Some(m.name.clone()),
+                primitives: vec![json::mesh::Primitive {
+                    attributes: [
+                        (Valid(Semantic::Positions), positions),
+                        (Valid(Semantic::Normals), normals),
+                    ]
+                    .into(),
+                    extensions: None,
+                    extras: Default::default(),
+                    indices: Some(indices),
+                    material: Some(index(&m.material)),
+                    mode: Valid(Mode::Triangles),
+                    targets: None,
                 }],
-            }));
-        }
-        if bin.len() > u32::MAX as usize - 1024 {
-            return Err(VizError::InvalidSetting {
-                field: "export",
-                reason: format!("{} bytes of geometry exceed a .glb's 4 GiB", bin.len()),
+                weights: None,
             });
         }
-        let mut nodes: Vec<Value> = self
-            .nodes
-            .iter()
-            .map(|n| {
-                let mut v = json!({ "name": n.name });
-                if let Some(p) = n.pose {
-                    let t = p.translation;
-                    let q = p.rotation.normalize();
-                    v["translation"] = json!([t.x as f32, t.y as f32, t.z as f32]);
-                    let qf = [q.x as f32, q.y as f32, q.z as f32, q.w as f32];
-                    let len = qf.iter().map(|c| c * c).sum::<f32>().sqrt();
-                    v["rotation"] = json!(qf.map(|c| c / len));
-                }
-                if let Some(m) = n.mesh {
-                    v["mesh"] = json!(m);
-                }
-                if !n.children.is_empty() {
-                    v["children"] = json!(n.children);
-                }
-                v
-            })
-            .collect();
+        for n in &self.nodes {
+            let mut node = json::Node {
+                name: Some(n.name.clone()),
+                mesh: n.mesh.as_ref().map(index),
+                children: (!n.children.is_empty()).then(|| n.children.iter().map(index).collect()),
+                ..Default::default()
+            };
+            if let Some(p) = n.pose {
+                let t = p.translation;
+                let q = p.rotation.normalize();
+                node.translation = Some([t.x as f32, t.y as f32, t.z as f32]);
+                let qf = [q.x as f32, q.y as f32, q.z as f32, q.w as f32];
+                let len = qf.iter().map(|c| c * c).sum::<f32>().sqrt();
+                node.rotation = Some(UnitQuaternion(qf.map(|c| c / len)));
+            }
+            root.push(node);
+        }
         let h = std::f32::consts::FRAC_1_SQRT_2;
-        nodes.push(json!({
-            "name": ROOT_NODE,
-            "rotation": [-h, 0.0, 0.0, h],
-            "children": self.roots,
-        }));
-        let root = nodes.len() - 1;
-        let materials: Vec<Value> = self
-            .materials
-            .iter()
-            .map(|m| {
-                json!({
-                    "name": m.name,
-                    "pbrMetallicRoughness": {
-                        "baseColorFactor": m.base_colour,
-                        "metallicFactor": m.metallic,
-                        "roughnessFactor": m.roughness,
-                    },
-                })
-            })
-            .collect();
-        let doc = json!({
-            "asset": {"version": "2.0", "generator": concat!("prefgrasp-geometry ", env!("CARGO_PKG_VERSION"))},
-            "scene": 0,
-            "scenes": [{"name": "grasps", "nodes": [root]}],
-            "nodes": nodes,
-            "meshes": meshes,
-            "materials": materials,
-            "accessors": accessors,
-            "bufferViews": views,
-            "buffers": [{"byteLength": bin.len()}],
+        let top = root.push(json::Node {
+            name: Some(ROOT_NODE.into()),
+            rotation: Some(UnitQuaternion([-h, 0.0, 0.0, h])),
+            children: Some(self.roots.iter().map(index).collect()),
+            ..Default::default()
         });
-        let mut text = serde_json::to_vec(&doc).map_err(|e| VizError::InvalidSetting {
+        let scene = root.push(json::Scene {
+            extensions: None,
+            extras: Default::default(),
+            name: Some("grasps".into()),
+            nodes: vec![top],
+        });
+        root.scene = Some(scene);
+        root.push(json::Buffer {
+            byte_length: bin.len().into(),
+            name: None,
+            uri: None,
+            extensions: None,
+            extras: Default::default(),
+        });
+        let text = root.to_vec().map_err(|e| VizError::InvalidSetting {
             field: "export",
             reason: format!("JSON: {e}"),
         })?;
-        while !text.len().is_multiple_of(4) {
-            text.push(b' ');
+        Glb {
+            header: gltf::binary::Header {
+                magic: *b"glTF",
+                version: 2,
+                // `to_vec` writes the length it computes.
+                length: 0,
+            },
+            json: Cow::Owned(text),
+            bin: Some(Cow::Owned(bin)),
         }
-        let bin_len = bin.len();
-        while !bin.len().is_multiple_of(4) {
-            bin.push(0);
-        }
-        let total = 12 + 8 + text.len() + 8 + bin.len();
-        let mut out = Vec::with_capacity(total);
-        out.extend_from_slice(b"glTF");
-        out.extend_from_slice(&2u32.to_le_bytes());
-        out.extend_from_slice(&(total as u32).to_le_bytes());
-        out.extend_from_slice(&(text.len() as u32).to_le_bytes());
-        out.extend_from_slice(b"JSON");
-        out.extend_from_slice(&text);
-        out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-        out.extend_from_slice(b"BIN\0");
-        out.extend_from_slice(&bin);
-        debug_assert!(bin_len <= bin.len());
-        Ok(out)
+        .to_vec()
+        .map_err(|e| VizError::InvalidSetting {
+            field: "export",
+            reason: format!("GLB: {e}"),
+        })
     }
 
     /// Writes the scene to `path` as a `.glb`.
@@ -776,7 +724,7 @@ mod tests {
                 half_extents: Vector::new(0.01, 0.02, 0.03),
             },
         ] {
-            let m = TriangleMesh::primitive(&p, &s);
+            let m = TriangleMesh::primitive(&p, &s).expect("mesh");
             closed_and_outward(&m, Vector::ZERO);
             for v in &m.positions {
                 assert!(p.signed_distance_local(*v).abs() < 1e-12, "{p:?}: {v:?}");
@@ -784,20 +732,168 @@ mod tests {
         }
     }
 
+    /// The `.glb` holds each mesh as it was built (positions and normals
+    /// as `f32`, the triangles' indices, exact bounds) and each material's
+    /// colour: what the typed writer must keep from the hand-built one.
+    #[test]
+    fn the_glb_holds_the_meshes_and_materials_as_built() {
+        let cup = CupGeometry::new(&prefgrasp_geometry::Cup::default()).expect("cup");
+        let bottle = prefgrasp_geometry::MeshGeometry::new(
+            prefgrasp_geometry::tessellate::bottle().expect("bottle"),
+        )
+        .expect("mesh");
+        let mut scene = SceneExport::new(ExportSettings::default()).expect("scene");
+        scene
+            .add_cup(
+                &cup,
+                ExportMaterial::from_rgb("cup", Rgb::new(230, 230, 220)),
+            )
+            .expect("cup");
+        scene
+            .add_object(
+                &bottle,
+                ExportMaterial::from_rgb("bottle", Rgb::new(40, 90, 200)),
+            )
+            .expect("bottle");
+        let bytes = scene.to_glb().expect("glb");
+        assert_eq!(&bytes[..4], b"glTF");
+        assert_eq!(bytes.len() % 4, 0);
+        let u32_at =
+            |o: usize| u32::from_le_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]]);
+        assert_eq!(u32_at(8) as usize, bytes.len());
+        let gltf = gltf::Gltf::from_slice(&bytes).expect("a glb");
+        let blob = gltf.blob.as_ref().expect("binary chunk");
+        let read = |a: &gltf::Accessor| -> Vec<u8> {
+            let v = a.view().expect("view");
+            blob[v.offset()..v.offset() + v.length()].to_vec()
+        };
+        let floats = |b: Vec<u8>| -> Vec<f32> {
+            b.chunks_exact(4)
+                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                .collect()
+        };
+        let meshes: Vec<_> = gltf.meshes().collect();
+        assert_eq!(meshes.len(), scene.meshes.len());
+        // the cup: the body's 4 rings of 32 azimuths, each on a 90° edge
+        // (two normals), and its 2 poles; 3 bars of 16 rings (8 steps a
+        // quarter circle) of 32, smooth, and 2 poles each
+        assert_eq!(
+            scene.meshes[0].mesh.positions.len(),
+            2 * 4 * 32 + 2 + 3 * (16 * 32 + 2)
+        );
+        // the bottle: three vertices per triangle
+        assert_eq!(
+            scene.meshes[1].mesh.positions.len(),
+            3 * bottle.mesh().triangles().len()
+        );
+        for (g, built) in meshes.iter().zip(&scene.meshes) {
+            assert_eq!(g.name(), Some(built.name.as_str()));
+            let p = g.primitives().next().expect("primitive");
+            assert_eq!(p.mode(), gltf::mesh::Mode::Triangles);
+            let pos = p.get(&gltf::Semantic::Positions).expect("positions");
+            let nor = p.get(&gltf::Semantic::Normals).expect("normals");
+            let idx = p.indices().expect("indices");
+            let m = &built.mesh;
+            assert_eq!(
+                (pos.count(), nor.count()),
+                (m.positions.len(), m.normals.len())
+            );
+            assert_eq!(idx.count(), 3 * m.triangles.len());
+            let want: Vec<f32> = m
+                .positions
+                .iter()
+                .flat_map(|v| [v.x as f32, v.y as f32, v.z as f32])
+                .collect();
+            let got = floats(read(&pos));
+            assert_eq!(got, want);
+            for (k, c) in ["min", "max"].iter().enumerate() {
+                let bound = if k == 0 { pos.min() } else { pos.max() }.expect("bounds");
+                let bound: Vec<f32> = bound
+                    .as_array()
+                    .expect("array")
+                    .iter()
+                    .map(|v| v.as_f64().expect("number") as f32)
+                    .collect();
+                for (axis, &b) in bound.iter().enumerate() {
+                    let column = got.iter().skip(axis).step_by(3).copied();
+                    let exact = if k == 0 {
+                        column.fold(f32::INFINITY, f32::min)
+                    } else {
+                        column.fold(f32::NEG_INFINITY, f32::max)
+                    };
+                    assert_eq!(b, exact, "{c} {axis}");
+                }
+            }
+            let normals = floats(read(&nor));
+            for n in normals.chunks_exact(3) {
+                let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+                assert!((len - 1.0).abs() < 1e-6, "{n:?}");
+            }
+            let indices: Vec<u32> = read(&idx)
+                .chunks_exact(4)
+                .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                .collect();
+            assert_eq!(indices, m.triangles.concat());
+            let material = p.material();
+            let ours = &scene.materials[built.material];
+            assert_eq!(material.name(), Some(ours.name.as_str()));
+            let pbr = material.pbr_metallic_roughness();
+            assert_eq!(pbr.base_color_factor(), ours.base_colour);
+            assert_eq!(pbr.metallic_factor(), ours.metallic);
+            assert_eq!(pbr.roughness_factor(), ours.roughness);
+        }
+        // the root turns z up into y up
+        let root = gltf
+            .nodes()
+            .find(|n| n.name() == Some(ROOT_NODE))
+            .expect("root");
+        let h = std::f32::consts::FRAC_1_SQRT_2;
+        assert_eq!(root.transform().decomposed().1, [-h, 0.0, 0.0, h]);
+        assert_eq!(root.children().count(), 2);
+    }
+
+    /// A box keeps its edges sharp (3 vertices a corner, each with its
+    /// face's normal); a cylinder's side is smooth (its normals radial).
+    #[test]
+    fn smooth_normals_keep_creases() {
+        let s = ExportSettings::default();
+        let b = TriangleMesh::primitive(
+            &Primitive::Box {
+                half_extents: Vector::new(0.01, 0.02, 0.03),
+            },
+            &s,
+        )
+        .expect("box");
+        assert_eq!((b.positions.len(), b.triangles.len()), (24, 12));
+        for n in &b.normals {
+            let a = n.abs();
+            assert_eq!(a.x + a.y + a.z, 1.0, "{n:?}");
+        }
+        let (r, hl) = (0.01, 0.02);
+        let c = TriangleMesh::primitive(
+            &Primitive::Cylinder {
+                radius: r,
+                half_length: hl,
+            },
+            &s,
+        )
+        .expect("cylinder");
+        // the side's 2 rings and the caps' 2 rings of 32, and the 2 poles
+        assert_eq!(c.positions.len(), 4 * 32 + 2);
+        for (p, n) in c.positions.iter().zip(&c.normals) {
+            if n.z.abs() < 0.5 {
+                let radial = Vector::new(p.x, p.y, 0.0) / r;
+                assert!((*n - radial).length() < 1e-9, "{p:?} {n:?}");
+            } else {
+                assert_eq!(n.z.abs(), 1.0, "{p:?} {n:?}");
+            }
+        }
+    }
+
     #[test]
     fn bad_settings_are_named() {
-        let e = SceneExport::new(ExportSettings {
-            segments: 2,
-            rings: 4,
-        })
-        .expect_err("segments");
+        let e = SceneExport::new(ExportSettings { segments: 2 }).expect_err("segments");
         assert!(e.to_string().contains("export.segments"), "{e}");
-        let e = SceneExport::new(ExportSettings {
-            segments: 8,
-            rings: 5,
-        })
-        .expect_err("rings");
-        assert!(e.to_string().contains("export.rings"), "{e}");
         let empty = SceneExport::new(ExportSettings::default()).expect("scene");
         assert!(empty.to_glb().is_err());
     }
