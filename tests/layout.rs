@@ -100,7 +100,11 @@ fn no_two_modules_import_each_other() {
         }
     }
     assert!(checked > 50, "only {checked} modules found");
-    assert!(cycles.is_empty(), "modules importing each other:\n{}", cycles.join("\n"));
+    assert!(
+        cycles.is_empty(),
+        "modules importing each other:\n{}",
+        cycles.join("\n")
+    );
 }
 
 /// The rule's own check: a pair that does import each other is caught.
