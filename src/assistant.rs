@@ -248,8 +248,9 @@ impl AssistantBuilder {
     /// ([`AssistantModel::features_on`]; the shipped models: executed).
     /// Settings whose `features_on` is not the model's are refused at
     /// build: a model ranks the features it was trained on. With
-    /// [`FeatureGrasp::Planned`] (the paper's features, a model trained on
-    /// them) nothing is settled in [`Assistant::assist`]: the fast mode for
+    /// [`FeatureGrasp::Planned`](crate::features::FeatureGrasp::Planned)
+    /// (the paper's features, a model trained on them) nothing is settled
+    /// in [`Assistant::assist`]: the fast mode for
     /// a control loop whose budget settling would break (docs/benchmarks.md).
     pub fn execution(mut self, execution: ExecutionSettings) -> Self {
         self.execution = Some(execution);
