@@ -56,16 +56,22 @@ def python_median(hand, task, seed):
     return statistics.median(ns), ns[len(ns) // 10]
 
 
+def warmed_assistant(hand, task, seed):
+    """An in-turn assistant after 10 untimed calls on the sampled command,
+    with the command as a `Command` and as its two arrays."""
+    a = prefgrasp.Assistant(prefgrasp.Hand.builtin(hand), parallel=False)
+    s = prefgrasp.sample_command(task, seed=seed)
+    c = prefgrasp.Command(s.wrist_pose, s.joints)
+    for _ in range(10):
+        a.assist(c)
+    return a, c, s.wrist_pose, s.joints
+
+
 def in_process(hand, task, seed):
     """The same process and assistant: Rust's own loop of `assist` calls
     (prefgrasp._prefgrasp._time_assist) against the Python loop, in
     alternating blocks of `calls`; returns the medians and 10th percentiles."""
-    a = prefgrasp.Assistant(prefgrasp.Hand.builtin(hand), parallel=False)
-    s = prefgrasp.sample_command(task, seed=seed)
-    c = prefgrasp.Command(s.wrist_pose, s.joints)
-    pose, joints = s.wrist_pose, s.joints
-    for _ in range(10):
-        a.assist(c)
+    a, c, pose, joints = warmed_assistant(hand, task, seed)
     rust, py = [], []
     for _ in range(rounds):
         rust.extend(prefgrasp._prefgrasp._time_assist(a, c, calls))
@@ -84,12 +90,7 @@ def paired_calls(hand, task, seed, n):
     (`_time_assist(..., 1)`, timed inside Rust) is followed by one Python
     call, so both see the same load and cache state; returns the medians of
     each and the median of the n per-pair differences (Python - Rust)."""
-    a = prefgrasp.Assistant(prefgrasp.Hand.builtin(hand), parallel=False)
-    s = prefgrasp.sample_command(task, seed=seed)
-    c = prefgrasp.Command(s.wrist_pose, s.joints)
-    pose, joints = s.wrist_pose, s.joints
-    for _ in range(10):
-        a.assist(c)
+    a, c, pose, joints = warmed_assistant(hand, task, seed)
     rust, py, diff = [], [], []
     time_assist = prefgrasp._prefgrasp._time_assist
     for _ in range(n):

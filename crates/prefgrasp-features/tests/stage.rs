@@ -6,19 +6,27 @@ use prefgrasp_features::{
     CommandStage, Environment, ExecuteWhen, ExecutedProposal, ExecutionSettings, FeatureError,
     FeatureGrasp, InterpretationLayer, Operator, PreparedHand, ProposedGrasp,
 };
-use prefgrasp_kinematics::{GraspAttributes, LimitMode, Vector, WorkspaceBox, builtin};
+use prefgrasp_kinematics::{
+    AttributeBounds, GraspAttributes, LimitMode, Vector, WorkspaceBox, builtin,
+};
 
 struct Setup {
     human: PreparedHand,
     robot: PreparedHand,
     layer: InterpretationLayer,
     models: CupModels,
+    bounds: AttributeBounds,
 }
 
 fn setup() -> Setup {
+    let robot = PreparedHand::new(builtin::three_finger().expect("3f")).expect("shapes");
     Setup {
         human: PreparedHand::new(builtin::human().expect("human")).expect("shapes"),
-        robot: PreparedHand::new(builtin::three_finger().expect("3f")).expect("shapes"),
+        bounds: robot
+            .hand
+            .attribute_bounds(&WorkspaceBox::default())
+            .expect("bounds"),
+        robot,
         layer: InterpretationLayer::standard(Environment::builtin().expect("env"), 32)
             .expect("layer"),
         models: CupModels::builtin().expect("models"),
@@ -48,19 +56,15 @@ fn a_stage_is_propose_execute_features_and_task_success() {
     let s = setup();
     let (cfg, intent) = command(&s);
     let op = Operator::new(&s.human, &cfg, &intent).expect("operator");
-    let bounds = s
-        .robot
-        .hand
-        .attribute_bounds(&WorkspaceBox::default())
-        .expect("bounds");
+    let bounds = &s.bounds;
     let execution = ExecutionSettings::default();
     let forward = Vector::new(0.0, 1.0, 0.0);
     let stages = CommandStage::new(
-        &op, &intent, &s.robot, &bounds, &s.layer, &execution, forward,
+        &op, &intent, &s.robot, bounds, &s.layer, &execution, forward,
     );
     let strategies = s.models.strategies();
     let input =
-        StrategyInput::new(&op.attributes, &intent, &s.robot.hand, &bounds).forward_hint(forward);
+        StrategyInput::new(&op.attributes, &intent, &s.robot.hand, bounds).forward_hint(forward);
     let mut executed = Vec::new();
     let mut outcomes = Vec::new();
     for (k, strategy) in strategies.iter().enumerate() {
@@ -101,11 +105,7 @@ fn planned_features_execute_only_when_asked() {
     let s = setup();
     let (cfg, intent) = command(&s);
     let op = Operator::new(&s.human, &cfg, &intent).expect("operator");
-    let bounds = s
-        .robot
-        .hand
-        .attribute_bounds(&WorkspaceBox::default())
-        .expect("bounds");
+    let bounds = &s.bounds;
     let execution = ExecutionSettings {
         features_on: FeatureGrasp::Planned,
         ..ExecutionSettings::default()
@@ -116,7 +116,7 @@ fn planned_features_execute_only_when_asked() {
             &op,
             &intent,
             &s.robot,
-            &bounds,
+            bounds,
             &s.layer,
             &execution,
             Vector::new(0.0, 1.0, 0.0),
@@ -146,17 +146,13 @@ fn a_strategy_error_is_a_control_error() {
     let wrong = TaskDistribution::new(vec![0.5, 0.5]).expect("T");
     let intent = TaskDistribution::new(vec![0.6, 0.3, 0.1]).expect("T");
     let op = Operator::new(&s.human, &cfg, &intent).expect("operator");
-    let bounds = s
-        .robot
-        .hand
-        .attribute_bounds(&WorkspaceBox::default())
-        .expect("bounds");
+    let bounds = &s.bounds;
     let execution = ExecutionSettings::default();
     let stages = CommandStage::new(
         &op,
         &wrong,
         &s.robot,
-        &bounds,
+        bounds,
         &s.layer,
         &execution,
         Vector::new(0.0, 1.0, 0.0),
