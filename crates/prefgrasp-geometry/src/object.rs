@@ -344,6 +344,22 @@ impl ObjectRef<'_> {
         }
     }
 
+    /// The first `t >= 0` at which the ray `o + t d` (object frame, `d` not
+    /// necessarily unit: `t` in units of `d`) meets the object's surface:
+    /// exact for the cup ([`CupSolid::cast`](crate::cup::CupSolid::cast), 0
+    /// when `o` is inside its material), the first triangle hit for a mesh.
+    /// `None` when the ray misses, or for a non-finite or zero `d` or a
+    /// non-finite `o`.
+    pub fn cast(self, o: Vector, d: Vector) -> Option<f64> {
+        if !(o.is_finite() && d.is_finite()) || d == Vector::ZERO {
+            return None;
+        }
+        match self {
+            Self::Cup(c) => c.solid.cast(o, d),
+            Self::Mesh(m) => m.mesh.cast_ray(o, d),
+        }
+    }
+
     /// A sphere containing the object, `(centre, radius)`.
     pub fn bounding_sphere(self) -> (Vector, f64) {
         match self {

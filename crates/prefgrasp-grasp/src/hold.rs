@@ -226,6 +226,26 @@ pub fn wrench_resistance(
     length: f64,
     settings: &ResistanceSettings,
 ) -> Result<WrenchResistance> {
+    resistance(contacts, mass, length, settings, false).map(|r| {
+        // every direction solved: never `None`
+        r.unwrap_or(WrenchResistance {
+            directions: Vec::new(),
+            min_scale: 0.0,
+            holds: false,
+            weight: mass.weight(),
+        })
+    })
+}
+
+/// The six directions in turn; with `stop`, `None` at the first direction
+/// that does not resist the weight.
+fn resistance(
+    contacts: &[ContactPoint],
+    mass: &ObjectMass,
+    length: f64,
+    settings: &ResistanceSettings,
+    stop: bool,
+) -> Result<Option<WrenchResistance>> {
     settings.validate()?;
     mass.validate()?;
     if !(length.is_finite() && length > 0.0) {
@@ -239,22 +259,34 @@ pub fn wrench_resistance(
         .map(contact_frame)
         .collect::<Result<Vec<_>>>()?;
     let weight = mass.weight();
-    let directions: Vec<DirectionResistance> = HOLD_DIRECTIONS
-        .iter()
-        .map(|&d| {
-            if contacts.is_empty() {
-                DirectionResistance {
-                    direction: d,
-                    scale: 0.0,
-                    status: ResistanceStatus::NoContacts,
-                    forces: Vec::new(),
-                    violation: 0.0,
-                }
-            } else {
-                solve_direction(contacts, &frames, mass, length, settings, d)
+    // with `stop`, lifting (-z) first: the direction a loose grasp fails
+    // most often
+    let order: [usize; 6] = if stop {
+        [LIFT_DIRECTION, 4, 0, 1, 2, 3]
+    } else {
+        [0, 1, 2, 3, 4, 5]
+    };
+    let mut solved: [Option<DirectionResistance>; 6] = Default::default();
+    for k in order {
+        let d = HOLD_DIRECTIONS[k];
+        let r = if contacts.is_empty() {
+            DirectionResistance {
+                direction: d,
+                scale: 0.0,
+                status: ResistanceStatus::NoContacts,
+                forces: Vec::new(),
+                violation: 0.0,
             }
-        })
-        .collect();
+        } else {
+            solve_direction(contacts, &frames, mass, length, settings, d)
+        };
+        let resists = r.status == ResistanceStatus::Solved && r.scale >= 1.0;
+        if stop && !resists {
+            return Ok(None);
+        }
+        solved[k] = Some(r);
+    }
+    let directions: Vec<DirectionResistance> = solved.into_iter().flatten().collect();
     let min_scale = directions
         .iter()
         .map(|d| d.scale)
@@ -262,12 +294,30 @@ pub fn wrench_resistance(
     let holds = directions
         .iter()
         .all(|d| d.status == ResistanceStatus::Solved && d.scale >= 1.0);
-    Ok(WrenchResistance {
+    Ok(Some(WrenchResistance {
         directions,
         min_scale,
         holds,
         weight,
-    })
+    }))
+}
+
+/// [`object_wrench_resistance`] when the contacts hold the object, `None`
+/// as soon as one direction does not resist its weight (the directions of
+/// [`HOLD_DIRECTIONS`] in turn, so a grasp that drops usually costs one or
+/// two of the six cone programs): the verdict a sampler needs. When it is
+/// `Some`, it equals [`object_wrench_resistance`].
+///
+/// # Errors
+/// As [`wrench_resistance`].
+pub fn object_wrench_resistance_if_held<'a>(
+    object: impl Into<ObjectRef<'a>>,
+    contacts: &[ContactPoint],
+    mass: &ObjectMass,
+    settings: &ResistanceSettings,
+) -> Result<Option<WrenchResistance>> {
+    let (_, length) = object.into().torque_reference();
+    resistance(contacts, mass, length, settings, true)
 }
 
 /// [`wrench_resistance`] on an object: the torque rows divided by its

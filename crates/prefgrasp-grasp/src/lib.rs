@@ -8,6 +8,7 @@ pub mod mass;
 pub mod physics;
 mod placement;
 pub mod quality;
+pub mod sample;
 pub mod settle;
 
 pub use error::{GraspError, Result};
@@ -15,7 +16,8 @@ pub use execute::{ExecutedGrasp, GraspApproach, GraspExecution, GraspSettings, e
 
 pub use hold::{
     DirectionResistance, HOLD_DIRECTIONS, LIFT_DIRECTION, ResistanceSettings, ResistanceStatus,
-    WrenchResistance, object_wrench_resistance, wrench_resistance,
+    WrenchResistance, object_wrench_resistance, object_wrench_resistance_if_held,
+    wrench_resistance,
 };
 pub use mass::{CERAMIC_DENSITY, GRAVITY, ObjectMass};
 pub use physics::{
@@ -27,6 +29,7 @@ pub use quality::{
     ContactPoint, GraspQuality, QualitySettings, contact_wrenches, cup_grasp_quality,
     grasp_quality, object_grasp_quality,
 };
+pub use sample::{Candidate, SampledGrasp, SampledGrasps, SamplerSettings, sample_grasps};
 pub use settle::{
     Approach, FingerContact, FingerSettle, SettleMemory, SettleReport, SettleSettings,
     SettledGrasp, settle, settle_remembering, settle_warm,

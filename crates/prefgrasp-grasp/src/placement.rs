@@ -167,6 +167,12 @@ pub(crate) fn check_plan(
 ) -> Result<()> {
     prefgrasp_geometry::check_pose("planned base", &planned.base)?;
     hand.check_configuration(planned)?;
+    check_shapes(hand, shapes)
+}
+
+/// Checks that `shapes` are collision shapes of `hand` (some, none of
+/// another hand's links).
+pub(crate) fn check_shapes(hand: &Hand, shapes: &HandShapes) -> Result<()> {
     if shapes.shapes.is_empty() {
         return Err(GraspError::NoShapes {
             hand: hand.name().to_owned(),
