@@ -37,16 +37,17 @@ use prefgrasp::control::prelude::{CupModels, CupTaskData, IntentModel, StrategyI
 use prefgrasp::features::{
     Environment, ExecutedProposal, ExecutionMethod, ExecutionSettings, PreparedHand,
 };
+use prefgrasp::features::{GroundedSettings, GroundedTasks};
 use prefgrasp::geometry::{GraspObject, MeshObject, MeshSettings};
 use prefgrasp::geometry::{PosedHand, hand_cup_contacts};
 use prefgrasp::grasp::{
     CERAMIC_DENSITY, GraspApproach, ObjectMass, PhysicsObject, PhysicsSettings, ResistanceSettings,
-    object_grasp_quality, object_wrench_resistance, physics_hold,
+    TaskPredicates, object_grasp_quality, object_wrench_resistance, physics_hold,
 };
 use prefgrasp::kinematics::{LimitMode, WorkspaceBox, builtin};
 use serde::Serialize;
 
-const USAGE: &str = "usage: grasp_audit [--commands N] [--seed S] [--json FILE] [--method grasp|settle] [--approach open_out|preshape|open] [--physics] [--object FILE]";
+const USAGE: &str = "usage: grasp_audit [--commands N] [--seed S] [--json FILE] [--method grasp|settle] [--approach open_out|preshape|open] [--physics] [--object FILE] [--tasks written|grounded]";
 
 struct Args {
     commands: usize,
@@ -56,6 +57,7 @@ struct Args {
     approach: GraspApproach,
     physics: bool,
     object: Option<PathBuf>,
+    grounded: bool,
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -67,6 +69,7 @@ fn parse_args() -> Result<Args, String> {
         approach: GraspApproach::OpenOut,
         physics: false,
         object: None,
+        grounded: false,
     };
     let mut cl = cli::CommandLine::new(USAGE);
     while let Some(a) = cl.next_flag() {
@@ -80,6 +83,17 @@ fn parse_args() -> Result<Args, String> {
             "--seed" => args.seed = cl.whole("--seed")?,
             "--json" => args.json = Some(PathBuf::from(cl.value("--json")?)),
             "--physics" => args.physics = true,
+            "--tasks" => {
+                args.grounded = match cl.value("--tasks")?.as_str() {
+                    "grounded" => true,
+                    "written" => false,
+                    v => {
+                        return Err(format!(
+                            "--tasks: `{v}` is not written or grounded\n{USAGE}"
+                        ));
+                    }
+                }
+            }
             "--object" => args.object = Some(PathBuf::from(cl.value("--object")?)),
             "--method" => {
                 args.method = match cl.value("--method")?.as_str() {
@@ -199,7 +213,7 @@ struct Row {
 
 fn main() -> Result<(), Box<dyn Error>> {
     let args = cli::or_exit(parse_args());
-    let models = CupModels::builtin()?;
+    let written = CupModels::builtin()?;
     let mut environment = Environment::builtin()?;
     if let Some(path) = &args.object {
         let mesh = MeshObject::load(path, &MeshSettings::default())?;
@@ -224,6 +238,31 @@ fn main() -> Result<(), Box<dyn Error>> {
     for hand in [builtin::three_finger()?, builtin::two_finger()?] {
         let robot = PreparedHand::new(hand)?;
         let bounds = robot.hand.attribute_bounds(&WorkspaceBox::default())?;
+        let models = if args.grounded {
+            let t0 = Instant::now();
+            let g = GroundedTasks::sample(
+                &robot,
+                &environment.object,
+                &mass,
+                &TaskPredicates::cup(&Default::default()),
+                &GroundedSettings::default(),
+            )?;
+            eprintln!(
+                "{}: grounded task models from {} held grasps of {} candidates in {:.1} s: {:?}",
+                robot.hand.name(),
+                g.grasps.len(),
+                g.candidates,
+                t0.elapsed().as_secs_f64(),
+                g.tasks
+            );
+            let operator = CupTaskData::default()
+                .human_samples(CupModels::SAMPLES_PER_TASK, CupModels::SEED + 1)?;
+            g.models(&operator, &written.intent)?
+        } else {
+            written.clone()
+        };
+        environment.task_model = models.robot.clone();
+        environment.weights = models.weights;
         let strategies = models.strategies();
         let mut executed: Vec<Vec<Sample>> = vec![Vec::new(); strategies.len()];
         let mut planned: Vec<Vec<Sample>> = vec![Vec::new(); strategies.len()];

@@ -9,7 +9,9 @@
 //!
 //! Without `--object` it samples the built-in mug (porcelain, 2400 kg/m³)
 //! and the built-in bottle mesh (`examples/objects/bottle.obj`, filled with
-//! water: 1000 kg/m³) with the 3-finger, 2-finger and human hands.
+//! water: 1000 kg/m³) with the 3-finger, 2-finger and human hands. The
+//! object stands on a table at its lowest point: a grasp with a hand shape
+//! under it is rejected.
 
 use std::error::Error;
 use std::path::{Path, PathBuf};
@@ -116,25 +118,35 @@ fn main() -> Result<(), Box<dyn Error>> {
     );
     println!();
     println!(
-        "| object | hand | mass (kg) | candidates | missed | failed | < 2 contacts | dropped | held | hold share | held kept | seconds |"
+        "| object | hand | mass (kg) | candidates | missed | failed | under the table | < 2 contacts | dropped | held | hold share | held kept | seconds |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for (name, object, density) in &objects {
         let mass = ObjectMass::of_object(object, *density)?;
+        // the object stands on a table at its lowest point
+        let floor = match object {
+            GraspObject::Cup(_) => 0.0,
+            GraspObject::Mesh(m) => m.mesh().aabb().0.z,
+        };
+        let settings = SamplerSettings {
+            floor: Some(floor),
+            ..args.settings
+        };
         for (hand_name, hand) in hands
             .iter()
             .filter(|(n, _)| args.hands.iter().any(|h| h == n))
         {
             let shapes = HandShapes::new(hand, &ShapeSettings::default())?;
             let t0 = Instant::now();
-            let s = sample_grasps(hand, &shapes, object, &mass, &args.settings)?;
+            let s = sample_grasps(hand, &shapes, object, &mass, &settings)?;
             let secs = t0.elapsed().as_secs_f64();
             println!(
-                "| {name} | {hand_name} | {:.3} | {} | {} | {} | {} | {} | {} | {:.3} | {} | {secs:.2} |",
+                "| {name} | {hand_name} | {:.3} | {} | {} | {} | {} | {} | {} | {} | {:.3} | {} | {secs:.2} |",
                 mass.mass,
                 s.candidates,
                 s.missed,
                 s.failed,
+                s.under_floor,
                 s.loose,
                 s.dropped,
                 s.held,

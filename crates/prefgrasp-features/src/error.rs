@@ -47,6 +47,13 @@ pub enum FeatureError {
         /// The name.
         name: String,
     },
+    /// The grounded task models cannot be fitted (too few grasps of a
+    /// task, invalid settings).
+    #[error("grounded task models: {reason}")]
+    Grounding {
+        /// What is wrong, with the counts.
+        reason: String,
+    },
     /// A setting is invalid.
     #[error("invalid setting `{field}`: {reason}")]
     InvalidSetting {

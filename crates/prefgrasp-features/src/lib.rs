@@ -3,6 +3,7 @@
 pub mod error;
 pub mod execution;
 pub mod features;
+pub mod grounded;
 pub mod input;
 pub mod layer;
 pub mod normaliser;
@@ -14,6 +15,7 @@ pub use features::{
     Feature, FingertipDistance, IntentError, JointDistance, KinematicDistance, TipFrame,
     VisionDistance, VisionSettings,
 };
+pub use grounded::{GroundedSettings, GroundedTask, GroundedTasks};
 pub use input::{Environment, FeatureInput, Operator, PreparedHand, ProposedGrasp};
 pub use layer::{CommandMemo, FeatureMatrix, InterpretationLayer, standard_features};
 pub use normaliser::FeatureNormaliser;

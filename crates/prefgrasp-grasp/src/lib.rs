@@ -7,6 +7,7 @@ mod hull;
 pub mod mass;
 pub mod physics;
 mod placement;
+pub mod predicate;
 pub mod quality;
 pub mod sample;
 pub mod settle;
@@ -25,6 +26,7 @@ pub use physics::{
     physics_hold, physics_hold_object,
 };
 
+pub use predicate::{PalmAngle, PalmPosition, PredicateVerdict, Region, TaskPredicates, TaskRule};
 pub use quality::{
     ContactPoint, GraspQuality, QualitySettings, contact_wrenches, cup_grasp_quality,
     grasp_quality, object_grasp_quality,

@@ -27,7 +27,8 @@
 //! contact, close every finger to contact (issue 30). A candidate whose
 //! execution fails (the palm cannot clear within its back-off) is *failed*,
 //! not an error. An executed grasp with fewer than two contact points
-//! cannot resist opposite weights and is not tested further; the others get
+//! cannot resist opposite weights and is not tested further (nor is one
+//! with a hand shape under [`SamplerSettings::floor`], the table); the others get
 //! the six-direction wrench resistance, and the grasp is *held* when every
 //! direction resists the object's weight.
 //!
@@ -39,7 +40,7 @@
 //! held grasps in candidate order: the result is the same for any number of
 //! threads.
 
-use prefgrasp_geometry::{HandShapes, ObjectRef};
+use prefgrasp_geometry::{HandShapes, ObjectRef, PlacedShape, PosedHand, Primitive};
 use prefgrasp_kinematics::{GraspAttributes, Hand, HandConfiguration, LimitMode, Vector};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
@@ -82,6 +83,11 @@ pub struct SamplerSettings {
     pub tilt: f64,
     /// The range of the preshape closures (in `[0, 1]`, `min <= max`).
     pub preshape: [f64; 2],
+    /// The height of a support plane the object stands on (object frame z,
+    /// m; `None`: no support): an executed grasp with a hand shape below it
+    /// is rejected (*under the floor*), as a table stops a real hand.
+    #[serde(default)]
+    pub floor: Option<f64>,
     /// How each candidate is executed.
     pub grasp: GraspSettings,
     /// The holding test.
@@ -91,7 +97,7 @@ pub struct SamplerSettings {
 impl Default for SamplerSettings {
     /// Seed 0, 40 000 candidates, stop at 1 000 held grasps, rounds of 512
     /// on every core, lateral offsets up to 0.6 ρ, standoffs 0-3 cm, tilts
-    /// up to 0.15 rad (8.6°), preshapes 0-0.6, [`GraspSettings::default`]
+    /// up to 0.15 rad (8.6°), preshapes 0-0.6, no floor, [`GraspSettings::default`]
     /// without measuring the plan's penetration,
     /// [`ResistanceSettings::default`].
     fn default() -> Self {
@@ -105,6 +111,7 @@ impl Default for SamplerSettings {
             standoff: [0.0, 0.03],
             tilt: 0.15,
             preshape: [0.0, 0.6],
+            floor: None,
             grasp: GraspSettings {
                 measure_plan: false,
                 ..GraspSettings::default()
@@ -154,6 +161,12 @@ impl SamplerSettings {
             return Err(invalid(
                 "sampler.preshape",
                 format!("[{p0}, {p1}] must lie in [0, 1] with min <= max"),
+            ));
+        }
+        if self.floor.is_some_and(|f| !f.is_finite()) {
+            return Err(invalid(
+                "sampler.floor",
+                format!("{:?} must be finite", self.floor),
             ));
         }
         self.grasp.validate()?;
@@ -298,6 +311,7 @@ enum Outcome {
     Missed,
     Failed(String),
     Loose,
+    UnderFloor,
     Dropped,
     Held(Box<SampledGrasp>),
 }
@@ -313,6 +327,8 @@ pub struct SampledGrasps {
     pub missed: usize,
     /// Candidates whose execution failed (the palm could not clear).
     pub failed: usize,
+    /// Executed grasps with a hand shape under the floor.
+    pub under_floor: usize,
     /// Executed grasps with fewer than two contact points.
     pub loose: usize,
     /// Executed grasps that were tested and did not hold.
@@ -365,6 +381,7 @@ pub fn sample_grasps<'a>(
         candidates: 0,
         missed: 0,
         failed: 0,
+        under_floor: 0,
         loose: 0,
         dropped: 0,
         held: 0,
@@ -393,6 +410,7 @@ pub fn sample_grasps<'a>(
                     out.first_failure.get_or_insert(e);
                 }
                 Outcome::Loose => out.loose += 1,
+                Outcome::UnderFloor => out.under_floor += 1,
                 Outcome::Held(g) => {
                     out.held += 1;
                     if out.grasps.len() < target {
@@ -407,6 +425,34 @@ pub fn sample_grasps<'a>(
     Ok(out)
 }
 
+/// Why a tested grasp is not kept.
+enum Rejected {
+    UnderFloor,
+    Drops,
+}
+
+/// Whether a hand shape reaches below the plane `z = floor`.
+fn under(hand: &PosedHand, floor: f64) -> bool {
+    hand.shapes.iter().any(|s| {
+        s.centre.z - s.radius < floor && {
+            // the shape's lowest point: its distance to a slab under the
+            // floor is zero when it reaches below
+            let slab = PlacedShape::new(
+                prefgrasp_kinematics::Pose::from_translation(Vector::new(
+                    s.centre.x,
+                    s.centre.y,
+                    floor - 1.0,
+                )),
+                Primitive::Box {
+                    half_extents: Vector::new(1.0, 1.0, 1.0),
+                },
+                None,
+            );
+            s.distance_to(&slab) <= 0.0
+        }
+    })
+}
+
 fn evaluate(
     hand: &Hand,
     shapes: &HandShapes,
@@ -419,8 +465,8 @@ fn evaluate(
     let Some(candidate) = draw(object, settings, fingers, index) else {
         return Outcome::Missed;
     };
-    // `None`: fewer than two contacts; `Some(Err(()))`: it drops
-    let run = || -> Result<Option<std::result::Result<SampledGrasp, ()>>> {
+    // `None`: fewer than two contacts
+    let run = || -> Result<Option<std::result::Result<SampledGrasp, Rejected>>> {
         let planned = hand.configuration_from_attributes(
             &candidate.attributes,
             candidate.forward,
@@ -428,6 +474,17 @@ fn evaluate(
         )?;
         let executed =
             GraspExecution::new(hand, shapes, object, &planned, &settings.grasp)?.run()?;
+        if let Some(floor) = settings.floor {
+            let posed = PosedHand::from_configuration(
+                hand,
+                shapes,
+                &executed.configuration,
+                LimitMode::Clamp,
+            )?;
+            if under(&posed, floor) {
+                return Ok(Some(Err(Rejected::UnderFloor)));
+            }
+        }
         if executed.report.contacts.len() < 2 {
             return Ok(None);
         }
@@ -438,7 +495,7 @@ fn evaluate(
             &settings.resistance,
         )?
         else {
-            return Ok(Some(Err(())));
+            return Ok(Some(Err(Rejected::Drops)));
         };
         let attributes = hand.attributes_with(&executed.configuration, LimitMode::Clamp)?;
         Ok(Some(Ok(SampledGrasp {
@@ -451,7 +508,8 @@ fn evaluate(
     };
     match run() {
         Ok(Some(Ok(g))) => Outcome::Held(Box::new(g)),
-        Ok(Some(Err(()))) => Outcome::Dropped,
+        Ok(Some(Err(Rejected::Drops))) => Outcome::Dropped,
+        Ok(Some(Err(Rejected::UnderFloor))) => Outcome::UnderFloor,
         Ok(None) => Outcome::Loose,
         Err(e) => Outcome::Failed(e.to_string()),
     }

@@ -38,7 +38,10 @@ fn candidates_face_the_surface_as_documented() {
         drawn += 1;
         assert_eq!(c.index, i);
         // the same candidate again: its own stream
-        assert_eq!(candidate(&object, &s, 3, i).unwrap(), Some(c));
+        assert_eq!(
+            candidate(&object, &s, 3, i).expect("valid test input"),
+            Some(c)
+        );
         let sp = object.as_ref().surface_point(c.surface_point);
         assert!(sp.distance.abs() < 1e-6, "on the surface: {}", sp.distance);
         let dir = c.attributes.palm_direction();
@@ -58,8 +61,8 @@ fn candidates_face_the_surface_as_documented() {
     // a different seed, different candidates
     let other = SamplerSettings { seed: 9, ..s };
     assert_ne!(
-        candidate(&object, &s, 3, 0).unwrap(),
-        candidate(&object, &other, 3, 0).unwrap()
+        candidate(&object, &s, 3, 0).expect("valid test input"),
+        candidate(&object, &other, 3, 0).expect("valid test input")
     );
 }
 
@@ -95,7 +98,7 @@ fn kept_grasps_hold_do_not_penetrate_and_do_not_depend_on_threads() {
     assert_eq!(one.grasps, two.grasps, "same grasps on 1 and 2 threads");
     assert_eq!(one.candidates, 600);
     assert_eq!(
-        one.missed + one.failed + one.loose + one.dropped + one.held,
+        one.missed + one.failed + one.under_floor + one.loose + one.dropped + one.held,
         one.candidates,
         "every candidate counted once"
     );
@@ -112,11 +115,11 @@ fn kept_grasps_hold_do_not_penetrate_and_do_not_depend_on_threads() {
             &mass,
             &ResistanceSettings::default(),
         )
-        .unwrap();
+        .expect("valid test input");
         assert_eq!(full, g.resistance);
         let a = hand
             .attributes_with(&g.executed.configuration, LimitMode::Clamp)
-            .unwrap();
+            .expect("valid test input");
         assert_eq!(a, g.attributes);
     }
     // a target keeps the first held grasps in candidate order
@@ -144,19 +147,20 @@ fn the_early_verdict_equals_the_full_test() {
     let s = small(5);
     let (mut held, mut dropped) = (0, 0);
     for i in 0..150 {
-        let Some(c) = candidate(&object, &s, 2, i).unwrap() else {
+        let Some(c) = candidate(&object, &s, 2, i).expect("valid test input") else {
             continue;
         };
         let plan = hand
             .configuration_from_attributes(&c.attributes, c.forward, LimitMode::Clamp)
-            .unwrap();
+            .expect("valid test input");
         let Ok(g) = execute_grasp(&hand, &shapes, &object, &plan, &s.grasp) else {
             continue;
         };
         let contacts = &g.report.contacts;
-        let full = object_wrench_resistance(&object, contacts, &mass, &s.resistance).unwrap();
-        let early =
-            object_wrench_resistance_if_held(&object, contacts, &mass, &s.resistance).unwrap();
+        let full = object_wrench_resistance(&object, contacts, &mass, &s.resistance)
+            .expect("valid test input");
+        let early = object_wrench_resistance_if_held(&object, contacts, &mass, &s.resistance)
+            .expect("valid test input");
         match early {
             Some(r) => {
                 assert_eq!(r, full);
@@ -215,7 +219,11 @@ fn bad_settings_are_named() {
             other => panic!("{field}: {other:?}"),
         }
     }
-    let other = HandShapes::new(&builtin::human().unwrap(), &ShapeSettings::default()).unwrap();
+    let other = HandShapes::new(
+        &builtin::human().expect("valid test input"),
+        &ShapeSettings::default(),
+    )
+    .expect("valid test input");
     assert!(matches!(
         sample_grasps(&hand, &other, &object, &mass, &small(1)),
         Err(GraspError::NoShapes { .. })
