@@ -3,7 +3,14 @@
 //! ```text
 //! cargo run --release --example grasp_audit -- [--commands N] [--seed S] [--json FILE]
 //!     [--method grasp|settle] [--approach open_out|preshape|open] [--physics] [--object FILE]
+//!     [--tasks grounded|written|sample]
 //! ```
+//!
+//! Task models (issue 31): `grounded` (the default) plans with each built-in
+//! hand's shipped grounded task models (fitted on its own sampled holding
+//! grasps, `CupModels::for_builtin_hand`); `written` with the hand-written
+//! distributions of the study before issue 31; `sample` samples the grasps
+//! afresh on the object (the cup's task predicates) and fits on them.
 //!
 //! Holding (issue 30): `holds_share` is the analytic verdict (the executed
 //! contacts resist the object's weight along each of ±x, ±y, ±z, forces in
@@ -33,7 +40,9 @@ use std::error::Error;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use prefgrasp::control::prelude::{CupModels, CupTaskData, IntentModel, StrategyInput};
+use prefgrasp::control::prelude::{
+    CupModels, CupTaskData, IntentModel, StrategyInput, TaskGrounding,
+};
 use prefgrasp::features::{
     Environment, ExecutedProposal, ExecutionMethod, ExecutionSettings, PreparedHand,
 };
@@ -44,10 +53,11 @@ use prefgrasp::grasp::{
     CERAMIC_DENSITY, GraspApproach, ObjectMass, PhysicsObject, PhysicsSettings, ResistanceSettings,
     TaskPredicates, object_grasp_quality, object_wrench_resistance, physics_hold,
 };
+use prefgrasp::kinematics::builtin::BuiltinHand;
 use prefgrasp::kinematics::{LimitMode, WorkspaceBox, builtin};
 use serde::Serialize;
 
-const USAGE: &str = "usage: grasp_audit [--commands N] [--seed S] [--json FILE] [--method grasp|settle] [--approach open_out|preshape|open] [--physics] [--object FILE] [--tasks written|grounded]";
+const USAGE: &str = "usage: grasp_audit [--commands N] [--seed S] [--json FILE] [--method grasp|settle] [--approach open_out|preshape|open] [--physics] [--object FILE] [--tasks grounded|written|sample]";
 
 struct Args {
     commands: usize,
@@ -57,7 +67,18 @@ struct Args {
     approach: GraspApproach,
     physics: bool,
     object: Option<PathBuf>,
-    grounded: bool,
+    tasks: Tasks,
+}
+
+/// Which robot task models the strategies use.
+#[derive(Clone, Copy, PartialEq)]
+enum Tasks {
+    /// The shipped grounded models (the default).
+    Grounded,
+    /// The hand-written distributions.
+    Written,
+    /// Grounded models sampled afresh (the object's own, e.g. `--object`).
+    Sample,
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -69,7 +90,7 @@ fn parse_args() -> Result<Args, String> {
         approach: GraspApproach::OpenOut,
         physics: false,
         object: None,
-        grounded: false,
+        tasks: Tasks::Grounded,
     };
     let mut cl = cli::CommandLine::new(USAGE);
     while let Some(a) = cl.next_flag() {
@@ -84,12 +105,13 @@ fn parse_args() -> Result<Args, String> {
             "--json" => args.json = Some(PathBuf::from(cl.value("--json")?)),
             "--physics" => args.physics = true,
             "--tasks" => {
-                args.grounded = match cl.value("--tasks")?.as_str() {
-                    "grounded" => true,
-                    "written" => false,
+                args.tasks = match cl.value("--tasks")?.as_str() {
+                    "grounded" => Tasks::Grounded,
+                    "written" => Tasks::Written,
+                    "sample" => Tasks::Sample,
                     v => {
                         return Err(format!(
-                            "--tasks: `{v}` is not written or grounded\n{USAGE}"
+                            "--tasks: `{v}` is not grounded, written or sample\n{USAGE}"
                         ));
                     }
                 }
@@ -238,7 +260,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     for hand in [builtin::three_finger()?, builtin::two_finger()?] {
         let robot = PreparedHand::new(hand)?;
         let bounds = robot.hand.attribute_bounds(&WorkspaceBox::default())?;
-        let models = if args.grounded {
+        let models = if args.tasks == Tasks::Sample {
             let t0 = Instant::now();
             let g = GroundedTasks::sample(
                 &robot,
@@ -258,6 +280,11 @@ fn main() -> Result<(), Box<dyn Error>> {
             let operator = CupTaskData::default()
                 .human_samples(CupModels::SAMPLES_PER_TASK, CupModels::SEED + 1)?;
             g.models(&operator, &written.intent)?
+        } else if args.tasks == Tasks::Grounded && args.object.is_none() {
+            match BuiltinHand::of_name(robot.hand.name()) {
+                Some(which) => CupModels::for_builtin_hand(which, TaskGrounding::Grounded)?,
+                None => written.clone(),
+            }
         } else {
             written.clone()
         };

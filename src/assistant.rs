@@ -32,6 +32,7 @@ pub use policy::{
 
 use crate::control::prelude::{
     CupModels, IntentModel, Proposal, SolveReport, SqpSettings, Strategy, TaskDistribution,
+    TaskGrounding,
 };
 use crate::features::{
     CommandStage, Environment, ExecutedProposal, ExecutionSettings, FeatureMatrix,
@@ -39,6 +40,7 @@ use crate::features::{
 };
 use crate::geometry::{CupGeometry, GraspObject};
 use crate::grasp::SettleMemory;
+use crate::kinematics::builtin::BuiltinHand;
 use crate::kinematics::{
     AttributeBounds, GraspAttributes, Hand, HandConfiguration, Vector, WorkspaceBox, builtin,
 };
@@ -196,8 +198,10 @@ impl AssistantBuilder {
         self
     }
     /// Sets the task models the defaults are made from: the robot task
-    /// model, the intent model and the mimic weights (default:
-    /// [`CupModels::builtin`]). A lab's own, from its recorded grasps:
+    /// model, the intent model and the mimic weights (default: for a
+    /// built-in robot hand its grounded models,
+    /// [`CupModels::for_builtin_hand`] with [`TaskGrounding::Grounded`];
+    /// for another hand the hand-written [`CupModels::builtin`]). A lab's own, from its recorded grasps:
     /// [`GraspSamples::fit`](crate::control::samples::GraspSamples::fit).
     /// The default strategies, intent model and layer then use them; parts
     /// set explicitly keep their own.
@@ -293,7 +297,11 @@ impl AssistantBuilder {
             self.strategies.is_none() || self.intent_model.is_none() || self.layer.is_none();
         let cup_models = match (need_models, self.task_models) {
             (_, Some(m)) => Some(m),
-            (true, None) => Some(CupModels::builtin()?),
+            // a built-in robot hand: its grounded task models (issue 31)
+            (true, None) => Some(match BuiltinHand::of_name(self.robot.name()) {
+                Some(which) => CupModels::for_builtin_hand(which, TaskGrounding::default())?,
+                None => CupModels::builtin()?,
+            }),
             (false, None) => None,
         };
         let mut strategies = match (self.strategies, &cup_models) {

@@ -33,10 +33,12 @@
 use std::f64::consts::PI;
 
 use prefgrasp_geometry::Cup;
+use prefgrasp_kinematics::builtin::BuiltinHand;
 use prefgrasp_kinematics::{GraspAttributes, Hand, HandConfiguration, LimitMode, Vector};
 use rand::rngs::StdRng;
 use rand::{Rng, RngExt, SeedableRng};
 use rand_distr::{Distribution, Normal};
+use serde::{Deserialize, Serialize};
 
 use crate::error::{ControlError, Result};
 use crate::gaussian::{GaussianParams, GaussianTaskModel, TaskSamples};
@@ -419,6 +421,109 @@ impl CupTaskData {
     }
 }
 
+/// Which robot task models the built-in hands use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TaskGrounding {
+    /// `M_r` fitted on the hand's own sampled holding grasps, labelled by
+    /// the cup's task predicates (issue 31; [`GroundedGrasps`]).
+    #[default]
+    Grounded,
+    /// The hand-written distributions of [`CupTaskData`] (the study before
+    /// issue 31).
+    Written,
+}
+
+impl TaskGrounding {
+    /// `"grounded"` or `"written"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            TaskGrounding::Grounded => "grounded",
+            TaskGrounding::Written => "written",
+        }
+    }
+}
+
+/// A robot hand's grounded grasps on the built-in cup: the executed
+/// attributes of its sampled holding grasps per task (the densest mode of
+/// those that satisfy the task's predicates), the palm's forward axis of
+/// each, and how they were found. Written by `examples/ground_task_models.rs`
+/// (`prefgrasp_features::GroundedTasks`), shipped in `data/`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GroundedGrasps {
+    /// The hand's name.
+    pub hand: String,
+    /// What was sampled, and how (seed, budget, predicates).
+    pub note: String,
+    /// Candidates tried.
+    pub candidates: usize,
+    /// Grasps that held.
+    pub held: usize,
+    /// Per task, held grasps that satisfy its predicates.
+    pub task_held: Vec<usize>,
+    /// The executed attributes per task (the models' samples).
+    pub samples: TaskSamples,
+    /// Per task and sample, the palm's forward axis (object frame).
+    pub forwards: Vec<Vec<[f64; 3]>>,
+}
+
+/// The grounded grasps of the built-in 3-finger hand on the cup.
+pub const GROUNDED_THREE_FINGER: &str = include_str!("../data/grounded_three_finger.json");
+/// The grounded grasps of the built-in 2-finger hand on the cup.
+pub const GROUNDED_TWO_FINGER: &str = include_str!("../data/grounded_two_finger.json");
+
+impl GroundedGrasps {
+    /// The shipped grounded grasps of a built-in robot hand (`None` for the
+    /// human hand).
+    ///
+    /// # Errors
+    /// [`ControlError::SampleFile`] for a corrupt file (none in practice).
+    pub fn shipped(hand: BuiltinHand) -> Result<Option<Self>> {
+        let text = match hand {
+            BuiltinHand::ThreeFinger => GROUNDED_THREE_FINGER,
+            BuiltinHand::TwoFinger => GROUNDED_TWO_FINGER,
+            BuiltinHand::Human => return Ok(None),
+        };
+        Self::from_json(text).map(Some)
+    }
+
+    /// Parses and checks a file: samples finite, one forward axis per
+    /// sample.
+    ///
+    /// # Errors
+    /// [`ControlError::SampleFile`] naming what is wrong.
+    pub fn from_json(text: &str) -> Result<Self> {
+        let g: Self = serde_json::from_str(text).map_err(|e| ControlError::SampleFile {
+            at: "file".into(),
+            field: "grounded".into(),
+            reason: format!("not a grounded-grasps file: {e}"),
+        })?;
+        let tasks = g.samples.tasks().len();
+        let counts_ok = g.forwards.len() == tasks
+            && g.task_held.len() == tasks
+            && (0..tasks).all(|t| g.forwards[t].len() == g.samples.samples(t).len());
+        let finite = g
+            .forwards
+            .iter()
+            .flatten()
+            .all(|f| f.iter().all(|x| x.is_finite()))
+            && g.samples
+                .iter()
+                .all(|(_, a)| a.iter().all(|x| x.is_finite()));
+        if !(counts_ok && finite) {
+            return Err(ControlError::SampleFile {
+                at: "file".into(),
+                field: "grounded".into(),
+                reason: "a grounded-grasps file needs one finite forward axis per finite sample, \
+                         and per-task counts for every task"
+                    .into(),
+            });
+        }
+        Ok(g)
+    }
+}
+
 /// The fitted models of the cup tasks: the robot task model `M_r`, the
 /// intent model `M`, and the hybrid's weights `λ_a`, `γ`.
 #[derive(Debug, Clone)]
@@ -484,6 +589,45 @@ impl CupModels {
             Self::SEED,
             &GaussianParams::default(),
         )
+    }
+
+    /// The models of the default cup for a built-in robot hand: with
+    /// [`TaskGrounding::Grounded`] (the default) `M_r` is fitted on the
+    /// hand's own sampled holding grasps shipped in `data/` ([`GroundedGrasps`],
+    /// issue 31) and the mimic weights on them and the operators' grasps;
+    /// with [`TaskGrounding::Written`] (or for the human hand) the
+    /// hand-written [`CupModels::builtin`]. The intent model `M` is the
+    /// built-in one either way (the operators' grasps).
+    ///
+    /// # Errors
+    /// A corrupt shipped file (none in practice: tested).
+    pub fn for_builtin_hand(hand: BuiltinHand, grounding: TaskGrounding) -> Result<Self> {
+        match (grounding, GroundedGrasps::shipped(hand)?) {
+            (TaskGrounding::Grounded, Some(g)) => Self::grounded_on(&g.samples),
+            _ => Self::builtin(),
+        }
+    }
+
+    /// `M_r` fitted on `robot` (a hand's grounded grasps, default Gaussian
+    /// settings), the built-in intent model `M`, the mimic weights from
+    /// `robot` and the built-in operator grasps.
+    ///
+    /// # Errors
+    /// Fitting errors (a task with fewer than 2 samples, other tasks than
+    /// the cup's).
+    pub fn grounded_on(robot: &TaskSamples) -> Result<Self> {
+        let data = CupTaskData::default();
+        let human = data.human_samples(Self::SAMPLES_PER_TASK, Self::SEED.wrapping_add(1))?;
+        if robot.tasks() != human.tasks() {
+            return Err(ControlError::InvalidTasks {
+                reason: format!(
+                    "grounded grasps of tasks {:?}, the cup's are {:?}",
+                    robot.tasks().names(),
+                    human.tasks().names()
+                ),
+            });
+        }
+        Self::from_samples(robot, &human, &GaussianParams::default())
     }
 
     /// The paper's three strategies, in order C1 (intent), C2 (mimic), C3

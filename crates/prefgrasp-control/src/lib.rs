@@ -22,7 +22,8 @@ pub use rand;
 /// The most used items, for `use prefgrasp_control::prelude::*;`.
 pub mod prelude {
     pub use crate::cup::{
-        CupModels, CupTaskData, HAND_OVER_TASK, HumanCommand, MOVE_TASK, USE_TASK,
+        CupModels, CupTaskData, GroundedGrasps, HAND_OVER_TASK, HumanCommand, MOVE_TASK,
+        TaskGrounding, USE_TASK,
     };
     pub use crate::error::{ControlError, Result};
     pub use crate::gaussian::{

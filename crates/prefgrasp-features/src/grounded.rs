@@ -94,6 +94,9 @@ pub struct GroundedTasks {
     pub labels: Vec<Vec<bool>>,
     /// The samples each task model was fitted on (executed attributes).
     pub samples: TaskSamples,
+    /// Per task, the indices into `grasps` of its samples, in the order of
+    /// `samples`.
+    pub members: Vec<Vec<usize>>,
     /// Per task, the counts.
     pub tasks: Vec<GroundedTask>,
     /// `M_r` fitted on `samples` (eq. 6-8).
@@ -150,13 +153,12 @@ impl GroundedTasks {
         let task_set = TaskSet::new(predicates.task_names())?;
         let mut samples = TaskSamples::new(task_set);
         let mut tasks = Vec::new();
+        let mut all_members = Vec::new();
         for (t, rule) in predicates.tasks.iter().enumerate() {
-            let members: Vec<[f64; ATTRIBUTE_COUNT]> = run
-                .grasps
+            let index: Vec<usize> = (0..run.grasps.len()).filter(|&i| labels[i][t]).collect();
+            let members: Vec<[f64; ATTRIBUTE_COUNT]> = index
                 .iter()
-                .zip(&labels)
-                .filter(|(_, l)| l[t])
-                .map(|(g, _)| *g.attributes.as_array())
+                .map(|&i| *run.grasps[i].attributes.as_array())
                 .collect();
             let mode = densest_mode(&members, settings.mode_radius);
             if mode.len() < settings.min_samples {
@@ -176,6 +178,7 @@ impl GroundedTasks {
             for &i in &mode {
                 samples.push(t, &members[i])?;
             }
+            all_members.push(mode.iter().map(|&i| index[i]).collect());
             tasks.push(GroundedTask {
                 name: rule.name.clone(),
                 held: members.len(),
@@ -187,6 +190,7 @@ impl GroundedTasks {
             grasps: run.grasps,
             labels,
             samples,
+            members: all_members,
             tasks,
             model,
             candidates: run.candidates,

@@ -62,6 +62,13 @@ impl BuiltinHand {
         }
     }
 
+    /// The built-in hand of this name ([`Hand::name`]), if any.
+    pub fn of_name(name: &str) -> Option<Self> {
+        Self::ALL
+            .into_iter()
+            .find(|h| h.load().is_ok_and(|hand| hand.name() == name))
+    }
+
     /// Loads the hand.
     ///
     /// # Errors

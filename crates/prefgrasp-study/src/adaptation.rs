@@ -200,8 +200,8 @@ fn individual_study(settings: &AdaptationSettings, seed: u64) -> Result<Vec<Vec<
     };
     config.scale_spread(settings.spread_scale);
     let hand = prefgrasp_kinematics::builtin::three_finger()?;
-    let scenario = Scenario::generate_executed(
-        &prefgrasp_control::cup::CupModels::builtin()?.strategies(),
+    let scenario = Scenario::generate_grounded(
+        config.grounding,
         &config.execution,
         settings.commands_per_task,
         config.command_seed,

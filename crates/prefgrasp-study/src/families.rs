@@ -350,8 +350,8 @@ impl ScenarioFamily {
     pub fn simulate(&self) -> Result<FamilySimulation> {
         self.validate()?;
         let s = &self.simulation;
-        let scenario = Scenario::generate_executed(
-            &prefgrasp_control::cup::CupModels::builtin()?.strategies(),
+        let scenario = Scenario::generate_grounded(
+            s.grounding,
             &s.execution,
             s.commands_per_task,
             s.command_seed,

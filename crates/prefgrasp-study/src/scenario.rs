@@ -11,13 +11,15 @@
 //! [`ExecutionSettings::features_on`] names (the executed one by default).
 
 use prefgrasp_control::cup::{
-    CupModels, CupTaskData, HAND_OVER_TASK, HumanCommand, MOVE_TASK, USE_TASK,
+    CupModels, CupTaskData, HAND_OVER_TASK, HumanCommand, MOVE_TASK, TaskGrounding, USE_TASK,
 };
 use prefgrasp_control::intent::IntentModel;
 use prefgrasp_features::{
     CommandStage, Environment, ExecuteWhen, ExecutionSettings, InterpretationLayer, Operator,
     PreparedHand,
 };
+use prefgrasp_geometry::Cup;
+use prefgrasp_kinematics::builtin::BuiltinHand;
 use prefgrasp_kinematics::{Hand, WorkspaceBox, builtin};
 use serde::{Deserialize, Serialize};
 
@@ -127,9 +129,10 @@ pub fn builtin_robot_hands() -> Result<Vec<(String, Hand)>> {
 
 impl Scenario {
     /// Draws `per_task` commands per task from `seed`, runs the three
-    /// built-in strategies on each hand of `hands`, settles every proposal
-    /// on the cup with the default [`ExecutionSettings`] and computes O1-O5
-    /// on the executed grasps (O5 at `image_side` x `image_side` pixels).
+    /// built-in strategies on each hand of `hands` over that hand's task
+    /// models ([`TaskGrounding::Grounded`]), executes every proposal on the
+    /// cup with the default [`ExecutionSettings`] and computes O1-O5 on the
+    /// executed grasps (O5 at `image_side` x `image_side` pixels).
     /// `on_command` is called after each (hand, command) with the number
     /// done and the total.
     ///
@@ -143,12 +146,93 @@ impl Scenario {
         hands: Vec<(String, Hand)>,
         on_command: impl FnMut(usize, usize),
     ) -> Result<Self> {
-        let strategies = CupModels::builtin()?.strategies();
-        Self::generate_with(&strategies, per_task, seed, image_side, hands, on_command)
+        Self::generate_grounded(
+            TaskGrounding::default(),
+            &ExecutionSettings::default(),
+            per_task,
+            seed,
+            image_side,
+            hands,
+            on_command,
+        )
     }
 
-    /// [`Scenario::generate`] with the given strategies (e.g. the built-in
-    /// three and a user strategy after them).
+    /// The task models of a hand: a built-in robot hand's by `grounding`
+    /// ([`CupModels::for_builtin_hand`]), any other hand's the hand-written
+    /// [`CupModels::builtin`].
+    ///
+    /// # Errors
+    /// As [`CupModels::for_builtin_hand`].
+    pub fn hand_models(hand: &Hand, grounding: TaskGrounding) -> Result<CupModels> {
+        Ok(match BuiltinHand::of_name(hand.name()) {
+            Some(which) => CupModels::for_builtin_hand(which, grounding)?,
+            None => CupModels::builtin()?,
+        })
+    }
+
+    /// [`Scenario::generate`] with the task models of `grounding` and the
+    /// execution settings `execution`: each hand's own task models
+    /// ([`Scenario::hand_models`]) for its strategies and its features' task
+    /// success (O1) and mimic weights (O2). The commands and the intent
+    /// model are the same for every hand.
+    ///
+    /// # Errors
+    /// As [`Scenario::generate_executed`].
+    pub fn generate_grounded(
+        grounding: TaskGrounding,
+        execution: &ExecutionSettings,
+        per_task: usize,
+        seed: u64,
+        image_side: usize,
+        hands: Vec<(String, Hand)>,
+        mut on_command: impl FnMut(usize, usize),
+    ) -> Result<Self> {
+        execution.validate()?;
+        let human = PreparedHand::new(builtin::human()?)?;
+        let raw = CupTaskData::default().commands(&human.hand, per_task, seed)?;
+        let total = hands.len() * raw.len();
+        let mut merged: Option<Self> = None;
+        for (h, (name, hand)) in hands.into_iter().enumerate() {
+            let models = Self::hand_models(&hand, grounding)?;
+            let offset = h * raw.len();
+            let one = Self::generate_on(
+                &models,
+                Environment::from_models(&models, &Cup::default())?,
+                &human,
+                &raw,
+                &models.strategies(),
+                execution,
+                image_side,
+                vec![(name, hand)],
+                |done, _| on_command(offset + done, total),
+            )?;
+            match &mut merged {
+                None => merged = Some(one),
+                Some(m) => m.proposals.extend(one.proposals),
+            }
+        }
+        let mut scenario = match merged {
+            Some(s) => s,
+            None => Self::generate_on(
+                &CupModels::builtin()?,
+                Environment::builtin()?,
+                &human,
+                &raw,
+                &CupModels::builtin()?.strategies(),
+                execution,
+                image_side,
+                Vec::new(),
+                |_, _| {},
+            )?,
+        };
+        // the study's (and its trial files') names of the cup's tasks
+        scenario.tasks = cup_task_names();
+        Ok(scenario)
+    }
+
+    /// The scenario of the hand-written task models ([`CupModels::builtin`],
+    /// [`TaskGrounding::Written`]) with the given strategies for every hand
+    /// (e.g. the built-in three and a user strategy after them).
     ///
     /// # Errors
     /// As [`Scenario::generate`].

@@ -39,6 +39,7 @@
 
 use std::collections::BTreeMap;
 
+use prefgrasp_control::cup::TaskGrounding;
 use prefgrasp_features::ExecutionSettings;
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
@@ -136,6 +137,11 @@ pub struct SimulationConfig {
     /// the executed grasp; absent in config files written before the
     /// execution stage, which still load with the default).
     pub execution: ExecutionSettings,
+    /// The robot task models `M_r` of the built-in hands (default:
+    /// [`TaskGrounding::Grounded`], fitted on each hand's own sampled
+    /// holding grasps, issue 31; [`TaskGrounding::Written`]: the
+    /// hand-written distributions of the study before it).
+    pub grounding: TaskGrounding,
 }
 
 impl Default for SimulationConfig {
@@ -175,6 +181,7 @@ impl Default for SimulationConfig {
             image_side: 32,
             noise_model: NoiseModel::Thurstone,
             execution: ExecutionSettings::default(),
+            grounding: TaskGrounding::default(),
             tasks: vec![
                 pop(
                     "use",
@@ -328,7 +335,8 @@ impl SimulationConfig {
     pub fn describe(&self) -> String {
         format!(
             "SIMULATED evaluators (prefgrasp-study SimulationConfig): seed {}, command seed {}, \
-             {} commands per task, {} evaluators, {:?} noise, O5 at {}x{}, features on the {} grasps",
+             {} commands per task, {} evaluators, {:?} noise, O5 at {}x{}, features on the {} grasps, \
+             {} task models",
             self.seed,
             self.command_seed,
             self.commands_per_task,
@@ -336,7 +344,8 @@ impl SimulationConfig {
             self.noise_model,
             self.image_side,
             self.image_side,
-            self.execution.features_on.name()
+            self.execution.features_on.name(),
+            self.grounding.name()
         )
     }
 
@@ -353,8 +362,8 @@ impl SimulationConfig {
         on_progress: impl FnMut(usize, usize),
     ) -> Result<Simulation> {
         self.validate()?;
-        let scenario = Scenario::generate_executed(
-            &prefgrasp_control::cup::CupModels::builtin()?.strategies(),
+        let scenario = Scenario::generate_grounded(
+            self.grounding,
             &self.execution,
             self.commands_per_task,
             self.command_seed,
