@@ -79,13 +79,13 @@ fn main() -> Result<(), Box<dyn Error>> {
         let path = out.join(format!("grounded_{}.json", which.id()));
         std::fs::write(&path, serde_json::to_string(&file)? + "\n")?;
         println!(
-            "{}: {} held grasps of {} candidates in {secs:.1} s; per task held / mode: {}; wrote {}",
+            "{}: {} held grasps of {} candidates in {secs:.1} s; per task held / most specific / mode: {}; wrote {}",
             which.id(),
             g.grasps.len(),
             g.candidates,
             g.tasks
                 .iter()
-                .map(|t| format!("{} {} / {}", t.name, t.held, t.mode))
+                .map(|t| format!("{} {} / {} / {}", t.name, t.held, t.specific, t.mode))
                 .collect::<Vec<_>>()
                 .join(", "),
             path.display()

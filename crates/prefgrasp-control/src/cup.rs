@@ -31,6 +31,7 @@
 //! Every closure gets `N(0, 0.05)` noise, every position `N(0, 0.005)`.
 
 use std::f64::consts::PI;
+use std::sync::Arc;
 
 use prefgrasp_geometry::Cup;
 use prefgrasp_kinematics::builtin::BuiltinHand;
@@ -43,6 +44,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{ControlError, Result};
 use crate::gaussian::{GaussianParams, GaussianTaskModel, TaskSamples};
 use crate::kl::{MimicWeightParams, MimicWeights};
+use crate::roll::RollLibrary;
 use crate::solver::SqpSettings;
 use crate::strategy::{HybridStrategy, IntentStrategy, MimicStrategy, Strategy};
 use crate::task::TaskSet;
@@ -421,6 +423,14 @@ impl CupTaskData {
     }
 }
 
+/// The ridge of the grounded task models' covariances (eq. 7; a standard
+/// deviation floor of about 1 cm, 0.6° and 0.01 of closure): sampled grasps
+/// of one mode can vary in almost nothing along some directions (the
+/// 2-finger hand's one opposing finger gives its index and middle closures
+/// the same value), and an ellipsoid that thin leaves the support's search
+/// almost no room.
+pub const GROUNDED_RIDGE: f64 = 1e-6;
+
 /// Which robot task models the built-in hands use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -534,6 +544,9 @@ pub struct CupModels {
     pub intent: GaussianTaskModel,
     /// `λ_a` (eq. 12), `γ` (eq. 13).
     pub weights: MimicWeights,
+    /// The rolls C1 and C3 give their plans ([`crate::roll`]): a grounded
+    /// hand's holding grasps; `None`, the operator's roll.
+    pub rolls: Option<Arc<RollLibrary>>,
 }
 
 impl CupModels {
@@ -574,6 +587,7 @@ impl CupModels {
             robot: params.fit(robot)?,
             intent: params.fit(operator)?,
             weights: MimicWeights::from_samples(robot, operator, MimicWeightParams::default())?,
+            rolls: None,
         })
     }
 
@@ -603,13 +617,17 @@ impl CupModels {
     /// A corrupt shipped file (none in practice: tested).
     pub fn for_builtin_hand(hand: BuiltinHand, grounding: TaskGrounding) -> Result<Self> {
         match (grounding, GroundedGrasps::shipped(hand)?) {
-            (TaskGrounding::Grounded, Some(g)) => Self::grounded_on(&g.samples),
+            (TaskGrounding::Grounded, Some(g)) => Ok(Self {
+                rolls: Some(Arc::new(RollLibrary::from_grounded(&g)?)),
+                ..Self::grounded_on(&g.samples)?
+            }),
             _ => Self::builtin(),
         }
     }
 
     /// `M_r` fitted on `robot` (a hand's grounded grasps, default Gaussian
-    /// settings), the built-in intent model `M`, the mimic weights from
+    /// settings with the ridge [`GROUNDED_RIDGE`]), the built-in intent
+    /// model `M`, the mimic weights from
     /// `robot` and the built-in operator grasps.
     ///
     /// # Errors
@@ -627,7 +645,13 @@ impl CupModels {
                 ),
             });
         }
-        Self::from_samples(robot, &human, &GaussianParams::default())
+        let written = GaussianParams::default();
+        Ok(Self {
+            robot: written.clone().ridge(GROUNDED_RIDGE).fit(robot)?,
+            intent: written.fit(&human)?,
+            weights: MimicWeights::from_samples(robot, &human, MimicWeightParams::default())?,
+            rolls: None,
+        })
     }
 
     /// The paper's three strategies, in order C1 (intent), C2 (mimic), C3
@@ -642,8 +666,10 @@ impl CupModels {
     pub fn strategies_with(&self, settings: SqpSettings) -> Vec<Box<dyn Strategy + Send + Sync>> {
         let mut intent = IntentStrategy::new(self.robot.clone());
         intent.settings = settings;
+        intent.rolls.clone_from(&self.rolls);
         let mut hybrid = HybridStrategy::new(self.robot.clone(), self.weights);
         hybrid.settings = settings;
+        hybrid.rolls.clone_from(&self.rolls);
         vec![
             Box::new(intent),
             Box::new(MimicStrategy::new()),

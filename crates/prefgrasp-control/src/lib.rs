@@ -8,6 +8,7 @@ pub mod feasible;
 pub mod gaussian;
 pub mod intent;
 pub mod kl;
+pub mod roll;
 pub mod samples;
 pub mod search;
 pub mod solver;

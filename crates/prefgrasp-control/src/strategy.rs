@@ -1,6 +1,7 @@
 //! The [`Strategy`] trait and the paper's three strategies: intent (C1,
 //! eq. 9), mimic (C2, eq. 11) and intent-mimic hybrid (C3, eq. 14).
 
+use std::sync::Arc;
 use std::time::Instant;
 
 use prefgrasp_kinematics::{
@@ -12,6 +13,7 @@ use crate::error::{ControlError, Result};
 use crate::feasible::{project, validate_bounds, violation};
 use crate::gaussian::{Attr, DIM, GaussianTaskModel};
 use crate::kl::MimicWeights;
+use crate::roll::RollLibrary;
 use crate::search::{CandidateCache, Chain, Search};
 use crate::solver::{Objective, SolveReport, SolveStatus, SqpSettings};
 use crate::support::{DEFAULT_SUPPORT_QUANTILE, support_threshold};
@@ -104,11 +106,14 @@ fn finish(
     name: &str,
     x: Attr,
     input: &StrategyInput<'_>,
+    rolls: Option<&RollLibrary>,
     mut report: SolveReport,
     t0: Instant,
 ) -> Result<Proposal> {
     let attributes = GraspAttributes::from_array(x)?;
     let hint = input.forward_hint.unwrap_or(Vector::Z);
+    // a task-pursuing plan takes the roll of a nearby holding grasp
+    let hint = rolls.map_or(hint, |r| r.forward(&x, hint));
     let configuration =
         input
             .hand
@@ -168,6 +173,46 @@ struct SearchStart<'s> {
     threshold: Option<f64>,
     settings: &'s SqpSettings,
     cache: &'s CandidateCache,
+    rolls: Option<&'s RollLibrary>,
+    /// C1's pull toward the intended task's mean within the optimum's
+    /// plateau: `(mean, tolerance)` ([`IntentStrategy::plateau_tolerance`]).
+    pull: Option<(Attr, f64)>,
+}
+
+/// The point of the segment from `x` to `mean` (palm direction made unit)
+/// farthest toward `mean` whose objective stays within `tolerance` of
+/// `x`'s: the mean itself when it qualifies, else 30 bisection steps
+/// (the objective is not monotone along the segment in general; the point
+/// returned always qualifies).
+fn pull_toward(obj: &Objective<'_>, x: &Attr, mean: &Attr, tolerance: f64) -> Attr {
+    let at = |t: f64| -> Attr {
+        let mut y = [0.0; DIM];
+        for a in 0..DIM {
+            y[a] = (1.0 - t) * x[a] + t * mean[a];
+        }
+        let n = (y[0] * y[0] + y[1] * y[1] + y[2] * y[2]).sqrt();
+        if n > 1e-9 {
+            for v in &mut y[..3] {
+                *v /= n;
+            }
+        }
+        y
+    };
+    let limit = obj.value(x) + tolerance;
+    let end = at(1.0);
+    if obj.value(&end) <= limit {
+        return end;
+    }
+    let (mut lo, mut hi) = (0.0, 1.0);
+    for _ in 0..30 {
+        let mid = 0.5 * (lo + hi);
+        if obj.value(&at(mid)) <= limit {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    if lo > 0.0 { at(lo) } else { *x }
 }
 
 impl SearchStart<'_> {
@@ -192,9 +237,27 @@ impl SearchStart<'_> {
             cache: Some(self.cache),
         }
         .run()?;
-        finish(name, x, input, report, t0)
+        let x = match self.pull {
+            Some((mean, tolerance)) => {
+                let y = pull_toward(obj, &x, &mean, tolerance);
+                // the pulled point must stay feasible: in the bounds and
+                // the support (both convex; the palm direction made unit)
+                let inside = violation(&y, input.bounds) <= 1e-9
+                    && self.threshold.is_none_or(|t| {
+                        obj.model
+                            .mahalanobis_squared(&y)
+                            .is_ok_and(|m| m.iter().any(|&e| e <= t))
+                    });
+                if inside { y } else { x }
+            }
+            None => x,
+        };
+        finish(name, x, input, self.rolls, report, t0)
     }
 }
+
+/// The default [`IntentStrategy::plateau_tolerance`].
+pub const DEFAULT_PLATEAU_TOLERANCE: f64 = 1e-4;
 
 /// Intent-based strategy C1 (eq. 9): the robot grasp whose task posterior
 /// under the robot task model `M_r` matches the intent,
@@ -211,6 +274,18 @@ pub struct IntentStrategy {
     pub support_quantile: Option<f64>,
     /// Solver settings.
     pub settings: SqpSettings,
+    /// Where the plan's roll comes from ([`crate::roll`]; `None`: the
+    /// operator's forward axis).
+    pub rolls: Option<Arc<RollLibrary>>,
+    /// The plateau of eq. 9's optimum: where the posterior saturates, every
+    /// point matches the intent equally well and the search's answer lies
+    /// anywhere on it, often on the support's boundary (the 99 % contour,
+    /// grasps the task's samples hardly ever show). With `Some(δ)` the
+    /// answer moves along the segment toward the mean of the intent's most
+    /// likely task as far as the objective stays within `δ` of the
+    /// search's (our reading, docs/paper-map.md; default `Some(1e-6)`, a
+    /// posterior off by about 0.001); `None`: the search's answer as it is.
+    pub plateau_tolerance: Option<f64>,
     /// The search's command-independent candidates, kept between calls.
     cache: CandidateCache,
 }
@@ -223,6 +298,8 @@ impl IntentStrategy {
             model,
             support_quantile: Some(DEFAULT_SUPPORT_QUANTILE),
             settings: SqpSettings::default(),
+            rolls: None,
+            plateau_tolerance: Some(DEFAULT_PLATEAU_TOLERANCE),
             cache: CandidateCache::default(),
         }
     }
@@ -254,10 +331,24 @@ impl Strategy for IntentStrategy {
             target: input.intent.probabilities(),
             mimic: None,
         };
+        if let Some(d) = self.plateau_tolerance
+            && !(d.is_finite() && d >= 0.0)
+        {
+            return Err(ControlError::InvalidSetting {
+                field: "plateau_tolerance",
+                reason: format!("{d} must be finite and >= 0"),
+            });
+        }
+        let likely = input.intent.most_likely();
+        let pull = self
+            .plateau_tolerance
+            .and_then(|d| self.model.means().get(likely).map(|m| (*m, d)));
         let search = SearchStart {
             threshold,
             settings: &self.settings,
             cache: &self.cache,
+            rolls: self.rolls.as_deref(),
+            pull,
         };
         search.run(self.name(), input, &obj, Vec::new(), t0)
     }
@@ -305,7 +396,7 @@ impl Strategy for MimicStrategy {
             support_task: None,
             elapsed: t0.elapsed(),
         };
-        finish(self.name(), x, input, report, t0)
+        finish(self.name(), x, input, None, report, t0)
     }
 }
 
@@ -338,6 +429,9 @@ pub struct HybridStrategy {
     pub continuation_from_mimic: Vec<f64>,
     /// Solver settings.
     pub settings: SqpSettings,
+    /// Where the plan's roll comes from ([`crate::roll`]; `None`: the
+    /// operator's forward axis).
+    pub rolls: Option<Arc<RollLibrary>>,
     /// The search's command-independent candidates, kept between calls.
     cache: CandidateCache,
 }
@@ -354,6 +448,7 @@ impl HybridStrategy {
             continuation: vec![0.01, 0.1],
             continuation_from_mimic: vec![100.0, 10.0],
             settings: SqpSettings::default(),
+            rolls: None,
             cache: CandidateCache::default(),
         }
     }
@@ -466,6 +561,8 @@ impl Strategy for HybridStrategy {
             threshold,
             settings: &self.settings,
             cache: &self.cache,
+            rolls: self.rolls.as_deref(),
+            pull: None,
         };
         search.run(self.name(), input, &obj, chains, t0)
     }

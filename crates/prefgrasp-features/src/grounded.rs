@@ -11,13 +11,21 @@
 //! 3. Eq. 7 fits **one** Gaussian per task (DESIGN decision 2), and a
 //!    task's grasps are usually several modes (side grasps all around the
 //!    body, top grasps): a Gaussian over all of them puts its mean inside
-//!    the object. So each task keeps its densest mode: the grasp with the
+//!    the object. And a grasp serves several tasks (*Move* takes any
+//!    holding grasp): tasks fitted on the same grasps get the same model,
+//!    and the intent strategy (eq. 9) cannot tell them apart. So each task
+//!    keeps its **most specific** grasps, those serving the fewest tasks
+//!    (the next fewest added while fewer than
+//!    [`GroundedSettings::min_samples`] are kept), and of them its densest
+//!    mode: the grasp with the
 //!    most neighbours within [`GroundedSettings::mode_radius`] (attributes
-//!    scaled by [`MODE_SCALE`]) seeds a flat-kernel mean shift of that
+//!    scaled by [`ROLL_SCALE`]) seeds a flat-kernel mean shift of that
 //!    radius; the grasps within it are the task's samples. The other modes
 //!    are reported ([`GroundedTask::held`] against
 //!    [`GroundedTask::mode`]).
-//! 4. The samples are the *executed* attributes (palm at contact, closures
+//! 4. The samples are the *executed* attributes, brought into the hand's
+//!    attribute bounds (a finger may stop at contact more open than its
+//!    closure 0; a plan cannot ask for that) (palm at contact, closures
 //!    at contact): executing such a grasp as a plan reaches it again, so a
 //!    plan at the model's mode is a grasp that held, and the features'
 //!    task success of an executed grasp is measured on the same kind of
@@ -29,16 +37,16 @@ use prefgrasp_control::prelude::{
 };
 use prefgrasp_geometry::{GraspObject, PosedHand};
 use prefgrasp_grasp::{ObjectMass, SampledGrasp, SamplerSettings, TaskPredicates, sample_grasps};
-use prefgrasp_kinematics::LimitMode;
+use std::sync::Arc;
+
+use prefgrasp_control::feasible::project;
+use prefgrasp_control::roll::RollLibrary;
 use prefgrasp_kinematics::attributes::ATTRIBUTE_COUNT;
+use prefgrasp_kinematics::{LimitMode, Vector, WorkspaceBox};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{FeatureError, Result};
 use crate::input::PreparedHand;
-
-/// The scale of each attribute in the mode search: palm direction 0.25
-/// (about 14°), palm centre 2 cm, closures 0.2.
-pub const MODE_SCALE: [f64; ATTRIBUTE_COUNT] = [0.25, 0.25, 0.25, 0.02, 0.02, 0.02, 0.2, 0.2, 0.2];
 
 /// Settings of the grounded task models.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -47,7 +55,7 @@ pub struct GroundedSettings {
     /// The grasp sampler (its `floor` is set to the object's lowest point
     /// when `None`).
     pub sampler: SamplerSettings,
-    /// The radius of a task's mode in scaled attributes ([`MODE_SCALE`];
+    /// The radius of a task's mode in scaled attributes ([`prefgrasp_control::roll::ROLL_SCALE`];
     /// finite, positive).
     pub mode_radius: f64,
     /// The fewest grasps a task's mode must hold (`>= 2`).
@@ -59,7 +67,8 @@ pub struct GroundedSettings {
 impl Default for GroundedSettings {
     /// [`SamplerSettings::default`] with a target of 1 500 held grasps and a
     /// budget of 200 000 candidates, mode radius 1.5, at least 10 grasps
-    /// per task, [`GaussianParams::default`].
+    /// per task, [`GaussianParams::default`] with the ridge
+    /// [`GROUNDED_RIDGE`].
     fn default() -> Self {
         Self {
             sampler: SamplerSettings {
@@ -69,7 +78,7 @@ impl Default for GroundedSettings {
             },
             mode_radius: 1.5,
             min_samples: 10,
-            params: GaussianParams::default(),
+            params: GaussianParams::default().ridge(GROUNDED_RIDGE),
         }
     }
 }
@@ -81,7 +90,10 @@ pub struct GroundedTask {
     pub name: String,
     /// Held grasps that satisfy the task's predicates.
     pub held: usize,
-    /// Of them, the grasps of the densest mode (the task's samples).
+    /// Of them, the most specific ones (serving the fewest tasks, module
+    /// docs).
+    pub specific: usize,
+    /// Of those, the grasps of the densest mode (the task's samples).
     pub mode: usize,
 }
 
@@ -97,6 +109,9 @@ pub struct GroundedTasks {
     /// Per task, the indices into `grasps` of its samples, in the order of
     /// `samples`.
     pub members: Vec<Vec<usize>>,
+    /// Per task, the palm's forward axis of each sample (the roll,
+    /// [`prefgrasp_control::roll`]).
+    pub forwards: Vec<Vec<Vector>>,
     /// Per task, the counts.
     pub tasks: Vec<GroundedTask>,
     /// `M_r` fitted on `samples` (eq. 6-8).
@@ -150,15 +165,20 @@ impl GroundedTasks {
                 Ok(predicates.tasks_served(&posed, &g.executed.report.contacts)?)
             })
             .collect::<Result<Vec<_>>>()?;
+        // the samples as the strategies can plan them: inside the hand's
+        // attribute bounds (an executed finger may stop more open than its
+        // closure 0)
+        let bounds = robot.hand.attribute_bounds(&WorkspaceBox::default())?;
         let task_set = TaskSet::new(predicates.task_names())?;
         let mut samples = TaskSamples::new(task_set);
         let mut tasks = Vec::new();
         let mut all_members = Vec::new();
         for (t, rule) in predicates.tasks.iter().enumerate() {
-            let index: Vec<usize> = (0..run.grasps.len()).filter(|&i| labels[i][t]).collect();
+            let served: Vec<usize> = (0..run.grasps.len()).filter(|&i| labels[i][t]).collect();
+            let index = most_specific(&served, &labels, settings.min_samples);
             let members: Vec<[f64; ATTRIBUTE_COUNT]> = index
                 .iter()
-                .map(|&i| *run.grasps[i].attributes.as_array())
+                .map(|&i| project(run.grasps[i].attributes.as_array(), &bounds))
                 .collect();
             let mode = densest_mode(&members, settings.mode_radius);
             if mode.len() < settings.min_samples {
@@ -167,7 +187,7 @@ impl GroundedTasks {
                         "task `{}`: {} of {} held grasps satisfy its predicates and {} form its densest mode, \
                          fewer than {} (candidates {}; raise the sampler's target or budget)",
                         rule.name,
-                        members.len(),
+                        served.len(),
                         run.grasps.len(),
                         mode.len(),
                         settings.min_samples,
@@ -181,16 +201,30 @@ impl GroundedTasks {
             all_members.push(mode.iter().map(|&i| index[i]).collect());
             tasks.push(GroundedTask {
                 name: rule.name.clone(),
-                held: members.len(),
+                held: served.len(),
+                specific: members.len(),
                 mode: mode.len(),
             });
         }
         let model = settings.params.fit(&samples)?;
+        let forwards = all_members
+            .iter()
+            .map(|m: &Vec<usize>| {
+                m.iter()
+                    .map(|&i| {
+                        robot
+                            .hand
+                            .palm_forward(&run.grasps[i].executed.configuration)
+                    })
+                    .collect::<std::result::Result<Vec<_>, _>>()
+            })
+            .collect::<std::result::Result<Vec<_>, _>>()?;
         Ok(Self {
             grasps: run.grasps,
             labels,
             samples,
             members: all_members,
+            forwards,
             tasks,
             model,
             candidates: run.candidates,
@@ -198,8 +232,9 @@ impl GroundedTasks {
     }
 
     /// The cup models with this task model as `M_r`, `operator` (e.g. the
-    /// built-in one's) as the intent model `M`, and the mimic weights
-    /// (eq. 12-13) from both sample pools.
+    /// built-in one's) as the intent model `M`, the mimic weights
+    /// (eq. 12-13) from both sample pools, and the samples' rolls for C1
+    /// and C3.
     ///
     /// # Errors
     /// The mimic weights' errors.
@@ -212,7 +247,29 @@ impl GroundedTasks {
                 operator,
                 MimicWeightParams::default(),
             )?,
+            rolls: Some(Arc::new(RollLibrary::new(
+                self.samples.iter().map(|(_, a)| *a).collect(),
+                self.forwards.iter().flatten().copied().collect(),
+            )?)),
         })
+    }
+}
+
+/// Of the grasps `served` (indices into `labels`), those serving the fewest
+/// tasks, with the next fewest added while fewer than `min` are kept.
+fn most_specific(served: &[usize], labels: &[Vec<bool>], min: usize) -> Vec<usize> {
+    let count = |i: usize| labels[i].iter().filter(|&&l| l).count();
+    let Some(fewest) = served.iter().map(|&i| count(i)).min() else {
+        return Vec::new();
+    };
+    let most = labels.first().map_or(0, Vec::len);
+    let mut k = fewest;
+    loop {
+        let kept: Vec<usize> = served.iter().copied().filter(|&i| count(i) <= k).collect();
+        if kept.len() >= min || k >= most {
+            return kept;
+        }
+        k += 1;
     }
 }
 
@@ -224,14 +281,8 @@ pub fn lowest_point(object: &GraspObject) -> f64 {
     }
 }
 
-fn scaled_distance(a: &[f64; ATTRIBUTE_COUNT], b: &[f64; ATTRIBUTE_COUNT]) -> f64 {
-    a.iter()
-        .zip(b)
-        .zip(&MODE_SCALE)
-        .map(|((x, y), s)| ((x - y) / s).powi(2))
-        .sum::<f64>()
-        .sqrt()
-}
+use prefgrasp_control::cup::GROUNDED_RIDGE;
+use prefgrasp_control::roll::scaled_distance;
 
 /// The indices of the densest mode of `points` (module docs, step 3): the
 /// point with the most neighbours within `radius` (ties to the first)

@@ -1,0 +1,129 @@
+//! The roll of a task-pursuing plan (issue 31).
+//!
+//! The grasp attributes of eq. 6-14 fix the palm direction, the palm centre
+//! and the closures, and leave the roll about the palm direction free: the
+//! configuration turns the palm's forward axis toward a hint (the
+//! operator's, so far). For a strategy that pursues the task (C1, C3) the
+//! operator's roll can be one no grasp of the hand holds with: a gripper
+//! closing along the cup's axis instead of across it. A [`RollLibrary`]
+//! holds the forward axes of known holding grasps (a hand's grounded
+//! grasps, [`crate::cup::GroundedGrasps`]); the plan takes the forward axis
+//! of the nearest of them in attribute space (attributes scaled by
+//! [`ROLL_SCALE`]), of its [`RollLibrary::NEAREST`] nearest the one closest
+//! to the operator's. The mimic strategy C2 keeps the operator's roll: it
+//! follows the operator.
+
+use prefgrasp_kinematics::Vector;
+use prefgrasp_kinematics::attributes::ATTRIBUTE_COUNT;
+
+use crate::cup::GroundedGrasps;
+use crate::error::{ControlError, Result};
+use crate::gaussian::Attr;
+
+/// The scale of each attribute in the nearest-grasp search (the grounded
+/// modes' too): palm direction 0.25 (about 14°), palm centre 2 cm, closures
+/// 0.2.
+pub const ROLL_SCALE: [f64; ATTRIBUTE_COUNT] = [0.25, 0.25, 0.25, 0.02, 0.02, 0.02, 0.2, 0.2, 0.2];
+
+/// The distance of two attribute vectors in [`ROLL_SCALE`] units.
+pub fn scaled_distance(a: &Attr, b: &Attr) -> f64 {
+    a.iter()
+        .zip(b)
+        .zip(&ROLL_SCALE)
+        .map(|((x, y), s)| ((x - y) / s).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// Forward axes of known holding grasps (module docs).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RollLibrary {
+    attributes: Vec<Attr>,
+    forwards: Vec<Vector>,
+}
+
+impl RollLibrary {
+    /// How many nearest grasps the roll is chosen among.
+    pub const NEAREST: usize = 5;
+
+    /// A library of grasps `attributes` with palm forward axes `forwards`
+    /// (unit, one per grasp).
+    ///
+    /// # Errors
+    /// [`ControlError::InvalidSetting`] (`rolls`) for different lengths, an
+    /// empty library, or a non-finite or zero forward axis.
+    pub fn new(attributes: Vec<Attr>, forwards: Vec<Vector>) -> Result<Self> {
+        let bad = |reason: String| ControlError::InvalidSetting {
+            field: "rolls",
+            reason,
+        };
+        if attributes.len() != forwards.len() || attributes.is_empty() {
+            return Err(bad(format!(
+                "{} grasps and {} forward axes: one each, at least one",
+                attributes.len(),
+                forwards.len()
+            )));
+        }
+        if attributes.iter().flatten().any(|x| !x.is_finite())
+            || forwards.iter().any(|f| !f.is_finite() || f.length() < 1e-9)
+        {
+            return Err(bad("non-finite attributes or a zero forward axis".into()));
+        }
+        Ok(Self {
+            attributes,
+            forwards: forwards.into_iter().map(Vector::normalize).collect(),
+        })
+    }
+
+    /// The library of a hand's grounded grasps (every task's).
+    ///
+    /// # Errors
+    /// As [`RollLibrary::new`].
+    pub fn from_grounded(g: &GroundedGrasps) -> Result<Self> {
+        let attributes = g.samples.iter().map(|(_, a)| *a).collect();
+        let forwards = g
+            .forwards
+            .iter()
+            .flatten()
+            .map(|f| Vector::new(f[0], f[1], f[2]))
+            .collect();
+        Self::new(attributes, forwards)
+    }
+
+    /// The grasps in the library.
+    pub fn len(&self) -> usize {
+        self.attributes.len()
+    }
+
+    /// Whether the library is empty (never: [`RollLibrary::new`] refuses).
+    pub fn is_empty(&self) -> bool {
+        self.attributes.is_empty()
+    }
+
+    /// The forward axis for a plan of attributes `x`: of the
+    /// [`RollLibrary::NEAREST`] grasps nearest `x`, the forward axis of the
+    /// one whose axis is closest to `hint` (largest dot product; ties to
+    /// the nearer grasp).
+    pub fn forward(&self, x: &Attr, hint: Vector) -> Vector {
+        let mut near: Vec<(f64, usize)> = self
+            .attributes
+            .iter()
+            .enumerate()
+            .map(|(i, a)| (scaled_distance(x, a), i))
+            .collect();
+        let k = Self::NEAREST.min(near.len());
+        near.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0));
+        near.truncate(k);
+        near.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut best = near[0].1;
+        let mut best_dot = f64::NEG_INFINITY;
+        for &(_, i) in &near {
+            let d = self.forwards[i].dot(hint);
+            if d > best_dot {
+                best_dot = d;
+                best = i;
+            }
+        }
+        self.forwards[best]
+    }
+}
