@@ -216,6 +216,11 @@ struct Row {
     /// (`--physics`; absent without it).
     #[serde(skip_serializing_if = "Option::is_none")]
     physics_holds_share: Option<f64>,
+    /// Mean task success P(T | grasp) of the planned grasps (the robot task
+    /// model's posterior of the intent's most likely task, eq. 6).
+    task_success_planned: f64,
+    /// The same on the executed grasps.
+    task_success_executed: f64,
     /// Share held against −z alone in the physics test.
     #[serde(skip_serializing_if = "Option::is_none")]
     physics_lift_share: Option<f64>,
@@ -306,6 +311,8 @@ fn main() -> Result<(), Box<dyn Error>> {
         let mut agree = vec![0.0; strategies.len()];
         let mut sim_ms: Vec<Vec<f64>> = vec![Vec::new(); strategies.len()];
         let mut took: Vec<Vec<f64>> = vec![Vec::new(); strategies.len()];
+        let mut success_planned = vec![0.0; strategies.len()];
+        let mut success_executed = vec![0.0; strategies.len()];
         for c in &commands {
             let intent = models.intent.infer(&c.attributes)?;
             let input = StrategyInput::new(&c.attributes, &intent, &robot.hand, &bounds)
@@ -334,9 +341,14 @@ fn main() -> Result<(), Box<dyn Error>> {
                     closure: q.force_closure,
                     epsilon: q.epsilon,
                 });
+                // task success (eq. 6): the robot task model's posterior of
+                // the intent's most likely task, at the plan
+                let likely = intent.most_likely();
+                success_planned[k] += models.robot.posterior(p.attributes.as_slice())?[likely];
                 // the executed grasp
                 let t0 = Instant::now();
                 let e = ExecutedProposal::execute(p, &robot, &environment, &settings)?;
+                success_executed[k] += models.robot.posterior(e.attributes.as_slice())?[likely];
                 took[k].push(1e6 * t0.elapsed().as_secs_f64());
                 executed[k].push(Sample {
                     depth: e.settle.max_penetration,
@@ -392,6 +404,8 @@ fn main() -> Result<(), Box<dyn Error>> {
                 finger_touching_share: finger_touch[k].iter().map(|t| t / n).collect(),
                 holds_share: holds[k] / n,
                 lift_share: lifts[k] / n,
+                task_success_planned: success_planned[k] / n,
+                task_success_executed: success_executed[k] / n,
                 physics_holds_share: args.physics.then(|| sim_holds[k] / n),
                 physics_lift_share: args.physics.then(|| sim_lifts[k] / n),
                 agreement: args.physics.then(|| agree[k] / n),
@@ -460,7 +474,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         }
     );
     println!(
-        "{:<24} {:<7} {:>6} {:>6} {:>6} {:>6} {:>7} {:>6} {:>8} {:>8} {:>6} {:>8}",
+        "{:<24} {:<7} {:>6} {:>6} {:>6} {:>6} {:>7} {:>6} {:>8} {:>8} {:>6} {:>8} {:>15}",
         "hand",
         "strategy",
         "touch",
@@ -472,12 +486,13 @@ fn main() -> Result<(), Box<dyn Error>> {
         "sim hold",
         "sim lift",
         "agree",
-        "sim ms"
+        "sim ms",
+        "P(T) plan/exec"
     );
     let opt = |v: Option<f64>| v.map_or("-".to_owned(), |x| format!("{x:.2}"));
     for r in &rows {
         println!(
-            "{:<24} {:<7} {:>6.2} {:>6.2} {:>6.2} {:>6.2} {:>7.2} {:>6.2} {:>8} {:>8} {:>6} {:>8}",
+            "{:<24} {:<7} {:>6.2} {:>6.2} {:>6.2} {:>6.2} {:>7.2} {:>6.2} {:>8} {:>8} {:>6} {:>8} {:>7.2}/{:<7.2}",
             r.hand,
             r.strategy,
             r.fingers_touching_mean,
@@ -491,6 +506,8 @@ fn main() -> Result<(), Box<dyn Error>> {
             opt(r.agreement),
             r.physics_median_ms
                 .map_or("-".to_owned(), |x| format!("{x:.0}")),
+            r.task_success_planned,
+            r.task_success_executed,
         );
     }
     if let Some(path) = &args.json {

@@ -48,8 +48,9 @@ fn main() -> Result<(), Box<dyn Error>> {
         let mut forwards = Vec::new();
         for (t, members) in g.members.iter().enumerate() {
             let mut f_t = Vec::new();
-            for &i in members {
-                let a = g.grasps[i].attributes.as_array().map(round);
+            for (j, &i) in members.iter().enumerate() {
+                // the fitted samples: the executed attributes in the bounds
+                let a = g.samples.samples(t)[j].map(round);
                 samples.push(t, &a)?;
                 let f = robot
                     .hand

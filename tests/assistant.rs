@@ -1,7 +1,7 @@
 //! The Assistant through the facade only, as a user's crate would use it.
 
 use prefgrasp::assistant::{ASSISTANT_MODEL_VERSION, Calibration, PolicyInput, score_margin};
-use prefgrasp::control::prelude::SeedableRng;
+use prefgrasp::control::prelude::{SeedableRng, TaskGrounding};
 use prefgrasp::control::rand::rngs::StdRng;
 use prefgrasp::kinematics::builtin::BuiltinHand;
 use prefgrasp::prelude::*;
@@ -387,9 +387,12 @@ fn assist_executes_every_proposal_on_the_cup_surface() {
             }
             // task success is read at the grasp the features see
             let task = out.intent.most_likely();
-            let tm = &prefgrasp::features::Environment::builtin()
-                .expect("environment")
-                .task_model;
+            let tm = &prefgrasp::features::Environment::for_builtin_hand(
+                which,
+                prefgrasp::control::prelude::TaskGrounding::Grounded,
+            )
+            .expect("environment")
+            .task_model;
             for (r, e) in out.ranking.iter().zip(&out.executed) {
                 let s = tm.posterior(e.attributes.as_slice()).expect("posterior")[task];
                 assert!((r.task_success - s).abs() <= 1e-12, "{}", r.strategy);
@@ -437,11 +440,14 @@ fn features_are_those_of_the_grasps_features_on_names() {
         Environment, ExecutionSettings, FeatureGrasp, InterpretationLayer, Operator, PreparedHand,
         ProposedGrasp,
     };
-    let layer =
-        InterpretationLayer::standard(Environment::builtin().expect("env"), 32).expect("layer");
     let human =
         PreparedHand::new(prefgrasp::kinematics::builtin::human().expect("human")).expect("human");
     for which in [BuiltinHand::ThreeFinger, BuiltinHand::TwoFinger] {
+        let layer = InterpretationLayer::standard(
+            Environment::for_builtin_hand(which, TaskGrounding::Grounded).expect("env"),
+            32,
+        )
+        .expect("layer");
         let robot = PreparedHand::new(which.load().expect("hand")).expect("robot");
         let name = robot.hand.name().to_owned();
         let build = |on| {

@@ -4,9 +4,10 @@
 use std::sync::OnceLock;
 
 use prefgrasp_control::prelude::{
-    CupModels, GaussianTaskModel, MimicWeights, Proposal, TaskDistribution,
+    CupModels, GaussianTaskModel, MimicWeights, Proposal, TaskDistribution, TaskGrounding,
 };
 use prefgrasp_geometry::{Cup, CupGeometry, GraspObject, HandShapes, ShapeSettings};
+use prefgrasp_kinematics::builtin::BuiltinHand;
 use prefgrasp_kinematics::{
     GraspAttributes, Hand, HandConfiguration, HandMapping, LimitMode, LinkPoses,
 };
@@ -48,12 +49,25 @@ pub struct Environment {
 
 impl Environment {
     /// The environment of the built-in cup tasks: the fitted models of
-    /// [`CupModels::builtin`] and the default cup.
+    /// [`CupModels::builtin`] (the hand-written distributions) and the
+    /// default cup. A built-in robot hand's own (grounded) environment is
+    /// [`Environment::for_builtin_hand`].
     ///
     /// # Errors
     /// The control and geometry errors of building them.
     pub fn builtin() -> Result<Self> {
         let models = CupModels::builtin()?;
+        Self::from_models(&models, &Cup::default())
+    }
+
+    /// The environment of a built-in robot hand on the default cup: its task
+    /// models by `grounding` ([`CupModels::for_builtin_hand`]; the
+    /// assistant's default for that hand is [`TaskGrounding::Grounded`]).
+    ///
+    /// # Errors
+    /// As [`CupModels::for_builtin_hand`].
+    pub fn for_builtin_hand(hand: BuiltinHand, grounding: TaskGrounding) -> Result<Self> {
+        let models = CupModels::for_builtin_hand(hand, grounding)?;
         Self::from_models(&models, &Cup::default())
     }
 

@@ -27,7 +27,7 @@
 //!
 //! | task | rules |
 //! |---|---|
-//! | Use | the opening uncovered (keep out of the cylinder of the inner radius from the rim up 6 cm) and the handle free to hold (keep out of the handle's box grown by 1.2 cm) |
+//! | Use | the opening uncovered (keep out of the cylinder of the inner radius from the rim up 6 cm) and the handle free to hold (keep out of the handle's box grown by 1.2 cm, and by 4 cm more outward: the room a hand needs to take it) |
 //! | Move | none: any holding grasp |
 //! | Hand Over | the handle free, and the palm centre on the side away from the handle (at most `-r/2` along the handle's direction), so the handle points from the robot toward the receiver |
 
@@ -263,13 +263,17 @@ impl TaskPredicates {
                 length: 0.06,
             },
         );
-        let c = dir * (cup.radius + 0.5 * cup.handle_reach);
+        // the handle and the room a hand needs to take it: grown by `grow`
+        // all round and by `reach_in` more outward, where the fingers come
+        // from
+        let reach_in = 0.04;
+        let c = dir * (cup.radius + 0.5 * (cup.handle_reach + reach_in));
         regions.insert(
             "handle".to_owned(),
             Region::Box {
                 centre: [c.x, c.y, cup.handle_height],
                 half_extents: [
-                    0.5 * cup.handle_reach + grow,
+                    0.5 * (cup.handle_reach + reach_in) + grow,
                     cup.handle_thickness + grow,
                     0.5 * cup.handle_span + grow,
                 ],
