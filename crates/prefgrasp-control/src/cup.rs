@@ -42,11 +42,13 @@ use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{ControlError, Result};
-use crate::gaussian::{GaussianParams, GaussianTaskModel, TaskSamples};
+use crate::gaussian::{Attr, GaussianParams, GaussianTaskModel, TaskSamples};
 use crate::kl::{MimicWeightParams, MimicWeights};
 use crate::roll::RollLibrary;
 use crate::solver::SqpSettings;
-use crate::strategy::{HybridStrategy, IntentStrategy, MimicStrategy, Strategy};
+use crate::strategy::{
+    DEFAULT_PLATEAU_TOLERANCE, HybridStrategy, IntentStrategy, MimicStrategy, Strategy,
+};
 use crate::task::TaskSet;
 
 /// Index of Use in [`TaskSet::cup`].
@@ -498,6 +500,25 @@ impl GroundedGrasps {
         Self::from_json(text).map(Some)
     }
 
+    /// The roll library of these grasps (every task's), with each task's
+    /// anchor ([`RollLibrary::with_anchors`]).
+    ///
+    /// # Errors
+    /// As [`RollLibrary::new`].
+    pub fn rolls(&self) -> Result<RollLibrary> {
+        let attributes = self.samples.iter().map(|(_, a)| *a).collect();
+        let forwards = self
+            .forwards
+            .iter()
+            .flatten()
+            .map(|f| Vector::new(f[0], f[1], f[2]))
+            .collect();
+        let per_task: Vec<&[Attr]> = (0..self.samples.tasks().len())
+            .map(|t| self.samples.samples(t))
+            .collect();
+        Ok(RollLibrary::new(attributes, forwards)?.with_anchors(&per_task))
+    }
+
     /// Parses and checks a file: samples finite, one forward axis per
     /// sample.
     ///
@@ -618,7 +639,7 @@ impl CupModels {
     pub fn for_builtin_hand(hand: BuiltinHand, grounding: TaskGrounding) -> Result<Self> {
         match (grounding, GroundedGrasps::shipped(hand)?) {
             (TaskGrounding::Grounded, Some(g)) => Ok(Self {
-                rolls: Some(Arc::new(RollLibrary::from_grounded(&g)?)),
+                rolls: Some(Arc::new(g.rolls()?)),
                 ..Self::grounded_on(&g.samples)?
             }),
             _ => Self::builtin(),
@@ -667,6 +688,10 @@ impl CupModels {
         let mut intent = IntentStrategy::new(self.robot.clone());
         intent.settings = settings;
         intent.rolls.clone_from(&self.rolls);
+        if self.rolls.is_some() {
+            // grounded models: C1 heads for a grasp that held on its plateau
+            intent.plateau_tolerance = Some(DEFAULT_PLATEAU_TOLERANCE);
+        }
         let mut hybrid = HybridStrategy::new(self.robot.clone(), self.weights);
         hybrid.settings = settings;
         hybrid.rolls.clone_from(&self.rolls);

@@ -7,7 +7,7 @@
 //! operator's roll can be one no grasp of the hand holds with: a gripper
 //! closing along the cup's axis instead of across it. A [`RollLibrary`]
 //! holds the forward axes of known holding grasps (a hand's grounded
-//! grasps, [`crate::cup::GroundedGrasps`]); the plan takes the forward axis
+//! grasps, [`crate::cup::GroundedGrasps::rolls`]); the plan takes the forward axis
 //! of the nearest of them in attribute space (attributes scaled by
 //! [`ROLL_SCALE`]), of its [`RollLibrary::NEAREST`] nearest the one closest
 //! to the operator's. The mimic strategy C2 keeps the operator's roll: it
@@ -16,7 +16,6 @@
 use prefgrasp_kinematics::Vector;
 use prefgrasp_kinematics::attributes::ATTRIBUTE_COUNT;
 
-use crate::cup::GroundedGrasps;
 use crate::error::{ControlError, Result};
 use crate::gaussian::Attr;
 
@@ -40,6 +39,8 @@ pub fn scaled_distance(a: &Attr, b: &Attr) -> f64 {
 pub struct RollLibrary {
     attributes: Vec<Attr>,
     forwards: Vec<Vector>,
+    /// Per task, the grasp nearest the task's mean (a grasp that held).
+    anchors: Vec<Attr>,
 }
 
 impl RollLibrary {
@@ -72,22 +73,41 @@ impl RollLibrary {
         Ok(Self {
             attributes,
             forwards: forwards.into_iter().map(Vector::normalize).collect(),
+            anchors: Vec::new(),
         })
     }
 
-    /// The library of a hand's grounded grasps (every task's).
-    ///
-    /// # Errors
-    /// As [`RollLibrary::new`].
-    pub fn from_grounded(g: &GroundedGrasps) -> Result<Self> {
-        let attributes = g.samples.iter().map(|(_, a)| *a).collect();
-        let forwards = g
-            .forwards
-            .iter()
-            .flatten()
-            .map(|f| Vector::new(f[0], f[1], f[2]))
-            .collect();
-        Self::new(attributes, forwards)
+    /// Sets each task's anchor: of `samples` (per task), the one nearest the
+    /// task's mean in scaled attributes (its medoid: a grasp that held, where
+    /// the mean of a mode need not be one). A task without samples gets
+    /// none, and every later task none either.
+    pub fn with_anchors(mut self, samples: &[&[Attr]]) -> Self {
+        self.anchors = Vec::new();
+        for task in samples {
+            if task.is_empty() {
+                break;
+            }
+            let n = task.len() as f64;
+            let mut mean = [0.0; ATTRIBUTE_COUNT];
+            for a in *task {
+                for (m, x) in mean.iter_mut().zip(a) {
+                    *m += x / n;
+                }
+            }
+            let medoid = task
+                .iter()
+                .min_by(|a, b| scaled_distance(a, &mean).total_cmp(&scaled_distance(b, &mean)))
+                .copied()
+                .unwrap_or(mean);
+            self.anchors.push(medoid);
+        }
+        self
+    }
+
+    /// Task `task`'s anchor ([`RollLibrary::with_anchors`]), if set: where
+    /// C1's plateau pull heads ([`crate::strategy::IntentStrategy::plateau_tolerance`]).
+    pub fn anchor(&self, task: usize) -> Option<&Attr> {
+        self.anchors.get(task)
     }
 
     /// The grasps in the library.

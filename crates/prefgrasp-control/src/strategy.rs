@@ -281,10 +281,13 @@ pub struct IntentStrategy {
     /// point matches the intent equally well and the search's answer lies
     /// anywhere on it, often on the support's boundary (the 99 % contour,
     /// grasps the task's samples hardly ever show). With `Some(δ)` the
-    /// answer moves along the segment toward the mean of the intent's most
-    /// likely task as far as the objective stays within `δ` of the
-    /// search's (our reading, docs/paper-map.md; default `Some(1e-6)`, a
-    /// posterior off by about 0.001); `None`: the search's answer as it is.
+    /// answer moves along the segment toward the intent's most likely
+    /// task's anchor ([`RollLibrary::anchor`], a grasp that held; without
+    /// rolls, the task's mean) as far as the objective stays within `δ` of the
+    /// search's (our reading, docs/paper-map.md; [`DEFAULT_PLATEAU_TOLERANCE`]
+    /// `= 1e-4`, a posterior off by about 0.01, with grounded task models,
+    /// [`crate::cup::CupModels::strategies`]); `None` (the default of
+    /// [`IntentStrategy::new`]): the search's answer as it is.
     pub plateau_tolerance: Option<f64>,
     /// The search's command-independent candidates, kept between calls.
     cache: CandidateCache,
@@ -299,7 +302,7 @@ impl IntentStrategy {
             support_quantile: Some(DEFAULT_SUPPORT_QUANTILE),
             settings: SqpSettings::default(),
             rolls: None,
-            plateau_tolerance: Some(DEFAULT_PLATEAU_TOLERANCE),
+            plateau_tolerance: None,
             cache: CandidateCache::default(),
         }
     }
@@ -340,9 +343,14 @@ impl Strategy for IntentStrategy {
             });
         }
         let likely = input.intent.most_likely();
-        let pull = self
-            .plateau_tolerance
-            .and_then(|d| self.model.means().get(likely).map(|m| (*m, d)));
+        // toward the task's anchor (a grasp that held) when the rolls have
+        // one, else its mean
+        let target = self
+            .rolls
+            .as_deref()
+            .and_then(|r| r.anchor(likely))
+            .or_else(|| self.model.means().get(likely));
+        let pull = self.plateau_tolerance.and_then(|d| target.map(|m| (*m, d)));
         let search = SearchStart {
             threshold,
             settings: &self.settings,

@@ -247,10 +247,17 @@ impl GroundedTasks {
                 operator,
                 MimicWeightParams::default(),
             )?,
-            rolls: Some(Arc::new(RollLibrary::new(
-                self.samples.iter().map(|(_, a)| *a).collect(),
-                self.forwards.iter().flatten().copied().collect(),
-            )?)),
+            rolls: Some(Arc::new(
+                RollLibrary::new(
+                    self.samples.iter().map(|(_, a)| *a).collect(),
+                    self.forwards.iter().flatten().copied().collect(),
+                )?
+                .with_anchors(
+                    &(0..self.samples.tasks().len())
+                        .map(|t| self.samples.samples(t))
+                        .collect::<Vec<_>>(),
+                ),
+            )),
         })
     }
 }
