@@ -41,11 +41,13 @@ fn the_default_study_has_the_papers_size_and_stated_disagreement() {
         assert_eq!(n, 1080, "{hand}");
     }
     // The stated rates (docs/results.md): evaluators disagree with their
-    // command's majority order in 3-35 % of the trials per task (3-30 % before issue 30), Move is
+    // command's majority order in 1-35 % of the trials per task (3-35 % before
+    // issue 31, 3-30 % before issue 30), Move is
     // the hardest task on the 3-finger hand (since the features are computed
     // on the executed grasps, issue 13; Hand Over on the planned grasps
-    // since issue 12, Use before), and the ceiling is 0.65-0.97 (0.7-0.97
-    // before the grasping execution, issue 30).
+    // since issue 12, Use before), and the ceiling is 0.65-0.99 (0.65-0.97
+    // before the grounded task models of issue 31, 0.7-0.97 before the
+    // grasping execution, issue 30).
     let mut hardest_ceiling = 0.0;
     let mut others: Vec<f64> = Vec::new();
     for hand in ["three_finger", "two_finger"] {
@@ -54,12 +56,12 @@ fn the_default_study_has_the_papers_size_and_stated_disagreement() {
             assert_eq!(a.trials, 360);
             assert_eq!(a.commands, 18);
             assert!(
-                (0.65..=0.97).contains(&a.ceiling),
+                (0.65..=0.99).contains(&a.ceiling),
                 "{hand} {task}: ceiling {}",
                 a.ceiling
             );
             assert!(
-                (0.03..=0.35).contains(&a.disagreement),
+                (0.01..=0.35).contains(&a.disagreement),
                 "{hand} {task}: {}",
                 a.disagreement
             );
@@ -258,7 +260,9 @@ fn the_study_settles_every_proposal_and_old_configs_load() {
         for p in &hp.proposals {
             let e = p.executed.as_ref().expect("every proposal executed");
             assert!(e.max_penetration <= 0.5e-3, "{}", e.max_penetration);
-            assert!(e.palm_retreat >= 0.0 && e.epsilon >= 0.0);
+            // the grasping execution may advance the palm past the plan (a
+            // negative retreat), at most its `max_advance`
+            assert!(e.palm_retreat >= -0.05 - 1e-9 && e.epsilon >= 0.0);
             assert_eq!(e.joints.len(), p.joints.len());
             n += 1;
         }
