@@ -62,8 +62,13 @@ fn an_operator_with_a_fixed_taste_is_learned_on_commands_they_never_ranked() {
         "population agrees with the taste on {before} of 10"
     );
     // 9 or 10 on the settled grasps' features, 8 on the grasping
-    // execution's (issue 30)
-    assert!(after >= 8, "adapted agrees with the taste on {after} of 10");
+    // execution's (issue 30), 7 with the grounded task models (issue 31:
+    // the intent and hybrid proposals now often coincide, which the
+    // features cannot tell apart)
+    assert!(
+        after >= 7 && after > before,
+        "adapted agrees with the taste on {after} of 10 (population {before})"
+    );
     // Clearing the operator gives the population model back exactly.
     a.clear_operator();
     let out = a.assist(&cmds[30]).expect("assist");

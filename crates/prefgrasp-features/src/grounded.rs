@@ -19,7 +19,7 @@
 //!    [`GroundedSettings::min_samples`] are kept), and of them its densest
 //!    mode: the grasp with the
 //!    most neighbours within [`GroundedSettings::mode_radius`] (attributes
-//!    scaled by [`ROLL_SCALE`]) seeds a flat-kernel mean shift of that
+//!    scaled by [`ROLL_SCALE`](prefgrasp_control::roll::ROLL_SCALE)) seeds a flat-kernel mean shift of that
 //!    radius; the grasps within it are the task's samples. The other modes
 //!    are reported ([`GroundedTask::held`] against
 //!    [`GroundedTask::mode`]).

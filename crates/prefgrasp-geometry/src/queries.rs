@@ -96,6 +96,19 @@ pub(crate) fn parry_of(s: &PlacedShape) -> (ParryPrimitive, Pose) {
     (p, corr.map_or(s.pose, |c| s.pose * c))
 }
 
+impl PlacedShape {
+    /// The distance between this solid and `other` (m; 0 when they touch or
+    /// overlap): parry3d's distance of the two primitives, exact for these
+    /// convex shapes up to its GJK tolerance.
+    pub fn distance_to(&self, other: &PlacedShape) -> f64 {
+        let (a, pa) = parry_of(self);
+        let (b, pb) = parry_of(other);
+        // every pair of these primitives is supported (convex support maps)
+        parry3d_f64::query::distance(&pa, a.as_shape(), &pb, b.as_shape())
+            .map_or(0.0, |d| d.distance.max(0.0))
+    }
+}
+
 /// Whether `piece` may come within `within` of shape `s` (cheap culling).
 fn may_reach(piece: &CupPiece, s: &PlacedShape, within: f64) -> bool {
     piece.lower_bound(s.centre, s.radius + within) <= 0.0

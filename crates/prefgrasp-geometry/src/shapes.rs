@@ -223,17 +223,6 @@ impl PlacedShape {
             self.pose.inverse_transform_vector(d),
         )
     }
-
-    /// The distance between this solid and `other` (m; 0 when they touch or
-    /// overlap): parry3d's distance of the two primitives, exact for these
-    /// convex shapes up to its GJK tolerance.
-    pub fn distance_to(&self, other: &PlacedShape) -> f64 {
-        let (a, pa) = crate::queries::parry_of(self);
-        let (b, pb) = crate::queries::parry_of(other);
-        // every pair of these primitives is supported (convex support maps)
-        parry3d_f64::query::distance(&pa, a.as_shape(), &pb, b.as_shape())
-            .map_or(0.0, |d| d.distance.max(0.0))
-    }
 }
 
 /// A hand placed in the object frame: its collision primitives, palm frame
