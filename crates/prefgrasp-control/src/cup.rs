@@ -42,7 +42,7 @@ use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{ControlError, Result};
-use crate::gaussian::{Attr, GaussianParams, GaussianTaskModel, TaskSamples};
+use crate::gaussian::{GaussianParams, GaussianTaskModel, TaskSamples};
 use crate::kl::{MimicWeightParams, MimicWeights};
 use crate::roll::RollLibrary;
 use crate::solver::SqpSettings;
@@ -506,17 +506,13 @@ impl GroundedGrasps {
     /// # Errors
     /// As [`RollLibrary::new`].
     pub fn rolls(&self) -> Result<RollLibrary> {
-        let attributes = self.samples.iter().map(|(_, a)| *a).collect();
         let forwards = self
             .forwards
             .iter()
             .flatten()
             .map(|f| Vector::new(f[0], f[1], f[2]))
             .collect();
-        let per_task: Vec<&[Attr]> = (0..self.samples.tasks().len())
-            .map(|t| self.samples.samples(t))
-            .collect();
-        Ok(RollLibrary::new(attributes, forwards)?.with_anchors(&per_task))
+        RollLibrary::of_tasks(&self.samples, forwards)
     }
 
     /// Parses and checks a file: samples finite, one forward axis per

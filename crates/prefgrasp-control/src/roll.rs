@@ -17,7 +17,7 @@ use prefgrasp_kinematics::Vector;
 use prefgrasp_kinematics::attributes::ATTRIBUTE_COUNT;
 
 use crate::error::{ControlError, Result};
-use crate::gaussian::Attr;
+use crate::gaussian::{Attr, TaskSamples};
 
 /// The scale of each attribute in the nearest-grasp search (the grounded
 /// modes' too): palm direction 0.25 (about 14°), palm centre 2 cm, closures
@@ -77,6 +77,20 @@ impl RollLibrary {
         })
     }
 
+    /// The library of labelled samples `samples` with one forward axis per
+    /// sample (in the order of [`TaskSamples::iter`]), each task's anchor
+    /// set ([`RollLibrary::with_anchors`]).
+    ///
+    /// # Errors
+    /// As [`RollLibrary::new`].
+    pub fn of_tasks(samples: &TaskSamples, forwards: Vec<Vector>) -> Result<Self> {
+        let attributes = samples.iter().map(|(_, a)| *a).collect();
+        let per_task: Vec<&[Attr]> = (0..samples.tasks().len())
+            .map(|t| samples.samples(t))
+            .collect();
+        Ok(Self::new(attributes, forwards)?.with_anchors(&per_task))
+    }
+
     /// Sets each task's anchor: of `samples` (per task), the one nearest the
     /// task's mean in scaled attributes (its medoid: a grasp that held, where
     /// the mean of a mode need not be one). A task without samples gets
@@ -125,23 +139,29 @@ impl RollLibrary {
     /// one whose axis is closest to `hint` (largest dot product; ties to
     /// the nearer grasp).
     pub fn forward(&self, x: &Attr, hint: Vector) -> Vector {
-        let mut near: Vec<(f64, usize)> = self
-            .attributes
-            .iter()
-            .enumerate()
-            .map(|(i, a)| (scaled_distance(x, a), i))
-            .collect();
-        let k = Self::NEAREST.min(near.len());
-        near.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0));
-        near.truncate(k);
-        near.sort_by(|a, b| a.0.total_cmp(&b.0));
+        // the NEAREST grasps, nearest first, without allocating (the control
+        // loop calls this for C1 and C3 every cycle)
+        let mut near = [(f64::INFINITY, 0usize); Self::NEAREST];
+        for (i, a) in self.attributes.iter().enumerate() {
+            let d = scaled_distance(x, a);
+            if d < near[Self::NEAREST - 1].0 {
+                let mut k = Self::NEAREST - 1;
+                while k > 0 && near[k - 1].0 > d {
+                    near[k] = near[k - 1];
+                    k -= 1;
+                }
+                near[k] = (d, i);
+            }
+        }
         let mut best = near[0].1;
         let mut best_dot = f64::NEG_INFINITY;
-        for &(_, i) in &near {
-            let d = self.forwards[i].dot(hint);
-            if d > best_dot {
-                best_dot = d;
-                best = i;
+        for &(d, i) in &near {
+            if d.is_finite() {
+                let dot = self.forwards[i].dot(hint);
+                if dot > best_dot {
+                    best_dot = dot;
+                    best = i;
+                }
             }
         }
         self.forwards[best]

@@ -247,17 +247,10 @@ impl GroundedTasks {
                 operator,
                 MimicWeightParams::default(),
             )?,
-            rolls: Some(Arc::new(
-                RollLibrary::new(
-                    self.samples.iter().map(|(_, a)| *a).collect(),
-                    self.forwards.iter().flatten().copied().collect(),
-                )?
-                .with_anchors(
-                    &(0..self.samples.tasks().len())
-                        .map(|t| self.samples.samples(t))
-                        .collect::<Vec<_>>(),
-                ),
-            )),
+            rolls: Some(Arc::new(RollLibrary::of_tasks(
+                &self.samples,
+                self.forwards.iter().flatten().copied().collect(),
+            )?)),
         })
     }
 }
@@ -316,8 +309,7 @@ pub fn densest_mode(points: &[[f64; ATTRIBUTE_COUNT]], radius: f64) -> Vec<usize
             seed = i;
         }
     }
-    let mut centre = points[seed];
-    let mut members = within(&centre);
+    let mut members = within(&points[seed]);
     for _ in 0..20 {
         let mut mean = [0.0; ATTRIBUTE_COUNT];
         for &j in &members {
@@ -329,9 +321,7 @@ pub fn densest_mode(points: &[[f64; ATTRIBUTE_COUNT]], radius: f64) -> Vec<usize
         if next.is_empty() || next == members {
             break;
         }
-        centre = mean;
         members = next;
     }
-    let _ = centre;
     members
 }

@@ -455,7 +455,12 @@ impl TaskPredicates {
         }
         for name in &rule.contact_in {
             if let Some(r) = self.regions.get(name)
-                && !contacts.iter().any(|c| r.contains(c.point))
+                && !{
+                    let placed = r.placed();
+                    contacts
+                        .iter()
+                        .any(|c| placed.signed_distance(c.point) <= 0.0)
+                }
             {
                 failed.push(format!("contact_in {name}"));
             }

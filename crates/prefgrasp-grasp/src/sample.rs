@@ -425,12 +425,6 @@ pub fn sample_grasps<'a>(
     Ok(out)
 }
 
-/// Why a tested grasp is not kept.
-enum Rejected {
-    UnderFloor,
-    Drops,
-}
-
 /// Whether a hand shape reaches below the plane `z = floor`.
 fn under(hand: &PosedHand, floor: f64) -> bool {
     hand.shapes.iter().any(|s| {
@@ -465,8 +459,7 @@ fn evaluate(
     let Some(candidate) = draw(object, settings, fingers, index) else {
         return Outcome::Missed;
     };
-    // `None`: fewer than two contacts
-    let run = || -> Result<Option<std::result::Result<SampledGrasp, Rejected>>> {
+    let run = || -> Result<Outcome> {
         let planned = hand.configuration_from_attributes(
             &candidate.attributes,
             candidate.forward,
@@ -482,11 +475,11 @@ fn evaluate(
                 LimitMode::Clamp,
             )?;
             if under(&posed, floor) {
-                return Ok(Some(Err(Rejected::UnderFloor)));
+                return Ok(Outcome::UnderFloor);
             }
         }
         if executed.report.contacts.len() < 2 {
-            return Ok(None);
+            return Ok(Outcome::Loose);
         }
         let Some(resistance) = object_wrench_resistance_if_held(
             object,
@@ -495,10 +488,10 @@ fn evaluate(
             &settings.resistance,
         )?
         else {
-            return Ok(Some(Err(Rejected::Drops)));
+            return Ok(Outcome::Dropped);
         };
         let attributes = hand.attributes_with(&executed.configuration, LimitMode::Clamp)?;
-        Ok(Some(Ok(SampledGrasp {
+        Ok(Outcome::Held(Box::new(SampledGrasp {
             candidate,
             planned,
             executed,
@@ -506,11 +499,5 @@ fn evaluate(
             resistance,
         })))
     };
-    match run() {
-        Ok(Some(Ok(g))) => Outcome::Held(Box::new(g)),
-        Ok(Some(Err(Rejected::Drops))) => Outcome::Dropped,
-        Ok(Some(Err(Rejected::UnderFloor))) => Outcome::UnderFloor,
-        Ok(None) => Outcome::Loose,
-        Err(e) => Outcome::Failed(e.to_string()),
-    }
+    run().unwrap_or_else(|e| Outcome::Failed(e.to_string()))
 }

@@ -213,17 +213,20 @@ impl Scenario {
         }
         let mut scenario = match merged {
             Some(s) => s,
-            None => Self::generate_on(
-                &CupModels::builtin()?,
-                Environment::builtin()?,
-                &human,
-                &raw,
-                &CupModels::builtin()?.strategies(),
-                execution,
-                image_side,
-                Vec::new(),
-                |_, _| {},
-            )?,
+            None => {
+                let written = CupModels::builtin()?;
+                Self::generate_on(
+                    &written,
+                    Environment::builtin()?,
+                    &human,
+                    &raw,
+                    &written.strategies(),
+                    execution,
+                    image_side,
+                    Vec::new(),
+                    |_, _| {},
+                )?
+            }
         };
         // the study's (and its trial files') names of the cup's tasks
         scenario.tasks = cup_task_names();
