@@ -63,10 +63,20 @@
 //! # Numbers
 //!
 //! Steps of [`PhysicsSettings::dt`] (1/240 s) with
-//! [`PhysicsSettings::solver_iterations`] (8) substeps, rapier's tolerances
+//! [`PhysicsSettings::solver_iterations`] (16) substeps, rapier's tolerances
 //! scaled to a 1 cm length unit (a linear slop of 0.05 mm, contacts
 //! predicted 0.2 mm ahead), bodies never sleep. The simulation is
 //! deterministic: the same inputs give the same verdict.
+//!
+//! **Converged, not tuned.** The verdicts must not depend on the step: 16
+//! substeps is the smallest count at which they stop changing. Measured on
+//! the 60 commands of seed 31 (`grasp_audit`'s command draw), the 2-finger
+//! hand's executed intent proposals held in 23 of 60 at 8 substeps, 56 at
+//! 16, 56 at 32 and 56 at 8 substeps of half the step (1/480 s); its hybrid
+//! proposals 49, 50, 51 and 52. The 3-finger hand's were the same at 8, 16
+//! and 32 (intent 60 of 60, hybrid 58). With 8 the contact solver did not
+//! converge on the 2-finger hand's two-link wraps: the cup turned 15° in
+//! the fingers in a quarter of a second under its own weight.
 
 use parry3d_f64::shape::SharedShape;
 use prefgrasp_geometry::{HandShapes, ObjectRef, Primitive};
@@ -132,7 +142,7 @@ pub struct PhysicsSettings {
 
 impl Default for PhysicsSettings {
     /// 1/240 s steps, a 0.5 s squeeze, 2 s per direction, 0.5 N m / 10 N
-    /// stall, μ = 0.5, 2 cm / 15°, 1000 kg/m³ links, 8 substeps, 1 cm unit.
+    /// stall, μ = 0.5, 2 cm / 15°, 1000 kg/m³ links, 16 substeps, 1 cm unit.
     fn default() -> Self {
         Self {
             dt: 1.0 / 240.0,
@@ -144,7 +154,7 @@ impl Default for PhysicsSettings {
             max_displacement: 0.02,
             max_rotation: 15f64.to_radians(),
             link_density: 1000.0,
-            solver_iterations: 8,
+            solver_iterations: 16,
             length_unit: 0.01,
         }
     }
@@ -356,6 +366,8 @@ pub struct HoldSimulation {
     /// The link index of each body, by the handle's index.
     link_of_body: Vec<(RigidBodyHandle, usize)>,
     weight: f64,
+    /// The object's centre of mass in its body frame.
+    object_com: Vector,
     settings: PhysicsSettings,
 }
 
@@ -608,6 +620,7 @@ impl HoldSimulation {
             root,
             link_of_body,
             weight: mass.weight(),
+            object_com: mass.centre_of_mass,
             settings: *settings,
         })
     }
@@ -644,7 +657,10 @@ impl HoldSimulation {
     /// gravity for the squeeze time.
     pub fn squeeze(&mut self) -> SqueezeReport {
         let start = *self.world.bodies[self.object].position();
-        let start_com = self.world.bodies[self.object].center_of_mass();
+        // rapier updates a body's centre of mass (world and local) in a
+        // step: before the first one it is the origin (issue 31's audit saw
+        // every squeeze "move" the cup by its centre's height)
+        let start_com = start * self.object_com;
         for _ in 0..self.settings.steps(self.settings.squeeze_time) {
             self.world.step();
         }

@@ -265,6 +265,15 @@ fn a_hook_through_the_handle_holds_the_cup_against_its_weight_only() {
     )
     .expect("valid scene");
     eprintln!("hook: {}", summary(&h));
+    // without gravity and without motors nothing pushes the cup during the
+    // squeeze: it stays where it hangs (its centre of mass is 4 cm from the
+    // object frame's origin, so a squeeze measured from the origin instead
+    // of the centre would report 4 cm)
+    assert!(
+        h.squeeze.displacement < 1e-3 && h.squeeze.rotation < 1e-2,
+        "{:?}",
+        h.squeeze
+    );
     assert!(h.lift, "{}", summary(&h));
     assert!(!h.holds);
     assert!((h.held_share() - 1.0 / 6.0).abs() < 1e-12);
