@@ -16,12 +16,13 @@
 //! [`ExecutionMethod::Settle`] (back the palm off, stop each finger at its
 //! planned closure) stays for comparison.
 
+use prefgrasp_control::feasible::project;
 use prefgrasp_control::prelude::Proposal;
 use prefgrasp_grasp::{
     GraspExecution, GraspQuality, GraspSettings, QualitySettings, SettleMemory, SettleReport,
     SettleSettings, object_grasp_quality, settle_remembering,
 };
-use prefgrasp_kinematics::{GraspAttributes, HandConfiguration, LimitMode};
+use prefgrasp_kinematics::{GraspAttributes, HandConfiguration, LimitMode, WorkspaceBox};
 use serde::{Deserialize, Serialize};
 
 use crate::error::Result;
@@ -147,7 +148,10 @@ pub struct ExecutedProposal {
     /// report).
     pub planned: Proposal,
     /// The attributes of the executed grasp (palm moved by the retreat,
-    /// closures reduced to contact).
+    /// closures reduced to contact), brought into the hand's attribute
+    /// bounds of the default workspace as a plan could ask for them
+    /// ([`prefgrasp_control::feasible::project`]: a finger stopped at
+    /// contact more open than its closure 0 reads as closure 0).
     pub attributes: GraspAttributes,
     /// The configuration the hand reaches.
     pub configuration: HandConfiguration,
@@ -245,9 +249,17 @@ impl ExecutedProposal {
         };
         let quality =
             object_grasp_quality(&environment.object, &report.contacts, &settings.quality)?;
-        let attributes = robot
+        // as a plan can ask for them (the task models are fitted on such
+        // attributes, `crate::grounded`): a finger stopped at contact may be
+        // more open than its closure 0, and the posterior of eq. 6 outside
+        // the fitted closures is not the task's (issue 31: a Use grasp
+        // executed to closures -0.06 read as Hand Over)
+        let raw = robot
             .hand
             .attributes_with(&configuration, LimitMode::Clamp)?;
+        let bounds = robot.hand.attribute_bounds(&WorkspaceBox::default())?;
+        let attributes =
+            GraspAttributes::from_array_normalised(project(raw.as_array(), &bounds))?;
         Ok((
             Self {
                 planned,

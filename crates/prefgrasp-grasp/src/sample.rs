@@ -26,9 +26,11 @@
 //! limits) and executed: back off until the open hand is clear, approach to
 //! contact, close every finger to contact (issue 30). A candidate whose
 //! execution fails (the palm cannot clear within its back-off) is *failed*,
-//! not an error. An executed grasp with fewer than two contact points
-//! cannot resist opposite weights and is not tested further (nor is one
-//! with a hand shape under [`SamplerSettings::floor`], the table); the others get
+//! not an error. A candidate whose planned hand reaches under
+//! [`SamplerSettings::floor`] (the table) is not executed, and an executed
+//! grasp with a hand shape under it is rejected too (both *under the
+//! floor*). An executed grasp with fewer than two contact points
+//! cannot resist opposite weights and is not tested further; the others get
 //! the six-direction wrench resistance, and the grasp is *held* when every
 //! direction resists the object's weight.
 //!
@@ -84,8 +86,9 @@ pub struct SamplerSettings {
     /// The range of the preshape closures (in `[0, 1]`, `min <= max`).
     pub preshape: [f64; 2],
     /// The height of a support plane the object stands on (object frame z,
-    /// m; `None`: no support): an executed grasp with a hand shape below it
-    /// is rejected (*under the floor*), as a table stops a real hand.
+    /// m; `None`: no support): a candidate whose planned hand, or whose
+    /// executed grasp, has a shape below it is rejected (*under the
+    /// floor*), as a table stops a real hand.
     #[serde(default)]
     pub floor: Option<f64>,
     /// How each candidate is executed.
@@ -327,7 +330,8 @@ pub struct SampledGrasps {
     pub missed: usize,
     /// Candidates whose execution failed (the palm could not clear).
     pub failed: usize,
-    /// Executed grasps with a hand shape under the floor.
+    /// Candidates whose planned hand, or executed grasp, has a shape under
+    /// the floor.
     pub under_floor: usize,
     /// Executed grasps with fewer than two contact points.
     pub loose: usize,
@@ -465,6 +469,15 @@ fn evaluate(
             candidate.forward,
             LimitMode::Clamp,
         )?;
+        if let Some(floor) = settings.floor {
+            // a plan whose hand reaches under the table is not executed: a
+            // planner cannot put the hand there, and most candidates from
+            // below are such plans (the execution costs far more than this)
+            let posed = PosedHand::from_configuration(hand, shapes, &planned, LimitMode::Clamp)?;
+            if under(&posed, floor) {
+                return Ok(Outcome::UnderFloor);
+            }
+        }
         let executed =
             GraspExecution::new(hand, shapes, object, &planned, &settings.grasp)?.run()?;
         if let Some(floor) = settings.floor {

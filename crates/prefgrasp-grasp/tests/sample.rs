@@ -229,3 +229,77 @@ fn bad_settings_are_named() {
         Err(GraspError::NoShapes { .. })
     ));
 }
+
+#[test]
+fn with_a_table_no_kept_grasp_reaches_under_it() {
+    let hand = builtin::two_finger().expect("hand");
+    let shapes = shapes(&hand);
+    let object = cup();
+    let mass = ObjectMass::of_object(&object, CERAMIC_DENSITY).expect("mass");
+    // the cup stands on its bottom, the object frame's z = 0
+    let floor = 0.0;
+    let free = sample_grasps(&hand, &shapes, &object, &mass, &small(5)).expect("sampled");
+    let table = sample_grasps(
+        &hand,
+        &shapes,
+        &object,
+        &mass,
+        &SamplerSettings {
+            floor: Some(floor),
+            ..small(5)
+        },
+    )
+    .expect("sampled");
+    assert_eq!(free.under_floor, 0);
+    // about half the outward directions point below the cup's equator
+    assert!(
+        table.under_floor >= table.candidates / 4,
+        "{} of {} under the table",
+        table.under_floor,
+        table.candidates
+    );
+    assert!(table.held >= 5 && table.held < free.held);
+    let lowest = |c: &prefgrasp_kinematics::HandConfiguration| {
+        let posed =
+            PosedHand::from_configuration(&hand, &shapes, c, LimitMode::Clamp).expect("posed");
+        posed
+            .shapes
+            .iter()
+            .map(|s| s.centre.z - s.radius)
+            .fold(f64::INFINITY, f64::min)
+    };
+    for g in &table.grasps {
+        // the bounding spheres are conservative: checked exactly below
+        for c in [&g.planned, &g.executed.configuration] {
+            let posed =
+                PosedHand::from_configuration(&hand, &shapes, c, LimitMode::Clamp).expect("posed");
+            for s in &posed.shapes {
+                let slab = PlacedShape::new(
+                    prefgrasp_kinematics::Pose::from_translation(prefgrasp_kinematics::Vector::new(
+                        s.centre.x,
+                        s.centre.y,
+                        floor - 1.0,
+                    )),
+                    Primitive::Box {
+                        half_extents: prefgrasp_kinematics::Vector::new(1.0, 1.0, 1.0),
+                    },
+                    None,
+                );
+                assert!(
+                    s.distance_to(&slab) > 0.0,
+                    "a kept grasp reaches under the table (lowest bound {:.4})",
+                    lowest(c)
+                );
+            }
+        }
+    }
+    // every grasp kept with the table is one kept without it (the same
+    // candidate stream), in the same order
+    let mut k = 0;
+    for g in &table.grasps {
+        while k < free.grasps.len() && free.grasps[k].candidate != g.candidate {
+            k += 1;
+        }
+        assert!(k < free.grasps.len(), "a table grasp the free run lacks");
+    }
+}
