@@ -20,9 +20,16 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use prefgrasp::control::cup::GroundedGrasps;
+use prefgrasp::control::roll::RollLibrary;
 use prefgrasp::features::{Environment, GroundedSettings, GroundedTasks, PreparedHand};
-use prefgrasp::grasp::{CERAMIC_DENSITY, ObjectMass, TaskPredicates};
+use prefgrasp::grasp::{
+    CERAMIC_DENSITY, ObjectMass, PhysicsObject, PhysicsSettings, TaskPredicates,
+};
 use prefgrasp::kinematics::builtin::BuiltinHand;
+
+/// How many samples per task, nearest its mean first, are tried as its
+/// anchor in the physics test.
+const ANCHOR_TRIES: usize = 20;
 
 /// Six decimals: micrometres and micro-units, far below the grasps' spread.
 fn round(x: f64) -> f64 {
@@ -38,12 +45,52 @@ fn main() -> Result<(), Box<dyn Error>> {
     let environment = Environment::builtin()?;
     let mass = ObjectMass::of_object(&environment.object, CERAMIC_DENSITY)?;
     let predicates = TaskPredicates::cup(&Default::default());
+    let physics = PhysicsObject::new(&environment.object, mass)?;
     let settings = GroundedSettings::default();
     for which in BuiltinHand::ROBOTS {
         let robot = PreparedHand::new(which.load()?)?;
         let t0 = Instant::now();
         let g = GroundedTasks::sample(&robot, &environment.object, &mass, &predicates, &settings)?;
         let secs = t0.elapsed().as_secs_f64();
+        // each task's anchor: the sample nearest its mean that holds in the
+        // physics test as C1 executes it (the 20 nearest tried)
+        let t1 = Instant::now();
+        let found = g.physics_anchors(
+            &robot,
+            &environment.object,
+            &physics,
+            &PhysicsSettings::default(),
+            ANCHOR_TRIES,
+        )?;
+        let anchors: Vec<usize> = found
+            .iter()
+            .zip(&g.tasks)
+            .map(|(a, t)| {
+                a.ok_or_else(|| {
+                    format!(
+                        "{}: no sample of {} among its {ANCHOR_TRIES} nearest its mean holds in the physics test",
+                        which.id(),
+                        t.name
+                    )
+                })
+            })
+            .collect::<Result<_, _>>()?;
+        println!(
+            "{}: physics anchors (rank by distance to the task's mean) {:?} in {:.1} s",
+            which.id(),
+            anchors
+                .iter()
+                .enumerate()
+                .map(|(t, &j)| {
+                    let rank = RollLibrary::nearest_the_mean(g.samples.samples(t))
+                        .iter()
+                        .position(|&k| k == j)
+                        .unwrap_or(0);
+                    format!("{} #{rank}", g.tasks[t].name)
+                })
+                .collect::<Vec<_>>(),
+            t1.elapsed().as_secs_f64()
+        );
         let mut samples = prefgrasp::control::prelude::TaskSamples::new(g.samples.tasks().clone());
         let mut forwards = Vec::new();
         for (t, members) in g.members.iter().enumerate() {
@@ -76,6 +123,7 @@ fn main() -> Result<(), Box<dyn Error>> {
             task_held: g.tasks.iter().map(|t| t.held).collect(),
             samples,
             forwards,
+            anchors,
         };
         let path = out.join(format!("grounded_{}.json", which.id()));
         std::fs::write(&path, serde_json::to_string(&file)? + "\n")?;

@@ -42,7 +42,7 @@ use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{ControlError, Result};
-use crate::gaussian::{GaussianParams, GaussianTaskModel, TaskSamples};
+use crate::gaussian::{Attr, GaussianParams, GaussianTaskModel, TaskSamples};
 use crate::kl::{MimicWeightParams, MimicWeights};
 use crate::roll::RollLibrary;
 use crate::solver::SqpSettings;
@@ -478,6 +478,13 @@ pub struct GroundedGrasps {
     pub samples: TaskSamples,
     /// Per task and sample, the palm's forward axis (object frame).
     pub forwards: Vec<Vec<[f64; 3]>>,
+    /// Per task, the index (into the task's samples) of its anchor, where
+    /// C1's plateau pull heads ([`RollLibrary::with_anchors_at`]): the
+    /// sample nearest the task's mean that also held in the physics hold
+    /// test. Empty (files without it): each task's medoid
+    /// ([`RollLibrary::with_anchors`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub anchors: Vec<usize>,
 }
 
 /// The grounded grasps of the built-in 3-finger hand on the cup.
@@ -512,7 +519,14 @@ impl GroundedGrasps {
             .flatten()
             .map(|f| Vector::new(f[0], f[1], f[2]))
             .collect();
-        RollLibrary::of_tasks(&self.samples, forwards)
+        let library = RollLibrary::of_tasks(&self.samples, forwards)?;
+        if self.anchors.is_empty() {
+            return Ok(library);
+        }
+        let per_task: Vec<&[Attr]> = (0..self.samples.tasks().len())
+            .map(|t| self.samples.samples(t))
+            .collect();
+        Ok(library.with_anchors_at(&per_task, &self.anchors))
     }
 
     /// Parses and checks a file: samples finite, one forward axis per
@@ -529,7 +543,10 @@ impl GroundedGrasps {
         let tasks = g.samples.tasks().len();
         let counts_ok = g.forwards.len() == tasks
             && g.task_held.len() == tasks
-            && (0..tasks).all(|t| g.forwards[t].len() == g.samples.samples(t).len());
+            && (0..tasks).all(|t| g.forwards[t].len() == g.samples.samples(t).len())
+            && (g.anchors.is_empty()
+                || (g.anchors.len() == tasks
+                    && (0..tasks).all(|t| g.anchors[t] < g.samples.samples(t).len())));
         let finite = g
             .forwards
             .iter()
@@ -543,7 +560,8 @@ impl GroundedGrasps {
                 at: "file".into(),
                 field: "grounded".into(),
                 reason: "a grounded-grasps file needs one finite forward axis per finite sample, \
-                         and per-task counts for every task"
+                         per-task counts for every task, and no anchors or one sample index \
+                         per task"
                     .into(),
             });
         }

@@ -47,6 +47,11 @@ impl RollLibrary {
     /// How many nearest grasps the roll is chosen among.
     pub const NEAREST: usize = 5;
 
+    /// The scaled distance ([`scaled_distance`]) within which a plan *is*
+    /// a grasp of the library (1 mm of palm centre, 0.01 of closure): it
+    /// takes that grasp's own forward axis, the roll it held with.
+    pub const SAME: f64 = 0.05;
+
     /// A library of grasps `attributes` with palm forward axes `forwards`
     /// (unit, one per grasp).
     ///
@@ -95,27 +100,45 @@ impl RollLibrary {
     /// task's mean in scaled attributes (its medoid: a grasp that held, where
     /// the mean of a mode need not be one). A task without samples gets
     /// none, and every later task none either.
-    pub fn with_anchors(mut self, samples: &[&[Attr]]) -> Self {
-        self.anchors = Vec::new();
-        for task in samples {
-            if task.is_empty() {
-                break;
-            }
-            let n = task.len() as f64;
-            let mut mean = [0.0; ATTRIBUTE_COUNT];
-            for a in *task {
-                for (m, x) in mean.iter_mut().zip(a) {
-                    *m += x / n;
-                }
-            }
-            let medoid = task
-                .iter()
-                .min_by(|a, b| scaled_distance(a, &mean).total_cmp(&scaled_distance(b, &mean)))
-                .copied()
-                .unwrap_or(mean);
-            self.anchors.push(medoid);
-        }
+    pub fn with_anchors(self, samples: &[&[Attr]]) -> Self {
+        let first: Vec<usize> = samples
+            .iter()
+            .map_while(|task| Self::nearest_the_mean(task).first().copied())
+            .collect();
+        self.with_anchors_at(samples, &first)
+    }
+
+    /// Sets each task's anchor to `samples[t][index[t]]` (a grounding that
+    /// chose its anchors, e.g. the first grasp by
+    /// [`RollLibrary::nearest_the_mean`] that also held in a physics test).
+    /// The anchors stop at the first task without an index in range.
+    pub fn with_anchors_at(mut self, samples: &[&[Attr]], index: &[usize]) -> Self {
+        self.anchors = samples
+            .iter()
+            .zip(index)
+            .map_while(|(task, &i)| task.get(i).copied())
+            .collect();
         self
+    }
+
+    /// The indices of `samples`, nearest the samples' mean first (scaled
+    /// attributes, [`scaled_distance`]); empty for no samples.
+    pub fn nearest_the_mean(samples: &[Attr]) -> Vec<usize> {
+        if samples.is_empty() {
+            return Vec::new();
+        }
+        let n = samples.len() as f64;
+        let mut mean = [0.0; ATTRIBUTE_COUNT];
+        for a in samples {
+            for (m, x) in mean.iter_mut().zip(a) {
+                *m += x / n;
+            }
+        }
+        let mut order: Vec<usize> = (0..samples.len()).collect();
+        order.sort_by(|&a, &b| {
+            scaled_distance(&samples[a], &mean).total_cmp(&scaled_distance(&samples[b], &mean))
+        });
+        order
     }
 
     /// Task `task`'s anchor ([`RollLibrary::with_anchors`]), if set: where
@@ -137,7 +160,9 @@ impl RollLibrary {
     /// The forward axis for a plan of attributes `x`: of the
     /// [`RollLibrary::NEAREST`] grasps nearest `x`, the forward axis of the
     /// one whose axis is closest to `hint` (largest dot product; ties to
-    /// the nearer grasp).
+    /// the nearer grasp). A plan within [`RollLibrary::SAME`] of a grasp
+    /// (C1 pulled to its anchor) takes that grasp's own axis: the grasp
+    /// that held, not its attributes with a neighbour's roll.
     pub fn forward(&self, x: &Attr, hint: Vector) -> Vector {
         // the NEAREST grasps, nearest first, without allocating (the control
         // loop calls this for C1 and C3 every cycle)
@@ -154,6 +179,9 @@ impl RollLibrary {
             }
         }
         let mut best = near[0].1;
+        if near[0].0 <= Self::SAME {
+            return self.forwards[best];
+        }
         let mut best_dot = f64::NEG_INFINITY;
         for &(d, i) in &near {
             if d.is_finite() {

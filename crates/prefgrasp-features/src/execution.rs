@@ -258,8 +258,7 @@ impl ExecutedProposal {
             .hand
             .attributes_with(&configuration, LimitMode::Clamp)?;
         let bounds = robot.hand.attribute_bounds(&WorkspaceBox::default())?;
-        let attributes =
-            GraspAttributes::from_array_normalised(project(raw.as_array(), &bounds))?;
+        let attributes = GraspAttributes::from_array_normalised(project(raw.as_array(), &bounds))?;
         Ok((
             Self {
                 planned,

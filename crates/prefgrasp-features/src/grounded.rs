@@ -36,16 +36,20 @@ use prefgrasp_control::prelude::{
     TaskSet,
 };
 use prefgrasp_geometry::{GraspObject, PosedHand};
-use prefgrasp_grasp::{ObjectMass, SampledGrasp, SamplerSettings, TaskPredicates, sample_grasps};
+use prefgrasp_grasp::{
+    GraspExecution, ObjectMass, PhysicsObject, PhysicsSettings, ResistanceSettings, SampledGrasp,
+    SamplerSettings, TaskPredicates, object_wrench_resistance_if_held, physics_hold, sample_grasps,
+};
 use std::sync::Arc;
 
 use prefgrasp_control::feasible::project;
 use prefgrasp_control::roll::RollLibrary;
 use prefgrasp_kinematics::attributes::ATTRIBUTE_COUNT;
-use prefgrasp_kinematics::{LimitMode, Vector, WorkspaceBox};
+use prefgrasp_kinematics::{GraspAttributes, LimitMode, Vector, WorkspaceBox};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{FeatureError, Result};
+use crate::execution::ExecutionSettings;
 use crate::input::PreparedHand;
 
 /// Settings of the grounded task models.
@@ -229,6 +233,86 @@ impl GroundedTasks {
             model,
             candidates: run.candidates,
         })
+    }
+
+    /// Per task, the anchor C1's plateau pull heads for
+    /// ([`RollLibrary::with_anchors_at`]): of the task's samples, nearest
+    /// the task's mean first ([`RollLibrary::nearest_the_mean`]), the first
+    /// of at most `tries` that holds by both verdicts, the analytic wrench
+    /// resistance and the physics hold test ([`physics_hold`]: squeezed,
+    /// then the weight along each of the six directions), when executed
+    /// **as C1 proposes it**: the sample's
+    /// attributes as a plan, with its own roll, executed by the default
+    /// grasping execution ([`ExecutionSettings::default`]). `None` for a
+    /// task none of whose `tries` nearest held.
+    ///
+    /// Why: the sampler keeps grasps by the analytic verdict, which has no
+    /// joint torques and no dynamics, and a sample's attributes executed as
+    /// a plan need not reach the sample's grasp again (the sample began at
+    /// a preshape and a standoff; the plan starts at contact). On the
+    /// 2-finger hand the medoid of a task held as sampled and turned out
+    /// of the fingers as C1 executed it (issue 31), and C1 proposes its
+    /// anchor for every command of the task.
+    ///
+    /// # Errors
+    /// The execution's and the physics test's errors (a scene they cannot
+    /// build).
+    pub fn physics_anchors(
+        &self,
+        robot: &PreparedHand,
+        object: &GraspObject,
+        physics: &PhysicsObject,
+        settings: &PhysicsSettings,
+        tries: usize,
+    ) -> Result<Vec<Option<usize>>> {
+        let execution = ExecutionSettings::default();
+        let mut anchors = Vec::with_capacity(self.members.len());
+        for t in 0..self.members.len() {
+            let mut found = None;
+            for j in RollLibrary::nearest_the_mean(self.samples.samples(t))
+                .into_iter()
+                .take(tries)
+            {
+                let attributes =
+                    GraspAttributes::from_array_normalised(self.samples.samples(t)[j])?;
+                let planned = robot.hand.configuration_from_attributes(
+                    &attributes,
+                    self.forwards[t][j],
+                    LimitMode::Clamp,
+                )?;
+                let e = GraspExecution::new(
+                    &robot.hand,
+                    &robot.shapes,
+                    object.into(),
+                    &planned,
+                    &execution.grasp,
+                )?
+                .run()?;
+                let analytic = object_wrench_resistance_if_held(
+                    object,
+                    &e.report.contacts,
+                    physics.mass(),
+                    &ResistanceSettings::default(),
+                )?;
+                if analytic.is_none() {
+                    continue;
+                }
+                let h = physics_hold(
+                    &robot.hand.model,
+                    &robot.shapes,
+                    physics,
+                    &e.configuration,
+                    &e.squeeze_target,
+                    settings,
+                )?;
+                if h.holds() {
+                    found = Some(j);
+                    break;
+                }
+            }
+            anchors.push(found);
+        }
+        Ok(anchors)
     }
 
     /// The cup models with this task model as `M_r`, `operator` (e.g. the

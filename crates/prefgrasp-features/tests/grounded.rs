@@ -112,8 +112,8 @@ fn a_roll_comes_from_the_nearest_grasps() {
     let a = |x: f64| [1.0, 0.0, 0.0, x, 0.0, 0.1, 0.5, 0.5, 0.5];
     let lib = RollLibrary::new(
         vec![
-            a(0.0),
-            a(0.001),
+            a(-0.002),
+            a(0.002),
             a(0.3),
             a(0.301),
             a(0.302),
@@ -131,12 +131,96 @@ fn a_roll_comes_from_the_nearest_grasps() {
         ],
     )
     .expect("library");
-    // near x = 0: of the 5 nearest (both x = 0 grasps and three of the far
-    // ones), the axis closest to the hint
+    // at x = 0, 2 mm from two grasps (beyond RollLibrary::SAME): of the 5
+    // nearest (both and three of the far ones), the axis closest to the
+    // hint
     assert_eq!(lib.forward(&a(0.0), Vector::Z), Vector::Z);
     assert_eq!(lib.forward(&a(0.0), -Vector::Y), -Vector::Y);
     // near x = 0.3 every one of the 5 nearest says +y
     assert_eq!(lib.forward(&a(0.3), Vector::Z), Vector::Y);
+    // at a grasp of the library: its own axis, whatever the hint
+    assert_eq!(lib.forward(&a(-0.002), -Vector::Y), Vector::Z);
     assert!(RollLibrary::new(vec![a(0.0)], vec![]).is_err());
     assert!(RollLibrary::new(vec![a(0.0)], vec![Vector::ZERO]).is_err());
+}
+
+/// Each built-in hand's shipped anchors, executed as C1 proposes them (the
+/// anchor's attributes as a plan with its own roll, the default grasping
+/// execution): the executed grasp holds analytically and, in a release
+/// build, in the physics hold test (in a debug build the simulation takes
+/// minutes, so that half runs with `--release`).
+fn shipped_anchors_hold(physics: bool) {
+    use prefgrasp_features::ExecutionSettings;
+    use prefgrasp_grasp::{
+        GraspExecution, PhysicsObject, PhysicsSettings, ResistanceSettings,
+        object_wrench_resistance, physics_hold,
+    };
+    use prefgrasp_kinematics::GraspAttributes;
+    let environment = Environment::builtin().expect("environment");
+    let mass = ObjectMass::of_object(&environment.object, CERAMIC_DENSITY).expect("mass");
+    let object = PhysicsObject::new(&environment.object, mass).expect("physics object");
+    for hand in BuiltinHand::ROBOTS {
+        let robot = PreparedHand::new(hand.load().expect("hand")).expect("robot");
+        let g = GroundedGrasps::shipped(hand)
+            .expect("valid")
+            .expect("robot");
+        for (t, &j) in g.anchors.iter().enumerate() {
+            let a = GraspAttributes::from_array_normalised(g.samples.samples(t)[j]).expect("attrs");
+            let f = g.forwards[t][j];
+            let planned = robot
+                .hand
+                .configuration_from_attributes(&a, Vector::new(f[0], f[1], f[2]), LimitMode::Clamp)
+                .expect("plan");
+            let e = GraspExecution::new(
+                &robot.hand,
+                &robot.shapes,
+                (&environment.object).into(),
+                &planned,
+                &ExecutionSettings::default().grasp,
+            )
+            .expect("valid")
+            .run()
+            .expect("executed");
+            let r = object_wrench_resistance(
+                &environment.object,
+                &e.report.contacts,
+                &mass,
+                &ResistanceSettings::default(),
+            )
+            .expect("valid");
+            assert!(
+                r.holds(),
+                "{hand:?} task {t}: anchor {j} drops analytically"
+            );
+            if physics {
+                let h = physics_hold(
+                    &robot.hand.model,
+                    &robot.shapes,
+                    &object,
+                    &e.configuration,
+                    &e.squeeze_target,
+                    &PhysicsSettings::default(),
+                )
+                .expect("valid scene");
+                assert!(
+                    h.holds(),
+                    "{hand:?} task {t}: anchor {j} drops in physics: {h:?}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn the_shipped_anchors_hold_as_c1_executes_them() {
+    shipped_anchors_hold(false);
+}
+
+#[test]
+#[cfg_attr(
+    debug_assertions,
+    ignore = "the physics hold test takes minutes in a debug build: run with --release"
+)]
+fn the_shipped_anchors_hold_in_physics_as_c1_executes_them() {
+    shipped_anchors_hold(true);
 }

@@ -275,11 +275,9 @@ fn with_a_table_no_kept_grasp_reaches_under_it() {
                 PosedHand::from_configuration(&hand, &shapes, c, LimitMode::Clamp).expect("posed");
             for s in &posed.shapes {
                 let slab = PlacedShape::new(
-                    prefgrasp_kinematics::Pose::from_translation(prefgrasp_kinematics::Vector::new(
-                        s.centre.x,
-                        s.centre.y,
-                        floor - 1.0,
-                    )),
+                    prefgrasp_kinematics::Pose::from_translation(
+                        prefgrasp_kinematics::Vector::new(s.centre.x, s.centre.y, floor - 1.0),
+                    ),
                     Primitive::Box {
                         half_extents: prefgrasp_kinematics::Vector::new(1.0, 1.0, 1.0),
                     },
