@@ -122,6 +122,14 @@ pub(crate) fn rounded(s: &PlacedShape) -> Rounded {
             core: Core::Point(c),
             radius,
         },
+        Primitive::Hull { hull } => Rounded {
+            core: Core::Hull {
+                c,
+                rot,
+                points: hull.points(),
+            },
+            radius: 0.0,
+        },
     }
 }
 
@@ -320,6 +328,14 @@ fn rounded_aabb(q: &Rounded) -> (Vector, Vector) {
             let hi = pts.iter().copied().fold(pts[0], Vector::max);
             (0.5 * (lo + hi), 0.5 * (hi - lo))
         }
+        Core::Hull { c, rot, points } => {
+            let first = c + rot * points[0];
+            let (lo, hi) = points.iter().fold((first, first), |(lo, hi), p| {
+                let w = c + rot * *p;
+                (lo.min(w), hi.max(w))
+            });
+            (0.5 * (lo + hi), 0.5 * (hi - lo))
+        }
     };
     let r = Vector::splat(q.radius);
     (c - half - r, c + half + r)
@@ -478,7 +494,7 @@ fn core_balls(q: &Rounded) -> Option<(Vector, Vector, f64)> {
             let m = r.min(h);
             Some((c, u * (h - m), m))
         }
-        Core::Hull8(_) | Core::Triangle(_) => None,
+        Core::Hull8(_) | Core::Triangle(_) | Core::Hull { .. } => None,
     }
 }
 

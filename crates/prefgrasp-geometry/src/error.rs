@@ -154,6 +154,69 @@ pub enum GeometryError {
         /// The query (`signed distance`).
         what: &'static str,
     },
+    /// A URDF mesh file that does not exist.
+    #[error("mesh file `{}` does not exist", path.display())]
+    MeshFileMissing {
+        /// The file looked for (resolved from the URDF's name).
+        path: std::path::PathBuf,
+    },
+    /// A `package://` mesh name whose package no search directory holds.
+    #[error(
+        "mesh `{filename}`: package `{package}` is in none of the package directories [{}] (set PREFGRASP_PACKAGE_PATH or pass the directories)",
+        searched.iter().map(|p| format!("`{}`", p.display())).collect::<Vec<_>>().join(", ")
+    )]
+    UnknownPackage {
+        /// The package.
+        package: String,
+        /// The mesh name as written.
+        filename: String,
+        /// The directories searched, in order.
+        searched: Vec<std::path::PathBuf>,
+    },
+    /// A URDF mesh name that cannot name a file.
+    #[error("mesh name `{filename}`: {reason}")]
+    InvalidMeshName {
+        /// The name as written.
+        filename: String,
+        /// Why.
+        reason: &'static str,
+    },
+    /// A collision mesh in a format this crate does not read.
+    #[error(
+        "mesh file `{}` has the unsupported extension `{extension}`: expected .obj, .stl or .dae",
+        path.display()
+    )]
+    UnsupportedMeshFormat {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Its extension, lower case (empty when it has none).
+        extension: String,
+    },
+    /// A collision mesh whose vertices span no solid.
+    #[error("mesh file `{}` is degenerate: {reason}", path.display())]
+    DegenerateLinkMesh {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        reason: String,
+    },
+    /// A collision mesh met without the `mesh-files` feature.
+    #[error(
+        "link `{link}` has the collision mesh `{filename}`, but this build reads no mesh files (the `mesh-files` feature of prefgrasp-geometry); use MeshMode::Capsule or enable the feature"
+    )]
+    MeshFilesDisabled {
+        /// The link.
+        link: String,
+        /// The mesh name.
+        filename: String,
+    },
+    /// A set of points has no solid convex hull (too few, or all on a
+    /// plane, a line or a point).
+    #[error("no solid convex hull: {reason}")]
+    DegenerateHull {
+        /// Why.
+        reason: String,
+    },
     /// parry3d refused to build its triangle mesh (not expected after this
     /// crate's validation).
     #[error("cannot build the triangle mesh: {message}")]

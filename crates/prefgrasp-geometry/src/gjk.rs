@@ -11,7 +11,7 @@
 //! capsules are a point or a segment plus a radius (their cores converge in
 //! a few iterations; the radii are subtracted at the end).
 
-use parry3d_f64::math::Vector;
+use parry3d_f64::math::{Rotation, Vector};
 
 /// A convex core shape, object frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -44,6 +44,16 @@ pub(crate) enum Core {
     Hull8([Vector; 8]),
     /// A triangle (a mesh object's face).
     Triangle([Vector; 3]),
+    /// A convex hull placed at `c` rotated by `rot` (its points in its
+    /// own frame, around a point inside it).
+    Hull {
+        /// Where the hull's frame origin is.
+        c: Vector,
+        /// Object-from-hull rotation.
+        rot: Rotation,
+        /// The hull's vertices in its frame.
+        points: &'static [Vector],
+    },
 }
 
 /// A core and a radius around it (the points within `radius` of the core).
@@ -112,6 +122,19 @@ impl Core {
                 }
                 best
             }
+            Core::Hull { c, rot, points } => {
+                let dl = rot.inverse() * d;
+                let mut best = points[0];
+                let mut bd = best.dot(dl);
+                for p in &points[1..] {
+                    let pd = p.dot(dl);
+                    if pd > bd {
+                        bd = pd;
+                        best = *p;
+                    }
+                }
+                c + rot * best
+            }
         }
     }
 
@@ -120,7 +143,7 @@ impl Core {
         match *self {
             Core::Point(p) => p,
             Core::Segment(a, b) => 0.5 * (a + b),
-            Core::Box { c, .. } | Core::Cylinder { c, .. } => c,
+            Core::Box { c, .. } | Core::Cylinder { c, .. } | Core::Hull { c, .. } => c,
             Core::Hull8(ref pts) => pts.iter().copied().sum::<Vector>() / 8.0,
             Core::Triangle([a, b, c]) => (a + b + c) / 3.0,
         }

@@ -5,6 +5,7 @@ pub mod cup;
 mod distance_grid;
 pub mod error;
 mod gjk;
+pub mod hull;
 pub mod mesh;
 pub mod object;
 pub mod primitive;
@@ -13,11 +14,13 @@ pub mod render;
 pub mod shapes;
 pub mod tessellate;
 mod triangle;
+pub mod urdf_mesh;
 
 pub use clearance::Clearance;
 pub use error::{GeometryError, Result};
 
 pub use cup::{CupGeometry, CupPart, CupSolid, SurfacePoint};
+pub use hull::ConvexHull;
 pub use mesh::{MeshObject, MeshSettings};
 pub use object::{GraspObject, MeshGeometry, ObjectRef};
 pub use primitive::Primitive;
@@ -30,7 +33,8 @@ pub use render::{
     Camera, DepthImage, Intrinsics, PixelLabel, RenderSettings, Renderer, Scene, SurfaceHits,
     render_image,
 };
-pub use shapes::{HandShapes, LinkShape, PlacedShape, PosedHand, ShapeSettings};
+pub use shapes::{HandShapes, LinkShape, LoadedMesh, PlacedShape, PosedHand, ShapeSettings};
+pub use urdf_mesh::{MeshMode, PackagePath};
 
 use prefgrasp_kinematics::{Pose, Vector};
 use serde::{Deserialize, Serialize};

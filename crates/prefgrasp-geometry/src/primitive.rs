@@ -1,15 +1,16 @@
-//! Convex primitives (box, cylinder, capsule, sphere) with exact analytic
-//! ray casts and signed distances in their own frame, and their parry3d
-//! counterparts for shape-to-shape queries.
+//! Convex primitives (box, cylinder, capsule, sphere, convex hull) with
+//! exact ray casts and signed distances in their own frame, and their
+//! parry3d counterparts for shape-to-shape queries.
 //!
 //! Rays are `o + t d` with `d` not necessarily unit: the returned `t` is in
 //! units of `d`, which lets the renderer use `d = (x, y, 1)` so that `t` is
 //! the depth along the optical axis.
 
 use parry3d_f64::math::{Pose, Rotation, Vector};
-use parry3d_f64::shape::{Ball, Capsule, Cuboid, Cylinder, Shape};
+use parry3d_f64::shape::{Ball, Capsule, ConvexPolyhedron, Cuboid, Cylinder, Shape};
 
 use crate::error::{GeometryError, Result};
+use crate::hull::ConvexHull;
 
 /// A convex solid in its own frame, centred on the origin.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -39,6 +40,13 @@ pub enum Primitive {
         /// Radius.
         radius: f64,
     },
+    /// A convex polyhedron (a link's collision mesh, made convex), around
+    /// a point inside it (see [`crate::hull`]).
+    Hull {
+        /// The hull, shared (a process-lifetime reference, so that the
+        /// primitive stays `Copy`).
+        hull: &'static ConvexHull,
+    },
 }
 
 /// A primitive as a parry3d shape, with the pose adjustment parry needs
@@ -53,6 +61,8 @@ pub enum ParryPrimitive {
     Capsule(Capsule),
     /// A ball.
     Ball(Ball),
+    /// A convex polyhedron.
+    Convex(&'static ConvexPolyhedron),
 }
 
 impl ParryPrimitive {
@@ -63,6 +73,7 @@ impl ParryPrimitive {
             ParryPrimitive::Cylinder(s) => s,
             ParryPrimitive::Capsule(s) => s,
             ParryPrimitive::Ball(s) => s,
+            ParryPrimitive::Convex(s) => *s,
         }
     }
 }
@@ -220,6 +231,8 @@ impl Primitive {
                 }
             }
             Primitive::Sphere { radius } => positive(what, "radius", radius),
+            // checked when built (ConvexHull::from_points)
+            Primitive::Hull { .. } => Ok(()),
         }
     }
 
@@ -236,6 +249,7 @@ impl Primitive {
                 half_length,
             } => radius + half_length,
             Primitive::Sphere { radius } => radius,
+            Primitive::Hull { hull } => hull.bounding_radius(),
         }
     }
 
@@ -286,6 +300,7 @@ impl Primitive {
                 radius,
             ),
             Primitive::Sphere { radius } => ray_ball(o, d, radius),
+            Primitive::Hull { hull } => hull.cast(o, d),
         }
     }
 
@@ -328,6 +343,7 @@ impl Primitive {
                 (p - c).try_normalize().unwrap_or(Vector::Z)
             }
             Primitive::Sphere { .. } => p.try_normalize().unwrap_or(Vector::Z),
+            Primitive::Hull { hull } => hull.normal(p),
         }
     }
 
@@ -356,6 +372,7 @@ impl Primitive {
                 (p - c).length() - radius
             }
             Primitive::Sphere { radius } => p.length() - radius,
+            Primitive::Hull { hull } => hull.signed_distance(p),
         }
     }
 
@@ -384,6 +401,7 @@ impl Primitive {
                 None,
             ),
             Primitive::Sphere { radius } => (ParryPrimitive::Ball(Ball::new(radius)), None),
+            Primitive::Hull { hull } => (ParryPrimitive::Convex(hull.polyhedron()), None),
         }
     }
 }

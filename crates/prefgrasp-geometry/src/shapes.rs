@@ -1,15 +1,24 @@
 //! Hand collision shapes from the URDF primitives, and a hand posed in the
 //! object frame.
 //!
-//! # Links that only have meshes
+//! # Mesh collision elements
 //!
-//! Meshes are not loaded. A link whose collision elements are all meshes is
-//! approximated by capsules of radius [`ShapeSettings::mesh_capsule_radius`]:
+//! By default ([`MeshMode::Hull`]) each mesh collision element is read and
+//! becomes its convex hull ([`Primitive::Hull`]), or with
+//! [`MeshMode::Decompose`] a convex decomposition where the hull overfills
+//! it (see [`crate::urdf_mesh`]: file names, `package://` search
+//! directories, formats, units, caching).
+//!
+//! With [`MeshMode::Capsule`] (the fallback) meshes are not loaded: a
+//! link whose collision elements are all meshes is approximated by
+//! capsules of radius [`ShapeSettings::mesh_capsule_radius`]:
 //! one from the link's origin to the origin of each child joint, and one to
 //! the fingertip point of each finger whose tip link it is. A mesh-only link
 //! with none of these (a leaf, or all targets at its origin) becomes a
 //! sphere of that radius at its origin. Links without any collision element
 //! (knuckle frames) get no shape.
+
+use std::path::PathBuf;
 
 use parry3d_f64::math::{Pose, Rotation, Vector};
 use serde::{Deserialize, Serialize};
@@ -17,6 +26,7 @@ use serde::{Deserialize, Serialize};
 use super::primitive::Primitive;
 use crate::check_pose;
 use crate::error::{GeometryError, Result};
+use crate::urdf_mesh::{MeshMode, PackagePath};
 use prefgrasp_kinematics::model::{Geometry, HandModel, LimitMode, LinkPoses};
 use prefgrasp_kinematics::{Hand, HandConfiguration};
 
@@ -24,17 +34,98 @@ use prefgrasp_kinematics::{Hand, HandConfiguration};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ShapeSettings {
-    /// Radius of the capsules that stand in for mesh-only links (m).
+    /// Radius of the capsules that stand in for mesh-only links (m), with
+    /// [`MeshMode::Capsule`].
     pub mesh_capsule_radius: f64,
+    /// What mesh collision elements become (default: their convex hulls).
+    #[serde(default)]
+    pub mesh_mode: MeshMode,
+    /// With [`MeshMode::Decompose`]: the largest relative volume excess
+    /// of a mesh's hull over the mesh (`hull / mesh - 1`) kept as the
+    /// hull; above it the mesh is decomposed. Finite, non-negative.
+    #[serde(default = "default_overfill")]
+    pub hull_overfill: f64,
+    /// With [`MeshMode::Decompose`]: the voxel resolution of parry3d's
+    /// V-HACD along the mesh's longest side (at least 8).
+    #[serde(default = "default_resolution")]
+    pub decomposition_resolution: u32,
+}
+
+fn default_overfill() -> f64 {
+    0.25
+}
+
+fn default_resolution() -> u32 {
+    64
 }
 
 impl Default for ShapeSettings {
-    /// 1 cm capsules.
+    /// Convex hulls of the meshes (1 cm capsules in capsule mode; in
+    /// decompose mode, meshes whose hull overfills them by over 25 % are
+    /// decomposed at V-HACD resolution 64).
     fn default() -> Self {
         Self {
             mesh_capsule_radius: 0.01,
+            mesh_mode: MeshMode::Hull,
+            hull_overfill: default_overfill(),
+            decomposition_resolution: default_resolution(),
         }
     }
+}
+
+impl ShapeSettings {
+    /// The defaults with [`MeshMode::Capsule`]: stand-in capsules for
+    /// mesh-only links, no mesh read.
+    pub fn capsules() -> Self {
+        Self {
+            mesh_mode: MeshMode::Capsule,
+            ..Self::default()
+        }
+    }
+
+    /// Checks the settings.
+    ///
+    /// # Errors
+    /// [`GeometryError::InvalidShape`] for a non-positive or non-finite
+    /// capsule radius; [`GeometryError::InvalidSetting`] naming a bad
+    /// overfill or resolution.
+    pub fn validate(&self) -> Result<()> {
+        Primitive::Sphere {
+            radius: self.mesh_capsule_radius,
+        }
+        .validate("mesh capsule")?;
+        if !(self.hull_overfill.is_finite() && self.hull_overfill >= 0.0) {
+            return Err(GeometryError::InvalidSetting {
+                field: "hull_overfill",
+                reason: format!("{} must be finite and non-negative", self.hull_overfill),
+            });
+        }
+        if self.decomposition_resolution < 8 {
+            return Err(GeometryError::InvalidSetting {
+                field: "decomposition_resolution",
+                reason: format!("{} is below 8", self.decomposition_resolution),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// A mesh collision element as loaded ([`HandShapes::meshes`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoadedMesh {
+    /// Index of the link.
+    pub link: usize,
+    /// The name written in the URDF.
+    pub filename: String,
+    /// The file read.
+    pub path: PathBuf,
+    /// How many convex pieces it became.
+    pub pieces: usize,
+    /// Whether they are a convex decomposition (else its hull).
+    pub decomposed: bool,
+    /// The pieces' volume excess over the mesh's (relative, overlaps
+    /// counted twice); `None` for an open mesh.
+    pub overfill: Option<f64>,
 }
 
 /// One collision primitive of a link.
@@ -56,6 +147,7 @@ pub struct HandShapes {
     /// Every primitive.
     pub shapes: Vec<LinkShape>,
     links: usize,
+    meshes: Vec<LoadedMesh>,
 }
 
 fn capsule_between(link: usize, to: Vector, radius: f64) -> Option<LinkShape> {
@@ -76,36 +168,97 @@ fn capsule_between(link: usize, to: Vector, radius: f64) -> Option<LinkShape> {
 
 impl HandShapes {
     /// The collision shapes of a hand (fingertips of mesh-only tip links
-    /// come from the hand's fingers).
+    /// come from the hand's fingers), `package://` meshes found through
+    /// [`PackagePath::from_env`].
     ///
     /// # Errors
-    /// [`GeometryError::InvalidShape`] for a non-positive or non-finite capsule radius.
+    /// As [`HandShapes::from_model_in`].
     pub fn new(hand: &Hand, settings: &ShapeSettings) -> Result<Self> {
+        Self::with_packages(hand, settings, &PackagePath::from_env())
+    }
+
+    /// [`HandShapes::new`] with these package search directories.
+    ///
+    /// # Errors
+    /// As [`HandShapes::from_model_in`].
+    pub fn with_packages(
+        hand: &Hand,
+        settings: &ShapeSettings,
+        packages: &PackagePath,
+    ) -> Result<Self> {
         let tips: Vec<(usize, Vector)> = hand
             .fingers
             .iter()
             .map(|f| (f.tip_link, f.tip_offset))
             .collect();
-        Self::from_model(&hand.model, &tips, settings)
+        Self::from_model_in(&hand.model, &tips, settings, packages)
     }
 
     /// The collision shapes of a model; `tips` lists `(link, point in link
-    /// frame)` fingertip targets for mesh-only links.
+    /// frame)` fingertip targets for mesh-only links in capsule mode;
+    /// `package://` meshes found through [`PackagePath::from_env`].
     ///
     /// # Errors
-    /// [`GeometryError::InvalidShape`] for a non-positive or non-finite capsule radius.
+    /// As [`HandShapes::from_model_in`].
     pub fn from_model(
         model: &HandModel,
         tips: &[(usize, Vector)],
         settings: &ShapeSettings,
     ) -> Result<Self> {
+        Self::from_model_in(model, tips, settings, &PackagePath::from_env())
+    }
+
+    /// The collision shapes of a model, `package://` meshes found in
+    /// `packages` (see [`crate::urdf_mesh`]; relative mesh names are
+    /// relative to [`HandModel::urdf_dir`]).
+    ///
+    /// # Errors
+    /// [`GeometryError::InvalidShape`] for a non-positive or non-finite
+    /// capsule radius, or an invalid URDF primitive; the other errors of
+    /// [`ShapeSettings::validate`]; for a mesh element (not in capsule
+    /// mode): [`GeometryError::UnknownPackage`],
+    /// [`GeometryError::InvalidMeshName`], [`GeometryError::MeshFileMissing`],
+    /// [`GeometryError::UnsupportedMeshFormat`], the parse errors of
+    /// [`crate::urdf_mesh::parse_mesh`], [`GeometryError::DegenerateLinkMesh`],
+    /// and [`GeometryError::MeshFilesDisabled`] without the `mesh-files`
+    /// feature.
+    pub fn from_model_in(
+        model: &HandModel,
+        tips: &[(usize, Vector)],
+        settings: &ShapeSettings,
+        packages: &PackagePath,
+    ) -> Result<Self> {
+        settings.validate()?;
         let radius = settings.mesh_capsule_radius;
-        Primitive::Sphere { radius }.validate("mesh capsule")?;
+        let read_meshes = settings.mesh_mode != MeshMode::Capsule;
         let mut shapes = Vec::new();
+        let mut loaded = Vec::new();
         for (i, link) in model.links().iter().enumerate() {
             let mut primitives = 0;
             let mut meshes = 0;
             for c in &link.collisions {
+                if read_meshes && let Geometry::Mesh { filename, scale } = &c.geometry {
+                    let path = packages.resolve(filename, model.urdf_dir())?;
+                    let mesh = load_mesh(&link.name, filename, &path, *scale, settings)?;
+                    for piece in &mesh.pieces {
+                        shapes.push(LinkShape {
+                            link: i,
+                            origin: c.origin * Pose::from_translation(piece.offset),
+                            primitive: Primitive::Hull { hull: piece.hull },
+                            approximated: false,
+                        });
+                    }
+                    loaded.push(LoadedMesh {
+                        link: i,
+                        filename: filename.clone(),
+                        path,
+                        pieces: mesh.pieces.len(),
+                        decomposed: mesh.decomposed,
+                        overfill: mesh.overfill,
+                    });
+                    primitives += 1;
+                    continue;
+                }
                 let p = match c.geometry {
                     Geometry::Box { size } => Primitive::Box {
                         half_extents: 0.5 * size,
@@ -156,7 +309,14 @@ impl HandShapes {
         Ok(Self {
             shapes,
             links: model.links().len(),
+            meshes: loaded,
         })
+    }
+
+    /// The mesh collision elements read (none in capsule mode), in link
+    /// order.
+    pub fn meshes(&self) -> &[LoadedMesh] {
+        &self.meshes
     }
 
     /// The primitives placed by link poses (object frame).
@@ -180,6 +340,31 @@ impl HandShapes {
             .map(|s| PlacedShape::new(poses.poses[s.link] * s.origin, s.primitive, Some(s.link)))
             .collect())
     }
+}
+
+#[cfg(feature = "mesh-files")]
+fn load_mesh(
+    _link: &str,
+    _filename: &str,
+    path: &std::path::Path,
+    scale: Vector,
+    settings: &ShapeSettings,
+) -> Result<std::sync::Arc<crate::urdf_mesh::LinkMesh>> {
+    crate::urdf_mesh::load_link_mesh(path, scale, settings)
+}
+
+#[cfg(not(feature = "mesh-files"))]
+fn load_mesh(
+    link: &str,
+    filename: &str,
+    _path: &std::path::Path,
+    _scale: Vector,
+    _settings: &ShapeSettings,
+) -> Result<std::sync::Arc<crate::urdf_mesh::LinkMesh>> {
+    Err(GeometryError::MeshFilesDisabled {
+        link: link.to_owned(),
+        filename: filename.to_owned(),
+    })
 }
 
 /// A primitive placed in the object frame, with a bounding sphere.

@@ -378,6 +378,12 @@ impl Primitive {
             Primitive::Sphere { radius } => {
                 MeshObject::capsule(Vector::ZERO, Vector::ZERO, radius, segments)
             }
+            // exact: the hull's own faces
+            Primitive::Hull { hull } => MeshObject::from_triangles(
+                hull.points().to_vec(),
+                hull.triangles().to_vec(),
+                &MeshSettings::default(),
+            ),
         }
     }
 }

@@ -880,7 +880,8 @@ fn bad_query_input_is_rejected() {
         HandShapes::new(
             &hand,
             &ShapeSettings {
-                mesh_capsule_radius: 0.0
+                mesh_capsule_radius: 0.0,
+                ..ShapeSettings::default()
             }
         )
         .is_err()
@@ -937,6 +938,7 @@ fn mesh_only_links_become_capsules_along_their_chains() {
     let tips = [(b, Vector::new(0.0, 0.0, 0.03))];
     let settings = ShapeSettings {
         mesh_capsule_radius: 0.008,
+        ..ShapeSettings::capsules()
     };
     let shapes = HandShapes::from_model(&model, &tips, &settings).unwrap();
     let of = |name: &str| -> Vec<LinkShape> {

@@ -392,6 +392,11 @@ fn primitive_collider(primitive: &Primitive, origin: Pose) -> ColliderBuilder {
             half_length,
         } => (ColliderBuilder::capsule_z(half_length, radius), None),
         Primitive::Sphere { radius } => (ColliderBuilder::ball(radius), None),
+        // a link mesh's hull: rapier's convex polyhedron of the same shape
+        Primitive::Hull { hull } => (
+            ColliderBuilder::new(SharedShape::new(hull.polyhedron().clone())),
+            None,
+        ),
     };
     builder.position(match correction {
         Some(c) => origin * c,

@@ -26,7 +26,7 @@
 //! enforce them either.
 
 use std::collections::HashMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use parry3d_f64::math::{Pose, Rotation, Vector};
 
@@ -140,8 +140,11 @@ pub enum Geometry {
         /// Radius.
         radius: f64,
     },
-    /// A mesh file (not loaded: the geometry module approximates such
-    /// links by capsules).
+    /// A mesh file, loaded by the geometry crate (`prefgrasp-geometry`'s
+    /// `HandShapes`: a convex hull, a convex decomposition or stand-in
+    /// capsules). Relative names are relative to the URDF's folder
+    /// ([`HandModel::urdf_dir`]); `package://PKG/...` names go through
+    /// package search directories.
     Mesh {
         /// The file name as written in the URDF.
         filename: String,
@@ -226,6 +229,9 @@ pub struct HandModel {
     drive: Vec<Option<(usize, f64, f64)>>,
     link_index: HashMap<String, usize>,
     joint_index: HashMap<String, usize>,
+    /// The folder of the URDF file it was loaded from (relative mesh
+    /// names are relative to it); `None` for a model parsed from text.
+    urdf_dir: Option<PathBuf>,
 }
 
 fn finite3(joint: &str, field: &'static str, v: [f64; 3]) -> Result<Vector> {
@@ -307,7 +313,27 @@ impl HandModel {
     /// [`Error::Io`] if the file cannot be read, and every error of
     /// [`HandModel::from_urdf_str`].
     pub fn from_urdf_file(path: impl AsRef<Path>) -> Result<Self> {
-        Self::from_urdf_str(&crate::error::read_text(path.as_ref())?)
+        let path = path.as_ref();
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        Ok(Self::from_urdf_str(&crate::error::read_text(path)?)?.with_urdf_dir(dir))
+    }
+
+    /// The folder of the URDF file the model was loaded from
+    /// ([`HandModel::from_urdf_file`] keeps it): the base of the relative
+    /// mesh file names of [`Geometry::Mesh`]. `None` for a model parsed
+    /// from text, unless given with [`HandModel::with_urdf_dir`].
+    pub fn urdf_dir(&self) -> Option<&Path> {
+        self.urdf_dir.as_deref()
+    }
+
+    /// The same model with `dir` as the folder its relative mesh file
+    /// names are relative to (for a URDF parsed from text).
+    pub fn with_urdf_dir(mut self, dir: impl Into<PathBuf>) -> Self {
+        self.urdf_dir = Some(dir.into());
+        self
     }
 
     /// Parses and validates URDF text.
@@ -609,6 +635,7 @@ impl HandModel {
             drive,
             link_index,
             joint_index,
+            urdf_dir: None,
         })
     }
 
