@@ -112,6 +112,8 @@ impl ConvexHull {
         let pts: Vec<Vector> = verts.iter().map(|v| *v - centre).collect();
         let mut triangles = Vec::with_capacity(tris.len());
         let mut planes = Vec::with_capacity(tris.len());
+        let polyhedron = ConvexPolyhedron::from_convex_mesh(pts.clone(), &tris)
+            .or_else(|| ConvexPolyhedron::from_convex_hull(&pts));
         for t in tris {
             let [a, b, c] = t.map(|i| pts[i as usize]);
             let n = (b - a).cross(c - a);
@@ -140,7 +142,7 @@ impl ConvexHull {
                 "the hull's centre is on a face (offset {d:e} m): too thin to be a solid"
             )));
         }
-        let polyhedron = ConvexPolyhedron::from_convex_mesh(pts.clone(), &triangles)
+        let polyhedron = polyhedron
             .ok_or_else(|| degenerate("parry3d cannot build the convex polyhedron".into()))?;
         let radius = pts.iter().map(|p| p.length()).fold(0.0, f64::max);
         Ok((

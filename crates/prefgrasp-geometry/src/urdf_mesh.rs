@@ -20,8 +20,11 @@
 //! OBJ, STL (binary or ASCII) and Collada (`.dae`) by `mesh-loader` (the
 //! `mesh-files` feature), the format told by the extension in any case.
 //! Collada's `<unit meter=...>` is applied by `mesh-loader` (to the
-//! geometry instanced in the visual scene), then the URDF's `scale`, per
-//! axis. Every object, group or geometry of a file is one mesh; materials
+//! geometry instanced in the visual scene, in `f32`), then the URDF's
+//! `scale`, per axis. Collada's `<up_axis>` is not applied (as in
+//! urdf-viz, which reads meshes with the same crate): the Robotiq 2F-85's
+//! `Y_UP` meshes line up with its joints read as they are (its outer
+//! knuckle reaches +y to 38.8 mm, its child joint is at y = 31.5 mm). Every object, group or geometry of a file is one mesh; materials
 //! are not read (an OBJ's `mtllib` is never opened). Positions are read
 //! as `f32` by `mesh-loader`, then widened.
 //!
