@@ -256,6 +256,61 @@ fn every_seed_of_the_fuzz_targets_loads() {
         seeds.write("mesh_obj", name, bytes);
     }
 
+    // The link-mesh loaders (mesh-loader; issue 35): the same OBJ and STL
+    // files, and a Collada tetrahedron with a unit.
+    let dae = r##"<?xml version="1.0"?>
+<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
+  <asset><unit meter="0.01"/><up_axis>Z_UP</up_axis></asset>
+  <library_geometries><geometry id="g"><mesh>
+    <source id="p"><float_array id="pa" count="12">0 0 0 1 0 0 0 1 0 0 0 1</float_array>
+      <technique_common><accessor source="#pa" count="4" stride="3">
+        <param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/>
+      </accessor></technique_common></source>
+    <vertices id="v"><input semantic="POSITION" source="#p"/></vertices>
+    <triangles count="4"><input semantic="VERTEX" source="#v" offset="0"/><p>0 2 1 0 1 3 0 3 2 1 2 3</p></triangles>
+  </mesh></geometry></library_geometries>
+  <library_visual_scenes><visual_scene id="s"><node id="n"><instance_geometry url="#g"/></node></visual_scene></library_visual_scenes>
+  <scene><instance_visual_scene url="#s"/></scene>
+</COLLADA>
+"##;
+    use prefgrasp::geometry::urdf_mesh::{MeshFormat, parse_mesh};
+    for (target, name, bytes, format) in [
+        (
+            "link_mesh_obj",
+            "cube.obj",
+            cube_obj.as_bytes(),
+            MeshFormat::Obj,
+        ),
+        (
+            "link_mesh_obj",
+            "tetrahedron.obj",
+            tet_obj.as_bytes(),
+            MeshFormat::Obj,
+        ),
+        (
+            "link_mesh_stl",
+            "tetrahedron_ascii.stl",
+            ascii.as_bytes(),
+            MeshFormat::Stl,
+        ),
+        (
+            "link_mesh_stl",
+            "tetrahedron_binary.stl",
+            &binary[..],
+            MeshFormat::Stl,
+        ),
+        (
+            "link_mesh_dae",
+            "tetrahedron.dae",
+            dae.as_bytes(),
+            MeshFormat::Collada,
+        ),
+    ] {
+        let mesh = parse_mesh(bytes, format).unwrap_or_else(|e| panic!("mesh {name}: {e}"));
+        assert!(mesh.closed_volume().is_some(), "mesh {name} is closed");
+        seeds.write(target, name, bytes);
+    }
+
     // Every target has seeds.
     for target in [
         "urdf_model",
@@ -268,6 +323,9 @@ fn every_seed_of_the_fuzz_targets_loads() {
         "gaussian_model",
         "study_config",
         "mesh_obj",
+        "link_mesh_obj",
+        "link_mesh_stl",
+        "link_mesh_dae",
         "grasp_samples",
     ] {
         let n = std::fs::read_dir(seeds.dir.join(target))

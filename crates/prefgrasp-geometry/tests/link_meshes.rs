@@ -690,3 +690,31 @@ fn real_hand_robotiq_2f_85_loads_its_meshes() {
 fn real_hand_franka_panda_gripper_loads() {
     real_hand("panda_gripper/panda_gripper.urdf", 0);
 }
+
+#[test]
+fn shape_settings_json_defaults_the_mesh_fields() {
+    let s: ShapeSettings = serde_json::from_str(r#"{"mesh_capsule_radius": 0.01}"#).expect("json");
+    assert_eq!(s, ShapeSettings::default());
+    let s: ShapeSettings = serde_json::from_str(
+        r#"{"mesh_capsule_radius": 0.02, "mesh_mode": "decompose", "hull_overfill": 0.1}"#,
+    )
+    .expect("json");
+    assert_eq!(s.mesh_mode, MeshMode::Decompose);
+    assert_eq!(s.hull_overfill, 0.1);
+    assert!(
+        ShapeSettings {
+            hull_overfill: -1.0,
+            ..s
+        }
+        .validate()
+        .is_err()
+    );
+    assert!(
+        ShapeSettings {
+            decomposition_resolution: 2,
+            ..s
+        }
+        .validate()
+        .is_err()
+    );
+}
