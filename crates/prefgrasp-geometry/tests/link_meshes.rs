@@ -718,3 +718,72 @@ fn shape_settings_json_defaults_the_mesh_fields() {
         .is_err()
     );
 }
+
+/// The description files of examples/hands for the real hands load with
+/// their URDFs and meshes, and closing moves every fingertip toward the
+/// thumb's and toward the palm's axis, in front of the palm.
+fn real_hand_description(urdf: &str, toml: &str) {
+    let desc = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples/hands")
+        .join(toml);
+    let hand = prefgrasp_kinematics::Hand::from_files(hands_dir().join(urdf), &desc).expect("hand");
+    let shapes = HandShapes::new(&hand, &ShapeSettings::default()).expect("shapes");
+    assert!(shapes.shapes.iter().all(|s| !s.approximated));
+    let at = |c: f64| {
+        let config = prefgrasp_kinematics::HandConfiguration {
+            base: Pose::IDENTITY,
+            joints: hand.joints_from_closures([c; 3]),
+        };
+        let poses = hand
+            .link_poses(&config, LimitMode::Strict)
+            .expect("within limits");
+        let posed = PosedHand::new(&hand, &shapes, &poses).expect("posed");
+        (posed.palm, posed.fingertips)
+    };
+    let (palm, open) = at(0.0);
+    let (_, closed) = at(1.0);
+    let axis = palm.rotation * Vector::Z;
+    let off_axis = |p: Vector| {
+        let r = p - palm.translation;
+        (r - axis * r.dot(axis)).length()
+    };
+    eprintln!("{toml}: open tips {open:?}\n  closed tips {closed:?}");
+    for (k, (o, c)) in open.iter().zip(&closed).enumerate() {
+        assert!(
+            off_axis(*c) < off_axis(*o),
+            "{toml}: finger {k} does not close toward the palm axis"
+        );
+        assert!(
+            (*c - palm.translation).dot(axis) > 0.0,
+            "{toml}: finger {k} closes behind the palm"
+        );
+        // the fingers close toward the axis, not through it (by 1.5 cm at most)
+        let fwd = palm.rotation * Vector::X;
+        let (so, sc) = (
+            (*o - palm.translation).dot(fwd),
+            (*c - palm.translation).dot(fwd),
+        );
+        assert!(
+            sc * so.signum() > -0.015,
+            "{toml}: finger {k} closes through the palm axis ({so} -> {sc})"
+        );
+        if k > 0 {
+            assert!(
+                (*c - closed[0]).length() < (*o - open[0]).length(),
+                "{toml}: finger {k} does not close on the thumb"
+            );
+        }
+    }
+}
+
+#[test]
+#[ignore = "reads PREFGRASP_HANDS (../shared/hands)"]
+fn real_hand_barrett_description_loads_and_closes() {
+    real_hand_description("barrett_hand/bhand_model.urdf", "barrett_bh8_282.toml");
+}
+
+#[test]
+#[ignore = "reads PREFGRASP_HANDS and PREFGRASP_PACKAGE_PATH"]
+fn real_hand_robotiq_3f_description_loads_and_closes() {
+    real_hand_description("robotiq/robotiq_3f_articulated.urdf", "robotiq_3f.toml");
+}
