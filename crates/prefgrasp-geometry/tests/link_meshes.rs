@@ -787,3 +787,90 @@ fn real_hand_barrett_description_loads_and_closes() {
 fn real_hand_robotiq_3f_description_loads_and_closes() {
     real_hand_description("robotiq/robotiq_3f_articulated.urdf", "robotiq_3f.toml");
 }
+
+/// A box's hull placed beside the cup renders, clears and touches the cup
+/// as the box primitive does: the depth render (ray casts), the certified
+/// clearance (this crate's GJK on the hull's vertices) and the contacts
+/// (parry3d's convex polyhedron).
+#[test]
+fn a_box_hull_renders_clears_and_touches_the_cup_as_the_box_does() {
+    let h = Vector::new(0.02, 0.012, 0.03);
+    let corners: Vec<Vector> = (0..8)
+        .map(|i| {
+            Vector::new(
+                if i & 1 == 0 { -h.x } else { h.x },
+                if i & 2 == 0 { -h.y } else { h.y },
+                if i & 4 == 0 { -h.z } else { h.z },
+            )
+        })
+        .collect();
+    let (hull, _) = Primitive::hull_of(&corners).expect("hull");
+    let boxed = Primitive::Box { half_extents: h };
+    let cup = CupGeometry::new(&Cup::default()).expect("cup");
+    let oracle = Clearance::new(&cup);
+    let rot = prefgrasp_kinematics::Rotation::from_rotation_z(0.7)
+        * prefgrasp_kinematics::Rotation::from_rotation_x(0.3);
+    for x in [0.07, 0.065, 0.06, 0.055] {
+        let pose = Pose::from_parts(Vector::new(x, 0.01, 0.05), rot);
+        let (a, b) = (
+            PlacedShape::new(pose, hull, Some(0)),
+            PlacedShape::new(pose, boxed, Some(0)),
+        );
+        let (ca, cb) = (
+            oracle.shape(&a, f64::INFINITY).expect("hull"),
+            oracle.shape(&b, f64::INFINITY).expect("box"),
+        );
+        assert_abs_diff_eq!(ca, cb, epsilon = 2.0 * oracle.tolerance());
+        let posed = |s: PlacedShape| PosedHand {
+            shapes: vec![s],
+            palm: Pose::IDENTITY,
+            fingertips: vec![],
+        };
+        let (ra, rb) = (
+            hand_cup_contacts(&cup, &posed(a), 0.01).expect("hull contacts"),
+            hand_cup_contacts(&cup, &posed(b), 0.01).expect("box contacts"),
+        );
+        assert_abs_diff_eq!(ra.min_distance, rb.min_distance, epsilon = 1e-6);
+        assert_abs_diff_eq!(ra.max_penetration, rb.max_penetration, epsilon = 1e-6);
+        assert_eq!(ra.contacts.len(), rb.contacts.len());
+    }
+    let settings = RenderSettings {
+        width: 40,
+        height: 30,
+        intrinsics: Intrinsics {
+            fx: 50.0,
+            fy: 45.0,
+            cx: 19.3,
+            cy: 14.1,
+        },
+    };
+    let pose = Pose::from_parts(Vector::new(0.01, -0.005, 0.3), rot);
+    let img = |p: Primitive| {
+        let mut scene = Scene::new();
+        scene.add_primitive(pose, p).expect("scene");
+        Renderer::new(settings)
+            .expect("renderer")
+            .render(
+                &scene,
+                &Camera {
+                    pose: Pose::IDENTITY,
+                },
+            )
+            .expect("render")
+    };
+    let (a, b) = (img(hull), img(boxed));
+    let mut hits = 0;
+    for v in 0..30 {
+        for u in 0..40 {
+            match (a.depth_at(u, v), b.depth_at(u, v)) {
+                (Some(x), Some(y)) => {
+                    assert_abs_diff_eq!(x, y, epsilon = 1e-9);
+                    hits += 1;
+                }
+                (None, None) => {}
+                other => panic!("pixel ({u}, {v}): {other:?}"),
+            }
+        }
+    }
+    assert!(hits > 20, "{hits}");
+}
