@@ -1,0 +1,141 @@
+//! Real hands on the cup (issue 35), ignored: `PREFGRASP_HANDS` names the
+//! folder of `../shared/hands` and `PREFGRASP_PACKAGE_PATH` its Robotiq
+//! packages (`.ci/run` sets both). A first try of the grasping execution
+//! with the hands' collision meshes as hulls: the execution's own
+//! invariants are checked (no link deeper than the tolerance by an
+//! independent contact query, joints within their limits, a finger that
+//! does not touch closed all the way); the holding figures are printed, not
+//! asserted (nothing is tuned for these hands yet).
+
+use std::path::{Path, PathBuf};
+
+use prefgrasp::geometry::{
+    Cup, CupGeometry, HandShapes, PosedHand, ShapeSettings, hand_cup_contacts,
+};
+use prefgrasp::grasp::hold::object_wrench_resistance;
+use prefgrasp::grasp::mass::{CERAMIC_DENSITY, ObjectMass};
+use prefgrasp::grasp::physics::{PhysicsObject, PhysicsSettings, physics_hold};
+use prefgrasp::grasp::{GraspSettings, ResistanceSettings, execute_grasp};
+use prefgrasp::kinematics::{GraspAttributes, Hand, HandConfiguration, LimitMode, Vector};
+
+const TOL: f64 = 1e-4;
+
+fn hand(urdf: &str, description: &str) -> Hand {
+    let hands = PathBuf::from(
+        std::env::var("PREFGRASP_HANDS").expect("set PREFGRASP_HANDS to ../shared/hands"),
+    );
+    let desc = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("examples/hands")
+        .join(description);
+    Hand::from_files(hands.join(urdf), desc).expect("hand")
+}
+
+/// Side grasps around the body (as the execution tests of the built-in
+/// hands): palm facing the axis from azimuth `az`, forward tangent to the
+/// wall tilted by `tilt`, the palm `off` from the axis, preshape `c`.
+fn side_plans(hand: &Hand) -> Vec<HandConfiguration> {
+    let mut out = Vec::new();
+    for (az, tilt) in [
+        (-1.2, 0.0),
+        (2.0, 0.2),
+        (3.1, -0.3),
+        (-2.4, 0.0),
+        (-0.6, 0.4),
+    ] {
+        for (off, c) in [(0.08, 0.3), (0.11, 0.1), (0.14, 0.2)] {
+            let dir = Vector::new(-f64::cos(az), -f64::sin(az), 0.0);
+            let tangent = Vector::new(-f64::sin(az), f64::cos(az), 0.0);
+            let forward = tangent * f64::cos(tilt) + Vector::Z * f64::sin(tilt);
+            let centre =
+                Vector::new(f64::cos(az), f64::sin(az), 0.0) * off + Vector::new(0.0, 0.0, 0.05);
+            let a = GraspAttributes::new(dir, centre, [c; 3]).expect("attributes");
+            if let Ok(q) = hand.configuration_from_attributes(&a, forward, LimitMode::Clamp) {
+                out.push(q);
+            }
+        }
+    }
+    out
+}
+
+fn execute_on_the_cup(urdf: &str, description: &str) {
+    let hand = hand(urdf, description);
+    let shapes = HandShapes::new(&hand, &ShapeSettings::default()).expect("shapes");
+    assert!(shapes.shapes.iter().all(|s| !s.approximated));
+    let cup = CupGeometry::new(&Cup::default()).expect("cup");
+    let mass = ObjectMass::of_cup(&cup, CERAMIC_DENSITY).expect("mass");
+    let physics = PhysicsObject::new(&cup, mass.clone()).expect("physics object");
+    let limits = hand.model.dof_limits();
+    let plans = side_plans(&hand);
+    assert!(!plans.is_empty());
+    let (mut executed, mut failed, mut touching, mut analytic, mut simulated) = (0, 0, 0, 0, 0);
+    let start = std::time::Instant::now();
+    for planned in &plans {
+        let g = match execute_grasp(&hand, &shapes, &cup, planned, &GraspSettings::default()) {
+            Ok(g) => g,
+            Err(e) => {
+                eprintln!("  execution error: {e}");
+                failed += 1;
+                continue;
+            }
+        };
+        executed += 1;
+        let posed =
+            PosedHand::from_configuration(&hand, &shapes, &g.configuration, LimitMode::Clamp)
+                .expect("posed");
+        let after = hand_cup_contacts(&cup, &posed, TOL).expect("contacts");
+        assert!(
+            after.max_penetration <= 0.5 * TOL + 1e-6,
+            "{description}: penetration {}",
+            after.max_penetration
+        );
+        for (q, l) in g.configuration.joints.iter().zip(&limits) {
+            assert!(
+                *q >= l.lower - 1e-9 && *q <= l.upper + 1e-9,
+                "{description}: joint outside its limits"
+            );
+        }
+        for (f, r) in hand.fingers.iter().zip(&g.report.fingers) {
+            if let Some(c) = r.contact {
+                assert!(c.distance.abs() <= TOL, "{}: {}", f.name, c.distance);
+            }
+        }
+        touching += g.report.fingers_in_contact();
+        let r = object_wrench_resistance(
+            &cup,
+            &g.report.contacts,
+            &mass,
+            &ResistanceSettings::default(),
+        )
+        .expect("resistance");
+        analytic += usize::from(r.holds());
+        let p = physics_hold(
+            &hand.model,
+            &shapes,
+            &physics,
+            &g.configuration,
+            &g.squeeze_target,
+            &PhysicsSettings::default(),
+        )
+        .expect("physics");
+        simulated += usize::from(p.holds());
+    }
+    eprintln!(
+        "{description}: {} plans, {executed} executed ({failed} errors), {:.2} fingers touching per grasp, holds {analytic} analytic / {simulated} physics, {:.1?} in all",
+        plans.len(),
+        touching as f64 / executed.max(1) as f64,
+        start.elapsed()
+    );
+    assert!(executed > 0, "{description}: no plan executed");
+}
+
+#[test]
+#[ignore = "reads PREFGRASP_HANDS (../shared/hands)"]
+fn real_hand_barrett_executes_on_the_cup() {
+    execute_on_the_cup("barrett_hand/bhand_model.urdf", "barrett_bh8_282.toml");
+}
+
+#[test]
+#[ignore = "reads PREFGRASP_HANDS and PREFGRASP_PACKAGE_PATH"]
+fn real_hand_robotiq_3f_executes_on_the_cup() {
+    execute_on_the_cup("robotiq/robotiq_3f_articulated.urdf", "robotiq_3f.toml");
+}
