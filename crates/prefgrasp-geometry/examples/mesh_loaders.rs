@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use prefgrasp_geometry::urdf_mesh::{MeshFormat, parse_mesh};
 use prefgrasp_geometry::{
-    Cup, CupGeometry, HandShapes, MeshObject, MeshSettings, PackagePath, ShapeSettings,
+    Cup, CupGeometry, HandShapes, MeshMode, MeshObject, MeshSettings, PackagePath, ShapeSettings,
 };
 use prefgrasp_kinematics::HandModel;
 
@@ -153,6 +153,66 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             shapes.shapes.len(),
             shapes.meshes().len()
         );
+    }
+    // the hulls' overfill, and V-HACD's where a hull overfills by > 25 %
+    println!(
+        "\n| mesh | hull overfill | decomposition (hull_overfill 0.25, resolution 64): pieces, overfill, time |"
+    );
+    println!("|---|---|---|");
+    let decompose = ShapeSettings {
+        mesh_mode: MeshMode::Decompose,
+        ..ShapeSettings::default()
+    };
+    let mut seen = std::collections::BTreeSet::new();
+    for urdf in [
+        "barrett_hand/bhand_model.urdf",
+        "robotiq/robotiq_3f_articulated.urdf",
+        "robotiq/robotiq_2f_85_xacro.urdf",
+    ] {
+        let model = HandModel::from_urdf_file(hands.join(urdf))?;
+        let shapes = HandShapes::from_model_in(
+            &model,
+            &[],
+            &ShapeSettings::default(),
+            &PackagePath::from_env(),
+        )?;
+        for m in shapes.meshes() {
+            if !seen.insert(m.path.clone()) {
+                continue;
+            }
+            let scale = model.links()[m.link]
+                .collisions
+                .iter()
+                .find_map(|c| match &c.geometry {
+                    prefgrasp_kinematics::model::Geometry::Mesh { filename, scale }
+                        if *filename == m.filename =>
+                    {
+                        Some(*scale)
+                    }
+                    _ => None,
+                })
+                .unwrap_or(prefgrasp_kinematics::Vector::ONE);
+            let s = Instant::now();
+            let d = prefgrasp_geometry::urdf_mesh::load_link_mesh(&m.path, scale, &decompose)?;
+            let took = s.elapsed();
+            let name = m
+                .path
+                .file_name()
+                .map(|f| f.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let fmt = |o: Option<f64>| {
+                o.map_or("open mesh".to_owned(), |o| format!("{:.1} %", 100.0 * o))
+            };
+            println!(
+                "| {name} | {} | {} |",
+                fmt(m.overfill),
+                if d.decomposed {
+                    format!("{} pieces, {}, {took:.1?}", d.pieces.len(), fmt(d.overfill))
+                } else {
+                    "kept as the hull".to_owned()
+                }
+            );
+        }
     }
     Ok(())
 }
