@@ -63,7 +63,7 @@ fn execute_on_the_cup(urdf: &str, description: &str) {
     assert!(shapes.shapes.iter().all(|s| !s.approximated));
     let cup = CupGeometry::new(&Cup::default()).expect("cup");
     let mass = ObjectMass::of_cup(&cup, CERAMIC_DENSITY).expect("mass");
-    let physics = PhysicsObject::new(&cup, mass.clone()).expect("physics object");
+    let physics = PhysicsObject::new(&cup, mass).expect("physics object");
     let limits = hand.model.dof_limits();
     let plans = side_plans(&hand);
     assert!(!plans.is_empty());

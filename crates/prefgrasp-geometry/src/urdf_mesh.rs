@@ -31,13 +31,13 @@
 //! # The shapes it becomes
 //!
 //! [`MeshMode::Hull`] (the default): the convex hull of the mesh's
-//! vertices, one [`Primitive::Hull`]. It contains the mesh: contacts are
+//! vertices, one [`crate::Primitive::Hull`]. It contains the mesh: contacts are
 //! conservative, by the hull's overfill. [`MeshMode::Decompose`]: the hull
 //! where its volume exceeds the mesh's by at most
 //! [`ShapeSettings::hull_overfill`] (relative), else parry3d's V-HACD
 //! convex decomposition at [`ShapeSettings::decomposition_resolution`]
 //! (pieces whose hulls, added up, overfill the mesh by the figure
-//! [`LoadedMesh::overfill`] reports). [`MeshMode::Capsule`]: the stand-in
+//! [`crate::LoadedMesh::overfill`] reports). [`MeshMode::Capsule`]: the stand-in
 //! capsules of [`crate::shapes`], no file read.
 //!
 //! Each file is read and made convex once per process for a given
