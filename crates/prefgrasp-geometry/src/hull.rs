@@ -1,4 +1,4 @@
-//! Convex hulls as link shapes ([`Primitive::Hull`]): the collision shape
+//! Convex hulls as link shapes ([`crate::Primitive::Hull`]): the collision shape
 //! of a hand link given as a mesh (issue 35).
 //!
 //! A [`ConvexHull`] keeps its vertices and outward triangles (for the depth
@@ -10,7 +10,7 @@
 //! clearance code expects of every primitive.
 //!
 //! Hulls are shared by reference: [`ConvexHull::leak`] gives a
-//! `&'static ConvexHull`, so that [`Primitive`] (and every placed shape)
+//! `&'static ConvexHull`, so that [`crate::Primitive`] (and every placed shape)
 //! stays `Copy`. Each one lives as long as the process; the URDF mesh
 //! loader ([`crate::urdf_mesh`]) builds one per mesh file, scale and
 //! setting and caches it, so a process holds one copy per mesh it loaded.
@@ -20,7 +20,6 @@ use parry3d_f64::query::PointQuery;
 use parry3d_f64::shape::ConvexPolyhedron;
 
 use crate::error::{GeometryError, Result};
-use crate::primitive::Primitive;
 
 /// A convex polyhedron in its own frame (see the [module docs](self)).
 pub struct ConvexHull {
@@ -259,18 +258,5 @@ impl ConvexHull {
         } else {
             self.polyhedron.distance_to_local_point(p, true)
         }
-    }
-}
-
-impl Primitive {
-    /// The hull of `points` as a primitive, with the offset of its frame
-    /// (see [`ConvexHull::from_points`]); the hull is leaked
-    /// ([`ConvexHull::leak`]).
-    ///
-    /// # Errors
-    /// As [`ConvexHull::from_points`].
-    pub fn hull_of(points: &[Vector]) -> Result<(Primitive, Vector)> {
-        let (hull, centre) = ConvexHull::from_points(points)?;
-        Ok((Primitive::Hull { hull: hull.leak() }, centre))
     }
 }

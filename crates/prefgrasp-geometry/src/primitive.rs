@@ -405,3 +405,16 @@ impl Primitive {
         }
     }
 }
+
+impl Primitive {
+    /// The hull of `points` as a primitive, with the offset of its frame
+    /// (see [`ConvexHull::from_points`]); the hull is leaked
+    /// ([`ConvexHull::leak`]).
+    ///
+    /// # Errors
+    /// As [`ConvexHull::from_points`].
+    pub fn hull_of(points: &[Vector]) -> Result<(Primitive, Vector)> {
+        let (hull, centre) = ConvexHull::from_points(points)?;
+        Ok((Primitive::Hull { hull: hull.leak() }, centre))
+    }
+}

@@ -26,7 +26,7 @@ use serde::{Deserialize, Serialize};
 use super::primitive::Primitive;
 use crate::check_pose;
 use crate::error::{GeometryError, Result};
-use crate::urdf_mesh::{MeshMode, PackagePath};
+use crate::urdf_mesh::{ConvexSettings, MeshMode, PackagePath};
 use prefgrasp_kinematics::model::{Geometry, HandModel, LimitMode, LinkPoses};
 use prefgrasp_kinematics::{Hand, HandConfiguration};
 
@@ -94,19 +94,17 @@ impl ShapeSettings {
             radius: self.mesh_capsule_radius,
         }
         .validate("mesh capsule")?;
-        if !(self.hull_overfill.is_finite() && self.hull_overfill >= 0.0) {
-            return Err(GeometryError::InvalidSetting {
-                field: "hull_overfill",
-                reason: format!("{} must be finite and non-negative", self.hull_overfill),
-            });
+        ConvexSettings::from(self).validate()
+    }
+}
+
+impl From<&ShapeSettings> for ConvexSettings {
+    fn from(s: &ShapeSettings) -> Self {
+        Self {
+            mode: s.mesh_mode,
+            hull_overfill: s.hull_overfill,
+            decomposition_resolution: s.decomposition_resolution,
         }
-        if self.decomposition_resolution < 8 {
-            return Err(GeometryError::InvalidSetting {
-                field: "decomposition_resolution",
-                reason: format!("{} is below 8", self.decomposition_resolution),
-            });
-        }
-        Ok(())
     }
 }
 

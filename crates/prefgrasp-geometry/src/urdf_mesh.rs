@@ -34,8 +34,8 @@
 //! vertices, one [`crate::Primitive::Hull`]. It contains the mesh: contacts are
 //! conservative, by the hull's overfill. [`MeshMode::Decompose`]: the hull
 //! where its volume exceeds the mesh's by at most
-//! [`ShapeSettings::hull_overfill`] (relative), else parry3d's V-HACD
-//! convex decomposition at [`ShapeSettings::decomposition_resolution`]
+//! [`crate::ShapeSettings::hull_overfill`] (relative), else parry3d's V-HACD
+//! convex decomposition at [`crate::ShapeSettings::decomposition_resolution`]
 //! (pieces whose hulls, added up, overfill the mesh by the figure
 //! [`crate::LoadedMesh::overfill`] reports). [`MeshMode::Capsule`]: the stand-in
 //! capsules of [`crate::shapes`], no file read.
@@ -54,14 +54,13 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{GeometryError, Result};
 use crate::hull::{ConvexHull, signed_volume};
-use crate::shapes::ShapeSettings;
 
 /// The environment variable of package search directories for
 /// `package://` mesh names: `:`-separated, each holding one folder per
 /// package (as ROS's `ROS_PACKAGE_PATH`).
 pub const PACKAGE_PATH_VAR: &str = "PREFGRASP_PACKAGE_PATH";
 
-/// What a link's mesh collision elements become ([`ShapeSettings::mesh_mode`]).
+/// What a link's mesh collision elements become ([`crate::ShapeSettings::mesh_mode`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum MeshMode {
@@ -69,11 +68,46 @@ pub enum MeshMode {
     #[default]
     Hull,
     /// Each mesh is its convex hull, or a convex decomposition where the
-    /// hull overfills it by more than [`ShapeSettings::hull_overfill`].
+    /// hull overfills it by more than [`crate::ShapeSettings::hull_overfill`].
     Decompose,
     /// Meshes are not read: a link whose collision elements are all
     /// meshes gets stand-in capsules (see [`crate::shapes`]).
     Capsule,
+}
+
+/// How a mesh becomes convex: the mesh fields of
+/// [`crate::ShapeSettings`] (which converts into it).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ConvexSettings {
+    /// [`crate::ShapeSettings::mesh_mode`].
+    pub mode: MeshMode,
+    /// [`crate::ShapeSettings::hull_overfill`].
+    pub hull_overfill: f64,
+    /// [`crate::ShapeSettings::decomposition_resolution`].
+    pub decomposition_resolution: u32,
+}
+
+impl ConvexSettings {
+    /// Checks the settings.
+    ///
+    /// # Errors
+    /// [`GeometryError::InvalidSetting`] naming a bad overfill (negative or
+    /// not finite) or resolution (below 8).
+    pub fn validate(&self) -> Result<()> {
+        if !(self.hull_overfill.is_finite() && self.hull_overfill >= 0.0) {
+            return Err(GeometryError::InvalidSetting {
+                field: "hull_overfill",
+                reason: format!("{} must be finite and non-negative", self.hull_overfill),
+            });
+        }
+        if self.decomposition_resolution < 8 {
+            return Err(GeometryError::InvalidSetting {
+                field: "decomposition_resolution",
+                reason: format!("{} is below 8", self.decomposition_resolution),
+            });
+        }
+        Ok(())
+    }
 }
 
 /// The package search directories for `package://` mesh names (see the
@@ -393,15 +427,16 @@ fn cache() -> &'static Mutex<HashMap<CacheKey, Arc<LinkMesh>>> {
 /// # Errors
 /// The errors of [`read_mesh_file`]; [`GeometryError::DegenerateLinkMesh`]
 /// (with the path) for a mesh whose vertices span no solid;
-/// [`GeometryError::InvalidSetting`] for [`MeshMode::Capsule`] or a
-/// non-finite or negative [`ShapeSettings::hull_overfill`].
+/// [`GeometryError::InvalidSetting`] for [`MeshMode::Capsule`] or
+/// settings [`ConvexSettings::validate`] refuses.
 #[cfg(feature = "mesh-files")]
 pub fn load_link_mesh(
     path: &Path,
     scale: Vector,
-    settings: &ShapeSettings,
+    settings: impl Into<ConvexSettings>,
 ) -> Result<Arc<LinkMesh>> {
-    if settings.mesh_mode == MeshMode::Capsule {
+    let settings = settings.into();
+    if settings.mode == MeshMode::Capsule {
         return Err(GeometryError::InvalidSetting {
             field: "mesh_mode",
             reason: "capsule mode reads no mesh file".into(),
@@ -411,7 +446,7 @@ pub fn load_link_mesh(
     let key: CacheKey = (
         path.to_path_buf(),
         scale.to_array().map(f64::to_bits),
-        settings.mesh_mode,
+        settings.mode,
         settings.hull_overfill.to_bits(),
         settings.decomposition_resolution,
     );
@@ -430,7 +465,12 @@ pub fn load_link_mesh(
 ///
 /// # Errors
 /// [`GeometryError::DegenerateLinkMesh`] naming `path`.
-pub fn make_convex(path: &Path, data: &MeshData, settings: &ShapeSettings) -> Result<LinkMesh> {
+pub fn make_convex(
+    path: &Path,
+    data: &MeshData,
+    settings: impl Into<ConvexSettings>,
+) -> Result<LinkMesh> {
+    let settings = settings.into();
     let degenerate = |e: GeometryError| GeometryError::DegenerateLinkMesh {
         path: path.to_path_buf(),
         reason: e.to_string(),
@@ -438,7 +478,7 @@ pub fn make_convex(path: &Path, data: &MeshData, settings: &ShapeSettings) -> Re
     let (hull, offset) = ConvexHull::from_points(&data.vertices).map_err(degenerate)?;
     let mesh_volume = data.closed_volume().filter(|v| *v > 0.0);
     let hull_overfill = mesh_volume.map(|m| hull.volume() / m - 1.0);
-    let decompose = settings.mesh_mode == MeshMode::Decompose
+    let decompose = settings.mode == MeshMode::Decompose
         && hull_overfill.is_some_and(|o| o > settings.hull_overfill);
     if decompose && let Some(m) = mesh_volume {
         let params = parry3d_f64::transformation::vhacd::VHACDParameters {
