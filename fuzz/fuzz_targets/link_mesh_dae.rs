@@ -1,3 +1,4 @@
+// Not registered in Cargo.toml yet (see there): it finds crashes.
 //! Collada bytes -> a link mesh and its convex hull (see link_mesh.rs).
 #![no_main]
 
