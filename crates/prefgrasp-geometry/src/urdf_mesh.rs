@@ -302,14 +302,21 @@ pub fn parse_mesh(bytes: &[u8], format: MeshFormat) -> Result<MeshData> {
         format: format.name(),
         message: e.to_string(),
     };
-    let scene = match format {
+    // mesh-loader 0.1 can panic on malformed input (its fuzz target found
+    // a Collada accessor check that does): a caller's bad file must be an
+    // error, not a panic, so a panic in the parser is caught and named
+    let parsed = std::panic::catch_unwind(|| match format {
         MeshFormat::Obj => mesh_loader::obj::from_slice(bytes, None, |_| {
             Err::<Vec<u8>, _>(std::io::Error::other("materials are not read"))
         }),
         MeshFormat::Stl => mesh_loader::stl::from_slice(bytes),
         MeshFormat::Collada => mesh_loader::collada::from_slice(bytes),
-    }
-    .map_err(parse_error)?;
+    })
+    .map_err(|_| GeometryError::MeshParse {
+        format: format.name(),
+        message: "the parser (mesh-loader) failed on malformed input".into(),
+    })?;
+    let scene = parsed.map_err(parse_error)?;
     let mut vertices = Vec::new();
     let mut triangles = Vec::new();
     for mesh in &scene.meshes {
