@@ -3,10 +3,12 @@
 //! parry3d-f64 as the rest of the workspace).
 //!
 //! An offline audit, not a per-cycle computation: measured with
-//! `cargo run --release -p prefgrasp-grasp --example physics_timing`, a
-//! grasp of the cup by a built-in hand takes about 0.03-0.1 s when every
-//! direction fails early and 0.6-1.2 s at full length (0.5 s squeeze plus
-//! 6 × 2 s, 2 990 steps), the 3-link paddles holding a box 0.11 s.
+//! `cargo run --release -p prefgrasp-grasp --example physics_timing` at 8
+//! substeps, a grasp of the cup by a built-in hand took about 0.03-0.1 s
+//! when every direction fails early and 0.6-1.2 s at full length (0.5 s
+//! squeeze plus 6 × 2 s, 2 990 steps), the 3-link paddles holding a box
+//! 0.11 s; at the default 16 substeps about twice that (`grasp_audit
+//! --physics`: 0.7-1.9 s at the median per hand and strategy).
 //!
 //! # The scene (object frame; the world is the object's frame at the start)
 //!
