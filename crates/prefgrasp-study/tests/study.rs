@@ -42,10 +42,11 @@ fn the_default_study_has_the_papers_size_and_stated_disagreement() {
     }
     // The stated rates (docs/results.md): evaluators disagree with their
     // command's majority order in 1-35 % of the trials per task (3-35 % before
-    // issue 31, 3-30 % before issue 30), Move is
-    // the hardest task on the 3-finger hand (since the features are computed
-    // on the executed grasps, issue 13; Hand Over on the planned grasps
-    // since issue 12, Use before), and the ceiling is 0.65-0.99 (0.65-0.97
+    // issue 31, 3-30 % before issue 30), Use is
+    // the hardest task on the 3-finger hand, as in the paper (since issue
+    // 31's physics-checked anchors; Move since the features are computed on
+    // the executed grasps, issue 13; Hand Over on the planned grasps since
+    // issue 12, Use before), and the ceiling is 0.65-0.99 (0.65-0.97
     // before the grounded task models of issue 31, 0.7-0.97 before the
     // grasping execution, issue 30).
     let mut hardest_ceiling = 0.0;
@@ -67,7 +68,7 @@ fn the_default_study_has_the_papers_size_and_stated_disagreement() {
             );
             assert!(a.pairwise_disagreement > a.disagreement);
             if hand == "three_finger" {
-                if task == "move" {
+                if task == "use" {
                     hardest_ceiling = a.ceiling;
                 } else {
                     others.push(a.ceiling);
@@ -77,7 +78,7 @@ fn the_default_study_has_the_papers_size_and_stated_disagreement() {
     }
     assert!(
         others.iter().all(|&c| c > hardest_ceiling),
-        "Move is the hardest task: {hardest_ceiling} vs {others:?}"
+        "Use is the hardest task: {hardest_ceiling} vs {others:?}"
     );
     // The 2-finger population differs: its majority order differs from the
     // 3-finger one for some commands.
