@@ -139,6 +139,9 @@ pub struct Assistant {
     warm: Vec<Option<GraspAttributes>>,
     /// Each strategy's last settle, what its next one reuses.
     settled: Vec<SettleMemory>,
+    /// Each strategy's last executed proposal, reused when its next plan
+    /// is the same to the bit ([`CommandStage::run_reusing`]).
+    last_executed: Vec<Option<ExecutedProposal>>,
     operator: operator::OperatorState,
     execution: ExecutionSettings,
     parallel: bool,
@@ -354,6 +357,7 @@ impl AssistantBuilder {
             intent_model,
             warm: vec![None; strategies.len()],
             settled: vec![SettleMemory::new(); strategies.len()],
+            last_executed: vec![None; strategies.len()],
             strategies,
             layer,
             model,
@@ -550,6 +554,7 @@ impl Assistant {
         self.settled
             .iter_mut()
             .for_each(|w| *w = SettleMemory::new());
+        self.last_executed.iter_mut().for_each(|e| *e = None);
         self.policy.reset();
     }
 
@@ -600,11 +605,12 @@ impl Assistant {
         );
         let stage = |k: usize| -> Result<StageOutcome> {
             stages
-                .run(
+                .run_reusing(
                     self.strategies[k].as_ref(),
                     k,
                     self.warm[k].as_ref(),
                     Some(&self.settled[k]),
+                    self.last_executed[k].as_ref(),
                 )
                 .map_err(AssistError::from_stage)
         };
@@ -671,6 +677,11 @@ impl Assistant {
         }
         for (w, m) in self.settled.iter_mut().zip(memories) {
             *w = m;
+        }
+        if executed.len() == self.last_executed.len() {
+            for (w, e) in self.last_executed.iter_mut().zip(&executed) {
+                *w = Some(e.clone());
+            }
         }
         if helpers.is_some() {
             // side by side paid if the stages took clearly less than they

@@ -115,6 +115,33 @@ impl<'a> CommandStage<'a> {
         warm: Option<&GraspAttributes>,
         memory: Option<&SettleMemory>,
     ) -> Result<StageOutcome> {
+        self.run_reusing(strategy, k, warm, memory, None)
+    }
+
+    /// [`CommandStage::run`] that reuses `last`, the same strategy's
+    /// executed proposal of the previous cycle (with `memory` the memory
+    /// its execution returned), when the new plan is exactly `last`'s: the
+    /// same hand configuration to the bit (palm pose and joints) on the
+    /// same object with the same settings executes to the same grasp, so
+    /// it is not executed again. The reused execution carries the new
+    /// proposal as its plan. In a stream the intent strategy's plan is its
+    /// task's anchor for cycle after cycle (C1's plateau pull, issue 31),
+    /// so most of its executions are reused (issue 30's budget).
+    ///
+    /// `last` must come from this stage's robot, object and execution
+    /// settings (the facade's assistant keeps one per strategy and forgets
+    /// them when it is reset); a plan that differs in any bit is executed.
+    ///
+    /// # Errors
+    /// As [`CommandStage::run`].
+    pub fn run_reusing(
+        &self,
+        strategy: &(dyn Strategy + Send + Sync),
+        k: usize,
+        warm: Option<&GraspAttributes>,
+        memory: Option<&SettleMemory>,
+        last: Option<&ExecutedProposal>,
+    ) -> Result<StageOutcome> {
         let mut input = StrategyInput::new(
             &self.operator.attributes,
             self.intent,
@@ -127,7 +154,22 @@ impl<'a> CommandStage<'a> {
         }
         let proposal = strategy.propose(&input)?;
         let on = self.execution.features_on;
-        let executed = if on == FeatureGrasp::Executed || self.execute == ExecuteWhen::Always {
+        let executed = if on != FeatureGrasp::Executed && self.execute != ExecuteWhen::Always {
+            None
+        } else if let Some(last) =
+            last.filter(|l| l.planned.configuration == proposal.configuration)
+        {
+            let memory = memory
+                .cloned()
+                .unwrap_or_else(|| SettleMemory::from(&last.settle));
+            Some((
+                ExecutedProposal {
+                    planned: proposal.clone(),
+                    ..last.clone()
+                },
+                memory,
+            ))
+        } else {
             Some(ExecutedProposal::execute_remembering(
                 proposal.clone(),
                 self.robot,
@@ -135,8 +177,6 @@ impl<'a> CommandStage<'a> {
                 self.execution,
                 memory,
             )?)
-        } else {
-            None
         };
         let grasp = match &executed {
             Some((e, _)) => e.feature_grasp(on),

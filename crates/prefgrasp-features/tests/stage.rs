@@ -163,3 +163,67 @@ fn a_strategy_error_is_a_control_error() {
         .expect_err("a 2-task intent");
     assert!(matches!(e, FeatureError::Control(_)), "{e}");
 }
+
+/// A plan that is the last one's to the bit takes the last execution (marked
+/// here, so that a second execution would show), with the new proposal as
+/// its plan, and the features and task success of that execution; a plan
+/// that differs in one bit of one joint is executed again.
+#[test]
+fn a_repeated_plan_reuses_its_execution_and_a_changed_one_is_executed() {
+    let s = setup();
+    let (cfg, intent) = command(&s);
+    let op = Operator::new(&s.human, &cfg, &intent).expect("operator");
+    let execution = ExecutionSettings::default();
+    let stages = CommandStage::new(
+        &op,
+        &intent,
+        &s.robot,
+        &s.bounds,
+        &s.layer,
+        &execution,
+        Vector::new(0.0, 1.0, 0.0),
+    );
+    let strategies = s.models.strategies();
+    for (k, strategy) in strategies.iter().enumerate() {
+        let first = stages.run(strategy.as_ref(), k, None, None).expect("stage");
+        let (mut last, memory) = first.executed.clone().expect("executed");
+        // a mark no execution of this plan gives
+        last.settle.palm_retreat = 0.123;
+        last.planned.report.iterations += 1000;
+        let reused = stages
+            .run_reusing(strategy.as_ref(), k, None, Some(&memory), Some(&last))
+            .expect("stage");
+        let (e, m) = reused.executed.as_ref().expect("executed");
+        assert_eq!(
+            e.settle.palm_retreat,
+            0.123,
+            "{}: executed again",
+            strategy.name()
+        );
+        assert_eq!(
+            &e.planned, &reused.proposal,
+            "the reused execution takes the new plan"
+        );
+        assert_eq!(e.configuration, last.configuration);
+        assert_eq!(m.palm_retreat(), memory.palm_retreat());
+        // the features and task success are those of the reused grasp
+        assert_eq!(reused.row, first.row);
+        assert_eq!(reused.success.to_bits(), first.success.to_bits());
+
+        // one bit of one joint of the last plan changed: executed again
+        let mut moved = last.clone();
+        let j = &mut moved.planned.configuration.joints[0];
+        *j = f64::from_bits(j.to_bits() + 1);
+        let fresh = stages
+            .run_reusing(strategy.as_ref(), k, None, Some(&memory), Some(&moved))
+            .expect("stage");
+        let (e, _) = fresh.executed.as_ref().expect("executed");
+        assert_ne!(
+            e.settle.palm_retreat,
+            0.123,
+            "{}: reused a changed plan",
+            strategy.name()
+        );
+        assert_eq!(&e.planned, &fresh.proposal);
+    }
+}
