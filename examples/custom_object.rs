@@ -35,7 +35,9 @@ use prefgrasp::study::stream::TeleopStream;
 use prefgrasp::viz::{
     CameraPreset, FigureScene, LabelledScene, Picture, Rgb, ShadedRenderer, ShadedSettings,
 };
-use prefgrasp::{Assistant, AssistantModel, Command, Hysteresis, HysteresisConfig, MostPreferred};
+use prefgrasp::{
+    Assistant, AssistantModel, Command, Hysteresis, HysteresisConfig, MostPreferredHolding,
+};
 
 fn main() -> Result<(), Box<dyn Error>> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/objects");
@@ -200,7 +202,7 @@ fn main() -> Result<(), Box<dyn Error>> {
                 .model(model.clone())
                 .search_settings(SqpSettings::default().max_runs(Some(2)))
                 .policy(Box::new(Hysteresis::new(
-                    MostPreferred,
+                    MostPreferredHolding,
                     HysteresisConfig::default(),
                 )?))
                 .parallel(parallel)

@@ -32,6 +32,14 @@
 //! one execution (settle + quality) took, median and largest (wall clock,
 //! this process alone; a criterion bench is in `prefgrasp-geometry`).
 //! `--json` writes one object per hand and strategy.
+//!
+//! Two more rows per hand are what the assistant executes: for each command
+//! the assistant of that hand (the same task models and object, the shipped
+//! preference model, from a reset) ranks the proposals, and the rows
+//! `chosen:most_preferred_holding` (its default policy: the most preferred
+//! proposal in force closure) and `chosen:most_preferred` (the paper's) take
+//! each command's chosen strategy's executed grasp from the rows above, with
+//! `chosen_shares`, how often each strategy was chosen.
 
 #[path = "common/args.rs"]
 mod cli;
@@ -55,6 +63,7 @@ use prefgrasp::grasp::{
 };
 use prefgrasp::kinematics::builtin::BuiltinHand;
 use prefgrasp::kinematics::{LimitMode, WorkspaceBox, builtin};
+use prefgrasp::{Assistant, Command, MostPreferred, Policy, PolicyInput};
 use serde::Serialize;
 
 const USAGE: &str = "usage: grasp_audit [--commands N] [--seed S] [--json FILE] [--method grasp|settle] [--approach open_out|preshape|open] [--physics] [--object FILE] [--tasks grounded|written|sample]";
@@ -187,6 +196,61 @@ fn summarise(s: &[Sample]) -> Summary {
     }
 }
 
+/// One executed proposal's figures.
+#[derive(Debug, Clone)]
+struct Graded {
+    planned: Sample,
+    executed: Sample,
+    given_up: f64,
+    retreat: f64,
+    touching: usize,
+    fingers: usize,
+    finger_touch: Vec<bool>,
+    holds: bool,
+    lifts: bool,
+    /// (holds, lifts, ms) of the physics test.
+    physics: Option<(bool, bool, f64)>,
+    took_us: f64,
+    success_planned: f64,
+    success_executed: f64,
+}
+
+/// The row of a set of executed proposals (one strategy's, or the ones a
+/// policy chose).
+fn aggregate(hand: &str, strategy: &str, g: &[&Graded], physics: bool) -> Row {
+    let n = g.len().max(1) as f64;
+    let share = |f: &dyn Fn(&Graded) -> bool| g.iter().filter(|x| f(x)).count() as f64 / n;
+    let mean = |f: &dyn Fn(&Graded) -> f64| g.iter().map(|x| f(x)).sum::<f64>() / n;
+    let fingers = g.first().map_or(0, |x| x.finger_touch.len());
+    Row {
+        hand: hand.to_owned(),
+        strategy: strategy.to_owned(),
+        executed: summarise(&g.iter().map(|x| x.executed).collect::<Vec<_>>()),
+        mean_closure_given_up: mean(&|x| x.given_up),
+        mean_palm_retreat_mm: 1e3 * mean(&|x| x.retreat),
+        fingers_in_contact_mean: mean(&|x| x.touching as f64),
+        fingers_touching_mean: mean(&|x| x.touching as f64),
+        all_fingers_touching_share: share(&|x| x.touching == x.fingers),
+        two_fingers_touching_share: share(&|x| x.touching >= 2),
+        finger_touching_share: (0..fingers)
+            .map(|f| share(&|x| x.finger_touch.get(f).copied().unwrap_or(false)))
+            .collect(),
+        holds_share: share(&|x| x.holds),
+        lift_share: share(&|x| x.lifts),
+        task_success_planned: mean(&|x| x.success_planned),
+        task_success_executed: mean(&|x| x.success_executed),
+        physics_holds_share: physics.then(|| share(&|x| x.physics.is_some_and(|p| p.0))),
+        physics_lift_share: physics.then(|| share(&|x| x.physics.is_some_and(|p| p.1))),
+        agreement: physics.then(|| share(&|x| x.physics.is_some_and(|p| p.0 == x.holds))),
+        physics_median_ms: physics
+            .then(|| median(g.iter().filter_map(|x| x.physics.map(|p| p.2)).collect())),
+        execute_median_us: median(g.iter().map(|x| x.took_us).collect()),
+        execute_max_us: g.iter().map(|x| x.took_us).fold(0.0, f64::max),
+        planned: summarise(&g.iter().map(|x| x.planned).collect::<Vec<_>>()),
+        chosen_shares: None,
+    }
+}
+
 /// One object of the JSON: a hand and a strategy; the executed grasps'
 /// figures at the top level, the planned grasps' under `planned`.
 #[derive(Debug, Clone, Serialize)]
@@ -236,6 +300,10 @@ struct Row {
     /// Largest time of one execution, µs.
     execute_max_us: f64,
     planned: Summary,
+    /// For the rows of a policy's choices: the share of commands on which
+    /// it chose each strategy (the strategies' order).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    chosen_shares: Option<Vec<f64>>,
 }
 
 fn main() -> Result<(), Box<dyn Error>> {
@@ -296,27 +364,37 @@ fn main() -> Result<(), Box<dyn Error>> {
         environment.task_model = models.robot.clone();
         environment.weights = models.weights;
         let strategies = models.strategies();
-        let mut executed: Vec<Vec<Sample>> = vec![Vec::new(); strategies.len()];
-        let mut planned: Vec<Vec<Sample>> = vec![Vec::new(); strategies.len()];
-        let mut given_up = vec![0.0; strategies.len()];
-        let mut retreat = vec![0.0; strategies.len()];
-        let mut in_contact = vec![0.0; strategies.len()];
-        let mut all_touch = vec![0.0; strategies.len()];
-        let mut two_touch = vec![0.0; strategies.len()];
-        let mut finger_touch = vec![vec![0.0; robot.hand.fingers.len()]; strategies.len()];
-        let mut holds = vec![0.0; strategies.len()];
-        let mut lifts = vec![0.0; strategies.len()];
-        let mut sim_holds = vec![0.0; strategies.len()];
-        let mut sim_lifts = vec![0.0; strategies.len()];
-        let mut agree = vec![0.0; strategies.len()];
-        let mut sim_ms: Vec<Vec<f64>> = vec![Vec::new(); strategies.len()];
-        let mut took: Vec<Vec<f64>> = vec![Vec::new(); strategies.len()];
-        let mut success_planned = vec![0.0; strategies.len()];
-        let mut success_executed = vec![0.0; strategies.len()];
+        // The assistant with the same models and object, and the shipped
+        // preference model: which proposal each policy executes.
+        // (the shipped models rank the built-in hands' proposals with their
+        // grounded task models on the cup: other models or objects have no
+        // shipped preference model, and no chosen rows)
+        let builtin_setting = args.tasks == Tasks::Grounded
+            && args.object.is_none()
+            && BuiltinHand::of_name(robot.hand.name()).is_some();
+        let mut assistant = if builtin_setting {
+            Some(
+                Assistant::builder(robot.hand.clone())
+                    .execution(settings)
+                    .parallel(false)
+                    .build()?,
+            )
+        } else {
+            eprintln!(
+                "{}: no chosen rows (no shipped preference model for these task models or this object)",
+                robot.hand.name()
+            );
+            None
+        };
+        let mut graded: Vec<Vec<Graded>> = vec![Vec::new(); strategies.len()];
+        // per policy, per command: the strategy it executes
+        let mut chosen: [Vec<usize>; 2] = [Vec::new(), Vec::new()];
+        let mut unlike = 0usize;
         for c in &commands {
             let intent = models.intent.infer(&c.attributes)?;
             let input = StrategyInput::new(&c.attributes, &intent, &robot.hand, &bounds)
                 .forward_hint(c.forward);
+            let mut executed_here = Vec::with_capacity(strategies.len());
             for (k, s) in strategies.iter().enumerate() {
                 let p = s.propose(&input)?;
                 // the planned grasp, measured as it is
@@ -336,84 +414,120 @@ fn main() -> Result<(), Box<dyn Error>> {
                     })
                     .collect();
                 let q = object_grasp_quality(&environment.object, &contacts, &settings.quality)?;
-                planned[k].push(Sample {
-                    depth: report.max_penetration,
-                    closure: q.force_closure,
-                    epsilon: q.epsilon,
-                });
                 // task success (eq. 6): the robot task model's posterior of
                 // the intent's most likely task, at the plan
                 let likely = intent.most_likely();
-                success_planned[k] += models.robot.posterior(p.attributes.as_slice())?[likely];
+                let success_planned = models.robot.posterior(p.attributes.as_slice())?[likely];
                 // the executed grasp
                 let t0 = Instant::now();
                 let e = ExecutedProposal::execute(p, &robot, &environment, &settings)?;
-                success_executed[k] += models.robot.posterior(e.attributes.as_slice())?[likely];
-                took[k].push(1e6 * t0.elapsed().as_secs_f64());
-                executed[k].push(Sample {
-                    depth: e.settle.max_penetration,
-                    closure: e.quality.force_closure,
-                    epsilon: e.quality.epsilon,
-                });
-                given_up[k] += e.settle.mean_closure_given_up();
-                retreat[k] += e.settle.palm_retreat;
+                let took_us = 1e6 * t0.elapsed().as_secs_f64();
                 let touching = e.settle.fingers_in_contact();
-                in_contact[k] += touching as f64;
-                all_touch[k] += f64::from(u8::from(touching == e.settle.fingers.len()));
-                two_touch[k] += f64::from(u8::from(touching >= 2));
-                for (t, f) in finger_touch[k].iter_mut().zip(&e.settle.fingers) {
-                    *t += f64::from(u8::from(f.contact.is_some()));
-                }
                 let analytic = object_wrench_resistance(
                     &environment.object,
                     &e.settle.contacts,
                     &mass,
                     &resistance,
                 )?;
-                holds[k] += f64::from(u8::from(analytic.holds()));
-                lifts[k] += f64::from(u8::from(analytic.lift()));
-                if let Some(object) = &physics_object {
-                    let t1 = Instant::now();
-                    let h = physics_hold(
-                        &robot.hand.model,
-                        &robot.shapes,
-                        object,
-                        &e.configuration,
-                        &e.squeeze_target,
-                        &physics_settings,
-                    )?;
-                    sim_ms[k].push(1e3 * t1.elapsed().as_secs_f64());
-                    sim_holds[k] += f64::from(u8::from(h.holds()));
-                    sim_lifts[k] += f64::from(u8::from(h.lift()));
-                    agree[k] += f64::from(u8::from(h.holds() == analytic.holds()));
-                }
+                let physics = match &physics_object {
+                    Some(object) => {
+                        let t1 = Instant::now();
+                        let h = physics_hold(
+                            &robot.hand.model,
+                            &robot.shapes,
+                            object,
+                            &e.configuration,
+                            &e.squeeze_target,
+                            &physics_settings,
+                        )?;
+                        Some((h.holds(), h.lift(), 1e3 * t1.elapsed().as_secs_f64()))
+                    }
+                    None => None,
+                };
+                graded[k].push(Graded {
+                    planned: Sample {
+                        depth: report.max_penetration,
+                        closure: q.force_closure,
+                        epsilon: q.epsilon,
+                    },
+                    executed: Sample {
+                        depth: e.settle.max_penetration,
+                        closure: e.quality.force_closure,
+                        epsilon: e.quality.epsilon,
+                    },
+                    given_up: e.settle.mean_closure_given_up(),
+                    retreat: e.settle.palm_retreat,
+                    touching,
+                    fingers: e.settle.fingers.len(),
+                    finger_touch: e
+                        .settle
+                        .fingers
+                        .iter()
+                        .map(|f| f.contact.is_some())
+                        .collect(),
+                    holds: analytic.holds(),
+                    lifts: analytic.lift(),
+                    physics,
+                    took_us,
+                    success_planned,
+                    success_executed: models.robot.posterior(e.attributes.as_slice())?[likely],
+                });
+                executed_here.push(e);
             }
-        }
-        let n = commands.len() as f64;
-        for (k, s) in strategies.iter().enumerate() {
-            rows.push(Row {
-                hand: robot.hand.name().to_owned(),
-                strategy: s.name().to_owned(),
-                executed: summarise(&executed[k]),
-                mean_closure_given_up: given_up[k] / n,
-                mean_palm_retreat_mm: 1e3 * retreat[k] / n,
-                fingers_in_contact_mean: in_contact[k] / n,
-                fingers_touching_mean: in_contact[k] / n,
-                all_fingers_touching_share: all_touch[k] / n,
-                two_fingers_touching_share: two_touch[k] / n,
-                finger_touching_share: finger_touch[k].iter().map(|t| t / n).collect(),
-                holds_share: holds[k] / n,
-                lift_share: lifts[k] / n,
-                task_success_planned: success_planned[k] / n,
-                task_success_executed: success_executed[k] / n,
-                physics_holds_share: args.physics.then(|| sim_holds[k] / n),
-                physics_lift_share: args.physics.then(|| sim_lifts[k] / n),
-                agreement: args.physics.then(|| agree[k] / n),
-                physics_median_ms: args.physics.then(|| median(sim_ms[k].clone())),
-                execute_median_us: median(took[k].clone()),
-                execute_max_us: took[k].iter().copied().fold(0.0, f64::max),
-                planned: summarise(&planned[k]),
+            // what the assistant executes for this command, from a reset
+            // (no warm start, no memory: the same proposals and executions
+            // as above, checked)
+            let Some(assistant) = assistant.as_mut() else {
+                continue;
+            };
+            assistant.reset();
+            let out = assistant.assist(&Command::new(c.configuration.clone()))?;
+            unlike += out
+                .executed
+                .iter()
+                .zip(&executed_here)
+                .filter(|(a, b)| a.configuration != b.configuration)
+                .count();
+            let preferred = MostPreferred.choose(&PolicyInput {
+                ranking: &out.ranking,
+                proposals: &out.proposals,
+                intent: &out.intent,
+                executed: &out.executed,
             });
+            chosen[0].push(out.chosen);
+            chosen[1].push(preferred);
+        }
+        if unlike > 0 {
+            eprintln!(
+                "{}: {unlike} of the assistant's executed grasps differ from the audit's (the chosen rows are the audit's grasps of the chosen strategies)",
+                robot.hand.name()
+            );
+        }
+        for (k, s) in strategies.iter().enumerate() {
+            let g: Vec<&Graded> = graded[k].iter().collect();
+            rows.push(aggregate(robot.hand.name(), s.name(), &g, args.physics));
+        }
+        for (name, picks) in [
+            ("chosen:most_preferred_holding", &chosen[0]),
+            ("chosen:most_preferred", &chosen[1]),
+        ] {
+            if picks.is_empty() {
+                continue;
+            }
+            let g: Vec<&Graded> = picks
+                .iter()
+                .enumerate()
+                .map(|(i, &k)| &graded[k][i])
+                .collect();
+            let mut row = aggregate(robot.hand.name(), name, &g, args.physics);
+            row.chosen_shares = Some(
+                (0..strategies.len())
+                    .map(|k| {
+                        picks.iter().filter(|&&p| p == k).count() as f64 / picks.len().max(1) as f64
+                    })
+                    .collect(),
+            );
+            rows.push(row);
         }
     }
 
@@ -424,7 +538,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         args.seed
     );
     println!(
-        "{:<24} {:<7} {:>15} {:>17} {:>17} {:>15} {:>17} {:>9} {:>9} {:>7} {:>15}",
+        "{:<24} {:<29} {:>15} {:>17} {:>17} {:>15} {:>17} {:>9} {:>9} {:>7} {:>15}",
         "hand",
         "strategy",
         "pen>0.5mm",
@@ -439,7 +553,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     );
     for r in &rows {
         println!(
-            "{:<24} {:<7} {:>6.2} ({:>5.2}) {:>8.2} ({:>5.1}) {:>8.2} ({:>5.1}) {:>6.2} ({:>5.2}) {:>7.4} ({:>6.4}) {:>9.3} {:>6.1}mm {:>7.2} {:>7.0}/{:>7.0}",
+            "{:<24} {:<29} {:>6.2} ({:>5.2}) {:>8.2} ({:>5.1}) {:>8.2} ({:>5.1}) {:>6.2} ({:>5.2}) {:>7.4} ({:>6.4}) {:>9.3} {:>6.1}mm {:>7.2} {:>7.0}/{:>7.0}",
             r.hand,
             r.strategy,
             r.executed.penetrating_share,
@@ -474,7 +588,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         }
     );
     println!(
-        "{:<24} {:<7} {:>6} {:>6} {:>6} {:>6} {:>7} {:>6} {:>8} {:>8} {:>6} {:>8} {:>15}",
+        "{:<24} {:<29} {:>6} {:>6} {:>6} {:>6} {:>7} {:>6} {:>8} {:>8} {:>6} {:>8} {:>15}",
         "hand",
         "strategy",
         "touch",
@@ -492,7 +606,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     let opt = |v: Option<f64>| v.map_or("-".to_owned(), |x| format!("{x:.2}"));
     for r in &rows {
         println!(
-            "{:<24} {:<7} {:>6.2} {:>6.2} {:>6.2} {:>6.2} {:>7.2} {:>6.2} {:>8} {:>8} {:>6} {:>8} {:>7.2}/{:<7.2}",
+            "{:<24} {:<29} {:>6.2} {:>6.2} {:>6.2} {:>6.2} {:>7.2} {:>6.2} {:>8} {:>8} {:>6} {:>8} {:>7.2}/{:<7.2}",
             r.hand,
             r.strategy,
             r.fingers_touching_mean,

@@ -63,7 +63,7 @@ use prefgrasp::features::{ExecutionMethod, ExecutionSettings, FeatureGrasp};
 use prefgrasp::kinematics::builtin;
 use prefgrasp::kinematics::builtin::BuiltinHand;
 use prefgrasp::study::stream::TeleopStream;
-use prefgrasp::{Assistant, Command, Hysteresis, HysteresisConfig, MostPreferred};
+use prefgrasp::{Assistant, Command, Hysteresis, HysteresisConfig, MostPreferredHolding};
 use serde::Serialize;
 
 const USAGE: &str = "usage: teleop_stream [--seed S] [--seconds T] [--hz F] [--max-runs N] [--features-on planned|executed] [--json FILE]";
@@ -185,7 +185,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     let mut steady = Assistant::builder(robot.clone())
         .search_settings(budget)
         .model(model.clone())
-        .policy(Box::new(Hysteresis::new(MostPreferred, config)?))
+        .policy(Box::new(Hysteresis::new(MostPreferredHolding, config)?))
         .build()?;
     // The second wave's execution (settle, warm-started from the previous
     // cycle's) on the same commands and model, for its latency side by side
@@ -195,7 +195,7 @@ fn main() -> Result<(), Box<dyn Error>> {
             Assistant::builder(robot.clone())
                 .search_settings(budget)
                 .model(model.clone())
-                .policy(Box::new(Hysteresis::new(MostPreferred, config)?))
+                .policy(Box::new(Hysteresis::new(MostPreferredHolding, config)?))
                 .execution(ExecutionSettings {
                     method: ExecutionMethod::Settle,
                     ..ExecutionSettings::default()

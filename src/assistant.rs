@@ -26,8 +26,8 @@ pub use model_file::{
 };
 pub use operator::{OPERATOR_PROFILE_VERSION, OperatorProfile, RECENT_COMMANDS};
 pub use policy::{
-    AvoidLeastPreferred, Decision, Hysteresis, HysteresisConfig, MostPreferred, Policy,
-    PolicyInput, RankedStrategy,
+    AvoidLeastPreferred, Decision, Hysteresis, HysteresisConfig, MostPreferred,
+    MostPreferredHolding, Policy, PolicyInput, RankedStrategy,
 };
 
 use crate::control::prelude::{
@@ -244,7 +244,9 @@ impl AssistantBuilder {
         self.model = Some(model);
         self
     }
-    /// Sets the policy (default: [`MostPreferred`]).
+    /// Sets the policy (default: [`MostPreferredHolding`], the most
+    /// preferred proposal among those whose executed grasp is in force
+    /// closure; [`MostPreferred`] is the paper's).
     pub fn policy(mut self, policy: Box<dyn Policy>) -> Self {
         self.policy = policy;
         self
@@ -472,7 +474,7 @@ impl std::fmt::Debug for AssistantBuilder {
 impl Assistant {
     /// A builder for `robot` with every default: the built-in human hand,
     /// strategies, features, intent model, the shipped model and
-    /// [`MostPreferred`].
+    /// [`MostPreferredHolding`].
     pub fn builder(robot: Hand) -> AssistantBuilder {
         AssistantBuilder {
             robot,
@@ -483,7 +485,7 @@ impl Assistant {
             layer: None,
             intent_model: None,
             model: None,
-            policy: Box::new(MostPreferred),
+            policy: Box::new(MostPreferredHolding),
             image_side: 32,
             search: None,
             execution: None,
@@ -664,6 +666,7 @@ impl Assistant {
             ranking: &ranked,
             proposals: &proposals,
             intent: &intent,
+            executed: &executed,
         });
         let chosen = decision.chosen.min(proposals.len() - 1);
         let held_against = decision.held_against.filter(|&h| h < proposals.len());

@@ -63,8 +63,8 @@ pub mod assistant;
 
 pub use assistant::{
     AssistError, Assistance, Assistant, AssistantBuilder, AssistantModel, AvoidLeastPreferred,
-    Calibration, Command, Decision, Hysteresis, HysteresisConfig, MostPreferred, OperatorProfile,
-    Policy, PolicyInput, RankedStrategy,
+    Calibration, Command, Decision, Hysteresis, HysteresisConfig, MostPreferred,
+    MostPreferredHolding, OperatorProfile, Policy, PolicyInput, RankedStrategy,
 };
 pub use prefgrasp_control as control;
 pub use prefgrasp_features as features;
@@ -80,7 +80,7 @@ pub use prefgrasp_viz as viz;
 pub mod prelude {
     pub use crate::assistant::{
         Assistance, Assistant, AssistantModel, AvoidLeastPreferred, Command, Hysteresis,
-        HysteresisConfig, MostPreferred, OperatorProfile, Policy,
+        HysteresisConfig, MostPreferred, MostPreferredHolding, OperatorProfile, Policy,
     };
     // The control and study preludes export names that clash with std or
     // with each other (`Result`, `Proposal`): their items are listed here.

@@ -165,9 +165,69 @@ fn custom_and_built_in_policies() {
         ranking: &ranking,
         proposals: &[],
         intent: &intent,
+        executed: &[],
     };
     assert_eq!(AvoidLeastPreferred.choose(&input), 1);
     assert_eq!(MostPreferred.choose(&input), 0);
+    // nothing executed: the most preferred
+    assert_eq!(MostPreferredHolding.choose(&input), 0);
+}
+
+/// The default policy executes the most preferred proposal among those in
+/// force closure, the most preferred when none is; the paper's
+/// `MostPreferred` ignores closure.
+#[test]
+fn the_default_policy_prefers_grasps_in_force_closure() {
+    let mut a = assistant(BuiltinHand::TwoFinger);
+    let c = &commands(1, 5)[0];
+    let out = a.assist(c).expect("assist");
+    assert_eq!(out.executed.len(), 3);
+    let mut executed = out.executed.clone();
+    let ranking: Vec<RankedStrategy> = [1, 3, 2]
+        .iter()
+        .zip(["a", "b", "c"])
+        .map(|(&rank, s)| RankedStrategy {
+            strategy: s.into(),
+            score: f64::from(rank),
+            rank,
+            task_success: 0.5,
+        })
+        .collect();
+    let intent = TaskDistribution::uniform(3).expect("T");
+    let choose = |executed: &[prefgrasp::features::ExecutedProposal]| {
+        let input = PolicyInput {
+            ranking: &ranking,
+            proposals: &out.proposals,
+            intent: &intent,
+            executed,
+        };
+        (
+            MostPreferredHolding.choose(&input),
+            MostPreferred.choose(&input),
+        )
+    };
+    for (closed, want) in [
+        ([false, true, true], 2),
+        ([false, true, false], 1),
+        ([true, false, false], 0),
+        ([true, true, true], 0),
+        ([false, false, false], 0),
+    ] {
+        for (e, c) in executed.iter_mut().zip(closed) {
+            e.quality.force_closure = c;
+        }
+        assert_eq!(choose(&executed), (want, 0), "closure {closed:?}");
+    }
+    // and the assistant's decision is that policy's on its own ranking
+    let input = PolicyInput {
+        ranking: &out.ranking,
+        proposals: &out.proposals,
+        intent: &out.intent,
+        executed: &out.executed,
+    };
+    assert_eq!(out.chosen, MostPreferredHolding.choose(&input));
+    let closed = out.executed.iter().any(|e| e.quality.force_closure);
+    assert_eq!(out.executed[out.chosen].quality.force_closure, closed);
 }
 
 /// A fourth strategy: the mimic strategy under another name.

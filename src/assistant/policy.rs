@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::control::prelude::{Proposal, TaskDistribution};
+use crate::features::ExecutedProposal;
 
 /// One strategy's place in the predicted ranking.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -30,6 +31,9 @@ pub struct PolicyInput<'a> {
     pub proposals: &'a [Proposal],
     /// The inferred intent.
     pub intent: &'a TaskDistribution,
+    /// The proposals as the robot executes them, in strategy order; empty
+    /// when nothing was executed (a model of planned-grasp features).
+    pub executed: &'a [ExecutedProposal],
 }
 
 /// Chooses the strategy to execute from the predicted ranking (Sec. VIII.1).
@@ -69,6 +73,42 @@ impl Policy for MostPreferred {
             .min_by_key(|(_, r)| r.rank)
             .map(|(i, _)| i)
             .unwrap_or(0)
+    }
+}
+
+/// The most preferred proposal among those whose executed grasp is in
+/// force closure ([`ExecutedProposal::quality`]); the most preferred one
+/// when none is, or when nothing was executed. The assistant's default
+/// (issue 31): the paper's "most preferred" ([`MostPreferred`]) executes a
+/// grasp that holds nothing whenever the operators prefer one, e.g. the
+/// 2-finger hand's mimic proposal, in force closure on about a quarter of
+/// commands; this policy keeps the operators' order among the grasps that
+/// can hold. Force closure is the cheap verdict already computed each
+/// cycle (the six-direction wrench resistance costs up to six cone
+/// programs per proposal); docs/results.md measures how often the chosen
+/// grasp holds by the analytic and the simulated verdicts.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct MostPreferredHolding;
+
+impl Policy for MostPreferredHolding {
+    fn name(&self) -> &str {
+        "most_preferred_holding"
+    }
+    fn choose(&self, input: &PolicyInput<'_>) -> usize {
+        let closed = |i: usize| {
+            input
+                .executed
+                .get(i)
+                .is_some_and(|e| e.quality.force_closure)
+        };
+        input
+            .ranking
+            .iter()
+            .enumerate()
+            .filter(|&(i, _)| closed(i))
+            .min_by_key(|(_, r)| r.rank)
+            .map(|(i, _)| i)
+            .unwrap_or_else(|| MostPreferred.choose(input))
     }
 }
 
@@ -290,6 +330,7 @@ mod tests {
             ranking: &r,
             proposals: &[],
             intent: &intent,
+            executed: &[],
         })
     }
 
@@ -350,6 +391,7 @@ mod tests {
                 ranking: &ranking(&scores),
                 proposals: &[],
                 intent: &TaskDistribution::uniform(3).expect("intent"),
+                executed: &[],
             });
             assert_eq!(step(&mut h, &scores), Decision::follow(inner));
         }
