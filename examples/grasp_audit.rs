@@ -49,8 +49,11 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use prefgrasp::control::prelude::{
-    CupModels, CupTaskData, IntentModel, StrategyInput, TaskGrounding,
+    CupModels, CupTaskData, GaussianParams, GraspSamples, HumanCommand, IntentModel, SeedableRng,
+    StrategyInput, TaskGrounding,
 };
+use prefgrasp::control::rand::RngExt as _;
+use prefgrasp::control::rand::rngs::StdRng;
 use prefgrasp::features::{
     Environment, ExecutedProposal, ExecutionMethod, ExecutionSettings, PreparedHand,
 };
@@ -62,11 +65,11 @@ use prefgrasp::grasp::{
     TaskPredicates, object_grasp_quality, object_wrench_resistance, physics_hold,
 };
 use prefgrasp::kinematics::builtin::BuiltinHand;
-use prefgrasp::kinematics::{LimitMode, WorkspaceBox, builtin};
+use prefgrasp::kinematics::{GraspAttributes, Hand, LimitMode, Vector, WorkspaceBox, builtin};
 use prefgrasp::{Assistant, Command, MostPreferred, Policy, PolicyInput};
 use serde::Serialize;
 
-const USAGE: &str = "usage: grasp_audit [--commands N] [--seed S] [--json FILE] [--method grasp|settle] [--approach open_out|preshape|open] [--physics] [--object FILE] [--tasks grounded|written|sample]";
+const USAGE: &str = "usage: grasp_audit [--commands N] [--seed S] [--json FILE] [--method grasp|settle] [--approach open_out|preshape|open] [--physics] [--object FILE] [--samples FILE] [--predicates FILE] [--density KG_M3] [--tasks grounded|written|sample]";
 
 struct Args {
     commands: usize,
@@ -76,6 +79,9 @@ struct Args {
     approach: GraspApproach,
     physics: bool,
     object: Option<PathBuf>,
+    samples: Option<PathBuf>,
+    predicates: Option<PathBuf>,
+    density: f64,
     tasks: Tasks,
 }
 
@@ -99,6 +105,9 @@ fn parse_args() -> Result<Args, String> {
         approach: GraspApproach::OpenOut,
         physics: false,
         object: None,
+        samples: None,
+        predicates: None,
+        density: CERAMIC_DENSITY,
         tasks: Tasks::Grounded,
     };
     let mut cl = cli::CommandLine::new(USAGE);
@@ -126,6 +135,16 @@ fn parse_args() -> Result<Args, String> {
                 }
             }
             "--object" => args.object = Some(PathBuf::from(cl.value("--object")?)),
+            "--samples" => args.samples = Some(PathBuf::from(cl.value("--samples")?)),
+            "--predicates" => args.predicates = Some(PathBuf::from(cl.value("--predicates")?)),
+            "--density" => {
+                let v = cl.value("--density")?;
+                args.density = v
+                    .parse()
+                    .ok()
+                    .filter(|d: &f64| d.is_finite() && *d > 0.0)
+                    .ok_or_else(|| format!("--density: `{v}` is not a positive number\n{USAGE}"))?;
+            }
             "--method" => {
                 args.method = match cl.value("--method")?.as_str() {
                     "grasp" => ExecutionMethod::Grasp,
@@ -149,7 +168,64 @@ fn parse_args() -> Result<Args, String> {
             other => return Err(cl.unknown("argument", other)),
         }
     }
+    if args.samples.is_some() && args.object.is_none() {
+        return Err(format!(
+            "--samples: recorded grasps need their --object\n{USAGE}"
+        ));
+    }
+    if args.samples.is_some() && args.tasks == Tasks::Grounded {
+        // no shipped grounded models for another object: sample them
+        args.tasks = Tasks::Sample;
+    }
     Ok(args)
+}
+
+/// Fresh operator commands from recorded ones: per task, `per_task` of the
+/// recorded operator grasps drawn at random, each moved by a small
+/// Gaussian jitter (palm centre 5 mm per axis, palm direction 0.1 per
+/// component before normalising, closures 0.05), realised on `hand`.
+fn recorded_commands(
+    samples: &GraspSamples,
+    hand: &Hand,
+    per_task: usize,
+    seed: u64,
+) -> Result<Vec<HumanCommand>, Box<dyn Error>> {
+    let mut rng = StdRng::seed_from_u64(seed);
+    // Box-Muller: one standard normal
+    let mut normal = |sd: f64| {
+        let u: f64 = 1.0 - rng.random::<f64>();
+        let v: f64 = rng.random::<f64>();
+        sd * (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    };
+    let mut out = Vec::new();
+    for task in 0..samples.operator.tasks().len() {
+        let pool = samples.operator.samples(task);
+        if pool.is_empty() {
+            continue;
+        }
+        for i in 0..per_task {
+            // every recorded grasp in turn, then again, each jittered anew
+            let a = pool[i % pool.len()];
+            let dir = Vector::new(a[0] + normal(0.1), a[1] + normal(0.1), a[2] + normal(0.1));
+            let centre = Vector::new(
+                a[3] + normal(0.005),
+                a[4] + normal(0.005),
+                a[5] + normal(0.005),
+            );
+            let closures = [6, 7, 8].map(|k| (a[k] + normal(0.05)).clamp(0.0, 1.0));
+            let attrs = GraspAttributes::new(dir.normalize(), centre, closures)?;
+            let across = attrs.palm_direction().cross(Vector::Z);
+            let forward = if across.length() > 0.1 {
+                across.normalize()
+            } else {
+                Vector::X
+            };
+            out.push(HumanCommand::realise(
+                hand, task, "recorded", &attrs, forward,
+            )?);
+        }
+    }
+    Ok(out)
 }
 
 /// One grasp's numbers.
@@ -308,13 +384,34 @@ struct Row {
 
 fn main() -> Result<(), Box<dyn Error>> {
     let args = cli::or_exit(parse_args());
-    let written = CupModels::builtin()?;
+    let recorded = match &args.samples {
+        Some(path) => Some(GraspSamples::load(path, None)?),
+        None => None,
+    };
+    // the recorded grasps' task models (eq. 6-8 on the robot grasps, the
+    // intent model on the operator grasps), or the cup's hand-written ones
+    let written = match &recorded {
+        Some(s) => s.fit(&GaussianParams::default())?,
+        None => CupModels::builtin()?,
+    };
+    let predicates = match &args.predicates {
+        Some(path) => TaskPredicates::load(path)?,
+        None => TaskPredicates::cup(&Default::default()),
+    };
+    if predicates.task_names() != written.intent.tasks().names() {
+        return Err(format!(
+            "the predicates' tasks {:?} are not the task models' {:?} (give --predicates for --samples)",
+            predicates.task_names(),
+            written.intent.tasks().names()
+        )
+        .into());
+    }
     let mut environment = Environment::builtin()?;
     if let Some(path) = &args.object {
         let mesh = MeshObject::load(path, &MeshSettings::default())?;
         environment.object = GraspObject::mesh(mesh)?;
     }
-    let mass = ObjectMass::of_object(&environment.object, CERAMIC_DENSITY)?;
+    let mass = ObjectMass::of_object(&environment.object, args.density)?;
     let physics_object = if args.physics {
         Some(PhysicsObject::new(&environment.object, mass)?)
     } else {
@@ -328,7 +425,10 @@ fn main() -> Result<(), Box<dyn Error>> {
     };
     settings.grasp.approach = args.approach;
     let human = builtin::human()?;
-    let commands = CupTaskData::default().commands(&human, args.commands, args.seed)?;
+    let commands = match &recorded {
+        Some(s) => recorded_commands(s, &human, args.commands, args.seed)?,
+        None => CupTaskData::default().commands(&human, args.commands, args.seed)?,
+    };
     let mut rows = Vec::new();
     for hand in [builtin::three_finger()?, builtin::two_finger()?] {
         let robot = PreparedHand::new(hand)?;
@@ -339,7 +439,7 @@ fn main() -> Result<(), Box<dyn Error>> {
                 &robot,
                 &environment.object,
                 &mass,
-                &TaskPredicates::cup(&Default::default()),
+                &predicates,
                 &GroundedSettings::default(),
             )?;
             eprintln!(
@@ -350,8 +450,11 @@ fn main() -> Result<(), Box<dyn Error>> {
                 t0.elapsed().as_secs_f64(),
                 g.tasks
             );
-            let operator = CupTaskData::default()
-                .human_samples(CupModels::SAMPLES_PER_TASK, CupModels::SEED + 1)?;
+            let operator = match &recorded {
+                Some(s) => s.operator.clone(),
+                None => CupTaskData::default()
+                    .human_samples(CupModels::SAMPLES_PER_TASK, CupModels::SEED + 1)?,
+            };
             g.models(&operator, &written.intent)?
         } else if args.tasks == Tasks::Grounded && args.object.is_none() {
             match BuiltinHand::of_name(robot.hand.name()) {
