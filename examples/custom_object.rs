@@ -2,21 +2,39 @@
 //! recorded grasps, a preference model trained on SIMULATED rankings of it,
 //! and one assisted command, with a picture.
 //!
-//! `cargo run --release --example custom_object` (a few seconds once
-//! built). It ships a bottle (`examples/objects/bottle.obj`, 7 cm wide, 22
-//! cm tall, written by `MeshObject::lathe` from `mesh::bottle_profile`) and
-//! a grasp-sample file for two tasks, `pour` and `hand_over`
+//! `cargo run --release --example custom_object -- [--mesh FILE] [--samples
+//! FILE] [--tasks FILE | --recorded-robot-grasps] [--density KG_M3]
+//! [--cycles N]` (about 10-30 s once built, most of it the grasp sampler).
+//! It ships a bottle (`examples/objects/bottle.obj`, 7 cm wide, 22 cm
+//! tall, written by `MeshObject::lathe` from `mesh::bottle_profile`), a
+//! grasp-sample file for two tasks, `pour` and `hand_over`
 //! (`examples/objects/bottle_grasps.csv`, SIMULATED grasps drawn by
-//! `make_bottle_grasps.py` around grasps chosen by hand).
+//! `make_bottle_grasps.py` around grasps chosen by hand) and the two tasks'
+//! predicates (`examples/objects/bottle_tasks.toml`, docs/data-format.md).
+//!
+//! The robot task models `M_r` (eq. 6-8) are fitted on the 3-finger hand's
+//! own holding grasps: the grasp sampler executes candidate grasps on the
+//! mesh standing on a table, keeps those whose contacts resist the
+//! object's weight (`--density`, default 1000 kg/m³: a full bottle of
+//! water) in all six directions, and labels them by the predicates of
+//! `--tasks` (issue 31). `--recorded-robot-grasps` fits `M_r` on the
+//! sample file's robot grasps instead. The operators' grasps of the sample
+//! file give the intent model and the commands either way.
 //!
 //! What a lab changes to use its own object and trials:
-//! - the mesh: its own OBJ or STL file (`MeshObject::load`, in metres or
-//!   with `MeshSettings::scale`; it must be closed);
-//! - the sample file: its robots' and operators' recorded grasps per task
-//!   (docs/data-format.md, "Grasp sample files");
+//! - the mesh: its own OBJ or STL file (`--mesh`; `MeshObject::load`, in
+//!   metres or with `MeshSettings::scale`; it must be closed);
+//! - the tasks: what each task needs of a grasp (`--tasks`, a predicate
+//!   file: docs/data-format.md, "Task predicate files");
+//! - the sample file: its operators' recorded grasps per task, and its
+//!   robots' for `--recorded-robot-grasps` (`--samples`;
+//!   docs/data-format.md, "Grasp sample files");
 //! - the rankings: its evaluators' trials (`TrialSet::load`, the format of
 //!   docs/data-format.md) instead of the simulated ones below, and
 //!   `AssistantModel::train` on them.
+
+#[path = "common/args.rs"]
+mod cli;
 
 use std::error::Error;
 use std::path::{Path, PathBuf};
@@ -26,8 +44,11 @@ use prefgrasp::control::cup::HumanCommand;
 use prefgrasp::control::prelude::{GaussianParams, SqpSettings};
 use prefgrasp::control::samples::GraspSamples;
 use prefgrasp::control::strategy::strategy_colour;
-use prefgrasp::features::{Environment, ExecutionSettings, PreparedHand};
+use prefgrasp::features::{
+    Environment, ExecutionSettings, GroundedSettings, GroundedTasks, PreparedHand,
+};
 use prefgrasp::geometry::{GraspObject, MeshObject, MeshSettings, PosedHand};
+use prefgrasp::grasp::{ObjectMass, TaskPredicates};
 use prefgrasp::kinematics::{Hand, LimitMode, Vector, builtin};
 use prefgrasp::study::scenario::Scenario;
 use prefgrasp::study::simulate::SimulationConfig;
@@ -39,13 +60,59 @@ use prefgrasp::{
     Assistant, AssistantModel, Command, Hysteresis, HysteresisConfig, MostPreferredHolding,
 };
 
-fn main() -> Result<(), Box<dyn Error>> {
+const USAGE: &str = "usage: custom_object [--mesh FILE] [--samples FILE] [--tasks FILE | --recorded-robot-grasps] [--density KG_M3] [--cycles N]";
+
+struct Args {
+    mesh: PathBuf,
+    samples: PathBuf,
+    /// The task predicates the sampler grounds the robot task models on;
+    /// `None`: the sample file's robot grasps.
+    tasks: Option<PathBuf>,
+    density: f64,
+    cycles: usize,
+}
+
+fn parse_args() -> Result<Args, String> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/objects");
+    let mut args = Args {
+        mesh: dir.join("bottle.obj"),
+        samples: dir.join("bottle_grasps.csv"),
+        tasks: Some(dir.join("bottle_tasks.toml")),
+        // a full bottle of water
+        density: 1000.0,
+        cycles: 1000,
+    };
+    let mut cl = cli::CommandLine::new(USAGE);
+    while let Some(a) = cl.next_flag() {
+        match a.as_str() {
+            "--mesh" => args.mesh = PathBuf::from(cl.value("--mesh")?),
+            "--samples" => args.samples = PathBuf::from(cl.value("--samples")?),
+            "--tasks" => args.tasks = Some(PathBuf::from(cl.value("--tasks")?)),
+            "--recorded-robot-grasps" => args.tasks = None,
+            "--density" => {
+                let v = cl.value("--density")?;
+                args.density = v
+                    .parse()
+                    .ok()
+                    .filter(|d: &f64| d.is_finite() && *d > 0.0)
+                    .ok_or_else(|| format!("--density: `{v}` is not a positive number\n{USAGE}"))?;
+            }
+            "--cycles" => args.cycles = cl.whole("--cycles")?,
+            "-h" | "--help" => return Err(USAGE.to_owned()),
+            other => return Err(cl.unknown("argument", other)),
+        }
+    }
+    Ok(args)
+}
+
+fn main() -> Result<(), Box<dyn Error>> {
+    let args = cli::or_exit(parse_args());
 
     // 1. The object: a closed triangle mesh in metres.
-    let mesh = MeshObject::load(dir.join("bottle.obj"), &MeshSettings::default())?;
+    let mesh = MeshObject::load(&args.mesh, &MeshSettings::default())?;
     println!(
-        "object: bottle.obj, {} triangles, closed {}, volume {:.0} ml",
+        "object: {}, {} triangles, closed {}, volume {:.0} ml",
+        args.mesh.display(),
         mesh.triangles().len(),
         mesh.is_closed(),
         mesh.volume().unwrap_or(0.0) * 1e6
@@ -54,15 +121,58 @@ fn main() -> Result<(), Box<dyn Error>> {
 
     // 2. The task models from recorded grasps: M_r (eq. 6-8), the intent
     // model M (eq. 5) and the mimic weights (eq. 12-13).
-    let samples = GraspSamples::load(&dir.join("bottle_grasps.csv"), None)?;
-    let models = samples.fit(&GaussianParams::default())?;
+    // By default M_r is fitted on the robot hand's own holding grasps,
+    // sampled on the object and labelled by the task predicates of
+    // `--tasks` (issue 31); `--recorded-robot-grasps` fits it on the sample
+    // file's robot grasps instead. The operators' grasps (the intent model
+    // and the commands) come from the sample file either way.
+    let samples = GraspSamples::load(&args.samples, None)?;
+    let recorded = samples.fit(&GaussianParams::default())?;
     let tasks: Vec<String> = samples.tasks().names().to_vec();
-    println!(
-        "task models: {:?}, fitted on {} robot and {} operator grasps (SIMULATED samples)",
-        tasks,
-        samples.robot.len(),
-        samples.operator.len()
-    );
+    let robot = builtin::three_finger()?;
+    let models = match &args.tasks {
+        Some(path) => {
+            let predicates = TaskPredicates::load(path)?;
+            if predicates.task_names() != tasks {
+                return Err(format!(
+                    "{}: tasks {:?}, the sample file's are {:?}",
+                    path.display(),
+                    predicates.task_names(),
+                    tasks
+                )
+                .into());
+            }
+            let mass = ObjectMass::of_object(&object, args.density)?;
+            let t0 = std::time::Instant::now();
+            let g = GroundedTasks::sample(
+                &PreparedHand::new(robot.clone())?,
+                &object,
+                &mass,
+                &predicates,
+                &GroundedSettings::default(),
+            )?;
+            println!(
+                "task models: {:?}; M_r fitted on the 3-finger hand's own holding grasps ({} of {} sampled candidates held a {:.2} kg object, {:.1} s; per task {:?}), the intent model on {} operator grasps (SIMULATED samples)",
+                tasks,
+                g.grasps.len(),
+                g.candidates,
+                mass.mass,
+                t0.elapsed().as_secs_f64(),
+                g.tasks.iter().map(|t| t.mode).collect::<Vec<_>>(),
+                samples.operator.len()
+            );
+            g.models(&samples.operator, &recorded.intent)?
+        }
+        None => {
+            println!(
+                "task models: {:?}, fitted on {} robot and {} operator grasps (SIMULATED samples)",
+                tasks,
+                samples.robot.len(),
+                samples.operator.len()
+            );
+            recorded
+        }
+    };
 
     // 3. Operator commands: each recorded operator grasp realised on the
     // human hand. Every other one trains; the rest are held out.
@@ -77,7 +187,6 @@ fn main() -> Result<(), Box<dyn Error>> {
 
     // 4. The three built-in strategies on the 3-finger hand, every proposal
     // executed on the bottle, O1-O5 on the executed grasps.
-    let robot = builtin::three_finger()?;
     let strategies = models.strategies();
     let scenario = Scenario::generate_on(
         &models,
@@ -186,12 +295,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     // cup's streaming bench (a budget of 2 SQP runs, hysteresis), with the
     // strategies' stages side by side and in turn, called alternately on
     // the same cycles. `--cycles N` (1000 by default: the 5 s stream).
-    let cycles: usize = std::env::args()
-        .skip_while(|a| a != "--cycles")
-        .nth(1)
-        .map(|v| v.parse())
-        .transpose()?
-        .unwrap_or(1000);
+    let cycles = args.cycles;
     let stream = TeleopStream::through(&human.hand, &held_out[..4], 1, 5.0, 200.0)?;
     let mut loops = [true, false]
         .into_iter()
