@@ -456,6 +456,39 @@ impl PyAssistance {
         PyArray2::from_owned_array(py, a)
     }
 
+    /// Per strategy, whether its executed grasp is in force closure (what
+    /// the default policy chooses among: the most preferred proposal in
+    /// force closure); all `False` when nothing is executed.
+    #[getter]
+    fn force_closure<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
+        let n = self.inner.proposals.len();
+        let v: Vec<bool> = (0..n)
+            .map(|k| {
+                self.inner
+                    .executed
+                    .get(k)
+                    .is_some_and(|e| e.quality.force_closure)
+            })
+            .collect();
+        PyArray1::from_vec(py, v)
+    }
+
+    /// Per strategy, the Ferrari-Canny ε of its executed grasp's contacts
+    /// (0 without force closure, and when nothing is executed).
+    #[getter]
+    fn epsilon<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        let n = self.inner.proposals.len();
+        let v: Vec<f64> = (0..n)
+            .map(|k| {
+                self.inner
+                    .executed
+                    .get(k)
+                    .map_or(0.0, |e| e.quality.epsilon)
+            })
+            .collect();
+        PyArray1::from_vec(py, v)
+    }
+
     /// The chosen grasp's contact points on the cup, `(k, 3)` (object frame).
     #[getter]
     fn contact_points<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {

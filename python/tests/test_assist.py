@@ -56,8 +56,15 @@ def test_assistance_shapes_and_ranges(first, three):
     k = len(a.strategies)
     assert a.strategies == ["C1", "C2", "C3"] or len(a.strategies) == 3
     assert sorted(out.ranks.tolist()) == list(range(1, k + 1))
-    assert out.ranks[out.chosen] == 1
-    assert out.strategy == out.strategies[out.chosen] == out.ranking[0][0]
+    # the default policy: the most preferred proposal in force closure (the
+    # most preferred one when none is)
+    closed = [i for i in range(k) if out.force_closure[i]]
+    best = min(closed or range(k), key=lambda i: out.ranks[i])
+    assert out.chosen == best
+    assert out.strategy == out.strategies[out.chosen]
+    assert out.ranking[0][1] == 1
+    assert out.force_closure.shape == (k,) and out.epsilon.shape == (k,)
+    assert all((e > 0) == bool(c) for e, c in zip(out.epsilon, out.force_closure))
     assert 0 < out.confidence < 1
     assert out.intent.shape == (3,) and abs(out.intent.sum() - 1) < 1e-9
     assert out.joints.shape == (three.dof,)
