@@ -54,6 +54,7 @@ use prefgrasp::control::prelude::{
 };
 use prefgrasp::control::rand::RngExt as _;
 use prefgrasp::control::rand::rngs::StdRng;
+use prefgrasp::control::roll::RollLibrary;
 use prefgrasp::features::{
     Environment, ExecutedProposal, ExecutionMethod, ExecutionSettings, PreparedHand,
 };
@@ -455,7 +456,42 @@ fn main() -> Result<(), Box<dyn Error>> {
                 None => CupTaskData::default()
                     .human_samples(CupModels::SAMPLES_PER_TASK, CupModels::SEED + 1)?,
             };
-            g.models(&operator, &written.intent)?
+            // with --physics, each task's anchor (C1's pull) is chosen as the
+            // shipped groundings' are (examples/ground_task_models.rs): the
+            // sample nearest the task's mean that holds by both verdicts as
+            // C1 executes it, of the 20 nearest; the nearest when none does
+            let anchors = match &physics_object {
+                Some(object) => {
+                    let found = g.physics_anchors(
+                        &robot,
+                        &environment.object,
+                        object,
+                        &physics_settings,
+                        20,
+                    )?;
+                    eprintln!(
+                        "{}: physics anchors (index into each task's samples; None: none of the 20 nearest held, the nearest is kept) {:?}",
+                        robot.hand.name(),
+                        found
+                    );
+                    Some(
+                        found
+                            .iter()
+                            .enumerate()
+                            .map(|(t, a)| {
+                                a.unwrap_or_else(|| {
+                                    RollLibrary::nearest_the_mean(g.samples.samples(t))
+                                        .first()
+                                        .copied()
+                                        .unwrap_or(0)
+                                })
+                            })
+                            .collect::<Vec<usize>>(),
+                    )
+                }
+                None => None,
+            };
+            g.models_with_anchors(&operator, &written.intent, anchors.as_deref())?
         } else if args.tasks == Tasks::Grounded && args.object.is_none() {
             match BuiltinHand::of_name(robot.hand.name()) {
                 Some(which) => CupModels::for_builtin_hand(which, TaskGrounding::Grounded)?,

@@ -323,6 +323,44 @@ impl GroundedTasks {
     /// # Errors
     /// The mimic weights' errors.
     pub fn models(&self, operator: &TaskSamples, intent: &GaussianTaskModel) -> Result<CupModels> {
+        self.models_with_anchors(operator, intent, None)
+    }
+
+    /// [`GroundedTasks::models`] with each task's anchor (C1's pull) at
+    /// `anchors[t]`, an index into the task's samples, e.g. from
+    /// [`GroundedTasks::physics_anchors`]; `None` takes each task's sample
+    /// nearest its mean ([`RollLibrary::nearest_the_mean`]), as
+    /// [`GroundedTasks::models`] does.
+    ///
+    /// # Errors
+    /// The mimic weights' errors; [`FeatureError::Grounding`] for an anchor
+    /// index outside its task's samples or a count unlike the tasks'.
+    pub fn models_with_anchors(
+        &self,
+        operator: &TaskSamples,
+        intent: &GaussianTaskModel,
+        anchors: Option<&[usize]>,
+    ) -> Result<CupModels> {
+        let per_task: Vec<&[[f64; ATTRIBUTE_COUNT]]> = (0..self.samples.tasks().len())
+            .map(|t| self.samples.samples(t))
+            .collect();
+        let mut rolls = RollLibrary::of_tasks(
+            &self.samples,
+            self.forwards.iter().flatten().copied().collect(),
+        )?;
+        if let Some(index) = anchors {
+            if index.len() != per_task.len()
+                || index.iter().zip(&per_task).any(|(&i, t)| i >= t.len())
+            {
+                return Err(FeatureError::Grounding {
+                    reason: format!(
+                        "anchors {index:?} do not index the tasks' samples (counts {:?})",
+                        per_task.iter().map(|t| t.len()).collect::<Vec<_>>()
+                    ),
+                });
+            }
+            rolls = rolls.with_anchors_at(&per_task, index);
+        }
         Ok(CupModels {
             robot: self.model.clone(),
             intent: intent.clone(),
@@ -331,10 +369,7 @@ impl GroundedTasks {
                 operator,
                 MimicWeightParams::default(),
             )?,
-            rolls: Some(Arc::new(RollLibrary::of_tasks(
-                &self.samples,
-                self.forwards.iter().flatten().copied().collect(),
-            )?)),
+            rolls: Some(Arc::new(rolls)),
         })
     }
 }

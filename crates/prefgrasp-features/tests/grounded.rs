@@ -2,10 +2,12 @@
 //! predicates, the fitted model's mean is where its samples are, the
 //! densest mode on hand-worked clusters, and the shipped grasps load.
 
-use prefgrasp_control::cup::{CupModels, GroundedGrasps, TaskGrounding};
+use prefgrasp_control::cup::{CupModels, CupTaskData, GroundedGrasps, TaskGrounding};
 use prefgrasp_control::roll::RollLibrary;
 use prefgrasp_features::grounded::densest_mode;
-use prefgrasp_features::{Environment, GroundedSettings, GroundedTasks, PreparedHand};
+use prefgrasp_features::{
+    Environment, FeatureError, GroundedSettings, GroundedTasks, PreparedHand,
+};
 use prefgrasp_geometry::PosedHand;
 use prefgrasp_grasp::{CERAMIC_DENSITY, ObjectMass, SamplerSettings, TaskPredicates};
 use prefgrasp_kinematics::builtin::{self, BuiltinHand};
@@ -64,6 +66,36 @@ fn samples_satisfy_their_tasks_and_the_model_sits_on_them() {
     for t in &g.tasks {
         assert!(t.mode <= t.specific && t.specific <= t.held && t.held <= 120);
     }
+    // the anchors: each task's sample nearest its mean by default, the
+    // given ones when asked, and indices outside a task's samples refused
+    let operator = CupTaskData::default()
+        .human_samples(10, 3)
+        .expect("operator samples");
+    let intent = CupModels::builtin().expect("models").intent;
+    let rolls = |m: &CupModels| m.rolls.clone().expect("a roll library");
+    let by_default = rolls(&g.models(&operator, &intent).expect("models"));
+    let last: Vec<usize> = (0..g.tasks.len())
+        .map(|t| g.samples.samples(t).len() - 1)
+        .collect();
+    let given = rolls(
+        &g.models_with_anchors(&operator, &intent, Some(&last))
+            .expect("models"),
+    );
+    for (t, &i) in last.iter().enumerate() {
+        let nearest = RollLibrary::nearest_the_mean(g.samples.samples(t))[0];
+        assert_eq!(by_default.anchor(t), Some(&g.samples.samples(t)[nearest]));
+        assert_eq!(given.anchor(t), Some(&g.samples.samples(t)[i]));
+    }
+    let mut outside = last.clone();
+    outside[0] = g.samples.samples(0).len();
+    assert!(matches!(
+        g.models_with_anchors(&operator, &intent, Some(&outside)),
+        Err(FeatureError::Grounding { .. })
+    ));
+    assert!(
+        g.models_with_anchors(&operator, &intent, Some(&last[..1]))
+            .is_err()
+    );
 }
 
 #[test]
