@@ -89,14 +89,7 @@ fn parse_args() -> Result<Args, String> {
             "--samples" => args.samples = PathBuf::from(cl.value("--samples")?),
             "--tasks" => args.tasks = Some(PathBuf::from(cl.value("--tasks")?)),
             "--recorded-robot-grasps" => args.tasks = None,
-            "--density" => {
-                let v = cl.value("--density")?;
-                args.density = v
-                    .parse()
-                    .ok()
-                    .filter(|d: &f64| d.is_finite() && *d > 0.0)
-                    .ok_or_else(|| format!("--density: `{v}` is not a positive number\n{USAGE}"))?;
-            }
+            "--density" => args.density = cl.positive("--density")?,
             "--cycles" => args.cycles = cl.whole("--cycles")?,
             "-h" | "--help" => return Err(USAGE.to_owned()),
             other => return Err(cl.unknown("argument", other)),

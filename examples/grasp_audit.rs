@@ -138,14 +138,7 @@ fn parse_args() -> Result<Args, String> {
             "--object" => args.object = Some(PathBuf::from(cl.value("--object")?)),
             "--samples" => args.samples = Some(PathBuf::from(cl.value("--samples")?)),
             "--predicates" => args.predicates = Some(PathBuf::from(cl.value("--predicates")?)),
-            "--density" => {
-                let v = cl.value("--density")?;
-                args.density = v
-                    .parse()
-                    .ok()
-                    .filter(|d: &f64| d.is_finite() && *d > 0.0)
-                    .ok_or_else(|| format!("--density: `{v}` is not a positive number\n{USAGE}"))?;
-            }
+            "--density" => args.density = cl.positive("--density")?,
             "--method" => {
                 args.method = match cl.value("--method")?.as_str() {
                     "grasp" => ExecutionMethod::Grasp,

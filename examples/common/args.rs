@@ -47,6 +47,17 @@ impl CommandLine {
             .map_err(|_| format!("{name}: `{v}` is not a whole number\n{}", self.usage))
     }
 
+    /// The value after the flag `name` as a finite positive number:
+    /// "{name}: `{v}` is not a positive number" and the usage when it is
+    /// not one.
+    pub fn positive(&mut self, name: &str) -> Result<f64, String> {
+        let v = self.value(name)?;
+        v.parse()
+            .ok()
+            .filter(|x: &f64| x.is_finite() && *x > 0.0)
+            .ok_or_else(|| format!("{name}: `{v}` is not a positive number\n{}", self.usage))
+    }
+
     /// The message about an argument no example takes: "unknown
     /// {kind} `{other}`" and the usage.
     pub fn unknown(&self, kind: &str, other: &str) -> String {
