@@ -107,6 +107,7 @@ impl Strategy for FingertipStrategy {
                 regions: 0,
                 flat_runs: 0,
                 support_task: None,
+                curve_runs: 0,
                 elapsed: start.elapsed(),
             },
         })

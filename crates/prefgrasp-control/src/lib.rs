@@ -3,6 +3,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod cup;
+mod curve;
 pub mod error;
 pub mod feasible;
 pub mod gaussian;

@@ -25,7 +25,14 @@
 //!    stops on its ellipsoid's boundary inside another task's ellipsoid
 //!    (not a boundary of the union) goes on in that one; the best point
 //!    over all regions is returned. The objective is non-negative, so a
-//!    point with objective below `1e-15` ends the search.
+//!    point with objective below `1e-15` ends the search;
+//! 5. for C3, when the best answer's intent term is at least `1e-3` but
+//!    saturated (it no longer pulls: the mimic optimum sits in another
+//!    task's region), walks the trade-off curve between staying near `H`
+//!    and nearing each intended task on that region's boundary
+//!    ([`crate::curve`], issue 33) and runs the SQP from its best interior
+//!    point ([`SolveReport::curve_runs`](crate::solver::SolveReport)); the
+//!    better answer is returned.
 //!
 //! Without a support constraint (`support_quantile = None`) the same
 //! search runs on the literal program, all candidates in one region.
@@ -35,6 +42,7 @@ use std::time::Instant;
 
 use prefgrasp_kinematics::AttributeBounds;
 
+use crate::curve::Curves;
 use crate::error::{ControlError, Result};
 use crate::feasible::{project, violation};
 use crate::gaussian::{Attr, DIM, Matrix};
@@ -47,6 +55,15 @@ const ZERO: f64 = 1e-12;
 
 /// Two candidates closer than this (max-norm) count as one.
 const SAME: f64 = 1e-12;
+
+/// A task whose intended probability is at least this gets a trade-off
+/// curve ([`Search::best_on_curve`]).
+const INTENDED: f64 = 1e-3;
+
+/// The trade-off curves are searched when the answer's intent term is at
+/// least this while it no longer pulls (the most a point of a curve can
+/// gain is about that term).
+const GATE: f64 = 1e-3;
 
 /// A continuation chain: the stage objectives, solved in turn.
 pub(crate) struct Chain<'a> {
@@ -92,6 +109,8 @@ struct Fixed {
     /// point (`None` when it could not be brought into its region).
     at_means: Vec<(usize, Option<Attr>)>,
     between_means: Vec<(usize, Option<Attr>)>,
+    /// The trade-off curves of the last mimic weights asked for (issue 33).
+    curves: Mutex<Option<Arc<Curves>>>,
 }
 
 /// What the search is given.
@@ -247,6 +266,7 @@ impl Search<'_> {
             precisions: model.precisions().to_vec(),
             at_means,
             between_means,
+            curves: Mutex::new(None),
         }
     }
 
@@ -278,11 +298,10 @@ impl Search<'_> {
         made
     }
 
-    fn candidates(&self) -> Vec<Candidate> {
+    fn candidates(&self, fixed: &Fixed) -> Vec<Candidate> {
         let model = self.obj.model;
         let nb = model.task_count();
         let regions = self.region_count();
-        let fixed = self.fixed_candidates();
         let mut out = Vec::with_capacity(8 * nb * nb + 4 * nb);
         for b in 0..regions {
             if let Some(w) = &self.warm {
@@ -308,6 +327,34 @@ impl Search<'_> {
             self.push_admitted(&mut out, b, y, false);
         }
         out
+    }
+
+    /// The start the trade-off curve between region `b` and task `c` gives
+    /// ([`crate::curve`]): the lowest interior local minimum of the
+    /// objective along the curve's grid (its points compared as they are,
+    /// inside the ellipsoid with the box and sphere relaxed; the `α → 0` end
+    /// is the region's point nearest `H`, a candidate already), admitted.
+    /// `None` when the objective only rises along the curve.
+    fn best_on_curve(&self, fixed: &Fixed, b: usize, c: usize) -> Option<Attr> {
+        let t = self.threshold?;
+        let (w, h) = self.obj.mimic.as_ref()?;
+        let curves = {
+            let mut kept = fixed.curves.lock().ok()?;
+            match kept.as_ref() {
+                Some(k) if k.weights() == w => Arc::clone(k),
+                _ => {
+                    let made = Arc::new(Curves::new(self.obj.model.task_count(), *w));
+                    *kept = Some(Arc::clone(&made));
+                    made
+                }
+            }
+        };
+        let points = curves.points(self.obj.model, b, c, h, t)?;
+        let f: Vec<f64> = points.iter().map(|x| self.obj.value(x)).collect();
+        let k = (1..f.len())
+            .filter(|&k| f[k] < f[k - 1] && f.get(k + 1).is_none_or(|&n| f[k] <= n))
+            .min_by(|&i, &j| f[i].total_cmp(&f[j]))?;
+        self.admit(&points[k], b)
     }
 
     /// A lower bound of the objective over region `b` (`0` without a
@@ -392,7 +439,8 @@ impl Search<'_> {
     /// Runs the search.
     pub fn run(self) -> Result<(Attr, SolveReport)> {
         let t0 = Instant::now();
-        let mut cands = self.candidates();
+        let fixed = self.fixed_candidates();
+        let mut cands = self.candidates(&fixed);
         if cands.is_empty() {
             return Err(ControlError::InvalidSetting {
                 field: "support_quantile",
@@ -537,6 +585,41 @@ impl Search<'_> {
                 }
             }
         }
+        // Issue 33: with a mimic term, an answer whose intent term is at
+        // least GATE but no longer pulls (`Objective::intent_stalled`: the
+        // posterior is saturated there) may have given up a boundary
+        // optimum. In the answer's region, the start of the trade-off curve
+        // toward each intended task ([`Search::best_on_curve`]) is run too.
+        let mut curve_runs = 0;
+        if let Some((b, found)) = best.as_ref()
+            && self.threshold.is_some()
+            && self.obj.mimic.is_some()
+            && regions > 1
+            && found.f > ZERO
+            && runs < budget
+            && self
+                .obj
+                .intent_stalled(&found.x, self.obj.model.attribute_scale(), GATE)
+        {
+            let b = *b;
+            let region = self.region(b);
+            for c in (0..self.obj.model.task_count())
+                .filter(|&c| c != b && self.obj.target[c] >= INTENDED)
+            {
+                let Some(z) = self.best_on_curve(&fixed, b, c) else {
+                    continue;
+                };
+                if runs >= budget {
+                    break;
+                }
+                let run = runner.run(z, region.as_ref(), None)?;
+                runs += 1;
+                curve_runs += 1;
+                if best.as_ref().is_none_or(|r| run.f < r.1.f) {
+                    best = Some((b, run));
+                }
+            }
+        }
         let (task, best) = best.ok_or_else(|| ControlError::InvalidSetting {
             field: "max_starts",
             reason: "no start was run".into(),
@@ -557,6 +640,7 @@ impl Search<'_> {
             },
             flat_runs: runner.flat_runs,
             support_task: self.threshold.map(|_| task),
+            curve_runs,
             elapsed: t0.elapsed(),
         };
         Ok((best.x, report))

@@ -274,6 +274,11 @@ pub struct SolveReport {
     /// without support constraint and for closed forms).
     #[serde(default)]
     pub support_task: Option<usize>,
+    /// Local runs started from a trade-off curve of the hybrid program
+    /// (issue 33; `crate::search`): run when the best answer's intent term
+    /// is at least 1e-3 but saturated. 0 elsewhere.
+    #[serde(default)]
+    pub curve_runs: usize,
     /// Wall-clock time.
     pub elapsed: Duration,
 }
@@ -361,6 +366,26 @@ impl Objective<'_> {
                 .flat_map(|row| row.iter().zip(scale).map(|(v, s)| (v * s).abs()))
                 .fold(0.0, f64::max);
             miss >= 1e-3 && slope < 1e-9
+        })
+    }
+
+    /// Whether the intent term `I = ½ Σ_b (P_b - T_b)²` at `x` is at least
+    /// `gate` while it no longer pulls: its gradient in scaled coordinates
+    /// is below `1e-3 I` in every component (the posterior is saturated
+    /// there, so a local run cannot tell where the intent could be met;
+    /// issue 33).
+    pub fn intent_stalled(&self, x: &Attr, scale: &Attr, gate: f64) -> bool {
+        with_posterior::<8, 8, _>(self.model, x, true, |p, j| {
+            let mut term = 0.0;
+            let mut g = [0.0; DIM];
+            for k in 0..p.len() {
+                let r = p[k] - self.target[k];
+                term += 0.5 * r * r;
+                for a in 0..DIM {
+                    g[a] += r * j[k][a];
+                }
+            }
+            term >= gate && (0..DIM).all(|a| (g[a] * scale[a]).abs() < 1e-3 * term)
         })
     }
 
@@ -1118,6 +1143,7 @@ pub(crate) fn minimise(
         regions: usize::from(region.is_some()),
         flat_runs: runner.flat_runs,
         support_task: region.map(|r| r.task),
+        curve_runs: 0,
         elapsed: t0.elapsed(),
     };
     Ok((best.x, report))

@@ -402,6 +402,7 @@ impl Strategy for MimicStrategy {
             regions: 0,
             flat_runs: 0,
             support_task: None,
+            curve_runs: 0,
             elapsed: t0.elapsed(),
         };
         finish(self.name(), x, input, None, report, t0)

@@ -70,6 +70,216 @@ fn in_ellipsoid(rng: &mut StdRng, mu: &Attr, l: &[[f64; DIM]; DIM], t: f64) -> A
     x
 }
 
+/// A point on the boundary `e = t` of the ellipsoid, in the direction `u`
+/// of whitened coordinates (`x = μ + L u / |u| √t`).
+fn on_boundary(mu: &Attr, l: &[[f64; DIM]; DIM], u: &[f64; DIM], t: f64) -> Attr {
+    let n = u.iter().map(|v| v * v).sum::<f64>().sqrt().max(1e-300);
+    let mut x = *mu;
+    for i in 0..DIM {
+        for k in 0..=i {
+            x[i] += l[i][k] * u[k] / n * t.sqrt();
+        }
+    }
+    x
+}
+
+/// The inverse of a symmetric positive definite matrix, column by column
+/// through its Cholesky factor (the reference's own, not the model's
+/// precision).
+fn inverse(m: &[[f64; DIM]; DIM]) -> [[f64; DIM]; DIM] {
+    let l = cholesky(m);
+    let zero = [0.0; DIM];
+    let mut out = [[0.0; DIM]; DIM];
+    for c in 0..DIM {
+        let mut e = [0.0; DIM];
+        e[c] = 1.0;
+        let z = whiten(&zero, &l, &e);
+        // Lᵀ y = z
+        let mut y = [0.0; DIM];
+        for i in (0..DIM).rev() {
+            let mut v = z[i];
+            for k in i + 1..DIM {
+                v -= l[k][i] * y[k];
+            }
+            y[i] = v / l[i][i];
+        }
+        for r in 0..DIM {
+            out[r][c] = y[r];
+        }
+    }
+    out
+}
+
+/// Whitened coordinates of `x` in an ellipsoid: `L⁻¹ (x - μ)`.
+fn whiten(mu: &Attr, l: &[[f64; DIM]; DIM], x: &Attr) -> [f64; DIM] {
+    let mut z = [0.0; DIM];
+    for i in 0..DIM {
+        let mut v = x[i] - mu[i];
+        for k in 0..i {
+            v -= l[i][k] * z[k];
+        }
+        z[i] = v / l[i][i];
+    }
+    z
+}
+
+/// Starts on region `b`'s boundary, made without the search's candidates:
+/// the boundary points toward the operator's grasp and toward every other
+/// task's mean (straight rays in whitened coordinates), the same directions
+/// turned by noise of three sizes, and points uniform on the boundary.
+fn boundary_starts(
+    rng: &mut StdRng,
+    model: &GaussianTaskModel,
+    b: usize,
+    human: &Attr,
+    t: f64,
+    random: usize,
+) -> Vec<Attr> {
+    let mu = &model.means()[b];
+    let l = cholesky(&model.covariances()[b]);
+    let mut toward: Vec<[f64; DIM]> = vec![whiten(mu, &l, human)];
+    for (c, m) in model.means().iter().enumerate() {
+        if c != b {
+            toward.push(whiten(mu, &l, m));
+        }
+    }
+    let mut out = Vec::new();
+    for u in &toward {
+        let n = u.iter().map(|v| v * v).sum::<f64>().sqrt().max(1e-300);
+        out.push(on_boundary(mu, &l, u, t));
+        for spread in [0.1, 0.3, 0.6] {
+            for _ in 0..4 {
+                let mut v = [0.0; DIM];
+                for i in 0..DIM {
+                    let z: f64 = StandardNormal.sample(rng);
+                    v[i] = u[i] / n + spread * z;
+                }
+                out.push(on_boundary(mu, &l, &v, t));
+            }
+        }
+    }
+    for _ in 0..random {
+        let mut v = [0.0; DIM];
+        for x in &mut v {
+            *x = StandardNormal.sample(rng);
+        }
+        out.push(on_boundary(mu, &l, &v, t));
+    }
+    out
+}
+
+/// The reference's own local method, independent of the crate's SQP: an
+/// augmented Lagrangian of the program in region `b`,
+/// `min f(x) s.t. e_b(x) <= t, x ∈ F` (F: the box and the unit palm
+/// direction), each subproblem solved by projected gradient descent with an
+/// Armijo backtracking line search in the task model's attribute metric,
+/// the projection onto F being the nearest-point map. Returns the last
+/// iterate that satisfies `e_b <= t (1 + 1e-9)`, if any.
+fn augmented_lagrangian(
+    model: &GaussianTaskModel,
+    target: &[f64],
+    mimic: Option<&(Attr, Attr)>,
+    bounds: &AttributeBounds,
+    b: usize,
+    t: f64,
+    start: &Attr,
+) -> Option<Attr> {
+    let scale = model.attribute_scale();
+    let d2: Attr = std::array::from_fn(|i| scale[i] * scale[i]);
+    let mu = model.means()[b];
+    let prec = &inverse(&model.covariances()[b]);
+    // f and its gradient (the posterior's Jacobian), e_b and its gradient.
+    let eval = |x: &Attr| -> (f64, Attr, f64, Attr) {
+        let (p, jac) = model.posterior_jacobian(x).unwrap();
+        let mut f = 0.0;
+        let mut g = [0.0; DIM];
+        for (k, row) in jac.iter().enumerate() {
+            let r = p[k] - target[k];
+            f += 0.5 * r * r;
+            for i in 0..DIM {
+                g[i] += r * row[i];
+            }
+        }
+        if let Some((w, h)) = mimic {
+            for i in 0..DIM {
+                f += w[i] * (x[i] - h[i]).powi(2);
+                g[i] += 2.0 * w[i] * (x[i] - h[i]);
+            }
+        }
+        let mut e = 0.0;
+        let mut ge = [0.0; DIM];
+        for i in 0..DIM {
+            for j in 0..DIM {
+                let pij = prec[i][j] * (x[j] - mu[j]);
+                e += (x[i] - mu[i]) * pij;
+                ge[i] += 2.0 * pij;
+            }
+        }
+        (f, g, e - t, ge)
+    };
+    let al = |x: &Attr, lam: f64, rho: f64| -> (f64, Attr) {
+        let (f, g, c, gc) = eval(x);
+        let s = (lam + rho * c).max(0.0);
+        let v = f + (s * s - lam * lam) / (2.0 * rho);
+        let mut grad = g;
+        for i in 0..DIM {
+            grad[i] += s * gc[i];
+        }
+        (v, grad)
+    };
+    let mut x = project(start, bounds);
+    let (mut lam, mut rho) = (0.0_f64, 10.0_f64);
+    let mut kept = None;
+    let mut last_c = f64::INFINITY;
+    for _outer in 0..30 {
+        let mut step = 1.0;
+        let (mut v, mut g) = al(&x, lam, rho);
+        for _inner in 0..400 {
+            let mut moved = false;
+            for _ in 0..60 {
+                let mut y = [0.0; DIM];
+                for i in 0..DIM {
+                    y[i] = x[i] - step * d2[i] * g[i];
+                }
+                let y = project(&y, bounds);
+                let mut decrease = 0.0;
+                for i in 0..DIM {
+                    decrease += g[i] * (x[i] - y[i]);
+                }
+                let (vy, gy) = al(&y, lam, rho);
+                if vy <= v - 1e-4 * decrease {
+                    let dx = (0..DIM)
+                        .map(|i| ((y[i] - x[i]) / scale[i]).abs())
+                        .fold(0.0, f64::max);
+                    x = y;
+                    v = vy;
+                    g = gy;
+                    step *= 2.0;
+                    moved = dx > 1e-13;
+                    break;
+                }
+                step *= 0.5;
+            }
+            if !moved {
+                break;
+            }
+        }
+        let (_, _, c, _) = eval(&x);
+        if c <= 1e-9 * t {
+            kept = Some(x);
+        }
+        lam = (lam + rho * c).max(0.0);
+        if c > 0.25 * last_c.max(0.0) && c > 1e-9 * t {
+            rho *= 10.0;
+        }
+        last_c = c;
+        if c.abs() <= 1e-12 * t && lam == 0.0 {
+            break;
+        }
+    }
+    kept
+}
+
 /// The objective of eq. 9 / 14 computed here from the posterior, not by
 /// the solver.
 fn objective(model: &GaussianTaskModel, t: &[f64], mimic: Option<&(Attr, Attr)>, x: &Attr) -> f64 {
@@ -157,6 +367,12 @@ fn reference(
         for _ in 0..starts_per_region {
             starts.push(in_ellipsoid(rng, &means[b], &l, threshold));
         }
+        // The boundary: rays toward H and the other means first (one per
+        // 13 starts), then uniform points.
+        let boundary = boundary_starts(rng, model, b, human, threshold, starts_per_region / 2);
+        let rays = model.task_count();
+        starts.extend(boundary.iter().copied());
+        let mut region_best: Option<(f64, Attr)> = None;
         for (si, s) in starts.iter().enumerate() {
             if let Ok((x, _)) = local_solve(
                 model,
@@ -169,12 +385,53 @@ fn reference(
             ) {
                 let before = best;
                 consider(&x, &mut best);
+                if min_mahalanobis(model, &x) <= threshold {
+                    let f = objective(model, t, mimic.as_ref(), &x);
+                    if region_best.is_none_or(|r| f < r.0) {
+                        region_best = Some((f, x));
+                    }
+                }
                 if best < before && std::env::var("REFDEBUG").is_ok() {
                     let p = model.posterior(&x).unwrap();
                     let e = model.mahalanobis_squared(&x).unwrap();
                     eprintln!(
-                        "  ref improved: region {b} start#{si} f {best:.6} P {p:.3?} e {e:.2?} x {x:.3?}"
+                        "  ref improved (SQP): region {b} start#{si} f {best:.6} P {p:.3?} e {e:.2?} x {x:.3?}"
                     );
+                }
+            }
+        }
+        // The independent polish: the augmented Lagrangian from the rays'
+        // boundary points, the 6 best boundary starts and the region's best
+        // SQP answer.
+        let mut raw: Vec<(f64, Attr)> = boundary
+            .iter()
+            .map(|x| {
+                let y = project(x, bounds);
+                (objective(model, t, mimic.as_ref(), &y), y)
+            })
+            .collect();
+        let ray_points: Vec<Attr> = (0..rays).map(|r| boundary[r * 13]).collect();
+        raw.sort_by(|a, c| a.0.total_cmp(&c.0));
+        let al_starts = ray_points
+            .into_iter()
+            .chain(raw.iter().take(6).map(|r| r.1))
+            .chain(region_best.map(|r| r.1));
+        for s in al_starts {
+            let Some(x) = augmented_lagrangian(model, t, mimic.as_ref(), bounds, b, threshold, &s)
+            else {
+                continue;
+            };
+            if min_mahalanobis(model, &x) <= threshold * (1.0 + 1e-9) {
+                let f = objective(model, t, mimic.as_ref(), &x);
+                if f < best {
+                    if std::env::var("REFDEBUG").is_ok() {
+                        let p = model.posterior(&x).unwrap();
+                        let e = model.mahalanobis_squared(&x).unwrap();
+                        eprintln!(
+                            "  ref improved (AL): region {b} f {best:.6} -> {f:.6} P {p:.3?} e {e:.2?} x {x:.3?}"
+                        );
+                    }
+                    best = f;
                 }
             }
         }
@@ -213,7 +470,7 @@ fn same(a: &Proposal, b: &Proposal) -> bool {
     (0..DIM).all(|i| (x[i] - y[i]).abs() <= 1e-3)
 }
 
-fn run(per_task: usize, seed: u64, starts_per_region: usize) -> Vec<(String, Gaps)> {
+fn run(per_task: usize, seed: u64, starts_per_region: usize, pattern: bool) -> Vec<(String, Gaps)> {
     let models = CupModels::builtin().unwrap();
     let human = builtin::human().unwrap();
     let hands: Vec<(&str, Hand)> = vec![
@@ -238,7 +495,6 @@ fn run(per_task: usize, seed: u64, starts_per_region: usize) -> Vec<(String, Gap
             let t = models.intent.infer(&cmd.attributes).unwrap();
             let input =
                 StrategyInput::new(&cmd.attributes, &t, hand, &bounds).forward_hint(cmd.forward);
-            let h = *cmd.attributes.as_array();
             let (p1, p2, p3) = (
                 c1.propose(&input).unwrap(),
                 MimicStrategy::new().propose(&input).unwrap(),
@@ -250,48 +506,65 @@ fn run(per_task: usize, seed: u64, starts_per_region: usize) -> Vec<(String, Gap
             row[0] += 1;
             row[1] += usize::from(same(&p3, &p2));
             row[2] += usize::from(same(&p3, &p1));
-            for (strategy, mimic, gaps) in [
-                (&c1 as &dyn Strategy, None, &mut g1),
-                (&c3 as &dyn Strategy, Some((w, h)), &mut g3),
-            ] {
-                let p = strategy.propose(&input).unwrap();
-                check_feasible(&p, &models.robot, &bounds, threshold);
-                let ours = objective(
-                    &models.robot,
-                    t.probabilities(),
-                    mimic.as_ref(),
-                    p.attributes.as_array(),
-                );
-                assert!((ours - p.report.objective).abs() <= 1e-12 * (1.0 + ours));
-                let r = reference(
-                    &models.robot,
-                    &t,
-                    mimic,
-                    &h,
-                    &bounds,
-                    threshold,
-                    starts_per_region,
-                    &mut rng,
-                );
-                if std::env::var("REFDEBUG").is_ok() && ours - r.value > 1e-6 {
-                    let e = models
-                        .robot
-                        .mahalanobis_squared(p.attributes.as_array())
-                        .unwrap();
-                    let pp = models.robot.posterior(p.attributes.as_array()).unwrap();
-                    eprintln!(
-                        "MISS {} task {} habit {:?} T {:.3?} ours {ours:.6} ref {:.6} status {:?} regions {} P {pp:.3?} e {e:.2?} x {:.3?} h {h:.3?}",
-                        p.strategy,
-                        cmd.task,
-                        cmd.habit,
-                        t.probabilities(),
-                        r.value,
-                        p.report.status,
-                        p.report.regions,
-                        p.attributes.as_array()
-                    );
+            // The intents: the one inferred from the command and, for the
+            // pattern of issue 33, every other task made certain (the mimic
+            // optimum then lies in the command's own task's region, and the
+            // better point may be on that region's boundary facing the
+            // intended task's).
+            let mut intents = vec![t];
+            if pattern {
+                for other in (0..models.robot.task_count()).filter(|&o| o != cmd.task) {
+                    intents
+                        .push(TaskDistribution::one_hot(models.robot.task_count(), other).unwrap());
                 }
-                gaps.push(ours - r.value);
+            }
+            for t in &intents {
+                let input =
+                    StrategyInput::new(&cmd.attributes, t, hand, &bounds).forward_hint(cmd.forward);
+                let h = *cmd.attributes.as_array();
+                for (strategy, mimic, gaps) in [
+                    (&c1 as &dyn Strategy, None, &mut g1),
+                    (&c3 as &dyn Strategy, Some((w, h)), &mut g3),
+                ] {
+                    let p = strategy.propose(&input).unwrap();
+                    check_feasible(&p, &models.robot, &bounds, threshold);
+                    let ours = objective(
+                        &models.robot,
+                        t.probabilities(),
+                        mimic.as_ref(),
+                        p.attributes.as_array(),
+                    );
+                    assert!((ours - p.report.objective).abs() <= 1e-12 * (1.0 + ours));
+                    let r = reference(
+                        &models.robot,
+                        t,
+                        mimic,
+                        &h,
+                        &bounds,
+                        threshold,
+                        starts_per_region,
+                        &mut rng,
+                    );
+                    if std::env::var("REFDEBUG").is_ok() && ours - r.value > 1e-6 {
+                        let e = models
+                            .robot
+                            .mahalanobis_squared(p.attributes.as_array())
+                            .unwrap();
+                        let pp = models.robot.posterior(p.attributes.as_array()).unwrap();
+                        eprintln!(
+                            "MISS {} task {} habit {:?} T {:.3?} ours {ours:.6} ref {:.6} status {:?} regions {} P {pp:.3?} e {e:.2?} x {:.3?} h {h:.3?}",
+                            p.strategy,
+                            cmd.task,
+                            cmd.habit,
+                            t.probabilities(),
+                            r.value,
+                            p.report.status,
+                            p.report.regions,
+                            p.attributes.as_array()
+                        );
+                    }
+                    gaps.push(ours - r.value);
+                }
             }
         }
         for ((task, habit), [n, c2, c1]) in &coincide {
@@ -330,11 +603,71 @@ fn assert_close(results: &[(String, Gaps)]) {
 fn strategies_reach_the_reference_small() {
     let per_task = std::env::var("REF_PER_TASK").map_or(4, |v| v.parse().unwrap());
     let starts = std::env::var("REF_STARTS").map_or(32, |v| v.parse().unwrap());
-    assert_close(&run(per_task, 0x0c0ffee, starts));
+    let pattern = std::env::var("REF_PATTERN").is_ok();
+    assert_close(&run(per_task, 0x0c0ffee, starts, pattern));
+}
+
+/// Issue 33: the hybrid's boundary optima. The commands of the control
+/// bench (`CupTaskData::commands(&human, 20, 4242)`) whose inferred intent
+/// is certain (largest probability at least 0.999), on the 3-finger hand:
+/// the mimic optimum of several lies in another task's region, and the
+/// better point on that region's boundary facing the intended task (before
+/// the trade-off curves the search answered about 1.000 where the
+/// reference finds 0.917 to 0.990 on 6 of them).
+#[test]
+fn hybrid_finds_the_boundary_optima_of_certain_intents() {
+    let models = CupModels::builtin().unwrap();
+    let human = builtin::human().unwrap();
+    let hand = builtin::three_finger().unwrap();
+    let bounds = hand.attribute_bounds(&WorkspaceBox::default()).unwrap();
+    let threshold = chi_squared_quantile(0.99, DIM).unwrap();
+    let c3 = HybridStrategy::new(models.robot.clone(), models.weights);
+    let w = c3.coefficients();
+    let mut rng = StdRng::seed_from_u64(33);
+    let mut checked = 0;
+    let mut below_one = 0;
+    for cmd in CupTaskData::default().commands(&human, 20, 4242).unwrap() {
+        let t = models.intent.infer(&cmd.attributes).unwrap();
+        if t.probabilities().iter().fold(0.0_f64, |a, &b| a.max(b)) < 0.999 {
+            continue;
+        }
+        let input =
+            StrategyInput::new(&cmd.attributes, &t, &hand, &bounds).forward_hint(cmd.forward);
+        let h = *cmd.attributes.as_array();
+        let p = c3.propose(&input).unwrap();
+        check_feasible(&p, &models.robot, &bounds, threshold);
+        let r = reference(
+            &models.robot,
+            &t,
+            Some((w, h)),
+            &h,
+            &bounds,
+            threshold,
+            16,
+            &mut rng,
+        );
+        let ours = p.report.objective;
+        assert!(
+            ours <= r.value + 1e-6,
+            "task {} habit {}: ours {ours} above the reference's {} (curve runs {})",
+            cmd.task,
+            cmd.habit,
+            r.value,
+            p.report.curve_runs
+        );
+        checked += 1;
+        below_one += usize::from(ours < 0.999);
+    }
+    assert!(checked >= 15, "{checked} certain intents");
+    // The reference's improvements exist: the test would be empty without.
+    assert!(below_one >= 3, "{below_one} answers below 0.999");
 }
 
 #[test]
-#[ignore = "full reference (≥ 200 commands per hand); .ci/run runs it"]
+#[ignore = "full reference (≥ 400 answers per hand and strategy); .ci/run runs it"]
 fn strategies_reach_the_reference_full() {
-    assert_close(&run(67, 0x1d1e_5eed, 256));
+    // 45 commands per task (135 per hand), each with its inferred intent
+    // and with each other task made certain (issue 33's pattern): 405
+    // answers per hand and strategy.
+    assert_close(&run(45, 0x1d1e_5eed, 64, true));
 }
