@@ -4,8 +4,10 @@
 //! When the operator's intent is certain but the mimic optimum lies in
 //! another task's ellipsoid `b`, the posterior there is saturated and a
 //! local run stays at the mimic optimum. The better point, if any, lies on
-//! `b`'s boundary on the side facing the intended task `c`, where `c`'s
-//! posterior has already risen. The intent term depends on the point mostly
+//! `b`'s boundary on the side facing another task `c`, where `c`'s
+//! posterior has already risen: the intended task, or any other one (for an
+//! intent on a third task, `½ Σ (P - T)²` falls from 1 at `P = e_b` to 0.75
+//! at `P = (e_b + e_c) / 2`). The intent term depends on the point mostly
 //! through the log-odds `(e_b - e_c) / 2` of the two tasks, so on `b`'s
 //! boundary (`e_b = t`) it is a function `φ(e_c)`, and a boundary optimum of
 //! `m + φ(e_c)` (`m` the mimic term) satisfies `∇m + φ' ∇e_c + λ ∇e_b = 0`:

@@ -29,8 +29,8 @@
 //! 5. for C3, when the best answer's intent term is at least `1e-3` but
 //!    saturated (it no longer pulls: the mimic optimum sits in another
 //!    task's region), walks the trade-off curve between staying near `H`
-//!    and nearing each intended task on that region's boundary
-//!    ([`crate::curve`], issue 33) and runs the SQP from its best interior
+//!    and nearing each other task on that region's boundary
+//!    (the private `curve` module, issue 33) and runs the SQP from its best interior
 //!    point ([`SolveReport::curve_runs`](crate::solver::SolveReport)); the
 //!    better answer is returned.
 //!
@@ -56,14 +56,13 @@ const ZERO: f64 = 1e-12;
 /// Two candidates closer than this (max-norm) count as one.
 const SAME: f64 = 1e-12;
 
-/// A task whose intended probability is at least this gets a trade-off
-/// curve ([`Search::best_on_curve`]).
-const INTENDED: f64 = 1e-3;
-
 /// The trade-off curves are searched when the answer's intent term is at
 /// least this while it no longer pulls (the most a point of a curve can
 /// gain is about that term).
 const GATE: f64 = 1e-3;
+
+/// The curve runs' iteration limit, in multiples of the settings'.
+const CURVE_ITERATIONS: usize = 3;
 
 /// A continuation chain: the stage objectives, solved in turn.
 pub(crate) struct Chain<'a> {
@@ -357,6 +356,41 @@ impl Search<'_> {
         self.admit(&points[k], b)
     }
 
+    /// A local run from `x` in region `b`, and its region. The constraint
+    /// is the union of the ellipsoids: a run that stops on its own
+    /// ellipsoid's boundary inside another one is not at the union's
+    /// boundary; it goes on in that one (twice at most, within the budget).
+    fn run_on(
+        &self,
+        runner: &mut Runner<'_>,
+        runs: &mut usize,
+        budget: usize,
+        b: usize,
+        x: Attr,
+    ) -> Result<(usize, Run)> {
+        let region = self.region(b);
+        let mut run = runner.run(x, region.as_ref(), None)?;
+        *runs += 1;
+        let mut at = b;
+        for _ in 0..2 {
+            if *runs >= budget {
+                break;
+            }
+            let Some(next) = self.handoff(at, &run.x) else {
+                break;
+            };
+            let r = self.region(next);
+            let more = runner.run(run.x, r.as_ref(), None)?;
+            *runs += 1;
+            if more.f >= run.f {
+                break;
+            }
+            run = more;
+            at = next;
+        }
+        Ok((at, run))
+    }
+
     /// A lower bound of the objective over region `b` (`0` without a
     /// mimic term or support): the mimic term's Lagrangian dual bound over
     /// the ellipsoid alone (box and unit sphere relaxed, the intent term
@@ -555,28 +589,7 @@ impl Search<'_> {
                     others += 1;
                 }
                 started.push(c.x);
-                let mut run = runner.run(c.x, region.as_ref(), None)?;
-                runs += 1;
-                let mut at = b;
-                // The constraint is the union of the ellipsoids: a run that
-                // stops on its own ellipsoid's boundary inside another one
-                // is not at the union's boundary; it goes on in that one.
-                for _ in 0..2 {
-                    if runs >= budget {
-                        break;
-                    }
-                    let Some(next) = self.handoff(at, &run.x) else {
-                        break;
-                    };
-                    let r = self.region(next);
-                    let more = runner.run(run.x, r.as_ref(), None)?;
-                    runs += 1;
-                    if more.f >= run.f {
-                        break;
-                    }
-                    run = more;
-                    at = next;
-                }
+                let (at, run) = self.run_on(&mut runner, &mut runs, budget, b, c.x)?;
                 if best.as_ref().is_none_or(|r| run.f < r.1.f) {
                     best = Some((at, run));
                 }
@@ -589,7 +602,7 @@ impl Search<'_> {
         // least GATE but no longer pulls (`Objective::intent_stalled`: the
         // posterior is saturated there) may have given up a boundary
         // optimum. In the answer's region, the start of the trade-off curve
-        // toward each intended task ([`Search::best_on_curve`]) is run too.
+        // toward each other task ([`Search::best_on_curve`]) is run too.
         let mut curve_runs = 0;
         if let Some((b, found)) = best.as_ref()
             && self.threshold.is_some()
@@ -602,23 +615,38 @@ impl Search<'_> {
                 .intent_stalled(&found.x, self.obj.model.attribute_scale(), GATE)
         {
             let b = *b;
-            let region = self.region(b);
-            for c in (0..self.obj.model.task_count())
-                .filter(|&c| c != b && self.obj.target[c] >= INTENDED)
-            {
+            // The curve's optimum lies where the intent residual is large
+            // (the Gauss-Newton model of the intent term is poor there):
+            // its runs get CURVE_ITERATIONS times the iterations.
+            let curve_settings = SqpSettings {
+                max_iterations: self
+                    .settings
+                    .max_iterations
+                    .saturating_mul(CURVE_ITERATIONS),
+                ..*self.settings
+            };
+            let mut curve_runner = Runner::new(self.obj, self.bounds, &curve_settings);
+            // Every other task, intended or not: sharing the posterior
+            // with a task the operator does not intend either can lower
+            // `½ Σ (P - T)²` too (from `P = e_b`, 1, to `P = (e_b + e_c)/2`,
+            // 0.75, for an intent on a third task).
+            for c in (0..self.obj.model.task_count()).filter(|&c| c != b) {
                 let Some(z) = self.best_on_curve(&fixed, b, c) else {
                     continue;
                 };
                 if runs >= budget {
                     break;
                 }
-                let run = runner.run(z, region.as_ref(), None)?;
-                runs += 1;
+                let (at, run) = self.run_on(&mut curve_runner, &mut runs, budget, b, z)?;
                 curve_runs += 1;
                 if best.as_ref().is_none_or(|r| run.f < r.1.f) {
-                    best = Some((b, run));
+                    best = Some((at, run));
                 }
             }
+            runner.iterations += curve_runner.iterations;
+            runner.extra_qp_solves += curve_runner.qp_solves();
+            runner.runs += curve_runner.runs;
+            runner.flat_runs += curve_runner.flat_runs;
         }
         let (task, best) = best.ok_or_else(|| ControlError::InvalidSetting {
             field: "max_starts",
