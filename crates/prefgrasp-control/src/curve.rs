@@ -164,7 +164,13 @@ fn make_pair(model: &GaussianTaskModel, w: &Attr, b: usize, c: usize) -> Option<
         let l = l.L();
         // M = L⁻¹ Σ_b⁻¹ L⁻ᵀ, then V = L⁻ᵀ U.
         let pbm = Mat::<f64>::from_fn(DIM, DIM, |i, j| pb[i][j]);
-        let linv = lower_inverse(l)?;
+        // L⁻¹ by faer's triangular solve against the identity.
+        let mut linv = Mat::<f64>::identity(DIM, DIM);
+        faer::linalg::triangular_solve::solve_lower_triangular_in_place(
+            l,
+            linv.as_mut(),
+            faer::Par::Seq,
+        );
         let m = &linv * &pbm * linv.transpose();
         let m = Mat::<f64>::from_fn(DIM, DIM, |i, j| 0.5 * (m[(i, j)] + m[(j, i)]));
         let evd = m.self_adjoint_eigen(Side::Lower).ok()?;
@@ -188,27 +194,6 @@ fn make_pair(model: &GaussianTaskModel, w: &Attr, b: usize, c: usize) -> Option<
         Some(Point { d, v, g, q })
     })
     .collect()
-}
-
-/// The inverse of a lower-triangular matrix (forward substitution per
-/// column); `None` on a zero pivot.
-fn lower_inverse(l: faer::MatRef<'_, f64>) -> Option<Mat<f64>> {
-    let n = l.nrows();
-    let mut out = Mat::<f64>::zeros(n, n);
-    for c in 0..n {
-        for i in c..n {
-            let mut v = if i == c { 1.0 } else { 0.0 };
-            for k in c..i {
-                v -= l[(i, k)] * out[(k, c)];
-            }
-            let p = l[(i, i)];
-            if p == 0.0 || !p.is_finite() {
-                return None;
-            }
-            out[(i, c)] = v / p;
-        }
-    }
-    Some(out)
 }
 
 #[cfg(test)]
