@@ -26,13 +26,19 @@
 //!    (not a boundary of the union) goes on in that one; the best point
 //!    over all regions is returned. The objective is non-negative, so a
 //!    point with objective below `1e-15` ends the search;
-//! 5. for C3, when the best answer's intent term is at least `1e-3` but
-//!    saturated (it no longer pulls: the mimic optimum sits in another
-//!    task's region), walks the trade-off curve between staying near `H`
-//!    and nearing each other task on that region's boundary
-//!    (the private `curve` module, issue 33) and runs the SQP from its best interior
-//!    point ([`SolveReport::curve_runs`](crate::solver::SolveReport)); the
-//!    better answer is returned.
+//! 5. for C3, in every searched region whose best run ends where the intent
+//!    term is at least `1e-3` but saturated (it no longer pulls: the mimic
+//!    optimum sits in that task's region), walks the trade-off curve
+//!    between staying near `H` and nearing each other task on that
+//!    region's boundary (the private `curve` module, issue 33); the
+//!    curve's best interior point, when it starts within 30 % of the best
+//!    answer, gets a probe of 4 SQP iterations, and a probe that has fallen
+//!    below the best answer is run to convergence
+//!    ([`SolveReport::curve_runs`](crate::solver::SolveReport)); the better
+//!    answer is returned;
+//! 6. restarts the best run from its end, with fresh damping and trust
+//!    radius, while it had not converged (iteration limit or stall) and the
+//!    restart lowers the objective (at most four times, within the budget).
 //!
 //! Without a support constraint (`support_quantile = None`) the same
 //! search runs on the literal program, all candidates in one region.
@@ -46,12 +52,15 @@ use crate::curve::Curves;
 use crate::error::{ControlError, Result};
 use crate::feasible::{project, violation};
 use crate::gaussian::{Attr, DIM, Matrix};
-use crate::solver::{Objective, Run, Runner, SolveReport, SqpSettings};
+use crate::solver::{Objective, Run, Runner, SolveReport, SolveStatus, SqpSettings};
 use crate::support::Region;
 
 /// An objective below this ends the search (the objectives are sums of
 /// squares).
 const ZERO: f64 = 1e-12;
+
+/// Restarts of the best run where it did not converge (issue 33).
+const RESTARTS: usize = 4;
 
 /// Two candidates closer than this (max-norm) count as one.
 const SAME: f64 = 1e-12;
@@ -60,6 +69,18 @@ const SAME: f64 = 1e-12;
 /// least this while it no longer pulls (the most a point of a curve can
 /// gain is about that term).
 const GATE: f64 = 1e-3;
+
+/// A curve's start is run only when its objective is at most this much
+/// (relatively) above the answer's. Measured on issue 33's full reference
+/// (810 pattern answers) and the control bench's commands: every curve run
+/// that lowered the answer started at most 21 % above it, while 85 % of
+/// those that did not started 25 % or more above it.
+const CURVE_SLACK: f64 = 0.3;
+
+/// The iterations a curve run gets to fall below the best answer before
+/// it is continued: on the control bench's commands the objective of every
+/// curve run is within 1e-3 of its final value after 4.
+const CURVE_PROBE: usize = 4;
 
 /// The curve runs' iteration limit, in multiples of the settings'.
 const CURVE_ITERATIONS: usize = 3;
@@ -546,6 +567,8 @@ impl Search<'_> {
         let mut searched = 0;
         let budget = self.settings.max_runs.unwrap_or(usize::MAX);
         let mut runs = 0usize;
+        // Each region's best run (by the region it ended in), for step 5.
+        let mut region_best: Vec<Option<(Attr, f64)>> = vec![None; self.obj.model.task_count()];
         for &(b, _) in &order {
             let best_f = best.as_ref().map_or(f64::INFINITY, |r| r.1.f);
             if runs >= budget || best_f <= ZERO || self.lower_bound(b, best_f) >= best_f {
@@ -590,6 +613,9 @@ impl Search<'_> {
                 }
                 started.push(c.x);
                 let (at, run) = self.run_on(&mut runner, &mut runs, budget, b, c.x)?;
+                if region_best[at].is_none_or(|(_, f)| run.f < f) {
+                    region_best[at] = Some((run.x, run.f));
+                }
                 if best.as_ref().is_none_or(|r| run.f < r.1.f) {
                     best = Some((at, run));
                 }
@@ -598,23 +624,36 @@ impl Search<'_> {
                 }
             }
         }
-        // Issue 33: with a mimic term, an answer whose intent term is at
-        // least GATE but no longer pulls (`Objective::intent_stalled`: the
-        // posterior is saturated there) may have given up a boundary
-        // optimum. In the answer's region, the start of the trade-off curve
-        // toward each other task ([`Search::best_on_curve`]) is run too.
+        // Issue 33: with a mimic term, a region whose best run ends where
+        // the intent term is at least GATE but no longer pulls
+        // (`Objective::intent_stalled`: the posterior is saturated there)
+        // may have given up a boundary optimum. In every such region, the
+        // start of the trade-off curve toward each other task
+        // ([`Search::best_on_curve`]) is run too, when it starts within
+        // CURVE_SLACK of the best answer. Every region, not only the
+        // answer's: the answer may be a point that pays the mimic term to
+        // reach the intended task while the better one splits the
+        // posterior between two other tasks near `H`.
         let mut curve_runs = 0;
-        if let Some((b, found)) = best.as_ref()
-            && self.threshold.is_some()
+        let mut stalled: Vec<(usize, f64)> = region_best
+            .iter()
+            .enumerate()
+            .filter_map(|(b, r)| r.map(|(x, f)| (b, x, f)))
+            .filter(|(_, x, f)| {
+                *f > ZERO
+                    && self
+                        .obj
+                        .intent_stalled(x, self.obj.model.attribute_scale(), GATE)
+            })
+            .map(|(b, _, f)| (b, f))
+            .collect();
+        stalled.sort_by(|a, b| a.1.total_cmp(&b.1));
+        if self.threshold.is_some()
             && self.obj.mimic.is_some()
             && regions > 1
-            && found.f > ZERO
             && runs < budget
-            && self
-                .obj
-                .intent_stalled(&found.x, self.obj.model.attribute_scale(), GATE)
+            && !stalled.is_empty()
         {
-            let b = *b;
             // The curve's optimum lies where the intent residual is large
             // (the Gauss-Newton model of the intent term is poor there):
             // its runs get CURVE_ITERATIONS times the iterations.
@@ -626,21 +665,51 @@ impl Search<'_> {
                 ..*self.settings
             };
             let mut curve_runner = Runner::new(self.obj, self.bounds, &curve_settings);
-            // Every other task, intended or not: sharing the posterior
-            // with a task the operator does not intend either can lower
-            // `½ Σ (P - T)²` too (from `P = e_b`, 1, to `P = (e_b + e_c)/2`,
-            // 0.75, for an intent on a third task).
-            for c in (0..self.obj.model.task_count()).filter(|&c| c != b) {
-                let Some(z) = self.best_on_curve(&fixed, b, c) else {
-                    continue;
-                };
-                if runs >= budget {
-                    break;
-                }
-                let (at, run) = self.run_on(&mut curve_runner, &mut runs, budget, b, z)?;
-                curve_runs += 1;
-                if best.as_ref().is_none_or(|r| run.f < r.1.f) {
-                    best = Some((at, run));
+            // Toward every other task, intended or not: sharing the
+            // posterior with a task the operator does not intend either can
+            // lower `½ Σ (P - T)²` too (from `P = e_b`, 1, to `P = (e_b +
+            // e_c)/2`, 0.75, for an intent on a third task).
+            'regions: for &(b, _) in &stalled {
+                for c in (0..self.obj.model.task_count()).filter(|&c| c != b) {
+                    if runs >= budget {
+                        break 'regions;
+                    }
+                    let Some(z) = self.best_on_curve(&fixed, b, c) else {
+                        continue;
+                    };
+                    let now = best.as_ref().map_or(f64::INFINITY, |r| r.1.f);
+                    if self.obj.value(&z) > now * (1.0 + CURVE_SLACK) {
+                        continue;
+                    }
+                    // A probe of CURVE_PROBE iterations first: the objective
+                    // settles within a few (the KKT certificate takes
+                    // longer), so a run still above the best answer after
+                    // them is not continued.
+                    let probe_settings = SqpSettings {
+                        max_iterations: CURVE_PROBE,
+                        ..curve_settings
+                    };
+                    let probe =
+                        curve_runner.run(z, self.region(b).as_ref(), Some(&probe_settings))?;
+                    runs += 1;
+                    curve_runs += 1;
+                    if probe.f >= now {
+                        continue;
+                    }
+                    let (at, run) = if runs < budget {
+                        let (at, run) =
+                            self.run_on(&mut curve_runner, &mut runs, budget, b, probe.x)?;
+                        if run.f <= probe.f {
+                            (at, run)
+                        } else {
+                            (b, probe)
+                        }
+                    } else {
+                        (b, probe)
+                    };
+                    if best.as_ref().is_none_or(|r| run.f < r.1.f) {
+                        best = Some((at, run));
+                    }
                 }
             }
             runner.iterations += curve_runner.iterations;
@@ -648,10 +717,31 @@ impl Search<'_> {
             runner.runs += curve_runner.runs;
             runner.flat_runs += curve_runner.flat_runs;
         }
-        let (task, best) = best.ok_or_else(|| ControlError::InvalidSetting {
+        let (task, mut best) = best.ok_or_else(|| ControlError::InvalidSetting {
             field: "max_starts",
             reason: "no start was run".into(),
         })?;
+        // The best run did not certify its point (it reached its iteration
+        // limit, or stalled with a collapsed trust region while crawling
+        // along a curved boundary): it goes on from its end, with fresh
+        // damping and trust radius, while that lowers the objective.
+        for _ in 0..RESTARTS {
+            if runs >= budget
+                || !matches!(
+                    best.status,
+                    SolveStatus::MaxIterations | SolveStatus::Stalled
+                )
+            {
+                break;
+            }
+            let region = self.region(task);
+            let more = runner.run(best.x, region.as_ref(), None)?;
+            runs += 1;
+            if more.f >= best.f {
+                break;
+            }
+            best = more;
+        }
         let report = SolveReport {
             status: best.status,
             iterations: runner.iterations,

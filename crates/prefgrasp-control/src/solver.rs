@@ -275,8 +275,9 @@ pub struct SolveReport {
     #[serde(default)]
     pub support_task: Option<usize>,
     /// Local runs started from a trade-off curve of the hybrid program
-    /// (issue 33; `crate::search`): run when the best answer's intent term
-    /// is at least 1e-3 but saturated. 0 elsewhere.
+    /// (issue 33; `crate::search`), probes included: run from the regions
+    /// whose best run's intent term is at least 1e-3 but saturated. 0
+    /// elsewhere.
     #[serde(default)]
     pub curve_runs: usize,
     /// Wall-clock time.

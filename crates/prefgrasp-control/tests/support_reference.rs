@@ -592,14 +592,15 @@ fn run(per_task: usize, seed: u64, starts_per_region: usize, pattern: bool) -> V
 /// The name suffix of the answers whose intent makes another task certain.
 const CERTAIN: &str = "another task certain";
 
-/// Per set: at least 99.5 % of the answers within 1e-6 of the reference and
-/// none above 1e-3; for the intents that make another task certain (issue
-/// 33's pattern) at least 98.5 % within 1e-6 and no bound on the largest
-/// gap — what the search reaches today, not the issue's target (the
-/// remaining misses are optima where the posterior is split between two
-/// tasks the operator does not intend, `P ≈ (0, ½, ½)`, at which the SQP's
-/// Gauss-Newton model converges slowly; docs/benchmarks.md).
+/// Per hand and strategy, over all its answers (the inferred intents and
+/// those that make another task certain, issue 33's pattern): at least
+/// 99.5 % within 1e-6 of the reference; per set, at least 99.5 % of the
+/// inferred intents' answers (none above 1e-3) and 99 % of the certain
+/// intents' (whose largest gap is reported, not bounded: the misses left
+/// are neighbouring local optima where the posterior splits between two
+/// tasks the operator does not intend, docs/benchmarks.md).
 fn assert_close(results: &[(String, Gaps)]) {
+    let mut pooled: std::collections::BTreeMap<String, (usize, usize)> = Default::default();
     for (name, g) in results {
         let mut v = g.gaps.clone();
         v.sort_by(f64::total_cmp);
@@ -613,7 +614,7 @@ fn assert_close(results: &[(String, Gaps)]) {
             v[n - 1]
         );
         let certain = name.ends_with(CERTAIN);
-        let share = if certain { 0.985 } else { 0.995 };
+        let share = if certain { 0.99 } else { 0.995 };
         assert!(
             within as f64 >= share * n as f64,
             "{name}: only {within} of {n} within 1e-6 of the reference"
@@ -621,6 +622,20 @@ fn assert_close(results: &[(String, Gaps)]) {
         if !certain {
             assert!(v[n - 1] <= 1e-3, "{name}: gap {} above 1e-3", v[n - 1]);
         }
+        let key = name
+            .trim_end_matches(CERTAIN)
+            .trim_end_matches(", ")
+            .to_string();
+        let e = pooled.entry(key).or_default();
+        e.0 += n;
+        e.1 += within;
+    }
+    for (name, (n, within)) in pooled {
+        println!("{name}, all intents: {within} of {n} within 1e-6");
+        assert!(
+            within as f64 >= 0.995 * n as f64,
+            "{name}: only {within} of {n} answers within 1e-6 of the reference"
+        );
     }
 }
 
