@@ -85,10 +85,10 @@ pub enum GeometryError {
         /// The shapes involved.
         what: String,
     },
-    /// A mesh file (OBJ, STL) could not be parsed.
+    /// A mesh file (OBJ, STL, Collada) could not be parsed.
     #[error("cannot parse {format} mesh: {message}")]
     MeshParse {
-        /// The format tried (`OBJ`, `STL`).
+        /// The format tried (`OBJ`, `STL`, `Collada`).
         format: &'static str,
         /// What the parser reported, with the line or byte where known.
         message: String,
@@ -215,6 +215,56 @@ pub enum GeometryError {
     #[error("no solid convex hull: {reason}")]
     DegenerateHull {
         /// Why.
+        reason: String,
+    },
+    /// The convex hull computed for a set of points leaves one of them
+    /// outside, by more than [`crate::hull::HULL_TOLERANCE`] of the points'
+    /// size, even when built again on the points' principal axes: the
+    /// points are too close to a plane, a line or each other to be hulled
+    /// reliably. No hull is given rather than a wrong one.
+    #[error(
+        "no reliable convex hull: point {vertex} {value:?} is {distance:e} m outside the hull computed for the points (tolerance {tolerance:e} m); they are too near a plane, a line or each other"
+    )]
+    HullMissesVertex {
+        /// The point's index in the input (among the hull's vertices when
+        /// the hull itself is not convex).
+        vertex: usize,
+        /// Its coordinates.
+        value: [f64; 3],
+        /// How far outside the hull it is.
+        distance: f64,
+        /// The distance allowed.
+        tolerance: f64,
+    },
+    /// A link mesh vertex (after the URDF's scale) beyond
+    /// [`crate::urdf_mesh::MAX_MESH_COORDINATE`] metres on an axis: no hand
+    /// link is that large; it is a unit or a scale gone wrong, or a
+    /// corrupt file.
+    #[error(
+        "mesh file `{}`: vertex {vertex} at {value:?} m (after scale) is beyond ±{bound:e} m on an axis; check the file's unit and the URDF's scale",
+        path.display()
+    )]
+    MeshVertexOutOfRange {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The vertex's index (0-based, in the order read).
+        vertex: usize,
+        /// Its coordinates after scale (m).
+        value: [f64; 3],
+        /// The bound (m).
+        bound: f64,
+    },
+    /// Collada text the link mesh reader refuses before `mesh-loader`
+    /// parses it: geometry whose accessors, indices or counts do not fit (an accessor's `count × stride` beyond its
+    /// `<float_array>`, an index past its source, a reference to an
+    /// element that does not exist, ...); see [`crate::urdf_mesh`].
+    #[error("Collada <{element}> (line {line}): {reason}")]
+    ColladaInvalid {
+        /// The line of the element (1-based).
+        line: u32,
+        /// The element's tag.
+        element: String,
+        /// What is wrong.
         reason: String,
     },
     /// parry3d refused to build its triangle mesh (not expected after this

@@ -64,16 +64,116 @@ pub(crate) fn signed_volume(points: &[Vector], triangles: &[[u32; 3]]) -> f64 {
         / 6.0
 }
 
+/// How far outside its hull (relative to the points' size, the
+/// diagonal of their bounding box) a point may be found:
+/// [`ConvexHull::from_points`] refuses a hull that leaves a point farther
+/// out ([`GeometryError::HullMissesVertex`]).
+pub const HULL_TOLERANCE: f64 = 1e-9;
+
+fn degenerate(reason: String) -> GeometryError {
+    GeometryError::DegenerateHull { reason }
+}
+
+/// parry3d's hull of `points` (a panic inside it is an error, as a last
+/// guard: it has asserts on its own numerics).
+fn parry_hull(points: &[Vector]) -> Result<(Vec<Vector>, Vec<[u32; 3]>)> {
+    std::panic::catch_unwind(|| parry3d_f64::transformation::try_convex_hull(points))
+        .map_err(|_| degenerate("parry3d's convex hull failed on these points".into()))?
+        .map_err(|e| degenerate(format!("parry3d: {e:?}")))
+}
+
+/// parry3d's hull of `local` mapped onto the points' principal axes, each
+/// scaled to unit spread; its vertices are given back as the points of
+/// `local` they came from. An affine map keeps which points are the hull's
+/// vertices and which triangles its faces (their orientation is set again
+/// by [`ConvexHull::from_hull_mesh`]'s caller through the planes).
+fn whitened_hull(local: &[Vector], diameter: f64) -> Result<(Vec<Vector>, Vec<[u32; 3]>)> {
+    let (mean, cov) = parry3d_f64::utils::center_cov(local);
+    let eigen = parry3d_f64::utils::SymmetricEigen3::new(cov);
+    let axes = [
+        eigen.eigenvectors.x_axis,
+        eigen.eigenvectors.y_axis,
+        eigen.eigenvectors.z_axis,
+    ];
+    let mut scaled = [Vector::ZERO; 3];
+    for (axis, out) in axes.iter().zip(&mut scaled) {
+        let length = axis.length();
+        if !(length > 0.5 && length.is_finite()) {
+            return Err(degenerate("no principal axes".into()));
+        }
+        let axis = *axis / length;
+        let spread = (local
+            .iter()
+            .map(|p| (axis.dot(*p - mean)).powi(2))
+            .sum::<f64>()
+            / local.len() as f64)
+            .sqrt();
+        if spread.is_nan() || spread <= 1e-12 * diameter {
+            return Err(degenerate(format!(
+                "the points spread {spread:e} m along an axis: flat"
+            )));
+        }
+        *out = axis / spread;
+    }
+    let white: Vec<Vector> = local
+        .iter()
+        .map(|p| {
+            let q = *p - mean;
+            Vector::new(scaled[0].dot(q), scaled[1].dot(q), scaled[2].dot(q))
+        })
+        .collect();
+    let back: std::collections::HashMap<[u64; 3], usize> = white
+        .iter()
+        .enumerate()
+        .map(|(i, w)| (w.to_array().map(f64::to_bits), i))
+        .collect();
+    let (verts, tris) = parry_hull(&white)?;
+    let verts = verts
+        .iter()
+        .map(|w| {
+            back.get(&w.to_array().map(f64::to_bits))
+                .map(|&i| local[i])
+                .ok_or_else(|| degenerate("parry3d's hull moved a vertex".into()))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    // outward in the input's frame (the map may mirror)
+    let centre = verts.iter().copied().sum::<Vector>() / verts.len().max(1) as f64;
+    let tris = tris
+        .into_iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| verts.get(i as usize).copied().unwrap_or(centre) - centre);
+            if (b - a).cross(c - a).dot(a) < 0.0 {
+                [t[0], t[2], t[1]]
+            } else {
+                t
+            }
+        })
+        .collect();
+    Ok((verts, tris))
+}
+
 impl ConvexHull {
     /// The convex hull of `points` (at least four, not all in a plane),
     /// built around their hull's vertex mean: returns the hull in that
     /// frame and the mean (add it to the hull's points to get the input's
     /// frame back).
     ///
+    /// The hull is checked before it is returned: every point must be
+    /// inside it to [`HULL_TOLERANCE`] of the points' size (the diagonal of
+    /// their bounding box). parry3d's hull can miss points of
+    /// near-degenerate input (a sliver, a nearly flat cloud: its
+    /// tolerances are absolute, after scaling the points into a unit box);
+    /// such a hull is built again from the points mapped onto their
+    /// principal axes, each scaled to unit spread (an affine map keeps the
+    /// hull's vertices and faces, and the slivers are gone), its vertices
+    /// taken back as the input points they came from, and checked again.
+    ///
     /// # Errors
     /// [`GeometryError::NonFiniteVertex`] for a NaN or infinite point;
     /// [`GeometryError::DegenerateHull`] for fewer than four points, points
-    /// on a plane, a line or a point, or a hull parry3d cannot build.
+    /// on a plane, a line or a point, or a hull parry3d cannot build;
+    /// [`GeometryError::HullMissesVertex`] when neither hull holds every
+    /// point (never a hull that leaves a point out).
     pub fn from_points(points: &[Vector]) -> Result<(Self, Vector)> {
         if let Some((vertex, p)) = points.iter().enumerate().find(|(_, p)| !p.is_finite()) {
             return Err(GeometryError::NonFiniteVertex {
@@ -82,7 +182,6 @@ impl ConvexHull {
                 value: p.to_array(),
             });
         }
-        let degenerate = |reason: String| GeometryError::DegenerateHull { reason };
         if points.len() < 4 {
             return Err(degenerate(format!(
                 "{} points; a solid needs at least 4",
@@ -98,8 +197,34 @@ impl ConvexHull {
         // translate first, so that the hull is computed near the origin
         let mid = 0.5 * (lo + hi);
         let local: Vec<Vector> = points.iter().map(|p| *p - mid).collect();
-        let (verts, tris) = parry3d_f64::transformation::try_convex_hull(&local)
-            .map_err(|e| degenerate(format!("parry3d: {e:?}")))?;
+        let first = parry_hull(&local)
+            .and_then(|(verts, tris)| Self::from_hull_mesh(verts, tris, diameter, false))
+            .and_then(|(hull, centre)| hull.check_holds(&local, centre, diameter, points));
+        let err = match first {
+            Ok((hull, centre)) => return Ok((hull, mid + centre)),
+            Err(e) => e,
+        };
+        // the points on their principal axes at unit spread; an error
+        // there leaves the first attempt's error
+        match whitened_hull(&local, diameter)
+            .and_then(|(verts, tris)| Self::from_hull_mesh(verts, tris, diameter, true))
+            .and_then(|(hull, centre)| hull.check_holds(&local, centre, diameter, points))
+        {
+            Ok((hull, centre)) => Ok((hull, mid + centre)),
+            Err(_) => Err(err),
+        }
+    }
+
+    /// The hull of a convex mesh (parry3d's output: vertices and
+    /// triangles) in the frame of its vertex mean, and that mean.
+    /// `strict`: no fallback to parry3d's own hull for the polyhedron
+    /// (the second attempt, whose input parry3d's hull already failed).
+    fn from_hull_mesh(
+        verts: Vec<Vector>,
+        tris: Vec<[u32; 3]>,
+        diameter: f64,
+        strict: bool,
+    ) -> Result<(Self, Vector)> {
         if verts.len() < 4 || tris.len() < 4 {
             return Err(degenerate(format!(
                 "the hull has {} vertices and {} triangles: the points are on a plane or a line",
@@ -111,8 +236,12 @@ impl ConvexHull {
         let pts: Vec<Vector> = verts.iter().map(|v| *v - centre).collect();
         let mut triangles = Vec::with_capacity(tris.len());
         let mut planes = Vec::with_capacity(tris.len());
-        let polyhedron = ConvexPolyhedron::from_convex_mesh(pts.clone(), &tris)
-            .or_else(|| ConvexPolyhedron::from_convex_hull(&pts));
+        let polyhedron = ConvexPolyhedron::from_convex_mesh(pts.clone(), &tris);
+        let polyhedron = if strict {
+            polyhedron
+        } else {
+            polyhedron.or_else(|| ConvexPolyhedron::from_convex_hull(&pts))
+        };
         for t in tris {
             let [a, b, c] = t.map(|i| pts[i as usize]);
             let n = (b - a).cross(c - a);
@@ -153,8 +282,96 @@ impl ConvexHull {
                 radius,
                 volume,
             },
-            mid + centre,
+            centre,
         ))
+    }
+
+    /// The hull if it holds every point of `local` (the input less its
+    /// bounding box's centre; `input` for the error) to
+    /// [`HULL_TOLERANCE`] `× diameter`. A point that is not one of the
+    /// hull's vertices is checked against every face plane, then, when it
+    /// is above one by more than rounding, against parry3d's polyhedron
+    /// (the shape the contact queries use); the hull's own vertices are
+    /// checked by the hull's local convexity: at every edge, the far
+    /// vertex of each neighbouring face is below the face's plane.
+    fn check_holds(
+        self,
+        local: &[Vector],
+        centre: Vector,
+        diameter: f64,
+        input: &[Vector],
+    ) -> Result<(Self, Vector)> {
+        let tolerance = HULL_TOLERANCE * diameter;
+        let rounding = 1e-12 * diameter;
+        let key = |p: Vector| p.to_array().map(f64::to_bits);
+        let mut seen: std::collections::HashSet<[u64; 3]> =
+            self.points.iter().map(|p| key(*p)).collect();
+        for (vertex, p) in local.iter().enumerate() {
+            let q = *p - centre;
+            if !seen.insert(key(q)) {
+                // a hull vertex, or a point already checked
+                continue;
+            }
+            let (above, _) = self.plane_distance(q);
+            let distance = if above <= rounding || above > tolerance {
+                above
+            } else {
+                above.max(self.polyhedron.distance_to_local_point(q, true))
+            };
+            if distance > tolerance || distance.is_nan() {
+                return Err(GeometryError::HullMissesVertex {
+                    vertex,
+                    value: input[vertex].to_array(),
+                    distance,
+                    tolerance,
+                });
+            }
+        }
+        // local convexity: each face's neighbours across its edges
+        let mut faces_of_edge: std::collections::HashMap<(u32, u32), Vec<usize>> =
+            std::collections::HashMap::with_capacity(3 * self.triangles.len());
+        for (f, t) in self.triangles.iter().enumerate() {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                faces_of_edge
+                    .entry((a.min(b), a.max(b)))
+                    .or_default()
+                    .push(f);
+            }
+        }
+        for faces in faces_of_edge.values() {
+            for &f in faces {
+                let (n, d) = self.planes[f];
+                for &g in faces {
+                    for &v in &self.triangles[g] {
+                        let above = n.dot(self.points[v as usize]) - d;
+                        if above > tolerance || above.is_nan() {
+                            return Err(GeometryError::HullMissesVertex {
+                                vertex: v as usize,
+                                value: (self.points[v as usize] + centre).to_array(),
+                                distance: above,
+                                tolerance,
+                            });
+                        }
+                    }
+                }
+            }
+        }
+        // the polyhedron (contacts) holds the hull's own vertices too
+        if self.polyhedron.points().len() != self.points.len() {
+            for (vertex, q) in self.points.iter().enumerate() {
+                let d = self.polyhedron.distance_to_local_point(*q, true);
+                if d > tolerance {
+                    return Err(GeometryError::HullMissesVertex {
+                        vertex,
+                        value: (*q + centre).to_array(),
+                        distance: d,
+                        tolerance,
+                    });
+                }
+            }
+        }
+        Ok((self, centre))
     }
 
     /// The hull, shared for the rest of the process (see the
@@ -258,5 +475,86 @@ impl ConvexHull {
         } else {
             self.polyhedron.distance_to_local_point(p, true)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The points of the link_mesh_obj fuzz input (issue 35): a base of
+    /// 1-2 m in y = 0 under an apex 1017 m away.
+    fn sliver() -> Vec<Vector> {
+        [
+            [1.0, 0.0, 0.0],
+            [1.0, 0.0, 1.0],
+            [0.0, 0.0, 1.0],
+            [0.0, 1017.0, 8.0],
+            [2.0, 0.0, 0.0],
+        ]
+        .map(Vector::from_array)
+        .to_vec()
+    }
+
+    #[test]
+    fn parry3d_alone_misses_a_sliver_vertex_and_the_check_catches_it() {
+        let points = sliver();
+        let diameter = (Vector::new(2.0, 1017.0, 8.0) - Vector::ZERO).length();
+        let (verts, tris) = parry_hull(&points).expect("parry3d gives a hull");
+        let (hull, centre) =
+            ConvexHull::from_hull_mesh(verts, tris, diameter, false).expect("a solid");
+        match hull.check_holds(&points, centre, diameter, &points) {
+            Err(GeometryError::HullMissesVertex {
+                vertex, distance, ..
+            }) => {
+                assert_eq!(vertex, 1, "the corner (1, 0, 1)");
+                // 0.447 m: about 1/√5, its distance to the base edge (2, 0, 0)-(0, 0, 1)
+                assert!((distance - 0.447).abs() < 1e-3, "{distance}");
+            }
+            other => panic!("expected the miss, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn the_principal_axes_retry_gives_the_sliver_its_exact_hull() {
+        let points = sliver();
+        let (hull, centre) = ConvexHull::from_points(&points).expect("a hull");
+        // every point is a vertex of this hull, given back exactly
+        assert_eq!(hull.points().len(), 5);
+        for p in &points {
+            assert!(
+                hull.points().iter().any(|q| *q + centre == *p),
+                "{p:?} is a vertex"
+            );
+            assert!(hull.signed_distance(*p - centre) <= 1e-9);
+        }
+        // the pyramid's volume: base area × height / 3 (apex height 1017)
+        let base = 0.5 * 1.0 + 0.5 * 1.0; // (1,0,0) (2,0,0) (1,0,1) (0,0,1)
+        approx::assert_relative_eq!(hull.volume(), base * 1017.0 / 3.0, max_relative = 1e-9);
+    }
+
+    #[test]
+    fn a_box_takes_the_first_attempt_unchanged() {
+        // the ordinary path: the same hull as parry3d's, no retry
+        let points: Vec<Vector> = (0..8)
+            .map(|i| {
+                Vector::new(
+                    (i & 1) as f64,
+                    ((i >> 1) & 1) as f64,
+                    2.0 * ((i >> 2) & 1) as f64,
+                )
+            })
+            .collect();
+        let (hull, centre) = ConvexHull::from_points(&points).expect("a box");
+        let (verts, _) = parry_hull(
+            &points
+                .iter()
+                .map(|p| *p - Vector::new(0.5, 0.5, 1.0))
+                .collect::<Vec<_>>(),
+        )
+        .expect("parry3d");
+        assert_eq!(hull.points().len(), verts.len());
+        approx::assert_relative_eq!(hull.volume(), 2.0, max_relative = 1e-12);
+        assert_eq!(centre, Vector::new(0.5, 0.5, 1.0));
     }
 }

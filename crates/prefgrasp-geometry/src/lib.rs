@@ -1,6 +1,8 @@
 #![doc = include_str!("../README.md")]
 
 pub mod clearance;
+#[cfg(feature = "mesh-files")]
+mod collada_check;
 pub mod cup;
 mod distance_grid;
 pub mod error;

@@ -60,6 +60,13 @@ use crate::hull::{ConvexHull, signed_volume};
 /// package (as ROS's `ROS_PACKAGE_PATH`).
 pub const PACKAGE_PATH_VAR: &str = "PREFGRASP_PACKAGE_PATH";
 
+/// The largest coordinate (m, after the URDF's scale, on any axis) a
+/// link mesh vertex may have: a hand is well under a metre, so a vertex a
+/// thousand kilometres out is a unit or scale gone wrong or a corrupt
+/// file, and coordinates that large lose the precision a hull needs.
+/// [`make_convex`] refuses such a mesh ([`GeometryError::MeshVertexOutOfRange`]).
+pub const MAX_MESH_COORDINATE: f64 = 1e6;
+
 /// What a link's mesh collision elements become ([`crate::ShapeSettings::mesh_mode`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -292,6 +299,8 @@ impl MeshData {
 /// Reads mesh bytes of a format.
 ///
 /// # Errors
+/// [`GeometryError::ColladaInvalid`] for Collada text refused before it is
+/// parsed (see the [module docs](self));
 /// [`GeometryError::MeshParse`] for bytes `mesh-loader` cannot read;
 /// [`GeometryError::EmptyMesh`] for a file without triangles;
 /// [`GeometryError::NonFiniteVertex`] for a NaN or infinite vertex;
@@ -302,9 +311,15 @@ pub fn parse_mesh(bytes: &[u8], format: MeshFormat) -> Result<MeshData> {
         format: format.name(),
         message: e.to_string(),
     };
-    // mesh-loader 0.1 can panic on malformed input (its fuzz target found
-    // a Collada accessor check that does): a caller's bad file must be an
-    // error, not a panic, so a panic in the parser is caught and named
+    if format == MeshFormat::Collada {
+        // mesh-loader's Collada reader panics, aborts or hangs on some
+        // malformed documents: those are refused first, named
+        crate::collada_check::check(bytes)?;
+    }
+    // mesh-loader 0.1 can panic on malformed input (the link_mesh_dae fuzz
+    // target found a Collada accessor check that does; collada_check now
+    // refuses what reaches it): a panic left in the parser is still caught
+    // and named, as a last guard
     let parsed = std::panic::catch_unwind(|| match format {
         MeshFormat::Obj => mesh_loader::obj::from_slice(bytes, None, |_| {
             Err::<Vec<u8>, _>(std::io::Error::other("materials are not read"))
@@ -471,13 +486,34 @@ pub fn load_link_mesh(
 /// The convex pieces of `data` (already scaled), as `settings` asks.
 ///
 /// # Errors
-/// [`GeometryError::DegenerateLinkMesh`] naming `path`.
+/// [`GeometryError::NonFiniteVertex`] for a NaN or infinite vertex;
+/// [`GeometryError::MeshVertexOutOfRange`] for a vertex beyond
+/// [`MAX_MESH_COORDINATE`] on an axis; [`GeometryError::DegenerateLinkMesh`]
+/// naming `path` for a mesh with no solid hull, or one whose hull cannot be
+/// built to hold every vertex (see [`ConvexHull::from_points`]).
 pub fn make_convex(
     path: &Path,
     data: &MeshData,
     settings: impl Into<ConvexSettings>,
 ) -> Result<LinkMesh> {
     let settings = settings.into();
+    for (vertex, v) in data.vertices.iter().enumerate() {
+        if !v.is_finite() {
+            return Err(GeometryError::NonFiniteVertex {
+                vertex,
+                line: None,
+                value: v.to_array(),
+            });
+        }
+        if v.abs().max_element() > MAX_MESH_COORDINATE {
+            return Err(GeometryError::MeshVertexOutOfRange {
+                path: path.to_path_buf(),
+                vertex,
+                value: v.to_array(),
+                bound: MAX_MESH_COORDINATE,
+            });
+        }
+    }
     let degenerate = |e: GeometryError| GeometryError::DegenerateLinkMesh {
         path: path.to_path_buf(),
         reason: e.to_string(),

@@ -878,15 +878,13 @@ fn a_box_hull_renders_clears_and_touches_the_cup_as_the_box_does() {
 #[test]
 fn a_collada_file_that_made_the_parser_panic_is_a_named_error() {
     // found by the link_mesh_dae fuzz target (issue 35): mesh-loader's
-    // accessor check panics on it; the loader must answer with an error
+    // accessor check panics on it; it is refused before mesh-loader reads
+    // it (no panic to catch: a panic here fails the test)
     let bytes = include_bytes!("data/fuzz_collada_panic.dae");
-    let hook = std::panic::take_hook();
-    // the caught panic would print its message; keep the test output quiet
-    std::panic::set_hook(Box::new(|_| {}));
-    let r = parse_mesh(bytes, MeshFormat::Collada);
-    std::panic::set_hook(hook);
-    match r {
-        Err(GeometryError::MeshParse { format, .. }) => assert_eq!(format, "Collada"),
-        other => panic!("expected a parse error, got {other:?}"),
+    match parse_mesh(bytes, MeshFormat::Collada) {
+        Err(GeometryError::ColladaInvalid { line, element, .. }) => {
+            assert_eq!((line, element.as_str()), (6, "accessor"));
+        }
+        other => panic!("expected ColladaInvalid, got {other:?}"),
     }
 }
