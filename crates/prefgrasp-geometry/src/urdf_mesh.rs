@@ -28,11 +28,32 @@
 //! are not read (an OBJ's `mtllib` is never opened). Positions are read
 //! as `f32` by `mesh-loader`, then widened.
 //!
+//! Collada text is checked before `mesh-loader` reads it: its reader
+//! (0.1.13) panics, aborts or hangs on some malformed documents (an
+//! accessor longer than its `<float_array>`, an index past its source, a
+//! `VERTEX` input naming another mesh's `<vertices>`, a non-empty
+//! `<Name_array>`, ...). Such a document is
+//! [`GeometryError::ColladaInvalid`], naming the element and its line, and
+//! never reaches `mesh-loader`; text that is not XML is
+//! [`GeometryError::MeshParse`]. A panic left inside `mesh-loader` is
+//! still caught and named [`GeometryError::MeshParse`], as a last guard.
+//!
+//! # Bounds
+//!
+//! Every vertex, after the URDF's scale, must be within
+//! ±[`MAX_MESH_COORDINATE`] (1e6 m) on each axis
+//! ([`GeometryError::MeshVertexOutOfRange`]) and finite
+//! ([`GeometryError::NonFiniteVertex`]), checked by [`make_convex`].
+//!
 //! # The shapes it becomes
 //!
 //! [`MeshMode::Hull`] (the default): the convex hull of the mesh's
 //! vertices, one [`crate::Primitive::Hull`]. It contains the mesh: contacts are
-//! conservative, by the hull's overfill. [`MeshMode::Decompose`]: the hull
+//! conservative, by the hull's overfill. Every vertex is checked to be
+//! inside it, to [`crate::hull::HULL_TOLERANCE`] of the vertices' size
+//! ([`ConvexHull::from_points`], which builds a sliver's hull again on its
+//! principal axes when parry3d's misses a vertex); a mesh no hull can be
+//! built to hold is [`GeometryError::DegenerateLinkMesh`]. [`MeshMode::Decompose`]: the hull
 //! where its volume exceeds the mesh's by at most
 //! [`crate::ShapeSettings::hull_overfill`] (relative), else parry3d's V-HACD
 //! convex decomposition at [`crate::ShapeSettings::decomposition_resolution`]
