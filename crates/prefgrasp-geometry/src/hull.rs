@@ -136,19 +136,16 @@ fn whitened_hull(local: &[Vector], diameter: f64) -> Result<(Vec<Vector>, Vec<[u
                 .ok_or_else(|| degenerate("parry3d's hull moved a vertex".into()))
         })
         .collect::<Result<Vec<_>>>()?;
-    // outward in the input's frame (the map may mirror)
-    let centre = verts.iter().copied().sum::<Vector>() / verts.len().max(1) as f64;
-    let tris = tris
-        .into_iter()
-        .map(|t| {
-            let [a, b, c] = t.map(|i| verts.get(i as usize).copied().unwrap_or(centre) - centre);
-            if (b - a).cross(c - a).dot(a) < 0.0 {
-                [t[0], t[2], t[1]]
-            } else {
-                t
-            }
-        })
-        .collect();
+    // outward in the input's frame: the map mirrors when its determinant
+    // is negative, and then every triangle turns (all of them, never one
+    // by one: a sliver's own orientation is rounding, and parry3d's
+    // polyhedron asserts on a mesh whose triangles disagree)
+    let mirrored = scaled[0].dot(scaled[1].cross(scaled[2])) < 0.0;
+    let tris = if mirrored {
+        tris.into_iter().map(|t| [t[0], t[2], t[1]]).collect()
+    } else {
+        tris
+    };
     Ok((verts, tris))
 }
 

@@ -375,3 +375,27 @@ fn slivers_and_nearly_flat_meshes_get_a_hull_that_holds_every_vertex_or_an_error
     // the slabs 1 mm thick and every case with an apex are solids
     assert!(built >= cases / 2, "{built} of {cases} built");
 }
+
+#[test]
+fn the_second_runs_slivers_get_hulls_without_a_panic() {
+    // found by the first 60 s runs after the retry on the principal axes:
+    // a sliver OBJ (a base in y = 0 under a vertex 43 km up) and an STL of
+    // denormal and ~97 m coordinates; the retry turned its triangles one
+    // by one, by rounding, and parry3d's polyhedron asserted
+    // (convex_polyhedron.rs:527) on the disagreeing orientations
+    for (name, bytes, format) in [
+        (
+            "fuzz_obj_mirrored_retry.obj",
+            &include_bytes!("data/fuzz_obj_mirrored_retry.obj")[..],
+            MeshFormat::Obj,
+        ),
+        (
+            "fuzz_stl_mirrored_retry.stl",
+            &include_bytes!("data/fuzz_stl_mirrored_retry.stl")[..],
+            MeshFormat::Stl,
+        ),
+    ] {
+        let mesh = parse_mesh(bytes, format).expect("mesh-loader reads it");
+        assert_hull_holds_every_vertex(&mesh, name).expect("a hull that holds every vertex");
+    }
+}
