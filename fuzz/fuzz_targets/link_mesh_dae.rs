@@ -1,4 +1,3 @@
-// Not registered in Cargo.toml yet (see there): it finds crashes.
 //! Collada bytes -> a link mesh and its convex hull (see link_mesh.rs).
 #![no_main]
 
