@@ -31,6 +31,9 @@ pub struct ConvexHull {
     polyhedron: ConvexPolyhedron,
     radius: f64,
     volume: f64,
+    /// [`HULL_TOLERANCE`] times the points' size: a point above a face
+    /// plane by no more than this is on the surface.
+    tolerance: f64,
 }
 
 impl std::fmt::Debug for ConvexHull {
@@ -278,6 +281,7 @@ impl ConvexHull {
                 polyhedron,
                 radius,
                 volume,
+                tolerance: HULL_TOLERANCE * diameter,
             },
             centre,
         ))
@@ -464,10 +468,14 @@ impl ConvexHull {
 
     /// The exact signed distance from `p` to the surface, negative inside:
     /// inside, the distance to the nearest face plane (exact for a convex
-    /// solid); outside, parry3d's distance to the polyhedron.
+    /// solid); outside, parry3d's distance to the polyhedron. A point above
+    /// a face plane by at most [`HULL_TOLERANCE`] of the hull's size (a
+    /// vertex, to rounding) is on the surface: its distance is that of the
+    /// plane, not GJK's, which on a thin hull can be off by a fraction of
+    /// its size (the link_mesh_stl fuzz target found 5e-3 of it).
     pub fn signed_distance(&self, p: Vector) -> f64 {
         let (inside, _) = self.plane_distance(p);
-        if inside <= 0.0 {
+        if inside <= self.tolerance {
             inside
         } else {
             self.polyhedron.distance_to_local_point(p, true)

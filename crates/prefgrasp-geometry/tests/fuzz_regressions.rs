@@ -399,3 +399,15 @@ fn the_second_runs_slivers_get_hulls_without_a_panic() {
         assert_hull_holds_every_vertex(&mesh, name).expect("a hull that holds every vertex");
     }
 }
+
+#[test]
+fn a_thin_hulls_own_vertex_is_on_its_surface() {
+    // found by the second 60 s link_mesh_stl run: a tetrahedron 0.2 mm
+    // long and 2.6 µm thin; its vertex (6.4e-10, 6.4e-10, 2.6e-6) is above
+    // a face plane by rounding, and parry3d's GJK put it 6.5e-7 m outside
+    // the polyhedron (5e-3 of the hull's size)
+    let bytes = include_bytes!("data/fuzz_stl_polyhedron_gap.stl");
+    let mesh = parse_mesh(bytes, MeshFormat::Stl).expect("mesh-loader reads it");
+    assert_hull_holds_every_vertex(&mesh, "fuzz_stl_polyhedron_gap.stl")
+        .expect("a hull that holds every vertex");
+}
