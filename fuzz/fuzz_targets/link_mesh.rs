@@ -1,13 +1,12 @@
 #![allow(dead_code)]
 //! Shared check of the link-mesh targets (`link_mesh_obj`, `link_mesh_stl`,
 //! `link_mesh_dae`): bytes of one format -> `parse_mesh` -> its convex
-//! hull. What parses has finite vertices, in-range indices and at least one
-//! triangle; a hull, when one is built, has a positive volume and contains
+//! hull (`mesh_hull`, as `make_convex` builds it). What parses has finite
+//! vertices, in-range indices and at least one triangle; a hull, when one is built, has a positive volume and contains
 //! every vertex of the mesh (to rounding), and answers a ray cast and a
 //! signed distance.
 
-use prefgrasp::geometry::urdf_mesh::{MeshFormat, make_convex, parse_mesh};
-use prefgrasp::geometry::{Primitive, ShapeSettings};
+use prefgrasp::geometry::urdf_mesh::{MeshFormat, mesh_hull, parse_mesh};
 use prefgrasp::kinematics::Vector;
 
 pub fn check(data: &[u8], format: MeshFormat) {
@@ -25,34 +24,29 @@ pub fn check(data: &[u8], format: MeshFormat) {
     );
     assert!(!mesh.triangles.is_empty(), "at least one triangle");
     let _ = mesh.closed_volume();
-    let Ok(convex) = make_convex(
-        std::path::Path::new("fuzz"),
-        &mesh,
-        &ShapeSettings::default(),
-    ) else {
+    // mesh_hull: make_convex's hull (Hull mode), owned; make_convex leaks
+    // its hulls (`&'static`, cached per file by load_link_mesh), which a
+    // million calls would grow past the 512 MiB limit
+    let Ok((hull, offset)) = mesh_hull(std::path::Path::new("fuzz"), &mesh) else {
         return;
     };
-    assert_eq!(convex.pieces.len(), 1, "one hull");
-    let piece = convex.pieces[0];
-    let hull = piece.hull;
     assert!(
         hull.volume() > 0.0,
         "positive volume, got {}",
         hull.volume()
     );
     let scale = hull.bounding_radius().max(1e-300);
-    let prim = Primitive::Hull { hull };
     for v in &mesh.vertices {
-        let d = prim.signed_distance_local(*v - piece.offset);
+        let d = hull.signed_distance(*v - offset);
         assert!(d <= 1e-6 * scale, "vertex {v:?} outside its hull by {d}");
     }
     let probe = Vector::X * (2.0 * scale + 1.0);
     assert_eq!(
-        prim.cast_local(Vector::ZERO, Vector::X),
+        hull.cast(Vector::ZERO, Vector::X),
         Some(0.0),
         "the centre is inside"
     );
-    if let Some(t) = prim.cast_local(probe, -Vector::X) {
+    if let Some(t) = hull.cast(probe, -Vector::X) {
         assert!(t >= 0.0, "a forward hit, got {t}");
     }
 }

@@ -504,7 +504,12 @@ pub fn load_link_mesh(
     Ok(loaded)
 }
 
-/// The convex pieces of `data` (already scaled), as `settings` asks.
+/// The convex hull of `data`'s vertices (already scaled), after the
+/// bounds of the [module docs](self), and where its frame is (as
+/// [`ConvexHull::from_points`]): what [`make_convex`] builds in
+/// [`MeshMode::Hull`], before it leaks the hull (`&'static`, see
+/// [`ConvexHull::leak`]). This one is owned and freed when dropped (the
+/// fuzz targets call it a million times).
 ///
 /// # Errors
 /// [`GeometryError::NonFiniteVertex`] for a NaN or infinite vertex;
@@ -512,12 +517,7 @@ pub fn load_link_mesh(
 /// [`MAX_MESH_COORDINATE`] on an axis; [`GeometryError::DegenerateLinkMesh`]
 /// naming `path` for a mesh with no solid hull, or one whose hull cannot be
 /// built to hold every vertex (see [`ConvexHull::from_points`]).
-pub fn make_convex(
-    path: &Path,
-    data: &MeshData,
-    settings: impl Into<ConvexSettings>,
-) -> Result<LinkMesh> {
-    let settings = settings.into();
+pub fn mesh_hull(path: &Path, data: &MeshData) -> Result<(ConvexHull, Vector)> {
     for (vertex, v) in data.vertices.iter().enumerate() {
         if !v.is_finite() {
             return Err(GeometryError::NonFiniteVertex {
@@ -535,11 +535,23 @@ pub fn make_convex(
             });
         }
     }
-    let degenerate = |e: GeometryError| GeometryError::DegenerateLinkMesh {
+    ConvexHull::from_points(&data.vertices).map_err(|e| GeometryError::DegenerateLinkMesh {
         path: path.to_path_buf(),
         reason: e.to_string(),
-    };
-    let (hull, offset) = ConvexHull::from_points(&data.vertices).map_err(degenerate)?;
+    })
+}
+
+/// The convex pieces of `data` (already scaled), as `settings` asks.
+///
+/// # Errors
+/// The errors of [`mesh_hull`].
+pub fn make_convex(
+    path: &Path,
+    data: &MeshData,
+    settings: impl Into<ConvexSettings>,
+) -> Result<LinkMesh> {
+    let settings = settings.into();
+    let (hull, offset) = mesh_hull(path, data)?;
     let mesh_volume = data.closed_volume().filter(|v| *v > 0.0);
     let hull_overfill = mesh_volume.map(|m| hull.volume() / m - 1.0);
     let decompose = settings.mode == MeshMode::Decompose
