@@ -26,8 +26,8 @@ pub use model_file::{
 };
 pub use operator::{OPERATOR_PROFILE_VERSION, OperatorProfile, RECENT_COMMANDS};
 pub use policy::{
-    AvoidLeastPreferred, Decision, Hysteresis, HysteresisConfig, MostPreferred, Policy,
-    PolicyInput, RankedStrategy,
+    AvoidLeastPreferred, Decision, Hysteresis, HysteresisConfig, MostPreferred,
+    MostPreferredHolding, Policy, PolicyInput, RankedStrategy,
 };
 
 use crate::control::prelude::{
@@ -139,6 +139,9 @@ pub struct Assistant {
     warm: Vec<Option<GraspAttributes>>,
     /// Each strategy's last settle, what its next one reuses.
     settled: Vec<SettleMemory>,
+    /// Each strategy's last executed proposal, reused when its next plan
+    /// is the same to the bit ([`CommandStage::run_reusing`]).
+    last_executed: Vec<Option<ExecutedProposal>>,
     operator: operator::OperatorState,
     execution: ExecutionSettings,
     parallel: bool,
@@ -241,7 +244,9 @@ impl AssistantBuilder {
         self.model = Some(model);
         self
     }
-    /// Sets the policy (default: [`MostPreferred`]).
+    /// Sets the policy (default: [`MostPreferredHolding`], the most
+    /// preferred proposal among those whose executed grasp is in force
+    /// closure; [`MostPreferred`] is the paper's).
     pub fn policy(mut self, policy: Box<dyn Policy>) -> Self {
         self.policy = policy;
         self
@@ -354,6 +359,7 @@ impl AssistantBuilder {
             intent_model,
             warm: vec![None; strategies.len()],
             settled: vec![SettleMemory::new(); strategies.len()],
+            last_executed: vec![None; strategies.len()],
             strategies,
             layer,
             model,
@@ -468,7 +474,7 @@ impl std::fmt::Debug for AssistantBuilder {
 impl Assistant {
     /// A builder for `robot` with every default: the built-in human hand,
     /// strategies, features, intent model, the shipped model and
-    /// [`MostPreferred`].
+    /// [`MostPreferredHolding`].
     pub fn builder(robot: Hand) -> AssistantBuilder {
         AssistantBuilder {
             robot,
@@ -479,7 +485,7 @@ impl Assistant {
             layer: None,
             intent_model: None,
             model: None,
-            policy: Box::new(MostPreferred),
+            policy: Box::new(MostPreferredHolding),
             image_side: 32,
             search: None,
             execution: None,
@@ -550,6 +556,7 @@ impl Assistant {
         self.settled
             .iter_mut()
             .for_each(|w| *w = SettleMemory::new());
+        self.last_executed.iter_mut().for_each(|e| *e = None);
         self.policy.reset();
     }
 
@@ -600,11 +607,12 @@ impl Assistant {
         );
         let stage = |k: usize| -> Result<StageOutcome> {
             stages
-                .run(
+                .run_reusing(
                     self.strategies[k].as_ref(),
                     k,
                     self.warm[k].as_ref(),
                     Some(&self.settled[k]),
+                    self.last_executed[k].as_ref(),
                 )
                 .map_err(AssistError::from_stage)
         };
@@ -658,6 +666,7 @@ impl Assistant {
             ranking: &ranked,
             proposals: &proposals,
             intent: &intent,
+            executed: &executed,
         });
         let chosen = decision.chosen.min(proposals.len() - 1);
         let held_against = decision.held_against.filter(|&h| h < proposals.len());
@@ -671,6 +680,11 @@ impl Assistant {
         }
         for (w, m) in self.settled.iter_mut().zip(memories) {
             *w = m;
+        }
+        if executed.len() == self.last_executed.len() {
+            for (w, e) in self.last_executed.iter_mut().zip(&executed) {
+                *w = Some(e.clone());
+            }
         }
         if helpers.is_some() {
             // side by side paid if the stages took clearly less than they
