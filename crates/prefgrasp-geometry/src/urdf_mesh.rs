@@ -28,11 +28,32 @@
 //! are not read (an OBJ's `mtllib` is never opened). Positions are read
 //! as `f32` by `mesh-loader`, then widened.
 //!
+//! Collada text is checked before `mesh-loader` reads it: its reader
+//! (0.1.13) panics, aborts or hangs on some malformed documents (an
+//! accessor longer than its `<float_array>`, an index past its source, a
+//! `VERTEX` input naming another mesh's `<vertices>`, a non-empty
+//! `<Name_array>`, ...). Such a document is
+//! [`GeometryError::ColladaInvalid`], naming the element and its line, and
+//! never reaches `mesh-loader`; text that is not XML is
+//! [`GeometryError::MeshParse`]. A panic left inside `mesh-loader` is
+//! still caught and named [`GeometryError::MeshParse`], as a last guard.
+//!
+//! # Bounds
+//!
+//! Every vertex, after the URDF's scale, must be within
+//! ±[`MAX_MESH_COORDINATE`] (1e6 m) on each axis
+//! ([`GeometryError::MeshVertexOutOfRange`]) and finite
+//! ([`GeometryError::NonFiniteVertex`]), checked by [`make_convex`].
+//!
 //! # The shapes it becomes
 //!
 //! [`MeshMode::Hull`] (the default): the convex hull of the mesh's
 //! vertices, one [`crate::Primitive::Hull`]. It contains the mesh: contacts are
-//! conservative, by the hull's overfill. [`MeshMode::Decompose`]: the hull
+//! conservative, by the hull's overfill. Every vertex is checked to be
+//! inside it, to [`crate::hull::HULL_TOLERANCE`] of the vertices' size
+//! ([`ConvexHull::from_points`], which builds a sliver's hull again on its
+//! principal axes when parry3d's misses a vertex); a mesh no hull can be
+//! built to hold is [`GeometryError::DegenerateLinkMesh`]. [`MeshMode::Decompose`]: the hull
 //! where its volume exceeds the mesh's by at most
 //! [`crate::ShapeSettings::hull_overfill`] (relative), else parry3d's V-HACD
 //! convex decomposition at [`crate::ShapeSettings::decomposition_resolution`]
@@ -59,6 +80,13 @@ use crate::hull::{ConvexHull, signed_volume};
 /// `package://` mesh names: `:`-separated, each holding one folder per
 /// package (as ROS's `ROS_PACKAGE_PATH`).
 pub const PACKAGE_PATH_VAR: &str = "PREFGRASP_PACKAGE_PATH";
+
+/// The largest coordinate (m, after the URDF's scale, on any axis) a
+/// link mesh vertex may have: a hand is well under a metre, so a vertex a
+/// thousand kilometres out is a unit or scale gone wrong or a corrupt
+/// file, and coordinates that large lose the precision a hull needs.
+/// [`make_convex`] refuses such a mesh ([`GeometryError::MeshVertexOutOfRange`]).
+pub const MAX_MESH_COORDINATE: f64 = 1e6;
 
 /// What a link's mesh collision elements become ([`crate::ShapeSettings::mesh_mode`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
@@ -292,6 +320,8 @@ impl MeshData {
 /// Reads mesh bytes of a format.
 ///
 /// # Errors
+/// [`GeometryError::ColladaInvalid`] for Collada text refused before it is
+/// parsed (see the [module docs](self));
 /// [`GeometryError::MeshParse`] for bytes `mesh-loader` cannot read;
 /// [`GeometryError::EmptyMesh`] for a file without triangles;
 /// [`GeometryError::NonFiniteVertex`] for a NaN or infinite vertex;
@@ -302,9 +332,15 @@ pub fn parse_mesh(bytes: &[u8], format: MeshFormat) -> Result<MeshData> {
         format: format.name(),
         message: e.to_string(),
     };
-    // mesh-loader 0.1 can panic on malformed input (its fuzz target found
-    // a Collada accessor check that does): a caller's bad file must be an
-    // error, not a panic, so a panic in the parser is caught and named
+    if format == MeshFormat::Collada {
+        // mesh-loader's Collada reader panics, aborts or hangs on some
+        // malformed documents: those are refused first, named
+        crate::collada_check::check(bytes)?;
+    }
+    // mesh-loader 0.1 can panic on malformed input (the link_mesh_dae fuzz
+    // target found a Collada accessor check that does; collada_check now
+    // refuses what reaches it): a panic left in the parser is still caught
+    // and named, as a last guard
     let parsed = std::panic::catch_unwind(|| match format {
         MeshFormat::Obj => mesh_loader::obj::from_slice(bytes, None, |_| {
             Err::<Vec<u8>, _>(std::io::Error::other("materials are not read"))
@@ -468,21 +504,54 @@ pub fn load_link_mesh(
     Ok(loaded)
 }
 
+/// The convex hull of `data`'s vertices (already scaled), after the
+/// bounds of the [module docs](self), and where its frame is (as
+/// [`ConvexHull::from_points`]): what [`make_convex`] builds in
+/// [`MeshMode::Hull`], before it leaks the hull (`&'static`, see
+/// [`ConvexHull::leak`]). This one is owned and freed when dropped (the
+/// fuzz targets call it a million times).
+///
+/// # Errors
+/// [`GeometryError::NonFiniteVertex`] for a NaN or infinite vertex;
+/// [`GeometryError::MeshVertexOutOfRange`] for a vertex beyond
+/// [`MAX_MESH_COORDINATE`] on an axis; [`GeometryError::DegenerateLinkMesh`]
+/// naming `path` for a mesh with no solid hull, or one whose hull cannot be
+/// built to hold every vertex (see [`ConvexHull::from_points`]).
+pub fn mesh_hull(path: &Path, data: &MeshData) -> Result<(ConvexHull, Vector)> {
+    for (vertex, v) in data.vertices.iter().enumerate() {
+        if !v.is_finite() {
+            return Err(GeometryError::NonFiniteVertex {
+                vertex,
+                line: None,
+                value: v.to_array(),
+            });
+        }
+        if v.abs().max_element() > MAX_MESH_COORDINATE {
+            return Err(GeometryError::MeshVertexOutOfRange {
+                path: path.to_path_buf(),
+                vertex,
+                value: v.to_array(),
+                bound: MAX_MESH_COORDINATE,
+            });
+        }
+    }
+    ConvexHull::from_points(&data.vertices).map_err(|e| GeometryError::DegenerateLinkMesh {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })
+}
+
 /// The convex pieces of `data` (already scaled), as `settings` asks.
 ///
 /// # Errors
-/// [`GeometryError::DegenerateLinkMesh`] naming `path`.
+/// The errors of [`mesh_hull`].
 pub fn make_convex(
     path: &Path,
     data: &MeshData,
     settings: impl Into<ConvexSettings>,
 ) -> Result<LinkMesh> {
     let settings = settings.into();
-    let degenerate = |e: GeometryError| GeometryError::DegenerateLinkMesh {
-        path: path.to_path_buf(),
-        reason: e.to_string(),
-    };
-    let (hull, offset) = ConvexHull::from_points(&data.vertices).map_err(degenerate)?;
+    let (hull, offset) = mesh_hull(path, data)?;
     let mesh_volume = data.closed_volume().filter(|v| *v > 0.0);
     let hull_overfill = mesh_volume.map(|m| hull.volume() / m - 1.0);
     let decompose = settings.mode == MeshMode::Decompose
