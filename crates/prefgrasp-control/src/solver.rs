@@ -667,75 +667,79 @@ fn active_set(qp: &Qp) -> Option<(Attr, f64)> {
             pmax = pmax.max(p[a].abs());
         }
         let xmax = x.iter().map(|v| v.abs()).fold(1.0, f64::max);
-        if pmax <= 1e-13 * xmax {
-            // Multipliers of the working bounds and of the support row.
-            let mut worst = None;
-            let mut worst_v = 0.0;
-            for a in 0..DIM {
-                if w[a] == W::Free || qp.hi[a] - qp.lo[a] <= 0.0 {
-                    continue;
-                }
-                let mut grad = qp.q[a] + if a < 3 && with_eq { nu * qp.c[a] } else { 0.0 };
-                grad += lam * ga[a];
-                for b in 0..DIM {
-                    grad += qp.h[a][b] * x[b];
-                }
-                // Lower: need grad >= 0; upper: need grad <= 0.
-                let v = if w[a] == W::Lower { -grad } else { grad };
-                if v > worst_v {
-                    worst_v = v;
-                    worst = Some(a);
+        if pmax > 1e-13 * xmax {
+            let mut alpha = 1.0;
+            let mut block = None;
+            for &a in free {
+                if p[a] > 0.0 {
+                    let t = (qp.hi[a] - x[a]) / p[a];
+                    if t < alpha {
+                        alpha = t.max(0.0);
+                        block = Some((a, W::Upper));
+                    }
+                } else if p[a] < 0.0 {
+                    let t = (qp.lo[a] - x[a]) / p[a];
+                    if t < alpha {
+                        alpha = t.max(0.0);
+                        block = Some((a, W::Lower));
+                    }
                 }
             }
-            let release_g = with_g && -lam > worst_v;
-            if release_g && -lam > 1e-12 {
-                g_on = false;
+            let mut g_block = false;
+            if !g_on && qp.g.is_some() {
+                let ap: f64 = (0..DIM).map(|a| ga[a] * p[a]).sum();
+                if ap > 0.0 {
+                    let ax: f64 = (0..DIM).map(|a| ga[a] * x[a]).sum();
+                    let t = ((gb - ax) / ap).max(0.0);
+                    if t < alpha {
+                        alpha = t;
+                        g_block = true;
+                        block = None;
+                    }
+                }
+            }
+            for &a in free {
+                x[a] += alpha * p[a];
+            }
+            if g_block {
+                g_on = true;
+                continue;
+            } else if let Some((a, side)) = block {
+                w[a] = side;
+                x[a] = if side == W::Upper { qp.hi[a] } else { qp.lo[a] };
                 continue;
             }
-            match worst {
-                Some(a) if worst_v > 1e-12 => w[a] = W::Free,
-                _ => return Some((x, lam.max(0.0))),
+            // A full step reaches the working set's minimiser, whose
+            // multipliers `nu` and `lam` this solve has given: the check below
+            // needs no second solve.
+        }
+        // Multipliers of the working bounds and of the support row.
+        let mut worst = None;
+        let mut worst_v = 0.0;
+        for a in 0..DIM {
+            if w[a] == W::Free || qp.hi[a] - qp.lo[a] <= 0.0 {
+                continue;
             }
+            let mut grad = qp.q[a] + if a < 3 && with_eq { nu * qp.c[a] } else { 0.0 };
+            grad += lam * ga[a];
+            for b in 0..DIM {
+                grad += qp.h[a][b] * x[b];
+            }
+            // Lower: need grad >= 0; upper: need grad <= 0.
+            let v = if w[a] == W::Lower { -grad } else { grad };
+            if v > worst_v {
+                worst_v = v;
+                worst = Some(a);
+            }
+        }
+        let release_g = with_g && -lam > worst_v;
+        if release_g && -lam > 1e-12 {
+            g_on = false;
             continue;
         }
-        let mut alpha = 1.0;
-        let mut block = None;
-        for &a in free {
-            if p[a] > 0.0 {
-                let t = (qp.hi[a] - x[a]) / p[a];
-                if t < alpha {
-                    alpha = t.max(0.0);
-                    block = Some((a, W::Upper));
-                }
-            } else if p[a] < 0.0 {
-                let t = (qp.lo[a] - x[a]) / p[a];
-                if t < alpha {
-                    alpha = t.max(0.0);
-                    block = Some((a, W::Lower));
-                }
-            }
-        }
-        let mut g_block = false;
-        if !g_on && qp.g.is_some() {
-            let ap: f64 = (0..DIM).map(|a| ga[a] * p[a]).sum();
-            if ap > 0.0 {
-                let ax: f64 = (0..DIM).map(|a| ga[a] * x[a]).sum();
-                let t = ((gb - ax) / ap).max(0.0);
-                if t < alpha {
-                    alpha = t;
-                    g_block = true;
-                    block = None;
-                }
-            }
-        }
-        for &a in free {
-            x[a] += alpha * p[a];
-        }
-        if g_block {
-            g_on = true;
-        } else if let Some((a, side)) = block {
-            w[a] = side;
-            x[a] = if side == W::Upper { qp.hi[a] } else { qp.lo[a] };
+        match worst {
+            Some(a) if worst_v > 1e-12 => w[a] = W::Free,
+            _ => return Some((x, lam.max(0.0))),
         }
     }
     None
