@@ -2,7 +2,14 @@
 //!
 //! `cargo run --release --example custom_hand [HAND.urdf HAND.toml]` — by
 //! default the 4-finger hand in `examples/hands/` (written for this
-//! example). The trials of the new hand come from the SIMULATED evaluators of
+//! example). A real hand's `package://` meshes are found through
+//! `PREFGRASP_PACKAGE_PATH` (`:`-separated directories), e.g. the Robotiq
+//! 3F of `../shared/hands`:
+//! `PREFGRASP_PACKAGE_PATH=../shared/hands/robotiq/packages cargo run --release
+//! --example custom_hand -- ../shared/hands/robotiq/robotiq_3f_articulated.urdf
+//! examples/hands/robotiq_3f.toml`. It writes pictures of the operator's
+//! command and the new hand's executed proposals to
+//! `target/custom_hand/grasps.png` and `grasps.glb`. The trials of the new hand come from the SIMULATED evaluators of
 //! `prefgrasp-study`; a lab would use its own trial file instead.
 
 use std::error::Error;
@@ -13,7 +20,12 @@ use prefgrasp::kinematics::{Hand, builtin};
 use prefgrasp::study::scenario::Scenario;
 use prefgrasp::study::simulate::SimulationConfig;
 use prefgrasp::transfer::{RefineConfig, Transfer, TransferMethod, transfer_and_refine};
+use prefgrasp::features::PreparedHand;
+use prefgrasp::geometry::{Cup, CupGeometry};
 use prefgrasp::{Assistant, AssistantModel, Command};
+
+#[path = "common/pictures.rs"]
+mod pictures;
 
 fn main() -> Result<(), Box<dyn Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -100,14 +112,14 @@ fn main() -> Result<(), Box<dyn Error>> {
         ),
         ..source
     };
-    let mut assistant = Assistant::builder(hand).model(model).build()?;
+    let mut assistant = Assistant::builder(hand.clone()).model(model).build()?;
     let human = builtin::human()?;
     let command = prefgrasp::control::prelude::CupTaskData::default().sample_command(
         &human,
         prefgrasp::control::prelude::HAND_OVER_TASK,
         &mut <prefgrasp::control::rand::rngs::StdRng as prefgrasp::control::prelude::SeedableRng>::seed_from_u64(3),
     )?;
-    let out = assistant.assist(&Command::new(command.configuration))?;
+    let out = assistant.assist(&Command::new(command.configuration.clone()))?;
     println!(
         "\nassistant for the new hand ({method}, test accuracy {accuracy:.3}): a HandOver command -> {} (confidence {:.2})",
         out.grasp().strategy,
@@ -116,5 +128,34 @@ fn main() -> Result<(), Box<dyn Error>> {
     for r in &out.ranking {
         println!("  {:<8} rank {}  score {:.3}", r.strategy, r.rank, r.score);
     }
+    for e in &out.executed {
+        println!(
+            "  {:<8} executed: {} of {} fingers touching, force closure {}",
+            e.strategy(),
+            e.settle.fingers_in_contact(),
+            e.settle.fingers.len(),
+            if e.quality.force_closure { "yes" } else { "no" }
+        );
+    }
+
+    // Pictures: the operator's command and the new hand's executed proposals.
+    let out_dir = PathBuf::from("target/custom_hand");
+    std::fs::create_dir_all(&out_dir)?;
+    let cup = CupGeometry::new(&Cup::default())?;
+    let mut panels = vec![pictures::operator_panel(
+        &PreparedHand::new(human)?,
+        &command.configuration,
+        format!("task Hand Over, habit {}", command.habit),
+    )];
+    panels.extend(pictures::proposal_panels(&out, &PreparedHand::new(hand)?));
+    let png = out_dir.join("grasps.png");
+    pictures::grasps_picture(&panels, &cup)?.write_png(&png)?;
+    let glb = out_dir.join("grasps.glb");
+    pictures::write_scene_glb(&panels, &cup, &glb)?;
+    println!(
+        "\npictures of the command and the executed proposals: {} (3-D: {})",
+        png.display(),
+        glb.display()
+    );
     Ok(())
 }

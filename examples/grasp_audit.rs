@@ -3,8 +3,17 @@
 //! ```text
 //! cargo run --release --example grasp_audit -- [--commands N] [--seed S] [--json FILE]
 //!     [--method grasp|settle] [--approach open_out|preshape|open] [--physics] [--object FILE]
-//!     [--tasks grounded|written|sample]
+//!     [--tasks grounded|written|sample] [--hand URDF --description TOML]
 //! ```
+//!
+//! `--hand URDF --description TOML` audits that hand instead of the two
+//! built-in robot hands (a real hand's `package://` meshes are found
+//! through `PREFGRASP_PACKAGE_PATH`); a hand that is not built in has no
+//! shipped grounded models, so its task models are sampled (`--tasks
+//! sample`, the default for it). `--target N` sets how many holding grasps
+//! the sampler stops at for sampled task models (default 1 500, budget 200
+//! candidates per held grasp sought): a hand large beside the cup takes
+//! few grasps that leave its opening and handle free (*Use*).
 //!
 //! Task models (issue 31): `grounded` (the default) plans with each built-in
 //! hand's shipped grounded task models (fitted on its own sampled holding
@@ -70,7 +79,7 @@ use prefgrasp::kinematics::{GraspAttributes, Hand, LimitMode, Vector, WorkspaceB
 use prefgrasp::{Assistant, Command, MostPreferred, Policy, PolicyInput};
 use serde::Serialize;
 
-const USAGE: &str = "usage: grasp_audit [--commands N] [--seed S] [--json FILE] [--method grasp|settle] [--approach open_out|preshape|open] [--physics] [--object FILE] [--samples FILE] [--predicates FILE] [--density KG_M3] [--tasks grounded|written|sample]";
+const USAGE: &str = "usage: grasp_audit [--commands N] [--seed S] [--json FILE] [--method grasp|settle] [--approach open_out|preshape|open] [--physics] [--object FILE] [--samples FILE] [--predicates FILE] [--density KG_M3] [--tasks grounded|written|sample] [--hand URDF --description TOML] [--target N]";
 
 struct Args {
     commands: usize,
@@ -84,6 +93,8 @@ struct Args {
     predicates: Option<PathBuf>,
     density: f64,
     tasks: Tasks,
+    hand: Option<(PathBuf, PathBuf)>,
+    target: Option<usize>,
 }
 
 /// Which robot task models the strategies use.
@@ -110,7 +121,12 @@ fn parse_args() -> Result<Args, String> {
         predicates: None,
         density: CERAMIC_DENSITY,
         tasks: Tasks::Grounded,
+        hand: None,
+        target: None,
     };
+    let mut urdf = None;
+    let mut description = None;
+    let mut tasks_given = false;
     let mut cl = cli::CommandLine::new(USAGE);
     while let Some(a) = cl.next_flag() {
         match a.as_str() {
@@ -123,7 +139,16 @@ fn parse_args() -> Result<Args, String> {
             "--seed" => args.seed = cl.whole("--seed")?,
             "--json" => args.json = Some(PathBuf::from(cl.value("--json")?)),
             "--physics" => args.physics = true,
+            "--target" => {
+                let v = cl.value("--target")?;
+                args.target = Some(v.parse().ok().filter(|n| *n > 0).ok_or_else(|| {
+                    format!("--target: `{v}` is not a positive number\n{USAGE}")
+                })?);
+            }
+            "--hand" => urdf = Some(PathBuf::from(cl.value("--hand")?)),
+            "--description" => description = Some(PathBuf::from(cl.value("--description")?)),
             "--tasks" => {
+                tasks_given = true;
                 args.tasks = match cl.value("--tasks")?.as_str() {
                     "grounded" => Tasks::Grounded,
                     "written" => Tasks::Written,
@@ -166,6 +191,19 @@ fn parse_args() -> Result<Args, String> {
         return Err(format!(
             "--samples: recorded grasps need their --object\n{USAGE}"
         ));
+    }
+    args.hand = match (urdf, description) {
+        (Some(u), Some(d)) => Some((u, d)),
+        (None, None) => None,
+        _ => {
+            return Err(format!(
+                "--hand and --description go together (a URDF and its description)\n{USAGE}"
+            ));
+        }
+    };
+    if args.hand.is_some() && !tasks_given {
+        // no shipped grounded models for a hand that is not built in
+        args.tasks = Tasks::Sample;
     }
     if args.samples.is_some() && args.tasks == Tasks::Grounded {
         // no shipped grounded models for another object: sample them
@@ -424,17 +462,26 @@ fn main() -> Result<(), Box<dyn Error>> {
         None => CupTaskData::default().commands(&human, args.commands, args.seed)?,
     };
     let mut rows = Vec::new();
-    for hand in [builtin::three_finger()?, builtin::two_finger()?] {
+    let hands = match &args.hand {
+        Some((urdf, description)) => vec![Hand::from_files(urdf, description)?],
+        None => vec![builtin::three_finger()?, builtin::two_finger()?],
+    };
+    for hand in hands {
         let robot = PreparedHand::new(hand)?;
         let bounds = robot.hand.attribute_bounds(&WorkspaceBox::default())?;
         let models = if args.tasks == Tasks::Sample {
             let t0 = Instant::now();
+            let mut grounded = GroundedSettings::default();
+            if let Some(n) = args.target {
+                grounded.sampler.target = n;
+                grounded.sampler.candidates = grounded.sampler.candidates.max(200 * n);
+            }
             let g = GroundedTasks::sample(
                 &robot,
                 &environment.object,
                 &mass,
                 &predicates,
-                &GroundedSettings::default(),
+                &grounded,
             )?;
             eprintln!(
                 "{}: grounded task models from {} held grasps of {} candidates in {:.1} s: {:?}",

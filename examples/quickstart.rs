@@ -5,15 +5,13 @@ use std::path::PathBuf;
 
 use prefgrasp::control::prelude::{CupTaskData, SeedableRng, USE_TASK};
 use prefgrasp::control::rand::rngs::StdRng;
-use prefgrasp::control::strategy::strategy_colour;
 use prefgrasp::features::PreparedHand;
-use prefgrasp::geometry::{Cup, CupGeometry, HandShapes, PosedHand, hand_cup_contacts};
-use prefgrasp::kinematics::{Hand, HandConfiguration, LimitMode, Vector, builtin};
-use prefgrasp::viz::{
-    CameraPreset, ExportMaterial, ExportSettings, FigureScene, LabelledScene, Picture, Rgb,
-    SceneExport, ShadedRenderer, ShadedSettings,
-};
+use prefgrasp::geometry::{Cup, CupGeometry, PosedHand, hand_cup_contacts};
+use prefgrasp::kinematics::{LimitMode, builtin};
 use prefgrasp::{Assistant, Command};
+
+#[path = "common/pictures.rs"]
+mod pictures;
 
 fn main() -> Result<(), Box<dyn Error>> {
     // The 3-finger robot hand with every default: the built-in strategies
@@ -114,54 +112,16 @@ fn main() -> Result<(), Box<dyn Error>> {
     let out_dir = PathBuf::from("target/quickstart");
     std::fs::create_dir_all(&out_dir)?;
     let prepared_human = PreparedHand::new(human)?;
-    let mut panels: Vec<Panel> = Vec::new();
-    panels.push(Panel {
-        lines: [
-            "operator".to_string(),
-            format!("task Use, habit {}", sample.habit),
-        ],
-        strategy: "operator".to_string(),
-        hand: prepared_human.hand.clone(),
-        shapes: prepared_human.shapes.clone(),
-        configuration: sample.configuration.clone(),
-        contacts: Vec::new(),
-    });
-    for e in &out.executed {
-        let r = out.ranking.iter().find(|r| r.strategy == e.strategy());
-        let contacts: Vec<Vector> = e.settle.contacts.iter().map(|c| c.point).collect();
-        panels.push(Panel {
-            lines: [
-                format!("{}  rank {}", e.strategy(), r.map_or(0, |r| r.rank)),
-                format!(
-                    "task success {:.2}, {} contacts",
-                    r.map_or(f64::NAN, |r| r.task_success),
-                    contacts.len()
-                ),
-            ],
-            strategy: e.strategy().to_owned(),
-            hand: prepared_robot.hand.clone(),
-            shapes: prepared_robot.shapes.clone(),
-            configuration: e.configuration.clone(),
-            contacts,
-        });
-    }
+    let mut panels = vec![pictures::operator_panel(
+        &prepared_human,
+        &sample.configuration,
+        format!("task Use, habit {}", sample.habit),
+    )];
+    panels.extend(pictures::proposal_panels(&out, &prepared_robot));
     let png = out_dir.join("grasps.png");
-    grasps_picture(&panels, &cup)?.write_png(&png)?;
+    pictures::grasps_picture(&panels, &cup)?.write_png(&png)?;
     let glb = out_dir.join("grasps.glb");
-    let mut scene = SceneExport::new(ExportSettings::default())?;
-    for p in &panels {
-        let poses = p.hand.link_poses(&p.configuration, LimitMode::Clamp)?;
-        let colour = Rgb::from(strategy_colour(&p.strategy));
-        scene.add_hand(
-            &p.strategy,
-            &p.hand,
-            &p.shapes,
-            &poses,
-            ExportMaterial::from_rgb(p.strategy.clone(), colour),
-        )?;
-    }
-    scene.add_cup(&cup, ExportMaterial::from_rgb("cup", CUP_COLOUR))?;
-    scene.write_glb(&glb)?;
+    pictures::write_scene_glb(&panels, &cup, &glb)?;
     println!();
     println!(
         "pictures of the operator's grasp and the three executed proposals: {} (3-D: {})",
@@ -169,51 +129,4 @@ fn main() -> Result<(), Box<dyn Error>> {
         glb.display()
     );
     Ok(())
-}
-
-const CUP_COLOUR: Rgb = Rgb::new(236, 234, 224);
-
-/// One panel of `grasps.png`.
-struct Panel {
-    lines: [String; 2],
-    strategy: String,
-    hand: Hand,
-    shapes: HandShapes,
-    configuration: HandConfiguration,
-    contacts: Vec<Vector>,
-}
-
-/// The panels side by side, each seen from the paper's three-quarter view
-/// and from above, with one camera for all (so sizes compare).
-fn grasps_picture(panels: &[Panel], cup: &CupGeometry) -> Result<Picture, Box<dyn Error>> {
-    let renderer = ShadedRenderer::new(ShadedSettings::with_size(480, 360))?;
-    let mut scenes = Vec::new();
-    for p in panels {
-        let posed =
-            PosedHand::from_configuration(&p.hand, &p.shapes, &p.configuration, LimitMode::Clamp)?;
-        scenes.push(FigureScene::of_grasp(
-            &posed,
-            &p.hand,
-            Rgb::from(strategy_colour(&p.strategy)),
-            cup,
-            CUP_COLOUR,
-            &p.contacts,
-        )?);
-    }
-    let labelled: Vec<LabelledScene<'_>> = panels
-        .iter()
-        .zip(&scenes)
-        .map(|(p, scene)| LabelledScene {
-            scene,
-            colour: Rgb::from(strategy_colour(&p.strategy)),
-            title: &p.lines[0],
-            subtitle: &p.lines[1],
-        })
-        .collect();
-    Ok(renderer.panel_grid(
-        &labelled,
-        &[CameraPreset::ThreeQuarter, CameraPreset::Top],
-        "Top row: the paper's three-quarter view; bottom row: from above. Proposals as executed \
-         (approached and closed to contact on the cup); magenta: their contacts (a ring where hidden).",
-    )?)
 }

@@ -708,6 +708,8 @@ fn hybrid_finds_the_boundary_optima_of_certain_intents() {
 fn strategies_reach_the_reference_full() {
     // 45 commands per task (135 per hand), each with its inferred intent
     // and with each other task made certain (issue 33's pattern): 405
-    // answers per hand and strategy.
-    assert_close(&run(45, 0x1d1e_5eed, 64, true));
+    // answers per hand and strategy. `REF_SEED` draws other commands (a
+    // fresh check of the same bar).
+    let seed = std::env::var("REF_SEED").map_or(0x1d1e_5eed, |v| v.parse().unwrap());
+    assert_close(&run(45, seed, 64, true));
 }
