@@ -16,24 +16,45 @@ use std::error::Error;
 use std::path::PathBuf;
 
 use prefgrasp::assistant::{Calibration, shipped_model};
+use prefgrasp::control::prelude::{CupModels, CupTaskData};
+use prefgrasp::features::{Environment, GroundedSettings, GroundedTasks, PreparedHand};
+use prefgrasp::geometry::{Cup, CupGeometry};
+use prefgrasp::grasp::{CERAMIC_DENSITY, ObjectMass, TaskPredicates};
 use prefgrasp::kinematics::{Hand, builtin};
-use prefgrasp::study::scenario::Scenario;
+use prefgrasp::study::scenario::{Scenario, TASK_NAMES};
 use prefgrasp::study::simulate::SimulationConfig;
 use prefgrasp::transfer::{RefineConfig, Transfer, TransferMethod, transfer_and_refine};
-use prefgrasp::features::PreparedHand;
-use prefgrasp::geometry::{Cup, CupGeometry};
 use prefgrasp::{Assistant, AssistantModel, Command};
 
 #[path = "common/pictures.rs"]
 mod pictures;
 
 fn main() -> Result<(), Box<dyn Error>> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let usage = "usage: custom_hand [HAND.urdf HAND.toml] [--predicates FILE] [--target N]";
+    let mut paths = Vec::new();
+    let mut predicates_file = None;
+    let mut target = None;
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--predicates" => predicates_file = Some(PathBuf::from(args.next().ok_or(usage)?)),
+            "--target" => {
+                target = Some(
+                    args.next()
+                        .and_then(|v| v.parse::<usize>().ok())
+                        .filter(|n| *n > 0)
+                        .ok_or(usage)?,
+                )
+            }
+            "-h" | "--help" => return Err(usage.into()),
+            _ => paths.push(PathBuf::from(a)),
+        }
+    }
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/hands");
-    let (urdf, desc) = match args.as_slice() {
+    let (urdf, desc) = match paths.as_slice() {
         [] => (dir.join("four_finger.urdf"), dir.join("four_finger.toml")),
-        [u, d] => (PathBuf::from(u), PathBuf::from(d)),
-        _ => return Err("usage: custom_hand [HAND.urdf HAND.toml]".into()),
+        [u, d] => (u.clone(), d.clone()),
+        _ => return Err(usage.into()),
     };
     let hand = Hand::from_files(&urdf, &desc)?;
     println!(
@@ -47,14 +68,74 @@ fn main() -> Result<(), Box<dyn Error>> {
 
     // Simulated trials on the new hand: the study's commands, strategies and
     // features, ranked by the simulated evaluators.
+    // The new hand's task models (eq. 6-8), grounded in grasps it can take:
+    // the grasp sampler's holding grasps on the cup, labelled by the task
+    // predicates (issue 31). When a task gets too few grasps, the
+    // hand-written models of the built-in hands are used, and said.
     let config = SimulationConfig::default();
-    let scenario = Scenario::generate(
+    let environment = Environment::builtin()?;
+    let mass = ObjectMass::of_object(&environment.object, CERAMIC_DENSITY)?;
+    let predicates = match &predicates_file {
+        Some(p) => TaskPredicates::load(p)?,
+        None => TaskPredicates::cup(&Cup::default()),
+    };
+    let mut grounded = GroundedSettings::default();
+    if let Some(n) = target {
+        grounded.sampler.target = n;
+        grounded.sampler.candidates = grounded.sampler.candidates.max(200 * n);
+    }
+    let written = CupModels::builtin()?;
+    let t0 = std::time::Instant::now();
+    let models = match GroundedTasks::sample(
+        &PreparedHand::new(hand.clone())?,
+        &environment.object,
+        &mass,
+        &predicates,
+        &grounded,
+    ) {
+        Ok(g) => {
+            println!(
+                "task models grounded on {} holding grasps of {} candidates ({:.1} s): {}",
+                g.grasps.len(),
+                g.candidates,
+                t0.elapsed().as_secs_f64(),
+                g.tasks
+                    .iter()
+                    .map(|t| format!("{} {} held, mode {}", t.name, t.held, t.mode))
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            );
+            let operator = CupTaskData::default()
+                .human_samples(CupModels::SAMPLES_PER_TASK, CupModels::SEED + 1)?;
+            g.models(&operator, &written.intent)?
+        }
+        Err(e) => {
+            println!(
+                "no grounded task models ({e}); the hand-written models of the built-in hands are used (try --target N or --predicates FILE)"
+            );
+            written
+        }
+    };
+    let human = PreparedHand::new(builtin::human()?)?;
+    let raw = CupTaskData::default().commands(
+        &human.hand,
         config.commands_per_task,
         config.command_seed,
+    )?;
+    let mut scenario = Scenario::generate_on(
+        &models,
+        Environment::from_models(&models, &Cup::default())?,
+        &human,
+        &raw,
+        &models.strategies(),
+        &config.execution,
         config.image_side,
         vec![("custom".into(), hand.clone())],
         |_, _| {},
     )?;
+    // the study's names of the cup's tasks (the trial files' and the
+    // evaluators')
+    scenario.tasks = TASK_NAMES.iter().map(|t| (*t).to_owned()).collect();
     let trials = config.rank(scenario)?.trials;
     let data = trials.to_dataset(|_| true)?;
     println!(
@@ -112,10 +193,12 @@ fn main() -> Result<(), Box<dyn Error>> {
         ),
         ..source
     };
-    let mut assistant = Assistant::builder(hand.clone()).model(model).build()?;
-    let human = builtin::human()?;
-    let command = prefgrasp::control::prelude::CupTaskData::default().sample_command(
-        &human,
+    let mut assistant = Assistant::builder(hand.clone())
+        .task_models(models)
+        .model(model)
+        .build()?;
+    let command = CupTaskData::default().sample_command(
+        &human.hand,
         prefgrasp::control::prelude::HAND_OVER_TASK,
         &mut <prefgrasp::control::rand::rngs::StdRng as prefgrasp::control::prelude::SeedableRng>::seed_from_u64(3),
     )?;
@@ -143,7 +226,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     std::fs::create_dir_all(&out_dir)?;
     let cup = CupGeometry::new(&Cup::default())?;
     let mut panels = vec![pictures::operator_panel(
-        &PreparedHand::new(human)?,
+        &human,
         &command.configuration,
         format!("task Hand Over, habit {}", command.habit),
     )];

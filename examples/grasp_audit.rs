@@ -141,9 +141,10 @@ fn parse_args() -> Result<Args, String> {
             "--physics" => args.physics = true,
             "--target" => {
                 let v = cl.value("--target")?;
-                args.target = Some(v.parse().ok().filter(|n| *n > 0).ok_or_else(|| {
-                    format!("--target: `{v}` is not a positive number\n{USAGE}")
-                })?);
+                args.target =
+                    Some(v.parse().ok().filter(|n| *n > 0).ok_or_else(|| {
+                        format!("--target: `{v}` is not a positive number\n{USAGE}")
+                    })?);
             }
             "--hand" => urdf = Some(PathBuf::from(cl.value("--hand")?)),
             "--description" => description = Some(PathBuf::from(cl.value("--description")?)),
@@ -476,13 +477,8 @@ fn main() -> Result<(), Box<dyn Error>> {
                 grounded.sampler.target = n;
                 grounded.sampler.candidates = grounded.sampler.candidates.max(200 * n);
             }
-            let g = GroundedTasks::sample(
-                &robot,
-                &environment.object,
-                &mass,
-                &predicates,
-                &grounded,
-            )?;
+            let g =
+                GroundedTasks::sample(&robot, &environment.object, &mass, &predicates, &grounded)?;
             eprintln!(
                 "{}: grounded task models from {} held grasps of {} candidates in {:.1} s: {:?}",
                 robot.hand.name(),

@@ -5,13 +5,16 @@
 //! invariants are checked (no link deeper than the tolerance by an
 //! independent contact query, joints within their limits, a finger that
 //! does not touch closed all the way); the holding figures are printed, not
-//! asserted (nothing is tuned for these hands yet).
+//! asserted (nothing is tuned for these hands yet). The grounding of the
+//! cup's tasks on the Barrett is asserted (`grounds_the_cup_tasks`).
 
 use std::path::{Path, PathBuf};
 
+use prefgrasp::features::{Environment, GroundedSettings, GroundedTasks, PreparedHand};
 use prefgrasp::geometry::{
     Cup, CupGeometry, HandShapes, PosedHand, ShapeSettings, hand_cup_contacts,
 };
+use prefgrasp::grasp::TaskPredicates;
 use prefgrasp::grasp::hold::object_wrench_resistance;
 use prefgrasp::grasp::mass::{CERAMIC_DENSITY, ObjectMass};
 use prefgrasp::grasp::physics::{PhysicsObject, PhysicsSettings, physics_hold};
@@ -138,4 +141,96 @@ fn real_hand_barrett_executes_on_the_cup() {
 #[ignore = "reads PREFGRASP_HANDS and PREFGRASP_PACKAGE_PATH"]
 fn real_hand_robotiq_3f_executes_on_the_cup() {
     execute_on_the_cup("robotiq/robotiq_3f_articulated.urdf", "robotiq_3f.toml");
+}
+
+/// The task predicates shipped for large hands are the cup's own but for
+/// *Use*, which keeps only the opening free (the file's comment says so).
+#[test]
+fn the_large_hand_cup_predicates_differ_from_the_cups_only_in_use() {
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/hands/cup_tasks_large_hands.toml");
+    let large = TaskPredicates::load(&path).expect("large-hand predicates");
+    let mut cup = TaskPredicates::cup(&Cup::default());
+    assert_eq!(large.margin, cup.margin);
+    assert_eq!(large.regions.len(), cup.regions.len());
+    for (name, region) in &large.regions {
+        let base = cup.regions.get(name).expect("the cup's region");
+        for p in [
+            Vector::new(0.0, 0.0, 0.12),
+            Vector::new(0.02, 0.01, 0.13),
+            Vector::new(0.06, 0.0, 0.05),
+            Vector::new(0.1, 0.015, 0.09),
+            Vector::new(0.03, -0.017, 0.02),
+            Vector::new(0.0, 0.05, 0.05),
+        ] {
+            assert_eq!(region.contains(p), base.contains(p), "{name} at {p:?}");
+        }
+    }
+    assert_eq!(cup.tasks[0].name, "Use");
+    assert_eq!(cup.tasks[0].keep_out, ["opening", "handle"]);
+    cup.tasks[0].keep_out = vec!["opening".to_owned()];
+    assert_eq!(large.tasks, cup.tasks);
+}
+
+/// Grounding the cup's tasks on a real 3-finger hand: with the cup's own
+/// predicates *Use* (opening and handle free) gets no grasp; with the
+/// large-hand file every task's mode is fitted, and every grasp of a mode
+/// serves its task by an independent verdict on the executed grasp.
+fn grounds_the_cup_tasks(urdf: &str, description: &str) {
+    let robot = PreparedHand::new(hand(urdf, description)).expect("prepared");
+    let environment = Environment::builtin().expect("environment");
+    let mass = ObjectMass::of_object(&environment.object, CERAMIC_DENSITY).expect("mass");
+    let cup_tasks = TaskPredicates::cup(&Cup::default());
+    let settings = GroundedSettings::default();
+    match GroundedTasks::sample(&robot, &environment.object, &mass, &cup_tasks, &settings) {
+        Err(e) => assert!(e.to_string().contains("`Use`"), "{description}: {e}"),
+        Ok(g) => panic!("{description}: the cup's Use grounded on {:?}", g.tasks),
+    }
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/hands/cup_tasks_large_hands.toml");
+    let large = TaskPredicates::load(&path).expect("large-hand predicates");
+    let mut settings = GroundedSettings::default();
+    settings.sampler.target = 15_000;
+    settings.sampler.candidates = 3_000_000;
+    let g = GroundedTasks::sample(&robot, &environment.object, &mass, &large, &settings)
+        .expect("grounded with the large-hand predicates");
+    eprintln!(
+        "{description}: {} held of {} candidates: {:?}",
+        g.grasps.len(),
+        g.candidates,
+        g.tasks
+    );
+    for (t, members) in g.members.iter().enumerate() {
+        assert!(
+            members.len() >= settings.min_samples,
+            "{description}: task {t}"
+        );
+        for &i in members {
+            let grasp = &g.grasps[i];
+            let posed = PosedHand::from_configuration(
+                &robot.hand,
+                &robot.shapes,
+                &grasp.executed.configuration,
+                LimitMode::Clamp,
+            )
+            .expect("posed");
+            let served = large
+                .tasks_served(&posed, &grasp.executed.report.contacts)
+                .expect("verdict");
+            assert!(
+                served[t],
+                "{description}: grasp {i} of task {t}'s mode does not serve it"
+            );
+            assert!(
+                grasp.resistance.holds(),
+                "{description}: grasp {i} does not hold"
+            );
+        }
+    }
+}
+
+#[test]
+#[ignore = "reads PREFGRASP_HANDS (../shared/hands)"]
+fn real_hand_barrett_grounds_the_cup_tasks() {
+    grounds_the_cup_tasks("barrett_hand/bhand_model.urdf", "barrett_bh8_282.toml");
 }
