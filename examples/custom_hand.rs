@@ -2,12 +2,16 @@
 //!
 //! `cargo run --release --example custom_hand [HAND.urdf HAND.toml]` — by
 //! default the 4-finger hand in `examples/hands/` (written for this
-//! example). A real hand's `package://` meshes are found through
-//! `PREFGRASP_PACKAGE_PATH` (`:`-separated directories), e.g. the Robotiq
-//! 3F of `../shared/hands`:
-//! `PREFGRASP_PACKAGE_PATH=../shared/hands/robotiq/packages cargo run --release
-//! --example custom_hand -- ../shared/hands/robotiq/robotiq_3f_articulated.urdf
-//! examples/hands/robotiq_3f.toml`. It writes pictures of the operator's
+//! example). A real hand's `package://` meshes are found in the
+//! `--packages` directories (`:`-separated), then in those of
+//! `PREFGRASP_PACKAGE_PATH`, e.g. the Robotiq 3F of `../shared/hands`:
+//! `cargo run --release --example custom_hand --
+//! ../shared/hands/robotiq/robotiq_3f_articulated.urdf examples/hands/robotiq_3f.toml
+//! --packages ../shared/hands/robotiq/packages --predicates
+//! examples/hands/cup_tasks_large_hands.toml --target 15000`. The new hand's
+//! task models are grounded in its own sampled holding grasps on the cup,
+//! labelled by the task predicates (`--predicates FILE`, default the cup's;
+//! `--target N` holding grasps, default 1 500). It writes pictures of the operator's
 //! command and the new hand's executed proposals to
 //! `target/custom_hand/grasps.png` and `grasps.glb`. The trials of the new hand come from the SIMULATED evaluators of
 //! `prefgrasp-study`; a lab would use its own trial file instead.
@@ -30,13 +34,18 @@ use prefgrasp::{Assistant, AssistantModel, Command};
 mod pictures;
 
 fn main() -> Result<(), Box<dyn Error>> {
-    let usage = "usage: custom_hand [HAND.urdf HAND.toml] [--predicates FILE] [--target N]";
+    let usage = "usage: custom_hand [HAND.urdf HAND.toml] [--packages DIR[:DIR...]] [--predicates FILE] [--target N]";
     let mut paths = Vec::new();
     let mut predicates_file = None;
     let mut target = None;
+    let mut packages: Vec<PathBuf> = Vec::new();
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
+            "--packages" => packages.extend(
+                std::env::split_paths(&args.next().ok_or(usage)?)
+                    .filter(|p| !p.as_os_str().is_empty()),
+            ),
             "--predicates" => predicates_file = Some(PathBuf::from(args.next().ok_or(usage)?)),
             "--target" => {
                 target = Some(
@@ -56,7 +65,9 @@ fn main() -> Result<(), Box<dyn Error>> {
         [u, d] => (u.clone(), d.clone()),
         _ => return Err(usage.into()),
     };
-    let hand = Hand::from_files(&urdf, &desc)?;
+    // `package://` meshes: the --packages directories, then those of
+    // PREFGRASP_PACKAGE_PATH
+    let hand = Hand::from_files(&urdf, &desc)?.with_package_dirs(packages);
     println!(
         "loaded `{}` from {}: {} fingers, {} joints ({} independent)",
         hand.name(),

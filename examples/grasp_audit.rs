@@ -7,8 +7,9 @@
 //! ```
 //!
 //! `--hand URDF --description TOML` audits that hand instead of the two
-//! built-in robot hands (a real hand's `package://` meshes are found
-//! through `PREFGRASP_PACKAGE_PATH`); a hand that is not built in has no
+//! built-in robot hands (a real hand's `package://` meshes are found in the
+//! `--packages DIR[:DIR...]` directories, then through
+//! `PREFGRASP_PACKAGE_PATH`); a hand that is not built in has no
 //! shipped grounded models, so its task models are sampled (`--tasks
 //! sample`, the default for it). `--target N` sets how many holding grasps
 //! the sampler stops at for sampled task models (default 1 500, budget 200
@@ -79,7 +80,7 @@ use prefgrasp::kinematics::{GraspAttributes, Hand, LimitMode, Vector, WorkspaceB
 use prefgrasp::{Assistant, Command, MostPreferred, Policy, PolicyInput};
 use serde::Serialize;
 
-const USAGE: &str = "usage: grasp_audit [--commands N] [--seed S] [--json FILE] [--method grasp|settle] [--approach open_out|preshape|open] [--physics] [--object FILE] [--samples FILE] [--predicates FILE] [--density KG_M3] [--tasks grounded|written|sample] [--hand URDF --description TOML] [--target N]";
+const USAGE: &str = "usage: grasp_audit [--commands N] [--seed S] [--json FILE] [--method grasp|settle] [--approach open_out|preshape|open] [--physics] [--object FILE] [--samples FILE] [--predicates FILE] [--density KG_M3] [--tasks grounded|written|sample] [--hand URDF --description TOML] [--packages DIR[:DIR...]] [--target N]";
 
 struct Args {
     commands: usize,
@@ -95,6 +96,7 @@ struct Args {
     tasks: Tasks,
     hand: Option<(PathBuf, PathBuf)>,
     target: Option<usize>,
+    packages: Vec<PathBuf>,
 }
 
 /// Which robot task models the strategies use.
@@ -123,6 +125,7 @@ fn parse_args() -> Result<Args, String> {
         tasks: Tasks::Grounded,
         hand: None,
         target: None,
+        packages: Vec::new(),
     };
     let mut urdf = None;
     let mut description = None;
@@ -146,6 +149,10 @@ fn parse_args() -> Result<Args, String> {
                         format!("--target: `{v}` is not a positive number\n{USAGE}")
                     })?);
             }
+            "--packages" => args.packages.extend(
+                std::env::split_paths(&cl.value("--packages")?)
+                    .filter(|p| !p.as_os_str().is_empty()),
+            ),
             "--hand" => urdf = Some(PathBuf::from(cl.value("--hand")?)),
             "--description" => description = Some(PathBuf::from(cl.value("--description")?)),
             "--tasks" => {
@@ -464,7 +471,9 @@ fn main() -> Result<(), Box<dyn Error>> {
     };
     let mut rows = Vec::new();
     let hands = match &args.hand {
-        Some((urdf, description)) => vec![Hand::from_files(urdf, description)?],
+        Some((urdf, description)) => {
+            vec![Hand::from_files(urdf, description)?.with_package_dirs(args.packages.clone())]
+        }
         None => vec![builtin::three_finger()?, builtin::two_finger()?],
     };
     for hand in hands {

@@ -167,12 +167,18 @@ fn capsule_between(link: usize, to: Vector, radius: f64) -> Option<LinkShape> {
 impl HandShapes {
     /// The collision shapes of a hand (fingertips of mesh-only tip links
     /// come from the hand's fingers), `package://` meshes found through
+    /// the model's own package directories
+    /// ([`prefgrasp_kinematics::HandModel::with_package_dirs`]), then
     /// [`PackagePath::from_env`].
     ///
     /// # Errors
     /// As [`HandShapes::from_model_in`].
     pub fn new(hand: &Hand, settings: &ShapeSettings) -> Result<Self> {
-        Self::with_packages(hand, settings, &PackagePath::from_env())
+        Self::with_packages(
+            hand,
+            settings,
+            &PackagePath::new(hand.model.package_dirs().iter().cloned()).and_env(),
+        )
     }
 
     /// [`HandShapes::new`] with these package search directories.
@@ -203,7 +209,12 @@ impl HandShapes {
         tips: &[(usize, Vector)],
         settings: &ShapeSettings,
     ) -> Result<Self> {
-        Self::from_model_in(model, tips, settings, &PackagePath::from_env())
+        Self::from_model_in(
+            model,
+            tips,
+            settings,
+            &PackagePath::new(model.package_dirs().iter().cloned()).and_env(),
+        )
     }
 
     /// The collision shapes of a model, `package://` meshes found in

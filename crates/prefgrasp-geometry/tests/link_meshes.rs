@@ -326,6 +326,35 @@ fn a_missing_package_in_a_urdf_is_named_when_the_shapes_are_built() {
     assert!(shapes.meshes().is_empty());
 }
 
+/// A model's own package directories
+/// (`HandModel::with_package_dirs`) find its `package://` meshes, before
+/// and without `PREFGRASP_PACKAGE_PATH` (the package's name is in no
+/// directory of the environment).
+#[test]
+fn a_models_own_package_dirs_find_its_meshes() {
+    let pkg = format!("prefgrasp_test_pkg_{}", std::process::id());
+    let urdf = format!(
+        r#"<robot name="p"><link name="a"><collision><geometry>
+        <mesh filename="package://{pkg}/meshes/cube.obj"/></geometry></collision></link></robot>"#
+    );
+    let root = temp_dir("own-package-dirs");
+    std::fs::create_dir_all(root.join(&pkg).join("meshes")).expect("dirs");
+    std::fs::write(root.join(&pkg).join("meshes/cube.obj"), cube_obj()).expect("obj");
+    let model = HandModel::from_urdf_str(&urdf).expect("urdf");
+    let err = HandShapes::from_model(&model, &[], &ShapeSettings::default())
+        .expect_err("no directory holds the package");
+    assert!(
+        matches!(&err, GeometryError::UnknownPackage { package, .. } if *package == pkg),
+        "{err:?}"
+    );
+    let model = model.with_package_dirs([&root]);
+    assert_eq!(model.package_dirs(), [root.clone()]);
+    let shapes = HandShapes::from_model(&model, &[], &ShapeSettings::default()).expect("shapes");
+    assert_eq!(shapes.shapes.len(), 1);
+    assert!(!shapes.shapes[0].approximated);
+    assert_eq!(shapes.meshes().len(), 1);
+}
+
 /// Loads are cached per file and scale: the same hull, shared.
 #[test]
 fn hulls_are_cached_per_file_and_scale() {

@@ -346,6 +346,18 @@ impl Hand {
         )
     }
 
+    /// The same hand with these package search directories for its
+    /// `package://` meshes ([`HandModel::with_package_dirs`]): every link
+    /// shape built from it (settling, contacts, pictures, physics) finds
+    /// them there first, then through `PREFGRASP_PACKAGE_PATH`.
+    pub fn with_package_dirs<P: Into<std::path::PathBuf>>(
+        mut self,
+        dirs: impl IntoIterator<Item = P>,
+    ) -> Self {
+        self.model = self.model.with_package_dirs(dirs);
+        self
+    }
+
     /// The hand's name (from the description).
     pub fn name(&self) -> &str {
         &self.description.name

@@ -232,6 +232,9 @@ pub struct HandModel {
     /// The folder of the URDF file it was loaded from (relative mesh
     /// names are relative to it); `None` for a model parsed from text.
     urdf_dir: Option<PathBuf>,
+    /// Package search directories of its `package://` mesh names, searched
+    /// before the environment's ([`HandModel::with_package_dirs`]).
+    package_dirs: Vec<PathBuf>,
 }
 
 fn finite3(joint: &str, field: &'static str, v: [f64; 3]) -> Result<Vector> {
@@ -333,6 +336,24 @@ impl HandModel {
     /// names are relative to (for a URDF parsed from text).
     pub fn with_urdf_dir(mut self, dir: impl Into<PathBuf>) -> Self {
         self.urdf_dir = Some(dir.into());
+        self
+    }
+
+    /// The package search directories of the model's `package://PKG/...`
+    /// mesh names ([`HandModel::with_package_dirs`]); the geometry crate
+    /// searches them in order, then those of the environment variable
+    /// `PREFGRASP_PACKAGE_PATH`.
+    pub fn package_dirs(&self) -> &[PathBuf] {
+        &self.package_dirs
+    }
+
+    /// The same model with these package search directories (as ROS's
+    /// `ROS_PACKAGE_PATH`: a directory named like a package is its root).
+    pub fn with_package_dirs<P: Into<PathBuf>>(
+        mut self,
+        dirs: impl IntoIterator<Item = P>,
+    ) -> Self {
+        self.package_dirs = dirs.into_iter().map(Into::into).collect();
         self
     }
 
@@ -636,6 +657,7 @@ impl HandModel {
             link_index,
             joint_index,
             urdf_dir: None,
+            package_dirs: Vec::new(),
         })
     }
 
