@@ -348,7 +348,7 @@ fn a_models_own_package_dirs_find_its_meshes() {
         "{err:?}"
     );
     let model = model.with_package_dirs([&root]);
-    assert_eq!(model.package_dirs(), [root.clone()]);
+    assert_eq!(model.package_dirs(), std::slice::from_ref(&root));
     let shapes = HandShapes::from_model(&model, &[], &ShapeSettings::default()).expect("shapes");
     assert_eq!(shapes.shapes.len(), 1);
     assert!(!shapes.shapes[0].approximated);
