@@ -28,7 +28,9 @@
 //! `--physics` each executed grasp is also squeezed and pulled in the
 //! rapier3d-f64 six-direction hold test (`physics_holds_share`, and
 //! `physics_lift_share` for −z alone; about 0.05-1 s of CPU per grasp), and
-//! `agreement` is the share of grasps where the two verdicts agree. With
+//! `agreement` is the share of grasps where the two verdicts agree;
+//! `--stall-torque N_M` sets the simulated motors' stall torque (default
+//! 0.5 N m, `PhysicsSettings::stall_torque`). With
 //! `--object FILE` (OBJ or STL, metres, standing on the xy plane) the
 //! grasps are executed on that mesh instead of the cup (the cup's commands
 //! and task models plan them).
@@ -80,7 +82,7 @@ use prefgrasp::kinematics::{GraspAttributes, Hand, LimitMode, Vector, WorkspaceB
 use prefgrasp::{Assistant, Command, MostPreferred, Policy, PolicyInput};
 use serde::Serialize;
 
-const USAGE: &str = "usage: grasp_audit [--commands N] [--seed S] [--json FILE] [--method grasp|settle] [--approach open_out|preshape|open] [--physics] [--object FILE] [--samples FILE] [--predicates FILE] [--density KG_M3] [--tasks grounded|written|sample] [--hand URDF --description TOML] [--packages DIR[:DIR...]] [--target N]";
+const USAGE: &str = "usage: grasp_audit [--commands N] [--seed S] [--json FILE] [--method grasp|settle] [--approach open_out|preshape|open] [--physics] [--object FILE] [--samples FILE] [--predicates FILE] [--density KG_M3] [--tasks grounded|written|sample] [--hand URDF --description TOML] [--packages DIR[:DIR...]] [--target N] [--stall-torque N_M]";
 
 struct Args {
     commands: usize,
@@ -97,6 +99,7 @@ struct Args {
     hand: Option<(PathBuf, PathBuf)>,
     target: Option<usize>,
     packages: Vec<PathBuf>,
+    stall_torque: Option<f64>,
 }
 
 /// Which robot task models the strategies use.
@@ -126,6 +129,7 @@ fn parse_args() -> Result<Args, String> {
         hand: None,
         target: None,
         packages: Vec::new(),
+        stall_torque: None,
     };
     let mut urdf = None;
     let mut description = None;
@@ -142,6 +146,19 @@ fn parse_args() -> Result<Args, String> {
             "--seed" => args.seed = cl.whole("--seed")?,
             "--json" => args.json = Some(PathBuf::from(cl.value("--json")?)),
             "--physics" => args.physics = true,
+            "--stall-torque" => {
+                let v = cl.value("--stall-torque")?;
+                args.stall_torque = Some(
+                    v.parse()
+                        .ok()
+                        .filter(|t: &f64| *t > 0.0 && t.is_finite())
+                        .ok_or_else(|| {
+                            format!(
+                                "--stall-torque: `{v}` is not a positive number of N m\n{USAGE}"
+                            )
+                        })?,
+                );
+            }
             "--target" => {
                 let v = cl.value("--target")?;
                 args.target =
@@ -458,7 +475,10 @@ fn main() -> Result<(), Box<dyn Error>> {
         None
     };
     let resistance = ResistanceSettings::default();
-    let physics_settings = PhysicsSettings::default();
+    let mut physics_settings = PhysicsSettings::default();
+    if let Some(t) = args.stall_torque {
+        physics_settings.stall_torque = t;
+    }
     let mut settings = ExecutionSettings {
         method: args.method,
         ..ExecutionSettings::default()
