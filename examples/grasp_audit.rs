@@ -30,7 +30,8 @@
 //! `physics_lift_share` for −z alone; about 0.05-1 s of CPU per grasp), and
 //! `agreement` is the share of grasps where the two verdicts agree;
 //! `--stall-torque N_M` sets the simulated motors' stall torque (default
-//! 0.5 N m, `PhysicsSettings::stall_torque`). With
+//! 0.5 N m, `PhysicsSettings::stall_torque`). `--by-task` adds a row per
+//! strategy and operator task (`intent:Use`, ...). With
 //! `--object FILE` (OBJ or STL, metres, standing on the xy plane) the
 //! grasps are executed on that mesh instead of the cup (the cup's commands
 //! and task models plan them).
@@ -82,7 +83,7 @@ use prefgrasp::kinematics::{GraspAttributes, Hand, LimitMode, Vector, WorkspaceB
 use prefgrasp::{Assistant, Command, MostPreferred, Policy, PolicyInput};
 use serde::Serialize;
 
-const USAGE: &str = "usage: grasp_audit [--commands N] [--seed S] [--json FILE] [--method grasp|settle] [--approach open_out|preshape|open] [--physics] [--object FILE] [--samples FILE] [--predicates FILE] [--density KG_M3] [--tasks grounded|written|sample] [--hand URDF --description TOML] [--packages DIR[:DIR...]] [--target N] [--stall-torque N_M]";
+const USAGE: &str = "usage: grasp_audit [--commands N] [--seed S] [--json FILE] [--method grasp|settle] [--approach open_out|preshape|open] [--physics] [--object FILE] [--samples FILE] [--predicates FILE] [--density KG_M3] [--tasks grounded|written|sample] [--hand URDF --description TOML] [--packages DIR[:DIR...]] [--target N] [--stall-torque N_M] [--by-task]";
 
 struct Args {
     commands: usize,
@@ -100,6 +101,7 @@ struct Args {
     target: Option<usize>,
     packages: Vec<PathBuf>,
     stall_torque: Option<f64>,
+    by_task: bool,
 }
 
 /// Which robot task models the strategies use.
@@ -130,6 +132,7 @@ fn parse_args() -> Result<Args, String> {
         target: None,
         packages: Vec::new(),
         stall_torque: None,
+        by_task: false,
     };
     let mut urdf = None;
     let mut description = None;
@@ -146,6 +149,7 @@ fn parse_args() -> Result<Args, String> {
             "--seed" => args.seed = cl.whole("--seed")?,
             "--json" => args.json = Some(PathBuf::from(cl.value("--json")?)),
             "--physics" => args.physics = true,
+            "--by-task" => args.by_task = true,
             "--stall-torque" => {
                 let v = cl.value("--stall-torque")?;
                 args.stall_torque = Some(
@@ -710,6 +714,24 @@ fn main() -> Result<(), Box<dyn Error>> {
         for (k, s) in strategies.iter().enumerate() {
             let g: Vec<&Graded> = graded[k].iter().collect();
             rows.push(aggregate(robot.hand.name(), s.name(), &g, args.physics));
+        }
+        if args.by_task {
+            let names = models.intent.tasks().names().to_vec();
+            for (k, s) in strategies.iter().enumerate() {
+                for (t, task) in names.iter().enumerate() {
+                    // graded[k] is in the commands' order
+                    let g: Vec<&Graded> = graded[k]
+                        .iter()
+                        .zip(&commands)
+                        .filter(|(_, c)| c.task == t)
+                        .map(|(g, _)| g)
+                        .collect();
+                    if !g.is_empty() {
+                        let name = format!("{}:{task}", s.name());
+                        rows.push(aggregate(robot.hand.name(), &name, &g, args.physics));
+                    }
+                }
+            }
         }
         for (name, picks) in [
             ("chosen:most_preferred_holding", &chosen[0]),
