@@ -234,3 +234,9 @@ fn grounds_the_cup_tasks(urdf: &str, description: &str) {
 fn real_hand_barrett_grounds_the_cup_tasks() {
     grounds_the_cup_tasks("barrett_hand/bhand_model.urdf", "barrett_bh8_282.toml");
 }
+
+#[test]
+#[ignore = "reads PREFGRASP_HANDS and PREFGRASP_PACKAGE_PATH"]
+fn real_hand_robotiq_3f_grounds_the_cup_tasks() {
+    grounds_the_cup_tasks("robotiq/robotiq_3f_articulated.urdf", "robotiq_3f.toml");
+}
