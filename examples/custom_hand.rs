@@ -20,7 +20,7 @@ use std::error::Error;
 use std::path::PathBuf;
 
 use prefgrasp::assistant::{Calibration, shipped_model};
-use prefgrasp::control::prelude::{CupModels, CupTaskData};
+use prefgrasp::control::prelude::{CupModels, CupTaskData, TaskGrounding};
 use prefgrasp::features::{Environment, GroundedSettings, GroundedTasks, PreparedHand};
 use prefgrasp::geometry::{Cup, CupGeometry};
 use prefgrasp::grasp::{CERAMIC_DENSITY, ObjectMass, TaskPredicates};
@@ -83,7 +83,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     // the grasp sampler's holding grasps on the cup, labelled by the task
     // predicates (issue 31). When a task gets too few grasps, the
     // hand-written models of the built-in hands are used, and said.
-    let config = SimulationConfig::default();
+    let mut config = SimulationConfig::default();
     let environment = Environment::builtin()?;
     let mass = ObjectMass::of_object(&environment.object, CERAMIC_DENSITY)?;
     let predicates = match &predicates_file {
@@ -124,6 +124,8 @@ fn main() -> Result<(), Box<dyn Error>> {
             println!(
                 "no grounded task models ({e}); the hand-written models of the built-in hands are used (try --target N or --predicates FILE)"
             );
+            // so that the trials say which models made them
+            config.grounding = TaskGrounding::Written;
             written
         }
     };
