@@ -30,41 +30,64 @@ use prefgrasp::study::simulate::SimulationConfig;
 use prefgrasp::transfer::{RefineConfig, Transfer, TransferMethod, transfer_and_refine};
 use prefgrasp::{Assistant, AssistantModel, Command};
 
+#[path = "common/args.rs"]
+mod cli;
 #[path = "common/pictures.rs"]
 mod pictures;
 
-fn main() -> Result<(), Box<dyn Error>> {
-    let usage = "usage: custom_hand [HAND.urdf HAND.toml] [--packages DIR[:DIR...]] [--predicates FILE] [--target N]";
+const USAGE: &str = "usage: custom_hand [HAND.urdf HAND.toml] [--packages DIR[:DIR...]] [--predicates FILE] [--target N]";
+
+struct Args {
+    urdf: PathBuf,
+    description: PathBuf,
+    packages: Vec<PathBuf>,
+    predicates: Option<PathBuf>,
+    target: Option<usize>,
+}
+
+fn parse_args() -> Result<Args, String> {
+    let mut cl = cli::CommandLine::new(USAGE);
     let mut paths = Vec::new();
-    let mut predicates_file = None;
-    let mut target = None;
-    let mut packages: Vec<PathBuf> = Vec::new();
-    let mut args = std::env::args().skip(1);
-    while let Some(a) = args.next() {
+    let (mut packages, mut predicates, mut target) = (Vec::new(), None, None);
+    while let Some(a) = cl.next_flag() {
         match a.as_str() {
             "--packages" => packages.extend(
-                std::env::split_paths(&args.next().ok_or(usage)?)
+                std::env::split_paths(&cl.value("--packages")?)
                     .filter(|p| !p.as_os_str().is_empty()),
             ),
-            "--predicates" => predicates_file = Some(PathBuf::from(args.next().ok_or(usage)?)),
-            "--target" => {
-                target = Some(
-                    args.next()
-                        .and_then(|v| v.parse::<usize>().ok())
-                        .filter(|n| *n > 0)
-                        .ok_or(usage)?,
-                )
-            }
-            "-h" | "--help" => return Err(usage.into()),
+            "--predicates" => predicates = Some(PathBuf::from(cl.value("--predicates")?)),
+            "--target" => match cl.whole::<usize>("--target")? {
+                0 => return Err(format!("--target: `0` is not a positive number\n{USAGE}")),
+                n => target = Some(n),
+            },
+            "-h" | "--help" => return Err(USAGE.to_owned()),
+            flag if flag.starts_with("--") => return Err(cl.unknown("argument", flag)),
             _ => paths.push(PathBuf::from(a)),
         }
     }
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/hands");
-    let (urdf, desc) = match paths.as_slice() {
+    let (urdf, description) = match paths.as_slice() {
         [] => (dir.join("four_finger.urdf"), dir.join("four_finger.toml")),
         [u, d] => (u.clone(), d.clone()),
-        _ => return Err(usage.into()),
+        _ => return Err(USAGE.to_owned()),
     };
+    Ok(Args {
+        urdf,
+        description,
+        packages,
+        predicates,
+        target,
+    })
+}
+
+fn main() -> Result<(), Box<dyn Error>> {
+    let Args {
+        urdf,
+        description: desc,
+        packages,
+        predicates: predicates_file,
+        target,
+    } = cli::or_exit(parse_args());
     // `package://` meshes: the --packages directories, then those of
     // PREFGRASP_PACKAGE_PATH
     let hand = Hand::from_files(&urdf, &desc)?.with_package_dirs(packages);
@@ -77,8 +100,6 @@ fn main() -> Result<(), Box<dyn Error>> {
         hand.model.dof()
     );
 
-    // Simulated trials on the new hand: the study's commands, strategies and
-    // features, ranked by the simulated evaluators.
     // The new hand's task models (eq. 6-8), grounded in grasps it can take:
     // the grasp sampler's holding grasps on the cup, labelled by the task
     // predicates (issue 31). When a task gets too few grasps, the
@@ -149,6 +170,8 @@ fn main() -> Result<(), Box<dyn Error>> {
     // the study's names of the cup's tasks (the trial files' and the
     // evaluators')
     scenario.tasks = TASK_NAMES.iter().map(|t| (*t).to_owned()).collect();
+    // Simulated trials on the new hand: the study's commands, its strategies
+    // and features, ranked by the simulated evaluators.
     let trials = config.rank(scenario)?.trials;
     let data = trials.to_dataset(|_| true)?;
     println!(
