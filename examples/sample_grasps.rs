@@ -5,11 +5,14 @@
 //! ```text
 //! cargo run --release --example sample_grasps -- [--target N] [--candidates N]
 //!     [--seed S] [--threads N] [--object FILE] [--density KG_PER_M3]
+//!     [--hand URDF --description TOML [--packages DIR[:DIR...]]]
 //! ```
 //!
 //! Without `--object` it samples the built-in mug (porcelain, 2400 kg/m³)
 //! and the built-in bottle mesh (`examples/objects/bottle.obj`, filled with
-//! water: 1000 kg/m³) with the 3-finger, 2-finger and human hands. The
+//! water: 1000 kg/m³) with the 3-finger, 2-finger and human hands, or with
+//! the hand of `--hand` and `--description` (its `package://` meshes found
+//! in the `--packages` directories, then `PREFGRASP_PACKAGE_PATH`). The
 //! object stands on a table at its lowest point: a grasp with a hand shape
 //! under it is rejected.
 
@@ -21,14 +24,15 @@ use prefgrasp::geometry::{
     CupGeometry, GraspObject, HandShapes, MeshObject, MeshSettings, ShapeSettings,
 };
 use prefgrasp::grasp::{CERAMIC_DENSITY, ObjectMass, SamplerSettings, sample_grasps};
-use prefgrasp::kinematics::builtin;
+use prefgrasp::kinematics::{Hand, builtin};
 
 #[path = "common/args.rs"]
 mod cli;
 
 const USAGE: &str = "usage: sample_grasps [--target N] [--candidates N] [--seed S] \
                      [--threads N] [--object FILE] [--density KG_PER_M3] [--hands 3-finger,2-finger,human] \
-                     [--tilt RAD] [--lateral SHARE] [--standoff MIN,MAX] [--preshape MIN,MAX]";
+                     [--tilt RAD] [--lateral SHARE] [--standoff MIN,MAX] [--preshape MIN,MAX] \
+                     [--hand URDF --description TOML] [--packages DIR[:DIR...]]";
 
 /// Water, the bottle's fill (kg/m³).
 const WATER_DENSITY: f64 = 1000.0;
@@ -38,6 +42,8 @@ struct Args {
     object: Option<PathBuf>,
     density: Option<f64>,
     hands: Vec<String>,
+    /// A hand of the user's: URDF, description, package directories.
+    custom: Option<(PathBuf, PathBuf, Vec<PathBuf>)>,
 }
 
 fn number(cl: &mut cli::CommandLine, name: &str) -> Result<f64, String> {
@@ -61,7 +67,9 @@ fn parse_args() -> Result<Args, String> {
         object: None,
         density: None,
         hands: vec!["3-finger".into(), "2-finger".into(), "human".into()],
+        custom: None,
     };
+    let (mut urdf, mut description, mut packages) = (None, None, Vec::new());
     let mut cl = cli::CommandLine::new(USAGE);
     while let Some(a) = cl.next_flag() {
         match a.as_str() {
@@ -76,8 +84,20 @@ fn parse_args() -> Result<Args, String> {
             "--hands" => args.hands = cl.value("--hands")?.split(',').map(str::to_owned).collect(),
             "--object" => args.object = Some(PathBuf::from(cl.value("--object")?)),
             "--density" => args.density = Some(number(&mut cl, "--density")?),
+            "--hand" => urdf = Some(PathBuf::from(cl.value("--hand")?)),
+            "--description" => description = Some(PathBuf::from(cl.value("--description")?)),
+            "--packages" => packages.extend(std::env::split_paths(&cl.value("--packages")?)),
             "-h" | "--help" => return Err(USAGE.to_owned()),
             other => return Err(cl.unknown("argument", other)),
+        }
+    }
+    match (urdf, description) {
+        (Some(u), Some(d)) => args.custom = Some((u, d, packages)),
+        (None, None) => {}
+        _ => {
+            return Err(format!(
+                "--hand and --description go together (a URDF and its description)\n{USAGE}"
+            ));
         }
     }
     Ok(args)
@@ -107,11 +127,17 @@ fn main() -> Result<(), Box<dyn Error>> {
             args.density.unwrap_or(WATER_DENSITY),
         ));
     }
-    let hands = [
-        ("3-finger", builtin::three_finger()?),
-        ("2-finger", builtin::two_finger()?),
-        ("human", builtin::human()?),
-    ];
+    let hands: Vec<(String, Hand)> = match &args.custom {
+        Some((urdf, description, packages)) => {
+            let hand = Hand::from_files(urdf, description)?.with_package_dirs(packages.clone());
+            vec![(hand.name().to_owned(), hand)]
+        }
+        None => vec![
+            ("3-finger".into(), builtin::three_finger()?),
+            ("2-finger".into(), builtin::two_finger()?),
+            ("human".into(), builtin::human()?),
+        ],
+    };
     println!(
         "grasp sampler, seed {}, target {}, budget {} candidates",
         args.settings.seed, args.settings.target, args.settings.candidates
@@ -134,7 +160,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         };
         for (hand_name, hand) in hands
             .iter()
-            .filter(|(n, _)| args.hands.iter().any(|h| h == n))
+            .filter(|(n, _)| args.custom.is_some() || args.hands.iter().any(|h| h == n))
         {
             let shapes = HandShapes::new(hand, &ShapeSettings::default())?;
             let t0 = Instant::now();

@@ -32,7 +32,8 @@
 //! A closure `c` in `[0, 1]` sets every listed joint to
 //! `open + c * (closed - open)`: one value drives a coupled or
 //! underactuated finger. Joints that follow others through `<mimic>` are not
-//! listed; they follow their leader. See `docs/frames.md` for the frame
+//! listed; they follow their leader, unless the description releases them
+//! (`[released_mimics]`, the second jaw of a parallel gripper). See `docs/frames.md` for the frame
 //! conventions.
 
 use std::collections::BTreeMap;
@@ -153,6 +154,23 @@ pub struct HandDescription {
     /// to the model's neutral value).
     #[serde(default)]
     pub rest: BTreeMap<String, f64>,
+    /// Mimic joints driven on their own, each with the followers that move
+    /// with it: the second jaw of a parallel gripper, which follows the
+    /// first through a gear or a linkage on the real hardware, listed here
+    /// becomes an independent joint so that a finger can close it until it
+    /// touches ([`crate::HandModel::with_released_mimic`]). Closing each jaw
+    /// to contact is the *centring close* of a gripper on a compliant arm:
+    /// for prismatic jaws symmetric about the palm it equals the coupled
+    /// gripper at the mean opening with the palm moved along the closing
+    /// direction by half the difference (docs/frames.md).
+    ///
+    /// ```toml
+    /// [released_mimics]
+    /// panda_finger_joint2 = []
+    /// right_outer_knuckle_joint = ["right_inner_knuckle_joint", "right_inner_finger_joint"]
+    /// ```
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub released_mimics: BTreeMap<String, Vec<String>>,
 }
 
 impl HandDescription {

@@ -147,6 +147,13 @@ impl Hand {
     pub fn new(model: HandModel, description: HandDescription) -> Result<Self> {
         let d = &description;
         let invalid = |field: String, reason: String| Error::InvalidDescription { field, reason };
+        let mut model = model;
+        for (joint, followers) in &d.released_mimics {
+            let followers: Vec<&str> = followers.iter().map(String::as_str).collect();
+            model = model
+                .with_released_mimic(joint, &followers)
+                .map_err(|e| invalid(format!("released_mimics.{joint}"), e.to_string()))?;
+        }
         let palm_link = model.link_index(&d.palm.link).map_err(|_| {
             invalid(
                 "palm.link".into(),

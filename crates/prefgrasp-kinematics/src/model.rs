@@ -250,6 +250,57 @@ fn finite3(joint: &str, field: &'static str, v: [f64; 3]) -> Result<Vector> {
     Ok(Vector::new(v[0], v[1], v[2]))
 }
 
+/// The configuration order and the mimic resolution of a joint list: the
+/// movable joints, the independent ones (configuration order), each joint's
+/// configuration index, and each joint's drive `(dof, multiplier, offset)`.
+type Drives = (
+    Vec<usize>,
+    Vec<usize>,
+    Vec<Option<usize>>,
+    Vec<Option<(usize, f64, f64)>>,
+);
+
+fn resolve_drives(joints: &[Joint]) -> Result<Drives> {
+    let movable: Vec<usize> = (0..joints.len())
+        .filter(|&j| joints[j].kind.is_movable())
+        .collect();
+    let dofs: Vec<usize> = movable
+        .iter()
+        .copied()
+        .filter(|&j| joints[j].mimic.is_none())
+        .collect();
+    let mut dof_of_joint = vec![None; joints.len()];
+    for (d, &j) in dofs.iter().enumerate() {
+        dof_of_joint[j] = Some(d);
+    }
+    let mut drive = vec![None; joints.len()];
+    for &j in &movable {
+        let (mut m, mut o, mut cur) = (1.0, 0.0, j);
+        let mut steps = 0;
+        while let Some(mm) = joints[cur].mimic {
+            // q_cur = mm.m * q_leader + mm.o ; q_j = m * q_cur + o
+            o += m * mm.offset;
+            m *= mm.multiplier;
+            cur = mm.leader;
+            steps += 1;
+            if steps > joints.len() {
+                return Err(Error::InvalidMimic {
+                    joint: joints[j].name.clone(),
+                    leader: joints[cur].name.clone(),
+                    reason: "mimic relations form a cycle",
+                });
+            }
+        }
+        let d = dof_of_joint[cur].ok_or_else(|| Error::InvalidMimic {
+            joint: joints[j].name.clone(),
+            leader: joints[cur].name.clone(),
+            reason: "the leader is not an independent joint",
+        })?;
+        drive[j] = Some((d, m, o));
+    }
+    Ok((movable, dofs, dof_of_joint, drive))
+}
+
 /// The URDF `rpy` convention: fixed-axis roll about x, then pitch about y,
 /// then yaw about z, i.e. `R = Rz(yaw) * Ry(pitch) * Rx(roll)`.
 pub fn rotation_from_rpy(roll: f64, pitch: f64, yaw: f64) -> Rotation {
@@ -355,6 +406,68 @@ impl HandModel {
     ) -> Self {
         self.package_dirs = dirs.into_iter().map(Into::into).collect();
         self
+    }
+
+    /// The same model with the mimic joint `joint` made independent: a jaw
+    /// that follows another through a gear or a linkage on the real gripper,
+    /// driven on its own so that it can close until it touches (a hand
+    /// description's `released_mimics`). Each joint of `followers` must
+    /// follow the same leader as `joint`; it is re-attached to `joint` with
+    /// the same relation to the old leader's value
+    /// (`q_f = m_f * q_l + o_f`, `q_l = (q_j - o_j) / m_j`), so the linkage
+    /// of the released side stays as the URDF closes it. The new
+    /// independent joint takes its place in the configuration order (the
+    /// URDF order of the independent joints).
+    ///
+    /// # Errors
+    /// [`Error::UnknownJoint`]; [`Error::InvalidMimic`] when `joint` is not
+    /// a mimic joint, its multiplier is 0, or a follower does not follow
+    /// the same leader (or is `joint` itself).
+    pub fn with_released_mimic(mut self, joint: &str, followers: &[&str]) -> Result<Self> {
+        let j = self.joint_index(joint)?;
+        let Some(mj) = self.joints[j].mimic else {
+            return Err(Error::InvalidMimic {
+                joint: joint.to_owned(),
+                leader: String::new(),
+                reason: "only a mimic joint can be released",
+            });
+        };
+        if mj.multiplier == 0.0 {
+            return Err(Error::InvalidMimic {
+                joint: joint.to_owned(),
+                leader: self.joints[mj.leader].name.clone(),
+                reason: "a joint with multiplier 0 cannot be released",
+            });
+        }
+        let mut reattached = Vec::with_capacity(followers.len());
+        for &f in followers {
+            let fi = self.joint_index(f)?;
+            match self.joints[fi].mimic {
+                Some(mf) if fi != j && mf.leader == mj.leader => reattached.push((fi, mf)),
+                _ => {
+                    return Err(Error::InvalidMimic {
+                        joint: f.to_owned(),
+                        leader: self.joints[mj.leader].name.clone(),
+                        reason: "a follower of a released joint must follow the same leader",
+                    });
+                }
+            }
+        }
+        self.joints[j].mimic = None;
+        for (fi, mf) in reattached {
+            let multiplier = mf.multiplier / mj.multiplier;
+            self.joints[fi].mimic = Some(Mimic {
+                leader: j,
+                multiplier,
+                offset: mf.offset - multiplier * mj.offset,
+            });
+        }
+        let (movable, dofs, dof_of_joint, drive) = resolve_drives(&self.joints)?;
+        self.movable = movable;
+        self.dofs = dofs;
+        self.dof_of_joint = dof_of_joint;
+        self.drive = drive;
+        Ok(self)
     }
 
     /// Parses and validates URDF text.
@@ -605,44 +718,7 @@ impl HandModel {
             });
         }
 
-        // Configuration order and mimic resolution.
-        let movable: Vec<usize> = (0..joints.len())
-            .filter(|&j| joints[j].kind.is_movable())
-            .collect();
-        let dofs: Vec<usize> = movable
-            .iter()
-            .copied()
-            .filter(|&j| joints[j].mimic.is_none())
-            .collect();
-        let mut dof_of_joint = vec![None; joints.len()];
-        for (d, &j) in dofs.iter().enumerate() {
-            dof_of_joint[j] = Some(d);
-        }
-        let mut drive = vec![None; joints.len()];
-        for &j in &movable {
-            let (mut m, mut o, mut cur) = (1.0, 0.0, j);
-            let mut steps = 0;
-            while let Some(mm) = joints[cur].mimic {
-                // q_cur = mm.m * q_leader + mm.o ; q_j = m * q_cur + o
-                o += m * mm.offset;
-                m *= mm.multiplier;
-                cur = mm.leader;
-                steps += 1;
-                if steps > joints.len() {
-                    return Err(Error::InvalidMimic {
-                        joint: joints[j].name.clone(),
-                        leader: joints[cur].name.clone(),
-                        reason: "mimic relations form a cycle",
-                    });
-                }
-            }
-            let d = dof_of_joint[cur].ok_or_else(|| Error::InvalidMimic {
-                joint: joints[j].name.clone(),
-                leader: joints[cur].name.clone(),
-                reason: "the leader is not an independent joint",
-            })?;
-            drive[j] = Some((d, m, o));
-        }
+        let (movable, dofs, dof_of_joint, drive) = resolve_drives(&joints)?;
 
         Ok(Self {
             name: robot.name.clone(),
