@@ -31,7 +31,11 @@
 //! `agreement` is the share of grasps where the two verdicts agree;
 //! `--stall-torque N_M` sets the simulated motors' stall torque (default
 //! 0.5 N m, `PhysicsSettings::stall_torque`). `--by-task` adds a row per
-//! strategy and operator task (`intent:Use`, ...). With
+//! strategy and operator task (`intent:Use`, ...). `--patch-points N`
+//! spreads each contact over up to N points of its line or face contact
+//! (`GraspSettings::patch_points`, default 1: one point per touching
+//! shape), for the executions, the analytic verdict and the sampler of
+//! `--tasks sample`. With
 //! `--object FILE` (OBJ or STL, metres, standing on the xy plane) the
 //! grasps are executed on that mesh instead of the cup (the cup's commands
 //! and task models plan them).
@@ -83,7 +87,7 @@ use prefgrasp::kinematics::{GraspAttributes, Hand, LimitMode, Vector, WorkspaceB
 use prefgrasp::{Assistant, Command, MostPreferred, Policy, PolicyInput};
 use serde::Serialize;
 
-const USAGE: &str = "usage: grasp_audit [--commands N] [--seed S] [--json FILE] [--method grasp|settle] [--approach open_out|preshape|open] [--physics] [--object FILE] [--samples FILE] [--predicates FILE] [--density KG_M3] [--tasks grounded|written|sample] [--hand URDF --description TOML] [--packages DIR[:DIR...]] [--target N] [--stall-torque N_M] [--by-task]";
+const USAGE: &str = "usage: grasp_audit [--commands N] [--seed S] [--json FILE] [--method grasp|settle] [--approach open_out|preshape|open] [--physics] [--object FILE] [--samples FILE] [--predicates FILE] [--density KG_M3] [--tasks grounded|written|sample] [--hand URDF --description TOML] [--packages DIR[:DIR...]] [--target N] [--stall-torque N_M] [--by-task] [--patch-points N]";
 
 struct Args {
     commands: usize,
@@ -101,6 +105,8 @@ struct Args {
     target: Option<usize>,
     packages: Vec<PathBuf>,
     stall_torque: Option<f64>,
+    /// Points per contact patch (`GraspSettings::patch_points`).
+    patch_points: usize,
     by_task: bool,
 }
 
@@ -132,6 +138,7 @@ fn parse_args() -> Result<Args, String> {
         target: None,
         packages: Vec::new(),
         stall_torque: None,
+        patch_points: 1,
         by_task: false,
     };
     let mut urdf = None;
@@ -149,6 +156,7 @@ fn parse_args() -> Result<Args, String> {
             "--seed" => args.seed = cl.whole("--seed")?,
             "--json" => args.json = Some(PathBuf::from(cl.value("--json")?)),
             "--physics" => args.physics = true,
+            "--patch-points" => args.patch_points = cl.whole::<usize>("--patch-points")?.max(1),
             "--by-task" => args.by_task = true,
             "--stall-torque" => {
                 let v = cl.value("--stall-torque")?;
@@ -488,6 +496,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         ..ExecutionSettings::default()
     };
     settings.grasp.approach = args.approach;
+    settings.grasp.patch_points = args.patch_points;
     let human = builtin::human()?;
     let commands = match &recorded {
         Some(s) => recorded_commands(s, &human, args.commands, args.seed)?,
@@ -506,6 +515,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         let models = if args.tasks == Tasks::Sample {
             let t0 = Instant::now();
             let mut grounded = GroundedSettings::default();
+            grounded.sampler.grasp.patch_points = args.patch_points;
             if let Some(n) = args.target {
                 grounded.sampler.target = n;
                 grounded.sampler.candidates = grounded.sampler.candidates.max(200 * n);
@@ -619,6 +629,7 @@ fn main() -> Result<(), Box<dyn Error>> {
                     .map(|c| prefgrasp::grasp::ContactPoint {
                         point: c.cup_point,
                         normal: c.normal,
+                        patch: None,
                     })
                     .collect();
                 let q = object_grasp_quality(&environment.object, &contacts, &settings.quality)?;

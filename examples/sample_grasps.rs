@@ -6,6 +6,7 @@
 //! cargo run --release --example sample_grasps -- [--target N] [--candidates N]
 //!     [--seed S] [--threads N] [--object FILE] [--density KG_PER_M3]
 //!     [--hand URDF --description TOML [--packages DIR[:DIR...]]]
+//!     [--patch-points N] [--contact-force N]
 //! ```
 //!
 //! Without `--object` it samples the built-in mug (porcelain, 2400 kg/m³)
@@ -32,7 +33,7 @@ mod cli;
 const USAGE: &str = "usage: sample_grasps [--target N] [--candidates N] [--seed S] \
                      [--threads N] [--object FILE] [--density KG_PER_M3] [--hands 3-finger,2-finger,human] \
                      [--tilt RAD] [--lateral SHARE] [--standoff MIN,MAX] [--preshape MIN,MAX] \
-                     [--hand URDF --description TOML] [--packages DIR[:DIR...]]";
+                     [--hand URDF --description TOML] [--packages DIR[:DIR...]] [--patch-points N] [--contact-force N]";
 
 /// Water, the bottle's fill (kg/m³).
 const WATER_DENSITY: f64 = 1000.0;
@@ -84,6 +85,12 @@ fn parse_args() -> Result<Args, String> {
             "--hands" => args.hands = cl.value("--hands")?.split(',').map(str::to_owned).collect(),
             "--object" => args.object = Some(PathBuf::from(cl.value("--object")?)),
             "--density" => args.density = Some(number(&mut cl, "--density")?),
+            "--patch-points" => {
+                args.settings.grasp.patch_points = cl.whole::<usize>("--patch-points")?.max(1)
+            }
+            "--contact-force" => {
+                args.settings.resistance.max_normal_force = number(&mut cl, "--contact-force")?
+            }
             "--hand" => urdf = Some(PathBuf::from(cl.value("--hand")?)),
             "--description" => description = Some(PathBuf::from(cl.value("--description")?)),
             "--packages" => packages.extend(std::env::split_paths(&cl.value("--packages")?)),

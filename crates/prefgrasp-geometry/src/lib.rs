@@ -10,6 +10,7 @@ mod gjk;
 pub mod hull;
 pub mod mesh;
 pub mod object;
+pub mod patch;
 pub mod primitive;
 pub mod queries;
 pub mod render;
@@ -25,6 +26,7 @@ pub use cup::{CupGeometry, CupPart, CupSolid, SurfacePoint};
 pub use hull::ConvexHull;
 pub use mesh::{MeshObject, MeshSettings};
 pub use object::{GraspObject, MeshGeometry, ObjectRef};
+pub use patch::{PatchPoint, contact_patches};
 pub use primitive::Primitive;
 pub use queries::{
     ContactReport, FingertipDistance, GraspGeometry, HandCupContact, HandleRelation,

@@ -62,6 +62,7 @@
 //! [`FingerSettle::progress`] is the share of the way from the preshape to
 //! the closed limit that the finger closed.
 
+use prefgrasp_geometry::contact_patches;
 use prefgrasp_geometry::queries::{contacts_within, hand_cup_contacts};
 use prefgrasp_geometry::{Clearance, HandShapes, ObjectRef, PosedHand};
 use prefgrasp_kinematics::model::JointKind;
@@ -122,13 +123,27 @@ pub struct GraspSettings {
     /// Whether to measure the planned hand's penetration
     /// ([`SettleReport::planned_penetration`]).
     pub measure_plan: bool,
+    /// The most points of each contact's patch in
+    /// [`SettleReport::contacts`] (at least 1): 1 gives one point per
+    /// touching shape and part (the deepest), more spreads a line or face
+    /// contact over the points that span it
+    /// ([`prefgrasp_geometry::contact_patches`]), the points of one patch
+    /// sharing one force budget in the hold test. A parallel gripper's flat
+    /// pads need it: two single points cannot resist a turn about the line
+    /// between them.
+    #[serde(default = "one_patch_point")]
+    pub patch_points: usize,
+}
+
+fn one_patch_point() -> usize {
+    1
 }
 
 impl Default for GraspSettings {
     /// 0.1 mm tolerance, 0.3 m of back-off, 5 cm of advance past the plan,
     /// 200 steps a sweep, fingers opened out of the object, 16 open-out
     /// poses, breakaway on, a squeeze of 0.15 rad (about 9°) past contact,
-    /// the plan's penetration measured.
+    /// the plan's penetration measured, one point per contact.
     fn default() -> Self {
         Self {
             tolerance: 1e-4,
@@ -140,6 +155,7 @@ impl Default for GraspSettings {
             breakaway: true,
             squeeze: 0.15,
             measure_plan: true,
+            patch_points: 1,
         }
     }
 }
@@ -172,6 +188,9 @@ impl GraspSettings {
         }
         if self.open_samples == 0 {
             return Err(bad("grasp.open_samples", "must be at least 1".into()));
+        }
+        if self.patch_points == 0 {
+            return Err(bad("grasp.patch_points", "must be at least 1".into()));
         }
         Ok(())
     }
@@ -913,15 +932,41 @@ impl<'a> GraspExecution<'a> {
                 }
             })
             .collect();
-        let contacts = report
+        let touching: Vec<_> = report
             .contacts
             .iter()
             .filter(|c| c.distance <= tol)
-            .map(|c| ContactPoint {
-                point: c.cup_point,
-                normal: c.normal,
-            })
+            .copied()
             .collect();
+        let contacts = if self.settings.patch_points > 1 {
+            let poses = hand.link_poses(&self.current, prefgrasp_kinematics::LimitMode::Clamp)?;
+            let posed = PosedHand::new(hand, self.shapes, &poses)?;
+            let patches = contact_patches(
+                self.object,
+                &posed,
+                &touching,
+                tol,
+                self.settings.patch_points,
+            )?;
+            let mut out = Vec::new();
+            for (k, patch) in (0u32..).zip(patches) {
+                out.extend(patch.into_iter().map(|p| ContactPoint {
+                    point: p.point,
+                    normal: p.normal,
+                    patch: Some(k),
+                }));
+            }
+            out
+        } else {
+            touching
+                .iter()
+                .map(|c| ContactPoint {
+                    point: c.cup_point,
+                    normal: c.normal,
+                    patch: None,
+                })
+                .collect()
+        };
         Ok(ExecutedGrasp {
             configuration: self.current,
             squeeze_target: squeeze,

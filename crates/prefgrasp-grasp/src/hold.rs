@@ -12,12 +12,15 @@
 //! maximise  s
 //! s.t.      Σ_i [f_i; (p_i - c) × f_i] + s [m g d; 0] = 0
 //!           ‖f_i,t‖ <= μ f_i,n              (the exact Coulomb cone)
-//!           0 <= f_i,n <= f_max
+//!           f_i,n >= 0,   Σ_{i ∈ P} f_i,n <= f_max   (each budget P)
 //! ```
 //!
 //! `f_i = f_i,n n_i + f_i,t` is the force contact `i` applies at its point
 //! `p_i`, `n_i` the inward normal (the finger pushes into the object; the
-//! negated [`ContactPoint::normal`]). The cones are **second-order cones**,
+//! negated [`ContactPoint::normal`]). A budget `P` is one contact, or the
+//! points of one contact patch ([`ContactPoint::patch`]: a pad's line or
+//! face contact, spread over the points that span it): a patch spreads a
+//! finger's force, it does not multiply it. The cones are **second-order cones**,
 //! solved as such by clarabel's interior-point method (not linearised into
 //! pyramids as ε is); the torque rows are divided by the object's radius
 //! ([`ObjectRef::torque_reference`]) for conditioning, which does not change
@@ -71,7 +74,8 @@ pub struct ResistanceSettings {
     /// Coulomb friction coefficient `μ` (finite, `>= 0`; 0.5 as
     /// [`crate::QualitySettings`]).
     pub friction: f64,
-    /// The largest normal force of one contact (N, finite, positive): 10 N,
+    /// The largest normal force of one contact, or the largest sum over the
+    /// points of one contact patch (N, finite, positive): 10 N,
     /// a plausible fingertip force of a small robot hand (about what a
     /// 0.5 N m finger joint pushes at 5 cm).
     pub max_normal_force: f64,
@@ -335,6 +339,32 @@ pub fn object_wrench_resistance<'a>(
     wrench_resistance(contacts, mass, length, settings)
 }
 
+/// The force budget of each contact (an index in `0..groups`) and the
+/// number of budgets: the points of one patch share one, a point without a
+/// patch has its own.
+fn budget_groups(contacts: &[ContactPoint]) -> (Vec<usize>, usize) {
+    let mut patches: Vec<u32> = Vec::new();
+    for p in contacts.iter().filter_map(|c| c.patch) {
+        if !patches.contains(&p) {
+            patches.push(p);
+        }
+    }
+    let mut next = patches.len();
+    let group = contacts
+        .iter()
+        .map(
+            |c| match c.patch.and_then(|p| patches.iter().position(|&q| q == p)) {
+                Some(k) => k,
+                None => {
+                    next += 1;
+                    next - 1
+                }
+            },
+        )
+        .collect();
+    (group, next)
+}
+
 /// Builds the direction's cone program in clarabel's form `A x + s = b`,
 /// `s ∈ K`, minimising `-scale`, and solves it.
 fn solve_direction(
@@ -351,9 +381,13 @@ fn solve_direction(
     let fmax = settings.max_normal_force;
     let c = mass.centre_of_mass;
     let w = mass.weight() * d;
-    // rows: 6 equalities, n upper bounds, n lower bounds, n cones of 3
-    let (eq, up, lo, cone) = (0, 6, 6 + n, 6 + 2 * n);
-    let rows = 6 + 5 * n;
+    // the force budget of each contact: its patch's, or its own
+    let (group, groups) = budget_groups(contacts);
+    // rows: 6 equalities, one upper bound per budget, n lower bounds, n
+    // cones of 3
+    let (eq, up, lo) = (0, 6, 6 + groups);
+    let cone = lo + n;
+    let rows = cone + 3 * n;
     let mut cols: Vec<Vec<(usize, f64)>> = vec![Vec::new(); vars];
     for (i, (ct, fr)) in contacts.iter().zip(frames).enumerate() {
         let arm = ct.point - c;
@@ -369,7 +403,7 @@ fn solve_direction(
                 }
             }
         }
-        cols[3 * i].push((up + i, 1.0));
+        cols[3 * i].push((up + group[i], 1.0));
         cols[3 * i].push((lo + i, -1.0));
         // (μ f_n, f_t1, f_t2) in the second-order cone
         if mu > 0.0 {
@@ -397,8 +431,8 @@ fn solve_direction(
     let mut q = vec![0.0; vars];
     q[3 * n] = -1.0;
     let mut b = vec![0.0; rows];
-    b[up..up + n].fill(fmax);
-    let mut cones: Vec<SupportedConeT<f64>> = vec![ZeroConeT(6), NonnegativeConeT(2 * n)];
+    b[up..up + groups].fill(fmax);
+    let mut cones: Vec<SupportedConeT<f64>> = vec![ZeroConeT(6), NonnegativeConeT(groups + n)];
     cones.extend((0..n).map(|_| SecondOrderConeT(3)));
     let solver_settings = DefaultSettings {
         verbose: false,
@@ -460,15 +494,18 @@ fn constraint_violation(
     let mut force = scale * w;
     let mut torque = Vector::ZERO;
     let mut worst: f64 = 0.0;
-    for ((c, fr), f) in contacts.iter().zip(frames).zip(forces) {
+    let (group, groups) = budget_groups(contacts);
+    let mut budget = vec![0.0; groups];
+    for (((c, fr), f), &g) in contacts.iter().zip(frames).zip(forces).zip(&group) {
         force += *f;
         torque += (c.point - centre).cross(*f) / length;
         let fnorm = f.dot(fr[0]);
         let ft = (*f - fnorm * fr[0]).length();
-        worst = worst
-            .max(ft - settings.friction * fnorm)
-            .max(-fnorm)
-            .max(fnorm - settings.max_normal_force);
+        budget[g] += fnorm;
+        worst = worst.max(ft - settings.friction * fnorm).max(-fnorm);
+    }
+    for b in budget {
+        worst = worst.max(b - settings.max_normal_force);
     }
     worst
         .max(force.abs().max_element())

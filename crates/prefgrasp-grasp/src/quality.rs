@@ -86,6 +86,13 @@ pub struct ContactPoint {
     /// The object's surface normal there, unit, out of the object (toward
     /// the hand); the contact force pushes along its opposite.
     pub normal: Vector,
+    /// The contact patch the point belongs to, if any: the points of one
+    /// patch (a pad's line or face contact, [`prefgrasp_geometry::patch`])
+    /// share one normal-force budget in the hold test
+    /// ([`crate::ResistanceSettings::max_normal_force`]); a point without
+    /// one has its own.
+    #[serde(default)]
+    pub patch: Option<u32>,
 }
 
 /// The quality of a grasp.

@@ -27,7 +27,11 @@ fn settings(mu: f64, fmax: f64) -> ResistanceSettings {
 }
 
 fn contact(point: Vector, normal: Vector) -> ContactPoint {
-    ContactPoint { point, normal }
+    ContactPoint {
+        point,
+        normal,
+        patch: None,
+    }
 }
 
 /// The two faces `x = ±a` of a box squeezed between two fingers.
@@ -452,4 +456,70 @@ fn settled_grasps_of_the_built_in_hands_give_feasible_forces() {
         }
     }
     assert!(tested >= 4, "only {tested} settled grasps touched the cup");
+}
+
+/// Two square pads (corners `±h` about the pinch points `x = ±a`), each
+/// one patch when `patches`, every corner its own contact otherwise.
+fn pad_pinch(a: f64, h: f64, patches: bool) -> Vec<ContactPoint> {
+    let mut out = Vec::new();
+    for (k, (x, n)) in [(a, Vector::X), (-a, Vector::NEG_X)]
+        .into_iter()
+        .enumerate()
+    {
+        for (dy, dz) in [(h, h), (h, -h), (-h, h), (-h, -h)] {
+            out.push(ContactPoint {
+                point: Vector::new(x, dy, dz),
+                normal: n,
+                patch: patches.then_some(k as u32),
+            });
+        }
+    }
+    out
+}
+
+#[test]
+fn the_points_of_a_patch_share_one_force_budget() {
+    let m = point_mass(Vector::ZERO);
+    let s = settings(0.3, 10.0);
+    let w = m.weight();
+    let shared = resistance(&pad_pinch(0.03, 0.01, true), &m, &s);
+    let own = resistance(&pad_pinch(0.03, 0.01, false), &m, &s);
+    // tangential: two pads at f_max each, whatever the points: 2 μ f_max,
+    // as the two-point pinch; eight own budgets give four times that
+    for d in [Vector::Y, Vector::NEG_Z] {
+        let expect = 2.0 * 0.3 * 10.0 / w;
+        assert!((scale(&shared, d) - expect).abs() < 1e-5 * expect, "{d:?}");
+        assert!(
+            (scale(&own, d) - 4.0 * expect).abs() < 1e-5 * expect,
+            "{d:?}"
+        );
+    }
+    // the forces returned keep each pad's sum within the budget
+    for d in &shared.directions {
+        for k in 0..2 {
+            let sum: f64 = d.forces[4 * k..4 * k + 4]
+                .iter()
+                .map(|f| f.dot(if k == 0 { Vector::NEG_X } else { Vector::X }))
+                .sum();
+            assert!(sum <= 10.0 + 1e-6, "pad {k}: {sum} N");
+        }
+        assert!(d.violation < 1e-6);
+    }
+}
+
+#[test]
+fn pads_resist_a_turn_about_the_pinch_axis_that_two_points_cannot() {
+    // the centre of mass 5 cm below the pinch axis: a weight along y turns
+    // the object about x, which forces at two points on x cannot balance
+    let m = point_mass(Vector::new(0.0, 0.0, -0.05));
+    let s = settings(0.5, 40.0);
+    let points = resistance(&pinch(0.03), &m, &s);
+    let pads = resistance(&pad_pinch(0.03, 0.01, true), &m, &s);
+    for d in [Vector::Y, Vector::NEG_Y] {
+        assert!(scale(&points, d) < 1e-6, "{d:?}: {}", scale(&points, d));
+        // the turn: 0.05 m x weight; the pads' friction couple resists it
+        assert!(scale(&pads, d) > 1.0, "{d:?}: {}", scale(&pads, d));
+    }
+    assert!(!points.holds);
+    assert!(pads.holds);
 }

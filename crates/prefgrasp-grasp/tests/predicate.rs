@@ -62,6 +62,7 @@ fn the_vocabulary_on_hand_worked_cases() {
     let on_label = [ContactPoint {
         point: Vector::new(0.045, 0.0, 0.1),
         normal: Vector::X,
+        patch: None,
     }];
     // a hand 1.5 cm beside the neck's surface (margin 1 cm): clear
     let ok = ball_hand(
@@ -89,6 +90,7 @@ fn the_vocabulary_on_hand_worked_cases() {
     let off_label = [ContactPoint {
         point: Vector::new(0.045, 0.0, 0.15),
         normal: Vector::X,
+        patch: None,
     }];
     assert_eq!(
         p.verdict(0, &ok, &off_label)
@@ -126,6 +128,7 @@ fn the_vocabulary_on_hand_worked_cases() {
     let cap = [ContactPoint {
         point: Vector::new(0.0, 0.01, 0.26),
         normal: Vector::Y,
+        patch: None,
     }];
     assert!(p.verdict(1, &ok, &cap).expect("valid test input").satisfied);
     assert!(

@@ -13,6 +13,7 @@ fn on_sphere(p: Vector) -> ContactPoint {
     ContactPoint {
         point: n,
         normal: n,
+        patch: None,
     }
 }
 
@@ -102,6 +103,7 @@ fn collinear_contacts_are_degenerate() {
         .map(|(&t, n)| ContactPoint {
             point: Vector::new(0.0, 0.0, -0.5 + t),
             normal: n,
+            patch: None,
         })
         .collect();
     for mu in [0.5, 2.0] {
@@ -313,7 +315,7 @@ proptest! {
                 let p = unit(d);
                 // normals tilted off the radial direction: a general surface
                 let n = (p + Vector::new(a, b, 0.0)).normalize();
-                ContactPoint { point: p, normal: n }
+                ContactPoint { point: p, normal: n, patch: None }
             })
             .collect();
         let s = QualitySettings { friction: mu, pyramid_sides: 4 };

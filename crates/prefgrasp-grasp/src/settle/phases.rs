@@ -425,6 +425,7 @@ impl<'a> Settle<'a> {
             .map(|c| ContactPoint {
                 point: c.cup_point,
                 normal: c.normal,
+                patch: None,
             })
             .collect();
         Ok((final_contacts.max_penetration, contacts))
