@@ -1,6 +1,8 @@
 //! Contact patches (issue 35): a flat pad on the cup's wall touches along a
 //! line, on a flat face over an area; the patch spans it.
 
+#![allow(clippy::unwrap_used)]
+
 use prefgrasp_geometry::*;
 use prefgrasp_kinematics::{Pose, Rotation, Vector};
 

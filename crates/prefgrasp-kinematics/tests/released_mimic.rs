@@ -1,6 +1,8 @@
 //! Released mimic joints (issue 35): the second jaw of a parallel gripper
 //! driven on its own, its linkage re-attached to it.
 
+#![allow(clippy::unwrap_used)]
+
 use prefgrasp_kinematics::{Error, Hand, HandModel, LimitMode, Pose, Vector};
 
 /// A gripper with a leader jaw `jaw_a` and a follower jaw `jaw_b`
