@@ -510,12 +510,17 @@ fn main() -> Result<(), Box<dyn Error>> {
         None => vec![builtin::three_finger()?, builtin::two_finger()?],
     };
     for hand in hands {
+        // a hand's rated grip force (its description's contact_force) is
+        // the analytic budget per contact and its prismatic motors' stall
+        let (resistance, physics_settings) =
+            (resistance.for_hand(&hand), physics_settings.for_hand(&hand));
         let robot = PreparedHand::new(hand)?;
         let bounds = robot.hand.attribute_bounds(&WorkspaceBox::default())?;
         let models = if args.tasks == Tasks::Sample {
             let t0 = Instant::now();
             let mut grounded = GroundedSettings::default();
             grounded.sampler.grasp.patch_points = args.patch_points;
+            grounded.sampler.resistance = resistance;
             if let Some(n) = args.target {
                 grounded.sampler.target = n;
                 grounded.sampler.candidates = grounded.sampler.candidates.max(200 * n);
@@ -812,7 +817,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     }
     println!();
     println!(
-        "holding ({}): touching fingers, every finger / at least two touching, force closure, weight resisted in all six directions (analytic: SOCP, 10 N per contact{})",
+        "holding ({}): touching fingers, every finger / at least two touching, force closure, weight resisted in all six directions (analytic: SOCP, 10 N per contact or the hand's contact_force{})",
         if args.physics {
             "analytic and rapier3d-f64"
         } else {

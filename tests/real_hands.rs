@@ -61,6 +61,10 @@ fn side_plans(hand: &Hand) -> Vec<HandConfiguration> {
 }
 
 fn execute_on_the_cup(urdf: &str, description: &str) {
+    execute_on_the_cup_with(urdf, description, &GraspSettings::default());
+}
+
+fn execute_on_the_cup_with(urdf: &str, description: &str, grasp: &GraspSettings) {
     let hand = hand(urdf, description);
     let shapes = HandShapes::new(&hand, &ShapeSettings::default()).expect("shapes");
     assert!(shapes.shapes.iter().all(|s| !s.approximated));
@@ -73,7 +77,7 @@ fn execute_on_the_cup(urdf: &str, description: &str) {
     let (mut executed, mut failed, mut touching, mut analytic, mut simulated) = (0, 0, 0, 0, 0);
     let start = std::time::Instant::now();
     for planned in &plans {
-        let g = match execute_grasp(&hand, &shapes, &cup, planned, &GraspSettings::default()) {
+        let g = match execute_grasp(&hand, &shapes, &cup, planned, grasp) {
             Ok(g) => g,
             Err(e) => {
                 eprintln!("  execution error: {e}");
@@ -107,7 +111,7 @@ fn execute_on_the_cup(urdf: &str, description: &str) {
             &cup,
             &g.report.contacts,
             &mass,
-            &ResistanceSettings::default(),
+            &ResistanceSettings::default().for_hand(&hand),
         )
         .expect("resistance");
         analytic += usize::from(r.holds());
@@ -117,7 +121,7 @@ fn execute_on_the_cup(urdf: &str, description: &str) {
             &physics,
             &g.configuration,
             &g.squeeze_target,
-            &PhysicsSettings::default(),
+            &PhysicsSettings::default().for_hand(&hand),
         )
         .expect("physics");
         simulated += usize::from(p.holds());
@@ -186,13 +190,25 @@ fn grounds_the_cup_tasks(urdf: &str, description: &str) {
         Err(e) => assert!(e.to_string().contains("`Use`"), "{description}: {e}"),
         Ok(g) => panic!("{description}: the cup's Use grounded on {:?}", g.tasks),
     }
-    let path =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/hands/cup_tasks_large_hands.toml");
-    let large = TaskPredicates::load(&path).expect("large-hand predicates");
     let mut settings = GroundedSettings::default();
     settings.sampler.target = 15_000;
     settings.sampler.candidates = 3_000_000;
-    let g = GroundedTasks::sample(&robot, &environment.object, &mass, &large, &settings)
+    grounds_with_the_large_hand_predicates(&robot, description, &settings);
+}
+
+/// The cup's tasks grounded with the large-hand predicates: every grasp of
+/// a task's mode serves the task and holds.
+fn grounds_with_the_large_hand_predicates(
+    robot: &PreparedHand,
+    description: &str,
+    settings: &GroundedSettings,
+) {
+    let environment = Environment::builtin().expect("environment");
+    let mass = ObjectMass::of_object(&environment.object, CERAMIC_DENSITY).expect("mass");
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/hands/cup_tasks_large_hands.toml");
+    let large = TaskPredicates::load(&path).expect("large-hand predicates");
+    let g = GroundedTasks::sample(robot, &environment.object, &mass, &large, settings)
         .expect("grounded with the large-hand predicates");
     eprintln!(
         "{description}: {} held of {} candidates: {:?}",
@@ -239,4 +255,61 @@ fn real_hand_barrett_grounds_the_cup_tasks() {
 #[ignore = "reads PREFGRASP_HANDS and PREFGRASP_PACKAGE_PATH"]
 fn real_hand_robotiq_3f_grounds_the_cup_tasks() {
     grounds_the_cup_tasks("robotiq/robotiq_3f_articulated.urdf", "robotiq_3f.toml");
+}
+
+/// The settings of a parallel gripper's grounding: its pads' line and face
+/// contacts spread over up to 4 points, its rated grip force.
+fn gripper_grounding(hand: &Hand) -> GroundedSettings {
+    let mut settings = GroundedSettings::default();
+    settings.sampler.grasp.patch_points = 4;
+    settings.sampler.resistance = settings.sampler.resistance.for_hand(hand);
+    settings
+}
+
+fn gripper_grasp() -> GraspSettings {
+    GraspSettings {
+        patch_points: 4,
+        ..GraspSettings::default()
+    }
+}
+
+#[test]
+#[ignore = "reads PREFGRASP_HANDS (../shared/hands)"]
+fn real_hand_franka_executes_on_the_cup() {
+    execute_on_the_cup_with(
+        "panda_gripper/panda_gripper.urdf",
+        "franka_hand.toml",
+        &gripper_grasp(),
+    );
+}
+
+#[test]
+#[ignore = "reads PREFGRASP_HANDS and PREFGRASP_PACKAGE_PATH"]
+fn real_hand_robotiq_2f_85_executes_on_the_cup() {
+    execute_on_the_cup_with(
+        "robotiq/robotiq_2f_85_xacro.urdf",
+        "robotiq_2f_85.toml",
+        &gripper_grasp(),
+    );
+}
+
+#[test]
+#[ignore = "reads PREFGRASP_HANDS (../shared/hands)"]
+fn real_hand_franka_grounds_the_cup_tasks() {
+    let robot = PreparedHand::new(hand("panda_gripper/panda_gripper.urdf", "franka_hand.toml"))
+        .expect("prepared");
+    let settings = gripper_grounding(&robot.hand);
+    grounds_with_the_large_hand_predicates(&robot, "franka_hand.toml", &settings);
+}
+
+#[test]
+#[ignore = "reads PREFGRASP_HANDS and PREFGRASP_PACKAGE_PATH"]
+fn real_hand_robotiq_2f_85_grounds_the_cup_tasks() {
+    let robot = PreparedHand::new(hand(
+        "robotiq/robotiq_2f_85_xacro.urdf",
+        "robotiq_2f_85.toml",
+    ))
+    .expect("prepared");
+    let settings = gripper_grounding(&robot.hand);
+    grounds_with_the_large_hand_predicates(&robot, "robotiq_2f_85.toml", &settings);
 }

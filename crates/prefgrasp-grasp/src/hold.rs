@@ -92,6 +92,16 @@ impl Default for ResistanceSettings {
 }
 
 impl ResistanceSettings {
+    /// The settings with `hand`'s rated grip force as the force budget of
+    /// a contact, when its description gives one
+    /// ([`prefgrasp_kinematics::HandDescription::contact_force`]).
+    pub fn for_hand(mut self, hand: &prefgrasp_kinematics::Hand) -> Self {
+        if let Some(f) = hand.description.contact_force {
+            self.max_normal_force = f;
+        }
+        self
+    }
+
     /// Checks the settings.
     ///
     /// # Errors

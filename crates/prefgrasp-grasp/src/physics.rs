@@ -163,6 +163,18 @@ impl Default for PhysicsSettings {
 }
 
 impl PhysicsSettings {
+    /// The settings with `hand`'s rated grip force as the stall force of
+    /// its prismatic motors, when its description gives one
+    /// ([`prefgrasp_kinematics::HandDescription::contact_force`]; a
+    /// revolute joint's torque depends on its lever: set
+    /// [`PhysicsSettings::stall_torque`] for such a hand).
+    pub fn for_hand(mut self, hand: &prefgrasp_kinematics::Hand) -> Self {
+        if let Some(f) = hand.description.contact_force {
+            self.stall_force = f;
+        }
+        self
+    }
+
     /// Checks the settings.
     ///
     /// # Errors

@@ -171,6 +171,13 @@ pub struct HandDescription {
     /// ```
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub released_mimics: BTreeMap<String, Vec<String>>,
+    /// The largest force one finger presses on the object with (N): a
+    /// gripper's rated grip force (the Franka hand's 70 N continuous). The
+    /// hold test's force budget per contact and the simulated prismatic
+    /// motors' stall force take it for this hand; absent, their defaults
+    /// (10 N, a small hand's fingertip).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub contact_force: Option<f64>,
 }
 
 impl HandDescription {

@@ -147,6 +147,14 @@ impl Hand {
     pub fn new(model: HandModel, description: HandDescription) -> Result<Self> {
         let d = &description;
         let invalid = |field: String, reason: String| Error::InvalidDescription { field, reason };
+        if let Some(f) = d.contact_force
+            && !(f.is_finite() && f > 0.0)
+        {
+            return Err(invalid(
+                "contact_force".into(),
+                format!("{f} N must be finite and positive"),
+            ));
+        }
         let mut model = model;
         for (joint, followers) in &d.released_mimics {
             let followers: Vec<&str> = followers.iter().map(String::as_str).collect();

@@ -192,6 +192,29 @@ fn a_description_drives_a_released_jaw_as_a_finger() {
     let without = DESCRIPTION.replace("RELEASE", "");
     let err = Hand::from_strs(GRIPPER, &without).unwrap_err();
     assert!(err.to_string().contains("mimic"), "{err}");
+    // a contact force must be positive
+    let with_force = |f: &str| {
+        DESCRIPTION.replace("RELEASE", "").replace(
+            "name = \"gripper\"",
+            &format!("name = \"gripper\"\ncontact_force = {f}"),
+        )
+    };
+    let weak = with_force("-1.0");
+    match Hand::from_strs(GRIPPER, &weak) {
+        Err(Error::InvalidDescription { field, .. }) => assert_eq!(field, "contact_force"),
+        other => panic!("expected a named description error, got {other:?}"),
+    }
+    let strong = with_force("70.0").replace(
+        "[[fingers]]\nname = \"jaw_b\"",
+        "[released_mimics]\njaw_b = []\n[[fingers]]\nname = \"jaw_b\"",
+    );
+    assert_eq!(
+        Hand::from_strs(GRIPPER, &strong)
+            .unwrap()
+            .description
+            .contact_force,
+        Some(70.0)
+    );
     // a release of a joint that is not a mimic joint names the field
     let wrong = DESCRIPTION.replace("RELEASE", "[released_mimics]\njaw_a = []");
     match Hand::from_strs(GRIPPER, &wrong) {
