@@ -19,7 +19,7 @@
 use std::error::Error;
 use std::path::PathBuf;
 
-use prefgrasp::assistant::{Calibration, shipped_model};
+use prefgrasp::assistant::{Calibration, TrainSettings, shipped_model};
 use prefgrasp::control::prelude::{CupModels, CupTaskData, TaskGrounding};
 use prefgrasp::features::{Environment, GroundedSettings, GroundedTasks, PreparedHand};
 use prefgrasp::geometry::{Cup, CupGeometry};
@@ -27,6 +27,7 @@ use prefgrasp::grasp::{CERAMIC_DENSITY, ObjectMass, TaskPredicates};
 use prefgrasp::kinematics::{Hand, builtin};
 use prefgrasp::study::scenario::{Scenario, TASK_NAMES};
 use prefgrasp::study::simulate::SimulationConfig;
+use prefgrasp::study::{TrialSet, ceiling_on};
 use prefgrasp::transfer::{RefineConfig, Transfer, TransferMethod, transfer_and_refine};
 use prefgrasp::{Assistant, AssistantModel, Command};
 
@@ -35,7 +36,7 @@ mod cli;
 #[path = "common/pictures.rs"]
 mod pictures;
 
-const USAGE: &str = "usage: custom_hand [HAND.urdf HAND.toml] [--packages DIR[:DIR...]] [--predicates FILE] [--target N]";
+const USAGE: &str = "usage: custom_hand [HAND.urdf HAND.toml] [--source SOURCE.urdf SOURCE.toml [--source-target N]] [--packages DIR[:DIR...]] [--predicates FILE] [--target N] [--patch-points N]";
 
 struct Args {
     urdf: PathBuf,
@@ -43,14 +44,35 @@ struct Args {
     packages: Vec<PathBuf>,
     predicates: Option<PathBuf>,
     target: Option<usize>,
+    /// A source hand to learn on first (URDF, description) instead of the
+    /// shipped 3-finger model.
+    source: Option<(PathBuf, PathBuf)>,
+    /// The source hand's sampler target (as `target`).
+    source_target: Option<usize>,
+    /// Points per contact patch (`GraspSettings::patch_points`).
+    patch_points: usize,
 }
 
 fn parse_args() -> Result<Args, String> {
     let mut cl = cli::CommandLine::new(USAGE);
     let mut paths = Vec::new();
     let (mut packages, mut predicates, mut target) = (Vec::new(), None, None);
+    let (mut source, mut patch_points, mut source_target) = (None, 1, None);
     while let Some(a) = cl.next_flag() {
         match a.as_str() {
+            "--source" => {
+                let urdf = PathBuf::from(cl.value("--source")?);
+                source = Some((urdf, PathBuf::from(cl.value("--source")?)));
+            }
+            "--source-target" => match cl.whole::<usize>("--source-target")? {
+                0 => {
+                    return Err(format!(
+                        "--source-target: `0` is not a positive number\n{USAGE}"
+                    ));
+                }
+                n => source_target = Some(n),
+            },
+            "--patch-points" => patch_points = cl.whole::<usize>("--patch-points")?.max(1),
             "--packages" => packages.extend(
                 std::env::split_paths(&cl.value("--packages")?)
                     .filter(|p| !p.as_os_str().is_empty()),
@@ -77,6 +99,9 @@ fn parse_args() -> Result<Args, String> {
         packages,
         predicates,
         target,
+        source,
+        source_target,
+        patch_points,
     })
 }
 
@@ -87,10 +112,13 @@ fn main() -> Result<(), Box<dyn Error>> {
         packages,
         predicates: predicates_file,
         target,
+        source: source_hand,
+        source_target,
+        patch_points,
     } = cli::or_exit(parse_args());
     // `package://` meshes: the --packages directories, then those of
     // PREFGRASP_PACKAGE_PATH
-    let hand = Hand::from_files(&urdf, &desc)?.with_package_dirs(packages);
+    let hand = Hand::from_files(&urdf, &desc)?.with_package_dirs(packages.clone());
     println!(
         "loaded `{}` from {}: {} fingers, {} joints ({} independent)",
         hand.name(),
@@ -100,79 +128,14 @@ fn main() -> Result<(), Box<dyn Error>> {
         hand.model.dof()
     );
 
-    // The new hand's task models (eq. 6-8), grounded in grasps it can take:
-    // the grasp sampler's holding grasps on the cup, labelled by the task
-    // predicates (issue 31). When a task gets too few grasps, the
-    // hand-written models of the built-in hands are used, and said.
-    let mut config = SimulationConfig::default();
-    let environment = Environment::builtin()?;
-    let mass = ObjectMass::of_object(&environment.object, CERAMIC_DENSITY)?;
     let predicates = match &predicates_file {
         Some(p) => TaskPredicates::load(p)?,
         None => TaskPredicates::cup(&Cup::default()),
     };
-    let mut grounded = GroundedSettings::default();
-    if let Some(n) = target {
-        grounded.sampler.target = n;
-        grounded.sampler.candidates = grounded.sampler.candidates.max(200 * n);
-    }
-    let written = CupModels::builtin()?;
-    let t0 = std::time::Instant::now();
-    let models = match GroundedTasks::sample(
-        &PreparedHand::new(hand.clone())?,
-        &environment.object,
-        &mass,
-        &predicates,
-        &grounded,
-    ) {
-        Ok(g) => {
-            println!(
-                "task models grounded on {} holding grasps of {} candidates ({:.1} s): {}",
-                g.grasps.len(),
-                g.candidates,
-                t0.elapsed().as_secs_f64(),
-                g.tasks
-                    .iter()
-                    .map(|t| format!("{} {} held, mode {}", t.name, t.held, t.mode))
-                    .collect::<Vec<_>>()
-                    .join("; ")
-            );
-            let operator = CupTaskData::default()
-                .human_samples(CupModels::SAMPLES_PER_TASK, CupModels::SEED + 1)?;
-            g.models(&operator, &written.intent)?
-        }
-        Err(e) => {
-            println!(
-                "no grounded task models ({e}); the hand-written models of the built-in hands are used (try --target N or --predicates FILE)"
-            );
-            // so that the trials say which models made them
-            config.grounding = TaskGrounding::Written;
-            written
-        }
-    };
+    let mut config = SimulationConfig::default();
+    config.execution.grasp.patch_points = patch_points;
     let human = PreparedHand::new(builtin::human()?)?;
-    let raw = CupTaskData::default().commands(
-        &human.hand,
-        config.commands_per_task,
-        config.command_seed,
-    )?;
-    let mut scenario = Scenario::generate_on(
-        &models,
-        Environment::from_models(&models, &Cup::default())?,
-        &human,
-        &raw,
-        &models.strategies(),
-        &config.execution,
-        config.image_side,
-        vec![("custom".into(), hand.clone())],
-        |_, _| {},
-    )?;
-    // the study's names of the cup's tasks (the trial files' and the
-    // evaluators')
-    scenario.tasks = TASK_NAMES.iter().map(|t| (*t).to_owned()).collect();
-    // Simulated trials on the new hand: the study's commands, its strategies
-    // and features, ranked by the simulated evaluators.
-    let trials = config.rank(scenario)?.trials;
+    let (models, trials) = hand_trials(&hand, "custom", &predicates, target, &mut config, &human)?;
     let data = trials.to_dataset(|_| true)?;
     println!(
         "{} SIMULATED trials on the new hand ({})",
@@ -180,8 +143,47 @@ fn main() -> Result<(), Box<dyn Error>> {
         config.describe()
     );
 
-    // Start from the model shipped for the 3-finger hand.
-    let source = shipped_model(builtin::three_finger()?.name())?;
+    // Start from the model shipped for the 3-finger hand, or learn one on
+    // the --source hand's own simulated trials (the paper's 3-finger side of
+    // Table II: SMUWT on a 70/15/15 split).
+    let source = match &source_hand {
+        None => shipped_model(builtin::three_finger()?.name())?,
+        Some((u, d)) => {
+            let src = Hand::from_files(u, d)?.with_package_dirs(packages.clone());
+            let mut src_config = config.clone();
+            let (_, src_trials) = hand_trials(
+                &src,
+                "source",
+                &predicates,
+                source_target,
+                &mut src_config,
+                &human,
+            )?;
+            let settings = TrainSettings::default();
+            let (model, metrics) = AssistantModel::train(
+                &src_trials,
+                src.name(),
+                |_| true,
+                &settings,
+                format!(
+                    "SMUWT on SIMULATED trials of `{}` ({})",
+                    src.name(),
+                    src_config.describe()
+                ),
+            )?;
+            let src_data = src_trials.to_dataset(|_| true)?;
+            let split = src_data.split(settings.fractions, settings.seed);
+            println!(
+                "source `{}`: {} SIMULATED trials; SMUWT exact-order accuracy {:.3} on {} held-out trials (ceiling {:.3})",
+                src.name(),
+                src_data.len(),
+                metrics.accuracy,
+                split.test.len(),
+                ceiling_on(&src_data, &split.test)
+            );
+            model
+        }
+    };
     let refine = RefineConfig::default();
     let split = refine.target_split(data.len())?;
     let test = data.subset(&split.refine.test)?;
@@ -210,8 +212,9 @@ fn main() -> Result<(), Box<dyn Error>> {
         return Err("no transfer method ran".into());
     };
     println!(
-        "(exact-order accuracy on {} held-out trials; refining used {} trials, half of the data)",
+        "(exact-order accuracy on {} held-out trials, ceiling {:.3}; refining used {} trials, half of the data)",
         test.len(),
+        ceiling_on(&data, &split.refine.test),
         split.refine.train.len() + split.refine.validation.len()
     );
 
@@ -277,4 +280,88 @@ fn main() -> Result<(), Box<dyn Error>> {
         glb.display()
     );
     Ok(())
+}
+
+/// A hand's task models and its SIMULATED trials: the task models (eq.
+/// 6-8) grounded in grasps the hand can take (the grasp sampler's holding
+/// grasps on the cup, executed with `config`'s contact patches, judged with
+/// the hand's rated grip force, labelled by the task predicates: issue 31),
+/// or, when a task gets too few grasps, the hand-written models of the
+/// built-in hands, said and recorded in `config.grounding`; then the
+/// study's commands, strategies and features on the hand, ranked by the
+/// simulated evaluators. `label` names the hand in the trials.
+fn hand_trials(
+    hand: &Hand,
+    label: &str,
+    predicates: &TaskPredicates,
+    target: Option<usize>,
+    config: &mut SimulationConfig,
+    human: &PreparedHand,
+) -> Result<(CupModels, TrialSet), Box<dyn Error>> {
+    let environment = Environment::builtin()?;
+    let mass = ObjectMass::of_object(&environment.object, CERAMIC_DENSITY)?;
+    let mut grounded = GroundedSettings::default();
+    if let Some(n) = target {
+        grounded.sampler.target = n;
+        grounded.sampler.candidates = grounded.sampler.candidates.max(200 * n);
+    }
+    grounded.sampler.grasp.patch_points = config.execution.grasp.patch_points;
+    grounded.sampler.resistance = grounded.sampler.resistance.for_hand(hand);
+    let written = CupModels::builtin()?;
+    let t0 = std::time::Instant::now();
+    let models = match GroundedTasks::sample(
+        &PreparedHand::new(hand.clone())?,
+        &environment.object,
+        &mass,
+        predicates,
+        &grounded,
+    ) {
+        Ok(g) => {
+            println!(
+                "`{}`: task models grounded on {} holding grasps of {} candidates ({:.1} s): {}",
+                hand.name(),
+                g.grasps.len(),
+                g.candidates,
+                t0.elapsed().as_secs_f64(),
+                g.tasks
+                    .iter()
+                    .map(|t| format!("{} {} held, mode {}", t.name, t.held, t.mode))
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            );
+            let operator = CupTaskData::default()
+                .human_samples(CupModels::SAMPLES_PER_TASK, CupModels::SEED + 1)?;
+            g.models(&operator, &written.intent)?
+        }
+        Err(e) => {
+            println!(
+                "`{}`: no grounded task models ({e}); the hand-written models of the built-in hands are used (try --target N or --predicates FILE)",
+                hand.name()
+            );
+            // so that the trials say which models made them
+            config.grounding = TaskGrounding::Written;
+            written
+        }
+    };
+    let raw = CupTaskData::default().commands(
+        &human.hand,
+        config.commands_per_task,
+        config.command_seed,
+    )?;
+    let mut scenario = Scenario::generate_on(
+        &models,
+        Environment::from_models(&models, &Cup::default())?,
+        human,
+        &raw,
+        &models.strategies(),
+        &config.execution,
+        config.image_side,
+        vec![(label.into(), hand.clone())],
+        |_, _| {},
+    )?;
+    // the study's names of the cup's tasks (the trial files' and the
+    // evaluators')
+    scenario.tasks = TASK_NAMES.iter().map(|t| (*t).to_owned()).collect();
+    let trials = config.rank(scenario)?.trials;
+    Ok((models, trials))
 }

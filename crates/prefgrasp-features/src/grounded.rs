@@ -37,8 +37,9 @@ use prefgrasp_control::prelude::{
 };
 use prefgrasp_geometry::{GraspObject, PosedHand};
 use prefgrasp_grasp::{
-    GraspExecution, ObjectMass, PhysicsObject, PhysicsSettings, ResistanceSettings, SampledGrasp,
-    SamplerSettings, TaskPredicates, object_wrench_resistance_if_held, physics_hold, sample_grasps,
+    GraspExecution, GraspSettings, ObjectMass, PhysicsObject, PhysicsSettings, ResistanceSettings,
+    SampledGrasp, SamplerSettings, TaskPredicates, object_wrench_resistance_if_held, physics_hold,
+    sample_grasps,
 };
 use std::sync::Arc;
 
@@ -122,6 +123,10 @@ pub struct GroundedTasks {
     pub model: GaussianTaskModel,
     /// Candidates the sampler tried.
     pub candidates: usize,
+    /// How the sampler executed its candidates and judged them (its
+    /// [`SamplerSettings::grasp`] and [`SamplerSettings::resistance`]):
+    /// [`GroundedTasks::physics_anchors`] executes and judges the same way.
+    pub judged_by: (GraspSettings, ResistanceSettings),
 }
 
 impl GroundedTasks {
@@ -232,6 +237,7 @@ impl GroundedTasks {
             tasks,
             model,
             candidates: run.candidates,
+            judged_by: (settings.sampler.grasp, settings.sampler.resistance),
         })
     }
 
@@ -243,7 +249,9 @@ impl GroundedTasks {
     /// then the weight along each of the six directions), when executed
     /// **as C1 proposes it**: the sample's
     /// attributes as a plan, with its own roll, executed by the default
-    /// grasping execution ([`ExecutionSettings::default`]). `None` for a
+    /// grasping execution ([`ExecutionSettings::default`]) with the
+    /// sampler's contact patches and force budget
+    /// ([`GroundedTasks::judged_by`]). `None` for a
     /// task none of whose `tries` nearest held.
     ///
     /// Why: the sampler keeps grasps by the analytic verdict, which has no
@@ -265,7 +273,8 @@ impl GroundedTasks {
         settings: &PhysicsSettings,
         tries: usize,
     ) -> Result<Vec<Option<usize>>> {
-        let execution = ExecutionSettings::default();
+        let mut execution = ExecutionSettings::default();
+        execution.grasp.patch_points = self.judged_by.0.patch_points;
         let mut anchors = Vec::with_capacity(self.members.len());
         for t in 0..self.members.len() {
             let mut found = None;
@@ -292,7 +301,7 @@ impl GroundedTasks {
                     object,
                     &e.report.contacts,
                     physics.mass(),
-                    &ResistanceSettings::default(),
+                    &self.judged_by.1,
                 )?;
                 if analytic.is_none() {
                     continue;
