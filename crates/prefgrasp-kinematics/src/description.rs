@@ -162,7 +162,8 @@ pub struct HandDescription {
     /// to contact is the *centring close* of a gripper on a compliant arm:
     /// for prismatic jaws symmetric about the palm it equals the coupled
     /// gripper at the mean opening with the palm moved along the closing
-    /// direction by half the difference (docs/frames.md).
+    /// direction by half the difference ([`crate::Hand::coupled_equivalent`],
+    /// docs/frames.md).
     ///
     /// ```toml
     /// [released_mimics]

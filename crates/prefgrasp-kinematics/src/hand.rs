@@ -679,6 +679,71 @@ impl Hand {
         Ok(AttributeBounds { lower, upper })
     }
 
+    /// The coupled gripper's command equivalent to `config` of a gripper
+    /// whose second jaw the description released from its mimic
+    /// (`[released_mimics]`): every released prismatic jaw `j` that followed
+    /// a prismatic leader `l` on the same parent link along the opposite
+    /// axis (the Franka hand's jaws) is put back on its relation
+    /// `q_j = m q_l + o`, the leader at `q_l' = (q_l + q_j - o) / (1 + m)`,
+    /// and the base moved along the leader's axis by `q_l - q_l'`: both
+    /// jaws end where `config` has them (the centring close, docs/frames.md).
+    /// The leader's value is what the real gripper is commanded to, the
+    /// base what the arm is. A model without released jaws returns
+    /// `config`.
+    ///
+    /// # Errors
+    /// The errors of [`Hand::check_configuration`]; [`Error::InvalidMimic`]
+    /// naming a released jaw that is not such a pair (a revolute linkage,
+    /// as the Robotiq 2F-85's: its pads' height differs along the arc, so
+    /// no base motion makes them coincide), or whose coupled command would
+    /// leave the leader's limits.
+    pub fn coupled_equivalent(&self, config: &HandConfiguration) -> Result<HandConfiguration> {
+        self.check_configuration(config)?;
+        let mut out = config.clone();
+        let joints = self.model.joints();
+        for &(j, m) in self.model.released_mimics() {
+            let (jj, jl) = (&joints[j], &joints[m.leader]);
+            let bad = |reason: &'static str| Error::InvalidMimic {
+                joint: jj.name.clone(),
+                leader: jl.name.clone(),
+                reason,
+            };
+            if jj.kind != JointKind::Prismatic || jl.kind != JointKind::Prismatic {
+                return Err(bad("only prismatic jaws have a coupled equivalent"));
+            }
+            if jj.parent != jl.parent {
+                return Err(bad("the jaws must share their parent link"));
+            }
+            let (Some(dj), Some(dl)) = (
+                self.model.dof_of_joint(j),
+                self.model.dof_of_joint(m.leader),
+            ) else {
+                return Err(bad("the jaws must be independent joints"));
+            };
+            let axis_l = jl.origin.rotation * jl.axis;
+            let axis_j = jj.origin.rotation * jj.axis;
+            if (axis_l + axis_j).length() > 1e-9 || (1.0 + m.multiplier).abs() < 1e-12 {
+                return Err(bad(
+                    "the jaws must move along opposite directions of one axis",
+                ));
+            }
+            let (ql, qj) = (out.joints[dl], out.joints[dj]);
+            let lead = (ql + qj - m.offset) / (1.0 + m.multiplier);
+            if !jl.limits.contains(lead) {
+                return Err(bad("the coupled command leaves the leader's limits"));
+            }
+            // the shift, in the parent link's frame, then in the object's
+            let poses = self
+                .model
+                .fk_in_world(&out.base, &out.joints, LimitMode::Clamp)?;
+            let shift = poses.poses[jl.parent].rotation * (axis_l * (ql - lead));
+            out.base = Pose::from_translation(shift) * out.base;
+            out.joints[dl] = lead;
+            out.joints[dj] = m.multiplier * lead + m.offset;
+        }
+        Ok(out)
+    }
+
     /// Checks that a configuration has the right length, finite values and a
     /// valid base pose.
     ///

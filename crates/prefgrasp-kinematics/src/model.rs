@@ -235,6 +235,8 @@ pub struct HandModel {
     /// Package search directories of its `package://` mesh names, searched
     /// before the environment's ([`HandModel::with_package_dirs`]).
     package_dirs: Vec<PathBuf>,
+    /// The released mimic joints with their relation before the release.
+    released: Vec<(usize, Mimic)>,
 }
 
 fn finite3(joint: &str, field: &'static str, v: [f64; 3]) -> Result<Vector> {
@@ -454,6 +456,7 @@ impl HandModel {
             }
         }
         self.joints[j].mimic = None;
+        self.released.push((j, mj));
         for (fi, mf) in reattached {
             let multiplier = mf.multiplier / mj.multiplier;
             self.joints[fi].mimic = Some(Mimic {
@@ -468,6 +471,12 @@ impl HandModel {
         self.dof_of_joint = dof_of_joint;
         self.drive = drive;
         Ok(self)
+    }
+
+    /// The mimic joints released by [`HandModel::with_released_mimic`], in
+    /// the order released, each with the `<mimic>` relation it had.
+    pub fn released_mimics(&self) -> &[(usize, Mimic)] {
+        &self.released
     }
 
     /// Parses and validates URDF text.
@@ -734,6 +743,7 @@ impl HandModel {
             joint_index,
             urdf_dir: None,
             package_dirs: Vec::new(),
+            released: Vec::new(),
         })
     }
 

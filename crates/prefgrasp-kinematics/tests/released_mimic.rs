@@ -224,3 +224,99 @@ fn a_description_drives_a_released_jaw_as_a_finger() {
         other => panic!("expected a named description error, got {other:?}"),
     }
 }
+
+/// A Franka-like gripper: two prismatic jaws on one base, along +y and -y,
+/// the second following the first.
+const PARALLEL: &str = r#"<robot name="parallel">
+  <link name="hand"/><link name="left"/><link name="right"/><link name="tcp"/>
+  <joint name="tcp_joint" type="fixed">
+    <parent link="hand"/><child link="tcp"/><origin xyz="0 0 0.1"/>
+  </joint>
+  <joint name="j1" type="prismatic">
+    <parent link="hand"/><child link="left"/>
+    <origin xyz="0 0 0.058"/><axis xyz="0 1 0"/>
+    <limit lower="0" upper="0.04" effort="100" velocity="0.2"/>
+  </joint>
+  <joint name="j2" type="prismatic">
+    <parent link="hand"/><child link="right"/>
+    <origin xyz="0 0 0.058"/><axis xyz="0 -1 0"/>
+    <limit lower="0" upper="0.04" effort="100" velocity="0.2"/>
+    <mimic joint="j1" multiplier="1" offset="0"/>
+  </joint>
+</robot>"#;
+
+const PARALLEL_DESCRIPTION: &str = r#"
+name = "parallel"
+[palm]
+link = "hand"
+centre = [0.0, 0.0, 0.06]
+normal = [0.0, 0.0, 1.0]
+forward = [0.0, 1.0, 0.0]
+[released_mimics]
+j2 = []
+[[fingers]]
+name = "right"
+roles = ["thumb"]
+tip_link = "right"
+joints = [{ joint = "j2", open = 0.04, closed = 0.0 }]
+[[fingers]]
+name = "left"
+roles = ["index", "middle"]
+tip_link = "left"
+joints = [{ joint = "j1", open = 0.04, closed = 0.0 }]
+"#;
+
+#[test]
+fn a_centring_close_is_the_coupled_gripper_with_the_hand_moved() {
+    let hand = Hand::from_strs(PARALLEL, PARALLEL_DESCRIPTION).unwrap();
+    let base = Pose::from_parts(
+        Vector::new(0.1, -0.2, 0.3),
+        prefgrasp_kinematics::Rotation::from_axis_angle(
+            Vector::new(1.0, 2.0, 0.5).normalize(),
+            0.7,
+        ),
+    );
+    let config = prefgrasp_kinematics::HandConfiguration {
+        base,
+        joints: vec![0.031, 0.007],
+    };
+    let coupled = hand.coupled_equivalent(&config).unwrap();
+    // the coupled gripper: both jaws at the mean opening
+    assert!((coupled.joints[0] - 0.019).abs() < 1e-15);
+    assert!((coupled.joints[1] - 0.019).abs() < 1e-15);
+    // every link where the centring close had it
+    let a = hand.link_poses(&config, LimitMode::Strict).unwrap();
+    let b = hand.link_poses(&coupled, LimitMode::Strict).unwrap();
+    for l in ["left", "right"] {
+        let i = hand.model.link_index(l).unwrap();
+        let gap = (a.poses[i].translation - b.poses[i].translation).length();
+        assert!(gap < 1e-12, "{l}: {gap}");
+    }
+    // the hand moved by half the jaws' difference along its y axis
+    let moved = coupled.base.translation - base.translation;
+    assert!((moved - base.rotation * (Vector::Y * 0.012)).length() < 1e-12);
+    // a coupled configuration is its own equivalent
+    let again = hand.coupled_equivalent(&coupled).unwrap();
+    assert!((again.base.translation - coupled.base.translation).length() < 1e-15);
+    // a revolute linkage has none
+    let revolute = DESCRIPTION.replace(
+        "RELEASE",
+        "[released_mimics]\njaw_b = [\"pad_b_joint\", \"link_b_joint\"]",
+    );
+    let gripper = Hand::from_strs(GRIPPER, &revolute).unwrap();
+    let c = prefgrasp_kinematics::HandConfiguration {
+        base: Pose::IDENTITY,
+        joints: vec![0.1, 0.2],
+    };
+    assert!(matches!(
+        gripper.coupled_equivalent(&c),
+        Err(Error::InvalidMimic { joint, .. }) if joint == "jaw_b"
+    ));
+    // without a release the configuration is returned as it is
+    let plain = prefgrasp_kinematics::builtin::two_finger().unwrap();
+    let q = prefgrasp_kinematics::HandConfiguration {
+        base,
+        joints: plain.rest_configuration(),
+    };
+    assert_eq!(plain.coupled_equivalent(&q).unwrap(), q);
+}
