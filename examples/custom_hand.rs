@@ -260,6 +260,23 @@ fn main() -> Result<(), Box<dyn Error>> {
         );
     }
 
+    // A gripper whose second jaw the description released closes each jaw
+    // to contact; the real one is commanded as coupled, the arm moving the
+    // hand (docs/frames.md, "Parallel grippers").
+    if let Some(chosen) = out.executed_grasp()
+        && !hand.model.released_mimics().is_empty()
+    {
+        match hand.coupled_equivalent(&chosen.configuration) {
+            Ok(c) => println!(
+                "  the coupled command for the executed {}: joints {:.4?}, the hand moved {:.1} mm",
+                chosen.strategy(),
+                c.joints,
+                1e3 * (c.base.translation - chosen.configuration.base.translation).length()
+            ),
+            Err(e) => println!("  no coupled command for this gripper: {e}"),
+        }
+    }
+
     // Pictures: the operator's command and the new hand's executed proposals.
     let out_dir = PathBuf::from("target/custom_hand");
     std::fs::create_dir_all(&out_dir)?;
