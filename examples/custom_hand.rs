@@ -319,8 +319,7 @@ fn hand_trials(
     let mass = ObjectMass::of_object(&environment.object, CERAMIC_DENSITY)?;
     let mut grounded = GroundedSettings::default();
     if let Some(n) = target {
-        grounded.sampler.target = n;
-        grounded.sampler.candidates = grounded.sampler.candidates.max(200 * n);
+        grounded = grounded.with_target(n);
     }
     grounded.sampler.grasp.patch_points = config.execution.grasp.patch_points;
     grounded.sampler.resistance = grounded.sampler.resistance.for_hand(hand);

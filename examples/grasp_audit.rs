@@ -522,8 +522,7 @@ fn main() -> Result<(), Box<dyn Error>> {
             grounded.sampler.grasp.patch_points = args.patch_points;
             grounded.sampler.resistance = resistance;
             if let Some(n) = args.target {
-                grounded.sampler.target = n;
-                grounded.sampler.candidates = grounded.sampler.candidates.max(200 * n);
+                grounded = grounded.with_target(n);
             }
             let g =
                 GroundedTasks::sample(&robot, &environment.object, &mass, &predicates, &grounded)?;

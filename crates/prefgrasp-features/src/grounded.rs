@@ -88,6 +88,17 @@ impl Default for GroundedSettings {
     }
 }
 
+impl GroundedSettings {
+    /// These settings with the sampler stopping at `target` held grasps,
+    /// its budget raised to 200 candidates per grasp asked where that is
+    /// more (the examples' `--target N`).
+    pub fn with_target(mut self, target: usize) -> Self {
+        self.sampler.target = target;
+        self.sampler.candidates = self.sampler.candidates.max(200 * target);
+        self
+    }
+}
+
 /// One task's grounded samples.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GroundedTask {

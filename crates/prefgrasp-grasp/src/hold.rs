@@ -268,6 +268,8 @@ fn resistance(
             reason: format!("{length} must be finite and positive"),
         });
     }
+    // the force budgets, the same for the six directions
+    let budgets = budget_groups(contacts);
     let frames = contacts
         .iter()
         .map(contact_frame)
@@ -292,7 +294,7 @@ fn resistance(
                 violation: 0.0,
             }
         } else {
-            solve_direction(contacts, &frames, mass, length, settings, d)
+            solve_direction(contacts, &frames, &budgets, mass, length, settings, d)
         };
         let resists = r.status == ResistanceStatus::Solved && r.scale >= 1.0;
         if stop && !resists {
@@ -380,6 +382,7 @@ fn budget_groups(contacts: &[ContactPoint]) -> (Vec<usize>, usize) {
 fn solve_direction(
     contacts: &[ContactPoint],
     frames: &[[Vector; 3]],
+    budgets: &(Vec<usize>, usize),
     mass: &ObjectMass,
     length: f64,
     settings: &ResistanceSettings,
@@ -392,7 +395,7 @@ fn solve_direction(
     let c = mass.centre_of_mass;
     let w = mass.weight() * d;
     // the force budget of each contact: its patch's, or its own
-    let (group, groups) = budget_groups(contacts);
+    let (group, groups) = (&budgets.0, budgets.1);
     // rows: 6 equalities, one upper bound per budget, n lower bounds, n
     // cones of 3
     let (eq, up, lo) = (0, 6, 6 + groups);
@@ -477,7 +480,9 @@ fn solve_direction(
         .map(|(i, [nrm, t1, t2])| x[3 * i] * *nrm + x[3 * i + 1] * *t1 + x[3 * i + 2] * *t2)
         .collect();
     let scale = x[3 * n].max(0.0);
-    let violation = constraint_violation(contacts, frames, &forces, c, length, w, scale, settings);
+    let violation = constraint_violation(
+        contacts, frames, budgets, &forces, c, length, w, scale, settings,
+    );
     DirectionResistance {
         direction: d,
         scale,
@@ -494,6 +499,7 @@ fn solve_direction(
 fn constraint_violation(
     contacts: &[ContactPoint],
     frames: &[[Vector; 3]],
+    budgets: &(Vec<usize>, usize),
     forces: &[Vector],
     centre: Vector,
     length: f64,
@@ -504,9 +510,8 @@ fn constraint_violation(
     let mut force = scale * w;
     let mut torque = Vector::ZERO;
     let mut worst: f64 = 0.0;
-    let (group, groups) = budget_groups(contacts);
-    let mut budget = vec![0.0; groups];
-    for (((c, fr), f), &g) in contacts.iter().zip(frames).zip(forces).zip(&group) {
+    let mut budget = vec![0.0; budgets.1];
+    for (((c, fr), f), &g) in contacts.iter().zip(frames).zip(forces).zip(&budgets.0) {
         force += *f;
         torque += (c.point - centre).cross(*f) / length;
         let fnorm = f.dot(fr[0]);
