@@ -378,6 +378,10 @@ fn sweep(args: &Args) -> Result<(), Failure> {
 
 /// `--holdout`: the command hold-out of every model row over command draws
 /// crossed with the seeds.
+///
+/// Beside the table, the Bayes rate of each draw's SIMULATED evaluators
+/// ([`prefgrasp::study::bayes_orders`]): what a predictor that knows them
+/// (not their noise) expects to score, the bound of every model.
 fn holdout_models(args: &Args) -> Result<(), Failure> {
     use prefgrasp::study::HoldoutConfig;
     if args.trials.is_some() || args.config.is_some() {
@@ -435,11 +439,12 @@ fn holdout_models(args: &Args) -> Result<(), Failure> {
             .map(|(a, b)| a - b)
             .collect();
         let (d, g) = (prefgrasp::study::Stat::of(d), prefgrasp::study::Stat::of(g));
+        let bayes = bayes_rates(f, &hold, &sweep.experiment.source_hand, &tasks)?;
         md.push_str(&format!(
             "## {}\n\n{} folds of whole commands per task, validation on whole commands; \
              mean ± std over {}; per task the spread is over the same runs.\n\n{}\n\
              selected - memorising baseline (3-task average, per run): {:.3} ± {:.3}; \
-             ceiling - selected: {:.3} ± {:.3}. {:.1} s wall.\n\n",
+             ceiling - selected: {:.3} ± {:.3}. {:.1} s wall.\n\n{}\n",
             f.name,
             hold.folds,
             hold.spread_source(sweep.experiment.seeds.len()),
@@ -448,7 +453,8 @@ fn holdout_models(args: &Args) -> Result<(), Failure> {
             d.std,
             g.mean,
             g.std,
-            t0.elapsed().as_secs_f64()
+            t0.elapsed().as_secs_f64(),
+            bayes
         ));
         println!("{}: {table}", f.name);
         println!(
@@ -472,4 +478,49 @@ fn holdout_models(args: &Args) -> Result<(), Failure> {
 
 fn shorten(id: &str) -> String {
     id.chars().take(14).collect()
+}
+
+/// The Bayes rate of `hand`'s tasks per command draw of `family` (the draws
+/// of [`prefgrasp::study::holdout::command_holdout_draws`]), as a markdown
+/// paragraph: per task and on the 3-task average, mean ± std over the draws.
+fn bayes_rates(
+    family: &ScenarioFamily,
+    hold: &prefgrasp::study::HoldoutConfig,
+    hand: &str,
+    tasks: &[String],
+) -> Result<String, Failure> {
+    use prefgrasp::study::{Stat, bayes_orders, bayes_rate};
+    let mut per_task = vec![Vec::new(); tasks.len()];
+    let mut average = Vec::new();
+    for d in 0..hold.draws {
+        let mut f = family.clone();
+        f.simulation.command_seed = family.simulation.command_seed.wrapping_add(d);
+        let sim = f.simulate()?;
+        let orders = bayes_orders(&sim.simulation, &f.layer, 4000, 7)?;
+        let mut sum = 0.0;
+        for (t, v) in tasks.iter().zip(&mut per_task) {
+            let r = bayes_rate(&orders, hand, t).unwrap_or(0.0);
+            v.push(r);
+            sum += r;
+        }
+        average.push(sum / tasks.len() as f64);
+    }
+    let mut s = format!(
+        "Bayes rate (a predictor that knows the SIMULATED evaluators' weights, attitudes and \
+         habits but not their per-trial noise; no model's expected accuracy is above it), mean ± std \
+         over the {} command draws:",
+        hold.draws
+    );
+    for (t, v) in tasks.iter().zip(per_task) {
+        let st = Stat::of(v);
+        s.push_str(&format!(
+            " {} {:.3} ± {:.3};",
+            prefgrasp::study::scenario::task_title(t),
+            st.mean,
+            st.std
+        ));
+    }
+    let st = Stat::of(average);
+    s.push_str(&format!(" average {:.3} ± {:.3}.\n", st.mean, st.std));
+    Ok(s)
 }

@@ -4,7 +4,7 @@
 //! ```text
 //! u_k = w · z_k + b_k        z_k: strategy k's M features, normalised
 //! P(order pi) = prod_p exp(u_{pi_p}) / sum_{q >= p} exp(u_{pi_q})
-//! L(w, b) = 1/n sum_tau -ln P(pi_tau) + lambda/2 (|w - w0|^2 + |b - b0|^2)
+//! L(w, b) = 1/n sum_tau -ln P(pi_tau) + lambda/2 |w - w0|^2 + lambda_b/2 |b - b0|^2
 //! ```
 //!
 //! One weight vector `w` shared by every strategy (a feature means the same
@@ -13,8 +13,14 @@
 //! the form of APReL's linear reward and of the simulated evaluators'
 //! utility. The L2 penalty pulls toward a centre `(w0, b0)`, zero by default
 //! and the transferred model when refining on another hand
-//! ([`LinearUtility::refit`]). The objective is strictly convex for
-//! `lambda > 0`, so the fit is Newton's method with a backtracking line
+//! ([`LinearUtility::refit`]). The biases have a penalty of their own,
+//! `lambda_b`, small by default: they are intercepts (a population's
+//! attitude to a strategy, which decides between proposals of equal
+//! features), and shrinking them with the weights makes a strongly
+//! regularised model forget which strategy its evaluators prefer; a small
+//! `lambda_b` only keeps them finite when the training orders are
+//! separable (one strategy always first). The objective is strictly convex
+//! for `lambda, lambda_b > 0`, so the fit is Newton's method with a backtracking line
 //! search from the centre: deterministic, no seed, a few tens of
 //! iterations of an `(M + K)`-square system; stagewise updating has nothing
 //! to choose between here (every snapshot would lie on the path to the
@@ -42,6 +48,11 @@ pub struct LinearConfig {
     /// L2 strength `lambda` (per example: the likelihood is a mean).
     /// Default 0.01.
     pub l2: f64,
+    /// L2 strength `lambda_b` of the strategy biases (per example; default
+    /// `1e-4`, module docs). Absent in files written before it: that
+    /// default.
+    #[serde(default = "default_bias_l2")]
+    pub bias_l2: f64,
     /// Newton iterations at most (default 100).
     pub max_iterations: usize,
     /// Stop when the gradient's largest component is below this (default
@@ -49,10 +60,15 @@ pub struct LinearConfig {
     pub tolerance: f64,
 }
 
+fn default_bias_l2() -> f64 {
+    1e-4
+}
+
 impl Default for LinearConfig {
     fn default() -> Self {
         Self {
             l2: 0.01,
+            bias_l2: default_bias_l2(),
             max_iterations: 100,
             tolerance: 1e-10,
         }
@@ -66,6 +82,12 @@ impl LinearConfig {
         self
     }
 
+    /// Sets [`LinearConfig::bias_l2`].
+    pub fn bias_l2(mut self, bias_l2: f64) -> Self {
+        self.bias_l2 = bias_l2;
+        self
+    }
+
     /// Checks every field.
     ///
     /// # Errors
@@ -75,6 +97,15 @@ impl LinearConfig {
             return Err(invalid(
                 "l2",
                 format!("{} is not positive (the fit needs lambda > 0)", self.l2),
+            ));
+        }
+        if !(self.bias_l2.is_finite() && self.bias_l2 > 0.0) {
+            return Err(invalid(
+                "bias_l2",
+                format!(
+                    "{} is not positive (the fit needs lambda_b > 0)",
+                    self.bias_l2
+                ),
             ));
         }
         if self.max_iterations == 0 {
@@ -162,7 +193,7 @@ fn objective(
     p: &Prepared,
     theta: &[f64],
     centre: &[f64],
-    l2: f64,
+    (l2, bias_l2): (f64, f64),
     mut grad: Option<&mut [f64]>,
     mut hess: Option<&mut [f64]>,
 ) -> f64 {
@@ -253,12 +284,13 @@ fn objective(
     }
     let mut penalty = 0.0;
     for (j, (t, c)) in theta.iter().zip(centre).enumerate() {
-        penalty += 0.5 * l2 * (t - c) * (t - c);
+        let l = if j < m { l2 } else { bias_l2 };
+        penalty += 0.5 * l * (t - c) * (t - c);
         if let Some(g) = grad.as_deref_mut() {
-            g[j] += l2 * (t - c);
+            g[j] += l * (t - c);
         }
         if let Some(h) = hess.as_deref_mut() {
-            h[j * dim + j] += l2;
+            h[j * dim + j] += l;
         }
     }
     loss * inv_n + penalty
@@ -339,7 +371,14 @@ impl LinearUtility {
         let mut theta = centre.clone();
         let mut g = vec![0.0; dim];
         let mut h = vec![0.0; dim * dim];
-        let mut f = objective(&p, &theta, &centre, config.l2, Some(&mut g), Some(&mut h));
+        let mut f = objective(
+            &p,
+            &theta,
+            &centre,
+            (config.l2, config.bias_l2),
+            Some(&mut g),
+            Some(&mut h),
+        );
         for iteration in 1..=config.max_iterations {
             if !f.is_finite() {
                 return Err(ModelError::Diverged { iteration, loss: f });
@@ -358,7 +397,7 @@ impl LinearUtility {
                 for ((x, th), s) in trial.iter_mut().zip(&theta).zip(&step) {
                     *x = th - t * s;
                 }
-                let ft = objective(&p, &trial, &centre, config.l2, None, None);
+                let ft = objective(&p, &trial, &centre, (config.l2, config.bias_l2), None, None);
                 if ft.is_finite() && ft <= f - 1e-4 * t * slope {
                     accepted = true;
                     break;
@@ -370,7 +409,14 @@ impl LinearUtility {
                 break;
             }
             theta.clone_from(&trial);
-            f = objective(&p, &theta, &centre, config.l2, Some(&mut g), Some(&mut h));
+            f = objective(
+                &p,
+                &theta,
+                &centre,
+                (config.l2, config.bias_l2),
+                Some(&mut g),
+                Some(&mut h),
+            );
         }
         let (w, b) = theta.split_at(p.m);
         Ok(Self {
@@ -454,9 +500,10 @@ impl LinearUtility {
             .collect())
     }
 
-    /// The mean negative log-likelihood of the examples `indices` (no
-    /// penalty), and its gradient in [`LinearUtility::parameters`]' layout
-    /// (for checks against finite differences).
+    /// The penalised objective of the examples `indices` (the mean negative
+    /// log-likelihood plus `config`'s penalties toward `centre`), its
+    /// gradient and its Hessian (row-major) in [`LinearUtility::parameters`]'
+    /// layout (for checks against finite differences).
     ///
     /// # Errors
     /// As [`LinearUtility::refit`].
@@ -464,7 +511,7 @@ impl LinearUtility {
         &self,
         data: &RankingDataset,
         indices: &[usize],
-        l2: f64,
+        config: &LinearConfig,
         centre: &[f64],
     ) -> Result<(f64, Vec<f64>, Vec<f64>)> {
         self.check(data.strategies(), data.features())?;
@@ -483,7 +530,7 @@ impl LinearUtility {
             &p,
             &self.parameters(),
             centre,
-            l2,
+            (config.l2, config.bias_l2),
             Some(&mut g),
             Some(&mut h),
         );
@@ -609,14 +656,14 @@ mod tests {
                 *v += rng.random_range(-1.0..1.0);
             }
             let centre: Vec<f64> = (0..8).map(|_| rng.random_range(-0.5..0.5)).collect();
-            let l2 = 0.3;
-            let (_, g, h) = u.likelihood_and_gradient(&d, &idx, l2, &centre).unwrap();
+            let l2 = LinearConfig::default().l2(0.3).bias_l2(0.07);
+            let (_, g, h) = u.likelihood_and_gradient(&d, &idx, &l2, &centre).unwrap();
             let theta = u.parameters();
             let at = |t: &[f64]| {
                 let mut v = u.clone();
                 v.weights.copy_from_slice(&t[..5]);
                 v.biases.copy_from_slice(&t[5..]);
-                v.likelihood_and_gradient(&d, &idx, l2, &centre).unwrap()
+                v.likelihood_and_gradient(&d, &idx, &l2, &centre).unwrap()
             };
             let eps = 1e-5;
             for j in 0..theta.len() {
@@ -653,7 +700,7 @@ mod tests {
         let cfg = LinearConfig::default().l2(0.05);
         let u = LinearUtility::fit(&d, &idx, &cfg).unwrap();
         let (_, g, _) = u
-            .likelihood_and_gradient(&d, &idx, 0.05, &[0.0; 8])
+            .likelihood_and_gradient(&d, &idx, &cfg, &[0.0; 8])
             .unwrap();
         assert!(g.iter().all(|v| v.abs() < 1e-9), "{g:?}");
         let model = u.to_model(&d, &idx).unwrap();
@@ -704,10 +751,66 @@ mod tests {
             norm(&weak)
         );
         let pinned = weak
-            .refit(&d, &idx[..50], &LinearConfig::default().l2(1e6))
+            .refit(
+                &d,
+                &idx[..50],
+                &LinearConfig::default().l2(1e6).bias_l2(1e6),
+            )
             .unwrap();
         for (a, b) in pinned.parameters().iter().zip(weak.parameters()) {
             assert!((a - b).abs() < 1e-4, "{a} vs {b}");
         }
+    }
+
+    /// A strong penalty on the weights leaves the biases free to say which
+    /// strategy the evaluators prefer: strategy 0 first in 80 % of the
+    /// orders whatever the features gives `b_0 - b_k` near `ln 8` (its
+    /// Plackett-Luce first-place odds against two equal others) under a
+    /// weight penalty of 1, but not when the biases share that penalty.
+    #[test]
+    fn a_strong_weight_penalty_keeps_the_strategy_biases() {
+        use crate::dataset::GroupKey;
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(9);
+        let mut d = RankingDataset::new(3, 2).unwrap();
+        for i in 0..400u32 {
+            let f: Vec<f64> = (0..6).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let first = if rng.random::<f64>() < 0.8 {
+                0
+            } else {
+                1 + i % 2
+            };
+            let rank = match first {
+                0 => [1, 2 + i % 2, 3 - i % 2],
+                1 => [2, 1, 3],
+                _ => [2, 3, 1],
+            };
+            d.push(&f, &rank, GroupKey::new(0, i % 18, i % 20)).unwrap();
+        }
+        let idx: Vec<usize> = (0..d.len()).collect();
+        let free = LinearUtility::fit(&d, &idx, &LinearConfig::default().l2(1.0)).unwrap();
+        let shared =
+            LinearUtility::fit(&d, &idx, &LinearConfig::default().l2(1.0).bias_l2(1.0)).unwrap();
+        let gap = |u: &LinearUtility| u.biases[0] - 0.5 * (u.biases[1] + u.biases[2]);
+        assert!(
+            (gap(&free) - 8f64.ln()).abs() < 0.4,
+            "free biases: gap {} vs ln 8",
+            gap(&free)
+        );
+        assert!(
+            gap(&shared) < 0.5 * gap(&free),
+            "{} vs {}",
+            gap(&shared),
+            gap(&free)
+        );
+        assert!(
+            free.weights.iter().all(|w| w.abs() < 0.2),
+            "{:?}",
+            free.weights
+        );
+        assert!(LinearConfig::default().bias_l2(0.0).validate().is_err());
+        let old: LinearConfig =
+            serde_json::from_str(r#"{"l2":0.1,"max_iterations":100,"tolerance":1e-10}"#).unwrap();
+        assert_eq!(old.bias_l2, 1e-4);
     }
 }

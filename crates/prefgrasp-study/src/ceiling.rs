@@ -12,8 +12,13 @@
 use std::collections::BTreeMap;
 
 use prefgrasp_model::RankingDataset;
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+use rand_distr::{Distribution, Gumbel, Normal};
 use serde::{Deserialize, Serialize};
 
+use crate::error::{Result, invalid};
+use crate::simulate::{NoiseModel, Simulation, SimulationLayer, ranks_of, standardise};
 use crate::trial::{TrialRecord, TrialSet};
 
 /// The majority order of one group of trials.
@@ -149,6 +154,118 @@ pub fn ceiling_on(data: &RankingDataset, indices: &[usize]) -> f64 {
     }
     let agree: usize = groups.into_values().map(|v| majority_of(v).count).sum();
     agree as f64 / n as f64
+}
+
+/// The Bayes-optimal order of one command on one hand (see
+/// [`bayes_orders`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BayesOrder {
+    /// The hand.
+    pub hand: String,
+    /// The task.
+    pub task: String,
+    /// The command's index within its task.
+    pub command: u32,
+    /// The most probable rank of the command's proposals over the
+    /// simulation's evaluators and their noise.
+    pub rank: Vec<u32>,
+    /// Its probability: the expected share of the command's trials that
+    /// rank the proposals so, i.e. the expected exact-order accuracy of
+    /// the Bayes-optimal predictor on them.
+    pub probability: f64,
+}
+
+/// The **Bayes rate** of a simulated study: for every (hand, command), the
+/// order a predictor that knows the simulated evaluators (their weights,
+/// attitudes and habits, the layer's mechanics) but not the per-trial
+/// noise should predict, and how probable it is.
+///
+/// A trial of a command is one evaluator's ranking of it, so the
+/// probability of an order is the mean over the evaluators of its
+/// probability under their noise (Monte Carlo, `samples` draws per
+/// evaluator and command from `seed`; a random share `r` of the layer mixes
+/// in `r / K!`). The most probable order maximises the expected accuracy of
+/// any predictor of that command's trials, so the mean probability over a
+/// task's commands bounds the *expected* exact-order accuracy of every
+/// preference model, which sees the features only, whether the command was
+/// trained on or held out. The majority-order ceiling ([`ceiling_on`]) is
+/// computed on the test trials themselves and is above this bound by the
+/// noise it fits (prefer it only where the evaluators are unknown: real
+/// trials).
+///
+/// # Errors
+/// [`crate::StudyError::InvalidConfig`] for `samples == 0`, an invalid
+/// layer, or a simulation whose config does not fit its scenario.
+pub fn bayes_orders(
+    sim: &Simulation,
+    layer: &SimulationLayer,
+    samples: usize,
+    seed: u64,
+) -> Result<Vec<BayesOrder>> {
+    if samples == 0 {
+        return Err(invalid("samples", "must be at least 1"));
+    }
+    layer.validate()?;
+    let cfg = &sim.config;
+    let scenario = &sim.scenario;
+    cfg.validate_for(&scenario.tasks)?;
+    let two_finger = cfg.two_finger_population(&sim.evaluators, layer)?;
+    let z = standardise(scenario);
+    let normal = Normal::new(0.0, 1.0).map_err(|e| invalid("noise", e.to_string()))?;
+    let gumbel = Gumbel::new(0.0, 1.0).map_err(|e| invalid("noise", e.to_string()))?;
+    let mut rng = StdRng::seed_from_u64(seed);
+    let mut out = Vec::with_capacity(scenario.proposals.len());
+    for (hp, zk) in scenario.proposals.iter().zip(&z) {
+        let c = &scenario.commands[hp.command];
+        let k = zk.len();
+        let orders = (1..=k).product::<usize>() as f64;
+        let mut probability: BTreeMap<Vec<u32>, f64> = BTreeMap::new();
+        let share = 1.0 / sim.evaluators.len() as f64;
+        let mut u = vec![0.0; k];
+        for e in 0..sim.evaluators.len() {
+            let (mean, noise) =
+                cfg.noiseless_utility(&sim.evaluators, two_finger.as_deref(), layer, e, hp, c, zk);
+            let weight = share * (1.0 - layer.random_share) / samples as f64;
+            for _ in 0..samples {
+                for (uk, mk) in u.iter_mut().zip(&mean) {
+                    let eps: f64 = match cfg.noise_model {
+                        NoiseModel::Thurstone => normal.sample(&mut rng),
+                        NoiseModel::PlackettLuce => gumbel.sample(&mut rng),
+                    };
+                    *uk = mk + noise * eps;
+                }
+                *probability.entry(ranks_of(&u)).or_default() += weight;
+            }
+        }
+        // Keep the first maximum in lexicographic order (as the majority).
+        let mut best: Option<(&Vec<u32>, f64)> = None;
+        for (r, p) in &probability {
+            if best.is_none_or(|b| *p > b.1) {
+                best = Some((r, *p));
+            }
+        }
+        let (rank, p) = best.map_or((Vec::new(), 0.0), |(r, p)| (r.clone(), p));
+        out.push(BayesOrder {
+            hand: hp.hand.clone(),
+            task: scenario.tasks[c.task].clone(),
+            command: c.index,
+            rank,
+            probability: p + layer.random_share / orders,
+        });
+    }
+    Ok(out)
+}
+
+/// The Bayes rate of one hand's task: the mean of [`BayesOrder::probability`]
+/// over the task's commands (each has the same number of trials), or `None`
+/// if `orders` has none of them.
+pub fn bayes_rate(orders: &[BayesOrder], hand: &str, task: &str) -> Option<f64> {
+    let p: Vec<f64> = orders
+        .iter()
+        .filter(|o| o.hand == hand && o.task == task)
+        .map(|o| o.probability)
+        .collect();
+    (!p.is_empty()).then(|| p.iter().sum::<f64>() / p.len() as f64)
 }
 
 #[cfg(test)]

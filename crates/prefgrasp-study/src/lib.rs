@@ -17,7 +17,7 @@ pub mod sweep;
 pub mod trial;
 
 pub use adaptation::{AdaptationCurve, AdaptationSettings, CurvePoint, adaptation_curve};
-pub use ceiling::{Agreement, Majority, ceiling_on};
+pub use ceiling::{Agreement, BayesOrder, Majority, bayes_orders, bayes_rate, ceiling_on};
 pub use error::{Result, StudyError};
 pub use experiment::{
     ExperimentConfig, ExperimentOutput, ExperimentProgress, LinearTransferRun, RankingFlow, Stat,

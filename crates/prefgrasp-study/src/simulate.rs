@@ -48,7 +48,9 @@ use rand_distr::{Distribution, Gumbel, Normal};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, invalid};
-use crate::scenario::{Scenario, TASK_NAMES, TWO_FINGER, builtin_robot_hands};
+use crate::scenario::{
+    CommandInfo, HandProposals, Scenario, TASK_NAMES, TWO_FINGER, builtin_robot_hands,
+};
 use crate::trial::{SourceKind, TrialRecord, TrialSet, TrialSource};
 
 /// Number of features the simulated utility weighs (O1-O5).
@@ -445,56 +447,15 @@ impl SimulationConfig {
         let gumbel = Gumbel::new(0.0, 1.0).map_err(|e| invalid("noise", e.to_string()))?;
         for (hp, zk) in scenario.proposals.iter().zip(&z) {
             let c = &scenario.commands[hp.command];
-            let pop = &self.tasks[c.task];
-            let two = hp.hand == TWO_FINGER;
-            for (e, ev) in evaluators.iter().enumerate() {
-                let mut w = ev.weights[c.task];
-                let mut b = ev.strategy_bias[c.task];
-                let mut noise = pop.noise;
-                if two {
-                    noise += pop.two_finger_shift.extra_noise;
-                    match &two_finger {
-                        Some(pop2) => {
-                            w = pop2[e].0[c.task];
-                            b = pop2[e].1[c.task];
-                        }
-                        None => {
-                            for (wm, s) in w.iter_mut().zip(pop.two_finger_shift.weights) {
-                                *wm += s;
-                            }
-                            for (bk, s) in b.iter_mut().zip(pop.two_finger_shift.strategy_bias) {
-                                *bk += s;
-                            }
-                        }
-                    }
-                }
-                if let Some(habit) = &ev.habits[c.task]
-                    && pop.habits.iter().any(|h| h.0 == c.habit)
-                {
-                    let g = if *habit == c.habit {
-                        pop.habit_gain
-                    } else {
-                        -pop.habit_gain
-                    };
-                    w[O2] += g;
-                    w[O4] += g;
-                }
-                let mut u = vec![0.0; zk.len()];
-                for (k, uk) in u.iter_mut().enumerate() {
-                    let cost: f64 = (0..FEATURES).map(|m| w[m] * zk[k][m]).sum();
+            for e in 0..evaluators.len() {
+                let (mut u, noise) =
+                    self.noiseless_utility(&evaluators, two_finger.as_deref(), layer, e, hp, c, zk);
+                for uk in &mut u {
                     let eps: f64 = match self.noise_model {
                         NoiseModel::Thurstone => normal.sample(&mut rng),
                         NoiseModel::PlackettLuce => gumbel.sample(&mut rng),
                     };
-                    *uk = b.get(k).copied().unwrap_or(0.0) - cost + noise * eps;
-                    if layer.interaction != 0.0 {
-                        *uk -= layer.interaction * zk[k][O2] * zk[k][O4];
-                    }
-                    if let Some(t) = layer.task_failure_z
-                        && zk[k][O1] > t
-                    {
-                        *uk -= TASK_FAILURE_PENALTY;
-                    }
+                    *uk += noise * eps;
                 }
                 let mut rank = ranks_of(&u);
                 let is_random =
@@ -548,15 +509,82 @@ impl SimulationConfig {
         ))
     }
 
+    /// Evaluator `e`'s utility of `hp`'s proposals before the per-trial
+    /// noise (attitudes, weighted standardised features `zk`, the habit
+    /// term and the layer's deterministic mechanics), and the noise scale
+    /// for that hand: `u_k = noiseless_k + noise * eps_k` (module docs).
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn noiseless_utility(
+        &self,
+        evaluators: &[Evaluator],
+        two_finger: Option<&[TwoFingerWeights]>,
+        layer: &SimulationLayer,
+        e: usize,
+        hp: &HandProposals,
+        c: &CommandInfo,
+        zk: &[[f64; FEATURES]],
+    ) -> (Vec<f64>, f64) {
+        let pop = &self.tasks[c.task];
+        let ev = &evaluators[e];
+        let mut w = ev.weights[c.task];
+        let mut b = ev.strategy_bias[c.task];
+        let mut noise = pop.noise;
+        if hp.hand == TWO_FINGER {
+            noise += pop.two_finger_shift.extra_noise;
+            match two_finger {
+                Some(pop2) => {
+                    w = pop2[e].0[c.task];
+                    b = pop2[e].1[c.task];
+                }
+                None => {
+                    for (wm, s) in w.iter_mut().zip(pop.two_finger_shift.weights) {
+                        *wm += s;
+                    }
+                    for (bk, s) in b.iter_mut().zip(pop.two_finger_shift.strategy_bias) {
+                        *bk += s;
+                    }
+                }
+            }
+        }
+        if let Some(habit) = &ev.habits[c.task]
+            && pop.habits.iter().any(|h| h.0 == c.habit)
+        {
+            let g = if *habit == c.habit {
+                pop.habit_gain
+            } else {
+                -pop.habit_gain
+            };
+            w[O2] += g;
+            w[O4] += g;
+        }
+        let u = zk
+            .iter()
+            .enumerate()
+            .map(|(k, z)| {
+                let cost: f64 = (0..FEATURES).map(|m| w[m] * z[m]).sum();
+                let mut uk = b.get(k).copied().unwrap_or(0.0) - cost;
+                if layer.interaction != 0.0 {
+                    uk -= layer.interaction * z[O2] * z[O4];
+                }
+                if let Some(t) = layer.task_failure_z
+                    && z[O1] > t
+                {
+                    uk -= TASK_FAILURE_PENALTY;
+                }
+                uk
+            })
+            .collect();
+        (u, noise)
+    }
+
     /// The 2-finger weights and attitudes of every evaluator (per task)
     /// under a layer's [`TwoFingerRule`] other than `Shift` (`None` for
     /// `Shift`, which is applied per trial as in [`SimulationConfig::rank`]).
-    #[allow(clippy::type_complexity)]
-    fn two_finger_population(
+    pub(crate) fn two_finger_population(
         &self,
         evaluators: &[Evaluator],
         layer: &SimulationLayer,
-    ) -> Result<Option<Vec<(Vec<[f64; FEATURES]>, Vec<[f64; STRATEGIES]>)>>> {
+    ) -> Result<Option<Vec<TwoFingerWeights>>> {
         let per_eval = |f: &dyn Fn(&[f64; FEATURES]) -> [f64; FEATURES]| {
             evaluators
                 .iter()
@@ -727,7 +755,7 @@ pub struct LayerTrace {
 }
 
 /// Ranks (1 = highest utility) of utilities; ties go to the lower index.
-fn ranks_of(u: &[f64]) -> Vec<u32> {
+pub(crate) fn ranks_of(u: &[f64]) -> Vec<u32> {
     let mut order: Vec<usize> = (0..u.len()).collect();
     order.sort_by(|&a, &b| u[b].total_cmp(&u[a]).then(a.cmp(&b)));
     let mut rank = vec![0; u.len()];
@@ -739,7 +767,7 @@ fn ranks_of(u: &[f64]) -> Vec<u32> {
 
 /// Per (hand, command) the `K x M` features standardised per task over
 /// the proposals of every hand (a zero spread leaves the feature at 0).
-fn standardise(s: &Scenario) -> Vec<Vec<[f64; FEATURES]>> {
+pub(crate) fn standardise(s: &Scenario) -> Vec<Vec<[f64; FEATURES]>> {
     let mut stats: BTreeMap<usize, [(f64, f64, f64); FEATURES]> = BTreeMap::new();
     for hp in &s.proposals {
         let task = s.commands[hp.command].task;
@@ -776,6 +804,9 @@ fn standardise(s: &Scenario) -> Vec<Vec<[f64; FEATURES]>> {
         })
         .collect()
 }
+
+/// An evaluator's 2-finger weights and attitudes, per task.
+pub(crate) type TwoFingerWeights = (Vec<[f64; FEATURES]>, Vec<[f64; STRATEGIES]>);
 
 /// One simulated evaluator: personal weights, attitudes and habits per
 /// task (in [`SimulationConfig::tasks`] order), before the hand shift and
