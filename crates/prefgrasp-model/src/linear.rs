@@ -371,14 +371,11 @@ impl LinearUtility {
         let mut theta = centre.clone();
         let mut g = vec![0.0; dim];
         let mut h = vec![0.0; dim * dim];
-        let mut f = objective(
-            &p,
-            &theta,
-            &centre,
-            (config.l2, config.bias_l2),
-            Some(&mut g),
-            Some(&mut h),
-        );
+        let penalty = (config.l2, config.bias_l2);
+        let with_derivatives = |theta: &[f64], g: &mut [f64], h: &mut [f64]| {
+            objective(&p, theta, &centre, penalty, Some(g), Some(h))
+        };
+        let mut f = with_derivatives(&theta, &mut g, &mut h);
         for iteration in 1..=config.max_iterations {
             if !f.is_finite() {
                 return Err(ModelError::Diverged { iteration, loss: f });
@@ -397,7 +394,7 @@ impl LinearUtility {
                 for ((x, th), s) in trial.iter_mut().zip(&theta).zip(&step) {
                     *x = th - t * s;
                 }
-                let ft = objective(&p, &trial, &centre, (config.l2, config.bias_l2), None, None);
+                let ft = objective(&p, &trial, &centre, penalty, None, None);
                 if ft.is_finite() && ft <= f - 1e-4 * t * slope {
                     accepted = true;
                     break;
@@ -409,14 +406,7 @@ impl LinearUtility {
                 break;
             }
             theta.clone_from(&trial);
-            f = objective(
-                &p,
-                &theta,
-                &centre,
-                (config.l2, config.bias_l2),
-                Some(&mut g),
-                Some(&mut h),
-            );
+            f = with_derivatives(&theta, &mut g, &mut h);
         }
         let (w, b) = theta.split_at(p.m);
         Ok(Self {

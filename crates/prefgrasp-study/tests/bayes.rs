@@ -3,7 +3,7 @@
 //! trials it predicts.
 
 use prefgrasp_study::simulate::SimulationLayer;
-use prefgrasp_study::{SimulationConfig, bayes_orders, bayes_rate};
+use prefgrasp_study::{BayesOrder, Simulation, SimulationConfig, bayes_orders, bayes_rate};
 
 fn noiseless(cfg: &SimulationConfig) -> SimulationConfig {
     let mut c = cfg.clone();
@@ -12,6 +12,26 @@ fn noiseless(cfg: &SimulationConfig) -> SimulationConfig {
         t.two_finger_shift.extra_noise = 0.0;
     }
     c
+}
+
+/// Per hand and task: the Bayes rate of `orders` and the majority-order
+/// ceiling of `sim`'s trials.
+fn rates_and_ceilings(
+    sim: &Simulation,
+    orders: &[BayesOrder],
+) -> Vec<(&'static str, &'static str, f64, f64)> {
+    let mut out = Vec::new();
+    for hand in ["three_finger", "two_finger"] {
+        for task in ["hand_over", "move", "use"] {
+            let rate = bayes_rate(orders, hand, task).expect("rate");
+            let ceiling = sim
+                .trials
+                .agreement(|t| t.hand == hand && t.task == task)
+                .ceiling;
+            out.push((hand, task, rate, ceiling));
+        }
+    }
+    out
 }
 
 #[test]
@@ -30,15 +50,8 @@ fn without_noise_the_bayes_order_is_the_evaluators_majority() {
         let share = m.count as f64 / m.total as f64;
         assert!((o.probability - share).abs() < 1e-12, "{o:?} vs {share}");
     }
-    for hand in ["three_finger", "two_finger"] {
-        for task in ["hand_over", "move", "use"] {
-            let rate = bayes_rate(&orders, hand, task).expect("rate");
-            let ceiling = sim
-                .trials
-                .agreement(|t| t.hand == hand && t.task == task)
-                .ceiling;
-            assert!((rate - ceiling).abs() < 1e-12, "{hand} {task}");
-        }
+    for (hand, task, rate, ceiling) in rates_and_ceilings(&sim, &orders) {
+        assert!((rate - ceiling).abs() < 1e-12, "{hand} {task}");
     }
     assert_eq!(bayes_rate(&orders, "three_finger", "pour"), None);
     // Inattentive evaluators mix in the uniform order: p = (1 - r) p0 + r / 6.
@@ -103,14 +116,7 @@ fn with_noise_the_bayes_orders_predict_the_trials_as_often_as_they_say() {
     // No order beats the Bayes order in expectation, so the majority-order
     // ceiling on the trials themselves is above the Bayes rate but for a few
     // trials' noise.
-    for hand in ["three_finger", "two_finger"] {
-        for task in ["hand_over", "move", "use"] {
-            let rate = bayes_rate(&orders, hand, task).expect("rate");
-            let ceiling = sim
-                .trials
-                .agreement(|t| t.hand == hand && t.task == task)
-                .ceiling;
-            assert!(rate <= ceiling + 0.05, "{hand} {task}: {rate} vs {ceiling}");
-        }
+    for (hand, task, rate, ceiling) in rates_and_ceilings(&sim, &orders) {
+        assert!(rate <= ceiling + 0.05, "{hand} {task}: {rate} vs {ceiling}");
     }
 }
