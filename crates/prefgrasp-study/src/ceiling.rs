@@ -14,11 +14,10 @@ use std::collections::BTreeMap;
 use prefgrasp_model::RankingDataset;
 use rand::SeedableRng;
 use rand::rngs::StdRng;
-use rand_distr::{Distribution, Gumbel, Normal};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, invalid};
-use crate::simulate::{NoiseModel, Simulation, SimulationLayer, ranks_of, standardise};
+use crate::simulate::{Simulation, SimulationLayer, ranks_of, standardise};
 use crate::trial::{TrialRecord, TrialSet};
 
 /// The majority order of one group of trials.
@@ -39,15 +38,20 @@ fn majority_of<'a>(ranks: impl IntoIterator<Item = &'a [u32]>) -> Majority {
         *counts.entry(r).or_default() += 1;
         total += 1;
     }
-    // BTreeMap iterates in lexicographic order; keep the first maximum.
-    let mut best: Option<(&[u32], usize)> = None;
-    for (r, c) in counts {
-        if best.is_none_or(|b| c > b.1) {
-            best = Some((r, c));
+    let (rank, count) = first_maximum(counts).map_or((Vec::new(), 0), |(r, c)| (r.to_vec(), c));
+    Majority { rank, count, total }
+}
+
+/// The entry with the largest value of a map of orders, the first in the
+/// map's (lexicographic) order among equals; `None` for an empty map.
+fn first_maximum<K: Ord, V: PartialOrd + Copy>(map: BTreeMap<K, V>) -> Option<(K, V)> {
+    let mut best: Option<(K, V)> = None;
+    for (r, v) in map {
+        if best.as_ref().is_none_or(|b| v > b.1) {
+            best = Some((r, v));
         }
     }
-    let (rank, count) = best.map_or((Vec::new(), 0), |(r, c)| (r.to_vec(), c));
-    Majority { rank, count, total }
+    best
 }
 
 /// The group of a trial: (hand, task, command).
@@ -211,40 +215,28 @@ pub fn bayes_orders(
     cfg.validate_for(&scenario.tasks)?;
     let two_finger = cfg.two_finger_population(&sim.evaluators, layer)?;
     let z = standardise(scenario);
-    let normal = Normal::new(0.0, 1.0).map_err(|e| invalid("noise", e.to_string()))?;
-    let gumbel = Gumbel::new(0.0, 1.0).map_err(|e| invalid("noise", e.to_string()))?;
+    let eps = cfg.noise_model.unit()?;
     let mut rng = StdRng::seed_from_u64(seed);
+    // each evaluator's share of a command's trials, over its noise draws
+    let weight = (1.0 - layer.random_share) / (sim.evaluators.len() * samples) as f64;
     let mut out = Vec::with_capacity(scenario.proposals.len());
     for (hp, zk) in scenario.proposals.iter().zip(&z) {
         let c = &scenario.commands[hp.command];
         let k = zk.len();
         let orders = (1..=k).product::<usize>() as f64;
         let mut probability: BTreeMap<Vec<u32>, f64> = BTreeMap::new();
-        let share = 1.0 / sim.evaluators.len() as f64;
         let mut u = vec![0.0; k];
         for e in 0..sim.evaluators.len() {
             let (mean, noise) =
                 cfg.noiseless_utility(&sim.evaluators, two_finger.as_deref(), layer, e, hp, c, zk);
-            let weight = share * (1.0 - layer.random_share) / samples as f64;
             for _ in 0..samples {
                 for (uk, mk) in u.iter_mut().zip(&mean) {
-                    let eps: f64 = match cfg.noise_model {
-                        NoiseModel::Thurstone => normal.sample(&mut rng),
-                        NoiseModel::PlackettLuce => gumbel.sample(&mut rng),
-                    };
-                    *uk = mk + noise * eps;
+                    *uk = mk + noise * eps.sample(&mut rng);
                 }
                 *probability.entry(ranks_of(&u)).or_default() += weight;
             }
         }
-        // Keep the first maximum in lexicographic order (as the majority).
-        let mut best: Option<(&Vec<u32>, f64)> = None;
-        for (r, p) in &probability {
-            if best.is_none_or(|b| *p > b.1) {
-                best = Some((r, *p));
-            }
-        }
-        let (rank, p) = best.map_or((Vec::new(), 0.0), |(r, p)| (r.clone(), p));
+        let (rank, p) = first_maximum(probability).unwrap_or((Vec::new(), 0.0));
         out.push(BayesOrder {
             hand: hp.hand.clone(),
             task: scenario.tasks[c.task].clone(),

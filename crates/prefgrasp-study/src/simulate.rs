@@ -75,6 +75,40 @@ pub enum NoiseModel {
     PlackettLuce,
 }
 
+impl NoiseModel {
+    /// The unit-scale noise of this model (standard normal or standard
+    /// Gumbel), `noise * eps` being a trial's draw.
+    ///
+    /// # Errors
+    /// None in practice (the unit distributions are valid).
+    pub(crate) fn unit(self) -> Result<UnitNoise> {
+        Ok(match self {
+            Self::Thurstone => UnitNoise::Normal(
+                Normal::new(0.0, 1.0).map_err(|e| invalid("noise", e.to_string()))?,
+            ),
+            Self::PlackettLuce => UnitNoise::Gumbel(
+                Gumbel::new(0.0, 1.0).map_err(|e| invalid("noise", e.to_string()))?,
+            ),
+        })
+    }
+}
+
+/// A [`NoiseModel`]'s unit-scale distribution ([`NoiseModel::unit`]).
+pub(crate) enum UnitNoise {
+    Normal(Normal<f64>),
+    Gumbel(Gumbel<f64>),
+}
+
+impl UnitNoise {
+    /// One draw.
+    pub(crate) fn sample(&self, rng: &mut StdRng) -> f64 {
+        match self {
+            Self::Normal(d) => d.sample(rng),
+            Self::Gumbel(d) => d.sample(rng),
+        }
+    }
+}
+
 /// The evaluator population of one task.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -443,19 +477,14 @@ impl SimulationConfig {
             scenario.strategies.clone(),
             scenario.features.clone(),
         )?;
-        let normal = Normal::new(0.0, 1.0).map_err(|e| invalid("noise", e.to_string()))?;
-        let gumbel = Gumbel::new(0.0, 1.0).map_err(|e| invalid("noise", e.to_string()))?;
+        let eps = self.noise_model.unit()?;
         for (hp, zk) in scenario.proposals.iter().zip(&z) {
             let c = &scenario.commands[hp.command];
             for e in 0..evaluators.len() {
                 let (mut u, noise) =
                     self.noiseless_utility(&evaluators, two_finger.as_deref(), layer, e, hp, c, zk);
                 for uk in &mut u {
-                    let eps: f64 = match self.noise_model {
-                        NoiseModel::Thurstone => normal.sample(&mut rng),
-                        NoiseModel::PlackettLuce => gumbel.sample(&mut rng),
-                    };
-                    *uk += noise * eps;
+                    *uk += noise * eps.sample(&mut rng);
                 }
                 let mut rank = ranks_of(&u);
                 let is_random =
