@@ -33,12 +33,14 @@ pub use history::{
     TrainingOutcome,
 };
 pub use linear::{LinearConfig, LinearUtility};
-pub use metrics::{Metrics, Stability, predicted_ranks};
+pub use metrics::{
+    Metrics, Stability, fit_inverse_temperature, predicted_ranks, tempered_log_likelihood,
+};
 pub use model::{DEFAULT_HIDDEN, FORMAT_VERSION, PreferenceModel, Ranking};
 pub use network::{Architecture, Layer, LayerMut, Network};
 pub use normaliser::Normaliser;
 pub use optim::Optimizer;
-pub use select::{CandidateScore, SelectConfig, Selection, select};
+pub use select::{CandidateScore, Criterion, SelectConfig, Selection, select};
 pub use smu::{KlReference, SmuConfig, SmuMetric, weight_distribution, weight_kl};
 pub use train::{IterationKernel, Loss, TrainConfig, Trainer};
 

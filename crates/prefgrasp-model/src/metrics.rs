@@ -268,6 +268,127 @@ impl SmuMetric {
     ];
 }
 
+/// Plackett-Luce log-likelihood of the true `rank` when the outputs `y`
+/// (lower = more preferred) are read as scores `s_k = -beta y_k`:
+/// `sum_p [s_{pi_p} - ln sum_{q >= p} exp(s_{pi_q})]`, `pi` the true order;
+/// with its first and second derivatives in `beta` (`sum_p` of the mean and
+/// minus the variance of `-y` over the strategies still unplaced at `p`,
+/// weighted by their PL probabilities). The log-likelihood is concave in
+/// `beta`.
+fn tempered_pl(y: &[f64], rank: &[u32], beta: f64) -> (f64, f64, f64) {
+    let k = y.len();
+    let mut order: Vec<usize> = (0..k).collect();
+    order.sort_by_key(|&j| rank[j]);
+    let (mut ll, mut d1, mut d2) = (0.0, 0.0, 0.0);
+    for p in 0..k.saturating_sub(1) {
+        let rest = &order[p..];
+        let m = rest.iter().map(|&j| -beta * y[j]).fold(f64::NEG_INFINITY, f64::max);
+        let (mut z, mut mean, mut second) = (0.0, 0.0, 0.0);
+        for &j in rest {
+            let s = -y[j];
+            let e = (-beta * y[j] - m).exp();
+            z += e;
+            mean += e * s;
+            second += e * s * s;
+        }
+        mean /= z;
+        second /= z;
+        ll += -beta * y[order[p]] - (m + z.ln());
+        d1 += -y[order[p]] - mean;
+        d2 -= (second - mean * mean).max(0.0);
+    }
+    (ll, d1, d2)
+}
+
+/// Largest inverse temperature [`fit_inverse_temperature`] returns (the
+/// outputs order the examples perfectly beyond it).
+pub const MAX_INVERSE_TEMPERATURE: f64 = 1e3;
+
+/// The inverse temperature `beta >= 0` that makes the outputs `n x K`
+/// (row-major, lower = more preferred) the most likely Plackett-Luce model
+/// of the ranks `n x K`: the maximiser of the summed
+/// [`tempered_log_likelihood`] (concave in `beta`: Newton's method kept
+/// inside a shrinking bracket). 0 when the outputs order the examples no
+/// better than chance (the derivative at 0 is not positive);
+/// [`MAX_INVERSE_TEMPERATURE`] when they order them all perfectly.
+///
+/// This turns any model's outputs, whatever their scale (the squared
+/// error's rank estimates, a likelihood's scores), into a probability of
+/// each order, calibrated on the examples given: what
+/// [`crate::select()`]'s held-out likelihood criterion scores.
+///
+/// A non-finite output makes the outputs uninformative: `beta = 0`.
+///
+/// # Errors
+/// As [`Metrics::from_outputs`].
+pub fn fit_inverse_temperature(outputs: &[f64], ranks: &[u32], strategies: usize) -> Result<f64> {
+    Metrics::from_outputs(outputs, ranks, strategies)?;
+    if outputs.iter().any(|v| !v.is_finite()) {
+        return Ok(0.0);
+    }
+    let derivs = |beta: f64| {
+        outputs
+            .chunks_exact(strategies)
+            .zip(ranks.chunks_exact(strategies))
+            .fold((0.0, 0.0), |(a, b), (y, r)| {
+                let (_, d1, d2) = tempered_pl(y, r, beta);
+                (a + d1, b + d2)
+            })
+    };
+    let (g0, _) = derivs(0.0);
+    if g0 <= 0.0 {
+        return Ok(0.0);
+    }
+    let (gmax, _) = derivs(MAX_INVERSE_TEMPERATURE);
+    if gmax >= 0.0 {
+        return Ok(MAX_INVERSE_TEMPERATURE);
+    }
+    // g(lo) > 0 > g(hi); Newton from the bracket's lower end, bisecting
+    // whenever a step leaves it.
+    let (mut lo, mut hi) = (0.0f64, MAX_INVERSE_TEMPERATURE);
+    let mut beta = 1.0f64.min(0.5 * hi);
+    for _ in 0..200 {
+        let (g, h) = derivs(beta);
+        if g > 0.0 {
+            lo = beta;
+        } else {
+            hi = beta;
+        }
+        if g.abs() < 1e-10 * outputs.len() as f64 || hi - lo < 1e-12 * hi.max(1.0) {
+            break;
+        }
+        let newton = if h < 0.0 { beta - g / h } else { f64::NAN };
+        beta = if newton.is_finite() && newton > lo && newton < hi {
+            newton
+        } else {
+            0.5 * (lo + hi)
+        };
+    }
+    Ok(beta)
+}
+
+/// The Plackett-Luce log-likelihood (natural log) of each true rank of
+/// `ranks` (`n x K`) under the outputs `n x K` read as scores
+/// `s_k = -beta y_k` (lower output = more preferred), summed over the
+/// examples. `beta = 0` gives `n ln(1 / K!)`, chance; a non-finite
+/// output gives a non-finite likelihood.
+///
+/// # Errors
+/// As [`Metrics::from_outputs`].
+pub fn tempered_log_likelihood(
+    outputs: &[f64],
+    ranks: &[u32],
+    strategies: usize,
+    beta: f64,
+) -> Result<f64> {
+    Metrics::from_outputs(outputs, ranks, strategies)?;
+    Ok(outputs
+        .chunks_exact(strategies)
+        .zip(ranks.chunks_exact(strategies))
+        .map(|(y, r)| tempered_pl(y, r, beta).0)
+        .sum())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -342,4 +463,57 @@ mod tests {
         assert_eq!(Stability::of(&[0.3]).variance, 0.0);
         assert_eq!(Stability::of(&[]).degradation, 0.0);
     }
+
+    /// Two strategies: the Plackett-Luce model is the logistic one, so 3
+    /// examples ordered as the outputs say and 1 reversed make
+    /// `sigmoid(beta) = 3/4`, `beta = ln 3`, where the likelihood's slope
+    /// is 0 (checked by finite differences); at `beta = 0` the
+    /// likelihood is chance, `n ln(1/2)`.
+    #[test]
+    fn the_inverse_temperature_is_the_hand_worked_maximum() {
+        let y = [0.0, 1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0];
+        let r = [1, 2, 1, 2, 1, 2, 2, 1];
+        let beta = fit_inverse_temperature(&y, &r, 2).unwrap();
+        assert_abs_diff_eq!(beta, 3f64.ln(), epsilon = 1e-9);
+        let ll = |b: f64| tempered_log_likelihood(&y, &r, 2, b).unwrap();
+        assert_abs_diff_eq!(ll(beta), 3.0 * (0.75f64).ln() + (0.25f64).ln(), epsilon = 1e-9);
+        let h = 1e-5;
+        assert_abs_diff_eq!((ll(beta + h) - ll(beta - h)) / (2.0 * h), 0.0, epsilon = 1e-6);
+        assert!(ll(beta) > ll(beta * 1.2) && ll(beta) > ll(beta * 0.8));
+        assert_abs_diff_eq!(ll(0.0), 4.0 * 0.5f64.ln(), epsilon = 1e-12);
+    }
+
+    /// Three strategies: the maximum has a zero slope (finite differences
+    /// of the likelihood, which is concave there); outputs that order
+    /// every example right have no finite maximum (the largest `beta`);
+    /// outputs that order them all wrong, or all the same, carry nothing
+    /// (`beta = 0`, the likelihood `n ln(1/6)`); bad shapes are errors.
+    #[test]
+    fn the_inverse_temperature_handles_perfect_reversed_and_bad_outputs() {
+        let y = [0.1, 1.3, 2.0, 0.4, 0.2, 2.5, 1.0, 0.0, 0.5, 0.3, 0.9, 0.6];
+        let r = [1, 2, 3, 2, 1, 3, 3, 1, 2, 2, 1, 3];
+        let beta = fit_inverse_temperature(&y, &r, 3).unwrap();
+        assert!(beta > 0.0 && beta < MAX_INVERSE_TEMPERATURE);
+        let ll = |b: f64| tempered_log_likelihood(&y, &r, 3, b).unwrap();
+        let h = 1e-5;
+        assert_abs_diff_eq!((ll(beta + h) - ll(beta - h)) / (2.0 * h), 0.0, epsilon = 1e-6);
+        assert!(ll(beta + 2.0 * h) + ll(beta - 2.0 * h) < 2.0 * ll(beta));
+        let perfect = [1, 2, 3, 2, 1, 3];
+        let y2 = [0.0, 1.0, 2.0, 1.0, 0.0, 2.0];
+        assert_eq!(fit_inverse_temperature(&y2, &perfect, 3).unwrap(), MAX_INVERSE_TEMPERATURE);
+        let reversed = [3, 2, 1, 2, 3, 1];
+        assert_eq!(fit_inverse_temperature(&y2, &reversed, 3).unwrap(), 0.0);
+        let flat = [0.5; 6];
+        assert_eq!(fit_inverse_temperature(&flat, &perfect, 3).unwrap(), 0.0);
+        assert_abs_diff_eq!(
+            tempered_log_likelihood(&flat, &perfect, 3, 2.0).unwrap(),
+            2.0 * (1.0f64 / 6.0).ln(),
+            epsilon = 1e-12
+        );
+        let nan = [f64::NAN, 0.0, 1.0, 0.0, 1.0, 2.0];
+        assert_eq!(fit_inverse_temperature(&nan, &perfect, 3).unwrap(), 0.0);
+        assert!(fit_inverse_temperature(&y2[..5], &perfect, 3).is_err());
+        assert!(fit_inverse_temperature(&y2, &[1, 1, 3, 2, 1, 3], 3).is_err());
+    }
 }
+

@@ -5,13 +5,28 @@
 //! commands, [`GroupBy::Command`]; [`RankingDataset::group_folds`]). Every
 //! candidate ([`ModelFamily`] with its settings) is fitted on `k - 1` folds
 //! (SMU's own validation part made of whole commands of those folds,
-//! [`ModelFamily::fit_grouped`]) and scored on the fold left out; its score
-//! is the exact-order accuracy pooled over the `k` folds (correct
-//! predictions over all examples, each scored once). The highest score
-//! wins; a tie (to `1e-12`) goes to the candidate listed first, so list the
-//! simpler candidates first. Nothing outside the examples given is looked
-//! at: under an outer command hold-out, pass only the outer training
-//! commands and the selection never sees the outer test commands.
+//! [`ModelFamily::fit_grouped`]) and scored on the fold left out, pooled
+//! over the `k` folds (each example scored once), by the
+//! [`SelectConfig::criterion`]:
+//!
+//! - [`Criterion::Likelihood`] (the default): the held-out Plackett-Luce
+//!   log-likelihood of the true orders, the candidate's outputs read as
+//!   scores at the inverse temperature that fits its own training examples
+//!   best ([`crate::fit_inverse_temperature`]; one number per fit, so a
+//!   squared-error network and a likelihood model are scored alike). A
+//!   proper scoring rule: it rewards the probability put on what the
+//!   evaluators did, not just whether the single most likely order was
+//!   right, so it separates candidates that the exact-order accuracy
+//!   leaves tied or reorders by a few commands' luck (with 15 training
+//!   commands per task, one command is worth 1/15 of a fold's accuracy);
+//! - [`Criterion::Accuracy`]: the exact-order accuracy (eq. 1), the
+//!   criterion of the study before.
+//!
+//! The highest score wins; a tie (to `1e-12`) goes to the candidate listed
+//! first, so list the simpler candidates first. Nothing outside the
+//! examples given is looked at: under an outer command hold-out, pass only
+//! the outer training commands and the selection never sees the outer test
+//! commands.
 //!
 //! Deterministic for a seed: the folds, every fit and so the choice.
 
@@ -20,7 +35,37 @@ use serde::{Deserialize, Serialize};
 use crate::dataset::{GroupBy, RankingDataset};
 use crate::error::{Result, invalid};
 use crate::family::{FittedModel, ModelFamily};
+use crate::metrics::{fit_inverse_temperature, tempered_log_likelihood};
 use crate::train::Loss;
+
+/// What [`select`] scores a candidate by on the folds left out (module
+/// docs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum Criterion {
+    /// Mean held-out Plackett-Luce log-likelihood per example at the
+    /// inverse temperature fitted on the fold's training examples.
+    #[default]
+    Likelihood,
+    /// Held-out exact-order accuracy.
+    Accuracy,
+}
+
+impl Criterion {
+    /// `"held-out log-likelihood"` or `"exact-order accuracy"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Likelihood => "held-out log-likelihood",
+            Self::Accuracy => "exact-order accuracy",
+        }
+    }
+
+    /// The criterion of files written before it existed: the accuracy.
+    fn of_old_files() -> Self {
+        Self::Accuracy
+    }
+}
 
 /// Settings of [`select`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -36,6 +81,11 @@ pub struct SelectConfig {
     pub validation_share: f64,
     /// Seed of the folds and of every fit.
     pub seed: u64,
+    /// What a candidate is scored by (default [`Criterion::Likelihood`];
+    /// absent in files written before it: [`Criterion::Accuracy`], what
+    /// they used).
+    #[serde(default = "Criterion::of_old_files")]
+    pub criterion: Criterion,
 }
 
 impl Default for SelectConfig {
@@ -47,6 +97,7 @@ impl Default for SelectConfig {
             by: GroupBy::Command,
             validation_share: 0.15 / 0.85,
             seed: 0,
+            criterion: Criterion::default(),
         }
     }
 }
@@ -78,6 +129,12 @@ impl SelectConfig {
     /// Sets [`SelectConfig::folds`].
     pub fn folds(mut self, folds: usize) -> Self {
         self.folds = folds;
+        self
+    }
+
+    /// Sets [`SelectConfig::criterion`].
+    pub fn criterion(mut self, criterion: Criterion) -> Self {
+        self.criterion = criterion;
         self
     }
 
@@ -117,6 +174,24 @@ pub struct CandidateScore {
     pub fold_accuracy: Vec<f64>,
     /// Correct predictions over all examples (each scored once).
     pub accuracy: f64,
+    /// Held-out Plackett-Luce log-likelihood on each fold left out, per
+    /// example ([`Criterion::Likelihood`]).
+    #[serde(default)]
+    pub fold_log_likelihood: Vec<f64>,
+    /// Held-out log-likelihood per example over all examples (`-inf` for
+    /// non-finite outputs).
+    #[serde(default)]
+    pub log_likelihood: f64,
+}
+
+impl CandidateScore {
+    /// The score [`select`] compares under `criterion` (higher is better).
+    pub fn score(&self, criterion: Criterion) -> f64 {
+        match criterion {
+            Criterion::Likelihood => self.log_likelihood,
+            Criterion::Accuracy => self.accuracy,
+        }
+    }
 }
 
 /// The outcome of [`select`].
@@ -144,17 +219,19 @@ impl Selection {
             .iter()
             .enumerate()
             .filter(|(i, _)| *i != self.chosen)
-            .map(|(_, s)| format!("{} {:.3}", s.name, s.accuracy))
+            .map(|(_, s)| format!("{} {:.3}", s.name, s.score(self.config.criterion)))
             .collect();
         format!(
-            "{} had the highest exact-order accuracy on {} inner folds of whole {} ({:.3}; {})",
+            "{} had the highest {} on {} inner folds of whole {} ({:.3}, accuracy {:.3}; {})",
             best.name,
+            self.config.criterion.name(),
             self.config.folds,
             match self.config.by {
                 GroupBy::Subject => "subjects",
                 GroupBy::Command => "commands",
                 GroupBy::Task => "tasks",
             },
+            best.score(self.config.criterion),
             best.accuracy,
             others.join(", ")
         )
@@ -189,7 +266,9 @@ pub fn select(data: &RankingDataset, indices: &[usize], cfg: &SelectConfig) -> R
     let mut scores = Vec::with_capacity(cfg.candidates.len());
     for family in &cfg.candidates {
         let mut fold_accuracy = Vec::with_capacity(folds.len());
+        let mut fold_log_likelihood = Vec::with_capacity(folds.len());
         let mut correct = 0.0;
+        let mut log_likelihood = 0.0;
         for (f, test) in folds.iter().enumerate() {
             let train: Vec<usize> = folds
                 .iter()
@@ -199,20 +278,31 @@ pub fn select(data: &RankingDataset, indices: &[usize], cfg: &SelectConfig) -> R
                 .collect();
             let seed = cfg.seed.wrapping_add(f as u64);
             let fitted = family.fit_grouped(data, &train, cfg.by, cfg.validation_share, seed)?;
-            let acc = fitted.model.evaluate(&data.subset(test)?)?.accuracy;
+            let test_set = data.subset(test)?;
+            let acc = fitted.model.evaluate(&test_set)?.accuracy;
             correct += acc * test.len() as f64;
             fold_accuracy.push(acc);
+            let ll = held_out_log_likelihood(&fitted, data, &train, &test_set)?;
+            log_likelihood += ll;
+            fold_log_likelihood.push(ll / test.len().max(1) as f64);
         }
         scores.push(CandidateScore {
             name: family.name(),
             family: family.clone(),
             fold_accuracy,
             accuracy: correct / total.max(1) as f64,
+            fold_log_likelihood,
+            log_likelihood: if log_likelihood.is_finite() {
+                log_likelihood / total.max(1) as f64
+            } else {
+                f64::NEG_INFINITY
+            },
         });
     }
+    let by = cfg.criterion;
     let mut chosen = 0;
     for (i, s) in scores.iter().enumerate() {
-        if s.accuracy > scores[chosen].accuracy + 1e-12 {
+        if s.score(by) > scores[chosen].score(by) + 1e-12 {
             chosen = i;
         }
     }
@@ -221,6 +311,33 @@ pub fn select(data: &RankingDataset, indices: &[usize], cfg: &SelectConfig) -> R
         scores,
         config: cfg.clone(),
     })
+}
+
+/// The summed Plackett-Luce log-likelihood of `test`'s orders under
+/// `fitted`'s outputs at the inverse temperature fitted on the examples
+/// `train` of `data` (`-inf` if an output is not finite).
+fn held_out_log_likelihood(
+    fitted: &FittedModel,
+    data: &RankingDataset,
+    train: &[usize],
+    test: &RankingDataset,
+) -> Result<f64> {
+    let k = data.strategies();
+    let flat = |set: &RankingDataset| -> Result<(Vec<f64>, Vec<u32>)> {
+        let y = fitted.model.outputs_batch(set)?;
+        let mut out = Vec::with_capacity(set.len() * k);
+        let mut ranks = Vec::with_capacity(set.len() * k);
+        for i in 0..set.len() {
+            out.extend((0..k).map(|j| y[(i, j)]));
+            ranks.extend_from_slice(set.rank(i).unwrap_or_default());
+        }
+        Ok((out, ranks))
+    };
+    let (y, r) = flat(&data.subset(train)?)?;
+    let beta = fit_inverse_temperature(&y, &r, k)?;
+    let (y, r) = flat(test)?;
+    let ll = tempered_log_likelihood(&y, &r, k, beta)?;
+    Ok(if ll.is_finite() { ll } else { f64::NEG_INFINITY })
 }
 
 #[cfg(test)]
@@ -249,6 +366,32 @@ mod tests {
         d
     }
 
+    /// As [`commands`], but each rater ranks the command's own features by
+    /// the problem's utility plus normal noise of scale 1 (so the features
+    /// say something about the ranks).
+    fn informative(seed: u64) -> RankingDataset {
+        use rand::{SeedableRng, rngs::StdRng};
+        use rand_distr::{Distribution, Normal};
+        let problem = LinearUtilityProblem::default();
+        let base = problem.clone().examples(24).generate(seed).unwrap();
+        let noise = Normal::new(0.0, 1.0).unwrap();
+        let mut rng = StdRng::seed_from_u64(seed);
+        let mut d = RankingDataset::new(3, 5).unwrap();
+        for c in 0..24 {
+            let f = base.example_features(c).unwrap();
+            for j in 0..8 {
+                let u: Vec<f64> = problem
+                    .utilities(f)
+                    .iter()
+                    .map(|u| u + noise.sample(&mut rng))
+                    .collect();
+                let r = LinearUtilityProblem::rank_of(&u);
+                d.push(f, &r, GroupKey::new(j, c as u32, 0)).unwrap();
+            }
+        }
+        d
+    }
+
     fn quick() -> SelectConfig {
         SelectConfig::default()
             .candidates(vec![
@@ -272,8 +415,13 @@ mod tests {
         let a = select(&d, &idx, &quick()).unwrap();
         let b = select(&d, &idx, &quick()).unwrap();
         assert_eq!(a, b);
-        let best = a.scores.iter().map(|s| s.accuracy).fold(0.0, f64::max);
-        assert_eq!(a.scores[a.chosen].accuracy, best);
+        let by = a.config.criterion;
+        let best = a
+            .scores
+            .iter()
+            .map(|s| s.score(by))
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert_eq!(a.scores[a.chosen].score(by), best);
         assert_eq!(a.scores.len(), 3);
         assert!(a.scores.iter().all(|s| s.fold_accuracy.len() == 4));
         assert!(a.reason().contains(&a.scores[a.chosen].name));
@@ -357,5 +505,58 @@ mod tests {
         );
         assert!(select(&d, &inside, &cfg.clone().folds(17)).is_err());
         assert!(select(&d, &inside, &cfg.candidates(Vec::new())).is_err());
+    }
+
+    /// The likelihood criterion: every candidate's held-out log-likelihood
+    /// per example is the size-weighted mean of its folds' and lies between
+    /// 0 and much below chance; a utility fitted with a sensible penalty is
+    /// more likely than one whose weights are penalised to nothing (only
+    /// the strategy biases left), and is chosen though listed second and
+    /// though the two may tie on accuracy; the accuracy criterion picks
+    /// the best accuracy.
+    #[test]
+    fn the_likelihood_criterion_scores_probabilities() {
+        let d = informative(5);
+        let idx: Vec<usize> = (0..d.len()).collect();
+        let cfg = SelectConfig::default()
+            .candidates(vec![ModelFamily::linear(1e4), ModelFamily::linear(0.01)])
+            .folds(4)
+            .seed(2);
+        assert_eq!(cfg.criterion, Criterion::Likelihood);
+        let s = select(&d, &idx, &cfg).unwrap();
+        let folds = d.group_folds(&idx, GroupBy::Command, 4, 2).unwrap();
+        for c in &s.scores {
+            let pooled: f64 = c
+                .fold_log_likelihood
+                .iter()
+                .zip(&folds)
+                .map(|(l, f)| l * f.len() as f64)
+                .sum::<f64>()
+                / d.len() as f64;
+            approx::assert_abs_diff_eq!(pooled, c.log_likelihood, epsilon = 1e-12);
+            assert!(c.log_likelihood < 0.0 && c.log_likelihood > 3.0 * (1.0f64 / 6.0).ln());
+        }
+        assert!(
+            s.scores[1].log_likelihood > s.scores[0].log_likelihood + 0.05,
+            "{:?}",
+            s.scores
+        );
+        assert_eq!(s.chosen, 1);
+        assert!(s.reason().contains("log-likelihood"));
+        let a = select(&d, &idx, &cfg.clone().criterion(Criterion::Accuracy)).unwrap();
+        let best = a.scores.iter().map(|c| c.accuracy).fold(0.0, f64::max);
+        assert_eq!(a.scores[a.chosen].accuracy, best);
+        // the folds and fits are the criterion's only difference
+        assert_eq!(a.scores[0].fold_accuracy, s.scores[0].fold_accuracy);
+    }
+
+    /// A selection file written before the criterion existed loads with
+    /// the accuracy, the criterion it was chosen by.
+    #[test]
+    fn old_selection_files_keep_the_accuracy_criterion() {
+        let mut v = serde_json::to_value(SelectConfig::default()).unwrap();
+        v.as_object_mut().unwrap().remove("criterion");
+        let old: SelectConfig = serde_json::from_value(v).unwrap();
+        assert_eq!(old.criterion, Criterion::Accuracy);
     }
 }
