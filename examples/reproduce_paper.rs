@@ -394,11 +394,18 @@ fn holdout_models(args: &Args) -> Result<(), Failure> {
     } else {
         ScenarioFamily::resolve(&args.families)?
     };
-    // Every draw with every seed; --quick: HoldoutConfig::quick's selection.
+    // Every draw with every seed, every model row and the full selection
+    // (the sweep's is over the linear penalties only); --quick:
+    // HoldoutConfig::quick's selection.
+    let full = if args.quick {
+        HoldoutConfig::quick()
+    } else {
+        HoldoutConfig::default()
+    };
     let hold = HoldoutConfig {
-        draws: args.draws.unwrap_or(sweep.holdout.draws),
+        draws: args.draws.unwrap_or(full.draws),
         crossed: true,
-        ..sweep.holdout.clone()
+        ..full
     };
     let out = if args.out_given {
         args.out.clone()
@@ -417,6 +424,7 @@ fn holdout_models(args: &Args) -> Result<(), Failure> {
             &sweep.experiment,
             &hold,
             &|_| Ok(None),
+            None,
             &|p| {
                 pb.set_length(p.total as u64);
                 pb.set_position(p.done as u64);

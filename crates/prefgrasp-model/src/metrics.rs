@@ -282,7 +282,10 @@ fn tempered_pl(y: &[f64], rank: &[u32], beta: f64) -> (f64, f64, f64) {
     let (mut ll, mut d1, mut d2) = (0.0, 0.0, 0.0);
     for p in 0..k.saturating_sub(1) {
         let rest = &order[p..];
-        let m = rest.iter().map(|&j| -beta * y[j]).fold(f64::NEG_INFINITY, f64::max);
+        let m = rest
+            .iter()
+            .map(|&j| -beta * y[j])
+            .fold(f64::NEG_INFINITY, f64::max);
         let (mut z, mut mean, mut second) = (0.0, 0.0, 0.0);
         for &j in rest {
             let s = -y[j];
@@ -476,9 +479,17 @@ mod tests {
         let beta = fit_inverse_temperature(&y, &r, 2).unwrap();
         assert_abs_diff_eq!(beta, 3f64.ln(), epsilon = 1e-9);
         let ll = |b: f64| tempered_log_likelihood(&y, &r, 2, b).unwrap();
-        assert_abs_diff_eq!(ll(beta), 3.0 * (0.75f64).ln() + (0.25f64).ln(), epsilon = 1e-9);
+        assert_abs_diff_eq!(
+            ll(beta),
+            3.0 * (0.75f64).ln() + (0.25f64).ln(),
+            epsilon = 1e-9
+        );
         let h = 1e-5;
-        assert_abs_diff_eq!((ll(beta + h) - ll(beta - h)) / (2.0 * h), 0.0, epsilon = 1e-6);
+        assert_abs_diff_eq!(
+            (ll(beta + h) - ll(beta - h)) / (2.0 * h),
+            0.0,
+            epsilon = 1e-6
+        );
         assert!(ll(beta) > ll(beta * 1.2) && ll(beta) > ll(beta * 0.8));
         assert_abs_diff_eq!(ll(0.0), 4.0 * 0.5f64.ln(), epsilon = 1e-12);
     }
@@ -496,11 +507,18 @@ mod tests {
         assert!(beta > 0.0 && beta < MAX_INVERSE_TEMPERATURE);
         let ll = |b: f64| tempered_log_likelihood(&y, &r, 3, b).unwrap();
         let h = 1e-5;
-        assert_abs_diff_eq!((ll(beta + h) - ll(beta - h)) / (2.0 * h), 0.0, epsilon = 1e-6);
+        assert_abs_diff_eq!(
+            (ll(beta + h) - ll(beta - h)) / (2.0 * h),
+            0.0,
+            epsilon = 1e-6
+        );
         assert!(ll(beta + 2.0 * h) + ll(beta - 2.0 * h) < 2.0 * ll(beta));
         let perfect = [1, 2, 3, 2, 1, 3];
         let y2 = [0.0, 1.0, 2.0, 1.0, 0.0, 2.0];
-        assert_eq!(fit_inverse_temperature(&y2, &perfect, 3).unwrap(), MAX_INVERSE_TEMPERATURE);
+        assert_eq!(
+            fit_inverse_temperature(&y2, &perfect, 3).unwrap(),
+            MAX_INVERSE_TEMPERATURE
+        );
         let reversed = [3, 2, 1, 2, 3, 1];
         assert_eq!(fit_inverse_temperature(&y2, &reversed, 3).unwrap(), 0.0);
         let flat = [0.5; 6];
@@ -516,4 +534,3 @@ mod tests {
         assert!(fit_inverse_temperature(&y2, &[1, 1, 3, 2, 1, 3], 3).is_err());
     }
 }
-

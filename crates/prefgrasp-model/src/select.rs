@@ -337,7 +337,11 @@ fn held_out_log_likelihood(
     let beta = fit_inverse_temperature(&y, &r, k)?;
     let (y, r) = flat(test)?;
     let ll = tempered_log_likelihood(&y, &r, k, beta)?;
-    Ok(if ll.is_finite() { ll } else { f64::NEG_INFINITY })
+    Ok(if ll.is_finite() {
+        ll
+    } else {
+        f64::NEG_INFINITY
+    })
 }
 
 #[cfg(test)]

@@ -76,6 +76,11 @@ pub struct HoldoutConfig {
     /// hidden widths, stages and iterations), inner folds; its seed is
     /// replaced by each fold's.
     pub select: SelectConfig,
+    /// Whether the comparison rows `SMUWT-PL` and `linear-PL` are computed
+    /// (default true). The sweep judges only `SMUWT-SE` and `selected` and
+    /// leaves them out ([`HoldoutConfig::sweep`]); a run then has no entry
+    /// for them.
+    pub comparison_rows: bool,
 }
 
 impl Default for HoldoutConfig {
@@ -86,6 +91,7 @@ impl Default for HoldoutConfig {
             crossed: false,
             linear_l2: 0.01,
             select: SelectConfig::default(),
+            comparison_rows: true,
         }
     }
 }
@@ -110,6 +116,34 @@ impl HoldoutConfig {
             },
             ..d
         }
+    }
+
+    /// The sweep's hold-out: the default's folds and draws, the selection
+    /// over the linear utility's penalties only
+    /// ([`HoldoutConfig::linear_candidates`]), no comparison rows. The
+    /// network candidates cost 15 of a fold's 18 network fits and were
+    /// chosen in 17 of 450 outer folds of `paper-default` (the full
+    /// selection, `reproduce_paper --holdout`, docs/results.md): the sweep,
+    /// which runs the hold-out on every family, leaves them to that table.
+    pub fn sweep() -> Self {
+        let d = Self::default();
+        Self {
+            select: SelectConfig {
+                candidates: Self::linear_candidates(),
+                ..d.select.clone()
+            },
+            comparison_rows: false,
+            ..d
+        }
+    }
+
+    /// The linear candidates of [`SelectConfig::default_candidates`]: the
+    /// linear Plackett-Luce utility at L2 1, 0.1, 0.01 and 0.001.
+    pub fn linear_candidates() -> Vec<ModelFamily> {
+        SelectConfig::default_candidates()
+            .into_iter()
+            .filter(|c| matches!(c, ModelFamily::Linear(_)))
+            .collect()
     }
 
     /// Checks the settings.
@@ -363,7 +397,9 @@ pub fn memorise_correct(data: &RankingDataset, train: &[usize], test: &[usize]) 
 /// candidate.
 struct FoldCounts {
     n: usize,
-    models: [f64; 4],
+    /// Correct predictions of each row of [`MODEL_ROWS`] (`None`: not
+    /// computed).
+    models: [Option<f64>; 4],
     memorise: usize,
     ceiling: f64,
     chosen: String,
@@ -392,7 +428,7 @@ fn grouped_split(
 
 /// A run's pooled counts: held-out trials, each model row's correct
 /// predictions, the memorising baseline's, ceiling agreements, choices.
-type Pooled = (usize, [f64; 4], usize, f64, BTreeMap<String, usize>);
+type Pooled = (usize, [Option<f64>; 4], usize, f64, BTreeMap<String, usize>);
 
 fn run_fold(
     cfg: &ExperimentConfig,
@@ -409,8 +445,14 @@ fn run_fold(
         Ok(fitted.model.evaluate(&test_set)?.accuracy * n)
     };
     let se = score(&cfg.family(Loss::SquaredError))?;
-    let pl = score(&cfg.family(Loss::PlackettLuce))?;
-    let linear = score(&ModelFamily::linear(hold.linear_l2))?;
+    let (pl, linear) = if hold.comparison_rows {
+        (
+            Some(score(&cfg.family(Loss::PlackettLuce))?),
+            Some(score(&ModelFamily::linear(hold.linear_l2))?),
+        )
+    } else {
+        (None, None)
+    };
     // The selection sees the training commands only.
     let mut seen: Vec<usize> = split
         .train
@@ -436,7 +478,7 @@ fn run_fold(
     let ceiling = ceiling_on(data, test) * n;
     Ok(FoldCounts {
         n: test.len(),
-        models: [se, pl, linear, selected],
+        models: [Some(se), pl, linear, Some(selected)],
         memorise,
         ceiling,
         chosen: selection.family().name(),
@@ -489,10 +531,10 @@ pub fn command_holdout(
     for ((t, seed, _), c) in jobs.iter().zip(counts) {
         let e = pooled
             .entry((*t, *seed))
-            .or_insert_with(|| (0, [0.0; 4], 0, 0.0, BTreeMap::new()));
+            .or_insert_with(|| (0, [Some(0.0); 4], 0, 0.0, BTreeMap::new()));
         e.0 += c.n;
         for (a, b) in e.1.iter_mut().zip(c.models) {
-            *a += b;
+            *a = a.zip(b).map(|(a, b)| a + b);
         }
         e.2 += c.memorise;
         e.3 += c.ceiling;
@@ -508,15 +550,17 @@ pub fn command_holdout(
                 draw: draw.0,
                 command_seed: draw.1,
                 trials: n,
-                learned: models[0] / n_f,
+                learned: models[0].unwrap_or(f64::NAN) / n_f,
                 memorise: memorise as f64 / n_f,
                 ceiling: ceiling / n_f,
                 models: MODEL_ROWS
                     .iter()
                     .zip(models)
-                    .map(|(name, c)| ModelAccuracy {
-                        model: (*name).to_owned(),
-                        accuracy: c / n_f,
+                    .filter_map(|(name, c)| {
+                        c.map(|c| ModelAccuracy {
+                            model: (*name).to_owned(),
+                            accuracy: c / n_f,
+                        })
                     })
                     .collect(),
                 chosen,
@@ -525,13 +569,68 @@ pub fn command_holdout(
         .collect())
 }
 
+/// Hold-out runs already computed, by what decides them: the source hand's
+/// trials, the experiment and hold-out settings, the draw's label and its
+/// fold seeds. Families that differ only in the target hand (the sweep's
+/// related-hands presets) rank the source hand identically, and their
+/// hold-outs are then computed once ([`command_holdout_draws`]).
+#[derive(Debug, Default)]
+pub struct HoldoutMemo {
+    done: std::sync::Mutex<Vec<(u64, Vec<HoldoutRun>)>>,
+}
+
+impl HoldoutMemo {
+    fn key(
+        trials: &TrialSet,
+        cfg: &ExperimentConfig,
+        hold: &HoldoutConfig,
+        draw: (u64, Option<u64>),
+        seeds: &[u64],
+    ) -> u64 {
+        use std::hash::{Hash, Hasher};
+        let source: Vec<&crate::trial::TrialRecord> = trials
+            .trials
+            .iter()
+            .filter(|t| t.hand == cfg.source_hand)
+            .collect();
+        let text = serde_json::to_string(&(source, &trials.features, cfg, hold, draw, seeds))
+            .unwrap_or_default();
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        text.hash(&mut h);
+        h.finish()
+    }
+
+    /// How many draws' runs are kept.
+    pub fn len(&self) -> usize {
+        self.done.lock().map(|d| d.len()).unwrap_or(0)
+    }
+
+    /// Whether nothing is kept yet.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    fn get(&self, key: u64) -> Option<Vec<HoldoutRun>> {
+        let done = self.done.lock().ok()?;
+        done.iter().find(|(k, _)| *k == key).map(|(_, r)| r.clone())
+    }
+
+    fn put(&self, key: u64, runs: &[HoldoutRun]) {
+        if let Ok(mut done) = self.done.lock() {
+            done.push((key, runs.to_vec()));
+        }
+    }
+}
+
 /// The command hold-out of `family` over [`HoldoutConfig::draws`] command
 /// draws: draw `d` is the family simulated with command seed
 /// `family.simulation.command_seed + d` (`draw_0`, if given, is the
 /// family's own simulation, reused), each with the fold seeds
 /// [`HoldoutConfig::runs`] gives it. `scenario_of(command_seed)` may hand
 /// back an already generated scenario of that draw (the sweep shares them
-/// between families); `None` generates it.
+/// between families); `None` generates it. With a `memo`, a draw whose
+/// source-hand trials and settings were held out before reuses those runs
+/// ([`HoldoutMemo`]).
 ///
 /// # Errors
 /// As [`command_holdout`] and the simulation's errors.
@@ -541,6 +640,7 @@ pub fn command_holdout_draws(
     cfg: &ExperimentConfig,
     hold: &HoldoutConfig,
     scenario_of: &dyn Fn(&ScenarioFamily) -> Result<Option<crate::scenario::Scenario>>,
+    memo: Option<&HoldoutMemo>,
     on_progress: &(dyn Fn(ExperimentProgress) + Sync),
 ) -> Result<Vec<HoldoutRun>> {
     hold.validate()?;
@@ -569,19 +669,24 @@ pub fn command_holdout_draws(
             }
         };
         let base = done.load(std::sync::atomic::Ordering::SeqCst);
-        let runs = command_holdout(
-            trials,
-            cfg,
-            hold,
-            (d, Some(f.simulation.command_seed)),
-            Some(&seeds),
-            &|p| {
-                on_progress(ExperimentProgress {
-                    done: base + p.done,
-                    total: total_jobs.max(base + p.total),
-                })
-            },
-        )?;
+        let label = (d, Some(f.simulation.command_seed));
+        let key = memo.map(|_| HoldoutMemo::key(trials, cfg, hold, label, &seeds));
+        let known = memo.zip(key).and_then(|(m, k)| m.get(k));
+        let runs = match known {
+            Some(runs) => runs,
+            None => {
+                let runs = command_holdout(trials, cfg, hold, label, Some(&seeds), &|p| {
+                    on_progress(ExperimentProgress {
+                        done: base + p.done,
+                        total: total_jobs.max(base + p.total),
+                    })
+                })?;
+                if let (Some(m), Some(k)) = (memo, key) {
+                    m.put(k, &runs);
+                }
+                runs
+            }
+        };
         done.fetch_add(
             seeds.len() * hold.folds * 3,
             std::sync::atomic::Ordering::SeqCst,

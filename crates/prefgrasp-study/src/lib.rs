@@ -24,7 +24,7 @@ pub use experiment::{
     TaskRun, linear_transfer, run_experiments,
 };
 pub use families::ScenarioFamily;
-pub use holdout::{HoldoutConfig, HoldoutRun};
+pub use holdout::{HoldoutConfig, HoldoutMemo, HoldoutRun};
 pub use report::{StudyResults, TableRow};
 pub use simulate::{
     LayerTrace, NoiseModel, Simulation, SimulationConfig, SimulationLayer, TaskPopulation,

@@ -549,7 +549,8 @@ impl SweepConfig {
     /// ([`ExperimentConfig::quick`] when `quick`) over seeds `0..seeds`
     /// (default 5, or 1 when quick), the default hold-out
     /// ([`HoldoutConfig::default`]: 6 folds, 5 command draws each with one
-    /// fold seed; [`HoldoutConfig::quick`] when quick).
+    /// fold seed, the selection over the linear penalties:
+    /// [`HoldoutConfig::sweep`]; [`HoldoutConfig::quick`] when quick).
     pub fn new(quick: bool, seeds: Option<u64>) -> Self {
         let mut experiment = if quick {
             ExperimentConfig::quick()
@@ -565,7 +566,7 @@ impl SweepConfig {
             holdout: if quick {
                 HoldoutConfig::quick()
             } else {
-                HoldoutConfig::default()
+                HoldoutConfig::sweep()
             },
             quick,
         }
@@ -682,6 +683,7 @@ pub fn run_sweep(
         }
         Ok(Some(sim.simulation.scenario))
     };
+    let memo = crate::holdout::HoldoutMemo::default();
     for (fi, family) in cfg.families.iter().enumerate() {
         let t0 = Instant::now();
         let sim = match scenario_of(family)? {
@@ -710,6 +712,7 @@ pub fn run_sweep(
             &cfg.experiment,
             &cfg.holdout,
             &scenario_of,
+            Some(&memo),
             &|p: ExperimentProgress| {
                 on_progress(SweepProgress {
                     family: fi,

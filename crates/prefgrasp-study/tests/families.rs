@@ -369,3 +369,47 @@ fn presets_round_trip_through_json_and_the_default_layer_changes_nothing() {
     assert_eq!(plain.trials, layered.simulation.trials);
     assert!(layered.trace.random.iter().all(|r| !r));
 }
+
+/// Families that differ only in the 2-finger rule rank the 3-finger
+/// hand alike, so their command hold-outs (on the 3-finger hand) are the
+/// same: with a [`HoldoutMemo`] the second family's runs are the first's,
+/// kept once per draw, and equal to what computing them again gives; a
+/// family whose 3-finger rankings differ (noisy raters) is computed anew.
+/// Without the comparison rows a run has no entry for them.
+#[test]
+fn a_memo_reuses_the_holdout_of_identical_source_trials() {
+    use prefgrasp_study::holdout::command_holdout_draws;
+    use prefgrasp_study::{ExperimentConfig, HoldoutConfig, HoldoutMemo, SimulationConfig};
+    let quick = |name: &str| {
+        let mut f = ScenarioFamily::resolve(&[name.to_owned()]).expect("preset")[0].clone();
+        let q = SimulationConfig::quick();
+        f.simulation.commands_per_task = q.commands_per_task;
+        f.simulation.evaluators = q.evaluators;
+        f.simulation.image_side = q.image_side;
+        f
+    };
+    let cfg = ExperimentConfig::quick();
+    let hold = HoldoutConfig {
+        folds: 3,
+        draws: 1,
+        comparison_rows: false,
+        ..HoldoutConfig::quick()
+    };
+    let memo = HoldoutMemo::default();
+    let run = |f: &ScenarioFamily, memo: Option<&HoldoutMemo>| {
+        command_holdout_draws(f, None, &cfg, &hold, &|_| Ok(None), memo, &|_| {}).expect("hold-out")
+    };
+    let a = run(&quick("related-hands-rectified"), Some(&memo));
+    assert_eq!(memo.len(), 1);
+    let b = run(&quick("related-hands-enhanced"), Some(&memo));
+    assert_eq!(memo.len(), 1, "the same source trials are held out once");
+    assert_eq!(a, b);
+    assert_eq!(run(&quick("related-hands-enhanced"), None), b);
+    let c = run(&quick("noisy-raters-30"), Some(&memo));
+    assert_eq!(memo.len(), 2);
+    assert_ne!(a, c);
+    for r in &a {
+        assert!(r.accuracy("SMUWT-SE").is_some() && r.accuracy("selected").is_some());
+        assert!(r.accuracy("SMUWT-PL").is_none() && r.accuracy("linear-PL").is_none());
+    }
+}
