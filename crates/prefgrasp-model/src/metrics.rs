@@ -317,7 +317,7 @@ pub const MAX_INVERSE_TEMPERATURE: f64 = 1e3;
 ///
 /// This turns any model's outputs, whatever their scale (the squared
 /// error's rank estimates, a likelihood's scores), into a probability of
-/// each order, calibrated on the examples given: what
+/// each order at its best scale for the examples given: what
 /// [`crate::select()`]'s held-out likelihood criterion scores.
 ///
 /// A non-finite output makes the outputs uninformative: `beta = 0`.

@@ -11,14 +11,22 @@
 //!
 //! - [`Criterion::Likelihood`] (the default): the held-out Plackett-Luce
 //!   log-likelihood of the true orders, the candidate's outputs read as
-//!   scores at the inverse temperature that fits its own training examples
-//!   best ([`crate::fit_inverse_temperature`]; one number per fit, so a
-//!   squared-error network and a likelihood model are scored alike). A
-//!   proper scoring rule: it rewards the probability put on what the
-//!   evaluators did, not just whether the single most likely order was
-//!   right, so it separates candidates that the exact-order accuracy
-//!   leaves tied or reorders by a few commands' luck (with 15 training
-//!   commands per task, one command is worth 1/15 of a fold's accuracy);
+//!   scores at the one inverse temperature that fits the fold left out
+//!   best ([`crate::fit_inverse_temperature`]). The temperature only scales
+//!   the scores (no predicted order changes) and every candidate gets the
+//!   same one degree of freedom, so the criterion compares how well the
+//!   candidates order the held-out examples, not how well their outputs'
+//!   scale happens to be calibrated: a squared-error network (outputs on
+//!   the rank scale) and a likelihood model are scored alike, and a network
+//!   that fits its training commands closely is not judged by the
+//!   overconfidence a training-fitted temperature would give it (with the
+//!   temperature fitted on the training folds, the shipped 3-finger model's
+//!   selection preferred a linear utility of accuracy 0.34 to a network of
+//!   0.51). Unlike the exact-order accuracy it rewards the probability put
+//!   on what the evaluators did, not just whether the single most likely
+//!   order was right, so it separates candidates that the accuracy leaves
+//!   tied or reorders by a few commands' luck (with 15 training commands
+//!   per task, one command is worth 1/15 of a fold's accuracy);
 //! - [`Criterion::Accuracy`]: the exact-order accuracy (eq. 1), the
 //!   criterion of the study before.
 //!
@@ -44,8 +52,8 @@ use crate::train::Loss;
 #[serde(rename_all = "snake_case")]
 #[non_exhaustive]
 pub enum Criterion {
-    /// Mean held-out Plackett-Luce log-likelihood per example at the
-    /// inverse temperature fitted on the fold's training examples.
+    /// Mean held-out Plackett-Luce log-likelihood per example, each fold's
+    /// outputs at the inverse temperature that fits that fold best.
     #[default]
     Likelihood,
     /// Held-out exact-order accuracy.
@@ -282,7 +290,7 @@ pub fn select(data: &RankingDataset, indices: &[usize], cfg: &SelectConfig) -> R
             let acc = fitted.model.evaluate(&test_set)?.accuracy;
             correct += acc * test.len() as f64;
             fold_accuracy.push(acc);
-            let ll = held_out_log_likelihood(&fitted, data, &train, &test_set)?;
+            let ll = held_out_log_likelihood(&fitted, &test_set)?;
             log_likelihood += ll;
             fold_log_likelihood.push(ll / test.len().max(1) as f64);
         }
@@ -314,34 +322,20 @@ pub fn select(data: &RankingDataset, indices: &[usize], cfg: &SelectConfig) -> R
 }
 
 /// The summed Plackett-Luce log-likelihood of `test`'s orders under
-/// `fitted`'s outputs at the inverse temperature fitted on the examples
-/// `train` of `data` (`-inf` if an output is not finite).
-fn held_out_log_likelihood(
-    fitted: &FittedModel,
-    data: &RankingDataset,
-    train: &[usize],
-    test: &RankingDataset,
-) -> Result<f64> {
-    let k = data.strategies();
-    let flat = |set: &RankingDataset| -> Result<(Vec<f64>, Vec<u32>)> {
-        let y = fitted.model.outputs_batch(set)?;
-        let mut out = Vec::with_capacity(set.len() * k);
-        let mut ranks = Vec::with_capacity(set.len() * k);
-        for i in 0..set.len() {
-            out.extend((0..k).map(|j| y[(i, j)]));
-            ranks.extend_from_slice(set.rank(i).unwrap_or_default());
-        }
-        Ok((out, ranks))
-    };
-    let (y, r) = flat(&data.subset(train)?)?;
-    let beta = fit_inverse_temperature(&y, &r, k)?;
-    let (y, r) = flat(test)?;
-    let ll = tempered_log_likelihood(&y, &r, k, beta)?;
-    Ok(if ll.is_finite() {
-        ll
-    } else {
-        f64::NEG_INFINITY
-    })
+/// `fitted`'s outputs at the inverse temperature that fits `test` best
+/// (`-inf` if an output is not finite; module docs).
+fn held_out_log_likelihood(fitted: &FittedModel, test: &RankingDataset) -> Result<f64> {
+    let k = test.strategies();
+    let y = fitted.model.outputs_batch(test)?;
+    let mut out = Vec::with_capacity(test.len() * k);
+    let mut ranks = Vec::with_capacity(test.len() * k);
+    for i in 0..test.len() {
+        out.extend((0..k).map(|j| y[(i, j)]));
+        ranks.extend_from_slice(test.rank(i).unwrap_or_default());
+    }
+    let beta = fit_inverse_temperature(&out, &ranks, k)?;
+    let ll = tempered_log_likelihood(&out, &ranks, k, beta)?;
+    Ok(if ll.is_finite() { ll } else { f64::NEG_INFINITY })
 }
 
 #[cfg(test)]
