@@ -335,7 +335,11 @@ fn held_out_log_likelihood(fitted: &FittedModel, test: &RankingDataset) -> Resul
     }
     let beta = fit_inverse_temperature(&out, &ranks, k)?;
     let ll = tempered_log_likelihood(&out, &ranks, k, beta)?;
-    Ok(if ll.is_finite() { ll } else { f64::NEG_INFINITY })
+    Ok(if ll.is_finite() {
+        ll
+    } else {
+        f64::NEG_INFINITY
+    })
 }
 
 #[cfg(test)]

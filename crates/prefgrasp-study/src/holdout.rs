@@ -122,7 +122,7 @@ impl HoldoutConfig {
     /// over the linear utility's penalties only
     /// ([`HoldoutConfig::linear_candidates`]), no comparison rows. The
     /// network candidates cost 15 of a fold's 18 network fits and were
-    /// chosen in 17 of 450 outer folds of `paper-default` (the full
+    /// chosen in 10 of 450 outer folds of `paper-default` (the full
     /// selection, `reproduce_paper --holdout`, docs/results.md): the sweep,
     /// which runs the hold-out on every family, leaves them to that table.
     pub fn sweep() -> Self {
