@@ -65,14 +65,13 @@
 use prefgrasp_geometry::contact_patches;
 use prefgrasp_geometry::queries::{contacts_within, hand_cup_contacts};
 use prefgrasp_geometry::{Clearance, HandShapes, ObjectRef, PosedHand};
-use prefgrasp_kinematics::model::JointKind;
 use prefgrasp_kinematics::{Hand, HandConfiguration, Vector};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{GraspError, Result};
 use crate::placement::{
     FkBuffers, Gap, Parts, advance_to_contact, check_plan, joint_values, parts, place,
-    place_subset, translated,
+    place_subset, sweep_speed_bound, translated,
 };
 use crate::quality::ContactPoint;
 use crate::settle::{FingerContact, FingerSettle, SettleReport};
@@ -670,7 +669,6 @@ impl<'a> GraspExecution<'a> {
             .collect();
         let tol = self.settings.tolerance;
         let h = 0.5 * tol;
-        let model_joints = self.hand.model.joints();
         while !moving.is_empty() {
             // the finger's shapes that a moving joint places
             let moving_dofs: Vec<usize> = moving.iter().map(|&k| f.joints[k].dof).collect();
@@ -719,29 +717,16 @@ impl<'a> GraspExecution<'a> {
             let mut speed = 0.0_f64;
             let mut speeds = Vec::with_capacity(sweep.len());
             for &si in &sweep {
-                let s = &placed[si];
-                let chain = self.hand.model.chain_to(self.shapes.shapes[si].link);
-                let origins: Vec<Vector> = chain
-                    .iter()
-                    .map(|&k| {
-                        (poses.poses[model_joints[k].parent] * model_joints[k].origin).translation
-                    })
-                    .collect();
-                let mut reach =
-                    (s.centre - origins.last().copied().unwrap_or(s.centre)).length() + s.radius;
-                let mut bound = 0.0;
-                for (pos, &k) in chain.iter().enumerate().rev() {
-                    if pos + 1 < origins.len() {
-                        reach += (origins[pos + 1] - origins[pos]).length();
-                    }
-                    let dq = (v1[k] - v0[k]).abs();
-                    if self.owner[k] == Some(fi) && dq > 0.0 {
-                        bound += match model_joints[k].kind {
-                            JointKind::Prismatic => dq,
-                            _ => dq * reach,
-                        };
-                    }
-                }
+                let bound = sweep_speed_bound(
+                    self.hand,
+                    self.shapes,
+                    &poses,
+                    &placed[si],
+                    si,
+                    &self.owner,
+                    fi,
+                    (&v0, &v1),
+                );
                 speed = speed.max(bound);
                 speeds.push(bound);
             }

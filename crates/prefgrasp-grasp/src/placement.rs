@@ -2,6 +2,7 @@
 //! time: what the executions (settling, grasping) share.
 
 use prefgrasp_geometry::{HandShapes, PlacedShape, PosedHand};
+use prefgrasp_kinematics::model::JointKind;
 use prefgrasp_kinematics::{Hand, HandConfiguration, LimitMode, Vector};
 
 use crate::error::{GraspError, Result};
@@ -78,6 +79,49 @@ pub(crate) fn joint_values(hand: &Hand, q: &[f64]) -> Vec<f64> {
         }
     }
     v
+}
+
+/// How far a point of shape `si` (placed as `placed` at the start of a
+/// motion) can move per unit of the motion's parameter when finger
+/// `finger`'s joints go linearly from the values `v0` to `v1` (every joint,
+/// [`joint_values`]): the sum over the joints of the shape's chain that the
+/// finger owns and that move of `|dq|` times the reach from that joint to
+/// the shape's bounding sphere (prismatic joints: `|dq|`), the reach
+/// measured through the chain's joint origins at the start (triangle
+/// inequality along the chain). The executions' sweeps step by it.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn sweep_speed_bound(
+    hand: &Hand,
+    shapes: &HandShapes,
+    poses: &prefgrasp_kinematics::LinkPoses,
+    placed: &PlacedShape,
+    si: usize,
+    owner: &[Option<usize>],
+    finger: usize,
+    (v0, v1): (&[f64], &[f64]),
+) -> f64 {
+    let joints = hand.model.joints();
+    let chain = hand.model.chain_to(shapes.shapes[si].link);
+    let origins: Vec<Vector> = chain
+        .iter()
+        .map(|&k| (poses.poses[joints[k].parent] * joints[k].origin).translation)
+        .collect();
+    let mut reach =
+        (placed.centre - origins.last().copied().unwrap_or(placed.centre)).length() + placed.radius;
+    let mut bound = 0.0;
+    for (pos, &k) in chain.iter().enumerate().rev() {
+        if pos + 1 < origins.len() {
+            reach += (origins[pos + 1] - origins[pos]).length();
+        }
+        let dq = (v1[k] - v0[k]).abs();
+        if owner[k] == Some(finger) && dq > 0.0 {
+            bound += match joints[k].kind {
+                JointKind::Prismatic => dq,
+                _ => dq * reach,
+            };
+        }
+    }
+    bound
 }
 
 /// Link poses and placed shapes of `config`.

@@ -17,7 +17,6 @@ use std::cell::{Cell, RefCell};
 
 use prefgrasp_geometry::queries::{contacts_within, hand_cup_contacts};
 use prefgrasp_geometry::{Clearance, HandShapes, ObjectRef, PlacedShape, PosedHand};
-use prefgrasp_kinematics::model::JointKind;
 use prefgrasp_kinematics::{Hand, HandConfiguration, Vector};
 
 use super::{
@@ -28,7 +27,7 @@ use super::{
 use crate::error::{GraspError, Result};
 use crate::placement::{
     FkBuffers, Parts, check_plan, joint_values, parts, place, place_subset, pose_hand, subset,
-    translated,
+    sweep_speed_bound, translated,
 };
 use crate::quality::ContactPoint;
 
@@ -239,7 +238,6 @@ impl<'a> Settle<'a> {
         let tol = self.settings.tolerance;
         let start = self.at(retreat);
         let (start_placed, start_poses) = place(hand, shapes, &start)?;
-        let joints = hand.model.joints();
         let v_open = joint_values(hand, &start.joints);
         let mut target = start.clone();
         for f in &hand.fingers {
@@ -258,27 +256,16 @@ impl<'a> Settle<'a> {
             // chain)
             let mut speed = 0.0_f64;
             for &si in idx {
-                let s = &start_placed[si];
-                let chain = hand.model.chain_to(shapes.shapes[si].link);
-                let origins: Vec<Vector> = chain
-                    .iter()
-                    .map(|&k| (start_poses.poses[joints[k].parent] * joints[k].origin).translation)
-                    .collect();
-                let mut reach =
-                    (s.centre - origins.last().copied().unwrap_or(s.centre)).length() + s.radius;
-                let mut bound = 0.0;
-                for (pos, &k) in chain.iter().enumerate().rev() {
-                    if pos + 1 < origins.len() {
-                        reach += (origins[pos + 1] - origins[pos]).length();
-                    }
-                    let dq = (v_target[k] - v_open[k]).abs();
-                    if self.owner[k] == Some(fi) && dq > 0.0 {
-                        bound += match joints[k].kind {
-                            JointKind::Prismatic => dq,
-                            _ => dq * reach,
-                        };
-                    }
-                }
+                let bound = sweep_speed_bound(
+                    hand,
+                    shapes,
+                    &start_poses,
+                    &start_placed[si],
+                    si,
+                    &self.owner,
+                    fi,
+                    (&v_open, &v_target),
+                );
                 speed = speed.max(bound);
             }
             let config_at = |s: f64| {
