@@ -29,6 +29,11 @@
 //! rapier3d-f64 six-direction hold test (`physics_holds_share`, and
 //! `physics_lift_share` for −z alone; about 0.05-1 s of CPU per grasp), and
 //! `agreement` is the share of grasps where the two verdicts agree;
+//! `--joint-limits` bounds the analytic verdict's joint loads by the
+//! simulated motors' stall torque and force
+//! (`ResistanceSettings::with_motors`: each joint between a contact and the
+//! palm carries that contact's reaction; the sampler of `--tasks sample`
+//! too);
 //! `--stall-torque N_M` sets the simulated motors' stall torque (default
 //! 0.5 N m, `PhysicsSettings::stall_torque`). `--by-task` adds a row per
 //! strategy and operator task (`intent:Use`, ...). `--patch-points N`
@@ -80,14 +85,14 @@ use prefgrasp::geometry::{GraspObject, MeshObject, MeshSettings};
 use prefgrasp::geometry::{PosedHand, hand_cup_contacts};
 use prefgrasp::grasp::{
     CERAMIC_DENSITY, GraspApproach, ObjectMass, PhysicsObject, PhysicsSettings, ResistanceSettings,
-    TaskPredicates, object_grasp_quality, object_wrench_resistance, physics_hold,
+    TaskPredicates, hand_wrench_resistance, joint_levers, object_grasp_quality, physics_hold,
 };
 use prefgrasp::kinematics::builtin::BuiltinHand;
 use prefgrasp::kinematics::{GraspAttributes, Hand, LimitMode, Vector, WorkspaceBox, builtin};
 use prefgrasp::{Assistant, Command, MostPreferred, Policy, PolicyInput};
 use serde::Serialize;
 
-const USAGE: &str = "usage: grasp_audit [--commands N] [--seed S] [--json FILE] [--method grasp|settle] [--approach open_out|preshape|open] [--physics] [--object FILE] [--samples FILE] [--predicates FILE] [--density KG_M3] [--tasks grounded|written|sample] [--hand URDF --description TOML] [--packages DIR[:DIR...]] [--target N] [--stall-torque N_M] [--by-task] [--patch-points N]";
+const USAGE: &str = "usage: grasp_audit [--commands N] [--seed S] [--json FILE] [--method grasp|settle] [--approach open_out|preshape|open] [--physics] [--joint-limits] [--object FILE] [--samples FILE] [--predicates FILE] [--density KG_M3] [--tasks grounded|written|sample] [--hand URDF --description TOML] [--packages DIR[:DIR...]] [--target N] [--stall-torque N_M] [--by-task] [--patch-points N]";
 
 struct Args {
     commands: usize,
@@ -96,6 +101,7 @@ struct Args {
     method: ExecutionMethod,
     approach: GraspApproach,
     physics: bool,
+    joint_limits: bool,
     object: Option<PathBuf>,
     samples: Option<PathBuf>,
     predicates: Option<PathBuf>,
@@ -129,6 +135,7 @@ fn parse_args() -> Result<Args, String> {
         method: ExecutionMethod::Grasp,
         approach: GraspApproach::OpenOut,
         physics: false,
+        joint_limits: false,
         object: None,
         samples: None,
         predicates: None,
@@ -156,6 +163,7 @@ fn parse_args() -> Result<Args, String> {
             "--seed" => args.seed = cl.whole("--seed")?,
             "--json" => args.json = Some(PathBuf::from(cl.value("--json")?)),
             "--physics" => args.physics = true,
+            "--joint-limits" => args.joint_limits = true,
             "--patch-points" => args.patch_points = cl.whole::<usize>("--patch-points")?.max(1),
             "--by-task" => args.by_task = true,
             "--stall-torque" => {
@@ -512,8 +520,13 @@ fn main() -> Result<(), Box<dyn Error>> {
     for hand in hands {
         // a hand's rated grip force (its description's contact_force) is
         // the analytic budget per contact and its prismatic motors' stall
-        let (resistance, physics_settings) =
+        let (mut resistance, physics_settings) =
             (resistance.for_hand(&hand), physics_settings.for_hand(&hand));
+        if args.joint_limits {
+            // the analytic verdict asks no joint for more than the
+            // simulation's motor gives (its stall torque / force)
+            resistance = resistance.with_motors(&physics_settings);
+        }
         let robot = PreparedHand::new(hand)?;
         let bounds = robot.hand.attribute_bounds(&WorkspaceBox::default())?;
         let models = if args.tasks == Tasks::Sample {
@@ -634,6 +647,7 @@ fn main() -> Result<(), Box<dyn Error>> {
                         point: c.cup_point,
                         normal: c.normal,
                         patch: None,
+                        link: c.link,
                     })
                     .collect();
                 let q = object_grasp_quality(&environment.object, &contacts, &settings.quality)?;
@@ -646,9 +660,16 @@ fn main() -> Result<(), Box<dyn Error>> {
                 let e = ExecutedProposal::execute(p, &robot, &environment, &settings)?;
                 let took_us = 1e6 * t0.elapsed().as_secs_f64();
                 let touching = e.settle.fingers_in_contact();
-                let analytic = object_wrench_resistance(
+                let levers = if resistance.limits_joints() {
+                    let poses = robot.hand.link_poses(&e.configuration, LimitMode::Clamp)?;
+                    joint_levers(&robot.hand.model, &poses, &e.settle.contacts)?
+                } else {
+                    Vec::new()
+                };
+                let analytic = hand_wrench_resistance(
                     &environment.object,
                     &e.settle.contacts,
+                    &levers,
                     &mass,
                     &resistance,
                 )?;

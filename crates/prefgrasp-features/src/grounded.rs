@@ -38,8 +38,7 @@ use prefgrasp_control::prelude::{
 use prefgrasp_geometry::{GraspObject, PosedHand};
 use prefgrasp_grasp::{
     GraspExecution, GraspSettings, ObjectMass, PhysicsObject, PhysicsSettings, ResistanceSettings,
-    SampledGrasp, SamplerSettings, TaskPredicates, object_wrench_resistance_if_held, physics_hold,
-    sample_grasps,
+    SampledGrasp, SamplerSettings, TaskPredicates, physics_hold, sample_grasps,
 };
 use std::sync::Arc;
 
@@ -308,9 +307,9 @@ impl GroundedTasks {
                     &execution.grasp,
                 )?
                 .run()?;
-                let analytic = object_wrench_resistance_if_held(
+                let analytic = e.wrench_resistance_if_held(
+                    &robot.hand,
                     object,
-                    &e.report.contacts,
                     physics.mass(),
                     &self.judged_by.1,
                 )?;

@@ -69,6 +69,11 @@ use prefgrasp_kinematics::{Hand, HandConfiguration, Vector};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{GraspError, Result};
+use crate::hold::{
+    JointLever, ResistanceSettings, WrenchResistance, hand_wrench_resistance,
+    hand_wrench_resistance_if_held, joint_levers,
+};
+use crate::mass::ObjectMass;
 use crate::placement::{
     FkBuffers, Gap, Parts, advance_to_contact, check_plan, joint_values, parts, place,
     place_subset, sweep_speed_bound, translated,
@@ -208,6 +213,68 @@ pub struct ExecutedGrasp {
     pub preshape: Vec<f64>,
     /// What the execution did.
     pub report: SettleReport,
+}
+
+impl ExecutedGrasp {
+    /// The levers of `hand`'s joints on the executed contacts
+    /// ([`crate::hold::joint_levers`] at the executed configuration).
+    ///
+    /// # Errors
+    /// The kinematics errors of a configuration that is not `hand`'s; as
+    /// [`crate::hold::joint_levers`].
+    pub fn joint_levers(&self, hand: &Hand) -> Result<Vec<JointLever>> {
+        let poses = hand.link_poses(&self.configuration, prefgrasp_kinematics::LimitMode::Clamp)?;
+        joint_levers(&hand.model, &poses, &self.report.contacts)
+    }
+
+    /// The wrench resistance of the executed contacts
+    /// ([`crate::hold::hand_wrench_resistance`]), with `hand`'s joint loads
+    /// bounded when `settings` set a joint limit
+    /// ([`ResistanceSettings::limits_joints`]; otherwise
+    /// [`crate::object_wrench_resistance`]).
+    ///
+    /// # Errors
+    /// As [`ExecutedGrasp::joint_levers`] and
+    /// [`crate::hold::hand_wrench_resistance`].
+    pub fn wrench_resistance<'a>(
+        &self,
+        hand: &Hand,
+        object: impl Into<ObjectRef<'a>>,
+        mass: &ObjectMass,
+        settings: &ResistanceSettings,
+    ) -> Result<WrenchResistance> {
+        let levers = self.levers_if_limited(hand, settings)?;
+        hand_wrench_resistance(object, &self.report.contacts, &levers, mass, settings)
+    }
+
+    /// [`ExecutedGrasp::wrench_resistance`] when the contacts hold the
+    /// object, `None` as soon as one direction does not
+    /// ([`crate::hold::hand_wrench_resistance_if_held`]).
+    ///
+    /// # Errors
+    /// As [`ExecutedGrasp::wrench_resistance`].
+    pub fn wrench_resistance_if_held<'a>(
+        &self,
+        hand: &Hand,
+        object: impl Into<ObjectRef<'a>>,
+        mass: &ObjectMass,
+        settings: &ResistanceSettings,
+    ) -> Result<Option<WrenchResistance>> {
+        let levers = self.levers_if_limited(hand, settings)?;
+        hand_wrench_resistance_if_held(object, &self.report.contacts, &levers, mass, settings)
+    }
+
+    fn levers_if_limited(
+        &self,
+        hand: &Hand,
+        settings: &ResistanceSettings,
+    ) -> Result<Vec<JointLever>> {
+        if settings.limits_joints() {
+            self.joint_levers(hand)
+        } else {
+            Ok(Vec::new())
+        }
+    }
 }
 
 /// Executes a planned configuration of `hand` on the object as a grasping
@@ -934,11 +1001,13 @@ impl<'a> GraspExecution<'a> {
                 self.settings.patch_points,
             )?;
             let mut out = Vec::new();
-            for (k, patch) in (0u32..).zip(patches) {
+            // one patch per touching contact, in order
+            for ((k, patch), c) in (0u32..).zip(patches).zip(&touching) {
                 out.extend(patch.into_iter().map(|p| ContactPoint {
                     point: p.point,
                     normal: p.normal,
                     patch: Some(k),
+                    link: c.link,
                 }));
             }
             out
@@ -949,6 +1018,7 @@ impl<'a> GraspExecution<'a> {
                     point: c.cup_point,
                     normal: c.normal,
                     patch: None,
+                    link: c.link,
                 })
                 .collect()
         };

@@ -13,6 +13,7 @@
 //! s.t.      Σ_i [f_i; (p_i - c) × f_i] + s [m g d; 0] = 0
 //!           ‖f_i,t‖ <= μ f_i,n              (the exact Coulomb cone)
 //!           f_i,n >= 0,   Σ_{i ∈ P} f_i,n <= f_max   (each budget P)
+//!           |Σ_i l_ij · f_i| <= τ_max                 (each hand joint j)
 //! ```
 //!
 //! `f_i = f_i,n n_i + f_i,t` is the force contact `i` applies at its point
@@ -27,6 +28,20 @@
 //! the solution. `s = 0` with no force is always feasible, so the optimum is
 //! `>= 0`; it is finite because every force is bounded.
 //!
+//! The last rows are the **joint loads**, when the settings give the motors'
+//! limits ([`ResistanceSettings::max_joint_torque`],
+//! [`ResistanceSettings::max_joint_force`]) and the caller the joints'
+//! levers ([`joint_levers`], [`hand_wrench_resistance`]): the reaction of
+//! contact `i`'s force on the finger loads every joint `j` between its link
+//! and the palm by `l_ij · f_i`, with `l_ij = a_j × (p_i - o_j)` for a
+//! revolute joint of axis `a_j` through `o_j` (the torque about it) and
+//! `l_ij = a_j` for a prismatic one (the force along it). A joint's motor
+//! holds that load up to its stall torque in either direction, as the
+//! physics test's position motors do ([`crate::physics`]: every joint, mimic
+//! joints too, has its own motor, saturated at its stall torque). The palm
+//! is fixed: a palm contact loads no joint. Without these rows the hand is
+//! as strong as the contact budgets say, however long its fingers' levers.
+//!
 //! **`holds`** is `s >= 1` in all six directions: the contacts can resist
 //! the weight however the object is turned. `lift` is `s >= 1` against `-z`
 //! alone: the weight as when the hand lifts the object from the table.
@@ -36,8 +51,11 @@
 //! Hard point contacts (no torsional friction, as ε), the contacts given and
 //! no others (a grasp whose object would slide onto another link does not
 //! count that link), quasi-static: the question is whether forces *exist*
-//! that hold the weight, not whether the hand's joints would produce them.
-//! The physics test ([`crate::physics`]) answers the second question; the
+//! that hold the weight (within the joints' limits, when asked), not whether
+//! the hand's motors and compliance would produce exactly them. A joint at
+//! its URDF limit could hold more than its motor (the limit pushes back);
+//! the joint rows do not count that, so they err toward "does not hold".
+//! The physics test ([`crate::physics`]) answers the dynamic question; the
 //! two can disagree and the audit reports both.
 
 use clarabel::algebra::CscMatrix;
@@ -47,6 +65,7 @@ use clarabel::solver::{
 };
 use prefgrasp_geometry::ObjectRef;
 use prefgrasp_kinematics::Vector;
+use prefgrasp_kinematics::model::{HandModel, JointKind, LinkPoses};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{GraspError, Result};
@@ -79,14 +98,27 @@ pub struct ResistanceSettings {
     /// a plausible fingertip force of a small robot hand (about what a
     /// 0.5 N m finger joint pushes at 5 cm).
     pub max_normal_force: f64,
+    /// The largest torque a revolute (or continuous) joint's motor holds,
+    /// either way (N m, finite, `>= 0`), or `None` for no limit: the joint
+    /// rows of the module docs, used by [`hand_wrench_resistance`] when it is
+    /// given the joints' levers. [`ResistanceSettings::with_motors`] takes
+    /// the physics test's stall torque.
+    #[serde(default)]
+    pub max_joint_torque: Option<f64>,
+    /// The largest force a prismatic joint's motor holds, either way (N,
+    /// finite, `>= 0`), or `None` for no limit.
+    #[serde(default)]
+    pub max_joint_force: Option<f64>,
 }
 
 impl Default for ResistanceSettings {
-    /// `μ = 0.5`, 10 N per contact.
+    /// `μ = 0.5`, 10 N per contact, no joint limits.
     fn default() -> Self {
         Self {
             friction: 0.5,
             max_normal_force: 10.0,
+            max_joint_torque: None,
+            max_joint_force: None,
         }
     }
 }
@@ -102,12 +134,42 @@ impl ResistanceSettings {
         self
     }
 
+    /// The settings with the joint limits of the physics test's motors:
+    /// its stall torque for revolute joints and its stall force for
+    /// prismatic ones ([`crate::PhysicsSettings::stall_torque`],
+    /// [`crate::PhysicsSettings::stall_force`]), so that the analytic verdict
+    /// asks no more of a joint than the simulation's motor gives.
+    pub fn with_motors(mut self, physics: &crate::PhysicsSettings) -> Self {
+        self.max_joint_torque = Some(physics.stall_torque);
+        self.max_joint_force = Some(physics.stall_force);
+        self
+    }
+
+    /// Whether a joint limit is set (the joint rows are built).
+    pub fn limits_joints(&self) -> bool {
+        self.max_joint_torque.is_some() || self.max_joint_force.is_some()
+    }
+
     /// Checks the settings.
     ///
     /// # Errors
-    /// [`GraspError::InvalidSetting`] naming `resistance.friction` or
-    /// `resistance.max_normal_force`.
+    /// [`GraspError::InvalidSetting`] naming `resistance.friction`,
+    /// `resistance.max_normal_force`, `resistance.max_joint_torque` or
+    /// `resistance.max_joint_force`.
     pub fn validate(&self) -> Result<()> {
+        for (field, v) in [
+            ("resistance.max_joint_torque", self.max_joint_torque),
+            ("resistance.max_joint_force", self.max_joint_force),
+        ] {
+            if let Some(v) = v
+                && !(v.is_finite() && v >= 0.0)
+            {
+                return Err(GraspError::InvalidSetting {
+                    field,
+                    reason: format!("{v} must be finite and non-negative"),
+                });
+            }
+        }
         if !(self.friction.is_finite() && self.friction >= 0.0) {
             return Err(GraspError::InvalidSetting {
                 field: "resistance.friction",
@@ -201,6 +263,98 @@ impl WrenchResistance {
     }
 }
 
+/// How the contact forces load one hand joint: its load is
+/// `Σ (contact, lever) lever · f_contact` (N m for a revolute joint, N for a
+/// prismatic one; the module docs' `l_ij`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct JointLever {
+    /// The joint (an index into [`HandModel::joints`]).
+    pub joint: usize,
+    /// Whether it is prismatic (bounded by
+    /// [`ResistanceSettings::max_joint_force`]; otherwise by
+    /// [`ResistanceSettings::max_joint_torque`]).
+    pub prismatic: bool,
+    /// `(index into the contacts, lever)` for every contact on a link the
+    /// joint moves (object frame).
+    pub levers: Vec<(usize, Vector)>,
+}
+
+/// The levers of `model`'s moving joints on `contacts` (object frame), the
+/// hand posed at `poses` (object frame, as [`prefgrasp_kinematics::Hand::link_poses`]):
+/// every joint between a contact's link ([`ContactPoint::link`]) and the
+/// root loads that contact (the module docs' joint rows). Contacts without
+/// a link, or on the root, load no joint; joints that no contact loads are
+/// left out.
+///
+/// # Errors
+/// [`GraspError::InvalidSetting`] naming `contacts.link` when a contact's
+/// link, or `poses`, does not belong to `model`;
+/// [`GraspError::NonFinitePoint`] for a non-finite contact point.
+pub fn joint_levers(
+    model: &HandModel,
+    poses: &LinkPoses,
+    contacts: &[ContactPoint],
+) -> Result<Vec<JointLever>> {
+    let (links, joints) = (model.links(), model.joints());
+    if poses.poses.len() != links.len() {
+        return Err(GraspError::InvalidSetting {
+            field: "contacts.link",
+            reason: format!(
+                "{} link poses for a hand of {} links",
+                poses.poses.len(),
+                links.len()
+            ),
+        });
+    }
+    let mut out: Vec<JointLever> = Vec::new();
+    for (i, c) in contacts.iter().enumerate() {
+        let Some(link) = c.link else { continue };
+        if link >= links.len() {
+            return Err(GraspError::InvalidSetting {
+                field: "contacts.link",
+                reason: format!("link {link} of a hand of {} links", links.len()),
+            });
+        }
+        if !c.point.is_finite() {
+            return Err(GraspError::NonFinitePoint {
+                what: "contact point",
+            });
+        }
+        let mut at = link;
+        // walk to the root (a tree: at most one step per joint)
+        for _ in 0..=joints.len() {
+            let Some(j) = links[at].parent_joint else {
+                break;
+            };
+            let joint = &joints[j];
+            // the joint frame's origin and axis move with its child link
+            let child = poses.poses[joint.child];
+            let axis = child.rotation * joint.axis;
+            let lever = match joint.kind {
+                JointKind::Revolute | JointKind::Continuous => {
+                    Some(axis.cross(c.point - child.translation))
+                }
+                JointKind::Prismatic => Some(axis),
+                _ => None,
+            };
+            if let Some(l) = lever {
+                let prismatic = joint.kind == JointKind::Prismatic;
+                match out.iter_mut().find(|e| e.joint == j) {
+                    Some(e) => e.levers.push((i, l)),
+                    None => out.push(JointLever {
+                        joint: j,
+                        prismatic,
+                        levers: vec![(i, l)],
+                    }),
+                }
+            }
+            at = joint.parent;
+        }
+    }
+    out.sort_by_key(|e| e.joint);
+    Ok(out)
+}
+
 /// The inward normal and a tangent basis of a checked contact.
 fn contact_frame(c: &ContactPoint) -> Result<[Vector; 3]> {
     if !c.point.is_finite() {
@@ -240,7 +394,7 @@ pub fn wrench_resistance(
     length: f64,
     settings: &ResistanceSettings,
 ) -> Result<WrenchResistance> {
-    resistance(contacts, mass, length, settings, false).map(|r| {
+    resistance(contacts, &[], mass, length, settings, false).map(|r| {
         // every direction solved: never `None`
         r.unwrap_or(WrenchResistance {
             directions: Vec::new(),
@@ -255,6 +409,7 @@ pub fn wrench_resistance(
 /// that does not resist the weight.
 fn resistance(
     contacts: &[ContactPoint],
+    levers: &[JointLever],
     mass: &ObjectMass,
     length: f64,
     settings: &ResistanceSettings,
@@ -268,6 +423,32 @@ fn resistance(
             reason: format!("{length} must be finite and positive"),
         });
     }
+    if let Some(e) = levers
+        .iter()
+        .flat_map(|e| &e.levers)
+        .find(|(i, l)| *i >= contacts.len() || !l.is_finite())
+    {
+        return Err(GraspError::InvalidSetting {
+            field: "levers",
+            reason: format!(
+                "a lever of contact {} (of {}) is out of range or not finite",
+                e.0,
+                contacts.len()
+            ),
+        });
+    }
+    // the joints whose motors are limited, with their limit
+    let limited: Vec<(&JointLever, f64)> = levers
+        .iter()
+        .filter_map(|e| {
+            let limit = if e.prismatic {
+                settings.max_joint_force
+            } else {
+                settings.max_joint_torque
+            };
+            limit.map(|t| (e, t))
+        })
+        .collect();
     // the force budgets, the same for the six directions
     let budgets = budget_groups(contacts);
     let frames = contacts
@@ -294,7 +475,9 @@ fn resistance(
                 violation: 0.0,
             }
         } else {
-            solve_direction(contacts, &frames, &budgets, mass, length, settings, d)
+            solve_direction(
+                contacts, &frames, &budgets, &limited, mass, length, settings, d,
+            )
         };
         let resists = r.status == ResistanceStatus::Solved && r.scale >= 1.0;
         if stop && !resists {
@@ -333,7 +516,52 @@ pub fn object_wrench_resistance_if_held<'a>(
     settings: &ResistanceSettings,
 ) -> Result<Option<WrenchResistance>> {
     let (_, length) = object.into().torque_reference();
-    resistance(contacts, mass, length, settings, true)
+    resistance(contacts, &[], mass, length, settings, true)
+}
+
+/// [`object_wrench_resistance`] with the joint rows: `levers` are the
+/// joints' levers on `contacts` ([`joint_levers`]), bounded by the settings'
+/// [`ResistanceSettings::max_joint_torque`] and
+/// [`ResistanceSettings::max_joint_force`] (a joint whose limit is `None`
+/// is not bounded). With no limit set, or no levers, it equals
+/// [`object_wrench_resistance`].
+///
+/// # Errors
+/// As [`wrench_resistance`]; [`GraspError::InvalidSetting`] naming `levers`
+/// for a lever of a contact that is not in `contacts`, or a non-finite one.
+pub fn hand_wrench_resistance<'a>(
+    object: impl Into<ObjectRef<'a>>,
+    contacts: &[ContactPoint],
+    levers: &[JointLever],
+    mass: &ObjectMass,
+    settings: &ResistanceSettings,
+) -> Result<WrenchResistance> {
+    let (_, length) = object.into().torque_reference();
+    resistance(contacts, levers, mass, length, settings, false).map(|r| {
+        // every direction solved: never `None`
+        r.unwrap_or(WrenchResistance {
+            directions: Vec::new(),
+            min_scale: 0.0,
+            holds: false,
+            weight: mass.weight(),
+        })
+    })
+}
+
+/// [`hand_wrench_resistance`] when the contacts hold the object, `None` as
+/// soon as one direction does not (as [`object_wrench_resistance_if_held`]).
+///
+/// # Errors
+/// As [`hand_wrench_resistance`].
+pub fn hand_wrench_resistance_if_held<'a>(
+    object: impl Into<ObjectRef<'a>>,
+    contacts: &[ContactPoint],
+    levers: &[JointLever],
+    mass: &ObjectMass,
+    settings: &ResistanceSettings,
+) -> Result<Option<WrenchResistance>> {
+    let (_, length) = object.into().torque_reference();
+    resistance(contacts, levers, mass, length, settings, true)
 }
 
 /// [`wrench_resistance`] on an object: the torque rows divided by its
@@ -379,10 +607,12 @@ fn budget_groups(contacts: &[ContactPoint]) -> (Vec<usize>, usize) {
 
 /// Builds the direction's cone program in clarabel's form `A x + s = b`,
 /// `s ∈ K`, minimising `-scale`, and solves it.
+#[allow(clippy::too_many_arguments)]
 fn solve_direction(
     contacts: &[ContactPoint],
     frames: &[[Vector; 3]],
     budgets: &(Vec<usize>, usize),
+    limited: &[(&JointLever, f64)],
     mass: &ObjectMass,
     length: f64,
     settings: &ResistanceSettings,
@@ -396,10 +626,11 @@ fn solve_direction(
     let w = mass.weight() * d;
     // the force budget of each contact: its patch's, or its own
     let (group, groups) = (&budgets.0, budgets.1);
-    // rows: 6 equalities, one upper bound per budget, n lower bounds, n
-    // cones of 3
+    // rows: 6 equalities, one upper bound per budget, n lower bounds, two
+    // bounds per limited joint (the load, its negative), n cones of 3
     let (eq, up, lo) = (0, 6, 6 + groups);
-    let cone = lo + n;
+    let joint_rows = lo + n;
+    let cone = joint_rows + 2 * limited.len();
     let rows = cone + 3 * n;
     let mut cols: Vec<Vec<(usize, f64)>> = vec![Vec::new(); vars];
     for (i, (ct, fr)) in contacts.iter().zip(frames).enumerate() {
@@ -425,6 +656,20 @@ fn solve_direction(
         cols[3 * i + 1].push((cone + 3 * i + 1, -1.0));
         cols[3 * i + 2].push((cone + 3 * i + 2, -1.0));
     }
+    // the joint loads, in N (a torque divided by `length`, as the
+    // equality's torque rows)
+    for (k, (e, _)) in limited.iter().enumerate() {
+        let scale = if e.prismatic { 1.0 } else { 1.0 / length };
+        for &(i, l) in &e.levers {
+            for (a, axis) in frames[i].iter().enumerate() {
+                let v = scale * l.dot(*axis);
+                if v != 0.0 {
+                    cols[3 * i + a].push((joint_rows + 2 * k, v));
+                    cols[3 * i + a].push((joint_rows + 2 * k + 1, -v));
+                }
+            }
+        }
+    }
     for (r, v) in [w.x, w.y, w.z].into_iter().enumerate() {
         if v != 0.0 {
             cols[3 * n].push((eq + r, v));
@@ -445,7 +690,15 @@ fn solve_direction(
     q[3 * n] = -1.0;
     let mut b = vec![0.0; rows];
     b[up..up + groups].fill(fmax);
-    let mut cones: Vec<SupportedConeT<f64>> = vec![ZeroConeT(6), NonnegativeConeT(groups + n)];
+    for (k, (e, limit)) in limited.iter().enumerate() {
+        let bound = if e.prismatic { *limit } else { limit / length };
+        b[joint_rows + 2 * k] = bound;
+        b[joint_rows + 2 * k + 1] = bound;
+    }
+    let mut cones: Vec<SupportedConeT<f64>> = vec![
+        ZeroConeT(6),
+        NonnegativeConeT(groups + n + 2 * limited.len()),
+    ];
     cones.extend((0..n).map(|_| SecondOrderConeT(3)));
     let solver_settings = DefaultSettings {
         verbose: false,
@@ -481,7 +734,7 @@ fn solve_direction(
         .collect();
     let scale = x[3 * n].max(0.0);
     let violation = constraint_violation(
-        contacts, frames, budgets, &forces, c, length, w, scale, settings,
+        contacts, frames, budgets, limited, &forces, c, length, w, scale, settings,
     );
     DirectionResistance {
         direction: d,
@@ -500,6 +753,7 @@ fn constraint_violation(
     contacts: &[ContactPoint],
     frames: &[[Vector; 3]],
     budgets: &(Vec<usize>, usize),
+    limited: &[(&JointLever, f64)],
     forces: &[Vector],
     centre: Vector,
     length: f64,
@@ -521,6 +775,12 @@ fn constraint_violation(
     }
     for b in budget {
         worst = worst.max(b - settings.max_normal_force);
+    }
+    // the joint loads, in N as their rows (a torque divided by `length`)
+    for (e, limit) in limited {
+        let load: f64 = e.levers.iter().map(|&(i, l)| l.dot(forces[i])).sum();
+        let excess = load.abs() - limit;
+        worst = worst.max(if e.prismatic { excess } else { excess / length });
     }
     worst
         .max(force.abs().max_element())

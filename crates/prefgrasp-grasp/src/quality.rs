@@ -93,6 +93,12 @@ pub struct ContactPoint {
     /// one has its own.
     #[serde(default)]
     pub patch: Option<u32>,
+    /// The hand link that touches there (an index into
+    /// [`prefgrasp_kinematics::HandModel::links`]), if known: the hold
+    /// test's joint-load limits ([`crate::hold::joint_levers`]) need it; a
+    /// point without one loads no joint.
+    #[serde(default)]
+    pub link: Option<usize>,
 }
 
 /// The quality of a grasp.

@@ -51,7 +51,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{GraspError, Result};
 use crate::execute::{ExecutedGrasp, GraspExecution, GraspSettings};
-use crate::hold::{ResistanceSettings, WrenchResistance, object_wrench_resistance_if_held};
+use crate::hold::{ResistanceSettings, WrenchResistance};
 use crate::mass::ObjectMass;
 
 /// How far outside the bounding sphere the candidate rays start (m).
@@ -494,12 +494,8 @@ fn evaluate(
         if executed.report.contacts.len() < 2 {
             return Ok(Outcome::Loose);
         }
-        let Some(resistance) = object_wrench_resistance_if_held(
-            object,
-            &executed.report.contacts,
-            mass,
-            &settings.resistance,
-        )?
+        let Some(resistance) =
+            executed.wrench_resistance_if_held(hand, object, mass, &settings.resistance)?
         else {
             return Ok(Outcome::Dropped);
         };

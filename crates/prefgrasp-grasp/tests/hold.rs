@@ -23,6 +23,7 @@ fn settings(mu: f64, fmax: f64) -> ResistanceSettings {
     ResistanceSettings {
         friction: mu,
         max_normal_force: fmax,
+        ..ResistanceSettings::default()
     }
 }
 
@@ -31,6 +32,7 @@ fn contact(point: Vector, normal: Vector) -> ContactPoint {
         point,
         normal,
         patch: None,
+        link: None,
     }
 }
 
@@ -471,6 +473,7 @@ fn pad_pinch(a: f64, h: f64, patches: bool) -> Vec<ContactPoint> {
                 point: Vector::new(x, dy, dz),
                 normal: n,
                 patch: patches.then_some(k as u32),
+                link: None,
             });
         }
     }

@@ -229,6 +229,7 @@ fn one_paddle_touching_drops_the_box() {
         point: Vector::new(-0.025, 0.0, 0.0),
         normal: Vector::NEG_X,
         patch: None,
+        link: None,
     }];
     let r = wrench_resistance(
         &c,
@@ -300,6 +301,7 @@ fn a_hook_through_the_handle_holds_the_cup_against_its_weight_only() {
         point: to_object.transform_point(p),
         normal: to_object.rotation * n,
         patch: None,
+        link: None,
     })
     .collect();
     let r = wrench_resistance(

@@ -63,6 +63,7 @@ fn the_vocabulary_on_hand_worked_cases() {
         point: Vector::new(0.045, 0.0, 0.1),
         normal: Vector::X,
         patch: None,
+        link: None,
     }];
     // a hand 1.5 cm beside the neck's surface (margin 1 cm): clear
     let ok = ball_hand(
@@ -91,6 +92,7 @@ fn the_vocabulary_on_hand_worked_cases() {
         point: Vector::new(0.045, 0.0, 0.15),
         normal: Vector::X,
         patch: None,
+        link: None,
     }];
     assert_eq!(
         p.verdict(0, &ok, &off_label)
@@ -129,6 +131,7 @@ fn the_vocabulary_on_hand_worked_cases() {
         point: Vector::new(0.0, 0.01, 0.26),
         normal: Vector::Y,
         patch: None,
+        link: None,
     }];
     assert!(p.verdict(1, &ok, &cap).expect("valid test input").satisfied);
     assert!(

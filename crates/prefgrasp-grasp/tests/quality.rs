@@ -14,6 +14,7 @@ fn on_sphere(p: Vector) -> ContactPoint {
         point: n,
         normal: n,
         patch: None,
+        link: None,
     }
 }
 
@@ -104,6 +105,7 @@ fn collinear_contacts_are_degenerate() {
             point: Vector::new(0.0, 0.0, -0.5 + t),
             normal: n,
             patch: None,
+            link: None,
         })
         .collect();
     for mu in [0.5, 2.0] {
@@ -315,7 +317,7 @@ proptest! {
                 let p = unit(d);
                 // normals tilted off the radial direction: a general surface
                 let n = (p + Vector::new(a, b, 0.0)).normalize();
-                ContactPoint { point: p, normal: n, patch: None }
+                ContactPoint { point: p, normal: n, patch: None, link: None }
             })
             .collect();
         let s = QualitySettings { friction: mu, pyramid_sides: 4 };

@@ -413,6 +413,7 @@ impl<'a> Settle<'a> {
                 point: c.cup_point,
                 normal: c.normal,
                 patch: None,
+                link: c.link,
             })
             .collect();
         Ok((final_contacts.max_penetration, contacts))
