@@ -661,8 +661,7 @@ fn main() -> Result<(), Box<dyn Error>> {
                 let took_us = 1e6 * t0.elapsed().as_secs_f64();
                 let touching = e.settle.fingers_in_contact();
                 let levers = if resistance.limits_joints() {
-                    let poses = robot.hand.link_poses(&e.configuration, LimitMode::Clamp)?;
-                    joint_levers(&robot.hand.model, &poses, &e.settle.contacts)?
+                    joint_levers(&robot.hand.model, &e.configuration, &e.settle.contacts)?
                 } else {
                     Vec::new()
                 };

@@ -223,8 +223,7 @@ impl ExecutedGrasp {
     /// The kinematics errors of a configuration that is not `hand`'s; as
     /// [`crate::hold::joint_levers`].
     pub fn joint_levers(&self, hand: &Hand) -> Result<Vec<JointLever>> {
-        let poses = hand.link_poses(&self.configuration, prefgrasp_kinematics::LimitMode::Clamp)?;
-        joint_levers(&hand.model, &poses, &self.report.contacts)
+        joint_levers(&hand.model, &self.configuration, &self.report.contacts)
     }
 
     /// The wrench resistance of the executed contacts

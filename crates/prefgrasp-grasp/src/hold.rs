@@ -64,8 +64,8 @@ use clarabel::solver::{
     SupportedConeT, ZeroConeT,
 };
 use prefgrasp_geometry::ObjectRef;
-use prefgrasp_kinematics::Vector;
-use prefgrasp_kinematics::model::{HandModel, JointKind, LinkPoses};
+use prefgrasp_kinematics::model::{HandModel, JointKind, LimitMode};
+use prefgrasp_kinematics::{HandConfiguration, Vector};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{GraspError, Result};
@@ -263,9 +263,35 @@ impl WrenchResistance {
     }
 }
 
+/// How close to a URDF limit an independent revolute joint counts as
+/// resting on it (rad; [`JointLever::stop`]): the physics test's object may
+/// move 2 cm or turn 15° before a direction fails, and a joint this close
+/// reaches its stop within about 2 mm of a 10 cm finger's travel.
+pub const AT_LIMIT_ANGLE: f64 = 0.02;
+
+/// [`AT_LIMIT_ANGLE`] for a prismatic joint (m).
+pub const AT_LIMIT_DISTANCE: f64 = 0.002;
+
+/// Which of its URDF limits a joint rests on, if any.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, PartialOrd, Ord)]
+pub enum JointStop {
+    /// Neither: the motor alone holds the load, either way.
+    #[default]
+    Free,
+    /// The lower limit: the stop holds any load pushing the joint further
+    /// down, the motor only the load pushing it up.
+    Lower,
+    /// The upper limit: the stop holds any load pushing the joint further
+    /// up.
+    Upper,
+}
+
 /// How the contact forces load one hand joint: its load is
 /// `Σ (contact, lever) lever · f_contact` (N m for a revolute joint, N for a
-/// prismatic one; the module docs' `l_ij`).
+/// prismatic one; the module docs' `l_ij`). The lever is the contact
+/// point's velocity per unit of the joint, so the reaction on the finger
+/// pushes the joint's coordinate down by that load: a positive load is
+/// held by the motor, or by the lower stop.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct JointLever {
     /// The joint (an index into [`HandModel::joints`]).
@@ -274,38 +300,36 @@ pub struct JointLever {
     /// [`ResistanceSettings::max_joint_force`]; otherwise by
     /// [`ResistanceSettings::max_joint_torque`]).
     pub prismatic: bool,
+    /// The limit it rests on: the bound of that side is dropped (a mimic
+    /// follower's own limits are not enforced, so it is always free).
+    #[serde(default)]
+    pub stop: JointStop,
     /// `(index into the contacts, lever)` for every contact on a link the
     /// joint moves (object frame).
     pub levers: Vec<(usize, Vector)>,
 }
 
 /// The levers of `model`'s moving joints on `contacts` (object frame), the
-/// hand posed at `poses` (object frame, as [`prefgrasp_kinematics::Hand::link_poses`]):
-/// every joint between a contact's link ([`ContactPoint::link`]) and the
-/// root loads that contact (the module docs' joint rows). Contacts without
-/// a link, or on the root, load no joint; joints that no contact loads are
-/// left out.
+/// hand at `config` (its base in the object frame): every joint between a
+/// contact's link ([`ContactPoint::link`]) and the root loads that contact
+/// (the module docs' joint rows), and an independent joint within
+/// [`AT_LIMIT_ANGLE`] ([`AT_LIMIT_DISTANCE`]) of a limit rests on it
+/// ([`JointLever::stop`]). Contacts without a link, or on the root, load no
+/// joint; joints that no contact loads are left out.
 ///
 /// # Errors
 /// [`GraspError::InvalidSetting`] naming `contacts.link` when a contact's
-/// link, or `poses`, does not belong to `model`;
-/// [`GraspError::NonFinitePoint`] for a non-finite contact point.
+/// link does not belong to `model`; [`GraspError::NonFinitePoint`] for a
+/// non-finite contact point; the kinematics errors of a configuration that
+/// is not `model`'s.
 pub fn joint_levers(
     model: &HandModel,
-    poses: &LinkPoses,
+    config: &HandConfiguration,
     contacts: &[ContactPoint],
 ) -> Result<Vec<JointLever>> {
+    let poses = model.fk_in_world(&config.base, &config.joints, LimitMode::Clamp)?;
     let (links, joints) = (model.links(), model.joints());
-    if poses.poses.len() != links.len() {
-        return Err(GraspError::InvalidSetting {
-            field: "contacts.link",
-            reason: format!(
-                "{} link poses for a hand of {} links",
-                poses.poses.len(),
-                links.len()
-            ),
-        });
-    }
+    let limits = model.dof_limits();
     let mut out: Vec<JointLever> = Vec::new();
     for (i, c) in contacts.iter().enumerate() {
         let Some(link) = c.link else { continue };
@@ -330,6 +354,7 @@ pub fn joint_levers(
             // the joint frame's origin and axis move with its child link
             let child = poses.poses[joint.child];
             let axis = child.rotation * joint.axis;
+            let prismatic = joint.kind == JointKind::Prismatic;
             let lever = match joint.kind {
                 JointKind::Revolute | JointKind::Continuous => {
                     Some(axis.cross(c.point - child.translation))
@@ -338,14 +363,35 @@ pub fn joint_levers(
                 _ => None,
             };
             if let Some(l) = lever {
-                let prismatic = joint.kind == JointKind::Prismatic;
                 match out.iter_mut().find(|e| e.joint == j) {
                     Some(e) => e.levers.push((i, l)),
-                    None => out.push(JointLever {
-                        joint: j,
-                        prismatic,
-                        levers: vec![(i, l)],
-                    }),
+                    None => {
+                        let stop = match model.dof_of_joint(j) {
+                            Some(k) if joint.mimic.is_none() && k < config.joints.len() => {
+                                let q = config.joints[k];
+                                let tol = if prismatic {
+                                    AT_LIMIT_DISTANCE
+                                } else {
+                                    AT_LIMIT_ANGLE
+                                };
+                                let lim = limits[k];
+                                if q <= lim.lower + tol {
+                                    JointStop::Lower
+                                } else if q >= lim.upper - tol {
+                                    JointStop::Upper
+                                } else {
+                                    JointStop::Free
+                                }
+                            }
+                            _ => JointStop::Free,
+                        };
+                        out.push(JointLever {
+                            joint: j,
+                            prismatic,
+                            stop,
+                            levers: vec![(i, l)],
+                        });
+                    }
                 }
             }
             at = joint.parent;
@@ -630,7 +676,21 @@ fn solve_direction(
     // bounds per limited joint (the load, its negative), n cones of 3
     let (eq, up, lo) = (0, 6, 6 + groups);
     let joint_rows = lo + n;
-    let cone = joint_rows + 2 * limited.len();
+    // each limited joint's rows: `load <= limit` unless it rests on its
+    // lower stop, `-load <= limit` unless on its upper one
+    let mut joint_row: Vec<[Option<usize>; 2]> = Vec::with_capacity(limited.len());
+    let mut next_row = joint_rows;
+    for (e, _) in limited {
+        let mut r = [None, None];
+        for (side, skip) in [(0, JointStop::Lower), (1, JointStop::Upper)] {
+            if e.stop != skip {
+                r[side] = Some(next_row);
+                next_row += 1;
+            }
+        }
+        joint_row.push(r);
+    }
+    let cone = next_row;
     let rows = cone + 3 * n;
     let mut cols: Vec<Vec<(usize, f64)>> = vec![Vec::new(); vars];
     for (i, (ct, fr)) in contacts.iter().zip(frames).enumerate() {
@@ -658,14 +718,17 @@ fn solve_direction(
     }
     // the joint loads, in N (a torque divided by `length`, as the
     // equality's torque rows)
-    for (k, (e, _)) in limited.iter().enumerate() {
+    for ((e, _), rows) in limited.iter().zip(&joint_row) {
         let scale = if e.prismatic { 1.0 } else { 1.0 / length };
         for &(i, l) in &e.levers {
             for (a, axis) in frames[i].iter().enumerate() {
                 let v = scale * l.dot(*axis);
                 if v != 0.0 {
-                    cols[3 * i + a].push((joint_rows + 2 * k, v));
-                    cols[3 * i + a].push((joint_rows + 2 * k + 1, -v));
+                    for (row, sign) in rows.iter().zip([1.0, -1.0]) {
+                        if let Some(r) = row {
+                            cols[3 * i + a].push((*r, sign * v));
+                        }
+                    }
                 }
             }
         }
@@ -690,14 +753,15 @@ fn solve_direction(
     q[3 * n] = -1.0;
     let mut b = vec![0.0; rows];
     b[up..up + groups].fill(fmax);
-    for (k, (e, limit)) in limited.iter().enumerate() {
+    for ((e, limit), rows) in limited.iter().zip(&joint_row) {
         let bound = if e.prismatic { *limit } else { limit / length };
-        b[joint_rows + 2 * k] = bound;
-        b[joint_rows + 2 * k + 1] = bound;
+        for r in rows.iter().flatten() {
+            b[*r] = bound;
+        }
     }
     let mut cones: Vec<SupportedConeT<f64>> = vec![
         ZeroConeT(6),
-        NonnegativeConeT(groups + n + 2 * limited.len()),
+        NonnegativeConeT(groups + n + (next_row - joint_rows)),
     ];
     cones.extend((0..n).map(|_| SecondOrderConeT(3)));
     let solver_settings = DefaultSettings {
@@ -779,7 +843,11 @@ fn constraint_violation(
     // the joint loads, in N as their rows (a torque divided by `length`)
     for (e, limit) in limited {
         let load: f64 = e.levers.iter().map(|&(i, l)| l.dot(forces[i])).sum();
-        let excess = load.abs() - limit;
+        let excess = match e.stop {
+            JointStop::Free => load.abs(),
+            JointStop::Lower => -load,
+            JointStop::Upper => load,
+        } - limit;
         worst = worst.max(if e.prismatic { excess } else { excess / length });
     }
     worst

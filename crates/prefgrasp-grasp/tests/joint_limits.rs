@@ -76,7 +76,11 @@ fn a_lever_is_the_contact_points_velocity_per_unit_of_its_joint() {
             ..contact_on(palm, on_tip, Vector::X)
         },
     ];
-    let levers = joint_levers(&model, &poses, &contacts).expect("levers");
+    let config = HandConfiguration {
+        base,
+        joints: q.to_vec(),
+    };
+    let levers = joint_levers(&model, &config, &contacts).expect("levers");
     // three moving joints, each loading the two finger contacts; the palm
     // contact and the contact without a link load none
     assert_eq!(levers.len(), 3);
@@ -109,17 +113,38 @@ fn a_lever_is_the_contact_points_velocity_per_unit_of_its_joint() {
     // a bad link index or poses of another hand are named errors
     let bad = [contact_on(99, on_tip, Vector::X)];
     assert!(matches!(
-        joint_levers(&model, &poses, &bad),
+        joint_levers(&model, &config, &bad),
         Err(GraspError::InvalidSetting {
             field: "contacts.link",
             ..
         })
     ));
-    let short = prefgrasp_kinematics::LinkPoses {
-        poses: poses.poses[..2].to_vec(),
-        clamped: Vec::new(),
+    let short = HandConfiguration {
+        base,
+        joints: vec![0.0; 2],
     };
     assert!(joint_levers(&model, &short, &contacts).is_err());
+    // no joint rests on a limit here; the knuckle within 0.02 rad of its
+    // lower one, the slide at its upper one do
+    assert!(levers.iter().all(|l| l.stop == JointStop::Free));
+    let knuckle = model.joint_index("knuckle").expect("knuckle");
+    let at = HandConfiguration {
+        base,
+        joints: vec![0.05, -2.0 + 0.5 * AT_LIMIT_ANGLE, 0.9],
+    };
+    let stops: Vec<(usize, JointStop)> = joint_levers(&model, &at, &contacts)
+        .expect("levers")
+        .iter()
+        .map(|l| (l.joint, l.stop))
+        .collect();
+    let middle = model.joint_index("middle").expect("middle");
+    let mut want = vec![
+        (slide, JointStop::Upper),
+        (knuckle, JointStop::Lower),
+        (middle, JointStop::Free),
+    ];
+    want.sort();
+    assert_eq!(stops, want);
 }
 
 /// A 0.1 kg box between two contacts at `x = ±0.02`.
@@ -149,11 +174,13 @@ fn bounded_joint_loads_give_the_hand_worked_lift() {
         JointLever {
             joint: 0,
             prismatic: true,
+            stop: JointStop::Free,
             levers: vec![(0, Vector::X)],
         },
         JointLever {
             joint: 1,
             prismatic: true,
+            stop: JointStop::Free,
             levers: vec![(1, Vector::NEG_X)],
         },
     ];
@@ -183,6 +210,27 @@ fn bounded_joint_loads_give_the_hand_worked_lift() {
             assert!(load.abs() <= f * (1.0 + 1e-6), "load {load} over {f}");
         }
         assert!(d.violation < 1e-6);
+        // paddles resting on their lower (open) stops: the stops hold the
+        // squeeze, up to the contacts' 10 N; one paddle on its stop is not
+        // enough (the other's normal force balances it), and on the upper
+        // stop the motor holds the same load as before
+        for (stops, want) in [
+            ([JointStop::Lower, JointStop::Lower], 2.0 * 0.5 * 10.0 / w),
+            ([JointStop::Lower, JointStop::Free], 2.0 * 0.5 * f / w),
+            ([JointStop::Upper, JointStop::Upper], 2.0 * 0.5 * f / w),
+        ] {
+            let mut rested = paddles.clone();
+            for (p, stop) in rested.iter_mut().zip(stops) {
+                p.stop = stop;
+            }
+            let r = hand_wrench_resistance(&mesh, &c, &rested, &mass, &s).expect("valid");
+            assert!(
+                (r.lift_scale() - want).abs() < 1e-4 * want,
+                "{stops:?}: lift scale {} against {want}",
+                r.lift_scale()
+            );
+            assert!(r.directions[LIFT_DIRECTION].violation < 1e-6);
+        }
         // a torque limit bounds only revolute joints
         let s = ResistanceSettings {
             max_joint_torque: Some(1e-3),
@@ -203,6 +251,7 @@ fn bounded_joint_loads_give_the_hand_worked_lift() {
             JointLever {
                 joint: i,
                 prismatic: false,
+                stop: JointStop::Free,
                 levers: vec![(i, Vector::Y.cross(ct.point - o))],
             }
         })
@@ -223,6 +272,7 @@ fn bounded_joint_loads_give_the_hand_worked_lift() {
     let stray = [JointLever {
         joint: 0,
         prismatic: true,
+        stop: JointStop::Free,
         levers: vec![(5, Vector::X)],
     }];
     assert!(matches!(
@@ -283,9 +333,6 @@ fn with_the_motors_limits_the_analytic_verdict_drops_what_the_simulation_drops()
         base: Pose::IDENTITY,
         joints: vec![0.02, 0.02],
     };
-    let poses = model
-        .fk_in_world(&executed.base, &executed.joints, LimitMode::Strict)
-        .expect("fk");
     let (left, right) = (
         model.link_index("left").expect("left"),
         model.link_index("right").expect("right"),
@@ -295,7 +342,7 @@ fn with_the_motors_limits_the_analytic_verdict_drops_what_the_simulation_drops()
         contact_on(left, Vector::new(-0.025, 0.0, 0.0), Vector::NEG_X),
         contact_on(right, Vector::new(0.025, 0.0, 0.0), Vector::X),
     ];
-    let levers = joint_levers(&model, &poses, &c).expect("levers");
+    let levers = joint_levers(&model, &executed, &c).expect("levers");
     assert_eq!(levers.len(), 2);
     // the box weighs 0.06 kg x 9.81: a paddle must squeeze with at least
     // m g / (2 μ) ≈ 0.59 N to lift it
