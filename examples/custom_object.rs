@@ -4,7 +4,8 @@
 //!
 //! `cargo run --release --example custom_object -- [--mesh FILE] [--samples
 //! FILE] [--tasks FILE | --recorded-robot-grasps] [--density KG_M3]
-//! [--cycles N]` (about 10-30 s once built, most of it the grasp sampler).
+//! [--cycles N] [--joint-limits]` (about 10-30 s once built, most of it the
+//! grasp sampler; about 25 s more with `--joint-limits`).
 //! It ships a bottle (`examples/objects/bottle.obj`, 7 cm wide, 22 cm
 //! tall, written by `MeshObject::lathe` from `mesh::bottle_profile`), a
 //! grasp-sample file for two tasks, `pour` and `hand_over`
@@ -17,7 +18,12 @@
 //! mesh standing on a table, keeps those whose contacts resist the
 //! object's weight (`--density`, default 1000 kg/m³: a full bottle of
 //! water) in all six directions, and labels them by the predicates of
-//! `--tasks` (issue 31). `--recorded-robot-grasps` fits `M_r` on the
+//! `--tasks` (issue 31); with `--joint-limits` a grasp is kept only when its
+//! contact forces also stay within the hand motors' stall torque (each
+//! joint between a contact and the palm carries its reaction:
+//! `ResistanceSettings::with_motors`, the physics test's motors), the
+//! verdict that agrees with the physics test on the bottle (docs/results.md,
+//! stop 48). `--recorded-robot-grasps` fits `M_r` on the
 //! sample file's robot grasps instead. The operators' grasps of the sample
 //! file give the intent model and the commands either way.
 //!
@@ -48,7 +54,7 @@ use prefgrasp::features::{
     Environment, ExecutionSettings, GroundedSettings, GroundedTasks, PreparedHand,
 };
 use prefgrasp::geometry::{GraspObject, MeshObject, MeshSettings, PosedHand};
-use prefgrasp::grasp::{ObjectMass, TaskPredicates};
+use prefgrasp::grasp::{ObjectMass, PhysicsSettings, TaskPredicates};
 use prefgrasp::kinematics::{Hand, LimitMode, Vector, builtin};
 use prefgrasp::study::scenario::Scenario;
 use prefgrasp::study::simulate::SimulationConfig;
@@ -60,7 +66,7 @@ use prefgrasp::{
     Assistant, AssistantModel, Command, Hysteresis, HysteresisConfig, MostPreferredHolding,
 };
 
-const USAGE: &str = "usage: custom_object [--mesh FILE] [--samples FILE] [--tasks FILE | --recorded-robot-grasps] [--density KG_M3] [--cycles N]";
+const USAGE: &str = "usage: custom_object [--mesh FILE] [--samples FILE] [--tasks FILE | --recorded-robot-grasps] [--density KG_M3] [--cycles N] [--joint-limits]";
 
 struct Args {
     mesh: PathBuf,
@@ -70,6 +76,9 @@ struct Args {
     tasks: Option<PathBuf>,
     density: f64,
     cycles: usize,
+    /// Whether the sampler's hold verdict bounds the joints' loads by the
+    /// simulated motors' stall torque.
+    joint_limits: bool,
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -81,6 +90,7 @@ fn parse_args() -> Result<Args, String> {
         // a full bottle of water
         density: 1000.0,
         cycles: 1000,
+        joint_limits: false,
     };
     let mut cl = cli::CommandLine::new(USAGE);
     while let Some(a) = cl.next_flag() {
@@ -91,6 +101,7 @@ fn parse_args() -> Result<Args, String> {
             "--recorded-robot-grasps" => args.tasks = None,
             "--density" => args.density = cl.positive("--density")?,
             "--cycles" => args.cycles = cl.whole("--cycles")?,
+            "--joint-limits" => args.joint_limits = true,
             "-h" | "--help" => return Err(USAGE.to_owned()),
             other => return Err(cl.unknown("argument", other)),
         }
@@ -136,13 +147,20 @@ fn main() -> Result<(), Box<dyn Error>> {
                 .into());
             }
             let mass = ObjectMass::of_object(&object, args.density)?;
+            let mut grounded = GroundedSettings::default();
+            if args.joint_limits {
+                grounded.sampler.resistance = grounded
+                    .sampler
+                    .resistance
+                    .with_motors(&PhysicsSettings::default());
+            }
             let t0 = std::time::Instant::now();
             let g = GroundedTasks::sample(
                 &PreparedHand::new(robot.clone())?,
                 &object,
                 &mass,
                 &predicates,
-                &GroundedSettings::default(),
+                &grounded,
             )?;
             println!(
                 "task models: {:?}; M_r fitted on the 3-finger hand's own holding grasps ({} of {} sampled candidates held a {:.2} kg object, {:.1} s; per task {:?}), the intent model on {} operator grasps (SIMULATED samples)",
