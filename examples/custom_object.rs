@@ -163,11 +163,16 @@ fn main() -> Result<(), Box<dyn Error>> {
                 &grounded,
             )?;
             println!(
-                "task models: {:?}; M_r fitted on the 3-finger hand's own holding grasps ({} of {} sampled candidates held a {:.2} kg object, {:.1} s; per task {:?}), the intent model on {} operator grasps (SIMULATED samples)",
+                "task models: {:?}; M_r fitted on the 3-finger hand's own holding grasps ({} of {} sampled candidates held a {:.2} kg object{}, {:.1} s; per task {:?}), the intent model on {} operator grasps (SIMULATED samples)",
                 tasks,
                 g.grasps.len(),
                 g.candidates,
                 mass.mass,
+                if args.joint_limits {
+                    " within the motors' stall torque"
+                } else {
+                    ""
+                },
                 t0.elapsed().as_secs_f64(),
                 g.tasks.iter().map(|t| t.mode).collect::<Vec<_>>(),
                 samples.operator.len()
