@@ -586,18 +586,20 @@ impl HoldoutMemo {
         hold: &HoldoutConfig,
         draw: (u64, Option<u64>),
         seeds: &[u64],
-    ) -> u64 {
+    ) -> Option<u64> {
         use std::hash::{Hash, Hasher};
         let source: Vec<&crate::trial::TrialRecord> = trials
             .trials
             .iter()
             .filter(|t| t.hand == cfg.source_hand)
             .collect();
-        let text = serde_json::to_string(&(source, &trials.features, cfg, hold, draw, seeds))
-            .unwrap_or_default();
+        // a draw whose settings cannot be written is not memoised (an
+        // empty text would make every such draw the same)
+        let text =
+            serde_json::to_string(&(source, &trials.features, cfg, hold, draw, seeds)).ok()?;
         let mut h = std::collections::hash_map::DefaultHasher::new();
         text.hash(&mut h);
-        h.finish()
+        Some(h.finish())
     }
 
     /// How many draws' runs are kept.
@@ -670,7 +672,7 @@ pub fn command_holdout_draws(
         };
         let base = done.load(std::sync::atomic::Ordering::SeqCst);
         let label = (d, Some(f.simulation.command_seed));
-        let key = memo.map(|_| HoldoutMemo::key(trials, cfg, hold, label, &seeds));
+        let key = memo.and_then(|_| HoldoutMemo::key(trials, cfg, hold, label, &seeds));
         let known = memo.zip(key).and_then(|(m, k)| m.get(k));
         let runs = match known {
             Some(runs) => runs,
