@@ -10,7 +10,7 @@ use prefgrasp_kinematics::model::{HandModel, LimitMode};
 use prefgrasp_kinematics::{HandConfiguration, Pose, Rotation, Vector};
 
 mod common;
-use common::box_mesh;
+use common::{PADDLES, box_mesh};
 
 /// A finger of two revolute joints about y (a knuckle at the root, a
 /// middle joint 5 cm out along x), a prismatic slide along z under the
@@ -296,30 +296,6 @@ fn bounded_joint_loads_give_the_hand_worked_lift() {
         ));
     }
 }
-
-/// Two prismatic paddles closing along x onto the origin, as the physics
-/// test's.
-const PADDLES: &str = r#"<robot name="paddles">
-  <link name="palm">
-    <collision><origin xyz="0 0 0.04"/><geometry><box size="0.12 0.04 0.01"/></geometry></collision>
-  </link>
-  <link name="left">
-    <collision><geometry><box size="0.01 0.04 0.06"/></geometry></collision>
-  </link>
-  <link name="right">
-    <collision><geometry><box size="0.01 0.04 0.06"/></geometry></collision>
-  </link>
-  <joint name="left_slide" type="prismatic">
-    <parent link="palm"/><child link="left"/>
-    <origin xyz="-0.05 0 0"/><axis xyz="1 0 0"/>
-    <limit lower="0" upper="0.05" effort="10" velocity="1"/>
-  </joint>
-  <joint name="right_slide" type="prismatic">
-    <parent link="palm"/><child link="right"/>
-    <origin xyz="0.05 0 0"/><axis xyz="-1 0 0"/>
-    <limit lower="0" upper="0.05" effort="10" velocity="1"/>
-  </joint>
-</robot>"#;
 
 #[test]
 fn with_the_motors_limits_the_analytic_verdict_drops_what_the_simulation_drops() {

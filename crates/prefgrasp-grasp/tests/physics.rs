@@ -12,32 +12,7 @@ use prefgrasp_kinematics::model::HandModel;
 use prefgrasp_kinematics::{HandConfiguration, Pose, Rotation, Vector};
 
 mod common;
-use common::box_mesh;
-
-/// A gripper of two prismatic paddles closing along x onto the origin: the
-/// left paddle's inner face is at `x = -0.025` at `q = 0.02`, the right's
-/// at `x = 0.025`.
-const PADDLES: &str = r#"<robot name="paddles">
-  <link name="palm">
-    <collision><origin xyz="0 0 0.04"/><geometry><box size="0.12 0.04 0.01"/></geometry></collision>
-  </link>
-  <link name="left">
-    <collision><geometry><box size="0.01 0.04 0.06"/></geometry></collision>
-  </link>
-  <link name="right">
-    <collision><geometry><box size="0.01 0.04 0.06"/></geometry></collision>
-  </link>
-  <joint name="left_slide" type="prismatic">
-    <parent link="palm"/><child link="left"/>
-    <origin xyz="-0.05 0 0"/><axis xyz="1 0 0"/>
-    <limit lower="0" upper="0.05" effort="10" velocity="1"/>
-  </joint>
-  <joint name="right_slide" type="prismatic">
-    <parent link="palm"/><child link="right"/>
-    <origin xyz="0.05 0 0"/><axis xyz="-1 0 0"/>
-    <limit lower="0" upper="0.05" effort="10" velocity="1"/>
-  </joint>
-</robot>"#;
+use common::{PADDLES, box_mesh};
 
 /// A rigid hook: one bar (along y, radius 5 mm) at the origin.
 const HOOK: &str = r#"<robot name="hook">
