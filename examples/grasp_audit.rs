@@ -85,7 +85,7 @@ use prefgrasp::geometry::{GraspObject, MeshObject, MeshSettings};
 use prefgrasp::geometry::{PosedHand, hand_cup_contacts};
 use prefgrasp::grasp::{
     CERAMIC_DENSITY, GraspApproach, ObjectMass, PhysicsObject, PhysicsSettings, ResistanceSettings,
-    TaskPredicates, hand_wrench_resistance, joint_levers, object_grasp_quality, physics_hold,
+    TaskPredicates, object_grasp_quality, physics_hold, posed_wrench_resistance,
 };
 use prefgrasp::kinematics::builtin::BuiltinHand;
 use prefgrasp::kinematics::{GraspAttributes, Hand, LimitMode, Vector, WorkspaceBox, builtin};
@@ -660,15 +660,11 @@ fn main() -> Result<(), Box<dyn Error>> {
                 let e = ExecutedProposal::execute(p, &robot, &environment, &settings)?;
                 let took_us = 1e6 * t0.elapsed().as_secs_f64();
                 let touching = e.settle.fingers_in_contact();
-                let levers = if resistance.limits_joints() {
-                    joint_levers(&robot.hand.model, &e.configuration, &e.settle.contacts)?
-                } else {
-                    Vec::new()
-                };
-                let analytic = hand_wrench_resistance(
+                let analytic = posed_wrench_resistance(
                     &environment.object,
+                    &robot.hand.model,
+                    &e.configuration,
                     &e.settle.contacts,
-                    &levers,
                     &mass,
                     &resistance,
                 )?;

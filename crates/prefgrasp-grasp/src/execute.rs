@@ -70,8 +70,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{GraspError, Result};
 use crate::hold::{
-    JointLever, ResistanceSettings, WrenchResistance, hand_wrench_resistance,
-    hand_wrench_resistance_if_held, joint_levers,
+    JointLever, ResistanceSettings, WrenchResistance, joint_levers, posed_wrench_resistance,
+    posed_wrench_resistance_if_held,
 };
 use crate::mass::ObjectMass;
 use crate::placement::{
@@ -227,14 +227,12 @@ impl ExecutedGrasp {
     }
 
     /// The wrench resistance of the executed contacts
-    /// ([`crate::hold::hand_wrench_resistance`]), with `hand`'s joint loads
-    /// bounded when `settings` set a joint limit
-    /// ([`ResistanceSettings::limits_joints`]; otherwise
-    /// [`crate::object_wrench_resistance`]).
+    /// ([`crate::hold::posed_wrench_resistance`] at the executed
+    /// configuration): `hand`'s joint loads bounded when `settings` set a
+    /// joint limit ([`ResistanceSettings::limits_joints`]).
     ///
     /// # Errors
-    /// As [`ExecutedGrasp::joint_levers`] and
-    /// [`crate::hold::hand_wrench_resistance`].
+    /// As [`crate::hold::posed_wrench_resistance`].
     pub fn wrench_resistance<'a>(
         &self,
         hand: &Hand,
@@ -242,13 +240,19 @@ impl ExecutedGrasp {
         mass: &ObjectMass,
         settings: &ResistanceSettings,
     ) -> Result<WrenchResistance> {
-        let levers = self.levers_if_limited(hand, settings)?;
-        hand_wrench_resistance(object, &self.report.contacts, &levers, mass, settings)
+        posed_wrench_resistance(
+            object,
+            &hand.model,
+            &self.configuration,
+            &self.report.contacts,
+            mass,
+            settings,
+        )
     }
 
     /// [`ExecutedGrasp::wrench_resistance`] when the contacts hold the
     /// object, `None` as soon as one direction does not
-    /// ([`crate::hold::hand_wrench_resistance_if_held`]).
+    /// ([`crate::hold::posed_wrench_resistance_if_held`]).
     ///
     /// # Errors
     /// As [`ExecutedGrasp::wrench_resistance`].
@@ -259,20 +263,14 @@ impl ExecutedGrasp {
         mass: &ObjectMass,
         settings: &ResistanceSettings,
     ) -> Result<Option<WrenchResistance>> {
-        let levers = self.levers_if_limited(hand, settings)?;
-        hand_wrench_resistance_if_held(object, &self.report.contacts, &levers, mass, settings)
-    }
-
-    fn levers_if_limited(
-        &self,
-        hand: &Hand,
-        settings: &ResistanceSettings,
-    ) -> Result<Vec<JointLever>> {
-        if settings.limits_joints() {
-            self.joint_levers(hand)
-        } else {
-            Ok(Vec::new())
-        }
+        posed_wrench_resistance_if_held(
+            object,
+            &hand.model,
+            &self.configuration,
+            &self.report.contacts,
+            mass,
+            settings,
+        )
     }
 }
 

@@ -440,14 +440,17 @@ pub fn wrench_resistance(
     length: f64,
     settings: &ResistanceSettings,
 ) -> Result<WrenchResistance> {
-    resistance(contacts, &[], mass, length, settings, false).map(|r| {
-        // every direction solved: never `None`
-        r.unwrap_or(WrenchResistance {
-            directions: Vec::new(),
-            min_scale: 0.0,
-            holds: false,
-            weight: mass.weight(),
-        })
+    resistance(contacts, &[], mass, length, settings, false).map(|r| every_direction(r, mass))
+}
+
+/// The result of [`resistance`] without `stop`: every direction solved,
+/// never `None`.
+fn every_direction(r: Option<WrenchResistance>, mass: &ObjectMass) -> WrenchResistance {
+    r.unwrap_or(WrenchResistance {
+        directions: Vec::new(),
+        min_scale: 0.0,
+        holds: false,
+        weight: mass.weight(),
     })
 }
 
@@ -583,15 +586,7 @@ pub fn hand_wrench_resistance<'a>(
     settings: &ResistanceSettings,
 ) -> Result<WrenchResistance> {
     let (_, length) = object.into().torque_reference();
-    resistance(contacts, levers, mass, length, settings, false).map(|r| {
-        // every direction solved: never `None`
-        r.unwrap_or(WrenchResistance {
-            directions: Vec::new(),
-            min_scale: 0.0,
-            holds: false,
-            weight: mass.weight(),
-        })
-    })
+    resistance(contacts, levers, mass, length, settings, false).map(|r| every_direction(r, mass))
 }
 
 /// [`hand_wrench_resistance`] when the contacts hold the object, `None` as
@@ -608,6 +603,58 @@ pub fn hand_wrench_resistance_if_held<'a>(
 ) -> Result<Option<WrenchResistance>> {
     let (_, length) = object.into().torque_reference();
     resistance(contacts, levers, mass, length, settings, true)
+}
+
+/// The levers [`hand_wrench_resistance`] needs under `settings`: those of
+/// `model` at `config` ([`joint_levers`]) when a joint limit is set
+/// ([`ResistanceSettings::limits_joints`]), none otherwise (no FK).
+fn levers_if_limited(
+    model: &HandModel,
+    config: &HandConfiguration,
+    contacts: &[ContactPoint],
+    settings: &ResistanceSettings,
+) -> Result<Vec<JointLever>> {
+    if settings.limits_joints() {
+        joint_levers(model, config, contacts)
+    } else {
+        Ok(Vec::new())
+    }
+}
+
+/// The wrench resistance of `contacts` of `model` posed at `config`:
+/// [`hand_wrench_resistance`] with the joints' levers ([`joint_levers`])
+/// when `settings` set a joint limit, [`object_wrench_resistance`]
+/// otherwise.
+///
+/// # Errors
+/// As [`joint_levers`] and [`hand_wrench_resistance`].
+pub fn posed_wrench_resistance<'a>(
+    object: impl Into<ObjectRef<'a>>,
+    model: &HandModel,
+    config: &HandConfiguration,
+    contacts: &[ContactPoint],
+    mass: &ObjectMass,
+    settings: &ResistanceSettings,
+) -> Result<WrenchResistance> {
+    let levers = levers_if_limited(model, config, contacts, settings)?;
+    hand_wrench_resistance(object, contacts, &levers, mass, settings)
+}
+
+/// [`posed_wrench_resistance`] when the contacts hold the object, `None` as
+/// soon as one direction does not (as [`object_wrench_resistance_if_held`]).
+///
+/// # Errors
+/// As [`posed_wrench_resistance`].
+pub fn posed_wrench_resistance_if_held<'a>(
+    object: impl Into<ObjectRef<'a>>,
+    model: &HandModel,
+    config: &HandConfiguration,
+    contacts: &[ContactPoint],
+    mass: &ObjectMass,
+    settings: &ResistanceSettings,
+) -> Result<Option<WrenchResistance>> {
+    let levers = levers_if_limited(model, config, contacts, settings)?;
+    hand_wrench_resistance_if_held(object, contacts, &levers, mass, settings)
 }
 
 /// [`wrench_resistance`] on an object: the torque rows divided by its

@@ -19,7 +19,8 @@ pub use hold::{
     AT_LIMIT_ANGLE, AT_LIMIT_DISTANCE, DirectionResistance, HOLD_DIRECTIONS, JointLever, JointStop,
     LIFT_DIRECTION, ResistanceSettings, ResistanceStatus, WrenchResistance, hand_wrench_resistance,
     hand_wrench_resistance_if_held, joint_levers, object_wrench_resistance,
-    object_wrench_resistance_if_held, wrench_resistance,
+    object_wrench_resistance_if_held, posed_wrench_resistance, posed_wrench_resistance_if_held,
+    wrench_resistance,
 };
 pub use mass::{CERAMIC_DENSITY, GRAVITY, ObjectMass};
 pub use physics::{

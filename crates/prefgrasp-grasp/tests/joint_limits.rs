@@ -4,13 +4,13 @@
 //! with the simulated motors' limits the analytic verdict drops the grasp
 //! the simulation drops.
 
-use prefgrasp_geometry::{HandShapes, MeshGeometry, ShapeSettings};
+use prefgrasp_geometry::MeshGeometry;
 use prefgrasp_grasp::*;
 use prefgrasp_kinematics::model::{HandModel, LimitMode};
 use prefgrasp_kinematics::{HandConfiguration, Pose, Rotation, Vector};
 
 mod common;
-use common::{PADDLES, box_mesh};
+use common::{Scene, box_mesh, paddles};
 
 /// A finger of two revolute joints about y (a knuckle at the root, a
 /// middle joint 5 cm out along x), a prismatic slide along z under the
@@ -299,12 +299,13 @@ fn bounded_joint_loads_give_the_hand_worked_lift() {
 
 #[test]
 fn with_the_motors_limits_the_analytic_verdict_drops_what_the_simulation_drops() {
-    let model = HandModel::from_urdf_str(PADDLES).expect("paddles");
-    let shapes = HandShapes::from_model(&model, &[], &ShapeSettings::default()).expect("shapes");
-    let mesh = MeshGeometry::new(box_mesh(Vector::new(0.025, 0.02, 0.03), Vector::ZERO))
-        .expect("closed box");
-    let mass = ObjectMass::of_mesh(&mesh, 1000.0).expect("mass");
-    let object = PhysicsObject::new(&mesh, mass).expect("object");
+    let Scene {
+        model,
+        shapes,
+        mesh,
+        object,
+    } = paddles();
+    let mass = *object.mass();
     let executed = HandConfiguration {
         base: Pose::IDENTITY,
         joints: vec![0.02, 0.02],

@@ -12,7 +12,7 @@ use prefgrasp_kinematics::model::HandModel;
 use prefgrasp_kinematics::{HandConfiguration, Pose, Rotation, Vector};
 
 mod common;
-use common::{PADDLES, box_mesh};
+use common::{Scene, box_mesh, paddles};
 
 /// A rigid hook: one bar (along y, radius 5 mm) at the origin.
 const HOOK: &str = r#"<robot name="hook">
@@ -54,26 +54,6 @@ fn hung_mug() -> (CupGeometry, PhysicsObject, Pose) {
     let object =
         PhysicsObject::from_shape(SharedShape::compound(parts), turned).expect("the hung mug");
     (cup, object, to_object)
-}
-
-struct Scene {
-    model: HandModel,
-    shapes: HandShapes,
-    object: PhysicsObject,
-}
-
-fn paddles() -> Scene {
-    let model = HandModel::from_urdf_str(PADDLES).expect("paddles");
-    let shapes = HandShapes::from_model(&model, &[], &ShapeSettings::default()).expect("shapes");
-    let mesh = MeshGeometry::new(box_mesh(Vector::new(0.025, 0.02, 0.03), Vector::ZERO))
-        .expect("closed box");
-    let mass = ObjectMass::of_mesh(&mesh, 1000.0).expect("mass");
-    let object = PhysicsObject::new(&mesh, mass).expect("object");
-    Scene {
-        model,
-        shapes,
-        object,
-    }
 }
 
 fn run(scene: &Scene, executed: [f64; 2], squeeze: [f64; 2], s: &PhysicsSettings) -> PhysicsHold {

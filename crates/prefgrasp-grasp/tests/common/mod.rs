@@ -1,7 +1,9 @@
 //! Helpers shared by the holding tests.
 
-use prefgrasp_geometry::{MeshObject, MeshSettings};
+use prefgrasp_geometry::{HandShapes, MeshGeometry, MeshObject, MeshSettings, ShapeSettings};
+use prefgrasp_grasp::{ObjectMass, PhysicsObject};
 use prefgrasp_kinematics::Vector;
+use prefgrasp_kinematics::model::HandModel;
 
 /// A closed box mesh of half extents `h`, centred at `c`.
 #[allow(dead_code)]
@@ -63,3 +65,31 @@ pub const PADDLES: &str = r#"<robot name="paddles">
     <limit lower="0" upper="0.05" effort="10" velocity="1"/>
   </joint>
 </robot>"#;
+
+/// [`PADDLES`] with its shapes, and the box it closes on: half extents
+/// (25, 20, 30) mm at the origin, 1000 kg/m³, as a mesh and as the
+/// physics test's object.
+#[allow(dead_code)]
+pub struct Scene {
+    pub model: HandModel,
+    pub shapes: HandShapes,
+    pub mesh: MeshGeometry,
+    pub object: PhysicsObject,
+}
+
+/// The paddles' [`Scene`].
+#[allow(dead_code)]
+pub fn paddles() -> Scene {
+    let model = HandModel::from_urdf_str(PADDLES).expect("paddles");
+    let shapes = HandShapes::from_model(&model, &[], &ShapeSettings::default()).expect("shapes");
+    let mesh = MeshGeometry::new(box_mesh(Vector::new(0.025, 0.02, 0.03), Vector::ZERO))
+        .expect("closed box");
+    let mass = ObjectMass::of_mesh(&mesh, 1000.0).expect("mass");
+    let object = PhysicsObject::new(&mesh, mass).expect("object");
+    Scene {
+        model,
+        shapes,
+        mesh,
+        object,
+    }
+}
